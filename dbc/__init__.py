@@ -1,0 +1,1 @@
+# Data package: installed as mufric_ecu.data.dbc (see pyproject.toml).

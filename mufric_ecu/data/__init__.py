@@ -1,0 +1,1 @@
+"""Packaged data: DBC files (repository ``dbc/``) and bundled traces (repository ``fixtures/``)."""

@@ -1,0 +1,388 @@
+"""njit decode/encode over the layout tables (see ``layout.py``) and the frame buffer (``canio/frames.py``).
+
+Decoding checks each frame as a production parser does (length, E2E CRC, alive
+counter with the +1/-1 debounce, see ../shared/notes/field-facts.md) and writes the
+values of accepted frames into preallocated arrays: the latest value and its time
+per slot (``decode_frames``, the hot path) or one row per frame (``decode_rows``,
+for tools). A value whose raw pattern the DBC marks as "not available" is not
+stored and is counted. Nothing here allocates or raises.
+"""
+
+import math
+
+import numpy as np
+
+from ..canio.frames import (CAN_EFF_FLAG, CAN_EFF_MASK, CAN_ERR_FLAG, CAN_RTR_FLAG, CAN_SFF_MASK, CANFD_BRS,
+                            CANFD_FDF, OFF_DATA, OFF_FLAGS, OFF_LEN)
+from ..jit import njit
+from .e2e import e2e_p5_check, e2e_p5_protect
+from .layout import (F_C, F_K, F_MAX, F_MIN, F_OFFSET, F_SCALE, M_CNT_SIG, M_DATAID, M_E2E, M_FLAGS, M_ID, M_LEN,
+                     M_NSIG, M_SIG0, MF_EXT, MF_FD, S_BE, S_FLOAT, S_LEN, S_NA0, S_NA1, S_NNA, S_POS, S_SIGNED,
+                     S_SLOT)
+
+# msg_state columns (int64, one row per message)
+MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED = range(8)
+MSG_STATE_COLS = 8
+# stats (int64): frames seen, and frames not decoded by cause
+ST_FRAMES, ST_UNKNOWN_ID, ST_ERROR_FRAMES, ST_RTR, ST_NA_VALUES, ST_ENC_NAN, ST_ENC_CLAMPED = range(7)
+STATS_LEN = 8
+
+# Production rule (opendbc): a message is rejected while its counter has failed this often
+# (+1 per bad counter, -1 per good one).
+MAX_BAD_COUNTER = 5
+
+
+def new_msg_state(n_messages: int) -> np.ndarray:
+    st = np.zeros((n_messages, MSG_STATE_COLS), dtype=np.int64)
+    st[:, MS_LAST_CNT] = -1
+    st[:, MS_LAST_T_NS] = np.iinfo(np.int64).min
+    return st
+
+
+def new_stats() -> np.ndarray:
+    return np.zeros(STATS_LEN, dtype=np.int64)
+
+
+U64_ONE = np.uint64(1)
+U64_ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
+
+
+@njit
+def _mask(n):
+    if n >= 64:
+        return U64_ALL
+    return (U64_ONE << np.uint64(n)) - U64_ONE
+
+
+@njit
+def bits_extract(frame, pos, length, be):
+    """Raw bits of one signal as uint64 (``pos`` as in layout.py)."""
+    raw = np.uint64(0)
+    got = 0
+    p = pos
+    while got < length:
+        byte = np.uint64(frame[OFF_DATA + (p >> 3)])
+        if be:
+            avail = 8 - (p & 7)
+            take = min(avail, length - got)
+            chunk = (byte >> np.uint64(avail - take)) & _mask(take)
+            raw = (raw << np.uint64(take)) | chunk
+        else:
+            bit = p & 7
+            take = min(8 - bit, length - got)
+            chunk = (byte >> np.uint64(bit)) & _mask(take)
+            raw = raw | (chunk << np.uint64(got))
+        got += take
+        p += take
+    return raw
+
+
+@njit
+def bits_insert(frame, pos, length, be, raw):
+    """Write the low ``length`` bits of ``raw`` (uint64) into one signal's place."""
+    got = 0
+    p = pos
+    while got < length:
+        idx = OFF_DATA + (p >> 3)
+        byte = np.uint64(frame[idx])
+        if be:
+            avail = 8 - (p & 7)
+            take = min(avail, length - got)
+            shift = np.uint64(avail - take)
+            chunk = (raw >> np.uint64(length - got - take)) & _mask(take)
+            byte = (byte & ~(_mask(take) << shift)) | (chunk << shift)
+        else:
+            bit = p & 7
+            take = min(8 - bit, length - got)
+            chunk = (raw >> np.uint64(got)) & _mask(take)
+            byte = (byte & ~(_mask(take) << np.uint64(bit))) | (chunk << np.uint64(bit))
+        frame[idx] = np.uint8(byte & np.uint64(0xFF))
+        got += take
+        p += take
+
+
+@njit
+def f64_from_bits(u):
+    sign = (u >> np.uint64(63)) & U64_ONE
+    e = np.int64((u >> np.uint64(52)) & np.uint64(0x7FF))
+    m = u & _mask(52)
+    if e == 0x7FF:
+        if m != 0:
+            return np.nan
+        return -np.inf if sign else np.inf
+    if e == 0:
+        v = math.ldexp(float(m), -1074)
+    else:
+        v = math.ldexp(float(m | (U64_ONE << np.uint64(52))), e - 1075)
+    return -v if sign else v
+
+
+@njit
+def f32_from_bits(u):
+    sign = (u >> np.uint64(31)) & U64_ONE
+    e = np.int64((u >> np.uint64(23)) & np.uint64(0xFF))
+    m = u & _mask(23)
+    if e == 0xFF:
+        if m != 0:
+            return np.nan
+        return -np.inf if sign else np.inf
+    if e == 0:
+        v = math.ldexp(float(m), -149)
+    else:
+        v = math.ldexp(float(m | (U64_ONE << np.uint64(23))), e - 150)
+    return -v if sign else v
+
+
+@njit
+def f64_to_bits(v):
+    if math.isnan(v):
+        return np.uint64(0x7FF8000000000000)
+    sign = np.uint64(1) if math.copysign(1.0, v) < 0 else np.uint64(0)
+    a = abs(v)
+    if math.isinf(a):
+        return (sign << np.uint64(63)) | (np.uint64(0x7FF) << np.uint64(52))
+    if a == 0.0:
+        return sign << np.uint64(63)
+    mant, ex = math.frexp(a)
+    e = ex + 1022
+    if e <= 0:
+        return (sign << np.uint64(63)) | np.uint64(math.ldexp(a, 1074))
+    m = np.uint64(math.ldexp(mant, 53)) & _mask(52)
+    return (sign << np.uint64(63)) | (np.uint64(e) << np.uint64(52)) | m
+
+
+@njit
+def f32_to_bits(v):
+    if math.isnan(v):
+        return np.uint64(0x7FC00000)
+    f = float(np.float32(v))  # round to single precision first, as a float32 signal does
+    sign = np.uint64(1) if math.copysign(1.0, f) < 0 else np.uint64(0)
+    a = abs(f)
+    if math.isinf(a):
+        return (sign << np.uint64(31)) | (np.uint64(0xFF) << np.uint64(23))
+    if a == 0.0:
+        return sign << np.uint64(31)
+    mant, ex = math.frexp(a)
+    e = ex + 126
+    if e <= 0:
+        return (sign << np.uint64(31)) | np.uint64(math.ldexp(a, 149))
+    m = np.uint64(math.ldexp(mant, 24)) & _mask(23)
+    return (sign << np.uint64(31)) | (np.uint64(e) << np.uint64(23)) | m
+
+
+@njit
+def signal_decode(frame, s, sig_i, sig_f):
+    """(ok, value) of signal row ``s`` in ``frame``; ok is False for a 'not available' raw value."""
+    length = sig_i[s, S_LEN]
+    raw = bits_extract(frame, sig_i[s, S_POS], length, sig_i[s, S_BE])
+    fw = sig_i[s, S_FLOAT]
+    if fw == 32:
+        v = f32_from_bits(raw)
+    elif fw == 64:
+        v = f64_from_bits(raw)
+    else:
+        if sig_i[s, S_SIGNED]:
+            if length < 64 and (raw >> np.uint64(length - 1)) & U64_ONE:
+                r = np.int64(raw | ~_mask(length))  # sign-extend
+            else:
+                r = np.int64(raw)
+            nna = sig_i[s, S_NNA]
+            if (nna > 0 and r == sig_i[s, S_NA0]) or (nna > 1 and r == sig_i[s, S_NA1]):
+                return False, np.nan
+            v = float(r)
+        else:
+            nna = sig_i[s, S_NNA]
+            if raw <= np.uint64(0x7FFFFFFFFFFFFFFF):
+                r = np.int64(raw)
+                if (nna > 0 and r == sig_i[s, S_NA0]) or (nna > 1 and r == sig_i[s, S_NA1]):
+                    return False, np.nan
+            v = float(raw)
+    v = v * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
+    k = sig_f[s, F_K]
+    c = sig_f[s, F_C]
+    if k != 1.0 or c != 0.0:
+        v = v * k + c
+    return True, v
+
+
+@njit
+def frame_message(frame, msg_i):
+    """Message row of a frame by its ID, or -1."""
+    cid = np.int64(frame[0]) | (np.int64(frame[1]) << 8) | (np.int64(frame[2]) << 16) | (np.int64(frame[3]) << 24)
+    ext = (cid & CAN_EFF_FLAG) != 0
+    ident = cid & (CAN_EFF_MASK if ext else CAN_SFF_MASK)
+    for m in range(msg_i.shape[0]):
+        if msg_i[m, M_ID] == ident and ((msg_i[m, M_FLAGS] & MF_EXT) != 0) == ext:
+            return m
+    return -1
+
+
+@njit
+def frame_accept(frame, t_ns, sig_i, sig_f, msg_i, msg_state, stats):
+    """Validate one frame; message row if accepted, else -1 (with the cause counted)."""
+    stats[ST_FRAMES] += 1
+    cid = np.int64(frame[0]) | (np.int64(frame[1]) << 8) | (np.int64(frame[2]) << 16) | (np.int64(frame[3]) << 24)
+    if cid & CAN_ERR_FLAG:
+        stats[ST_ERROR_FRAMES] += 1
+        return -1
+    if cid & CAN_RTR_FLAG:
+        stats[ST_RTR] += 1
+        return -1
+    m = frame_message(frame, msg_i)
+    if m < 0:
+        stats[ST_UNKNOWN_ID] += 1
+        return -1
+    length = msg_i[m, M_LEN]
+    if np.int64(frame[OFF_LEN]) < length:
+        msg_state[m, MS_LEN_ERR] += 1
+        msg_state[m, MS_REJECTED] += 1
+        return -1
+    if msg_i[m, M_E2E] == 5 and not e2e_p5_check(frame, OFF_DATA, length, msg_i[m, M_DATAID]):
+        msg_state[m, MS_CRC_ERR] += 1
+        msg_state[m, MS_REJECTED] += 1
+        return -1
+    cs = msg_i[m, M_CNT_SIG]
+    if cs >= 0:
+        cnt = np.int64(bits_extract(frame, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
+        last = msg_state[m, MS_LAST_CNT]
+        if last >= 0:
+            modulus = np.int64(1) << sig_i[cs, S_LEN]
+            if (last + 1) % modulus != cnt:
+                msg_state[m, MS_CNT_ERR] += 1
+                msg_state[m, MS_CNT_FAIL] = min(msg_state[m, MS_CNT_FAIL] + 1, MAX_BAD_COUNTER)
+            elif msg_state[m, MS_CNT_FAIL] > 0:
+                msg_state[m, MS_CNT_FAIL] -= 1
+        msg_state[m, MS_LAST_CNT] = cnt
+        if msg_state[m, MS_CNT_FAIL] >= MAX_BAD_COUNTER:
+            msg_state[m, MS_REJECTED] += 1
+            return -1
+    msg_state[m, MS_LAST_T_NS] = t_ns
+    msg_state[m, MS_RX] += 1
+    return m
+
+
+@njit
+def decode_frames(frames, t_ns, n, sig_i, sig_f, msg_i, values, value_t_ns, msg_state, stats):
+    """Hot path: decode ``n`` frames into the latest value (and its time) per slot.
+
+    Returns the number of frames accepted.
+    """
+    accepted = 0
+    for i in range(n):
+        frame = frames[i]
+        m = frame_accept(frame, t_ns[i], sig_i, sig_f, msg_i, msg_state, stats)
+        if m < 0:
+            continue
+        accepted += 1
+        for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
+            slot = sig_i[s, S_SLOT]
+            if slot < 0:
+                continue
+            ok, v = signal_decode(frame, s, sig_i, sig_f)
+            if ok:
+                values[slot] = v
+                value_t_ns[slot] = t_ns[i]
+            else:
+                stats[ST_NA_VALUES] += 1
+    return accepted
+
+
+@njit
+def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, msg_state, stats):
+    """Tools path: one output row per frame (NaN where the frame carries no value for a slot).
+
+    ``row_msg[i]`` is the accepted message row of frame i, or -1.
+    """
+    for i in range(n):
+        frame = frames[i]
+        for j in range(rows.shape[1]):
+            rows[i, j] = np.nan
+        m = frame_accept(frame, t_ns[i], sig_i, sig_f, msg_i, msg_state, stats)
+        row_msg[i] = m
+        if m < 0:
+            continue
+        for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
+            slot = sig_i[s, S_SLOT]
+            if slot < 0:
+                continue
+            ok, v = signal_decode(frame, s, sig_i, sig_f)
+            if ok:
+                rows[i, slot] = v
+            else:
+                stats[ST_NA_VALUES] += 1
+
+
+@njit
+def signal_raw(v, s, sig_i, sig_f, stats):
+    """Raw bits (uint64) for physical value ``v`` of signal row ``s``.
+
+    NaN becomes the signal's 'not available' raw value (0 where it has none);
+    out-of-range values are clamped to the field. Rounding is half-to-even, as cantools'.
+    """
+    length = sig_i[s, S_LEN]
+    fw = sig_i[s, S_FLOAT]
+    k = sig_f[s, F_K]
+    c = sig_f[s, F_C]
+    if fw == 0 and math.isnan(v):
+        stats[ST_ENC_NAN] += 1
+        r = sig_i[s, S_NA0] if sig_i[s, S_NNA] > 0 else 0
+        return np.uint64(r) & _mask(length)
+    if k != 1.0 or c != 0.0:
+        v = (v - c) / k
+    x = (v - sig_f[s, F_OFFSET]) / sig_f[s, F_SCALE]
+    if fw == 32:
+        return f32_to_bits(x)
+    if fw == 64:
+        return f64_to_bits(x)
+    x = np.rint(x)
+    if sig_i[s, S_SIGNED]:
+        lo = -float(np.int64(1) << (length - 1)) if length < 64 else -9.223372036854776e18
+        hi = float((np.int64(1) << (length - 1)) - 1) if length < 64 else 9.223372036854775e18
+    else:
+        lo = 0.0
+        hi = float(_mask(length)) if length < 64 else 1.8446744073709550e19
+    if x < lo or x > hi:
+        stats[ST_ENC_CLAMPED] += 1
+        x = min(max(x, lo), hi)
+    if sig_i[s, S_SIGNED]:
+        return np.uint64(np.int64(x)) & _mask(length)
+    return np.uint64(x) & _mask(length)
+
+
+@njit
+def encode_message(m, values, counters, sig_i, sig_f, msg_i, frame, stats):
+    """Fill ``frame`` (a frame-buffer row) with message row ``m``: signals from ``values``
+    by slot, the alive counter from ``counters[m]`` (then advanced), E2E CRC last."""
+    length = msg_i[m, M_LEN]
+    for j in range(frame.shape[0]):
+        frame[j] = 0
+    ident = msg_i[m, M_ID]
+    flags = msg_i[m, M_FLAGS]
+    cid = ident | (CAN_EFF_FLAG if flags & MF_EXT else 0)
+    frame[0] = cid & 0xFF
+    frame[1] = (cid >> 8) & 0xFF
+    frame[2] = (cid >> 16) & 0xFF
+    frame[3] = (cid >> 24) & 0xFF
+    frame[OFF_LEN] = length
+    frame[OFF_FLAGS] = (CANFD_FDF | CANFD_BRS) if flags & MF_FD else 0
+    cs = msg_i[m, M_CNT_SIG]
+    for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
+        if s == cs:
+            raw = np.uint64(counters[m]) & _mask(sig_i[s, S_LEN])
+        else:
+            slot = sig_i[s, S_SLOT]
+            if slot < 0:
+                continue
+            raw = signal_raw(values[slot], s, sig_i, sig_f, stats)
+        bits_insert(frame, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE], raw)
+    if cs >= 0:
+        counters[m] = (counters[m] + 1) % (np.int64(1) << sig_i[cs, S_LEN])
+    if msg_i[m, M_E2E] == 5:
+        e2e_p5_protect(frame, OFF_DATA, length, msg_i[m, M_DATAID])
+
+
+@njit
+def encode_frames(which, n, values, counters, sig_i, sig_f, msg_i, frames, stats):
+    """Encode the messages ``which[:n]`` (message rows) into ``frames[:n]``."""
+    for i in range(n):
+        encode_message(which[i], values, counters, sig_i, sig_f, msg_i, frames[i], stats)
