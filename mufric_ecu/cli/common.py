@@ -1,0 +1,36 @@
+"""Arguments and helpers shared by subcommands."""
+
+import contextlib
+import sys
+
+from ..config.profile import DEFAULT_PROFILE, load_profile
+from ..config.vehicle import DEFAULT_VEHICLE, load_vehicle
+from ..resources import list_names
+
+
+def add_profile_args(p, profile_required=False):
+    p.add_argument("--profile", default=None if profile_required else DEFAULT_PROFILE, required=profile_required,
+                   help=f"signal profile: a shipped name ({', '.join(list_names('profiles'))}) or a YAML path"
+                        + ("" if profile_required else f" (default: {DEFAULT_PROFILE})"))
+    p.add_argument("--vehicle", default=DEFAULT_VEHICLE,
+                   help=f"vehicle configuration: a shipped name ({', '.join(list_names('vehicles'))}) or a YAML path "
+                        f"(default: {DEFAULT_VEHICLE})")
+
+
+def profile_from_args(args):
+    return load_profile(args.profile, load_vehicle(args.vehicle))
+
+
+@contextlib.contextmanager
+def output_stream(path, mode="w"):
+    """A text stream for ``path``; '-' or None means stdout."""
+    if path in (None, "-"):
+        yield sys.stdout
+        sys.stdout.flush()
+    else:
+        with open(path, mode, encoding="utf-8", newline="") as fh:
+            yield fh
+
+
+def err(msg: str):
+    print(msg, file=sys.stderr)

@@ -1,0 +1,56 @@
+"""``mufric-ecu``: entry point and subcommand dispatch.
+
+Exit codes: 0 success, 2 usage or configuration error, 1 runtime failure; each
+failure prints one line on stderr naming the file, line or key at fault.
+"""
+
+import argparse
+import importlib
+import sys
+
+from .. import __version__
+from ..errors import ConfigError, MufricError
+
+# subcommand -> module in this package (each has ``add_parser(subparsers)`` and ``run(args)``)
+COMMANDS = {
+    "demo": "demo",
+    "decode": "decode",
+    "encode": "encode",
+    "busload": "busload",
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="mufric-ecu",
+        description="Real-time per-wheel tire-road friction estimation on a CAN gateway.",
+        epilog="Run 'mufric-ecu <command> --help' for each command's options.",
+    )
+    p.add_argument("--version", action="version", version=f"mufric-ecu {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="<command>")
+    sub.required = True
+    for name, mod in COMMANDS.items():
+        importlib.import_module(f".{mod}", __package__).add_parser(sub)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except ConfigError as exc:
+        print(f"mufric-ecu {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except MufricError as exc:
+        print(f"mufric-ecu {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"mufric-ecu {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

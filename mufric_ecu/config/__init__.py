@@ -1,0 +1,1 @@
+"""Configuration: YAML files -> validated frozen dataclasses (profiles, vehicles, rates)."""

@@ -1,0 +1,249 @@
+"""Signal profiles: how any car's DBC feeds the estimator's logical inputs.
+
+A profile (YAML, shipped in ``config/profiles/`` or any path) names its DBC files,
+the messages it reads with their expected rates, and for every logical input
+(``config/inputs.py``) a message and signal, or ``absent``. Units convert from the
+DBC signal's unit (or the profile's ``unit:`` override) to the input's unit;
+``sign: -1`` flips an axis. Message timeouts derive from the rate: a message is
+stale after ``timeout_periods`` missed periods.
+
+Loading validates everything a running service would otherwise trip over later:
+unknown message or signal, multiplexed signals, missing required inputs,
+unconvertible units, two inputs mapped onto the same bits.
+"""
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..dbc.database import get_message, get_signal, load_dbc
+from ..dbc.layout import Layout, MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of, occupied_bits
+from ..errors import ConfigError, DbcError
+from ..resources import resolve
+from .inputs import INPUT_INDEX, INPUTS, N_INPUTS
+from .rates import RATES
+from .units import conversion_factor
+from .vehicle import Vehicle, load_vehicle
+from .yamlio import LineDict, check_keys, load_yaml, number
+
+DEFAULT_PROFILE = "native"
+_TOP_KEYS = {"name", "description", "dbc", "messages", "inputs", "timeout_periods"}
+_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "defaults"}
+_IN_KEYS = {"message", "signal", "unit", "sign"}
+
+
+@dataclass(frozen=True)
+class InputMap:
+    name: str
+    message: str
+    signal: str
+    k: float
+    c: float
+
+
+@dataclass(frozen=True)
+class MessageSpec:
+    name: str
+    frame_id: int
+    rate_hz: float
+    timeout_ns: int
+    counter: str | None
+    e2e: int
+    defaults: tuple  # ((signal, value), ...) used when encoding
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    source: str
+    sha256: str
+    dbc_files: tuple
+    messages: tuple  # MessageSpec
+    inputs: tuple  # InputMap or None per logical input, in INPUTS order
+    _db_messages: dict  # message name -> cantools Message
+
+    @property
+    def present(self) -> np.ndarray:
+        return np.array([m is not None for m in self.inputs], dtype=np.bool_)
+
+    @property
+    def frame_ids(self) -> list:
+        return [m.frame_id for m in self.messages]
+
+    def message(self, name):
+        return self._db_messages[name]
+
+    def slot_timeout_ns(self) -> np.ndarray:
+        """Per logical input: its message's timeout (0 where absent)."""
+        by_name = {m.name: m for m in self.messages}
+        return np.array([by_name[i.message].timeout_ns if i else 0 for i in self.inputs], dtype=np.int64)
+
+    def slot_period_ns(self) -> np.ndarray:
+        by_name = {m.name: m for m in self.messages}
+        return np.array([int(1e9 / by_name[i.message].rate_hz) if i else 0 for i in self.inputs], dtype=np.int64)
+
+    def layout(self, encode: bool = False) -> Layout:
+        """Codec tables: inputs in slots 0..N_INPUTS-1; with ``encode`` the per-message defaults
+        follow in further slots (see :meth:`default_values`)."""
+        entries = []
+        extra = N_INPUTS
+        for spec in self.messages:
+            msg = self._db_messages[spec.name]
+            sigs = [SignalEntry(get_signal(msg, i.signal), INPUT_INDEX[i.name], i.k, i.c)
+                    for i in self.inputs if i is not None and i.message == spec.name]
+            if encode:
+                for sname, _ in spec.defaults:
+                    sigs.append(SignalEntry(get_signal(msg, sname), extra))
+                    extra += 1
+            counter = get_signal(msg, spec.counter) if spec.counter else None
+            _, data_id = e2e_of(msg)
+            entries.append(MessageEntry(msg, tuple(sigs), counter, spec.e2e, data_id, spec.timeout_ns, self.source))
+        return build_layout(entries)
+
+    def default_values(self) -> np.ndarray:
+        return np.array([v for spec in self.messages for _, v in spec.defaults], dtype=np.float64)
+
+
+def _fail(d: LineDict, key, msg):
+    raise ConfigError(f"{d.where(key)}: {msg}")
+
+
+def _load_dbcs(d: LineDict, base: Path):
+    entries = d["dbc"]
+    if isinstance(entries, (str, LineDict)):
+        entries = [entries]
+    if not isinstance(entries, list) or not entries:
+        _fail(d, "dbc", "'dbc' must name a DBC file or a list of them")
+    out = []
+    for e in entries:
+        if isinstance(e, str):
+            name, strict = e, True
+        elif isinstance(e, LineDict):
+            check_keys(e, {"file", "strict"}, required=("file",), what="dbc entry")
+            name, strict = e["file"], bool(e.get("strict", True))
+        else:
+            _fail(d, "dbc", f"bad dbc entry {e!r}")
+        try:
+            out.append((str(name), load_dbc(name, strict=strict, relative_to=base)))
+        except DbcError as exc:
+            _fail(d, "dbc", str(exc))
+    return out
+
+
+def _find_message(dbcs, name, d, key):
+    found = []
+    for fname, db in dbcs:
+        try:
+            found.append((fname, get_message(db, name)))
+        except DbcError:
+            pass
+    if not found:
+        _fail(d, key, f"unknown message {name!r} (not in {', '.join(f for f, _ in dbcs)})")
+    # Several DBCs may define the same ID differently (Ford): the first listed wins.
+    return found[0][1]
+
+
+def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | None = None) -> Profile:
+    path = resolve("profiles", name_or_path)
+    vehicle = vehicle or load_vehicle()
+    d = load_yaml(path)
+    check_keys(d, _TOP_KEYS, required=("name", "dbc", "messages", "inputs"), what="profile")
+    dbcs = _load_dbcs(d, path.parent)
+    default_periods = number(d, "timeout_periods", 1, 1000, default=RATES.timeout_periods, integer=True)
+
+    msgs_d = d["messages"]
+    if not isinstance(msgs_d, LineDict) or not msgs_d:
+        _fail(d, "messages", "'messages' must map message names to {rate_hz: ...}")
+    specs, db_messages = [], {}
+    for mname, md in msgs_d.items():
+        if not isinstance(md, LineDict):
+            _fail(msgs_d, mname, f"message {mname!r} needs a mapping with 'rate_hz'")
+        check_keys(md, _MSG_KEYS, required=("rate_hz",), what=f"message {mname}")
+        msg = _find_message(dbcs, mname, msgs_d, mname)
+        if msg.is_multiplexed():
+            _fail(msgs_d, mname, f"message {mname!r} is multiplexed; the codec does not support multiplexing")
+        rate = number(md, "rate_hz", 0.1, 10000)
+        periods = number(md, "timeout_periods", 1, 1000, default=default_periods, integer=True)
+        e2e_dbc, _ = e2e_of(msg)
+        e2e = md.get("e2e", e2e_dbc)
+        if e2e not in (0, 5):
+            _fail(md, "e2e", f"e2e must be 0 (none) or 5 (AUTOSAR profile 5), got {e2e!r}")
+        cnt = md.get("counter", "auto")
+        if cnt == "auto":
+            c = counter_signal(msg)
+            cnt = c.name if c is not None else None
+        elif cnt in (None, "none"):
+            cnt = None
+        else:
+            try:
+                get_signal(msg, str(cnt))
+            except DbcError as exc:
+                _fail(md, "counter", str(exc))
+        defaults = md.get("defaults") or {}
+        if not isinstance(defaults, dict):
+            _fail(md, "defaults", "'defaults' must map signal names to values")
+        for sname, val in defaults.items():
+            try:
+                get_signal(msg, str(sname))
+            except DbcError as exc:
+                _fail(defaults, sname, str(exc))
+            if isinstance(val, bool) or not isinstance(val, (int, float)):
+                _fail(defaults, sname, f"default for {sname!r} must be a number")
+        specs.append(MessageSpec(mname, msg.frame_id, float(rate), int(periods * 1e9 / rate), cnt, int(e2e),
+                                 tuple((str(k), float(v)) for k, v in defaults.items())))
+        db_messages[mname] = msg
+
+    ins = d["inputs"]
+    if not isinstance(ins, LineDict):
+        _fail(d, "inputs", "'inputs' must map logical inputs to {message, signal} or 'absent'")
+    known = {i.name for i in INPUTS}
+    for k in ins:
+        if k not in known:
+            _fail(ins, k, f"unknown logical input {k!r} (known: {', '.join(sorted(known))})")
+    maps, used_bits = [], {}
+    for idef in INPUTS:
+        if idef.name not in ins:
+            _fail(d, "inputs", f"input {idef.name!r} is not mapped: map it or declare it 'absent'")
+        e = ins[idef.name]
+        if e == "absent" or e is None:
+            if idef.required:
+                _fail(ins, idef.name, f"input {idef.name!r} is required and cannot be absent")
+            maps.append(None)
+            continue
+        if not isinstance(e, LineDict):
+            _fail(ins, idef.name, f"input {idef.name!r}: expected {{message, signal}} or 'absent'")
+        check_keys(e, _IN_KEYS, required=("message", "signal"), what=f"input {idef.name}")
+        if e["message"] not in db_messages:
+            _fail(e, "message", f"input {idef.name!r}: message {e['message']!r} is not listed under 'messages'")
+        msg = db_messages[e["message"]]
+        try:
+            sig = get_signal(msg, str(e["signal"]), source=str(path))
+        except DbcError as exc:
+            _fail(e, "signal", str(exc))
+        if sig.multiplexer_ids or sig.is_multiplexer:
+            _fail(e, "signal", f"signal {msg.name}.{sig.name} is multiplexed; the codec does not support it")
+        unit = e.get("unit", sig.unit)
+        k = conversion_factor(unit, idef.kind, vehicle.rolling_radius_m, f"{e.where('signal')}: input {idef.name!r}")
+        sign = e.get("sign", 1)
+        if sign not in (1, -1):
+            _fail(e, "sign", "sign must be 1 or -1")
+        bits = occupied_bits(sig)
+        for other, (oname, obits) in used_bits.get(msg.name, {}).items():
+            if bits & obits:
+                _fail(e, "signal", f"inputs {oname!r} and {idef.name!r} map to overlapping bits of {msg.name}")
+        used_bits.setdefault(msg.name, {})[idef.name] = (idef.name, bits)
+        maps.append(InputMap(idef.name, msg.name, sig.name, float(k * sign), 0.0))
+
+    used_msgs = {m.message for m in maps if m is not None}
+    specs = [s for s in specs if s.name in used_msgs or s.defaults]
+    return Profile(
+        name=str(d["name"]),
+        source=str(path),
+        sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
+        dbc_files=tuple(f for f, _ in dbcs),
+        messages=tuple(specs),
+        inputs=tuple(maps),
+        _db_messages=db_messages,
+    )

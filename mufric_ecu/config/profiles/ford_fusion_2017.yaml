@@ -1,0 +1,35 @@
+# 2017 Ford Fusion powertrain CAN (real logs in ../shared/real/ford_fusion_2017/).
+# 0x91/0x92/0x217 from opendbc's ford_lincoln_base_pt.dbc; 0x76 from ford_fusion_2018_pt.dbc
+# (the older file decodes 0x91/0x92 differently, so the base file is listed first and wins).
+# Signs checked on the logs: lateral acceleration correlates positively with speed x yaw rate,
+# steering angle with yaw rate, right-minus-left rear wheel speed with yaw rate (ISO 8855, left positive).
+name: ford_fusion_2017
+description: 2017 Ford Fusion, production 100 Hz IMU/wheel speeds and 50 Hz steering
+dbc:
+  - {file: ford_lincoln_base_pt.dbc, strict: false}
+  - {file: ford_fusion_2018_pt.dbc, strict: false}
+timeout_periods: 10
+messages:
+  Yaw_Data_FD1: {rate_hz: 100, counter: VehRollYaw_No_Cnt}       # 0x91; 8-bit counter, +1 per frame
+  Accel_Data_FD1: {rate_hz: 100, counter: VehLatLongVert_No_Cnt}  # 0x92; 8-bit counter, +1 per frame
+  WheelSpeed: {rate_hz: 100, counter: none}                      # 0x217; no counter, no checksum
+  # 0x76: its 4-bit counter is constant (15) in every log, so it is not used for validity.
+  Steering_Wheel_Data_CG1: {rate_hz: 50, counter: none}
+inputs:
+  ax: {message: Accel_Data_FD1, signal: VehLong2_A_Actl}
+  ay: {message: Accel_Data_FD1, signal: VehLat2_A_Actl}
+  az: {message: Accel_Data_FD1, signal: VehVert2_A_Actl}
+  roll_rate: {message: Yaw_Data_FD1, signal: VehRol_W_Actl}
+  pitch_rate: absent
+  yaw_rate: {message: Yaw_Data_FD1, signal: VehYaw_W_Actl}
+  w_fl: {message: WheelSpeed, signal: WhlFl_W_Meas}
+  w_fr: {message: WheelSpeed, signal: WhlFr_W_Meas}
+  w_rl: {message: WheelSpeed, signal: WhlRl_W_Meas}
+  w_rr: {message: WheelSpeed, signal: WhlRr_W_Meas}
+  # Relative to power-on: the calibrated signal (SteWhlRelCalib_An_Sns) is stuck in these logs.
+  steer_wheel_deg: {message: Steering_Wheel_Data_CG1, signal: SteWhlRelInit_An_Sns}
+  steer_wheel_rate_degps: absent
+  torque_fl: absent
+  torque_fr: absent
+  torque_rl: absent
+  torque_rr: absent

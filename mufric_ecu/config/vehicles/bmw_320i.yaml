@@ -1,0 +1,22 @@
+# BMW 320i, the project's default vehicle.
+# Source of every value unless said otherwise: CommonRoad vehicle models, parameter set 2 (BMW 320i),
+# file vehiclemodels/parameters_vehicle2.yaml of commonroad-vehicle-models 3.0.2 (PyPI), symbol in brackets.
+name: bmw_320i
+description: BMW 320i from CommonRoad vehicle parameter set 2
+mass_kg: 1093.2952         # [m] total mass
+sprung_mass_kg: 965.7108   # [m_s] sprung mass
+unsprung_mass_kg:          # [m_uf], [m_ur] are per axle (63.792 kg); split equally per wheel
+  fl: 31.8961
+  fr: 31.8961
+  rl: 31.8961
+  rr: 31.8961
+lf_m: 1.1562               # [a] CG to front axle
+lr_m: 1.4227               # [b] CG to rear axle
+track_front_m: 1.38684     # [T_f]
+track_rear_m: 1.36398      # [T_r]
+cg_height_m: 0.57487       # [h_cg]
+rolling_radius_m: 0.344    # [R_w] effective wheel radius
+# Not in CommonRoad: steering-wheel to road-wheel ratio. 16.0 is an assumed value typical of the
+# 3 Series' standard (non-active) steering; replace with a measured one for a real car.
+steering_ratio: 16.0
+imu_position_m: [0.0, 0.0, 0.0]  # assumed at the CG (the simulator mounts its IMU here by default)

@@ -1,0 +1,1 @@
+"""Offline tools behind the CLI: decode/encode tables, benchmarks, replay."""
