@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import TraceError
-from .frames import (CAN_EFF_MASK, CAN_ERR_FLAG, CANFD_BRS, CANFD_ESI, FD_LENGTHS, FrameBuffer, frame_fields)
+from .frames import CAN_EFF_MASK, CAN_ERR_FLAG, CANFD_BRS, CANFD_ESI, FD_LENGTHS, FrameBuffer, frame_fields
 
 _HEX = set("0123456789abcdefABCDEF")
 MAX_REPORTED = 20

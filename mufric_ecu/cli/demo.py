@@ -8,7 +8,7 @@ per-signal table (frames, rate, range).
 import numpy as np
 
 from ..canio.candump import read_candump
-from ..config.inputs import INPUTS, INPUT_INDEX
+from ..config.inputs import INPUT_INDEX, INPUTS
 from ..resources import data_dir
 from ..tools.decode import decode_inputs, health_lines
 from .common import add_profile_args, profile_from_args

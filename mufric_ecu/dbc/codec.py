@@ -12,13 +12,46 @@ import math
 
 import numpy as np
 
-from ..canio.frames import (CAN_EFF_FLAG, CAN_EFF_MASK, CAN_ERR_FLAG, CAN_RTR_FLAG, CAN_SFF_MASK, CANFD_BRS,
-                            CANFD_FDF, OFF_DATA, OFF_FLAGS, OFF_LEN)
+from ..canio.frames import (
+    CAN_EFF_FLAG,
+    CAN_EFF_MASK,
+    CAN_ERR_FLAG,
+    CAN_RTR_FLAG,
+    CAN_SFF_MASK,
+    CANFD_BRS,
+    CANFD_FDF,
+    OFF_DATA,
+    OFF_FLAGS,
+    OFF_LEN,
+)
 from ..jit import njit
 from .e2e import e2e_p5_check, e2e_p5_protect
-from .layout import (F_C, F_K, F_MAX, F_MIN, F_OFFSET, F_SCALE, M_CNT_SIG, M_DATAID, M_E2E, M_FLAGS, M_ID, M_LEN,
-                     M_NSIG, M_SIG0, MF_EXT, MF_FD, S_BE, S_FLOAT, S_LEN, S_NA0, S_NA1, S_NNA, S_POS, S_SIGNED,
-                     S_SLOT)
+from .layout import (
+    F_C,
+    F_K,
+    F_OFFSET,
+    F_SCALE,
+    M_CNT_SIG,
+    M_DATAID,
+    M_E2E,
+    M_FLAGS,
+    M_ID,
+    M_LEN,
+    M_NSIG,
+    M_SIG0,
+    MF_EXT,
+    MF_FD,
+    S_BE,
+    S_FLOAT,
+    S_LEN,
+    S_NA0,
+    S_NA1,
+    S_NNA,
+    S_POS,
+    S_SIGNED,
+    S_INTCONV,
+    S_SLOT,
+)
 
 # msg_state columns (int64, one row per message)
 MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED = range(8)
@@ -45,6 +78,7 @@ def new_stats() -> np.ndarray:
 
 U64_ONE = np.uint64(1)
 U64_ALL = np.uint64(0xFFFFFFFFFFFFFFFF)
+INT_SCALE_LIMIT = 2**62  # |raw * scale| below this is exact in int64
 
 
 @njit
@@ -189,20 +223,35 @@ def signal_decode(frame, s, sig_i, sig_f):
             nna = sig_i[s, S_NNA]
             if (nna > 0 and r == sig_i[s, S_NA0]) or (nna > 1 and r == sig_i[s, S_NA1]):
                 return False, np.nan
-            v = float(r)
         else:
             nna = sig_i[s, S_NNA]
-            if raw <= np.uint64(0x7FFFFFFFFFFFFFFF):
-                r = np.int64(raw)
-                if (nna > 0 and r == sig_i[s, S_NA0]) or (nna > 1 and r == sig_i[s, S_NA1]):
-                    return False, np.nan
-            v = float(raw)
+            if raw > np.uint64(0x7FFFFFFFFFFFFFFF):
+                # beyond int64: float arithmetic (cantools' exact big-integer result may differ in the last bit)
+                v = float(raw) * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
+                return True, _convert(v, s, sig_f)
+            r = np.int64(raw)
+            if (nna > 0 and r == sig_i[s, S_NA0]) or (nna > 1 and r == sig_i[s, S_NA1]):
+                return False, np.nan
+        if sig_i[s, S_INTCONV]:
+            # integer scale and offset: exact integer arithmetic, one rounding to float, as cantools
+            si = np.int64(sig_f[s, F_SCALE])
+            oi = np.int64(sig_f[s, F_OFFSET])
+            if abs(r) <= INT_SCALE_LIMIT // max(abs(si), 1):
+                return True, _convert(float(r * si + oi), s, sig_f)
+        v = float(r) * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
+        return True, _convert(v, s, sig_f)
     v = v * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
+    return True, _convert(v, s, sig_f)
+
+
+@njit
+def _convert(v, s, sig_f):
+    """Unit conversion after DBC scaling (profile ``k``, ``c``); skipped when it is the identity."""
     k = sig_f[s, F_K]
     c = sig_f[s, F_C]
     if k != 1.0 or c != 0.0:
-        v = v * k + c
-    return True, v
+        return v * k + c
+    return v
 
 
 @njit

@@ -4,7 +4,7 @@ Built once at start-up. Three tables, each row one signal or one message, column
 named by the index constants below:
 
 * ``sig_i`` (int64): message row, bit position, length, byte order, signedness,
-  float width, target slot, not-available raw values;
+  float width, target slot, not-available raw values, integer-scaling flag;
 * ``sig_f`` (float64): DBC scale and offset, then the unit conversion ``k``, ``c``
   applied after DBC scaling (``value = (raw * scale + offset) * k + c``), then the
   physical range used to clamp on encode;
@@ -24,8 +24,8 @@ import numpy as np
 from ..errors import DbcError
 
 # sig_i columns
-S_MSG, S_POS, S_LEN, S_BE, S_SIGNED, S_FLOAT, S_SLOT, S_NNA, S_NA0, S_NA1 = range(10)
-SIG_I_COLS = 10
+S_MSG, S_POS, S_LEN, S_BE, S_SIGNED, S_FLOAT, S_SLOT, S_NNA, S_NA0, S_NA1, S_INTCONV = range(11)
+SIG_I_COLS = 11
 # sig_f columns
 F_SCALE, F_OFFSET, F_K, F_C, F_MIN, F_MAX = range(6)
 SIG_F_COLS = 6
@@ -116,6 +116,12 @@ def _check_signal(sig, msg, source):
         raise DbcError(f"{source}: float signal {msg.name}.{sig.name} has length {sig.length}")
 
 
+def _integer_conversion(sig) -> bool:
+    """cantools scales such signals in exact integer arithmetic; the codec does the same in int64."""
+    return (not sig.is_float and float(sig.scale).is_integer() and float(sig.offset).is_integer()
+            and abs(sig.scale) < 2**31 and abs(sig.offset) < 2**62)
+
+
 def _raw_range(sig):
     if sig.is_float:
         return -np.inf, np.inf
@@ -151,7 +157,7 @@ def build_layout(entries: list) -> Layout:
                 cnt_row = len(sig_rows)
             sig_rows.append([m_row, bit_position(sig), sig.length, int(sig.byte_order == "big_endian"),
                              int(sig.is_signed), sig.length if sig.is_float else 0, se.slot,
-                             len(na), na[0] if na else 0, na[1] if len(na) > 1 else 0])
+                             len(na), na[0] if na else 0, na[1] if len(na) > 1 else 0, int(_integer_conversion(sig))])
             sigf_rows.append([float(sig.scale), float(sig.offset), float(se.k), float(se.c), pmin, pmax])
             sig_names.append(f"{msg.name}.{sig.name}")
             if se.slot >= 0:
@@ -192,14 +198,18 @@ def counter_signal(message):
     return None
 
 
-def whole_messages_layout(messages: list, timeout_ns: int = 0) -> Layout:
-    """Every signal of every message, one slot each in DBC order (for ``decode --outputs`` and tests)."""
+def whole_messages_layout(messages: list, timeout_ns: int = 0, protect: bool = True) -> Layout:
+    """Every signal of every message, one slot each in DBC order.
+
+    With ``protect`` the mufric E2E attributes and counters apply; without, frames are decoded as they are.
+    """
     entries, slot = [], 0
     for msg in messages:
         sigs = []
         for s in msg.signals:
             sigs.append(SignalEntry(s, slot))
             slot += 1
-        prof, did = e2e_of(msg)
-        entries.append(MessageEntry(msg, tuple(sigs), counter_signal(msg), prof, did, timeout_ns))
+        prof, did = e2e_of(msg) if protect else (0, 0)
+        cnt = counter_signal(msg) if protect else None
+        entries.append(MessageEntry(msg, tuple(sigs), cnt, prof, did, timeout_ns))
     return build_layout(entries)

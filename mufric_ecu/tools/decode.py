@@ -19,7 +19,7 @@ from ..config.inputs import INPUT_NAMES, N_INPUTS
 from ..config.profile import Profile
 from ..dbc import codec
 from ..dbc.database import native_dbc
-from ..dbc.layout import M_ID, SignalEntry, MessageEntry, build_layout, counter_signal, e2e_of
+from ..dbc.layout import M_ID, MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of
 
 E2E_SIGNALS = ("CRC", "Counter")
 

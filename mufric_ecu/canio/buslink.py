@@ -1,0 +1,239 @@
+"""The bus link: frames from a python-can bus into a FrameBuffer, and frame rows out.
+
+Opened through python-can (any interface it supports) with kernel filters on
+exactly the profile's IDs. On SocketCAN the raw socket (``bus.socket``) is
+drained non-blocking with ``recvmsg_into`` straight into the buffer's preallocated
+rows, kernel receive timestamps (``SO_TIMESTAMPNS``) kept, no ``can.Message``
+built; other interfaces fall back to ``bus.recv(0)``. Sending never blocks: a
+full transmit queue is counted, not waited on. Error frames are delivered by the
+kernel and counted by the decoder (CAN_ERR_FLAG), never decoded as data.
+"""
+
+import errno
+import logging
+import socket
+import struct
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import BusError, ConfigError
+from .frames import (
+    CAN_EFF_MASK,
+    CAN_SFF_MASK,
+    CANFD_FDF,
+    CLASSIC_FRAME_BYTES,
+    FRAME_BYTES,
+    OFF_FLAGS,
+    FrameBuffer,
+    frame_fields,
+)
+
+log = logging.getLogger(__name__)
+
+SO_TIMESTAMPNS = 35  # linux/asm-generic/socket.h
+SOL_CAN_RAW = 101  # SOL_CAN_BASE + CAN_RAW
+CAN_RAW_FILTER = 1
+_TIMESPEC = struct.Struct("@qq")
+_ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size)
+
+
+@dataclass(frozen=True)
+class BusSpec:
+    interface: str
+    channel: str
+
+    def __str__(self):
+        return f"{self.interface}:{self.channel}"
+
+
+def parse_bus_spec(spec: str) -> BusSpec:
+    """``INTERFACE:CHANNEL``, e.g. ``socketcan:vcan0`` or ``virtual:demo``."""
+    iface, sep, chan = str(spec).partition(":")
+    if not sep or not iface or not chan:
+        raise ConfigError(f"bus {spec!r}: expected INTERFACE:CHANNEL (e.g. socketcan:vcan0, virtual:demo)")
+    return BusSpec(iface, chan)
+
+
+def kernel_filters(frame_ids, extended=()) -> list:
+    """python-can filter list matching exactly the given IDs."""
+    ext = set(extended)
+    return [{"can_id": i, "can_mask": CAN_EFF_MASK if i in ext else CAN_SFF_MASK, "extended": i in ext}
+            for i in frame_ids]
+
+
+class LinkCounters:
+    __slots__ = ("rx_frames", "rx_bad_size", "rx_overflow", "rx_errors", "tx_frames", "tx_full", "tx_errors",
+                 "down")
+
+    def __init__(self):
+        for k in self.__slots__:
+            setattr(self, k, 0)
+
+    def as_dict(self):
+        return {k: getattr(self, k) for k in self.__slots__}
+
+
+class BusLink:
+    def __init__(self, spec: str | BusSpec, frame_ids=(), fd: bool = True, capacity: int = 512, **options):
+        self.spec = spec if isinstance(spec, BusSpec) else parse_bus_spec(spec)
+        self.frame_ids = list(frame_ids)
+        self.fd = fd
+        self.options = options
+        self.rx = FrameBuffer(capacity)
+        self.counters = LinkCounters()
+        self.bus = None
+        self._sock = None
+        # One memoryview per row, made once: recvmsg_into then writes into the buffer in place.
+        self._views = [memoryview(self.rx.rows[i]) for i in range(capacity)]
+
+    @property
+    def is_raw(self) -> bool:
+        return self._sock is not None
+
+    def open(self):
+        import can  # imported here so that tools which never open a bus stay light
+
+        filters = kernel_filters(self.frame_ids) if self.frame_ids else None
+        try:
+            self.bus = can.Bus(interface=self.spec.interface, channel=self.spec.channel, fd=self.fd,
+                               can_filters=filters, receive_own_messages=False, **self.options)
+        except Exception as exc:  # python-can raises interface-specific types
+            raise BusError(f"bus {self.spec}: cannot open: {exc}") from exc
+        sock = getattr(self.bus, "socket", None)
+        if self.spec.interface == "socketcan" and isinstance(sock, socket.socket):
+            sock.setblocking(False)
+            sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+            self._sock = sock
+        return self
+
+    def close(self):
+        if self.bus is not None:
+            try:
+                self.bus.shutdown()
+            except Exception as exc:  # shutting down a dead interface may fail; nothing to recover
+                log.debug("bus %s shutdown: %s", self.spec, exc)
+        self.bus = None
+        self._sock = None
+
+    def __enter__(self):
+        return self.open()
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def kernel_filter_count(self) -> int:
+        """Number of CAN_RAW_FILTER entries the kernel holds for our socket (-1 if not raw)."""
+        if self._sock is None:
+            return -1
+        raw = self._sock.getsockopt(SOL_CAN_RAW, CAN_RAW_FILTER, 8 * 512)
+        return len(raw) // 8
+
+    def drain(self) -> int:
+        """Read every pending frame into ``self.rx`` (cleared first); returns the count."""
+        self.rx.clear()
+        if self._sock is not None:
+            return self._drain_raw(self._sock)
+        return self._drain_python_can()
+
+    def _drain_raw(self, sock) -> int:
+        rx = self.rx
+        c = self.counters
+        while True:
+            if rx.n >= rx.capacity:
+                c.rx_overflow += 1  # the rest waits in the socket for the next cycle
+                break
+            i = rx.n
+            try:
+                nbytes, anc, _flags, _addr = sock.recvmsg_into([self._views[i]], _ANC_SIZE)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError as exc:
+                c.rx_errors += 1
+                if exc.errno in (errno.ENETDOWN, errno.ENODEV, errno.ENXIO):
+                    c.down += 1
+                break
+            row = rx.rows[i]
+            if nbytes == FRAME_BYTES:
+                row[OFF_FLAGS] |= CANFD_FDF
+            elif nbytes == CLASSIC_FRAME_BYTES:
+                row[OFF_FLAGS] = 0  # __pad in struct can_frame
+            else:
+                c.rx_bad_size += 1
+                continue
+            t_ns = 0
+            for level, kind, data in anc:
+                if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
+                    sec, nsec = _TIMESPEC.unpack_from(data)
+                    t_ns = sec * 1_000_000_000 + nsec
+            rx.t_ns[i] = t_ns if t_ns else time.time_ns()
+            rx.n += 1
+            c.rx_frames += 1
+        return rx.n
+
+    def _drain_python_can(self) -> int:
+        import can
+
+        rx = self.rx
+        c = self.counters
+        while rx.n < rx.capacity:
+            try:
+                msg = self.bus.recv(0)
+            except can.CanError:
+                c.rx_errors += 1
+                break
+            if msg is None:
+                break
+            t_ns = int(round(msg.timestamp * 1e9)) if msg.timestamp else time.time_ns()
+            rx.append(t_ns, msg.arbitration_id, bytes(msg.data), msg.is_fd, msg.bitrate_switch, msg.is_extended_id,
+                      msg.is_remote_frame, msg.is_error_frame)
+            c.rx_frames += 1
+        else:
+            c.rx_overflow += 1
+        return rx.n
+
+    def send_rows(self, rows: np.ndarray, n: int) -> int:
+        """Send frame rows (frame-buffer layout); returns how many went out."""
+        sent = 0
+        c = self.counters
+        for i in range(n):
+            row = rows[i]
+            if self._sock is not None:
+                size = FRAME_BYTES if row[OFF_FLAGS] & CANFD_FDF else CLASSIC_FRAME_BYTES
+                try:
+                    self._sock.send(memoryview(row)[:size], socket.MSG_DONTWAIT)
+                except (BlockingIOError, InterruptedError):
+                    c.tx_full += 1
+                    continue
+                except OSError as exc:
+                    if exc.errno == errno.ENOBUFS:
+                        c.tx_full += 1
+                    else:
+                        c.tx_errors += 1
+                        if exc.errno in (errno.ENETDOWN, errno.ENODEV, errno.ENXIO):
+                            c.down += 1
+                    continue
+            else:
+                if not self._send_python_can(row):
+                    continue
+            sent += 1
+            c.tx_frames += 1
+        return sent
+
+    def _send_python_can(self, row) -> bool:
+        import can
+
+        ident, data, fd, brs, ext, rtr, err = frame_fields(row)
+        msg = can.Message(arbitration_id=ident, data=data, is_fd=fd, bitrate_switch=brs, is_extended_id=ext,
+                          is_remote_frame=rtr, is_error_frame=err)
+        try:
+            self.bus.send(msg, timeout=0)
+        except can.CanOperationError:
+            self.counters.tx_full += 1
+            return False
+        except can.CanError:
+            self.counters.tx_errors += 1
+            return False
+        return True
+
