@@ -7,7 +7,7 @@ Everything goes through ``importlib.resources`` so that editable and regular
 from importlib import resources
 from pathlib import Path
 
-from .errors import ConfigError
+from .errors import ConfigError, DbcError
 
 
 def data_dir(kind: str) -> Path:
@@ -51,4 +51,4 @@ def dbc_path(name: str | Path, relative_to: Path | None = None) -> Path:
         return packaged
     if p.is_file():
         return p
-    raise ConfigError(f"DBC file {str(name)!r} not found (looked in {data_dir('dbc')})")
+    raise DbcError(f"DBC file {str(name)!r} not found (looked in {data_dir('dbc')})")

@@ -1,0 +1,133 @@
+import gzip
+
+import can
+import numpy as np
+import pytest
+
+from mufric_ecu.canio.candump import CandumpWriter, format_line, parse_frame, parse_timestamp_ns, read_candump
+from mufric_ecu.canio.frames import frame_fields
+from mufric_ecu.errors import TraceError
+
+LINES = [
+    "(1487341883.960499) can0 091#7F247EDD7388F000",
+    "(1487341883.961494) can0 12345678#DEADBEEF",
+    "(1487341883.962000) vcan1 100##1" + "00112233445566778899AABBCCDDEEFF" * 2,
+    "(1487341883.963000) can0 123#R",
+    "(1487341883.964000) can0 20000004#0000000000000000",
+    "(1487341883.965000) can0 7FF#",
+]
+
+
+def test_timestamp_parses_exactly_to_ns():
+    assert parse_timestamp_ns("(1487341883.960499)") == 1487341883_960499000
+    assert parse_timestamp_ns("(12.5)") == 12_500_000_000  # older logs with fewer decimals
+    with pytest.raises(ValueError):
+        parse_timestamp_ns("1487341883.960499")
+
+
+def test_parse_frame_kinds():
+    assert parse_frame("091#7F24")[:2] == (0x91, b"\x7f\x24")
+    cid, data, fd, brs, esi, ext, rtr, err = parse_frame("100##3" + "00" * 12)
+    assert (cid, len(data), fd, brs, esi, ext) == (0x100, 12, True, True, True, False)
+    assert parse_frame("12345678#")[5] is True
+    assert parse_frame("123#R")[6] is True
+    e = parse_frame("20000004#0000000000000000")
+    assert e[7] is True and e[5] is False and e[0] == 4
+
+
+@pytest.mark.parametrize("bad", ["091#7F2", "XYZ#00", "091#" + "00" * 9, "100##1" + "00" * 9, "1234#00", "800#00",
+                                 "091", "100##G00"])
+def test_parse_frame_rejects(bad):
+    with pytest.raises(ValueError):
+        parse_frame(bad)
+
+
+def test_round_trip_lines_exactly(tmp_path):
+    p = tmp_path / "in.log"
+    p.write_text("\n".join(LINES) + "\n")
+    tr = read_candump(p, strict=True)
+    assert tr.n == len(LINES)
+    out = tmp_path / "out.log"
+    with CandumpWriter(out) as w:
+        for i in range(tr.n):
+            w.write_row(int(tr.frames.t_ns[i]), tr.frames.rows[i], tr.channel_names[tr.channels[i]])
+    assert out.read_text().splitlines() == LINES
+
+
+def test_lenient_skips_and_counts_strict_names_line(tmp_path):
+    p = tmp_path / "bad.log"
+    p.write_text(LINES[0] + "\n(1487341883.9) can0 091#ZZ\ngarbage\x00\xff\n" + LINES[1] + "\n(1487341883.96150")
+    tr = read_candump(p)
+    assert tr.n == 2 and tr.skipped == 3
+    assert f"{p}:2:" in tr.errors[0]
+    with pytest.raises(TraceError, match=rf"{p}:2:"):
+        read_candump(p, strict=True)
+
+
+def test_time_going_backwards_counted(tmp_path):
+    p = tmp_path / "back.log"
+    p.write_text("(2.000000) can0 091#00\n(1.000000) can0 091#00\n(3.000000) can0 091#00\n")
+    assert read_candump(p).time_backwards == 1
+    with pytest.raises(TraceError, match="backwards"):
+        read_candump(p, strict=True)
+
+
+def test_gzip_read_write_and_truncated_gzip(tmp_path):
+    p = tmp_path / "t.log.gz"
+    with CandumpWriter(p) as w:
+        w.write(1_000_000_000, 0x91, b"\x01\x02")
+    tr = read_candump(p)
+    assert tr.n == 1 and frame_fields(tr.frames.rows[0])[1] == b"\x01\x02"
+    raw = p.read_bytes()
+    (tmp_path / "cut.log.gz").write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(TraceError, match="cut.log.gz"):
+        read_candump(tmp_path / "cut.log.gz")
+
+
+def test_missing_file_is_trace_error(tmp_path):
+    with pytest.raises(TraceError, match="nope.log"):
+        read_candump(tmp_path / "nope.log")
+
+
+def test_python_can_reads_what_we_write(tmp_path):
+    p = tmp_path / "w.log"
+    with CandumpWriter(p, "vcan0") as w:
+        w.write(1_500_000_123_000, 0x100, bytes(range(32)), fd=True, brs=True)
+        w.write(1_500_000_124_000, 0x91, b"\x7f\x24", fd=False)
+        w.write(1_500_000_125_000, 0x1ABCDEF0, b"\x01", extended=True)
+    msgs = list(can.LogReader(str(p)))
+    assert [m.arbitration_id for m in msgs] == [0x100, 0x91, 0x1ABCDEF0]
+    assert msgs[0].is_fd and msgs[0].bitrate_switch and bytes(msgs[0].data) == bytes(range(32))
+    assert msgs[2].is_extended_id and not msgs[1].is_fd
+    assert msgs[1].timestamp == pytest.approx(1500.000124, abs=1e-9)
+
+
+def test_can_utils_parses_what_we_write(tmp_path):
+    """can-utils' own parser (lib.c, shared by canplayer) via log2long, which needs no CAN socket."""
+    import shutil
+    import subprocess
+
+    exe = shutil.which("log2long")
+    if exe is None:
+        pytest.fail("can-utils is not installed (the README's test command installs it)")
+    p = tmp_path / "w.log"
+    with CandumpWriter(p, "can0") as w:
+        w.write(1_000_000, 0x100, bytes(range(16)), fd=True, brs=True)
+        w.write(2_000_000, 0x091, b"\xde\xad", fd=False)
+    out = subprocess.run([exe], input=p.read_text(), capture_output=True, text=True, check=True).stdout
+    lines = out.strip().splitlines()
+    assert len(lines) == 2
+    assert "100" in lines[0] and "00 01 02 03" in lines[0].replace("  ", " ")
+    assert "091" in lines[1] and "DE AD" in lines[1].upper()
+
+
+def test_format_line_six_decimals():
+    assert format_line(1_000_000_001_999, "can0", 0x91, b"\x01") == "(1000.000001) can0 091#01"
+
+
+def test_big_trace_fills_buffer_rows(tmp_path):
+    p = tmp_path / "n.log"
+    p.write_text("".join(f"({i}.000000) can0 091#{i % 256:02X}\n" for i in range(1000)))
+    tr = read_candump(p)
+    assert tr.n == 1000
+    assert np.all(tr.frames.rows[:1000, 8] == np.arange(1000) % 256)
