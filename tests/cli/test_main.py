@@ -1,0 +1,59 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mufric_ecu.cli.main import COMMANDS, main
+
+
+@pytest.mark.parametrize("cmd", sorted(COMMANDS))
+def test_every_subcommand_has_help(cmd, capsys):
+    with pytest.raises(SystemExit) as ei:
+        main([cmd, "--help"])
+    assert ei.value.code == 0
+    assert "usage: mufric-ecu " + cmd in capsys.readouterr().out
+
+
+def test_usage_error_exits_2():
+    r = subprocess.run([sys.executable, "-m", "mufric_ecu.cli.main", "decode"], capture_output=True, text=True)
+    assert r.returncode == 2 and "required" in r.stderr
+
+
+def test_config_error_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\ndbc: mufric.dbc\nmessages: {}\ninputs: {}\nbogus: 1\n")
+    log = tmp_path / "t.log"
+    log.write_text("(1.000000) can0 100##0" + "00" * 32 + "\n")
+    r = subprocess.run([sys.executable, "-m", "mufric_ecu.cli.main", "decode", str(log), "--profile", str(bad)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"{bad}:5: unknown key 'bogus'" in lines[0]
+
+
+def test_runtime_error_exits_1(tmp_path, capsys):
+    assert main(["decode", str(tmp_path / "missing.log")]) == 1
+    assert "missing.log" in capsys.readouterr().err
+
+
+def test_busload_native_within_budget(capsys):
+    assert main(["busload", "--json", "-"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    as_sent = rep["scenarios"]["as_sent"]
+    assert as_sent["load"] <= 0.60 and as_sent["output_hz"] == 1000
+    names = {m["name"]: m for m in as_sent["messages"]}
+    assert names["MUFRIC_IN"]["rate_hz"] == 1000 and names["MUFRIC_HEALTH"]["rate_hz"] == 10
+    assert rep["scenarios"]["outputs_100hz"]["load"] < as_sent["load"]
+
+
+def test_busload_at_2mbps_data_phase_is_over_budget(capsys):
+    # the reason the DBC chooses 5 Mbit/s: at 2 Mbit/s the 1 kHz set exceeds 60 %
+    assert main(["busload", "--data-bitrate", "2000000", "--json", "-"]) == 0
+    assert json.loads(capsys.readouterr().out)["scenarios"]["as_sent"]["load"] > 0.60
+
+
+def test_demo_prints_signal_table(capsys):
+    assert main(["demo"]) == 0
+    out = capsys.readouterr().out
+    assert "w_fl" in out and "rad/s" in out and "absent in this profile: pitch_rate" in out
