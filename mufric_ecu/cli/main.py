@@ -17,6 +17,7 @@ COMMANDS = {
     "decode": "decode",
     "encode": "encode",
     "busload": "busload",
+    "bench": "bench",
 }
 
 

@@ -2,10 +2,16 @@
 
 Decoding checks each frame as a production parser does (length, E2E CRC, alive
 counter with the +1/-1 debounce, see ../shared/notes/field-facts.md) and writes the
-values of accepted frames into preallocated arrays: the latest value and its time
-per slot (``decode_frames``, the hot path) or one row per frame (``decode_rows``,
-for tools). A value whose raw pattern the DBC marks as "not available" is not
-stored and is counted. Nothing here allocates or raises.
+values of accepted frames into preallocated arrays: the latest value per slot
+(``decode_frames``, the hot path; a value's age is its message's last receive
+time) or one row per frame (``decode_rows``, for tools). A value whose raw pattern
+the DBC marks as "not available" becomes NaN and is counted. Nothing here
+allocates or raises.
+
+All counters live in one int64 array, the codec state (``new_codec_state``): one
+row per message (``MS_*`` columns), then one row of global counters (``ST_*``). One
+array instead of several keeps the Python->numba call cheap (each array argument
+costs a boxing step, see field-facts.md).
 """
 
 import math
@@ -30,7 +36,11 @@ from .layout import (
     F_C,
     F_K,
     F_OFFSET,
+    F_RAW_HI,
+    F_RAW_LO,
     F_SCALE,
+    INTCONV_EXACT,
+    INTCONV_NONE,
     M_CNT_SIG,
     M_DATAID,
     M_E2E,
@@ -43,37 +53,39 @@ from .layout import (
     MF_FD,
     S_BE,
     S_FLOAT,
+    S_INTCONV,
     S_LEN,
     S_NA0,
     S_NA1,
     S_NNA,
     S_POS,
     S_SIGNED,
-    S_INTCONV,
     S_SLOT,
 )
 
-# msg_state columns (int64, one row per message)
-MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED = range(8)
-MSG_STATE_COLS = 8
-# stats (int64): frames seen, and frames not decoded by cause
+# codec state, message rows: receive side, then the transmit counter
+MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED, MS_TX_CNT = range(9)
+CODEC_STATE_COLS = 9
+# codec state, last row: frames seen, frames not decoded by cause, encoder events
 ST_FRAMES, ST_UNKNOWN_ID, ST_ERROR_FRAMES, ST_RTR, ST_NA_VALUES, ST_ENC_NAN, ST_ENC_CLAMPED = range(7)
-STATS_LEN = 8
 
 # Production rule (opendbc): a message is rejected while its counter has failed this often
 # (+1 per bad counter, -1 per good one).
 MAX_BAD_COUNTER = 5
+ENC_OK, ENC_NAN, ENC_CLAMPED = 0, 1, 2
+NEVER = np.iinfo(np.int64).min
 
 
-def new_msg_state(n_messages: int) -> np.ndarray:
-    st = np.zeros((n_messages, MSG_STATE_COLS), dtype=np.int64)
-    st[:, MS_LAST_CNT] = -1
-    st[:, MS_LAST_T_NS] = np.iinfo(np.int64).min
+def new_codec_state(n_messages: int) -> np.ndarray:
+    st = np.zeros((n_messages + 1, CODEC_STATE_COLS), dtype=np.int64)
+    st[:n_messages, MS_LAST_CNT] = -1
+    st[:n_messages, MS_LAST_T_NS] = NEVER
     return st
 
 
-def new_stats() -> np.ndarray:
-    return np.zeros(STATS_LEN, dtype=np.int64)
+def stats_of(cstate: np.ndarray) -> np.ndarray:
+    """The global counters row (a view)."""
+    return cstate[-1]
 
 
 U64_ONE = np.uint64(1)
@@ -232,12 +244,14 @@ def signal_decode(frame, s, sig_i, sig_f):
             r = np.int64(raw)
             if (nna > 0 and r == sig_i[s, S_NA0]) or (nna > 1 and r == sig_i[s, S_NA1]):
                 return False, np.nan
-        if sig_i[s, S_INTCONV]:
-            # integer scale and offset: exact integer arithmetic, one rounding to float, as cantools
+        mode = sig_i[s, S_INTCONV]
+        if mode != INTCONV_NONE:
+            # integer scale: exact integer product (and sum), one rounding to float, as cantools
             si = np.int64(sig_f[s, F_SCALE])
-            oi = np.int64(sig_f[s, F_OFFSET])
             if abs(r) <= INT_SCALE_LIMIT // max(abs(si), 1):
-                return True, _convert(float(r * si + oi), s, sig_f)
+                if mode == INTCONV_EXACT:
+                    return True, _convert(float(r * si + np.int64(sig_f[s, F_OFFSET])), s, sig_f)
+                return True, _convert(float(r * si) + sig_f[s, F_OFFSET], s, sig_f)
         v = float(r) * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
         return True, _convert(v, s, sig_f)
     v = v * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
@@ -259,7 +273,10 @@ def frame_message(frame, msg_i):
     """Message row of a frame by its ID, or -1."""
     cid = np.int64(frame[0]) | (np.int64(frame[1]) << 8) | (np.int64(frame[2]) << 16) | (np.int64(frame[3]) << 24)
     ext = (cid & CAN_EFF_FLAG) != 0
-    ident = cid & (CAN_EFF_MASK if ext else CAN_SFF_MASK)
+    if ext:
+        ident = cid & CAN_EFF_MASK
+    else:
+        ident = cid & CAN_SFF_MASK
     for m in range(msg_i.shape[0]):
         if msg_i[m, M_ID] == ident and ((msg_i[m, M_FLAGS] & MF_EXT) != 0) == ext:
             return m
@@ -267,59 +284,61 @@ def frame_message(frame, msg_i):
 
 
 @njit
-def frame_accept(frame, t_ns, sig_i, sig_f, msg_i, msg_state, stats):
+def frame_accept(frame, t_ns, sig_i, sig_f, msg_i, cstate):
     """Validate one frame; message row if accepted, else -1 (with the cause counted)."""
-    stats[ST_FRAMES] += 1
+    top = cstate.shape[0] - 1  # the global counters row
+    cstate[top, ST_FRAMES] += 1
     cid = np.int64(frame[0]) | (np.int64(frame[1]) << 8) | (np.int64(frame[2]) << 16) | (np.int64(frame[3]) << 24)
     if cid & CAN_ERR_FLAG:
-        stats[ST_ERROR_FRAMES] += 1
+        cstate[top, ST_ERROR_FRAMES] += 1
         return -1
     if cid & CAN_RTR_FLAG:
-        stats[ST_RTR] += 1
+        cstate[top, ST_RTR] += 1
         return -1
     m = frame_message(frame, msg_i)
     if m < 0:
-        stats[ST_UNKNOWN_ID] += 1
+        cstate[top, ST_UNKNOWN_ID] += 1
         return -1
     length = msg_i[m, M_LEN]
     if np.int64(frame[OFF_LEN]) < length:
-        msg_state[m, MS_LEN_ERR] += 1
-        msg_state[m, MS_REJECTED] += 1
+        cstate[m, MS_LEN_ERR] += 1
+        cstate[m, MS_REJECTED] += 1
         return -1
     if msg_i[m, M_E2E] == 5 and not e2e_p5_check(frame, OFF_DATA, length, msg_i[m, M_DATAID]):
-        msg_state[m, MS_CRC_ERR] += 1
-        msg_state[m, MS_REJECTED] += 1
+        cstate[m, MS_CRC_ERR] += 1
+        cstate[m, MS_REJECTED] += 1
         return -1
     cs = msg_i[m, M_CNT_SIG]
     if cs >= 0:
         cnt = np.int64(bits_extract(frame, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
-        last = msg_state[m, MS_LAST_CNT]
+        last = cstate[m, MS_LAST_CNT]
         if last >= 0:
             modulus = np.int64(1) << sig_i[cs, S_LEN]
             if (last + 1) % modulus != cnt:
-                msg_state[m, MS_CNT_ERR] += 1
-                msg_state[m, MS_CNT_FAIL] = min(msg_state[m, MS_CNT_FAIL] + 1, MAX_BAD_COUNTER)
-            elif msg_state[m, MS_CNT_FAIL] > 0:
-                msg_state[m, MS_CNT_FAIL] -= 1
-        msg_state[m, MS_LAST_CNT] = cnt
-        if msg_state[m, MS_CNT_FAIL] >= MAX_BAD_COUNTER:
-            msg_state[m, MS_REJECTED] += 1
+                cstate[m, MS_CNT_ERR] += 1
+                cstate[m, MS_CNT_FAIL] = min(cstate[m, MS_CNT_FAIL] + 1, MAX_BAD_COUNTER)
+            elif cstate[m, MS_CNT_FAIL] > 0:
+                cstate[m, MS_CNT_FAIL] -= 1
+        cstate[m, MS_LAST_CNT] = cnt
+        if cstate[m, MS_CNT_FAIL] >= MAX_BAD_COUNTER:
+            cstate[m, MS_REJECTED] += 1
             return -1
-    msg_state[m, MS_LAST_T_NS] = t_ns
-    msg_state[m, MS_RX] += 1
+    cstate[m, MS_LAST_T_NS] = t_ns
+    cstate[m, MS_RX] += 1
     return m
 
 
 @njit
-def decode_frames(frames, t_ns, n, sig_i, sig_f, msg_i, values, value_t_ns, msg_state, stats):
-    """Hot path: decode ``n`` frames into the latest value (and its time) per slot.
+def decode_frames(frames, t_ns, n, sig_i, sig_f, msg_i, values, cstate):
+    """Hot path: decode ``n`` frames into the latest value per slot (NaN: not available).
 
     Returns the number of frames accepted.
     """
+    top = cstate.shape[0] - 1
     accepted = 0
     for i in range(n):
         frame = frames[i]
-        m = frame_accept(frame, t_ns[i], sig_i, sig_f, msg_i, msg_state, stats)
+        m = frame_accept(frame, t_ns[i], sig_i, sig_f, msg_i, cstate)
         if m < 0:
             continue
         accepted += 1
@@ -328,25 +347,24 @@ def decode_frames(frames, t_ns, n, sig_i, sig_f, msg_i, values, value_t_ns, msg_
             if slot < 0:
                 continue
             ok, v = signal_decode(frame, s, sig_i, sig_f)
-            if ok:
-                values[slot] = v
-                value_t_ns[slot] = t_ns[i]
-            else:
-                stats[ST_NA_VALUES] += 1
+            values[slot] = v
+            if not ok:
+                cstate[top, ST_NA_VALUES] += 1
     return accepted
 
 
 @njit
-def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, msg_state, stats):
+def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, cstate):
     """Tools path: one output row per frame (NaN where the frame carries no value for a slot).
 
     ``row_msg[i]`` is the accepted message row of frame i, or -1.
     """
+    top = cstate.shape[0] - 1
     for i in range(n):
         frame = frames[i]
         for j in range(rows.shape[1]):
             rows[i, j] = np.nan
-        m = frame_accept(frame, t_ns[i], sig_i, sig_f, msg_i, msg_state, stats)
+        m = frame_accept(frame, t_ns[i], sig_i, sig_f, msg_i, cstate)
         row_msg[i] = m
         if m < 0:
             continue
@@ -358,80 +376,91 @@ def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, msg_state, 
             if ok:
                 rows[i, slot] = v
             else:
-                stats[ST_NA_VALUES] += 1
+                cstate[top, ST_NA_VALUES] += 1
 
 
 @njit
-def signal_raw(v, s, sig_i, sig_f, stats):
-    """Raw bits (uint64) for physical value ``v`` of signal row ``s``.
+def signal_raw(v, s, sig_i, sig_f):
+    """(raw bits as uint64, event) for physical value ``v`` of signal row ``s``.
 
-    NaN becomes the signal's 'not available' raw value (0 where it has none);
-    out-of-range values are clamped to the field. Rounding is half-to-even, as cantools'.
+    NaN becomes the signal's 'not available' raw value (0 where it has none), event
+    ENC_NAN; out-of-range values are clamped to the field, event ENC_CLAMPED.
+    Rounding is half-to-even, as cantools'.
     """
     length = sig_i[s, S_LEN]
     fw = sig_i[s, S_FLOAT]
     k = sig_f[s, F_K]
     c = sig_f[s, F_C]
+    # Note: numba compiles `a if c else 0` here into a much slower path (measured 10x); statements instead.
     if fw == 0 and math.isnan(v):
-        stats[ST_ENC_NAN] += 1
-        r = sig_i[s, S_NA0] if sig_i[s, S_NNA] > 0 else 0
-        return np.uint64(r) & _mask(length)
+        r = np.int64(0)
+        if sig_i[s, S_NNA] > 0:
+            r = sig_i[s, S_NA0]
+        return np.uint64(r) & _mask(length), ENC_NAN
     if k != 1.0 or c != 0.0:
         v = (v - c) / k
     x = (v - sig_f[s, F_OFFSET]) / sig_f[s, F_SCALE]
     if fw == 32:
-        return f32_to_bits(x)
+        return f32_to_bits(x), ENC_OK
     if fw == 64:
-        return f64_to_bits(x)
+        return f64_to_bits(x), ENC_OK
     x = np.rint(x)
+    lo = sig_f[s, F_RAW_LO]
+    hi = sig_f[s, F_RAW_HI]
+    event = ENC_OK
+    if x < lo:
+        event = ENC_CLAMPED
+        x = lo
+    elif x > hi:
+        event = ENC_CLAMPED
+        x = hi
     if sig_i[s, S_SIGNED]:
-        lo = -float(np.int64(1) << (length - 1)) if length < 64 else -9.223372036854776e18
-        hi = float((np.int64(1) << (length - 1)) - 1) if length < 64 else 9.223372036854775e18
-    else:
-        lo = 0.0
-        hi = float(_mask(length)) if length < 64 else 1.8446744073709550e19
-    if x < lo or x > hi:
-        stats[ST_ENC_CLAMPED] += 1
-        x = min(max(x, lo), hi)
-    if sig_i[s, S_SIGNED]:
-        return np.uint64(np.int64(x)) & _mask(length)
-    return np.uint64(x) & _mask(length)
+        return np.uint64(np.int64(x)) & _mask(length), event
+    return np.uint64(x) & _mask(length), event
 
 
 @njit
-def encode_message(m, values, counters, sig_i, sig_f, msg_i, frame, stats):
+def encode_message(m, values, sig_i, sig_f, msg_i, frame, cstate):
     """Fill ``frame`` (a frame-buffer row) with message row ``m``: signals from ``values``
-    by slot, the alive counter from ``counters[m]`` (then advanced), E2E CRC last."""
+    by slot, the alive counter from ``cstate[m, MS_TX_CNT]`` (then advanced), E2E CRC last."""
+    top = cstate.shape[0] - 1
     length = msg_i[m, M_LEN]
     for j in range(frame.shape[0]):
         frame[j] = 0
     ident = msg_i[m, M_ID]
     flags = msg_i[m, M_FLAGS]
-    cid = ident | (CAN_EFF_FLAG if flags & MF_EXT else 0)
+    cid = ident
+    if flags & MF_EXT:
+        cid |= CAN_EFF_FLAG
     frame[0] = cid & 0xFF
     frame[1] = (cid >> 8) & 0xFF
     frame[2] = (cid >> 16) & 0xFF
     frame[3] = (cid >> 24) & 0xFF
     frame[OFF_LEN] = length
-    frame[OFF_FLAGS] = (CANFD_FDF | CANFD_BRS) if flags & MF_FD else 0
+    if flags & MF_FD:
+        frame[OFF_FLAGS] = CANFD_FDF | CANFD_BRS
     cs = msg_i[m, M_CNT_SIG]
     for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
         if s == cs:
-            raw = np.uint64(counters[m]) & _mask(sig_i[s, S_LEN])
+            raw = np.uint64(cstate[m, MS_TX_CNT]) & _mask(sig_i[s, S_LEN])
         else:
             slot = sig_i[s, S_SLOT]
             if slot < 0:
                 continue
-            raw = signal_raw(values[slot], s, sig_i, sig_f, stats)
+            raw, event = signal_raw(values[slot], s, sig_i, sig_f)
+            if event == ENC_NAN:
+                cstate[top, ST_ENC_NAN] += 1
+            elif event == ENC_CLAMPED:
+                cstate[top, ST_ENC_CLAMPED] += 1
         bits_insert(frame, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE], raw)
     if cs >= 0:
-        counters[m] = (counters[m] + 1) % (np.int64(1) << sig_i[cs, S_LEN])
+        cstate[m, MS_TX_CNT] = (cstate[m, MS_TX_CNT] + 1) % (np.int64(1) << sig_i[cs, S_LEN])
     if msg_i[m, M_E2E] == 5:
         e2e_p5_protect(frame, OFF_DATA, length, msg_i[m, M_DATAID])
 
 
 @njit
-def encode_frames(which, n, values, counters, sig_i, sig_f, msg_i, frames, stats):
-    """Encode the messages ``which[:n]`` (message rows) into ``frames[:n]``."""
+def encode_frames(first, n, values, sig_i, sig_f, msg_i, frames, cstate):
+    """Encode message rows ``first .. first + n - 1`` into ``frames[:n]``."""
     for i in range(n):
-        encode_message(which[i], values, counters, sig_i, sig_f, msg_i, frames[i], stats)
+        encode_message(first + i, values, sig_i, sig_f, msg_i, frames[i], cstate)

@@ -7,7 +7,7 @@ named by the index constants below:
   float width, target slot, not-available raw values, integer-scaling flag;
 * ``sig_f`` (float64): DBC scale and offset, then the unit conversion ``k``, ``c``
   applied after DBC scaling (``value = (raw * scale + offset) * k + c``), then the
-  physical range used to clamp on encode;
+  physical range of the field, then its raw range (as floats, for clamping on encode);
 * ``msg_i`` (int64): frame ID, length, flags, E2E profile and data ID, counter
   signal row, timeout, and the contiguous range of its signal rows.
 
@@ -27,8 +27,8 @@ from ..errors import DbcError
 S_MSG, S_POS, S_LEN, S_BE, S_SIGNED, S_FLOAT, S_SLOT, S_NNA, S_NA0, S_NA1, S_INTCONV = range(11)
 SIG_I_COLS = 11
 # sig_f columns
-F_SCALE, F_OFFSET, F_K, F_C, F_MIN, F_MAX = range(6)
-SIG_F_COLS = 6
+F_SCALE, F_OFFSET, F_K, F_C, F_MIN, F_MAX, F_RAW_LO, F_RAW_HI = range(8)
+SIG_F_COLS = 8
 # msg_i columns
 M_ID, M_LEN, M_FLAGS, M_E2E, M_DATAID, M_CNT_SIG, M_TIMEOUT_NS, M_SIG0, M_NSIG = range(9)
 MSG_I_COLS = 9
@@ -116,10 +116,23 @@ def _check_signal(sig, msg, source):
         raise DbcError(f"{source}: float signal {msg.name}.{sig.name} has length {sig.length}")
 
 
-def _integer_conversion(sig) -> bool:
-    """cantools scales such signals in exact integer arithmetic; the codec does the same in int64."""
-    return (not sig.is_float and float(sig.scale).is_integer() and float(sig.offset).is_integer()
-            and abs(sig.scale) < 2**31 and abs(sig.offset) < 2**62)
+INTCONV_NONE, INTCONV_EXACT, INTCONV_INT_SCALE = 0, 1, 2
+
+
+def _integer_conversion(sig) -> int:
+    """How cantools scales a signal, so that the codec rounds exactly as it does.
+
+    EXACT: integer scale and offset (LinearIntegerConversion), exact integer arithmetic;
+    INT_SCALE: an ``int`` scale with a float offset: ``raw * scale`` exact, then one float add;
+    NONE: float arithmetic throughout.
+    """
+    if sig.is_float or abs(sig.scale) >= 2**31:
+        return INTCONV_NONE
+    if float(sig.scale).is_integer() and float(sig.offset).is_integer() and abs(sig.offset) < 2**62:
+        return INTCONV_EXACT
+    if isinstance(sig.conversion.scale, int):
+        return INTCONV_INT_SCALE
+    return INTCONV_NONE
 
 
 def _raw_range(sig):
@@ -158,7 +171,7 @@ def build_layout(entries: list) -> Layout:
             sig_rows.append([m_row, bit_position(sig), sig.length, int(sig.byte_order == "big_endian"),
                              int(sig.is_signed), sig.length if sig.is_float else 0, se.slot,
                              len(na), na[0] if na else 0, na[1] if len(na) > 1 else 0, int(_integer_conversion(sig))])
-            sigf_rows.append([float(sig.scale), float(sig.offset), float(se.k), float(se.c), pmin, pmax])
+            sigf_rows.append([float(sig.scale), float(sig.offset), float(se.k), float(se.c), pmin, pmax, float(lo), float(hi)])
             sig_names.append(f"{msg.name}.{sig.name}")
             if se.slot >= 0:
                 slot_of[f"{msg.name}.{sig.name}"] = se.slot

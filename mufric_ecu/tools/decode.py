@@ -30,8 +30,7 @@ class Table:
     t_ns: np.ndarray
     ids: np.ndarray
     values: np.ndarray  # (rows, columns), NaN = empty
-    msg_state: np.ndarray
-    stats: np.ndarray
+    cstate: np.ndarray  # codec state (counters per message, then global)
     message_names: list
 
 
@@ -39,21 +38,19 @@ def _decode(trace: Trace, layout, n_cols: int):
     n = trace.n
     rows = np.empty((n, n_cols), dtype=np.float64)
     row_msg = np.empty(n, dtype=np.int64)
-    st = codec.new_msg_state(layout.msg_i.shape[0])
-    stats = codec.new_stats()
+    cstate = codec.new_codec_state(layout.msg_i.shape[0])
     codec.decode_rows(trace.frames.rows, trace.frames.t_ns, n, layout.sig_i, layout.sig_f, layout.msg_i, rows,
-                      row_msg, st, stats)
+                      row_msg, cstate)
     keep = row_msg >= 0
     ids = layout.msg_i[row_msg[keep], M_ID]
-    return rows[keep], trace.frames.t_ns[:n][keep], ids, st, stats
+    return rows[keep], trace.frames.t_ns[:n][keep], ids, cstate
 
 
 def decode_inputs(trace: Trace, profile: Profile) -> Table:
     layout = profile.layout()
-    rows, t_ns, ids, st, stats = _decode(trace, layout, N_INPUTS)
+    rows, t_ns, ids, cstate = _decode(trace, layout, N_INPUTS)
     present = [i for i, m in enumerate(profile.inputs) if m is not None]
-    return Table([INPUT_NAMES[i] for i in present], t_ns, ids, rows[:, present], st, stats,
-                 list(layout.message_names))
+    return Table([INPUT_NAMES[i] for i in present], t_ns, ids, rows[:, present], cstate, list(layout.message_names))
 
 
 def output_layout():
@@ -77,8 +74,8 @@ def output_layout():
 
 def decode_outputs(trace: Trace) -> Table:
     layout, names = output_layout()
-    rows, t_ns, ids, st, stats = _decode(trace, layout, len(names))
-    return Table(names, t_ns, ids, rows, st, stats, list(layout.message_names))
+    rows, t_ns, ids, cstate = _decode(trace, layout, len(names))
+    return Table(names, t_ns, ids, rows, cstate, list(layout.message_names))
 
 
 def format_t(t_ns: int) -> str:
@@ -96,9 +93,9 @@ def write_csv(table: Table, fh):
 
 def health_lines(table: Table) -> list:
     """Human lines about frames that were not decoded (to stderr)."""
-    s = table.stats
+    s = codec.stats_of(table.cstate)
     out = [f"{table.values.shape[0]} frames decoded of {int(s[codec.ST_FRAMES])} read"]
-    for name, row in zip(table.message_names, table.msg_state):
+    for name, row in zip(table.message_names, table.cstate[:-1]):
         bad = {k: int(row[c]) for k, c in (("crc", codec.MS_CRC_ERR), ("counter", codec.MS_CNT_ERR),
                                              ("length", codec.MS_LEN_ERR), ("rejected", codec.MS_REJECTED)) if row[c]}
         if bad:

@@ -28,8 +28,7 @@ def encode_csv(csv_path, profile: Profile, out_path, channel: str = "can0") -> i
     layout = profile.layout(encode=True)
     values = np.full(layout.n_slots if layout.n_slots > N_INPUTS else N_INPUTS, np.nan)
     values[N_INPUTS:N_INPUTS + len(profile.default_values())] = profile.default_values()
-    counters = np.zeros(layout.msg_i.shape[0], dtype=np.int64)
-    stats = codec.new_stats()
+    cstate = codec.new_codec_state(layout.msg_i.shape[0])
     frame = np.zeros(FRAME_BYTES, dtype=np.uint8)
     slot_msgs = {}
     for s in range(layout.sig_i.shape[0]):
@@ -77,7 +76,7 @@ def encode_csv(csv_path, profile: Profile, out_path, channel: str = "can0") -> i
             else:
                 targets = sorted({m for slot in filled for m in slot_msgs.get(slot, ())})
             for m in targets:
-                codec.encode_message(m, values, counters, layout.sig_i, layout.sig_f, layout.msg_i, frame, stats)
+                codec.encode_message(m, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, cstate)
                 ident_, data, fd, brs, ext, rtr, err = frame_fields(frame)
                 out.write(t_ns, ident_, data, fd, brs, ext)
         return out.count

@@ -1,4 +1,3 @@
-import gzip
 
 import can
 import numpy as np

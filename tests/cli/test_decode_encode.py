@@ -94,9 +94,8 @@ def test_encode_native_fills_counter_and_crc(tmp_path):
     p = load_profile("native")
     lay = p.layout()
     vals = np.full(lay.n_slots, np.nan)
-    st = codec.new_msg_state(lay.msg_i.shape[0])
-    acc = codec.decode_frames(tr.frames.rows, tr.frames.t_ns, tr.n, lay.sig_i, lay.sig_f, lay.msg_i, vals,
-                              np.zeros(lay.n_slots, np.int64), st, codec.new_stats())
+    cst = codec.new_codec_state(lay.msg_i.shape[0])
+    acc = codec.decode_frames(tr.frames.rows, tr.frames.t_ns, tr.n, lay.sig_i, lay.sig_f, lay.msg_i, vals, cst)
     assert acc == 3
 
 
@@ -123,8 +122,7 @@ def test_decode_outputs_columns_are_dbc_signal_names(tmp_path):
     values[lay.slot_of["MUFRIC_MU_WHEEL.MuEst_FL"]] = 0.85
     values[lay.slot_of["MUFRIC_MU_WHEEL.Status_RR"]] = 1
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, np.zeros(1, np.int64), lay.sig_i, lay.sig_f, lay.msg_i, frame,
-                         codec.new_stats())
+    codec.encode_message(0, values, lay.sig_i, lay.sig_f, lay.msg_i, frame, codec.new_codec_state(1))
     trace = tmp_path / "out.log"
     with CandumpWriter(trace) as w:
         w.write_row(5_000_000_000, frame)

@@ -34,10 +34,9 @@ def decode_one(layout, data: bytes, frame_id: int, fd=False, extended=False):
     buf.append(0, frame_id, data, fd=fd, extended=extended)
     rows = np.empty((1, layout.n_slots))
     row_msg = np.empty(1, np.int64)
-    st_ = codec.new_msg_state(layout.msg_i.shape[0])
-    stats = codec.new_stats()
-    codec.decode_rows(buf.rows, buf.t_ns, 1, layout.sig_i, layout.sig_f, layout.msg_i, rows, row_msg, st_, stats)
-    return rows[0], int(row_msg[0]), st_, stats
+    cst = codec.new_codec_state(layout.msg_i.shape[0])
+    codec.decode_rows(buf.rows, buf.t_ns, 1, layout.sig_i, layout.sig_f, layout.msg_i, rows, row_msg, cst)
+    return rows[0], int(row_msg[0]), cst
 
 
 def assert_same_as_cantools(layout, msg, data, ours_row):
@@ -48,8 +47,9 @@ def assert_same_as_cantools(layout, msg, data, ours_row):
             assert cantools_raw(msg, s, data) in na_raw_values(s), (msg.name, s.name)
         elif isinstance(ref[s.name], float) and math.isnan(ref[s.name]):
             assert math.isnan(ours)
-        elif isinstance(ref[s.name], int) and abs(ref[s.name]) >= 2**62:
-            assert ours == pytest.approx(float(ref[s.name]), rel=1e-15)  # beyond int64 (documented in codec)
+        elif abs(cantools_raw(msg, s, data) * s.scale) >= 2**62:
+            # beyond int64 the codec scales in float (documented in codec.py); cantools in big integers
+            assert ours == pytest.approx(float(ref[s.name]), rel=1e-15)
         else:
             assert ours == float(ref[s.name]), (msg.name, s.name, ours, ref[s.name])
 
@@ -69,10 +69,9 @@ def test_every_frame_of_the_ford_logs_decodes_as_cantools(ford_logs):
         n = tr.n
         rows = np.empty((n, layout.n_slots))
         row_msg = np.empty(n, np.int64)
-        st_ = codec.new_msg_state(len(msgs))
-        stats = codec.new_stats()
+        cst = codec.new_codec_state(len(msgs))
         codec.decode_rows(tr.frames.rows, tr.frames.t_ns, n, layout.sig_i, layout.sig_f, layout.msg_i, rows,
-                          row_msg, st_, stats)
+                          row_msg, cst)
         for i in range(n):
             ident, data, *_ = frame_fields(tr.frames.rows[i])
             msg = by_id.get(ident)
@@ -101,7 +100,7 @@ def test_generated_payloads_decode_as_cantools(dbc_name, strict):
     @given(st.sampled_from(msgs), st.data())
     def check(msg, data):
         payload = data.draw(st.binary(min_size=msg.length, max_size=msg.length))
-        row, m, _, _ = decode_one(layout, payload, msg.frame_id, fd=msg.is_fd, extended=msg.is_extended_frame)
+        row, m, _ = decode_one(layout, payload, msg.frame_id, fd=msg.is_fd, extended=msg.is_extended_frame)
         assert m == layout.message_row(msg.name)
         assert_same_as_cantools(layout, msg, payload, row)
 
@@ -148,7 +147,7 @@ def test_generated_signals_decode_as_cantools(ms, data):
     msg, sig = ms
     layout = build_layout([MessageEntry(msg, (SignalEntry(sig, 0),))])
     payload = data.draw(st.binary(min_size=msg.length, max_size=msg.length))
-    row, m, _, _ = decode_one(layout, payload, msg.frame_id, fd=msg.is_fd)
+    row, m, _ = decode_one(layout, payload, msg.frame_id, fd=msg.is_fd)
     assert m == 0
     assert_same_as_cantools(layout, msg, payload, row)
 
@@ -172,8 +171,7 @@ def test_generated_signals_encode_as_cantools(ms, data):
             return  # beyond float64's exact integers the physical value cannot name one raw value
     values = np.array([value])
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, np.zeros(1, np.int64), layout.sig_i, layout.sig_f, layout.msg_i, frame,
-                         codec.new_stats())
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, codec.new_codec_state(1))
     ours = bytes(frame[8:8 + msg.length])
     ref = msg.encode({"S": value}, scaling=True, padding=False, strict=False)
     assert ours == bytes(ref), (value, ours.hex(), bytes(ref).hex())
@@ -200,15 +198,16 @@ def test_native_messages_encode_as_cantools_with_e2e(data):
         v = raw * s.scale + s.offset
         phys[s.name] = v
         values[layout.slot_of[f"{msg.name}.{s.name}"]] = v
-    counters = np.array([counter], np.int64)
+    cst = codec.new_codec_state(1)
+    cst[0, codec.MS_TX_CNT] = counter
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, counters, layout.sig_i, layout.sig_f, layout.msg_i, frame, codec.new_stats())
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, cst)
     ref = bytes(msg.encode(phys, scaling=True, padding=False, strict=False))
     ref = bytes(apply_profile5_crc(ref, e2e_of(msg)[1]))
     assert bytes(frame[8:8 + msg.length]) == ref
-    assert counters[0] == (counter + 1) % 256
+    assert cst[0, codec.MS_TX_CNT] == (counter + 1) % 256
     # and our decoder accepts what we encoded, giving the same values back
-    row, m, st_, _ = decode_one(layout, ref, msg.frame_id, fd=True)
+    row, m, _ = decode_one(layout, ref, msg.frame_id, fd=True)
     assert m == 0
     for s in msg.signals:
         if s.name not in ("CRC",):
@@ -228,10 +227,10 @@ def encoded_frames(msg, layout, n, counter0=0):
     values = np.zeros(layout.n_slots)
     values[layout.slot_of["MUFRIC_IN.Ax"]] = 1.25
     buf = FrameBuffer(n)
-    counters = np.array([counter0], np.int64)
-    stats = codec.new_stats()
+    cst = codec.new_codec_state(1)
+    cst[0, codec.MS_TX_CNT] = counter0
     for i in range(n):
-        codec.encode_message(0, values, counters, layout.sig_i, layout.sig_f, layout.msg_i, buf.rows[i], stats)
+        codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, buf.rows[i], cst)
         buf.t_ns[i] = i * 1_000_000
     buf.n = n
     return buf
@@ -239,31 +238,28 @@ def encoded_frames(msg, layout, n, counter0=0):
 
 def run_decode(layout, buf):
     values = np.full(layout.n_slots, np.nan)
-    vt = np.zeros(layout.n_slots, np.int64)
-    st_ = codec.new_msg_state(layout.msg_i.shape[0])
-    stats = codec.new_stats()
-    acc = codec.decode_frames(buf.rows, buf.t_ns, buf.n, layout.sig_i, layout.sig_f, layout.msg_i, values, vt, st_,
-                              stats)
-    return acc, values, vt, st_, stats
+    cst = codec.new_codec_state(layout.msg_i.shape[0])
+    acc = codec.decode_frames(buf.rows, buf.t_ns, buf.n, layout.sig_i, layout.sig_f, layout.msg_i, values, cst)
+    return acc, values, cst
 
 
 def test_crc_failure_rejects_frame_and_counts():
     msg, layout = native_in()
     buf = encoded_frames(msg, layout, 3)
     buf.rows[1, 8 + 5] ^= 0x10
-    acc, values, vt, st_, _ = run_decode(layout, buf)
+    acc, values, cst = run_decode(layout, buf)
     assert acc == 2
-    assert st_[0, codec.MS_CRC_ERR] == 1 and st_[0, codec.MS_REJECTED] == 1
+    assert cst[0, codec.MS_CRC_ERR] == 1 and cst[0, codec.MS_REJECTED] == 1
     assert values[layout.slot_of["MUFRIC_IN.Ax"]] == 1.25
-    assert vt[layout.slot_of["MUFRIC_IN.Ax"]] == 2_000_000
+    assert cst[0, codec.MS_LAST_T_NS] == 2_000_000  # the last accepted frame's time
 
 
 def test_short_frame_rejected():
     msg, layout = native_in()
     buf = encoded_frames(msg, layout, 1)
     buf.rows[0, 4] = 16
-    acc, *_, st_, _ = run_decode(layout, buf)
-    assert acc == 0 and st_[0, codec.MS_LEN_ERR] == 1
+    acc, _, cst = run_decode(layout, buf)
+    assert acc == 0 and cst[0, codec.MS_LEN_ERR] == 1
 
 
 def test_counter_debounce_rejects_after_five_bad_and_recovers():
@@ -277,17 +273,15 @@ def test_counter_debounce_rejects_after_five_bad_and_recovers():
         buf.t_ns[i] = i
     buf.n = len(rows)
     values = np.full(layout.n_slots, np.nan)
-    vt = np.zeros(layout.n_slots, np.int64)
-    st_ = codec.new_msg_state(1)
-    stats = codec.new_stats()
+    cst = codec.new_codec_state(1)
     accepted = []
     for i in range(buf.n):
         accepted.append(codec.decode_frames(buf.rows[i:i + 1], buf.t_ns[i:i + 1], 1, layout.sig_i, layout.sig_f,
-                                            layout.msg_i, values, vt, st_, stats))
+                                            layout.msg_i, values, cst))
     # frames 1..4 are bad but accepted (fail count 1..4); frame 5 reaches 5 -> rejected; frame 6 stays rejected
     assert accepted[:5] == [1, 1, 1, 1, 1]
     assert accepted[5:7] == [0, 0]
-    assert st_[0, codec.MS_CNT_ERR] >= 6
+    assert cst[0, codec.MS_CNT_ERR] >= 6
     # recovery: good counters decrement the fail count; accepted again once below 5
     assert accepted[-1] == 1
 
@@ -299,7 +293,8 @@ def test_error_rtr_and_unknown_frames_counted_not_decoded():
     buf.append(2, 0x004, b"\0" * 8, error=True)
     buf.append(3, 0x555, b"\0" * 8)
     buf.append(4, 0x100, b"\0" * 32, fd=True, extended=True)  # same number, extended: another ID
-    acc, values, *_ , stats = run_decode(layout, buf)
+    acc, values, cst = run_decode(layout, buf)
+    stats = codec.stats_of(cst)
     assert acc == 0
     assert stats[codec.ST_RTR] == 1 and stats[codec.ST_ERROR_FRAMES] == 1 and stats[codec.ST_UNKNOWN_ID] == 2
     assert np.isnan(values).all()
@@ -310,13 +305,13 @@ def test_not_available_raw_is_not_stored():
     values = np.zeros(layout.n_slots)
     values[layout.slot_of["MUFRIC_IN.Ax"]] = np.nan  # encodes as the SNA raw (-32768)
     buf = FrameBuffer(1)
-    codec.encode_message(0, values, np.zeros(1, np.int64), layout.sig_i, layout.sig_f, layout.msg_i, buf.rows[0],
-                         codec.new_stats())
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, buf.rows[0], codec.new_codec_state(1))
     buf.n = 1
     data = bytes(buf.rows[0, 8:40])
     assert msg.decode(data, decode_choices=False, scaling=False)["Ax"] == -32768
-    acc, out, vt, _, stats = run_decode(layout, buf)
-    assert acc == 1 and np.isnan(out[layout.slot_of["MUFRIC_IN.Ax"]]) and stats[codec.ST_NA_VALUES] == 1
+    acc, out, cst = run_decode(layout, buf)
+    assert acc == 1 and np.isnan(out[layout.slot_of["MUFRIC_IN.Ax"]])
+    assert codec.stats_of(cst)[codec.ST_NA_VALUES] == 1
 
 
 def test_nan_friction_encodes_to_non_positive_value():
@@ -325,8 +320,7 @@ def test_nan_friction_encodes_to_non_positive_value():
     layout = whole_messages_layout([msg])
     values = np.full(layout.n_slots, np.nan)
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, np.zeros(1, np.int64), layout.sig_i, layout.sig_f, layout.msg_i, frame,
-                         codec.new_stats())
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, codec.new_codec_state(1))
     dec = msg.decode(bytes(frame[8:40]), decode_choices=False)
     for w in ("FL", "FR", "RL", "RR"):
         for name in ("MuEst", "MuLo", "MuHi", "MuUtilX", "MuUtilY"):
@@ -339,11 +333,11 @@ def test_encode_clamps_out_of_range():
     layout = whole_messages_layout([msg])
     values = np.zeros(layout.n_slots)
     values[layout.slot_of["MUFRIC_MU_WHEEL.MuEst_FL"]] = 7.0
-    stats = codec.new_stats()
+    cst = codec.new_codec_state(1)
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, np.zeros(1, np.int64), layout.sig_i, layout.sig_f, layout.msg_i, frame, stats)
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, cst)
     assert msg.decode(bytes(frame[8:40]), decode_choices=False)["MuEst_FL"] == pytest.approx(2.54)
-    assert stats[codec.ST_ENC_CLAMPED] == 1
+    assert codec.stats_of(cst)[codec.ST_ENC_CLAMPED] == 1
 
 
 def test_multiplexed_signal_is_refused():

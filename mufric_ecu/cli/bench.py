@@ -1,0 +1,71 @@
+"""``mufric-ecu bench``: the timing benchmark (reports; never fails on noise)."""
+
+import json
+import platform
+
+import numba
+import numpy as np
+
+from .. import __version__
+from ..tools import bench_codec
+from .common import output_stream
+
+SECTIONS = ("codec",)
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "bench", help="timing benchmark: project vs the obvious alternative, side by side",
+        description="Timing benchmark. Every figure is a distribution (median, p99, max) over many calls measured "
+                    "in one run, interleaved in blocks so that machine noise hits each variant alike; compare "
+                    "ratios, not absolute numbers. Section 'codec': one cycle's native input frames decoded and "
+                    "one cycle's output frames encoded by the njit codec (one call from Python each) next to "
+                    "cantools decode_message/encode_message on the same frames, with and without the E2E CRC.")
+    p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
+    p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
+    p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
+    p.set_defaults(run=run)
+
+
+def machine_info() -> dict:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import os
+
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "numba": numba.__version__,
+            "numpy": np.__version__, "mufric_ecu": __version__, "platform": platform.platform()}
+
+
+def run(args):
+    wanted = [s.strip() for s in args.sections.split(",") if s.strip()]
+    for s in wanted:
+        if s not in SECTIONS:
+            from ..errors import ConfigError
+
+            raise ConfigError(f"--sections: unknown section {s!r} (known: {', '.join(SECTIONS)})")
+    report = {"machine": machine_info()}
+    if "codec" in wanted:
+        c = bench_codec.run(args.iterations)
+        report["codec"] = c
+        if args.json != "-":
+            print(f"codec, one 1 kHz cycle ({c['frames_per_cycle']['decode']} input frames decoded, "
+                  f"{c['frames_per_cycle']['encode']} output frames encoded), us per call:")
+            print(f"  {'variant':<26}{'p50':>9}{'p99':>9}{'max':>9}")
+            for k in ("decode_ours", "decode_cantools", "decode_cantools_e2e", "encode_ours", "encode_cantools",
+                      "encode_cantools_e2e"):
+                v = c[k]
+                print(f"  {k:<26}{v['p50']:>9.2f}{v['p99']:>9.2f}{v['max']:>9.1f}")
+            print(f"  decode: {c['ratio_decode']:.1f}x faster than cantools ({c['ratio_decode_e2e']:.1f}x with E2E)")
+            print(f"  encode: {c['ratio_encode']:.1f}x faster than cantools ({c['ratio_encode_e2e']:.1f}x with E2E)")
+    if args.json:
+        with output_stream(args.json) as fh:
+            json.dump(report, fh, indent=2)
+            fh.write("\n")
+    return 0
