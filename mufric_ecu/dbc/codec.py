@@ -100,14 +100,14 @@ def _mask(n):
     return (U64_ONE << np.uint64(n)) - U64_ONE
 
 
-@njit
-def bits_extract(frame, pos, length, be):
-    """Raw bits of one signal as uint64 (``pos`` as in layout.py)."""
+@njit(inline="always")
+def bits_extract(buf, base, pos, length, be):
+    """Raw bits of one signal as uint64 from the frame at ``buf[base:]`` (``pos`` as in layout.py)."""
     raw = np.uint64(0)
     got = 0
     p = pos
     while got < length:
-        byte = np.uint64(frame[OFF_DATA + (p >> 3)])
+        byte = np.uint64(buf[base + OFF_DATA + (p >> 3)])
         if be:
             avail = 8 - (p & 7)
             take = min(avail, length - got)
@@ -123,14 +123,14 @@ def bits_extract(frame, pos, length, be):
     return raw
 
 
-@njit
-def bits_insert(frame, pos, length, be, raw):
+@njit(inline="always")
+def bits_insert(buf, base, pos, length, be, raw):
     """Write the low ``length`` bits of ``raw`` (uint64) into one signal's place."""
     got = 0
     p = pos
     while got < length:
-        idx = OFF_DATA + (p >> 3)
-        byte = np.uint64(frame[idx])
+        idx = base + OFF_DATA + (p >> 3)
+        byte = np.uint64(buf[idx])
         if be:
             avail = 8 - (p & 7)
             take = min(avail, length - got)
@@ -142,7 +142,7 @@ def bits_insert(frame, pos, length, be, raw):
             take = min(8 - bit, length - got)
             chunk = (raw >> np.uint64(got)) & _mask(take)
             byte = (byte & ~(_mask(take) << np.uint64(bit))) | (chunk << np.uint64(bit))
-        frame[idx] = np.uint8(byte & np.uint64(0xFF))
+        buf[idx] = np.uint8(byte & np.uint64(0xFF))
         got += take
         p += take
 
@@ -217,61 +217,65 @@ def f32_to_bits(v):
 
 
 @njit
-def signal_decode(frame, s, sig_i, sig_f):
-    """(ok, value) of signal row ``s`` in ``frame``; ok is False for a 'not available' raw value."""
-    length = sig_i[s, S_LEN]
-    raw = bits_extract(frame, sig_i[s, S_POS], length, sig_i[s, S_BE])
-    fw = sig_i[s, S_FLOAT]
+def raw_to_value(raw, length, fw, signed, nna, na0, na1, mode, scale, offset, k, c):
+    """(ok, value) of a signal's raw bits; ok is False for a 'not available' raw value.
+
+    Scalars only: an njit helper called per signal that takes arrays pays an NRT
+    incref/decref per array and call (measured here: about 5x the rest of its cost).
+    """
     if fw == 32:
-        v = f32_from_bits(raw)
-    elif fw == 64:
-        v = f64_from_bits(raw)
-    else:
-        if sig_i[s, S_SIGNED]:
-            if length < 64 and (raw >> np.uint64(length - 1)) & U64_ONE:
-                r = np.int64(raw | ~_mask(length))  # sign-extend
-            else:
-                r = np.int64(raw)
-            nna = sig_i[s, S_NNA]
-            if (nna > 0 and r == sig_i[s, S_NA0]) or (nna > 1 and r == sig_i[s, S_NA1]):
-                return False, np.nan
+        return True, _convert(f32_from_bits(raw) * scale + offset, k, c)
+    if fw == 64:
+        return True, _convert(f64_from_bits(raw) * scale + offset, k, c)
+    if signed:
+        if length < 64 and (raw >> np.uint64(length - 1)) & U64_ONE:
+            r = np.int64(raw | ~_mask(length))  # sign-extend
         else:
-            nna = sig_i[s, S_NNA]
-            if raw > np.uint64(0x7FFFFFFFFFFFFFFF):
-                # beyond int64: float arithmetic (cantools' exact big-integer result may differ in the last bit)
-                v = float(raw) * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
-                return True, _convert(v, s, sig_f)
             r = np.int64(raw)
-            if (nna > 0 and r == sig_i[s, S_NA0]) or (nna > 1 and r == sig_i[s, S_NA1]):
-                return False, np.nan
-        mode = sig_i[s, S_INTCONV]
-        if mode != INTCONV_NONE:
-            # integer scale: exact integer product (and sum), one rounding to float, as cantools
-            si = np.int64(sig_f[s, F_SCALE])
-            if abs(r) <= INT_SCALE_LIMIT // max(abs(si), 1):
-                if mode == INTCONV_EXACT:
-                    return True, _convert(float(r * si + np.int64(sig_f[s, F_OFFSET])), s, sig_f)
-                return True, _convert(float(r * si) + sig_f[s, F_OFFSET], s, sig_f)
-        v = float(r) * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
-        return True, _convert(v, s, sig_f)
-    v = v * sig_f[s, F_SCALE] + sig_f[s, F_OFFSET]
-    return True, _convert(v, s, sig_f)
+    else:
+        if raw > np.uint64(0x7FFFFFFFFFFFFFFF):
+            # beyond int64: float arithmetic (cantools' exact big-integer result may differ in the last bit)
+            return True, _convert(float(raw) * scale + offset, k, c)
+        r = np.int64(raw)
+    if (nna > 0 and r == na0) or (nna > 1 and r == na1):
+        return False, np.nan
+    if mode != INTCONV_NONE:
+        # integer scale: exact integer product (and sum), one rounding to float, as cantools
+        si = np.int64(scale)
+        if abs(r) <= INT_SCALE_LIMIT // max(abs(si), 1):
+            if mode == INTCONV_EXACT:
+                return True, _convert(float(r * si + np.int64(offset)), k, c)
+            return True, _convert(float(r * si) + offset, k, c)
+    return True, _convert(float(r) * scale + offset, k, c)
 
 
 @njit
-def _convert(v, s, sig_f):
+def _convert(v, k, c):
     """Unit conversion after DBC scaling (profile ``k``, ``c``); skipped when it is the identity."""
-    k = sig_f[s, F_K]
-    c = sig_f[s, F_C]
     if k != 1.0 or c != 0.0:
         return v * k + c
     return v
 
 
+@njit(inline="always")
+def signal_decode(buf, base, s, sig_i, sig_f):
+    """(ok, value) of signal row ``s`` in the frame at ``buf[base:]`` (inlined: see raw_to_value)."""
+    raw = bits_extract(buf, base, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE])
+    return raw_to_value(raw, sig_i[s, S_LEN], sig_i[s, S_FLOAT], sig_i[s, S_SIGNED], sig_i[s, S_NNA],
+                        sig_i[s, S_NA0], sig_i[s, S_NA1], sig_i[s, S_INTCONV], sig_f[s, F_SCALE],
+                        sig_f[s, F_OFFSET], sig_f[s, F_K], sig_f[s, F_C])
+
+
 @njit
-def frame_message(frame, msg_i):
-    """Message row of a frame by its ID, or -1."""
-    cid = np.int64(frame[0]) | (np.int64(frame[1]) << 8) | (np.int64(frame[2]) << 16) | (np.int64(frame[3]) << 24)
+def frame_id_word(buf, base):
+    """``can_id`` with its flag bits (little-endian u32 at the start of the frame)."""
+    return (np.int64(buf[base]) | (np.int64(buf[base + 1]) << 8) | (np.int64(buf[base + 2]) << 16)
+            | (np.int64(buf[base + 3]) << 24))
+
+
+@njit
+def frame_message(cid, msg_i):
+    """Message row of a frame by its ``can_id`` word, or -1."""
     ext = (cid & CAN_EFF_FLAG) != 0
     if ext:
         ident = cid & CAN_EFF_MASK
@@ -284,33 +288,33 @@ def frame_message(frame, msg_i):
 
 
 @njit
-def frame_accept(frame, t_ns, sig_i, sig_f, msg_i, cstate):
-    """Validate one frame; message row if accepted, else -1 (with the cause counted)."""
+def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
+    """Validate the frame at ``buf[base:]``; message row if accepted, else -1 (with the cause counted)."""
     top = cstate.shape[0] - 1  # the global counters row
     cstate[top, ST_FRAMES] += 1
-    cid = np.int64(frame[0]) | (np.int64(frame[1]) << 8) | (np.int64(frame[2]) << 16) | (np.int64(frame[3]) << 24)
+    cid = frame_id_word(buf, base)
     if cid & CAN_ERR_FLAG:
         cstate[top, ST_ERROR_FRAMES] += 1
         return -1
     if cid & CAN_RTR_FLAG:
         cstate[top, ST_RTR] += 1
         return -1
-    m = frame_message(frame, msg_i)
+    m = frame_message(cid, msg_i)
     if m < 0:
         cstate[top, ST_UNKNOWN_ID] += 1
         return -1
     length = msg_i[m, M_LEN]
-    if np.int64(frame[OFF_LEN]) < length:
+    if np.int64(buf[base + OFF_LEN]) < length:
         cstate[m, MS_LEN_ERR] += 1
         cstate[m, MS_REJECTED] += 1
         return -1
-    if msg_i[m, M_E2E] == 5 and not e2e_p5_check(frame, OFF_DATA, length, msg_i[m, M_DATAID]):
+    if msg_i[m, M_E2E] == 5 and not e2e_p5_check(buf, base + OFF_DATA, length, msg_i[m, M_DATAID]):
         cstate[m, MS_CRC_ERR] += 1
         cstate[m, MS_REJECTED] += 1
         return -1
     cs = msg_i[m, M_CNT_SIG]
     if cs >= 0:
-        cnt = np.int64(bits_extract(frame, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
+        cnt = np.int64(bits_extract(buf, base, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
         last = cstate[m, MS_LAST_CNT]
         if last >= 0:
             modulus = np.int64(1) << sig_i[cs, S_LEN]
@@ -335,10 +339,12 @@ def decode_frames(frames, t_ns, n, sig_i, sig_f, msg_i, values, cstate):
     Returns the number of frames accepted.
     """
     top = cstate.shape[0] - 1
+    buf = frames.reshape(frames.size)  # flat view: rows are addressed by offset, no per-frame view objects
+    width = frames.shape[1]
     accepted = 0
     for i in range(n):
-        frame = frames[i]
-        m = frame_accept(frame, t_ns[i], sig_i, sig_f, msg_i, cstate)
+        base = i * width
+        m = frame_accept(buf, base, t_ns[i], sig_i, sig_f, msg_i, cstate)
         if m < 0:
             continue
         accepted += 1
@@ -346,7 +352,7 @@ def decode_frames(frames, t_ns, n, sig_i, sig_f, msg_i, values, cstate):
             slot = sig_i[s, S_SLOT]
             if slot < 0:
                 continue
-            ok, v = signal_decode(frame, s, sig_i, sig_f)
+            ok, v = signal_decode(buf, base, s, sig_i, sig_f)
             values[slot] = v
             if not ok:
                 cstate[top, ST_NA_VALUES] += 1
@@ -360,11 +366,13 @@ def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, cstate):
     ``row_msg[i]`` is the accepted message row of frame i, or -1.
     """
     top = cstate.shape[0] - 1
+    buf = frames.reshape(frames.size)
+    width = frames.shape[1]
     for i in range(n):
-        frame = frames[i]
+        base = i * width
         for j in range(rows.shape[1]):
             rows[i, j] = np.nan
-        m = frame_accept(frame, t_ns[i], sig_i, sig_f, msg_i, cstate)
+        m = frame_accept(buf, base, t_ns[i], sig_i, sig_f, msg_i, cstate)
         row_msg[i] = m
         if m < 0:
             continue
@@ -372,7 +380,7 @@ def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, cstate):
             slot = sig_i[s, S_SLOT]
             if slot < 0:
                 continue
-            ok, v = signal_decode(frame, s, sig_i, sig_f)
+            ok, v = signal_decode(buf, base, s, sig_i, sig_f)
             if ok:
                 rows[i, slot] = v
             else:
@@ -380,33 +388,27 @@ def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, cstate):
 
 
 @njit
-def signal_raw(v, s, sig_i, sig_f):
-    """(raw bits as uint64, event) for physical value ``v`` of signal row ``s``.
+def value_to_raw(v, length, fw, signed, nna, na0, scale, offset, k, c, lo, hi):
+    """(raw bits as uint64, event) for physical value ``v`` of a signal (scalars only, see raw_to_value).
 
     NaN becomes the signal's 'not available' raw value (0 where it has none), event
-    ENC_NAN; out-of-range values are clamped to the field, event ENC_CLAMPED.
-    Rounding is half-to-even, as cantools'.
+    ENC_NAN; out-of-range values are clamped to the raw range [lo, hi], event
+    ENC_CLAMPED. Rounding is half-to-even, as cantools'.
     """
-    length = sig_i[s, S_LEN]
-    fw = sig_i[s, S_FLOAT]
-    k = sig_f[s, F_K]
-    c = sig_f[s, F_C]
-    # Note: numba compiles `a if c else 0` here into a much slower path (measured 10x); statements instead.
     if fw == 0 and math.isnan(v):
+        # Note: numba compiled `a if c else 0` here into a much slower path (measured 10x); statements instead.
         r = np.int64(0)
-        if sig_i[s, S_NNA] > 0:
-            r = sig_i[s, S_NA0]
+        if nna > 0:
+            r = na0
         return np.uint64(r) & _mask(length), ENC_NAN
     if k != 1.0 or c != 0.0:
         v = (v - c) / k
-    x = (v - sig_f[s, F_OFFSET]) / sig_f[s, F_SCALE]
+    x = (v - offset) / scale
     if fw == 32:
         return f32_to_bits(x), ENC_OK
     if fw == 64:
         return f64_to_bits(x), ENC_OK
     x = np.rint(x)
-    lo = sig_f[s, F_RAW_LO]
-    hi = sig_f[s, F_RAW_HI]
     event = ENC_OK
     if x < lo:
         event = ENC_CLAMPED
@@ -414,31 +416,48 @@ def signal_raw(v, s, sig_i, sig_f):
     elif x > hi:
         event = ENC_CLAMPED
         x = hi
-    if sig_i[s, S_SIGNED]:
+    if signed:
         return np.uint64(np.int64(x)) & _mask(length), event
     return np.uint64(x) & _mask(length), event
 
 
+@njit(inline="always")
+def signal_raw(v, s, sig_i, sig_f):
+    """value_to_raw for signal row ``s`` (inlined: see raw_to_value)."""
+    return value_to_raw(v, sig_i[s, S_LEN], sig_i[s, S_FLOAT], sig_i[s, S_SIGNED], sig_i[s, S_NNA],
+                        sig_i[s, S_NA0], sig_f[s, F_SCALE], sig_f[s, F_OFFSET], sig_f[s, F_K], sig_f[s, F_C],
+                        sig_f[s, F_RAW_LO], sig_f[s, F_RAW_HI])
+
+
 @njit
-def encode_message(m, values, sig_i, sig_f, msg_i, frame, cstate):
-    """Fill ``frame`` (a frame-buffer row) with message row ``m``: signals from ``values``
+def encode_message(m, values, sig_i, sig_f, msg_i, frames, i, cstate):
+    """Fill row ``i`` of ``frames`` (a frame buffer) with message row ``m``: signals from ``values``
     by slot, the alive counter from ``cstate[m, MS_TX_CNT]`` (then advanced), E2E CRC last."""
+    buf = frames.reshape(frames.size)
+    width = frames.shape[1]
+    base = i * width
+    message_encode(m, values, sig_i, sig_f, msg_i, buf, base, width, cstate)
+
+
+@njit
+def message_encode(m, values, sig_i, sig_f, msg_i, buf, base, width, cstate):
+    """``encode_message`` on the flat frame buffer."""
     top = cstate.shape[0] - 1
     length = msg_i[m, M_LEN]
-    for j in range(frame.shape[0]):
-        frame[j] = 0
+    for j in range(width):
+        buf[base + j] = 0
     ident = msg_i[m, M_ID]
     flags = msg_i[m, M_FLAGS]
     cid = ident
     if flags & MF_EXT:
         cid |= CAN_EFF_FLAG
-    frame[0] = cid & 0xFF
-    frame[1] = (cid >> 8) & 0xFF
-    frame[2] = (cid >> 16) & 0xFF
-    frame[3] = (cid >> 24) & 0xFF
-    frame[OFF_LEN] = length
+    buf[base] = cid & 0xFF
+    buf[base + 1] = (cid >> 8) & 0xFF
+    buf[base + 2] = (cid >> 16) & 0xFF
+    buf[base + 3] = (cid >> 24) & 0xFF
+    buf[base + OFF_LEN] = length
     if flags & MF_FD:
-        frame[OFF_FLAGS] = CANFD_FDF | CANFD_BRS
+        buf[base + OFF_FLAGS] = CANFD_FDF | CANFD_BRS
     cs = msg_i[m, M_CNT_SIG]
     for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
         if s == cs:
@@ -452,15 +471,17 @@ def encode_message(m, values, sig_i, sig_f, msg_i, frame, cstate):
                 cstate[top, ST_ENC_NAN] += 1
             elif event == ENC_CLAMPED:
                 cstate[top, ST_ENC_CLAMPED] += 1
-        bits_insert(frame, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE], raw)
+        bits_insert(buf, base, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE], raw)
     if cs >= 0:
         cstate[m, MS_TX_CNT] = (cstate[m, MS_TX_CNT] + 1) % (np.int64(1) << sig_i[cs, S_LEN])
     if msg_i[m, M_E2E] == 5:
-        e2e_p5_protect(frame, OFF_DATA, length, msg_i[m, M_DATAID])
+        e2e_p5_protect(buf, base + OFF_DATA, length, msg_i[m, M_DATAID])
 
 
 @njit
 def encode_frames(first, n, values, sig_i, sig_f, msg_i, frames, cstate):
     """Encode message rows ``first .. first + n - 1`` into ``frames[:n]``."""
+    buf = frames.reshape(frames.size)
+    width = frames.shape[1]
     for i in range(n):
-        encode_message(first + i, values, sig_i, sig_f, msg_i, frames[i], cstate)
+        message_encode(first + i, values, sig_i, sig_f, msg_i, buf, i * width, width, cstate)

@@ -43,7 +43,7 @@ def input_cycles(n_cycles=256, seed=0):
         values = rng.normal(0, 1, lay.n_slots)
         buf = FrameBuffer(k)
         for m in range(k):
-            codec.encode_message(m, values, lay.sig_i, lay.sig_f, lay.msg_i, buf.rows[m], cst)
+            codec.encode_message(m, values, lay.sig_i, lay.sig_f, lay.msg_i, buf.rows, m, cst)
             buf.t_ns[m] = c * 1_000_000
         buf.n = k
         cycles.append(buf)

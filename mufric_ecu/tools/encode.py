@@ -76,7 +76,7 @@ def encode_csv(csv_path, profile: Profile, out_path, channel: str = "can0") -> i
             else:
                 targets = sorted({m for slot in filled for m in slot_msgs.get(slot, ())})
             for m in targets:
-                codec.encode_message(m, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, cstate)
+                codec.encode_message(m, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, cstate)
                 ident_, data, fd, brs, ext, rtr, err = frame_fields(frame)
                 out.write(t_ns, ident_, data, fd, brs, ext)
         return out.count

@@ -122,7 +122,7 @@ def test_decode_outputs_columns_are_dbc_signal_names(tmp_path):
     values[lay.slot_of["MUFRIC_MU_WHEEL.MuEst_FL"]] = 0.85
     values[lay.slot_of["MUFRIC_MU_WHEEL.Status_RR"]] = 1
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, lay.sig_i, lay.sig_f, lay.msg_i, frame, codec.new_codec_state(1))
+    codec.encode_message(0, values, lay.sig_i, lay.sig_f, lay.msg_i, frame.reshape(1, -1), 0, codec.new_codec_state(1))
     trace = tmp_path / "out.log"
     with CandumpWriter(trace) as w:
         w.write_row(5_000_000_000, frame)

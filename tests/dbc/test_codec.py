@@ -171,7 +171,7 @@ def test_generated_signals_encode_as_cantools(ms, data):
             return  # beyond float64's exact integers the physical value cannot name one raw value
     values = np.array([value])
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, codec.new_codec_state(1))
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, codec.new_codec_state(1))
     ours = bytes(frame[8:8 + msg.length])
     ref = msg.encode({"S": value}, scaling=True, padding=False, strict=False)
     assert ours == bytes(ref), (value, ours.hex(), bytes(ref).hex())
@@ -201,7 +201,7 @@ def test_native_messages_encode_as_cantools_with_e2e(data):
     cst = codec.new_codec_state(1)
     cst[0, codec.MS_TX_CNT] = counter
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, cst)
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, cst)
     ref = bytes(msg.encode(phys, scaling=True, padding=False, strict=False))
     ref = bytes(apply_profile5_crc(ref, e2e_of(msg)[1]))
     assert bytes(frame[8:8 + msg.length]) == ref
@@ -230,7 +230,7 @@ def encoded_frames(msg, layout, n, counter0=0):
     cst = codec.new_codec_state(1)
     cst[0, codec.MS_TX_CNT] = counter0
     for i in range(n):
-        codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, buf.rows[i], cst)
+        codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, buf.rows, i, cst)
         buf.t_ns[i] = i * 1_000_000
     buf.n = n
     return buf
@@ -305,7 +305,7 @@ def test_not_available_raw_is_not_stored():
     values = np.zeros(layout.n_slots)
     values[layout.slot_of["MUFRIC_IN.Ax"]] = np.nan  # encodes as the SNA raw (-32768)
     buf = FrameBuffer(1)
-    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, buf.rows[0], codec.new_codec_state(1))
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, buf.rows, 0, codec.new_codec_state(1))
     buf.n = 1
     data = bytes(buf.rows[0, 8:40])
     assert msg.decode(data, decode_choices=False, scaling=False)["Ax"] == -32768
@@ -320,7 +320,7 @@ def test_nan_friction_encodes_to_non_positive_value():
     layout = whole_messages_layout([msg])
     values = np.full(layout.n_slots, np.nan)
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, codec.new_codec_state(1))
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, codec.new_codec_state(1))
     dec = msg.decode(bytes(frame[8:40]), decode_choices=False)
     for w in ("FL", "FR", "RL", "RR"):
         for name in ("MuEst", "MuLo", "MuHi", "MuUtilX", "MuUtilY"):
@@ -335,7 +335,7 @@ def test_encode_clamps_out_of_range():
     values[layout.slot_of["MUFRIC_MU_WHEEL.MuEst_FL"]] = 7.0
     cst = codec.new_codec_state(1)
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame, cst)
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, cst)
     assert msg.decode(bytes(frame[8:40]), decode_choices=False)["MuEst_FL"] == pytest.approx(2.54)
     assert codec.stats_of(cst)[codec.ST_ENC_CLAMPED] == 1
 
