@@ -11,11 +11,13 @@ from .errors import ConfigError, DbcError
 
 
 def data_dir(kind: str) -> Path:
-    """Directory of a packaged data kind: 'dbc', 'fixtures', 'profiles', 'vehicles'."""
+    """Directory of a packaged data kind: 'dbc', 'fixtures', 'profiles', 'vehicles', 'models'."""
     if kind in ("dbc", "fixtures"):
         root = resources.files(f"mufric_ecu.data.{kind}")
     elif kind in ("profiles", "vehicles"):
         root = resources.files("mufric_ecu.config") / kind
+    elif kind == "models":
+        root = resources.files("mufric_ecu.models")
     else:
         raise ValueError(f"unknown data kind {kind!r}")
     return Path(str(root))

@@ -5,7 +5,7 @@ Geometry and masses shared by estimator and simulator. Shipped files live in
 """
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import ConfigError
@@ -16,7 +16,8 @@ DEFAULT_VEHICLE = "bmw_320i"
 CORNERS = ("fl", "fr", "rl", "rr")
 
 _KEYS = {"name", "description", "mass_kg", "sprung_mass_kg", "unsprung_mass_kg", "lf_m", "lr_m", "track_front_m",
-         "track_rear_m", "cg_height_m", "rolling_radius_m", "steering_ratio", "imu_position_m"}
+         "track_rear_m", "cg_height_m", "rolling_radius_m", "steering_ratio", "imu_position_m", "estimator", "plant"}
+_OPTIONAL = {"description", "estimator", "plant"}
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,8 @@ class Vehicle:
     rolling_radius_m: float
     steering_ratio: float
     imu_position_m: tuple  # x, y, z from the centre of mass, ISO 8855
+    estimator: object = None  # EstimatorConfig (estimation/config.py); None until loaded
+    plant: dict = None  # plant-only parameters for the simulator; the estimator ignores them
     source: str = ""
     sha256: str = ""
 
@@ -40,11 +43,19 @@ class Vehicle:
     def wheelbase_m(self) -> float:
         return self.lf_m + self.lr_m
 
+    @property
+    def sprung_corner_kg(self) -> tuple:
+        """Sprung mass over each corner (fl, fr, rl, rr) from the static axle load split."""
+        L = self.wheelbase_m
+        front = self.sprung_mass_kg * self.lr_m / L / 2.0
+        rear = self.sprung_mass_kg * self.lf_m / L / 2.0
+        return (front, front, rear, rear)
+
 
 def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> Vehicle:
     path = resolve("vehicles", name_or_path)
     d = load_yaml(path)
-    check_keys(d, _KEYS, required=_KEYS - {"description"}, what="vehicle configuration")
+    check_keys(d, _KEYS, required=_KEYS - _OPTIONAL, what="vehicle configuration")
     um = d["unsprung_mass_kg"]
     if not hasattr(um, "lines"):
         raise ConfigError(f"{d.where('unsprung_mass_kg')}: 'unsprung_mass_kg' must map fl/fr/rl/rr to kg")
@@ -65,9 +76,14 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> Vehicle:
         rolling_radius_m=number(d, "rolling_radius_m", 0.1, 2),
         steering_ratio=number(d, "steering_ratio", 1, 40),
         imu_position_m=tuple(float(x) for x in imu),
+        estimator=None,
+        plant=dict(d.get("plant") or {}),
         source=str(path),
         sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
     )
     if v.sprung_mass_kg + sum(v.unsprung_mass_kg) > v.mass_kg * 1.05 or v.sprung_mass_kg >= v.mass_kg:
         raise ConfigError(f"{d.where('sprung_mass_kg')}: sprung + unsprung masses exceed mass_kg")
-    return v
+    from ..estimation.config import load_estimator_config  # the estimator section validates against its own table
+
+    est = load_estimator_config(d.get("estimator"), d, path)
+    return replace(v, estimator=est)

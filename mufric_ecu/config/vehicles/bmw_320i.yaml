@@ -20,3 +20,10 @@ rolling_radius_m: 0.344    # [R_w] effective wheel radius
 # 3 Series' standard (non-active) steering; replace with a measured one for a real car.
 steering_ratio: 16.0
 imu_position_m: [0.0, 0.0, 0.0]  # assumed at the CG (the simulator mounts its IMU here by default)
+estimator:
+  # Song network weights. PROVISIONAL: an untrained placeholder (trained: false), never used for
+  # estimates, until `mufric-ecu train` writes a trained model for this car.
+  model_file: song_mlp_bmw_320i.PROVISIONAL-untrained.json
+  # ARX suspension model (12) and eta_x, eta_y (10): PROVISIONAL defaults (estimation/config.py) until
+  # `mufric-ecu identify` fits them; ISO signs (a_x < 0 braking).
+  eta_x: {fl: -0.58, fr: -0.58, rl: -0.22, rr: -0.22}   # 6-DoF paper Sec. V-A magnitudes; its x'' counts deceleration positive

@@ -1,0 +1,132 @@
+"""The vehicle configuration's ``estimator:`` section: tunables of the estimation core.
+
+Every tunable has a default, a valid range and a one-line source; a vehicle file
+may override any of them. Values marked PROVISIONAL stand until the
+identification / calibration tools fit them (README: "Provisional artefacts").
+"""
+
+import math
+from dataclasses import dataclass, field
+
+from ..errors import ConfigError
+from ..resources import data_dir
+from .discretize import arx2_from_second_order
+
+CORNERS = ("fl", "fr", "rl", "rr")
+
+# name: (default, lo, hi, source / meaning)
+SCALARS = {
+    "lpf_cutoff_hz": (50.0, 1.0, 400.0, "6-DoF paper, Sec. V-A: 50 Hz Butterworth on the 6-DoF signals"),
+    "rate_diff_cutoff_hz": (15.0, 0.5, 400.0, "low-pass on differentiated gyro rates (angular accelerations)"),
+    "forgetting_factor": (0.995, 0.9, 1.0, "RLS lambda (16); 0.995 at 1 kHz = 0.2 s memory"),
+    "rls_p0": (0.01, 1e-6, 10.0, "RLS initial covariance"),
+    "rls_p_max": (1.0, 1e-6, 100.0, "RLS covariance ceiling (against wind-up under forgetting)"),
+    "phi_min_mps2": (2.0, 0.1, 9.0, "below this regressor (a_z + g) a wheel counts as unloaded: its RLS freezes"),
+    "ge_gain_x": (0.002, 0.0, 0.02, "gradient estimator gamma_x (17); stable while gamma*(a_z+g)^2 < 2"),
+    "ge_gain_y": (0.002, 0.0, 0.02, "gradient estimator gamma_y (17)"),
+    "v_min_mps": (2.0, 0.1, 20.0, "below this speed slips are meaningless: slip-based methods stand down"),
+    "tau_vx_s": (0.05, 0.001, 10.0, "velocity observer: correction time constant toward wheel speeds"),
+    "tau_vx_slip_s": (5.0, 0.01, 100.0, "velocity observer: correction time constant while wheels slip"),
+    "slip_tol": (0.04, 0.001, 0.5, "velocity observer: relative wheel/prediction mismatch counted as slip"),
+    "tau_vy_s": (0.3, 0.01, 100.0, "lateral velocity: time constant toward the single-track estimate"),
+    "c_alpha_rear_n_per_rad": (80000.0, 1000.0, 1e6, "nominal rear-axle cornering stiffness (single-track vy)"),
+    "c_kappa": (20.0, 1.0, 100.0, "nominal longitudinal slip stiffness per unit load, C_kappa/F_z"),
+    "c_alpha": (15.0, 1.0, 100.0, "nominal cornering stiffness per unit load, C_alpha/F_z (1/rad)"),
+    "tau_att_s": (2.0, 0.05, 100.0, "roll/pitch complementary filter: correction time constant"),
+    "tau_bias_s": (5.0, 0.1, 1000.0, "bias learning time constant (standstill / steady driving)"),
+    "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),
+    "eps_min": (0.12, 0.0, 1.0, "PROVISIONAL (calibration): excitation below which friction is not observable"),
+    "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
+    "mu_max": (1.3, 0.5, 3.0, "upper bound reported when nothing narrows it (dry asphalt peak about 1.2)"),
+    "bound_lo_margin": (0.10, 0.0, 1.0, "PROVISIONAL (calibration): estimate minus this is the lower bound"),
+    "bound_hi_margin": (0.15, 0.0, 1.0, "PROVISIONAL (calibration): estimate plus this is the upper bound"),
+    "util_margin": (0.05, 0.0, 0.5, "utilised friction minus this is always a lower bound (noise)"),
+    "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),
+    "widen_per_s": (0.1, 0.0, 10.0, "bounds widen at this rate while an estimate is held"),
+    "coriolis_paper": (0.0, 0.0, 1.0, "1: add (3)'s velocity x yaw-rate terms (for a derivative-of-velocity input)"),
+    "load_transfer": (1.0, 0.0, 1.0, "0: ablation without load transfer (8)-(10), (13)"),
+}
+PER_CORNER = {
+    # 6-DoF paper Sec. V-A: eta_x = 0.58 (FL), 0.22 (RL) identified on their car; mirrored to the right side.
+    "eta_x": ({"fl": 0.58, "fr": 0.58, "rl": 0.22, "rr": 0.22}, -5.0, 5.0),
+    "eta_y": ({"fl": 0.0, "fr": 0.0, "rl": 0.0, "rr": 0.0}, -5.0, 5.0),  # paper: set to 0 (no lateral data)
+}
+# PROVISIONAL ARX (12): a second-order low-pass from effective sprung to tire normal acceleration,
+# 12 Hz, damping 0.5 (a wheel-hop-like mode), unity static gain, until `mufric-ecu identify` fits it.
+PROVISIONAL_ARX = arx2_from_second_order(12.0, 0.5, 1000.0)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    values: dict  # scalar tunables
+    eta_x: tuple
+    eta_y: tuple
+    arx: tuple  # per corner (a1, a2, b0, b1, b2)
+    arx_provisional: bool
+    model_file: str
+    model_path: str
+    sources: dict = field(default_factory=dict)
+
+    def __getattr__(self, name):
+        try:
+            return self.__dict__["values"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+
+def _num(d, key, lo, hi, where):
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+        raise ConfigError(f"{where}: estimator.{key} = {v!r} must be a number in [{lo}, {hi}]")
+    return float(v)
+
+
+def load_estimator_config(section, parent, path) -> EstimatorConfig:
+    """Validate the ``estimator:`` mapping (may be absent: all defaults) of a vehicle file."""
+    section = section or {}
+    where = parent.where("estimator") if hasattr(parent, "where") else str(path)
+    if not isinstance(section, dict):
+        raise ConfigError(f"{where}: 'estimator' must be a mapping")
+    allowed = set(SCALARS) | set(PER_CORNER) | {"arx", "arx_provisional", "model_file"}
+    for k in section:
+        if k not in allowed:
+            line = section.where(k) if hasattr(section, "where") else where
+            raise ConfigError(f"{line}: unknown key {k!r} in estimator (allowed: {', '.join(sorted(allowed))})")
+    vals = {}
+    for k, (default, lo, hi, _doc) in SCALARS.items():
+        w = section.where(k) if hasattr(section, "where") and k in section else where
+        vals[k] = _num(section, k, lo, hi, w) if k in section else default
+    per = {}
+    for k, (default, lo, hi) in PER_CORNER.items():
+        m = section.get(k, default)
+        if not isinstance(m, dict) or set(m) != set(CORNERS):
+            raise ConfigError(f"{where}: estimator.{k} must map fl, fr, rl, rr to numbers")
+        per[k] = tuple(_num(m, c, lo, hi, where) for c in CORNERS)
+    arx_d = section.get("arx")
+    if arx_d is None:
+        arx = tuple(PROVISIONAL_ARX for _ in CORNERS)
+        provisional = True
+    else:
+        if not isinstance(arx_d, dict) or set(arx_d) != set(CORNERS):
+            raise ConfigError(f"{where}: estimator.arx must map fl, fr, rl, rr to [a1, a2, b0, b1, b2]")
+        arx = []
+        for c in CORNERS:
+            co = arx_d[c]
+            if not (isinstance(co, list) and len(co) == 5 and all(isinstance(x, (int, float)) for x in co)):
+                raise ConfigError(f"{where}: estimator.arx.{c} must be [a1, a2, b0, b1, b2]")
+            a1, a2 = float(co[0]), float(co[1])
+            # stability of 1 + a1 z^-1 + a2 z^-2 (Jury): |a2| < 1 and |a1| < 1 + a2
+            if not (abs(a2) < 1.0 and abs(a1) < 1.0 + a2):
+                raise ConfigError(f"{where}: estimator.arx.{c} denominator is not stable (a1={a1}, a2={a2})")
+            arx.append(tuple(float(x) for x in co))
+        arx = tuple(arx)
+        provisional = bool(section.get("arx_provisional", False))
+    model_file = str(section.get("model_file", ""))
+    model_path = ""
+    if model_file:
+        from pathlib import Path
+
+        cand = Path(path).parent / model_file
+        packaged = data_dir("models") / model_file
+        model_path = str(cand if cand.is_file() else packaged)
+    return EstimatorConfig(vals, per["eta_x"], per["eta_y"], arx, provisional, model_file, model_path)

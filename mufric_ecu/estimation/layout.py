@@ -1,0 +1,163 @@
+"""Index constants of the estimator's parameter, state and output arrays, and their allocation.
+
+Parameters are one float64 vector (``P_*``) plus coefficient tables; state is a NamedTuple
+of preallocated arrays; outputs are a (5, N_OUT) table, rows FL, FR, RL, RR, road.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..config.inputs import N_INPUTS
+
+W_FL, W_FR, W_RL, W_RR = range(4)
+ROAD = 4
+
+# --- scalar parameters (params.p) -----------------------------------------------------------------
+(P_DT, P_G, P_M, P_H, P_LF, P_LR, P_L, P_LW, P_R, P_STEER_RATIO, P_IMU_X, P_IMU_Y, P_IMU_Z, P_LAMBDA, P_P0,
+ P_PMAX, P_PHI_MIN, P_GE_X, P_GE_Y, P_VMIN, P_KVX, P_KVX_SLIP, P_SLIP_TOL, P_KVY, P_CAR, P_CKAPPA, P_CALPHA,
+ P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_LO_MARGIN, P_HI_MARGIN, P_UTIL_MARGIN,
+ P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT) = range(45)
+N_P_SCALARS = 45
+P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
+P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
+P_YC = P_XC + 4  # 4 corner y positions (left positive)
+P_ETAX = P_YC + 4
+P_ETAY = P_ETAX + 4
+N_P = P_ETAY + 4
+
+# --- signal channels ------------------------------------------------------------------------------
+CH_AX, CH_AY, CH_AZ, CH_P, CH_Q, CH_R = range(6)  # low-pass filtered IMU channels
+N_LPF = 6
+N_RATES = 3  # differentiated gyro channels p, q, r
+
+# --- scalar state (state.x) -----------------------------------------------------------------------
+(X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT) = range(11)
+N_X = 11
+TI_T_PREV, TI_STEPS = range(2)
+N_SCRATCH = 96
+NN_IN = 12
+
+# --- outputs (out[wheel or ROAD, O_*]) --------------------------------------------------------------
+(O_MU, O_LO, O_HI, O_UX, O_UY, O_EXC, O_STATUS, O_FX, O_FZ, O_KAPPA, O_ALPHA, O_MU_A, O_MU_NN, O_MU_GE,
+ O_CONF) = range(15)
+N_OUT = 15
+# diagnostics (diag[D_*])
+(D_VX, D_VY, D_PHI, D_THETA, D_AX, D_AY, D_AZ, D_VREF, D_SLIPPING, D_FAULTS) = range(10)
+N_DIAG = 10
+
+# fault bits returned by the step (and kept in diag[D_FAULTS])
+F_CORE_MISSING = 1  # ax, ay or yaw rate missing or stale
+F_AZ_MISSING = 2
+F_ROLL_MISSING = 4
+F_PITCH_MISSING = 8
+F_STEER_MISSING = 16
+F_WHEEL_MISSING = 32
+F_STANDSTILL = 64
+F_REVERSING = 128
+
+
+# --- flat buffers ---------------------------------------------------------------------------------
+# The step takes four flat arrays (params float/int, state float/int): each array argument of a
+# Python -> numba call costs a typeof + unboxing step, and a NamedTuple of 20 arrays cost ~4 us per
+# call here, against ~0.8 us for the whole step's arithmetic. The NamedTuples below are views into
+# the flat buffers, for reading and testing; the step re-slices the same views from the offsets.
+
+def _offsets(fields):
+    out, o = {}, 0
+    for name, shape in fields:
+        n = 1
+        for d in shape:
+            n *= d
+        out[name] = (o, shape)
+        o += n
+    return out, o
+
+
+PF_FIELDS = (("p", (N_P,)), ("lpf", (N_LPF, 5)), ("dlpf", (N_RATES, 5)), ("arx", (4, 5)))
+PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)))
+SF_FIELDS = (("x", (N_X,)), ("lpf", (N_LPF, 3)), ("dlpf", (N_RATES, 3)), ("d_last", (N_RATES,)),
+             ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("ge", (4, 2)), ("held", (4,)),
+             ("scratch", (N_SCRATCH,)))
+SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)))
+PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
+PI_OFF, N_PI = _offsets(PI_FIELDS)
+SF_OFF, N_SF = _offsets(SF_FIELDS)
+SI_OFF, N_SI = _offsets(SI_FIELDS)
+# offsets as plain constants for the njit step
+PF_P, PF_LPF, PF_DLPF, PF_ARX = (PF_OFF[k][0] for k in ("p", "lpf", "dlpf", "arx"))
+PF_NN = N_PF_FIXED
+PI_TIMEOUT, PI_NN_SHAPE = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape"))
+SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_GE, SF_HELD, SF_SCRATCH = (
+    SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "ge", "held", "scratch"))
+SI_DLAST_T, SI_HELD_T, SI_TI = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti"))
+
+
+def _views(buf, offsets, fields):
+    return {name: buf[offsets[name][0]:offsets[name][0] + int(np.prod(shape))].reshape(shape)
+            for name, shape in fields}
+
+
+class Params(NamedTuple):
+    f: np.ndarray  # flat float64: p, lpf, dlpf, arx, then the network
+    i: np.ndarray  # flat int64: timeout_ns, nn_shape
+    p: np.ndarray  # float64[N_P] scalar parameters (P_*)
+    lpf: np.ndarray  # float64[N_LPF, 5] biquad coefficients of the IMU channels
+    dlpf: np.ndarray  # float64[N_RATES, 5] biquad coefficients of the angular accelerations
+    arx: np.ndarray  # float64[4, 5] ARX (12) per corner
+    nn: np.ndarray  # float64 flat network (kernels/mlp.py)
+    timeout_ns: np.ndarray  # int64[N_INPUTS]; 0 where an input is absent
+    nn_shape: np.ndarray  # int64[3]: n_in, h1, h2
+
+
+class State(NamedTuple):
+    f: np.ndarray  # flat float64 buffer behind the views below
+    i: np.ndarray  # flat int64 buffer
+    x: np.ndarray  # float64[N_X]
+    lpf: np.ndarray  # float64[N_LPF, 3]
+    dlpf: np.ndarray  # float64[N_RATES, 3]
+    d_last: np.ndarray  # float64[N_RATES] last gyro sample
+    d_raw: np.ndarray  # float64[N_RATES] held raw derivative
+    arx: np.ndarray  # float64[4, 4]
+    rls: np.ndarray  # float64[4, 3]
+    ge: np.ndarray  # float64[4, 2]
+    held: np.ndarray  # float64[4] held estimate per wheel
+    scratch: np.ndarray  # float64[N_SCRATCH]
+    d_last_t: np.ndarray  # int64[N_RATES] time of the last gyro sample
+    held_t: np.ndarray  # int64[4] when the held estimate was observed
+    ti: np.ndarray  # int64[2]
+
+
+def new_params(p, lpf, dlpf, arx, nn, timeout_ns, nn_shape) -> Params:
+    f = np.zeros(N_PF_FIXED + len(nn))
+    i = np.zeros(N_PI, dtype=np.int64)
+    v = _views(f, PF_OFF, PF_FIELDS)
+    v["p"][:] = p
+    v["lpf"][:] = lpf
+    v["dlpf"][:] = dlpf
+    v["arx"][:] = arx
+    f[N_PF_FIXED:] = nn
+    iv = _views(i, PI_OFF, PI_FIELDS)
+    iv["timeout_ns"][:] = timeout_ns
+    iv["nn_shape"][:] = nn_shape
+    return Params(f, i, v["p"], v["lpf"], v["dlpf"], v["arx"], f[N_PF_FIXED:], iv["timeout_ns"], iv["nn_shape"])
+
+
+def new_state(p0: float) -> State:
+    f = np.zeros(N_SF)
+    i = np.zeros(N_SI, dtype=np.int64)
+    v = _views(f, SF_OFF, SF_FIELDS)
+    iv = _views(i, SI_OFF, SI_FIELDS)
+    v["lpf"][:] = np.nan  # biquad_step initialises each channel on its first finite sample
+    v["dlpf"][:] = np.nan
+    v["d_last"][:] = np.nan
+    v["held"][:] = np.nan
+    v["rls"][:, 2] = p0
+    return State(f, i, **v, **iv)
+
+
+def new_outputs() -> tuple:
+    return np.full((5, N_OUT), np.nan), np.zeros(N_DIAG)
+
+
+assert N_INPUTS == 16

@@ -1,0 +1,318 @@
+"""The estimator's one njit step per cycle: decoded inputs in, per-wheel friction out.
+
+Order of work (papers in ../shared/papers/):
+ 1. input validity: present, finite and younger than its message's timeout (else missing);
+ 2. conditioning: 50 Hz Butterworth on the 6 IMU channels, angular accelerations by
+    differentiating the gyro rates on their own sample times, then low-pass;
+ 3. body: gyro biases (learned at standstill), gravity removed with the estimated roll/pitch,
+    IMU lever arm to the centre of mass;
+ 4. velocity observer (v_x from wheels, v_y single-track) and attitude correction;
+ 5. per corner: corner accelerations (2)-(3), load transfer (4), (8), effective normal
+    acceleration (10), ARX suspension filter (12), effective planar accelerations (9)/(13),
+    steering rotation (14), RLS (16) and gradient estimator (17), resultant (18), slips (19),
+    Dugoff inversion (Song (1)-(4));
+ 6. Song's network (road level, when a trained model is loaded);
+ 7. fusion per wheel and for the road.
+Time comes in as ``t_ns`` (int64, from the frame source or trace): nothing here reads a clock.
+"""
+
+import math
+
+import numpy as np
+
+from ..config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_W_FL, IN_YAW_RATE,
+                             N_INPUTS)
+from ..jit import njit
+from ..kernels.arx import arx_step
+from ..kernels.body import attitude_update, bias_update, gravity_remove, lever_arm_remove
+from ..kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
+from ..kernels.filters import biquad_step, sample_diff
+from ..kernels.fusion import ST_INVALID, fusion_road, fusion_wheel
+from ..kernels.mlp import mlp_forward
+from ..kernels.observer import velocity_observer_step, wheel_vx
+from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
+from ..kernels.slip import dugoff_invert, slip_compute
+from .layout import (N_LPF, N_P, N_RATES, N_SCRATCH, N_X, PF_ARX, PF_DLPF, PF_LPF, PF_NN, PF_P, PI_NN_SHAPE,
+                     PI_TIMEOUT, SF_ARX, SF_DLAST, SF_DRAW, SF_DLPF, SF_GE, SF_HELD, SF_LPF, SF_RLS, SF_SCRATCH,
+                     SF_X, SI_DLAST_T, SI_HELD_T, SI_TI, CH_AX, CH_AY, CH_AZ, CH_P, CH_Q, CH_R, D_AX, D_AY, D_AZ, D_FAULTS, D_PHI, D_SLIPPING, D_THETA,
+                     D_VREF, D_VX, D_VY, F_AZ_MISSING, F_CORE_MISSING, F_PITCH_MISSING, F_REVERSING, F_ROLL_MISSING,
+                     F_STANDSTILL, F_STEER_MISSING, F_WHEEL_MISSING, N_OUT, NN_IN, O_ALPHA, O_CONF, O_EXC, O_FX,
+                     O_FZ, O_HI, O_KAPPA, O_LO, O_MU, O_MU_A, O_MU_GE, O_MU_NN, O_STATUS, O_UX, O_UY, P_A_THR,
+                     P_CALPHA, P_CAR, P_CKAPPA, P_CORIOLIS, P_DT, P_DT_MAX, P_EPS_MIN, P_ETAX, P_ETAY, P_FZ_MIN, P_G,
+                     P_GE_X, P_GE_Y, P_H, P_HI_MARGIN, P_HOLD, P_IMU_X, P_IMU_Y, P_IMU_Z, P_KATT, P_KBIAS, P_KVDOT,
+                     P_KVX, P_KVX_SLIP, P_KVY, P_L, P_LAMBDA, P_LF, P_LO_MARGIN, P_LOAD_TRANSFER, P_LR, P_LW, P_M,
+                     P_MC, P_MU_LIN_MIN, P_MU_MAX, P_PHI_MIN, P_PMAX, P_R, P_SLIP_TOL, P_STANDSTILL, P_STEER_RATIO,
+                     P_UTIL_MARGIN, P_VMIN, P_W_NN, P_WIDEN, P_XC, P_YC, ROAD, TI_STEPS, TI_T_PREV, X_BAZ, X_BP, X_BQ,
+                     X_BR, X_INIT, X_PHI, X_THETA, X_VDOT, X_VREF_PREV, X_VX, X_VY)
+
+# scratch layout (state.scratch): filter input/output vectors and the network's workspace
+S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW = 0, 6, 12, 15, 18, 22, 26, 30, 34, 46
+
+
+@njit
+def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
+    """Advance the estimator one cycle. Returns the fault bits (layout.F_*).
+
+    u (N_INPUTS,): latest decoded inputs (NaN: not available); u_t_ns: each one's sample time;
+    pf, pi: flat parameters (layout.Params.f, .i); sf, si: flat state (layout.State.f, .i);
+    out (5, N_OUT), diag (N_DIAG,): written.
+    """
+    p = pf[PF_P:PF_P + N_P]
+    lpf_c = pf[PF_LPF:PF_LPF + 5 * N_LPF].reshape((N_LPF, 5))
+    dlpf_c = pf[PF_DLPF:PF_DLPF + 5 * N_RATES].reshape((N_RATES, 5))
+    arx_c = pf[PF_ARX:PF_ARX + 20].reshape((4, 5))
+    nn = pf[PF_NN:]
+    timeout_ns = pi[PI_TIMEOUT:PI_TIMEOUT + N_INPUTS]
+    x = sf[SF_X:SF_X + N_X]
+    lpf_z = sf[SF_LPF:SF_LPF + 3 * N_LPF].reshape((N_LPF, 3))
+    dlpf_z = sf[SF_DLPF:SF_DLPF + 3 * N_RATES].reshape((N_RATES, 3))
+    d_last = sf[SF_DLAST:SF_DLAST + N_RATES]
+    d_raw = sf[SF_DRAW:SF_DRAW + N_RATES]
+    arx_z = sf[SF_ARX:SF_ARX + 16].reshape((4, 4))
+    rls = sf[SF_RLS:SF_RLS + 12].reshape((4, 3))
+    ge = sf[SF_GE:SF_GE + 8].reshape((4, 2))
+    held = sf[SF_HELD:SF_HELD + 4]
+    sc = sf[SF_SCRATCH:SF_SCRATCH + N_SCRATCH]
+    d_last_t = si[SI_DLAST_T:SI_DLAST_T + N_RATES]
+    held_t = si[SI_HELD_T:SI_HELD_T + 4]
+    ti = si[SI_TI:SI_TI + 2]
+    g = p[P_G]
+    dt = p[P_DT]
+    if ti[TI_STEPS] > 0:
+        dt_meas = (t_ns - ti[TI_T_PREV]) * 1e-9
+        if dt_meas > 0.2 * dt and dt_meas < 5.0 * dt:
+            dt = dt_meas
+    ti[TI_T_PREV] = t_ns
+    ti[TI_STEPS] += 1
+
+    # 1. validity ------------------------------------------------------------------------------
+    faults = 0
+    ok_ax = _valid(u, u_t_ns, timeout_ns, IN_AX, t_ns)
+    ok_ay = _valid(u, u_t_ns, timeout_ns, IN_AY, t_ns)
+    ok_az = _valid(u, u_t_ns, timeout_ns, IN_AZ, t_ns)
+    ok_p = _valid(u, u_t_ns, timeout_ns, IN_ROLL_RATE, t_ns)
+    ok_q = _valid(u, u_t_ns, timeout_ns, IN_PITCH_RATE, t_ns)
+    ok_r = _valid(u, u_t_ns, timeout_ns, IN_YAW_RATE, t_ns)
+    ok_st = _valid(u, u_t_ns, timeout_ns, IN_STEER_DEG, t_ns)
+    core = ok_ax and ok_ay and ok_r
+    if not core:
+        faults |= F_CORE_MISSING
+    if not ok_az:
+        faults |= F_AZ_MISSING
+    if not ok_p:
+        faults |= F_ROLL_MISSING
+    if not ok_q:
+        faults |= F_PITCH_MISSING
+    if not ok_st:
+        faults |= F_STEER_MISSING
+    ok_w = (_valid(u, u_t_ns, timeout_ns, IN_W_FL, t_ns), _valid(u, u_t_ns, timeout_ns, IN_W_FL + 1, t_ns),
+            _valid(u, u_t_ns, timeout_ns, IN_W_FL + 2, t_ns), _valid(u, u_t_ns, timeout_ns, IN_W_FL + 3, t_ns))
+    n_w = 0
+    for i in range(4):
+        if ok_w[i]:
+            n_w += 1
+        else:
+            faults |= F_WHEEL_MISSING
+
+    # 2. conditioning ---------------------------------------------------------------------------
+    sc[S_IN6 + CH_AX] = u[IN_AX] if ok_ax else math.nan
+    sc[S_IN6 + CH_AY] = u[IN_AY] if ok_ay else math.nan
+    sc[S_IN6 + CH_AZ] = u[IN_AZ] if ok_az else math.nan
+    sc[S_IN6 + CH_P] = u[IN_ROLL_RATE] if ok_p else math.nan
+    sc[S_IN6 + CH_Q] = u[IN_PITCH_RATE] if ok_q else math.nan
+    sc[S_IN6 + CH_R] = u[IN_YAW_RATE] if ok_r else math.nan
+    biquad_step(lpf_c, lpf_z, sc[S_IN6:S_IN6 + 6], sc[S_OUT6:S_OUT6 + 6])
+    pr = sc[S_OUT6 + CH_P] - x[X_BP] if ok_p else 0.0
+    qr = sc[S_OUT6 + CH_Q] - x[X_BQ] if ok_q else 0.0
+    rr = sc[S_OUT6 + CH_R] - x[X_BR] if ok_r else 0.0
+    # angular accelerations on the gyro samples' own times (a held 100 Hz rate gives no spikes)
+    sc[S_D3] = u[IN_ROLL_RATE] if ok_p else math.nan
+    sc[S_D3 + 1] = u[IN_PITCH_RATE] if ok_q else math.nan
+    sc[S_D3 + 2] = u[IN_YAW_RATE] if ok_r else math.nan
+    # inputs roll, pitch, yaw rate are consecutive slots: their sample times are u_t_ns[3:6]
+    sample_diff(sc[S_D3:S_D3 + 3], u_t_ns[IN_ROLL_RATE:IN_ROLL_RATE + 3], d_last, d_last_t,
+                d_raw, p[P_DT_MAX])
+    biquad_step(dlpf_c, dlpf_z, d_raw, sc[S_DF3:S_DF3 + 3])
+    pd = sc[S_DF3] if ok_p else 0.0
+    qd = sc[S_DF3 + 1] if ok_q else 0.0
+    rd = sc[S_DF3 + 2] if ok_r else 0.0
+
+    # 3. body: gravity and lever arm ---------------------------------------------------------------
+    fx = sc[S_OUT6 + CH_AX]
+    fy = sc[S_OUT6 + CH_AY]
+    if ok_az:
+        fz = sc[S_OUT6 + CH_AZ] - x[X_BAZ]
+    else:
+        fz = g * math.cos(x[X_PHI]) * math.cos(x[X_THETA])  # no heave information: z'' = 0
+    axk, ayk, azk = gravity_remove(fx, fy, fz, x[X_PHI], x[X_THETA], g)
+    axk, ayk, azk = lever_arm_remove(axk, ayk, azk, pr, qr, rr, pd, qd, rd, p[P_IMU_X], p[P_IMU_Y], p[P_IMU_Z])
+    if not core:
+        axk = math.nan
+        ayk = math.nan
+
+    # 4. velocities and attitude -------------------------------------------------------------------
+    delta = u[IN_STEER_DEG] * (math.pi / 180.0) / p[P_STEER_RATIO] if ok_st else 0.0
+    vx = x[X_VX]
+    vy = x[X_VY]
+    cand = sc[S_NNW:S_NNW + 4]  # temporary: per-wheel v_x candidates
+    for i in range(4):
+        if ok_w[i]:
+            d_i = delta if i < 2 else 0.0
+            cand[i] = wheel_vx(u[IN_W_FL + i], p[P_R], p[P_XC + i], p[P_YC + i], vy, rr, d_i)
+        else:
+            cand[i] = math.nan
+    ax_obs = axk if core else 0.0
+    ay_obs = ayk if core else 0.0
+    if x[X_INIT] == 0.0 and n_w > 0:
+        s = 0.0
+        for i in range(4):
+            if math.isfinite(cand[i]):
+                s += cand[i]
+        vx = s / n_w
+        x[X_VREF_PREV] = vx
+        x[X_INIT] = 1.0
+    vx, vy, vref, slipping = velocity_observer_step(
+        vx, vy, cand[0], cand[1], cand[2], cand[3], n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt,
+        p[P_KVX], p[P_KVX_SLIP], p[P_SLIP_TOL], p[P_KVY], p[P_VMIN], p[P_A_THR])
+    x[X_VX] = vx
+    x[X_VY] = vy
+    if math.isfinite(vref):
+        x[X_VDOT] += p[P_KVDOT] * ((vref - x[X_VREF_PREV]) / dt - x[X_VDOT])
+        x[X_VREF_PREV] = vref
+    standing = math.isfinite(vref) and abs(vref) < p[P_STANDSTILL]
+    moving = vx > p[P_VMIN] and not slipping
+    if standing:
+        faults |= F_STANDSTILL
+    if vx < -p[P_VMIN]:
+        faults |= F_REVERSING
+    phi, theta = attitude_update(x[X_PHI], x[X_THETA], pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
+                                 core and (moving or standing))
+    x[X_PHI] = phi
+    x[X_THETA] = theta
+    if standing and core:
+        kb = p[P_KBIAS]
+        if ok_p:
+            x[X_BP] = bias_update(x[X_BP], sc[S_OUT6 + CH_P], 0.0, kb)
+        if ok_q:
+            x[X_BQ] = bias_update(x[X_BQ], sc[S_OUT6 + CH_Q], 0.0, kb)
+        x[X_BR] = bias_update(x[X_BR], sc[S_OUT6 + CH_R], 0.0, kb)
+        if ok_az:
+            x[X_BAZ] = bias_update(x[X_BAZ], sc[S_OUT6 + CH_AZ], g * math.cos(phi) * math.cos(theta), kb)
+
+    # 5. per corner ------------------------------------------------------------------------------
+    lt = p[P_LOAD_TRANSFER] != 0.0
+    df0, df1, df2, df3 = load_transfer(ax_obs, ay_obs, p[P_M], p[P_H], p[P_L], p[P_LW], lt)
+    for i in range(4):
+        axc, ayc, azc = corner_accel(axk, ayk, azk, pd, qd, rd, rr, vx, vy, p[P_XC + i], p[P_YC + i],
+                                     p[P_CORIOLIS] != 0.0)  # (2)-(3)
+        sc[S_AXC + i] = axc
+        sc[S_AYC + i] = ayc
+        sc[S_AZE + i] = azc + p[P_ETAX + i] * axk + p[P_ETAY + i] * ayk  # (10)
+    arx_step(arx_c, arx_z, sc[S_AZE:S_AZE + 4], sc[S_AZT:S_AZT + 4])  # (12)
+    gate_car = core and vx > p[P_VMIN]
+    for i in range(4):
+        axc = sc[S_AXC + i]
+        ayc = sc[S_AYC + i]
+        dfi = df0 if i == 0 else (df1 if i == 1 else (df2 if i == 2 else df3))
+        azt = sc[S_AZT + i]
+        axe, aye, fz_i, loaded = effective_planar(axc, ayc, azt, p[P_MC + i], dfi, g, p[P_FZ_MIN])  # (9), (13)
+        d_i = delta if i < 2 else 0.0
+        axw, ayw = steer_rotate(axe, aye, d_i)  # (14)
+        phi_reg = azt + g
+        if core and loaded:
+            rls_update(rls, i, phi_reg, axw, ayw, p[P_LAMBDA], p[P_PMAX], p[P_PHI_MIN])  # (16)
+            ge_update(ge, i, phi_reg, axw, ayw, p[P_GE_X], p[P_GE_Y], p[P_PHI_MIN])  # (17)
+        mux = rls[i, RLS_MUX]
+        muy = rls[i, RLS_MUY]
+        mu_use = mu_resultant(mux, muy)  # (18)
+        w_ok = ok_w[i]
+        x_axle = p[P_LF] if i < 2 else -p[P_LR]
+        if w_ok:
+            kappa, alpha = slip_compute(vx, vy, rr, u[IN_W_FL + i], p[P_R], x_axle, d_i, p[P_VMIN])  # (19)
+        else:
+            kappa = math.nan
+            alpha = math.nan
+        eps, mu_a = dugoff_invert(mu_use, kappa, alpha, p[P_CKAPPA], p[P_CALPHA], p[P_MU_LIN_MIN])
+        out[i, O_UX] = mux
+        out[i, O_UY] = muy
+        out[i, O_FZ] = fz_i
+        out[i, O_FX] = mux * fz_i
+        out[i, O_KAPPA] = kappa
+        out[i, O_ALPHA] = alpha
+        out[i, O_MU_A] = mu_a
+        out[i, O_EXC] = eps
+        out[i, O_MU_GE] = mu_resultant(ge[i, 0], ge[i, 1])
+        if not (core and w_ok):
+            out[i, O_UX] = math.nan
+            out[i, O_UY] = math.nan
+            out[i, O_EXC] = math.nan
+        sc[S_NNX + 4 + i] = kappa
+
+    # 6. Song's network (road level) -------------------------------------------------------------
+    mu_nn = math.nan
+    if p[P_W_NN] > 0.0 and gate_car and n_w == 4 and ok_st:
+        for i in range(4):
+            sc[S_NNX + i] = u[IN_W_FL + i]
+        sc[S_NNX + 8] = rr
+        sc[S_NNX + 9] = sc[S_OUT6 + CH_AX]
+        sc[S_NNX + 10] = sc[S_OUT6 + CH_AY]
+        sc[S_NNX + 11] = u[IN_STEER_DEG]
+        mu_nn = mlp_forward(nn, pi[PI_NN_SHAPE], pi[PI_NN_SHAPE + 1], pi[PI_NN_SHAPE + 2],
+                            sc[S_NNX:S_NNX + NN_IN], sc[S_NNW:S_NNW + 32])
+
+    # 7. fusion ----------------------------------------------------------------------------------
+    degraded_all = (not ok_az) or (not ok_p) or (not ok_q)
+    for i in range(4):
+        out[i, O_MU_NN] = mu_nn
+        if not (core and ok_w[i]):
+            for c in range(N_OUT):
+                out[i, c] = math.nan
+            out[i, O_STATUS] = ST_INVALID
+            continue
+        degraded = degraded_all or (i < 2 and not ok_st)
+        age = (t_ns - held_t[i]) * 1e-9
+        mu_use = mu_resultant(out[i, O_UX], out[i, O_UY])
+        mu, lo, hi, st, held_mu, observed = fusion_wheel(
+            mu_use, out[i, O_EXC], out[i, O_MU_A], mu_nn, p[P_W_NN], gate_car, degraded, held[i], age,
+            p[P_EPS_MIN], p[P_MU_MAX], p[P_LO_MARGIN], p[P_HI_MARGIN], p[P_UTIL_MARGIN], p[P_HOLD], p[P_WIDEN])
+        held[i] = held_mu
+        if observed:
+            held_t[i] = t_ns
+        out[i, O_MU] = mu
+        out[i, O_LO] = lo
+        out[i, O_HI] = hi
+        out[i, O_STATUS] = st
+    mu_r, lo_r, hi_r, conf, st_r = fusion_road(out, O_MU, O_LO, O_HI, O_STATUS, p[P_MU_MAX])
+    for c in range(N_OUT):
+        out[ROAD, c] = math.nan
+    out[ROAD, O_MU] = mu_r
+    out[ROAD, O_LO] = lo_r
+    out[ROAD, O_HI] = hi_r
+    out[ROAD, O_CONF] = conf
+    out[ROAD, O_STATUS] = st_r
+    out[ROAD, O_MU_NN] = mu_nn
+
+    diag[D_VX] = vx
+    diag[D_VY] = vy
+    diag[D_PHI] = phi
+    diag[D_THETA] = theta
+    diag[D_AX] = axk
+    diag[D_AY] = ayk
+    diag[D_AZ] = azk
+    diag[D_VREF] = vref
+    diag[D_SLIPPING] = 1.0 if slipping else 0.0
+    diag[D_FAULTS] = faults
+    return faults
+
+
+@njit(inline="always")
+def _valid(u, u_t_ns, timeout_ns, k, t_ns):
+    """Input k is usable: its profile has it, its value is finite and younger than its timeout."""
+    to = timeout_ns[k]
+    return to > 0 and math.isfinite(u[k]) and (t_ns - u_t_ns[k]) <= to
+
+
+def step_dtype_check(u: np.ndarray, u_t_ns: np.ndarray):
+    """Start-up check of the input arrays' types (the step itself never raises)."""
+    if u.dtype != np.float64 or u.shape != (N_INPUTS,) or u_t_ns.dtype != np.int64 or u_t_ns.shape != (N_INPUTS,):
+        raise TypeError("estimator inputs must be float64[N_INPUTS] and int64[N_INPUTS]")

@@ -1,0 +1,57 @@
+"""Corner accelerations (6-DoF paper (2)-(3)), load transfer ((4), (8)-(10), (13), (9)) and
+steering rotation (14). ISO 8855 signs throughout (the paper's (8) counts deceleration and
+rightward acceleration positive; here a_x < 0 is braking and a_y > 0 a left turn)."""
+
+import math
+
+from ..jit import njit
+
+
+@njit
+def corner_accel(ax, ay, az, pd, qd, rd, r, vx, vy, xc, yc, coriolis_paper):
+    """(alpha_x, alpha_y, alpha_z) at the sprung mass over a corner at (xc, yc) from the centre.
+
+    (2): alpha_z = z'' + y_c phi'' - x_c theta''  (FL: z'' - l_F theta'' + l_W/2 phi'').
+    (3): alpha_x = x'' - y_c psi'',  alpha_y = y'' + x_c psi''.
+    An accelerometer measures inertial acceleration: the rigid-body centripetal terms
+    -r^2 (x_c, y_c) complete the corner's inertial acceleration. With ``coriolis_paper`` the
+    printed velocity x yaw-rate terms of (3) are used instead (x'' + y' psi', y'' - x' psi'):
+    they belong to an input that is the derivative of body-frame velocity, and on IMU input
+    they would cancel the centripetal part of a_y (steady cornering would read mu_y = 0).
+    """
+    azc = az + yc * pd - xc * qd
+    if coriolis_paper:
+        return ax - yc * rd + vy * r, ay + xc * rd - vx * r, azc
+    return ax - yc * rd - r * r * xc, ay + xc * rd - r * r * yc, azc
+
+
+@njit
+def load_transfer(ax, ay, m, h, L, lw, enabled):
+    """Per-corner normal load change (FL, FR, RL, RR) from (4) and (8), ISO signs:
+    W_x = m a_x h / L, W_y = m a_y h / l_W; braking loads the front, a left turn the right."""
+    if not enabled:
+        return 0.0, 0.0, 0.0, 0.0
+    wx = m * ax * h / L
+    wy = m * ay * h / lw
+    return 0.5 * (-wx - wy), 0.5 * (-wx + wy), 0.5 * (wx - wy), 0.5 * (wx + wy)
+
+
+@njit
+def effective_planar(alpha_x, alpha_y, a_z_eff, m_corner, dF, g, fz_min):
+    """(9) with (13): the planar sprung accelerations scaled by F_z / (F_z - dF), where
+    F_z = m (a_z_eff + g) is the effective normal force and dF the load-transfer share.
+    Returns (alpha_x_eff, alpha_y_eff, F_z, ok); ok is False for an unloaded wheel."""
+    fz = m_corner * (a_z_eff + g)
+    den = fz - dF
+    if not (den > fz_min) or not (fz > fz_min):
+        return alpha_x, alpha_y, fz, False
+    f = fz / den
+    return alpha_x * f, alpha_y * f, fz, True
+
+
+@njit
+def steer_rotate(x, y, delta):
+    """(14): planar accelerations into the wheel frame, rotated by the steering angle."""
+    c = math.cos(delta)
+    s = math.sin(delta)
+    return c * x + s * y, -s * x + c * y

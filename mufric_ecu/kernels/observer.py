@@ -1,0 +1,72 @@
+"""Vehicle velocity observer: v_x from the wheels when they roll, carried through slip by a_x;
+v_y from a kinematic integration pulled toward the single-track estimate.
+
+The 6-DoF paper integrated accelerations for v_x, v_y and names that as its main error
+source (Sec. V-C); here the wheels anchor v_x and a single-track model anchors v_y.
+"""
+
+import math
+
+from ..jit import njit
+
+
+@njit
+def wheel_vx(omega, R, xc, yc, vy, r, delta):
+    """The centre-of-mass speed v_x implied by one wheel's speed, assuming it rolls freely.
+
+    The wheel centre moves at (v_x - y_c r, v_y + x_c r); its component along the wheel plane
+    (steered by delta) is R omega.
+    """
+    vyc = vy + xc * r
+    cd = math.cos(delta)
+    if cd < 0.3:
+        cd = 0.3
+    return (R * omega - vyc * math.sin(delta)) / cd + yc * r
+
+
+@njit
+def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, lf, L, c_alpha_r, dt,
+                           k_vx, k_vx_slip, slip_tol, k_vy, v_min, a_thr):
+    """One step. v_fl..v_rr: per-wheel v_x candidates (NaN where the wheel speed is missing),
+    n_ok: how many are valid. Returns (v_x, v_y, reference, slipping).
+
+    Reference: while braking (a_x < -a_thr) the fastest wheel, while driving (a_x > a_thr) the
+    slowest, else the mean. Prediction dv_x/dt = a_x + v_y r (ISO). The correction gain
+    drops to ``k_vx_slip`` when the reference departs from the prediction by more than
+    ``slip_tol`` (relative): the wheels are slipping and a_x carries the estimate.
+    """
+    vx_pred = vx + dt * (ax + vy * r)
+    ref = math.nan
+    if n_ok > 0:
+        lo = math.inf
+        hi = -math.inf
+        s = 0.0
+        for v in (v_fl, v_fr, v_rl, v_rr):
+            if math.isfinite(v):
+                lo = min(lo, v)
+                hi = max(hi, v)
+                s += v
+        if ax < -a_thr:
+            ref = hi
+        elif ax > a_thr:
+            ref = lo
+        else:
+            ref = s / n_ok
+    slipping = False
+    if math.isfinite(ref):
+        mismatch = abs(ref - vx_pred) / max(abs(vx_pred), 1.0)
+        slipping = mismatch > slip_tol
+        k = k_vx_slip if slipping else k_vx
+        vx = vx_pred + min(k, 1.0) * (ref - vx_pred)
+        if abs(ref) < 0.05 and abs(ax) < 0.5:
+            vx = ref  # standing: no integration drift
+    else:
+        vx = vx_pred
+    # single-track steady state: rear slip angle carries m lf / L a_y (ISO signs)
+    if abs(vx) > v_min:
+        vy_model = (L - lf) * r - vx * m * lf * ay / (L * c_alpha_r)
+        vy_pred = vy + dt * (ay - vx * r)
+        vy = vy_pred + min(k_vy, 1.0) * (vy_model - vy_pred)
+    else:
+        vy = (L - lf) * r  # kinematic: rear axle without slip
+    return vx, vy, ref, slipping

@@ -1,0 +1,1 @@
+"""Packaged model files (the Song network's weights and normalisation)."""
