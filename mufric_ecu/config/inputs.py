@@ -14,6 +14,12 @@ class InputDef(NamedTuple):
     description: str
 
 
+# Plausibility limits |value| <= limit per conversion family (beyond: the value counts as missing).
+# 50 m/s^2 is five times a passenger car's grip; 6 rad/s yaw is a fast spin; 400 rad/s is 480 km/h
+# on a 0.33 m wheel; 1080 deg is three steering-wheel turns.
+LIMITS = {"accel": 50.0, "rate": 6.0, "wheel": 400.0, "angle": 1080.0, "angle_rate": 3000.0, "torque": 10000.0}
+
+
 INPUTS = (
     InputDef("ax", "m/s^2", "accel", True, "IMU specific force x (forward)"),
     InputDef("ay", "m/s^2", "accel", True, "IMU specific force y (left)"),
@@ -37,3 +43,4 @@ N_INPUTS = len(INPUTS)
 (IN_AX, IN_AY, IN_AZ, IN_ROLL_RATE, IN_PITCH_RATE, IN_YAW_RATE, IN_W_FL, IN_W_FR, IN_W_RL, IN_W_RR,
  IN_STEER_DEG, IN_STEER_RATE, IN_TQ_FL, IN_TQ_FR, IN_TQ_RL, IN_TQ_RR) = range(N_INPUTS)
 INPUT_INDEX = {n: i for i, n in enumerate(INPUT_NAMES)}
+INPUT_LIMITS = tuple(LIMITS[d.kind] for d in INPUTS)

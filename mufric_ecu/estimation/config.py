@@ -35,6 +35,8 @@ SCALARS = {
     "tau_att_s": (2.0, 0.05, 100.0, "roll/pitch complementary filter: correction time constant"),
     "tau_bias_s": (5.0, 0.1, 1000.0, "bias learning time constant (standstill / steady driving)"),
     "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),
+    "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the Dugoff inversion"),
+    "alpha_dead_rad": (0.02, 0.0, 0.2, "PROVISIONAL: slip-angle uncertainty (single-track v_y, steering offset)"),
     "eps_min": (0.12, 0.0, 1.0, "PROVISIONAL (calibration): excitation below which friction is not observable"),
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
     "mu_max": (1.3, 0.5, 3.0, "upper bound reported when nothing narrows it (dry asphalt peak about 1.2)"),

@@ -17,8 +17,9 @@ ROAD = 4
 (P_DT, P_G, P_M, P_H, P_LF, P_LR, P_L, P_LW, P_R, P_STEER_RATIO, P_IMU_X, P_IMU_Y, P_IMU_Z, P_LAMBDA, P_P0,
  P_PMAX, P_PHI_MIN, P_GE_X, P_GE_Y, P_VMIN, P_KVX, P_KVX_SLIP, P_SLIP_TOL, P_KVY, P_CAR, P_CKAPPA, P_CALPHA,
  P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_LO_MARGIN, P_HI_MARGIN, P_UTIL_MARGIN,
- P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT) = range(45)
-N_P_SCALARS = 45
+ P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
+ P_KAPPA_DEAD, P_ALPHA_DEAD) = range(47)
+N_P_SCALARS = 47
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -74,7 +75,7 @@ def _offsets(fields):
     return out, o
 
 
-PF_FIELDS = (("p", (N_P,)), ("lpf", (N_LPF, 5)), ("dlpf", (N_RATES, 5)), ("arx", (4, 5)))
+PF_FIELDS = (("p", (N_P,)), ("lpf", (N_LPF, 5)), ("dlpf", (N_RATES, 5)), ("arx", (4, 5)), ("limit", (N_INPUTS,)))
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", (N_LPF, 3)), ("dlpf", (N_RATES, 3)), ("d_last", (N_RATES,)),
              ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("ge", (4, 2)), ("held", (4,)),
@@ -85,7 +86,7 @@ PI_OFF, N_PI = _offsets(PI_FIELDS)
 SF_OFF, N_SF = _offsets(SF_FIELDS)
 SI_OFF, N_SI = _offsets(SI_FIELDS)
 # offsets as plain constants for the njit step
-PF_P, PF_LPF, PF_DLPF, PF_ARX = (PF_OFF[k][0] for k in ("p", "lpf", "dlpf", "arx"))
+PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "dlpf", "arx", "limit"))
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape"))
 SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_GE, SF_HELD, SF_SCRATCH = (
@@ -105,6 +106,7 @@ class Params(NamedTuple):
     lpf: np.ndarray  # float64[N_LPF, 5] biquad coefficients of the IMU channels
     dlpf: np.ndarray  # float64[N_RATES, 5] biquad coefficients of the angular accelerations
     arx: np.ndarray  # float64[4, 5] ARX (12) per corner
+    limit: np.ndarray  # float64[N_INPUTS] plausibility limit |u| <= limit
     nn: np.ndarray  # float64 flat network (kernels/mlp.py)
     timeout_ns: np.ndarray  # int64[N_INPUTS]; 0 where an input is absent
     nn_shape: np.ndarray  # int64[3]: n_in, h1, h2
@@ -128,7 +130,7 @@ class State(NamedTuple):
     ti: np.ndarray  # int64[2]
 
 
-def new_params(p, lpf, dlpf, arx, nn, timeout_ns, nn_shape) -> Params:
+def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape) -> Params:
     f = np.zeros(N_PF_FIXED + len(nn))
     i = np.zeros(N_PI, dtype=np.int64)
     v = _views(f, PF_OFF, PF_FIELDS)
@@ -136,11 +138,13 @@ def new_params(p, lpf, dlpf, arx, nn, timeout_ns, nn_shape) -> Params:
     v["lpf"][:] = lpf
     v["dlpf"][:] = dlpf
     v["arx"][:] = arx
+    v["limit"][:] = limit
     f[N_PF_FIXED:] = nn
     iv = _views(i, PI_OFF, PI_FIELDS)
     iv["timeout_ns"][:] = timeout_ns
     iv["nn_shape"][:] = nn_shape
-    return Params(f, i, v["p"], v["lpf"], v["dlpf"], v["arx"], f[N_PF_FIXED:], iv["timeout_ns"], iv["nn_shape"])
+    return Params(f, i, v["p"], v["lpf"], v["dlpf"], v["arx"], v["limit"], f[N_PF_FIXED:], iv["timeout_ns"],
+                  iv["nn_shape"])
 
 
 def new_state(p0: float) -> State:

@@ -4,17 +4,70 @@ import logging
 
 import numpy as np
 
-from ..config.inputs import N_INPUTS
+from ..config.inputs import INPUT_LIMITS, N_INPUTS
 from ..config.rates import RATES
 from ..config.units import G0
 from ..errors import ModelError
 from .discretize import butter2_lowpass
-from .layout import (N_LPF, N_P, N_RATES, P_A_THR, P_CALPHA, P_CAR, P_CKAPPA, P_CORIOLIS, P_DT, P_DT_MAX, P_EPS_MIN,
-                     P_ETAX, P_ETAY, P_FZ_MIN, P_G, P_GE_X, P_GE_Y, P_H, P_HI_MARGIN, P_HOLD, P_IMU_X, P_IMU_Y,
-                     P_IMU_Z, P_KATT, P_KBIAS, P_KVDOT, P_KVX, P_KVX_SLIP, P_KVY, P_L, P_LAMBDA, P_LF, P_LO_MARGIN,
-                     P_LOAD_TRANSFER, P_LR, P_LW, P_M, P_MC, P_MU_LIN_MIN, P_MU_MAX, P_P0, P_PHI_MIN, P_PMAX, P_R,
-                     P_SLIP_TOL, P_STANDSTILL, P_STEER_RATIO, P_UTIL_MARGIN, P_VMIN, P_W_NN, P_WIDEN, P_XC, P_YC,
-                     Params, new_params)
+from .layout import (
+    N_LPF,
+    N_P,
+    N_RATES,
+    P_A_THR,
+    P_ALPHA_DEAD,
+    P_CALPHA,
+    P_CAR,
+    P_CKAPPA,
+    P_CORIOLIS,
+    P_DT,
+    P_DT_MAX,
+    P_EPS_MIN,
+    P_ETAX,
+    P_ETAY,
+    P_FZ_MIN,
+    P_G,
+    P_GE_X,
+    P_GE_Y,
+    P_H,
+    P_HI_MARGIN,
+    P_HOLD,
+    P_IMU_X,
+    P_IMU_Y,
+    P_IMU_Z,
+    P_KAPPA_DEAD,
+    P_KATT,
+    P_KBIAS,
+    P_KVDOT,
+    P_KVX,
+    P_KVX_SLIP,
+    P_KVY,
+    P_L,
+    P_LAMBDA,
+    P_LF,
+    P_LO_MARGIN,
+    P_LOAD_TRANSFER,
+    P_LR,
+    P_LW,
+    P_M,
+    P_MC,
+    P_MU_LIN_MIN,
+    P_MU_MAX,
+    P_P0,
+    P_PHI_MIN,
+    P_PMAX,
+    P_R,
+    P_SLIP_TOL,
+    P_STANDSTILL,
+    P_STEER_RATIO,
+    P_UTIL_MARGIN,
+    P_VMIN,
+    P_W_NN,
+    P_WIDEN,
+    P_XC,
+    P_YC,
+    Params,
+    new_params,
+)
 from .model import load_model
 
 log = logging.getLogger(__name__)
@@ -72,6 +125,8 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_A_THR] = 0.5  # m/s^2: braking / driving threshold of the velocity observer's reference choice
     p[P_FZ_MIN] = 50.0  # N: below this a wheel counts as unloaded
     p[P_KVDOT] = dt / 0.1  # wheel-speed derivative low-pass, 0.1 s
+    p[P_KAPPA_DEAD] = vals["kappa_dead"]
+    p[P_ALPHA_DEAD] = vals["alpha_dead_rad"]
     ms = vehicle.sprung_corner_kg
     for i in range(4):
         p[P_MC + i] = ms[i] + vehicle.unsprung_mass_kg[i]
@@ -87,7 +142,8 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
         timeout_ns = np.full(N_INPUTS, 10 * 1_000_000_000 // cycle_hz, dtype=np.int64)
     nn, shape, trained = _network(e)
     p[P_W_NN] = W_NN_TRAINED if trained else 0.0
-    return new_params(p, lpf, dlpf, arx, nn, np.asarray(timeout_ns, dtype=np.int64), np.array(shape, np.int64))
+    return new_params(p, lpf, dlpf, arx, np.array(INPUT_LIMITS), nn, np.asarray(timeout_ns, dtype=np.int64),
+                      np.array(shape, np.int64))
 
 
 def _network(e):

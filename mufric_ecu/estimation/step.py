@@ -20,32 +20,164 @@ import math
 
 import numpy as np
 
-from ..config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_W_FL, IN_YAW_RATE,
-                             N_INPUTS)
+from ..config.inputs import (
+    IN_AX,
+    IN_AY,
+    IN_AZ,
+    IN_PITCH_RATE,
+    IN_ROLL_RATE,
+    IN_STEER_DEG,
+    IN_W_FL,
+    IN_YAW_RATE,
+    N_INPUTS,
+)
 from ..jit import njit
 from ..kernels.arx import arx_step
 from ..kernels.body import attitude_update, bias_update, gravity_remove, lever_arm_remove
 from ..kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
 from ..kernels.filters import biquad_step, sample_diff
-from ..kernels.fusion import ST_INVALID, fusion_road, fusion_wheel
+from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_VALID, fusion_road, fusion_wheel
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
 from ..kernels.slip import dugoff_invert, slip_compute
-from .layout import (N_LPF, N_P, N_RATES, N_SCRATCH, N_X, PF_ARX, PF_DLPF, PF_LPF, PF_NN, PF_P, PI_NN_SHAPE,
-                     PI_TIMEOUT, SF_ARX, SF_DLAST, SF_DRAW, SF_DLPF, SF_GE, SF_HELD, SF_LPF, SF_RLS, SF_SCRATCH,
-                     SF_X, SI_DLAST_T, SI_HELD_T, SI_TI, CH_AX, CH_AY, CH_AZ, CH_P, CH_Q, CH_R, D_AX, D_AY, D_AZ, D_FAULTS, D_PHI, D_SLIPPING, D_THETA,
-                     D_VREF, D_VX, D_VY, F_AZ_MISSING, F_CORE_MISSING, F_PITCH_MISSING, F_REVERSING, F_ROLL_MISSING,
-                     F_STANDSTILL, F_STEER_MISSING, F_WHEEL_MISSING, N_OUT, NN_IN, O_ALPHA, O_CONF, O_EXC, O_FX,
-                     O_FZ, O_HI, O_KAPPA, O_LO, O_MU, O_MU_A, O_MU_GE, O_MU_NN, O_STATUS, O_UX, O_UY, P_A_THR,
-                     P_CALPHA, P_CAR, P_CKAPPA, P_CORIOLIS, P_DT, P_DT_MAX, P_EPS_MIN, P_ETAX, P_ETAY, P_FZ_MIN, P_G,
-                     P_GE_X, P_GE_Y, P_H, P_HI_MARGIN, P_HOLD, P_IMU_X, P_IMU_Y, P_IMU_Z, P_KATT, P_KBIAS, P_KVDOT,
-                     P_KVX, P_KVX_SLIP, P_KVY, P_L, P_LAMBDA, P_LF, P_LO_MARGIN, P_LOAD_TRANSFER, P_LR, P_LW, P_M,
-                     P_MC, P_MU_LIN_MIN, P_MU_MAX, P_PHI_MIN, P_PMAX, P_R, P_SLIP_TOL, P_STANDSTILL, P_STEER_RATIO,
-                     P_UTIL_MARGIN, P_VMIN, P_W_NN, P_WIDEN, P_XC, P_YC, ROAD, TI_STEPS, TI_T_PREV, X_BAZ, X_BP, X_BQ,
-                     X_BR, X_INIT, X_PHI, X_THETA, X_VDOT, X_VREF_PREV, X_VX, X_VY)
+from .layout import (PF_LIMIT, 
+    CH_AX,
+    CH_AY,
+    CH_AZ,
+    CH_P,
+    CH_Q,
+    CH_R,
+    D_AX,
+    D_AY,
+    D_AZ,
+    D_FAULTS,
+    D_PHI,
+    D_SLIPPING,
+    D_THETA,
+    D_VREF,
+    D_VX,
+    D_VY,
+    F_AZ_MISSING,
+    F_CORE_MISSING,
+    F_PITCH_MISSING,
+    F_REVERSING,
+    F_ROLL_MISSING,
+    F_STANDSTILL,
+    F_STEER_MISSING,
+    F_WHEEL_MISSING,
+    N_LPF,
+    N_OUT,
+    N_P,
+    N_RATES,
+    N_SCRATCH,
+    N_X,
+    NN_IN,
+    O_ALPHA,
+    O_CONF,
+    O_EXC,
+    O_FX,
+    O_FZ,
+    O_HI,
+    O_KAPPA,
+    O_LO,
+    O_MU,
+    O_MU_A,
+    O_MU_GE,
+    O_MU_NN,
+    O_STATUS,
+    O_UX,
+    O_UY,
+    P_A_THR,
+    P_ALPHA_DEAD,
+    P_CALPHA,
+    P_CAR,
+    P_CKAPPA,
+    P_CORIOLIS,
+    P_DT,
+    P_DT_MAX,
+    P_EPS_MIN,
+    P_ETAX,
+    P_ETAY,
+    P_FZ_MIN,
+    P_G,
+    P_GE_X,
+    P_GE_Y,
+    P_H,
+    P_HI_MARGIN,
+    P_HOLD,
+    P_IMU_X,
+    P_IMU_Y,
+    P_IMU_Z,
+    P_KAPPA_DEAD,
+    P_KATT,
+    P_KBIAS,
+    P_KVDOT,
+    P_KVX,
+    P_KVX_SLIP,
+    P_KVY,
+    P_L,
+    P_LAMBDA,
+    P_LF,
+    P_LO_MARGIN,
+    P_LOAD_TRANSFER,
+    P_LR,
+    P_LW,
+    P_M,
+    P_MC,
+    P_MU_LIN_MIN,
+    P_MU_MAX,
+    P_PHI_MIN,
+    P_PMAX,
+    P_R,
+    P_SLIP_TOL,
+    P_STANDSTILL,
+    P_STEER_RATIO,
+    P_UTIL_MARGIN,
+    P_VMIN,
+    P_W_NN,
+    P_WIDEN,
+    P_XC,
+    P_YC,
+    PF_ARX,
+    PF_DLPF,
+    PF_LPF,
+    PF_NN,
+    PF_P,
+    PI_NN_SHAPE,
+    PI_TIMEOUT,
+    ROAD,
+    SF_ARX,
+    SF_DLAST,
+    SF_DLPF,
+    SF_DRAW,
+    SF_GE,
+    SF_HELD,
+    SF_LPF,
+    SF_RLS,
+    SF_SCRATCH,
+    SF_X,
+    SI_DLAST_T,
+    SI_HELD_T,
+    SI_TI,
+    TI_STEPS,
+    TI_T_PREV,
+    X_BAZ,
+    X_BP,
+    X_BQ,
+    X_BR,
+    X_INIT,
+    X_PHI,
+    X_THETA,
+    X_VDOT,
+    X_VREF_PREV,
+    X_VX,
+    X_VY,
+)
 
 # scratch layout (state.scratch): filter input/output vectors and the network's workspace
+ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (see the step)
+ATT_AY_MAX = 4.0
 S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW = 0, 6, 12, 15, 18, 22, 26, 30, 34, 46
 
 
@@ -63,6 +195,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     arx_c = pf[PF_ARX:PF_ARX + 20].reshape((4, 5))
     nn = pf[PF_NN:]
     timeout_ns = pi[PI_TIMEOUT:PI_TIMEOUT + N_INPUTS]
+    limit = pf[PF_LIMIT:PF_LIMIT + N_INPUTS]
     x = sf[SF_X:SF_X + N_X]
     lpf_z = sf[SF_LPF:SF_LPF + 3 * N_LPF].reshape((N_LPF, 3))
     dlpf_z = sf[SF_DLPF:SF_DLPF + 3 * N_RATES].reshape((N_RATES, 3))
@@ -87,13 +220,13 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
 
     # 1. validity ------------------------------------------------------------------------------
     faults = 0
-    ok_ax = _valid(u, u_t_ns, timeout_ns, IN_AX, t_ns)
-    ok_ay = _valid(u, u_t_ns, timeout_ns, IN_AY, t_ns)
-    ok_az = _valid(u, u_t_ns, timeout_ns, IN_AZ, t_ns)
-    ok_p = _valid(u, u_t_ns, timeout_ns, IN_ROLL_RATE, t_ns)
-    ok_q = _valid(u, u_t_ns, timeout_ns, IN_PITCH_RATE, t_ns)
-    ok_r = _valid(u, u_t_ns, timeout_ns, IN_YAW_RATE, t_ns)
-    ok_st = _valid(u, u_t_ns, timeout_ns, IN_STEER_DEG, t_ns)
+    ok_ax = _valid(u, u_t_ns, timeout_ns, limit, IN_AX, t_ns)
+    ok_ay = _valid(u, u_t_ns, timeout_ns, limit, IN_AY, t_ns)
+    ok_az = _valid(u, u_t_ns, timeout_ns, limit, IN_AZ, t_ns)
+    ok_p = _valid(u, u_t_ns, timeout_ns, limit, IN_ROLL_RATE, t_ns)
+    ok_q = _valid(u, u_t_ns, timeout_ns, limit, IN_PITCH_RATE, t_ns)
+    ok_r = _valid(u, u_t_ns, timeout_ns, limit, IN_YAW_RATE, t_ns)
+    ok_st = _valid(u, u_t_ns, timeout_ns, limit, IN_STEER_DEG, t_ns)
     core = ok_ax and ok_ay and ok_r
     if not core:
         faults |= F_CORE_MISSING
@@ -105,8 +238,8 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         faults |= F_PITCH_MISSING
     if not ok_st:
         faults |= F_STEER_MISSING
-    ok_w = (_valid(u, u_t_ns, timeout_ns, IN_W_FL, t_ns), _valid(u, u_t_ns, timeout_ns, IN_W_FL + 1, t_ns),
-            _valid(u, u_t_ns, timeout_ns, IN_W_FL + 2, t_ns), _valid(u, u_t_ns, timeout_ns, IN_W_FL + 3, t_ns))
+    ok_w = (_valid(u, u_t_ns, timeout_ns, limit, IN_W_FL, t_ns), _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 1, t_ns),
+            _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 2, t_ns), _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 3, t_ns))
     n_w = 0
     for i in range(4):
         if ok_w[i]:
@@ -185,8 +318,12 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         faults |= F_STANDSTILL
     if vx < -p[P_VMIN]:
         faults |= F_REVERSING
+    # The attitude references assume a_x = dv_x/dt of the wheels and a_y = v_x r: both fail under hard
+    # braking/driving (a constant slip s makes the wheels decelerate (1 - s) times slower) and near the
+    # tire limit, so the slow correction runs in gentle driving only.
+    gentle = abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX
     phi, theta = attitude_update(x[X_PHI], x[X_THETA], pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
-                                 core and (moving or standing))
+                                 core and (standing or (moving and gentle)))
     x[X_PHI] = phi
     x[X_THETA] = theta
     if standing and core:
@@ -232,7 +369,8 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         else:
             kappa = math.nan
             alpha = math.nan
-        eps, mu_a = dugoff_invert(mu_use, kappa, alpha, p[P_CKAPPA], p[P_CALPHA], p[P_MU_LIN_MIN])
+        eps, mu_a = dugoff_invert(mu_use, kappa, alpha, p[P_CKAPPA], p[P_CALPHA], p[P_MU_LIN_MIN], p[P_KAPPA_DEAD],
+                                  p[P_ALPHA_DEAD])
         out[i, O_UX] = mux
         out[i, O_UY] = muy
         out[i, O_FZ] = fz_i
@@ -292,6 +430,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     out[ROAD, O_STATUS] = st_r
     out[ROAD, O_MU_NN] = mu_nn
 
+    _sanitize(out, p[P_MU_MAX])
     diag[D_VX] = vx
     diag[D_VY] = vy
     diag[D_PHI] = phi
@@ -306,10 +445,33 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
 
 
 @njit(inline="always")
-def _valid(u, u_t_ns, timeout_ns, k, t_ns):
-    """Input k is usable: its profile has it, its value is finite and younger than its timeout."""
+def _valid(u, u_t_ns, timeout_ns, limit, k, t_ns):
+    """Input k is usable: its profile has it, its value is finite, plausible (|u| <= limit) and
+    younger than its timeout."""
     to = timeout_ns[k]
-    return to > 0 and math.isfinite(u[k]) and (t_ns - u_t_ns[k]) <= to
+    return to > 0 and math.isfinite(u[k]) and abs(u[k]) <= limit[k] and (t_ns - u_t_ns[k]) <= to
+
+
+@njit
+def _sanitize(out, mu_max):
+    """Last line of defence: no Inf leaves the step, and a friction output that is not a finite
+    number in [0, mu_max] turns its row INVALID (NaN), never a plausible-looking value."""
+    for i in range(out.shape[0]):
+        for c in range(out.shape[1]):
+            if math.isinf(out[i, c]):
+                out[i, c] = math.nan
+        st = out[i, O_STATUS]
+        if st == ST_VALID or st == ST_DEGRADED:
+            ok = True
+            for c in (O_MU, O_LO, O_HI):
+                v = out[i, c]
+                if not (v >= 0.0 and v <= mu_max):
+                    ok = False
+            if not ok:
+                out[i, O_MU] = math.nan
+                out[i, O_LO] = math.nan
+                out[i, O_HI] = math.nan
+                out[i, O_STATUS] = ST_INVALID
 
 
 def step_dtype_check(u: np.ndarray, u_t_ns: np.ndarray):

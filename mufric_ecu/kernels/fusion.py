@@ -26,7 +26,7 @@ def fusion_wheel(mu_use, eps, mu_a, mu_nn, w_nn, gate, degraded, held_mu, held_a
     """
     if not math.isfinite(mu_use):
         return math.nan, math.nan, math.nan, ST_INVALID, held_mu, False
-    floor = max(mu_use - util_margin, 0.0)
+    floor = min(max(mu_use - util_margin, 0.0), mu_max)
     if gate and eps >= eps_min and math.isfinite(mu_a):
         est = mu_a
         if math.isfinite(mu_nn) and w_nn > 0.0:

@@ -24,7 +24,7 @@ def slip_compute(vx, vy, r, omega, R, x_axle, delta, v_min):
 
 
 @njit
-def dugoff_invert(mu_use, kappa, alpha, c_kappa, c_alpha, mu_lin_min):
+def dugoff_invert(mu_use, kappa, alpha, c_kappa, c_alpha, mu_lin_min, kappa_dead, alpha_dead):
     """(excitation, mu) of a tire from its utilised friction and slips, through Dugoff's model.
 
     Dugoff (Song (1)-(4)): F = F_lin f(l), f = l (2 - l) for l < 1, with F_lin the linear force
@@ -33,7 +33,15 @@ def dugoff_invert(mu_use, kappa, alpha, c_kappa, c_alpha, mu_lin_min):
     mu = 2 l mu_lin. Excitation = 1 - rho = (1 - l)^2: 0 in the linear range (mu only bounded
     from below), 1 when sliding (mu = mu_use). Returns (0, NaN) when the slips are too small
     (mu_lin < mu_lin_min) for the ratio to mean anything.
+
+    The slips are shrunk toward zero by their uncertainty (``kappa_dead``, ``alpha_dead``) first:
+    an over-estimated slip would read as saturation, i.e. as low friction (the dangerous side);
+    a slip angle from a single-track v_y is uncertain by about a degree.
     """
+    if not (math.isfinite(kappa) and math.isfinite(alpha)):
+        return 0.0, math.nan
+    kappa = math.copysign(max(abs(kappa) - kappa_dead, 0.0), kappa)
+    alpha = math.copysign(max(abs(alpha) - alpha_dead, 0.0), alpha)
     onek = 1.0 + kappa
     if onek < 0.05:
         onek = 0.05

@@ -1,0 +1,1 @@
+"""Plain Python/NumPy reference implementations: the oracle of tests and benchmarks."""

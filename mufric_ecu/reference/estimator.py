@@ -1,0 +1,185 @@
+"""Readable reference of the estimator step (estimation/step.py), from the same equations:
+plain Python, one cycle at a time. Slow; the oracle of the tests and the benchmark's
+"reference step".
+"""
+
+import math
+
+import numpy as np
+
+from ..config.inputs import IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_W_FL, IN_YAW_RATE
+from ..estimation import layout as L
+from . import kernels as K
+
+
+class ReferenceEstimator:
+    def __init__(self, params):
+        """``params``: the same layout.Params the njit step uses (tunables are shared, code is not)."""
+        self.P = params
+        p = params.p
+        self.p = p
+        self.lpf = [K.Biquad(params.lpf[i]) for i in range(L.N_LPF)]
+        self.dlpf = [K.Biquad(params.dlpf[i]) for i in range(L.N_RATES)]
+        self.diff = [K.SampleDiff(p[L.P_DT_MAX]) for _ in range(L.N_RATES)]
+        self.arx = [K.Arx2(params.arx[i]) for i in range(4)]
+        self.theta = [np.zeros(2) for _ in range(4)]
+        self.Pcov = [p[L.P_P0]] * 4
+        self.ge = [np.zeros(2) for _ in range(4)]
+        self.held = [math.nan] * 4
+        self.held_t = [0] * 4
+        self.vx = self.vy = self.phi = self.theta_pitch = 0.0
+        self.bias = {"p": 0.0, "q": 0.0, "r": 0.0, "az": 0.0}
+        self.vref_prev = 0.0
+        self.vdot = 0.0
+        self.init = False
+        self.t_prev = 0
+        self.steps = 0
+        self.nn = (params.nn, *[int(v) for v in params.nn_shape])
+
+    def valid(self, u, u_t, k, t):
+        to = self.P.timeout_ns[k]
+        return to > 0 and math.isfinite(u[k]) and abs(u[k]) <= self.P.limit[k] and (t - u_t[k]) <= to
+
+    def step(self, t, u, u_t):
+        p = self.p
+        g = p[L.P_G]
+        dt = p[L.P_DT]
+        if self.steps > 0:
+            dtm = (t - self.t_prev) * 1e-9
+            if 0.2 * dt < dtm < 5.0 * dt:
+                dt = dtm
+        self.t_prev = t
+        self.steps += 1
+        ok = {k: self.valid(u, u_t, i, t) for k, i in (("ax", IN_AX), ("ay", IN_AY), ("az", IN_AZ),
+                                                        ("p", IN_ROLL_RATE), ("q", IN_PITCH_RATE),
+                                                        ("r", IN_YAW_RATE), ("st", IN_STEER_DEG))}
+        ok_w = [self.valid(u, u_t, IN_W_FL + i, t) for i in range(4)]
+        core = ok["ax"] and ok["ay"] and ok["r"]
+        faults = ((0 if core else L.F_CORE_MISSING) | (0 if ok["az"] else L.F_AZ_MISSING)
+                  | (0 if ok["p"] else L.F_ROLL_MISSING) | (0 if ok["q"] else L.F_PITCH_MISSING)
+                  | (0 if ok["st"] else L.F_STEER_MISSING) | (0 if all(ok_w) else L.F_WHEEL_MISSING))
+        # conditioning
+        names = ("ax", "ay", "az", "p", "q", "r")
+        slots = (IN_AX, IN_AY, IN_AZ, IN_ROLL_RATE, IN_PITCH_RATE, IN_YAW_RATE)
+        filt = {n: self.lpf[c].step(u[s] if ok[n] else math.nan) for c, (n, s) in enumerate(zip(names, slots))}
+        w = [filt[n] - self.bias[n] if ok[n] else 0.0 for n in ("p", "q", "r")]
+        wd = []
+        for c, n in enumerate(("p", "q", "r")):
+            d = self.diff[c].step(u[slots[3 + c]] if ok[n] else math.nan, u_t[slots[3 + c]])
+            wd_c = self.dlpf[c].step(d)
+            wd.append(wd_c if ok[n] else 0.0)
+        # body
+        fz = filt["az"] - self.bias["az"] if ok["az"] else g * math.cos(self.phi) * math.cos(self.theta_pitch)
+        a = K.gravity_remove((filt["ax"], filt["ay"], fz), self.phi, self.theta_pitch, g)
+        a = K.lever_arm_remove(a, w, wd, (p[L.P_IMU_X], p[L.P_IMU_Y], p[L.P_IMU_Z]))
+        if not core:
+            a[0] = a[1] = math.nan
+        # velocities and attitude
+        delta = u[IN_STEER_DEG] * math.pi / 180.0 / p[L.P_STEER_RATIO] if ok["st"] else 0.0
+        r = w[2]
+        cands = [K.wheel_vx(u[IN_W_FL + i], p[L.P_R], p[L.P_XC + i], p[L.P_YC + i], self.vy, r,
+                            delta if i < 2 else 0.0) if ok_w[i] else math.nan for i in range(4)]
+        ax_o = a[0] if core else 0.0
+        ay_o = a[1] if core else 0.0
+        n_w = sum(ok_w)
+        if not self.init and n_w > 0:
+            self.vx = sum(c for c in cands if math.isfinite(c)) / n_w
+            self.vref_prev = self.vx
+            self.init = True
+        self.vx, self.vy, vref, slipping = K.velocity_observer(
+            self.vx, self.vy, cands, ax_o, ay_o, r, p[L.P_M], p[L.P_LF], p[L.P_L], p[L.P_CAR], dt, p[L.P_KVX],
+            p[L.P_KVX_SLIP], p[L.P_SLIP_TOL], p[L.P_KVY], p[L.P_VMIN], p[L.P_A_THR])
+        if math.isfinite(vref):
+            self.vdot += p[L.P_KVDOT] * ((vref - self.vref_prev) / dt - self.vdot)
+            self.vref_prev = vref
+        standing = math.isfinite(vref) and abs(vref) < p[L.P_STANDSTILL]
+        moving = self.vx > p[L.P_VMIN] and not slipping
+        faults |= (L.F_STANDSTILL if standing else 0) | (L.F_REVERSING if self.vx < -p[L.P_VMIN] else 0)
+        phi = self.phi + w[0] * dt
+        th = self.theta_pitch + w[1] * dt
+        gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0  # attitude references hold in gentle driving
+        if core and (standing or (moving and gentle)):
+            k = p[L.P_KATT]
+            s_phi = min(max((filt["ay"] - self.vx * r) / (g * max(math.cos(th), 0.5)), -0.5), 0.5)
+            s_th = min(max((self.vdot - filt["ax"]) / g, -0.5), 0.5)
+            phi += k * (math.asin(s_phi) - phi)
+            th += k * (math.asin(s_th) - th)
+        self.phi = min(max(phi, -0.5), 0.5)
+        self.theta_pitch = min(max(th, -0.5), 0.5)
+        if standing and core:
+            kb = p[L.P_KBIAS]
+            for n in ("p", "q"):
+                if ok[n]:
+                    self.bias[n] += kb * (filt[n] - self.bias[n])
+            self.bias["r"] += kb * (filt["r"] - self.bias["r"])
+            if ok["az"]:
+                self.bias["az"] += kb * (filt["az"] - g * math.cos(self.phi) * math.cos(self.theta_pitch)
+                                         - self.bias["az"])
+        # corners
+        out = np.full((5, L.N_OUT), math.nan)
+        dF = K.load_transfer(ax_o, ay_o, p[L.P_M], p[L.P_H], p[L.P_L], p[L.P_LW], p[L.P_LOAD_TRANSFER] != 0)
+        gate = core and self.vx > p[L.P_VMIN]
+        kappas = [math.nan] * 4
+        for i in range(4):
+            acx, acy, acz = K.corner_accel(a, wd, r, (self.vx, self.vy), p[L.P_XC + i], p[L.P_YC + i],
+                                           p[L.P_CORIOLIS] != 0)
+            az_t = self.arx[i].step(acz + p[L.P_ETAX + i] * a[0] + p[L.P_ETAY + i] * a[1])
+            axe, aye, fz_i, loaded = K.effective_planar(acx, acy, az_t, p[L.P_MC + i], dF[i], g, p[L.P_FZ_MIN])
+            d_i = delta if i < 2 else 0.0
+            axw, ayw = K.steer_rotate(axe, aye, d_i)
+            phi_reg = az_t + g
+            if core and loaded:
+                self.theta[i], self.Pcov[i], _ = K.rls_step(self.theta[i], self.Pcov[i], phi_reg, (axw, ayw),
+                                                          p[L.P_LAMBDA], p[L.P_PMAX], p[L.P_PHI_MIN])
+                self.ge[i] = K.ge_step(self.ge[i], phi_reg, (axw, ayw), (p[L.P_GE_X], p[L.P_GE_Y]), p[L.P_PHI_MIN])
+            mux, muy = self.theta[i]
+            mu_use = math.hypot(mux, muy)
+            if ok_w[i]:
+                kappa, alpha = K.slips(self.vx, self.vy, r, u[IN_W_FL + i], p[L.P_R],
+                                       p[L.P_LF] if i < 2 else -p[L.P_LR], d_i, p[L.P_VMIN])
+            else:
+                kappa = alpha = math.nan
+            eps, mu_a = K.dugoff_invert(mu_use, kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], p[L.P_MU_LIN_MIN],
+                                        p[L.P_KAPPA_DEAD], p[L.P_ALPHA_DEAD])
+            o = out[i]
+            o[L.O_UX], o[L.O_UY], o[L.O_FZ], o[L.O_FX] = mux, muy, fz_i, mux * fz_i
+            o[L.O_KAPPA], o[L.O_ALPHA], o[L.O_MU_A], o[L.O_EXC] = kappa, alpha, mu_a, eps
+            o[L.O_MU_GE] = math.hypot(*self.ge[i])
+            if not (core and ok_w[i]):
+                o[L.O_UX] = o[L.O_UY] = o[L.O_EXC] = math.nan
+            kappas[i] = kappa
+        mu_nn = math.nan
+        if p[L.P_W_NN] > 0 and gate and n_w == 4 and ok["st"]:
+            x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], u[IN_STEER_DEG]]
+            mu_nn = K.mlp_forward(*self.nn, x)
+        c = {"eps_min": p[L.P_EPS_MIN], "mu_max": p[L.P_MU_MAX], "lo": p[L.P_LO_MARGIN], "hi": p[L.P_HI_MARGIN],
+             "util": p[L.P_UTIL_MARGIN], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
+        degraded_all = not (ok["az"] and ok["p"] and ok["q"])
+        for i in range(4):
+            o = out[i]
+            o[L.O_MU_NN] = mu_nn
+            if not (core and ok_w[i]):
+                o[:] = math.nan
+                o[L.O_STATUS] = K.INVALID
+                continue
+            mu, lo, hi, st, held, observed = K.fusion_wheel(
+                math.hypot(o[L.O_UX], o[L.O_UY]), o[L.O_EXC], o[L.O_MU_A], mu_nn, p[L.P_W_NN], gate,
+                degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, c)
+            self.held[i] = held
+            if observed:
+                self.held_t[i] = t
+            o[L.O_MU], o[L.O_LO], o[L.O_HI], o[L.O_STATUS] = mu, lo, hi, st
+        mu_r, lo_r, hi_r, conf, st_r = K.fusion_road(out[:4, L.O_MU], out[:4, L.O_LO], out[:4, L.O_HI],
+                                                     out[:4, L.O_STATUS], p[L.P_MU_MAX])
+        road = out[L.ROAD]
+        road[L.O_MU], road[L.O_LO], road[L.O_HI], road[L.O_CONF], road[L.O_STATUS] = mu_r, lo_r, hi_r, conf, st_r
+        road[L.O_MU_NN] = mu_nn
+        out[np.isinf(out)] = math.nan
+        for row in out:  # a friction that is not a number in [0, mu_max] is INVALID, never plausible
+            if row[L.O_STATUS] in (K.VALID, K.DEGRADED) and not all(
+                    0.0 <= row[c] <= p[L.P_MU_MAX] for c in (L.O_MU, L.O_LO, L.O_HI)):
+                row[[L.O_MU, L.O_LO, L.O_HI]] = math.nan
+                row[L.O_STATUS] = K.INVALID
+        diag = np.array([self.vx, self.vy, self.phi, self.theta_pitch, a[0], a[1], a[2], vref,
+                         1.0 if slipping else 0.0, faults], dtype=float)
+        return faults, out, diag

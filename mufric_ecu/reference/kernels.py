@@ -1,0 +1,264 @@
+"""Readable reference implementations of the kernels: plain Python loops and NumPy, written
+from the equations (not from the njit code), used as the tests' and the benchmark's oracle.
+
+Each function names the equation it implements; signs follow ISO 8855 as in the kernels.
+"""
+
+import math
+
+import numpy as np
+
+# --- filters ---------------------------------------------------------------------------------------
+
+class Biquad:
+    """Second-order section y = (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2) x, written
+    in its difference-equation form with an explicit input/output history."""
+
+    def __init__(self, coef):
+        self.b0, self.b1, self.b2, self.a1, self.a2 = (float(c) for c in coef)
+        self.x1 = self.x2 = self.y1 = self.y2 = None
+        self.y = math.nan
+
+    def step(self, x):
+        if not math.isfinite(x):
+            return self.y
+        if self.x1 is None:  # start at rest at the first sample (unity DC gain)
+            self.x1 = self.x2 = self.y1 = self.y2 = x
+        y = (self.b0 * x + self.b1 * self.x1 + self.b2 * self.x2 - self.a1 * self.y1 - self.a2 * self.y2)
+        self.x2, self.x1 = self.x1, x
+        self.y2, self.y1 = self.y1, y
+        self.y = y
+        return y
+
+
+class SampleDiff:
+    """Derivative on the samples' own times: changes only when a new sample arrives."""
+
+    def __init__(self, dt_max_s):
+        self.dt_max = dt_max_s
+        self.last_x = math.nan
+        self.last_t = 0
+        self.d = 0.0
+
+    def step(self, x, t_ns):
+        if t_ns == self.last_t:
+            return self.d
+        if not math.isfinite(x):
+            self.d = 0.0
+            self.last_x = math.nan
+        else:
+            dt = (t_ns - self.last_t) * 1e-9
+            self.d = (x - self.last_x) / dt if (math.isfinite(self.last_x) and 0 < dt <= self.dt_max) else 0.0
+            self.last_x = x
+        self.last_t = t_ns
+        return self.d
+
+
+class Arx2:
+    """(12): y(k) = -a1 y(k-1) - a2 y(k-2) + b0 u(k) + b1 u(k-1) + b2 u(k-2)."""
+
+    def __init__(self, coef):
+        self.a1, self.a2, self.b0, self.b1, self.b2 = (float(c) for c in coef)
+        self.u = [0.0, 0.0]
+        self.y = [0.0, 0.0]
+
+    def step(self, u):
+        if not math.isfinite(u):
+            return self.y[0]
+        y = -self.a1 * self.y[0] - self.a2 * self.y[1] + self.b0 * u + self.b1 * self.u[0] + self.b2 * self.u[1]
+        self.u = [u, self.u[0]]
+        self.y = [y, self.y[0]]
+        return y
+
+
+# --- recursive estimators ---------------------------------------------------------------------------
+
+def rls_step(theta, P, phi, y, lam, p_max, phi_min):
+    """(16) in the standard scalar-regressor form; returns (theta, P, updated)."""
+    y = np.asarray(y, dtype=float)
+    if not (math.isfinite(phi) and phi >= phi_min and np.all(np.isfinite(y))):
+        return theta, P, False
+    K = P * phi / (lam + P * phi ** 2)
+    theta = theta + K * (y - theta * phi)
+    P = min((P - K * phi * P) / lam, p_max)
+    return theta, P, True
+
+
+def ge_step(theta, phi, y, gamma, phi_min):
+    """(17): theta = (I - Gamma phi^2) theta + Gamma y phi."""
+    y = np.asarray(y, dtype=float)
+    if not (math.isfinite(phi) and phi >= phi_min and np.all(np.isfinite(y))):
+        return theta
+    gamma = np.asarray(gamma, dtype=float)
+    return (1.0 - gamma * phi ** 2) * theta + gamma * y * phi
+
+
+# --- vehicle kinematics -----------------------------------------------------------------------------
+
+def gravity_remove(f, phi, theta, g):
+    """Specific force -> kinematic acceleration: a = f - R^T (0, 0, g) in ISO axes."""
+    fx, fy, fz = f
+    return np.array([fx + g * math.sin(theta), fy - g * math.sin(phi) * math.cos(theta),
+                     fz - g * math.cos(phi) * math.cos(theta)])
+
+
+def lever_arm_remove(a, w, wd, r):
+    """a_cg = a_imu - wd x r - w x (w x r)."""
+    a, w, wd, r = (np.asarray(v, dtype=float) for v in (a, w, wd, r))
+    return a - np.cross(wd, r) - np.cross(w, np.cross(w, r))
+
+
+def corner_accel(a, wd, r, v, xc, yc, coriolis_paper):
+    """(2)-(3) at the corner (xc, yc)."""
+    ax, ay, az = a
+    pd, qd, rd = wd
+    az_c = az + yc * pd - xc * qd
+    if coriolis_paper:
+        return ax - yc * rd + v[1] * r, ay + xc * rd - v[0] * r, az_c
+    return ax - yc * rd - r * r * xc, ay + xc * rd - r * r * yc, az_c
+
+
+def load_transfer(ax, ay, m, h, L, lw, enabled):
+    """(4) and (8), ISO signs, per corner FL, FR, RL, RR."""
+    if not enabled:
+        return [0.0, 0.0, 0.0, 0.0]
+    wx = m * ax * h / L
+    wy = m * ay * h / lw
+    return [0.5 * (-wx - wy), 0.5 * (-wx + wy), 0.5 * (wx - wy), 0.5 * (wx + wy)]
+
+
+def effective_planar(ax, ay, az_eff, m_corner, dF, g, fz_min):
+    """(9) with (13)."""
+    fz = m_corner * (az_eff + g)
+    if not (fz - dF > fz_min and fz > fz_min):
+        return ax, ay, fz, False
+    factor = 1.0 + dF / (fz - dF)
+    return ax * factor, ay * factor, fz, True
+
+
+def steer_rotate(x, y, delta):
+    """(14)."""
+    R = np.array([[math.cos(delta), math.sin(delta)], [-math.sin(delta), math.cos(delta)]])
+    return tuple(R @ np.array([x, y]))
+
+
+def slips(vx, vy, r, omega, R, x_axle, delta, v_min):
+    """(19a)-(19b); returns the ISO slip ratio kappa = -s_x and the slip angle."""
+    v_lat = vy + x_axle * r
+    alpha = delta - math.atan(v_lat / max(abs(vx), v_min))
+    V = math.hypot(vx, v_lat)
+    s_x = 1.0 - R * omega / max(V * math.cos(alpha), v_min)
+    return -s_x, alpha
+
+
+def dugoff_invert(mu_use, kappa, alpha, c_kappa, c_alpha, mu_lin_min, kappa_dead, alpha_dead):
+    """Dugoff (Song (1)-(4)): F = F_lin lambda (2 - lambda); solve for lambda, then mu."""
+    if not (math.isfinite(kappa) and math.isfinite(alpha)):
+        return 0.0, math.nan
+    kappa = math.copysign(max(abs(kappa) - kappa_dead, 0.0), kappa)  # slip uncertainty removed
+    alpha = math.copysign(max(abs(alpha) - alpha_dead, 0.0), alpha)
+    onek = max(1.0 + kappa, 0.05)
+    mu_lin = math.hypot(c_kappa * kappa, c_alpha * math.tan(alpha)) / onek
+    if not (mu_lin >= mu_lin_min) or not math.isfinite(mu_use):
+        return 0.0, math.nan
+    rho = mu_use / mu_lin
+    if rho >= 1.0:
+        return 0.0, 2.0 * mu_lin
+    rho = max(rho, 0.0)
+    # lambda (2 - lambda) = rho, smaller root
+    lam = (2.0 - math.sqrt(4.0 - 4.0 * rho)) / 2.0
+    return 1.0 - rho, 2.0 * lam * mu_lin
+
+
+def mlp_forward(model_flat, n, h1, h2, x):
+    """Song's network from its matrices: mapminmax, tanh, tanh, linear, reverse mapminmax."""
+    f = np.asarray(model_flat, dtype=float)
+    o = 0
+    W1 = f[o:o + h1 * n].reshape(h1, n); o += h1 * n
+    b1 = f[o:o + h1]; o += h1
+    W2 = f[o:o + h2 * h1].reshape(h2, h1); o += h2 * h1
+    b2 = f[o:o + h2]; o += h2
+    W3 = f[o:o + h2].reshape(1, h2); o += h2
+    b3 = f[o:o + 1]; o += 1
+    xmin = f[o:o + n]; o += n
+    xmax = f[o:o + n]; o += n
+    ymin, ymax = f[o], f[o + 1]
+    x = np.asarray(x, dtype=float)
+    if not np.all(np.isfinite(x)):
+        return math.nan
+    xn = 2.0 * (x - xmin) / (xmax - xmin) - 1.0
+    a1 = np.tanh(W1 @ xn + b1)
+    a2 = np.tanh(W2 @ a1 + b2)
+    yn = (W3 @ a2 + b3)[0]
+    return (yn + 1.0) / 2.0 * (ymax - ymin) + ymin
+
+
+def velocity_observer(vx, vy, cands, ax, ay, r, m, lf, L, c_alpha_r, dt, k_vx, k_vx_slip, slip_tol, k_vy, v_min,
+                      a_thr):
+    """v_x anchored on the wheels (fastest when braking, slowest when driving, else mean), carried
+    by dv_x/dt = a_x + v_y r; v_y pulled toward the single-track steady state."""
+    vx_pred = vx + dt * (ax + vy * r)
+    ok = [c for c in cands if math.isfinite(c)]
+    ref = math.nan
+    if ok:
+        ref = max(ok) if ax < -a_thr else (min(ok) if ax > a_thr else sum(ok) / len(ok))
+    slipping = False
+    if math.isfinite(ref):
+        slipping = abs(ref - vx_pred) / max(abs(vx_pred), 1.0) > slip_tol
+        k = min(k_vx_slip if slipping else k_vx, 1.0)
+        vx = vx_pred + k * (ref - vx_pred)
+        if abs(ref) < 0.05 and abs(ax) < 0.5:
+            vx = ref
+    else:
+        vx = vx_pred
+    lr = L - lf
+    if abs(vx) > v_min:
+        vy_model = lr * r - vx * m * lf * ay / (L * c_alpha_r)
+        vy_pred = vy + dt * (ay - vx * r)
+        vy = vy_pred + min(k_vy, 1.0) * (vy_model - vy_pred)
+    else:
+        vy = lr * r
+    return vx, vy, ref, slipping
+
+
+def wheel_vx(omega, R, xc, yc, vy, r, delta):
+    cd = max(math.cos(delta), 0.3)
+    return (R * omega - (vy + xc * r) * math.sin(delta)) / cd + yc * r
+
+
+# --- fusion ------------------------------------------------------------------------------------------
+
+VALID, NOT_OBSERVABLE, DEGRADED, INVALID = 0, 1, 2, 3
+
+
+def fusion_wheel(mu_use, eps, mu_a, mu_nn, w_nn, gate, degraded, held_mu, held_age_s, c):
+    """c: dict of eps_min, mu_max, lo, hi, util, hold, widen. Returns (mu, lo, hi, status, held, observed)."""
+    if not math.isfinite(mu_use):
+        return math.nan, math.nan, math.nan, INVALID, held_mu, False
+    floor = min(max(mu_use - c["util"], 0.0), c["mu_max"])
+    ok_status = DEGRADED if degraded else VALID
+    if gate and eps >= c["eps_min"] and math.isfinite(mu_a):
+        est = (1 - w_nn) * mu_a + w_nn * mu_nn if (math.isfinite(mu_nn) and w_nn > 0) else mu_a
+        est = min(max(est, mu_use), c["mu_max"])
+        lo = max(floor, est - c["lo"])
+        return est, lo, min(max(est + c["hi"], lo), c["mu_max"]), ok_status, est, True
+    if gate and math.isfinite(held_mu) and held_age_s <= c["hold"]:
+        widen = c["widen"] * held_age_s
+        est = max(held_mu, mu_use)
+        lo = max(floor, est - c["lo"] - widen)
+        return est, lo, min(max(est + c["hi"] + widen, lo), c["mu_max"]), ok_status, held_mu, False
+    return math.nan, floor, c["mu_max"], NOT_OBSERVABLE, math.nan, False
+
+
+def fusion_road(mu, lo, hi, status, mu_max):
+    wheels = range(4)
+    if all(status[i] == INVALID for i in wheels):
+        return math.nan, math.nan, math.nan, 0.0, INVALID
+    est = [i for i in wheels if status[i] != INVALID and math.isfinite(mu[i])]
+    if not est:
+        return math.nan, min(lo[i] for i in wheels if status[i] != INVALID), mu_max, 0.0, NOT_OBSERVABLE
+    lo_r = min(lo[i] for i in est)
+    hi_r = max(hi[i] for i in est)
+    conf = len(est) / 4.0 * max(0.0, 1.0 - (hi_r - lo_r) / mu_max)
+    all_valid = all(status[i] not in (INVALID, DEGRADED) for i in wheels) and any(status[i] == VALID for i in wheels)
+    return sum(mu[i] for i in est) / len(est), lo_r, hi_r, conf, VALID if all_valid else DEGRADED

@@ -1,0 +1,263 @@
+"""The jitted estimator step: against the readable reference, properties, closed-form convergence,
+input handling (missing, stale, held, standstill)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mufric_ecu.config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_STEER_RATE,
+                                      IN_W_FL, IN_YAW_RATE, N_INPUTS)
+from mufric_ecu.config.profile import load_profile
+from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.estimation.estimator import Estimator
+from mufric_ecu.estimation.layout import (D_VX, O_FX, O_FZ, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD, W_FL,
+                                          W_RL)
+from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.reference.estimator import ReferenceEstimator
+
+G = 9.80665
+VEH = load_vehicle("bmw_320i")
+R_W = VEH.rolling_radius_m
+MS = 1_000_000
+
+
+def drive(n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0, seed=0, noise=0.0, jitter_ns=0,
+          wheel_period=1, steer_period=1, present=None, inject=None):
+    """Yield (t_ns, u, u_t_ns) of a synthetic, kinematically consistent run (flat road)."""
+    rng = np.random.default_rng(seed)
+    u = np.full(N_INPUTS, np.nan)
+    ut = np.zeros(N_INPUTS, np.int64)
+    vx = v0
+    t = 10**12
+    for k in range(n):
+        t += MS + (int(rng.integers(-jitter_ns, jitter_ns)) if jitter_ns else 0)
+        ax, ay = ax_fn(k), ay_fn(k)
+        vx = max(vx + ax * 1e-3, 0.0)
+        r = ay / vx if vx > 1.0 else 0.0
+        imu = {IN_AX: ax, IN_AY: ay, IN_AZ: G, IN_ROLL_RATE: 0.0, IN_PITCH_RATE: 0.0, IN_YAW_RATE: r}
+        for s, val in imu.items():
+            u[s] = val + (rng.normal(0, noise) if noise else 0.0)
+            ut[s] = t
+        if k % wheel_period == 0:
+            for i in range(4):
+                u[IN_W_FL + i] = vx * (1.0 + slip_fn(k)) / R_W + (rng.normal(0, noise) if noise else 0.0)
+                ut[IN_W_FL + i] = t
+        if k % steer_period == 0:
+            u[IN_STEER_DEG] = math.degrees(math.atan(VEH.wheelbase_m * r / max(vx, 1.0))) * VEH.steering_ratio
+            u[IN_STEER_RATE] = 0.0
+            ut[IN_STEER_DEG] = ut[IN_STEER_RATE] = t
+        if present is not None:
+            u[~present] = np.nan
+        if inject is not None:
+            inject(k, u, ut)
+        yield t, u, ut
+
+
+def estimator(timeouts=None, **over):
+    to = timeouts if timeouts is not None else np.full(N_INPUTS, 10 * MS, np.int64)
+    return Estimator(VEH, timeout_ns=to, overrides=over)
+
+
+def assert_matches_reference(est, runs):
+    ref = ReferenceEstimator(est.params)
+    worst = 0.0
+    for k, (t, u, ut) in enumerate(runs):
+        f1 = est.step(t, u, ut)
+        f2, out, diag = ref.step(t, u, ut)
+        assert f1 == f2, k
+        a, b = est.out, out
+        assert np.array_equal(np.isnan(a), np.isnan(b)), (k, np.argwhere(np.isnan(a) != np.isnan(b)))
+        m = ~np.isnan(a)
+        err = np.abs(a[m] - b[m]) / np.maximum(1.0, np.abs(b[m]))
+        worst = max(worst, float(err.max(initial=0.0)))
+        assert np.allclose(est.diag, diag, rtol=1e-9, atol=1e-9, equal_nan=True), k
+    assert worst <= 1e-9, worst
+
+
+def test_step_matches_reference_long_run_with_noise_jitter_nan_inf():
+    def inject(k, u, ut):
+        if k in (777, 778):
+            u[IN_AY] = np.nan
+        if k == 1500:
+            u[IN_AZ] = np.inf
+        if k == 2500:
+            u[IN_W_FL + 2] = -np.inf
+        if 3000 <= k < 3050:
+            ut[IN_YAW_RATE] -= 50 * MS  # stale yaw rate: timed out
+
+    runs = drive(6000, lambda k: -6.0 if 2000 < k < 3500 else 0.4 * math.sin(k / 200),
+                 lambda k: 3.0 * math.sin(k / 400), lambda k: -0.07 if 2000 < k < 3500 else 0.0, noise=0.02,
+                 jitter_ns=200_000, inject=inject)
+    assert_matches_reference(estimator(), runs)
+
+
+def test_step_matches_reference_production_rates_and_absent_inputs():
+    ford = load_profile("ford_fusion_2017", VEH)  # 100 Hz IMU and wheels, 50 Hz steering, no pitch rate
+    present = ford.present
+    runs = drive(4000, lambda k: -4.0 if k > 2000 else 0.0, lambda k: 1.5, lambda k: -0.05 if k > 2000 else 0.0,
+                 noise=0.01, wheel_period=10, steer_period=20, present=present)
+    assert_matches_reference(Estimator(VEH, timeout_ns=ford.slot_timeout_ns()), runs)
+
+
+def test_step_matches_reference_with_network_weight_and_ablations():
+    runs = list(drive(1500, lambda k: -7.0 if k > 500 else 0.0, lambda k: 2.0, lambda k: -0.1 if k > 500 else 0.0))
+    est = estimator(load_transfer=0.0, coriolis_paper=1.0)
+    est.params.p[:]  # same arrays feed the reference
+    from mufric_ecu.estimation.layout import P_W_NN
+
+    est.params.p[P_W_NN] = 0.5  # exercise the network path (its answer is meaningless: untrained)
+    assert_matches_reference(est, runs)
+
+
+def test_rls_converges_to_true_utilised_friction_in_braking():
+    """Uniform braking at 6 m/s^2: with equal utilisation at every wheel the true utilised friction is
+    a_x / g; with the load-transfer model off (eta = 0) the per-wheel RLS must find it exactly."""
+    est = estimator(load_transfer=0.0)
+    for t, u, ut in drive(3000, lambda k: -6.0 if k > 1000 else 0.0, slip_fn=lambda k: -0.05 if k > 1000 else 0.0,
+                          noise=0.02):
+        est.step(t, u, ut)
+    assert est.out[:4, O_UX] == pytest.approx([-6.0 / G] * 4, abs=0.01)
+    assert est.out[:4, O_UY] == pytest.approx([0.0] * 4, abs=0.01)
+    # the force estimate the evaluation scores: F_x = mu_x F_z
+    assert est.out[W_FL, O_FX] == pytest.approx(est.out[W_FL, O_UX] * est.out[W_FL, O_FZ])
+
+
+def test_rls_with_load_transfer_and_matching_eta_converges_and_loads_the_front():
+    """With eta chosen so that (10)-(12) reproduce this car's load transfer (dF / (m_corner a_x)), the
+    normal forces move to the front and the utilised friction is still a_x / g at every wheel."""
+    from mufric_ecu.estimation.layout import P_ETAX, P_MC
+
+    est = estimator()
+    p = est.params.p
+    m, h, L = VEH.mass_kg, VEH.cg_height_m, VEH.wheelbase_m
+    dF_front = 0.5 * m * h / L  # per unit of deceleration
+    for i in range(4):
+        p[P_ETAX + i] = (-dF_front if i < 2 else dF_front) / p[P_MC + i]
+    for t, u, ut in drive(3000, lambda k: -6.0 if k > 1000 else 0.0, slip_fn=lambda k: -0.05 if k > 1000 else 0.0):
+        est.step(t, u, ut)
+    assert est.out[:4, O_UX] == pytest.approx([-6.0 / G] * 4, abs=0.01)
+    assert est.out[W_FL, O_FZ] > p[P_MC] * G + 0.9 * 6.0 * dF_front > est.out[W_RL, O_FZ] + 2 * 0.9 * 6 * dF_front
+
+
+def test_lateral_utilisation_in_steady_cornering():
+    est = estimator(load_transfer=0.0)
+    for t, u, ut in drive(3000, lambda k: 0.0, lambda k: 4.0):
+        est.step(t, u, ut)
+    assert est.out[:4, O_UY] == pytest.approx([4.0 / G] * 4, abs=0.02)
+
+
+def test_steady_cruising_is_not_observable_with_wide_bounds():
+    est = estimator()
+    for t, u, ut in drive(3000, lambda k: 0.0, noise=0.02):
+        est.step(t, u, ut)
+    assert list(est.out[:4, O_STATUS]) == [ST_NOT_OBSERVABLE] * 4
+    assert np.all(np.isnan(est.out[:4, O_MU]))
+    assert np.all(est.out[:4, O_HI] >= 1.2) and np.all(est.out[:4, O_LO] <= 0.1)
+    assert est.out[ROAD, O_STATUS] == ST_NOT_OBSERVABLE
+
+
+def test_standstill_and_moving_off_again():
+    est = estimator()
+    seq = drive(4000, lambda k: 0.0 if k < 2000 else 2.0, v0=0.0)
+    for t, u, ut in seq:
+        est.step(t, u, ut)
+        assert np.all(np.isfinite(est.out[:4, O_LO])) and np.all(np.isfinite(est.out[:4, O_HI]))
+        if t < 10**12 + 2000 * MS:
+            assert list(est.out[:4, O_STATUS]) == [ST_NOT_OBSERVABLE] * 4
+    assert est.diag[D_VX] == pytest.approx(4.0, abs=0.3)  # 2 m/s^2 for 2 s
+
+
+def test_missing_and_stale_inputs():
+    def kill(slot, start, stop):
+        def inject(k, u, ut):
+            if start <= k < stop:
+                u[slot] = np.nan
+
+        return inject
+
+    # steering missing: front wheels DEGRADED while excited, rear stay VALID
+    est = estimator()
+    for t, u, ut in drive(2500, lambda k: -6.0 if k > 500 else 0.0, slip_fn=lambda k: -0.08 if k > 500 else 0.0,
+                          inject=kill(IN_STEER_DEG, 0, 10**9)):
+        est.step(t, u, ut)
+    st_ = list(est.out[:4, O_STATUS])
+    assert st_[0] == st_[1] == ST_DEGRADED and st_[2] == st_[3] == ST_VALID
+    # core input (yaw rate) lost: every wheel INVALID with NaN values; back within a few cycles after recovery
+    est = estimator()
+    seen_invalid = False
+    for k, (t, u, ut) in enumerate(drive(2000, lambda k: -6.0, slip_fn=lambda k: -0.08,
+                                         inject=kill(IN_YAW_RATE, 1000, 1100))):
+        est.step(t, u, ut)
+        if 1000 <= k < 1100:
+            seen_invalid = True
+            assert list(est.out[:, O_STATUS]) == [ST_INVALID] * 5
+            assert np.all(np.isnan(est.out[:4, O_MU])) and np.all(np.isnan(est.out[:4, O_HI]))
+        if k == 1150:
+            assert ST_INVALID not in est.out[:4, O_STATUS]
+    assert seen_invalid
+    # a wheel speed going stale (its frames stop): that wheel INVALID after the timeout, others unaffected
+    est = estimator()
+
+    def freeze(k, u, ut):
+        if k >= 1000:
+            ut[IN_W_FL + 1] = 10**12 + 1000 * MS
+
+    for k, (t, u, ut) in enumerate(drive(1030, lambda k: 0.0, inject=freeze)):
+        est.step(t, u, ut)
+        if k == 1008:
+            assert est.out[1, O_STATUS] != ST_INVALID  # within its 10 ms timeout
+    assert est.out[1, O_STATUS] == ST_INVALID and est.out[0, O_STATUS] != ST_INVALID
+
+
+EXTREME = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e6, 1e6),
+                    st.sampled_from([0.0, -0.0, 1e308, -1e308, 5e-324]))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.lists(EXTREME, min_size=N_INPUTS, max_size=N_INPUTS), min_size=1, max_size=40),
+       st.integers(-5 * MS, 5 * MS))
+def test_no_inf_ever_and_valid_outputs_are_ordered(frames, dt_jitter):
+    est = estimator()
+    t = 10**12
+    # a sane start, then arbitrary garbage
+    for tt, u, ut in drive(50, lambda k: -3.0, slip_fn=lambda k: -0.05):
+        est.step(tt, u, ut)
+        t = tt
+    ut = np.full(N_INPUTS, t, np.int64)
+    for vals in frames:
+        t += MS + dt_jitter
+        ut[:] = t
+        est.step(t, np.array(vals, dtype=np.float64), ut)
+        o = est.out
+        assert not np.any(np.isinf(o)) and not np.any(np.isinf(est.diag))
+        for w in range(5):
+            stw = o[w, O_STATUS]
+            assert stw in (ST_VALID, ST_NOT_OBSERVABLE, ST_DEGRADED, ST_INVALID)
+            if stw in (ST_VALID, ST_DEGRADED):
+                assert 0.0 <= o[w, O_LO] <= o[w, O_MU] <= o[w, O_HI] <= 1.3
+            if stw == ST_NOT_OBSERVABLE:
+                assert math.isnan(o[w, O_MU]) and o[w, O_LO] <= o[w, O_HI]
+
+
+def test_estimator_config_errors(tmp_path):
+    from mufric_ecu.errors import ConfigError
+    from mufric_ecu.resources import data_dir
+
+    base = (data_dir("vehicles") / "bmw_320i.yaml").read_text()
+    for extra, match in (("  forgetting_factor: 1.5\n", "forgetting_factor"), ("  bogus_gain: 1\n", "unknown key"),
+                         ("  arx: {fl: [0, 0, 1, 0, 0]}\n", "arx must map"),
+                         ("  arx: {fl: [-2.5, 1.2, 1, 0, 0], fr: [0, 0, 1, 0, 0], rl: [0, 0, 1, 0, 0], "
+                          "rr: [0, 0, 1, 0, 0]}\n", "not stable")):
+        p = tmp_path / "v.yaml"
+        p.write_text(base + extra)
+        with pytest.raises(ConfigError, match=match):
+            load_vehicle(p)
+    p = tmp_path / "v.yaml"
+    p.write_text(base.replace("song_mlp_bmw_320i.PROVISIONAL-untrained.json", "missing_model.json"))
+    from mufric_ecu.errors import ModelError
+
+    with pytest.raises(ModelError, match="missing_model.json"):
+        Estimator(load_vehicle(p))

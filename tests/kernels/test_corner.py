@@ -1,0 +1,121 @@
+"""Corner kinematics (2)-(3), load transfer (4)/(8), (9)/(13), steering rotation (14), slips (19)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mufric_ecu.kernels.body import gravity_remove, lever_arm_remove
+from mufric_ecu.kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
+from mufric_ecu.kernels.slip import dugoff_invert, slip_compute
+from mufric_ecu.reference import kernels as R
+
+G = 9.80665
+
+
+def test_load_transfer_of_known_acceleration():
+    m, h, L, lw = 1500.0, 0.55, 2.7, 1.5
+    # braking at 6 m/s^2: the front gains m*6*h/L in total, half per wheel; the rear loses as much
+    fl, fr, rl, rr = load_transfer(-6.0, 0.0, m, h, L, lw, True)
+    total = m * 6.0 * h / L
+    assert fl == pytest.approx(total / 2) and fr == pytest.approx(total / 2)
+    assert rl == pytest.approx(-total / 2) and rr == pytest.approx(-total / 2)
+    # a left turn (a_y > 0) loads the right wheels
+    fl, fr, rl, rr = load_transfer(0.0, 4.0, m, h, L, lw, True)
+    assert fr > 0 > fl and rr > 0 > rl and fr + rr == pytest.approx(m * 4.0 * h / lw)
+    assert load_transfer(-6.0, 4.0, m, h, L, lw, False) == (0.0, 0.0, 0.0, 0.0)
+    assert np.allclose(load_transfer(-3.0, 2.0, m, h, L, lw, True), R.load_transfer(-3.0, 2.0, m, h, L, lw, True))
+
+
+def test_effective_planar_factor_and_unloaded_wheel():
+    ax, ay, fz, ok = effective_planar(-6.0, 1.0, 0.0, 400.0, 1000.0, G, 50.0)
+    f = 400 * G / (400 * G - 1000.0)
+    assert ok and ax == pytest.approx(-6.0 * f) and ay == pytest.approx(f) and fz == pytest.approx(400 * G)
+    assert not effective_planar(-6.0, 0.0, -9.75, 400.0, 0.0, G, 50.0)[3]  # nearly airborne: F_z < 50 N
+    assert np.allclose(effective_planar(-2, 1, 0.3, 350, -200, G, 50)[:3], R.effective_planar(-2, 1, 0.3, 350, -200,
+                                                                                               G, 50)[:3])
+
+
+def test_corner_accel_rigid_body():
+    # pure yaw acceleration 2 rad/s^2 at rest: the FL corner (lf, +tw/2) accelerates by wd x r
+    lf, tw2 = 1.2, 0.75
+    ax, ay, az = corner_accel(0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, lf, tw2, False)
+    assert (ax, ay) == pytest.approx((-2.0 * tw2, 2.0 * lf))
+    # steady yaw rate 0.5: centripetal acceleration toward the centre
+    ax, ay, _ = corner_accel(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, lf, tw2, False)
+    assert (ax, ay) == pytest.approx((-0.25 * lf, -0.25 * tw2))
+    # (2): pitch acceleration (nose down positive) lowers the front, roll (left up) lifts the left
+    assert corner_accel(0, 0, 0, 0.0, 1.0, 0, 0, 0, 0, lf, tw2, False)[2] == pytest.approx(-lf)
+    assert corner_accel(0, 0, 0, 1.0, 0.0, 0, 0, 0, 0, lf, tw2, False)[2] == pytest.approx(tw2)
+    # the paper's printed Coriolis terms (3)
+    ax, ay, _ = corner_accel(1.0, 2.0, 0.0, 0, 0, 0, 0.3, 10.0, 0.5, lf, tw2, True)
+    assert (ax, ay) == pytest.approx((1.0 + 0.5 * 0.3, 2.0 - 10.0 * 0.3))
+    for cp in (False, True):
+        a = corner_accel(0.3, -1.2, 0.1, 0.2, -0.4, 1.1, 0.35, 12.0, 0.4, -1.4, -0.7, cp)
+        assert np.allclose(a, R.corner_accel((0.3, -1.2, 0.1), (0.2, -0.4, 1.1), 0.35, (12.0, 0.4), -1.4, -0.7, cp))
+
+
+def test_lever_arm_matches_cross_products():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        a, w, wd, r = (rng.normal(0, 1, 3) for _ in range(4))
+        assert np.allclose(lever_arm_remove(*a, *w, *wd, *r), R.lever_arm_remove(a, w, wd, r), atol=1e-12)
+
+
+def test_gravity_remove_at_rest_and_on_a_slope():
+    assert gravity_remove(0.0, 0.0, G, 0.0, 0.0, G) == pytest.approx((0.0, 0.0, 0.0))
+    th = 0.1  # nose down 0.1 rad standing still: the accelerometer reads f_x = -g sin(th)
+    assert gravity_remove(-G * math.sin(th), 0.0, G * math.cos(th), 0.0, th, G) == pytest.approx((0, 0, 0), abs=1e-12)
+    ph = -0.05  # right side down: f_y = g sin(phi)
+    assert gravity_remove(0.0, G * math.sin(ph), G * math.cos(ph), ph, 0.0, G) == pytest.approx((0, 0, 0), abs=1e-12)
+
+
+def test_steering_rotation():
+    x, y = steer_rotate(1.0, 0.0, math.pi / 2)
+    assert (x, y) == pytest.approx((0.0, -1.0), abs=1e-12)
+    assert steer_rotate(0.3, 0.4, 0.2) == pytest.approx(R.steer_rotate(0.3, 0.4, 0.2))
+    assert math.hypot(*steer_rotate(0.3, 0.4, 0.7)) == pytest.approx(0.5)
+
+
+def test_slips_free_rolling_braking_and_cornering():
+    k, a = slip_compute(20.0, 0.0, 0.0, 20.0 / 0.3, 0.3, 1.2, 0.0, 2.0)
+    assert (k, a) == pytest.approx((0.0, 0.0), abs=1e-12)
+    k, _ = slip_compute(20.0, 0.0, 0.0, 0.9 * 20.0 / 0.3, 0.3, 1.2, 0.0, 2.0)
+    assert k == pytest.approx(-0.1)
+    _, a = slip_compute(20.0, 0.0, 0.0, 20.0 / 0.3, 0.3, 1.2, 0.03, 2.0)
+    assert a == pytest.approx(0.03)
+    k, a = slip_compute(0.0, 0.0, 0.0, 0.0, 0.3, 1.2, 0.0, 2.0)  # standstill: nothing divides by zero
+    assert math.isfinite(k) and math.isfinite(a)
+    assert slip_compute(13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.0, 2.0) == pytest.approx(
+        R.slips(13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.0, 2.0))
+
+
+def dugoff_force(mu, kappa, alpha, ck, ca):
+    """Dugoff's normalised force magnitude (Song (1)-(4)) for friction mu."""
+    lin = math.hypot(ck * kappa, ca * math.tan(alpha)) / (1 + kappa)
+    lam = mu / (2 * lin)
+    return lin * (lam * (2 - lam) if lam < 1 else 1.0)
+
+
+@pytest.mark.parametrize("mu", [0.15, 0.4, 0.8, 1.1])
+@pytest.mark.parametrize("kappa,alpha", [(-0.08, 0.0), (-0.15, 0.02), (0.05, 0.06)])
+def test_dugoff_inversion_recovers_friction_in_the_nonlinear_range(mu, kappa, alpha):
+    ck, ca = 20.0, 15.0
+    f = dugoff_force(mu, kappa, alpha, ck, ca)
+    eps, mu_hat = dugoff_invert(f, kappa, alpha, ck, ca, 0.01, 0.0, 0.0)
+    lin = math.hypot(ck * kappa, ca * math.tan(alpha)) / (1 + kappa)
+    if mu < 2 * lin:  # non-linear range: exactly invertible
+        assert mu_hat == pytest.approx(mu, rel=1e-9) and eps > 0
+    else:  # linear range: only the Dugoff boundary 2 mu_lin (a lower bound) is known
+        assert eps == 0.0 and mu_hat == pytest.approx(2 * lin)
+    assert (eps, mu_hat) == pytest.approx(R.dugoff_invert(f, kappa, alpha, ck, ca, 0.01, 0.0, 0.0))
+
+
+def test_dugoff_small_slip_not_informative_and_dead_band_is_conservative():
+    assert dugoff_invert(0.05, 0.001, 0.0, 20, 15, 0.04, 0.0, 0.0)[1] != dugoff_invert(0.05, 0.001, 0.0, 20, 15, 0.04,
+                                                                                      0.0, 0.0)[1]  # NaN
+    # a dead band can only lower the excitation (never turn an uncertain slip into "saturated")
+    e0, _ = dugoff_invert(0.3, -0.05, 0.03, 20, 15, 0.01, 0.0, 0.0)
+    e1, _ = dugoff_invert(0.3, -0.05, 0.03, 20, 15, 0.01, 0.01, 0.02)
+    assert e1 <= e0
+    assert dugoff_invert(0.3, np.nan, 0.0, 20, 15, 0.01, 0.01, 0.02)[0] == 0.0

@@ -1,0 +1,115 @@
+"""Song's network against a hand-computed forward pass; fusion statuses and bounds."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mufric_ecu.estimation.model import LAYERS, load_model, write_model
+from mufric_ecu.kernels.fusion import ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, fusion_road, fusion_wheel
+from mufric_ecu.kernels.mlp import mlp_forward, mlp_size
+from mufric_ecu.reference import kernels as R
+from mufric_ecu.resources import data_dir
+
+
+def test_mlp_hand_computed_tiny_network():
+    # n_in=2, h1=2, h2=1: weights chosen so every step can be done by hand
+    n, h1, h2 = 2, 2, 1
+    w1 = [1.0, 0.0, 0.5, -0.5]
+    b1 = [0.0, 0.1]
+    w2 = [2.0, -1.0]
+    b2 = [0.0]
+    w3 = [1.5]
+    b3 = [-0.2]
+    xmin, xmax = [0.0, -2.0], [10.0, 2.0]
+    yr = [0.0, 1.0]
+    nn = np.array(w1 + b1 + w2 + b2 + w3 + b3 + xmin + xmax + yr)
+    assert nn.size == mlp_size(n, h1, h2)
+    x = np.array([5.0, 1.0])  # normalised: [0.0, 0.5]
+    a1 = [math.tanh(0.0), math.tanh(0.5 * 0.0 - 0.5 * 0.5 + 0.1)]
+    a2 = math.tanh(2.0 * a1[0] - 1.0 * a1[1])
+    yn = 1.5 * a2 - 0.2
+    expected = (yn + 1.0) / 2.0 * 1.0 + 0.0
+    assert mlp_forward(nn, n, h1, h2, x, np.zeros(8)) == pytest.approx(expected, rel=1e-14)
+    assert math.isnan(mlp_forward(nn, n, h1, h2, np.array([np.nan, 1.0]), np.zeros(8)))
+
+
+def test_mlp_matches_reference_on_the_shipped_model():
+    m = load_model(data_dir("models") / "song_mlp_bmw_320i.PROVISIONAL-untrained.json")
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        x = rng.uniform(-1, 1, 12) * np.r_[[100] * 4, [0.3] * 4, 1, 10, 10, 400]
+        ours = mlp_forward(m.flat, *m.shape, x, np.zeros(40))
+        assert ours == pytest.approx(R.mlp_forward(m.flat, *m.shape, x), rel=1e-12)
+
+
+def test_model_file_errors_are_clear(tmp_path):
+    from mufric_ecu.errors import ModelError
+
+    src = data_dir("models") / "song_mlp_bmw_320i.PROVISIONAL-untrained.json"
+    d = json.loads(src.read_text())
+    with pytest.raises(ModelError, match="not found"):
+        load_model(tmp_path / "none.json")
+    (tmp_path / "bad.json").write_text("{not json")
+    with pytest.raises(ModelError, match="cannot read"):
+        load_model(tmp_path / "bad.json")
+    for key, val, match in (("layers", [12, 8, 1], "layers"), ("inputs", list(reversed(d["inputs"])), "input order"),
+                            ("W2", [[0.0] * 10] * 9, "shape"), ("b1", [float("nan")] * 10, "non-finite"),
+                            ("format", "other", "not a mufric-song-mlp"), ("trained", "yes", "'trained'")):
+        dd = dict(d)
+        dd[key] = val
+        p = tmp_path / f"{key}.json"
+        p.write_text(json.dumps(dd).replace("NaN", "NaN"))
+        with pytest.raises(ModelError, match=match):
+            load_model(p)
+
+
+def test_write_then_load_round_trip(tmp_path):
+    n, h1, h2, _ = LAYERS
+    rng = np.random.default_rng(1)
+    parts = [rng.normal(size=s) for s in ((h1, n), (h1,), (h2, h1), (h2,), (1, h2), (1,))]
+    write_model(tmp_path / "m.json", *parts, np.zeros(n), np.ones(n), [0, 1.2], trained=True)
+    m = load_model(tmp_path / "m.json")
+    assert m.trained and np.array_equal(m.flat[:h1 * n], parts[0].ravel())
+
+
+C = dict(eps_min=0.12, mu_max=1.3, lo=0.1, hi=0.15, util=0.05, hold=2.0, widen=0.1)
+ARGS = (C["eps_min"], C["mu_max"], C["lo"], C["hi"], C["util"], C["hold"], C["widen"])
+
+
+def test_fusion_wheel_not_observable_without_excitation_wide_bounds():
+    mu, lo, hi, st, held, obs = fusion_wheel(0.05, 0.0, 0.1, math.nan, 0.0, True, False, math.nan, 99.0, *ARGS)
+    assert st == ST_NOT_OBSERVABLE and math.isnan(mu) and lo == pytest.approx(0.0) and hi == 1.3 and not obs
+
+
+def test_fusion_wheel_valid_with_excitation_and_held_afterwards():
+    mu, lo, hi, st, held, obs = fusion_wheel(0.3, 0.6, 0.35, math.nan, 0.0, True, False, math.nan, 0.0, *ARGS)
+    assert st == ST_VALID and mu == pytest.approx(0.35) and lo == pytest.approx(0.25) and hi == pytest.approx(0.5)
+    assert obs and held == mu
+    # one second later without excitation: held, bounds wider by widen_per_s * 1 s
+    mu2, lo2, hi2, st2, _, obs2 = fusion_wheel(0.02, 0.0, math.nan, math.nan, 0.0, True, False, held, 1.0, *ARGS)
+    assert st2 == ST_VALID and not obs2 and mu2 == pytest.approx(0.35)
+    assert lo2 == pytest.approx(0.15) and hi2 == pytest.approx(0.6)
+    # past the hold time: not observable again
+    assert fusion_wheel(0.02, 0.0, math.nan, math.nan, 0.0, True, False, held, 2.5, *ARGS)[3] == ST_NOT_OBSERVABLE
+
+
+def test_fusion_never_below_utilised_friction_and_invalid_on_nan():
+    mu, lo, hi, st, *_ = fusion_wheel(0.9, 0.5, 0.6, math.nan, 0.0, True, False, math.nan, 0.0, *ARGS)
+    assert mu >= 0.9 and lo >= 0.85 and hi >= mu
+    assert fusion_wheel(math.nan, 0.5, 0.6, math.nan, 0.0, True, False, math.nan, 0.0, *ARGS)[3] == ST_INVALID
+
+
+def test_fusion_road_and_reference():
+    tab = np.full((5, 4), np.nan)
+    tab[:4, 0] = [0.4, 0.5, np.nan, np.nan]
+    tab[:4, 1] = [0.3, 0.4, 0.1, 0.0]
+    tab[:4, 2] = [0.55, 0.65, 1.3, 1.3]
+    tab[:4, 3] = [ST_VALID, ST_VALID, ST_NOT_OBSERVABLE, ST_INVALID]
+    ours = fusion_road(tab, 0, 1, 2, 3, 1.3)
+    ref = R.fusion_road(tab[:4, 0], tab[:4, 1], tab[:4, 2], tab[:4, 3], 1.3)
+    assert ours == pytest.approx(ref, nan_ok=True)
+    assert ours[0] == pytest.approx(0.45) and ours[4] != ST_VALID  # one wheel invalid: degraded
+    tab[:4, 3] = ST_INVALID
+    assert fusion_road(tab, 0, 1, 2, 3, 1.3)[4] == ST_INVALID
