@@ -7,10 +7,10 @@ import numba
 import numpy as np
 
 from .. import __version__
-from ..tools import bench_codec
+from ..tools import bench_codec, bench_step
 from .common import output_stream
 
-SECTIONS = ("codec",)
+SECTIONS = ("codec", "step")
 
 
 def add_parser(sub):
@@ -20,7 +20,9 @@ def add_parser(sub):
                     "in one run, interleaved in blocks so that machine noise hits each variant alike; compare "
                     "ratios, not absolute numbers. Section 'codec': one cycle's native input frames decoded and "
                     "one cycle's output frames encoded by the njit codec (one call from Python each) next to "
-                    "cantools decode_message/encode_message on the same frames, with and without the E2E CRC.")
+                    "cantools decode_message/encode_message on the same frames, with and without the E2E CRC. "
+                    "Section 'step': the estimator step called from Python (dispatch included), from an njit "
+                    "loop (pure compute) and the readable NumPy reference step, on the same synthetic inputs.")
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
@@ -64,6 +66,16 @@ def run(args):
                 print(f"  {k:<26}{v['p50']:>9.2f}{v['p99']:>9.2f}{v['max']:>9.1f}")
             print(f"  decode: {c['ratio_decode']:.1f}x faster than cantools ({c['ratio_decode_e2e']:.1f}x with E2E)")
             print(f"  encode: {c['ratio_encode']:.1f}x faster than cantools ({c['ratio_encode_e2e']:.1f}x with E2E)")
+    if "step" in wanted:
+        st = bench_step.run(args.iterations)
+        report["step"] = st
+        if args.json != "-":
+            j, r = st["step_us"], st["reference_step_us"]
+            print("estimator step (four wheels, one call from Python), us:")
+            print(f"  jitted      p50 {j['p50']:8.2f}  p99 {j['p99']:8.2f}  max {j['max']:8.1f}")
+            print(f"  in njit loop    {st['step_in_njit_loop_us']:8.2f}  (dispatch {st['dispatch_us']:.2f})")
+            print(f"  reference   p50 {r['p50']:8.1f}  p99 {r['p99']:8.1f}")
+            print(f"  jitted step {st['ratio_vs_reference']:.0f}x faster than the reference")
     if args.json:
         with output_stream(args.json) as fh:
             json.dump(report, fh, indent=2)

@@ -57,3 +57,12 @@ def test_demo_prints_signal_table(capsys):
     assert main(["demo"]) == 0
     out = capsys.readouterr().out
     assert "w_fl" in out and "rad/s" in out and "absent in this profile: pitch_rate" in out
+
+
+def test_bench_json_has_the_stable_keys(capsys):
+    assert main(["bench", "--sections", "codec,step", "-n", "300", "--json", "-"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert {"machine", "codec", "step"} <= set(rep)
+    assert rep["codec"]["rejected_frames"] == 0
+    assert rep["step"]["step_us"]["p50"] > 0 and rep["step"]["ratio_vs_reference"] > 1
+    assert main(["bench", "--sections", "nope"]) == 2

@@ -8,8 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mufric_ecu.config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_STEER_RATE,
-                                      IN_W_FL, IN_YAW_RATE, N_INPUTS)
+from mufric_ecu.config.inputs import IN_AY, IN_AZ, IN_STEER_DEG, IN_W_FL, IN_YAW_RATE, N_INPUTS
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.estimation.estimator import Estimator
@@ -17,43 +16,15 @@ from mufric_ecu.estimation.layout import (D_VX, O_FX, O_FZ, O_HI, O_LO, O_MU, O_
                                           W_RL)
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.reference.estimator import ReferenceEstimator
+from mufric_ecu.tools.synthetic import drive as synthetic_drive
 
 G = 9.80665
 VEH = load_vehicle("bmw_320i")
-R_W = VEH.rolling_radius_m
 MS = 1_000_000
 
 
-def drive(n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0, seed=0, noise=0.0, jitter_ns=0,
-          wheel_period=1, steer_period=1, present=None, inject=None):
-    """Yield (t_ns, u, u_t_ns) of a synthetic, kinematically consistent run (flat road)."""
-    rng = np.random.default_rng(seed)
-    u = np.full(N_INPUTS, np.nan)
-    ut = np.zeros(N_INPUTS, np.int64)
-    vx = v0
-    t = 10**12
-    for k in range(n):
-        t += MS + (int(rng.integers(-jitter_ns, jitter_ns)) if jitter_ns else 0)
-        ax, ay = ax_fn(k), ay_fn(k)
-        vx = max(vx + ax * 1e-3, 0.0)
-        r = ay / vx if vx > 1.0 else 0.0
-        imu = {IN_AX: ax, IN_AY: ay, IN_AZ: G, IN_ROLL_RATE: 0.0, IN_PITCH_RATE: 0.0, IN_YAW_RATE: r}
-        for s, val in imu.items():
-            u[s] = val + (rng.normal(0, noise) if noise else 0.0)
-            ut[s] = t
-        if k % wheel_period == 0:
-            for i in range(4):
-                u[IN_W_FL + i] = vx * (1.0 + slip_fn(k)) / R_W + (rng.normal(0, noise) if noise else 0.0)
-                ut[IN_W_FL + i] = t
-        if k % steer_period == 0:
-            u[IN_STEER_DEG] = math.degrees(math.atan(VEH.wheelbase_m * r / max(vx, 1.0))) * VEH.steering_ratio
-            u[IN_STEER_RATE] = 0.0
-            ut[IN_STEER_DEG] = ut[IN_STEER_RATE] = t
-        if present is not None:
-            u[~present] = np.nan
-        if inject is not None:
-            inject(k, u, ut)
-        yield t, u, ut
+def drive(n, ax_fn, *args, **kw):
+    return synthetic_drive(VEH, n, ax_fn, *args, **kw)
 
 
 def estimator(timeouts=None, **over):

@@ -1,0 +1,78 @@
+"""Synthetic, kinematically consistent input sequences with known accelerations (no simulator):
+the estimator's tests, benchmark and a quick convergence check use them.
+
+``python -m mufric_ecu.tools.synthetic`` runs a braking manoeuvre and prints the per-wheel RLS
+utilised friction against the truth a_x / g.
+"""
+
+import math
+
+import numpy as np
+
+from ..config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_STEER_RATE, IN_W_FL,
+                             IN_YAW_RATE, N_INPUTS)
+from ..config.units import G0
+
+MS = 1_000_000
+T0 = 10**12
+
+
+def drive(vehicle, n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0, seed=0, noise=0.0, jitter_ns=0,
+          wheel_period=1, steer_period=1, present=None, inject=None):
+    """Yield (t_ns, u, u_t_ns) of a flat-road run at 1 kHz: a_x, a_y given per cycle, yaw rate
+    a_y / v_x, all wheels at (1 + slip) v_x / R, steering from the kinematic single track.
+    ``wheel_period``/``steer_period`` hold those inputs (production 100 / 50 Hz); ``present``
+    masks absent inputs; ``inject(k, u, u_t_ns)`` corrupts cycle k."""
+    rng = np.random.default_rng(seed)
+    u = np.full(N_INPUTS, np.nan)
+    ut = np.zeros(N_INPUTS, np.int64)
+    R = vehicle.rolling_radius_m
+    vx = v0
+    t = T0
+    for k in range(n):
+        t += MS + (int(rng.integers(-jitter_ns, jitter_ns)) if jitter_ns else 0)
+        ax, ay = ax_fn(k), ay_fn(k)
+        vx = max(vx + ax * 1e-3, 0.0)
+        r = ay / vx if vx > 1.0 else 0.0
+        imu = {IN_AX: ax, IN_AY: ay, IN_AZ: G0, IN_ROLL_RATE: 0.0, IN_PITCH_RATE: 0.0, IN_YAW_RATE: r}
+        for s, val in imu.items():
+            u[s] = val + (rng.normal(0, noise) if noise else 0.0)
+            ut[s] = t
+        if k % wheel_period == 0:
+            for i in range(4):
+                u[IN_W_FL + i] = vx * (1.0 + slip_fn(k)) / R + (rng.normal(0, noise) if noise else 0.0)
+                ut[IN_W_FL + i] = t
+        if k % steer_period == 0:
+            u[IN_STEER_DEG] = math.degrees(math.atan(vehicle.wheelbase_m * r / max(vx, 1.0))) * vehicle.steering_ratio
+            u[IN_STEER_RATE] = 0.0
+            ut[IN_STEER_DEG] = ut[IN_STEER_RATE] = t
+        if present is not None:
+            u[~present] = np.nan
+        if inject is not None:
+            inject(k, u, ut)
+        yield t, u, ut
+
+
+def braking_check(decel=6.0, slip=-0.05, n=3000, start=1000, noise=0.02):
+    """Per-wheel utilised friction after a braking run, and its truth a_x / g; with the load-transfer
+    model off (equal utilisation at every wheel is then exact)."""
+    from ..config.vehicle import load_vehicle
+    from ..estimation.estimator import Estimator
+    from ..estimation.layout import O_UX, O_UY
+
+    v = load_vehicle()
+    est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10 * MS, np.int64), overrides={"load_transfer": 0.0})
+    settle = None
+    for k, (t, u, ut) in enumerate(drive(v, n, lambda k: -decel if k > start else 0.0,
+                                         slip_fn=lambda k: slip if k > start else 0.0, noise=noise)):
+        est.step(t, u, ut)
+        if settle is None and k > start and abs(est.out[0, O_UX] + decel / G0) < 0.02:
+            settle = (k - start) * 1e-3
+    return {"truth_mu_x": -decel / G0, "mu_x": est.out[:4, O_UX].tolist(), "mu_y": est.out[:4, O_UY].tolist(),
+            "settling_s_to_0.02": settle}
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(braking_check(), indent=1))
