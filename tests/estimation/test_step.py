@@ -207,10 +207,16 @@ def test_no_inf_ever_and_valid_outputs_are_ordered(frames, dt_jitter):
         for w in range(5):
             stw = o[w, O_STATUS]
             assert stw in (ST_VALID, ST_NOT_OBSERVABLE, ST_DEGRADED, ST_INVALID)
+            # NaN is the 'not available' marker (the encoder sends the signal's SNA raw value): it may
+            # appear only where the status says a value is not available
             if stw in (ST_VALID, ST_DEGRADED):
                 assert 0.0 <= o[w, O_LO] <= o[w, O_MU] <= o[w, O_HI] <= 1.3
-            if stw == ST_NOT_OBSERVABLE:
-                assert math.isnan(o[w, O_MU]) and o[w, O_LO] <= o[w, O_HI]
+                if w < 4:
+                    assert np.all(np.isfinite(o[w, [O_UX, O_UY, O_FX, O_FZ]]))
+            elif stw == ST_NOT_OBSERVABLE:
+                assert math.isnan(o[w, O_MU]) and 0.0 <= o[w, O_LO] <= o[w, O_HI] <= 1.3
+            else:
+                assert np.all(np.isnan(o[w, [O_MU, O_LO, O_HI]]))
 
 
 def test_estimator_config_errors(tmp_path):
