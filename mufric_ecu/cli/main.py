@@ -18,6 +18,8 @@ COMMANDS = {
     "encode": "encode",
     "busload": "busload",
     "bench": "bench",
+    "run": "run",
+    "replay": "replay",
 }
 
 

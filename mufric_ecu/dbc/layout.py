@@ -38,8 +38,8 @@ MF_EXT = 2
 MF_BRS = 4
 
 # Names of DBC value-table entries that mean "no valid value" (Ford: Faulty, NoDataExists,
-# Fault, Unknown; mufric: SNA).
-_NA_WORDS = ("sna", "fault", "nodata", "unknown", "invalid", "notavail", "error", "init")
+# Fault, Unknown; mufric: SNA). Not "invalid": a status enumeration's INVALID is a value.
+_NA_WORDS = ("sna", "fault", "nodata", "unknown", "notavail")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,69 @@
+"""``mufric-ecu replay``: a trace onto a bus on its original timing, or through the service offline."""
+
+import sys
+
+from ..canio.candump import read_candump
+from ..config.rates import RATES
+from ..runtime.cycle import Cycle
+from ..runtime.offline import replay_offline
+from ..tools.player import play
+from .common import add_profile_args, err, profile_from_args
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "replay", help="play a candump trace onto a bus, or run it through the service offline",
+        description="Without --offline: play TRACE onto --bus on its original timing (absolute schedule). With "
+                    "--offline: run the service's cycle over TRACE on a simulated clock as fast as possible and "
+                    "write the input and output frames to a candump log (-o). Offline and live runs share the "
+                    "cycle code.")
+    p.add_argument("trace", help="candump -L file (.gz allowed); malformed lines are skipped and counted")
+    p.add_argument("--bus", help="INTERFACE:CHANNEL to play onto (live mode)")
+    p.add_argument("--loop", type=int, default=1, help="play the trace this many times (live mode)")
+    p.add_argument("--offline", action="store_true", help="run the service cycle offline instead of playing")
+    p.add_argument("-o", "--output", help="candump log of input and output frames (offline mode)")
+    p.add_argument("--config", help="service configuration YAML (offline mode: profile, vehicle, rates)")
+    add_profile_args(p)
+    p.add_argument("--rate", type=int, default=RATES.cycle_hz, help="cycle rate of the offline service, Hz")
+    p.set_defaults(run=run)
+
+
+def run(args):
+    trace = read_candump(args.trace)
+    if trace.skipped or trace.time_backwards:
+        err(f"{args.trace}: {trace.summary()}")
+    if not args.offline:
+        if not args.bus:
+            err("mufric-ecu replay: error: give --bus INTERFACE:CHANNEL, or --offline")
+            return 2
+        r = play(trace, args.bus, loop=args.loop)
+        err(f"{args.trace}: {r['sent']} frames sent, {r['dropped']} dropped, latest {r['late_max_us']:.0f} us late")
+        return 0
+    if args.config:
+        from ..config.profile import load_profile
+        from ..config.vehicle import load_vehicle
+        from ..runtime.config import load_service_config
+
+        cfg = load_service_config(args.config)
+        vehicle = load_vehicle(cfg.vehicle)
+        profile = load_profile(cfg.profile, vehicle)
+        rate = cfg.cycle_hz
+    else:
+        profile = profile_from_args(args)
+        from ..config.vehicle import load_vehicle
+
+        vehicle = load_vehicle(args.vehicle)
+        rate = args.rate
+    cycle = Cycle(profile, vehicle, rate)
+
+    def progress(frac):
+        if sys.stderr.isatty():
+            bar = "#" * int(frac * 30)
+            print(f"\r  replay [{bar:<30}] {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
+
+    res = replay_offline(trace, cycle, args.output, progress=progress)
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    err(f"{args.trace}: {res.cycles} cycles, {res.frames_in} frames in, {res.frames_out} out, "
+        f"{res.trace_s / max(res.wall_s, 1e-9):.0f}x real time")
+    return 0

@@ -1,0 +1,83 @@
+"""The service configuration file (YAML): bus, profile, vehicle and runtime options.
+
+    bus: socketcan:can0          # INTERFACE:CHANNEL
+    bus_options: {}              # further python-can options (e.g. bitrate for other interfaces)
+    fd: true
+    profile: native              # shipped name or path
+    vehicle: bmw_320i            # shipped name or path
+    cycle_hz: 1000
+    output_divisor: 1            # friction frames every Nth cycle
+    health_hz: 10
+    realtime: {sched_fifo_priority: 0, cpu_affinity: [], mlockall: false, required: false}
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..canio.buslink import parse_bus_spec
+from ..config.rates import RATES
+from ..config.yamlio import LineDict, check_keys, load_yaml, number
+from ..errors import ConfigError
+
+_KEYS = {"bus", "bus_options", "fd", "profile", "vehicle", "cycle_hz", "output_divisor", "health_hz", "realtime",
+         "stats_path"}
+_RT_KEYS = {"sched_fifo_priority", "cpu_affinity", "mlockall", "required"}
+
+
+@dataclass(frozen=True)
+class RealtimeConfig:
+    sched_fifo_priority: int = 0  # 0: keep the default scheduler
+    cpu_affinity: tuple = ()
+    mlockall: bool = False
+    required: bool = False  # a failed real-time set-up ends start-up instead of being logged
+
+
+@dataclass(frozen=True)
+class ServiceConfig:
+    bus: str = "virtual:mufric"
+    bus_options: dict = field(default_factory=dict)
+    fd: bool = True
+    profile: str = "native"
+    vehicle: str = "bmw_320i"
+    cycle_hz: int = RATES.cycle_hz
+    output_divisor: int = RATES.output_divisor
+    health_hz: int = RATES.health_hz
+    realtime: RealtimeConfig = RealtimeConfig()
+    stats_path: str = ""  # SIGUSR1 writes the timing histogram here (JSON)
+    source: str = ""
+
+
+def load_service_config(path=None, **overrides) -> ServiceConfig:
+    vals = {}
+    src = ""
+    if path is not None:
+        d = load_yaml(Path(path))
+        src = str(path)
+        check_keys(d, _KEYS, what="service configuration")
+        vals.update({k: d[k] for k in ("bus", "profile", "vehicle", "stats_path") if k in d})
+        if "bus_options" in d:
+            if not isinstance(d["bus_options"], dict):
+                raise ConfigError(f"{d.where('bus_options')}: bus_options must be a mapping")
+            vals["bus_options"] = dict(d["bus_options"])
+        if "fd" in d:
+            vals["fd"] = bool(d["fd"])
+        for k, lo, hi in (("cycle_hz", 1, 10000), ("output_divisor", 1, 1000), ("health_hz", 1, 100)):
+            if k in d:
+                vals[k] = number(d, k, lo, hi, integer=True)
+        if "realtime" in d:
+            rt = d["realtime"]
+            if not isinstance(rt, LineDict):
+                raise ConfigError(f"{d.where('realtime')}: realtime must be a mapping")
+            check_keys(rt, _RT_KEYS, what="realtime")
+            aff = rt.get("cpu_affinity", [])
+            if not (isinstance(aff, list) and all(isinstance(c, int) and c >= 0 for c in aff)):
+                raise ConfigError(f"{rt.where('cpu_affinity')}: cpu_affinity must be a list of CPU numbers")
+            vals["realtime"] = RealtimeConfig(number(rt, "sched_fifo_priority", 0, 99, default=0, integer=True)
+                                              if "sched_fifo_priority" in rt else 0, tuple(aff),
+                                              bool(rt.get("mlockall", False)), bool(rt.get("required", False)))
+    vals.update({k: v for k, v in overrides.items() if v is not None})
+    cfg = ServiceConfig(**vals, source=src)
+    parse_bus_spec(cfg.bus)  # fail fast on a malformed bus spec
+    if cfg.cycle_hz % cfg.health_hz:
+        raise ConfigError(f"{src or 'configuration'}: health_hz {cfg.health_hz} must divide cycle_hz {cfg.cycle_hz}")
+    return cfg

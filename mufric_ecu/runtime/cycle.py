@@ -1,0 +1,156 @@
+"""The service's cycle: drained frames -> decode -> estimator step -> encode, in one njit call.
+
+``Cycle`` allocates every array once (codec tables and states, estimator, output frames); the
+live service and the offline replay both call ``Cycle.run`` so that they share the cycle code.
+"""
+
+import math
+
+import numpy as np
+
+from ..canio.frames import FRAME_BYTES
+from ..config.inputs import N_INPUTS
+from ..dbc import codec
+from ..dbc.database import native_dbc
+from ..dbc.layout import S_MSG, S_SLOT, MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of
+from ..estimation.estimator import Estimator
+from ..estimation.layout import O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD
+from ..estimation.step import estimator_step
+from ..jit import njit
+from ..kernels.fusion import ST_INVALID
+
+OUTPUT_MESSAGES = ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD", "MUFRIC_HEALTH")
+N_FRICTION_MSGS = 2  # MU_WHEEL and MU_ROAD: every output cycle; HEALTH at its own rate
+WHEELS = ("FL", "FR", "RL", "RR")
+# per-wheel output signal -> estimator output column
+_WHEEL_COLS = {"MuEst": O_MU, "MuLo": O_LO, "MuHi": O_HI, "MuUtilX": O_UX, "MuUtilY": O_UY, "Excitation": O_EXC,
+               "Status": O_STATUS}
+_ROAD_COLS = {"MuRoad": O_MU, "MuRoadLo": O_LO, "MuRoadHi": O_HI, "MuRoadConf": O_CONF, "MuRoadStatus": O_STATUS}
+# omap kinds
+K_PLAIN, K_ZERO_IF_NAN, K_STATUS = 0, 1, 2
+
+
+def output_layout():
+    """Codec tables of the output messages (every signal, slot per signal) and the map from
+    estimator outputs to their slots: omap rows (slot, est_row, est_col, kind); slots of the health
+    message are filled from Python (``health_slots``)."""
+    db = native_dbc()
+    entries, omap, health_slots, slot = [], [], {}, 0
+    for name in OUTPUT_MESSAGES:
+        msg = db.get_message_by_name(name)
+        sigs = []
+        for s in msg.signals:
+            if s.name == "Counter":
+                sigs.append(SignalEntry(s, -1))
+                continue
+            sigs.append(SignalEntry(s, slot))
+            base, _, wheel = s.name.partition("_")
+            if name == "MUFRIC_MU_WHEEL" and base in _WHEEL_COLS:
+                col = _WHEEL_COLS[base]
+                kind = K_STATUS if base == "Status" else (K_ZERO_IF_NAN if base == "Excitation" else K_PLAIN)
+                omap.append((slot, WHEELS.index(wheel), col, kind))
+            elif name == "MUFRIC_MU_ROAD" and s.name in _ROAD_COLS:
+                col = _ROAD_COLS[s.name]
+                kind = K_STATUS if col == O_STATUS else (K_ZERO_IF_NAN if col == O_CONF else K_PLAIN)
+                omap.append((slot, ROAD, col, kind))
+            elif name == "MUFRIC_HEALTH" and s.name != "CRC":
+                health_slots[s.name] = slot
+            slot += 1
+        prof, did = e2e_of(msg)
+        entries.append(MessageEntry(msg, tuple(sigs), counter_signal(msg), prof, did))
+    return build_layout(entries), np.array(omap, dtype=np.int64), health_slots
+
+
+@njit
+def slot_messages(sig_i, n_inputs, out):
+    """out[k]: the message row carrying logical input k (-1: absent)."""
+    for k in range(n_inputs):
+        out[k] = -1
+    for s in range(sig_i.shape[0]):
+        slot = sig_i[s, S_SLOT]
+        if 0 <= slot < n_inputs:
+            out[slot] = sig_i[s, S_MSG]
+
+
+@njit
+def cycle_run(frames, t_rx, n, t_ns, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
+              pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
+              n_out, invalid):
+    """One cycle. Returns the estimator's fault bits.
+
+    Decodes ``n`` frames into ``u`` (each input's time: its message's last accepted frame), steps
+    the estimator at ``t_ns``, maps its outputs into the output messages' slots and encodes the
+    first ``n_out`` output messages into ``o_frames``. With ``invalid`` the friction outputs are
+    sent as INVALID / not available (start-up, shutdown, faults).
+    """
+    codec.decode_frames(frames, t_rx, n, sig_i, sig_f, msg_i, u, cstate)
+    for k in range(u.shape[0]):
+        m = slot_msg[k]
+        u_t_ns[k] = cstate[m, codec.MS_LAST_T_NS] if m >= 0 else 0
+    faults = estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
+    for j in range(omap.shape[0]):
+        v = est_out[omap[j, 1], omap[j, 2]]
+        kind = omap[j, 3]
+        if invalid:
+            v = math.nan
+        if kind == K_STATUS:
+            if not (v >= 0.0 and v <= 3.0):
+                v = float(ST_INVALID)
+        elif kind == K_ZERO_IF_NAN:
+            if not math.isfinite(v):
+                v = 0.0
+        o_values[omap[j, 0]] = v
+    codec.encode_frames(0, n_out, o_values, o_sig_i, o_sig_f, o_msg_i, o_frames, o_cstate)
+    return faults
+
+
+class Cycle:
+    def __init__(self, profile, vehicle, cycle_hz: int = 1000, overrides=None):
+        self.profile = profile
+        self.vehicle = vehicle
+        self.cycle_hz = cycle_hz
+        self.layout = profile.layout()
+        self.u = np.full(N_INPUTS, np.nan)
+        self.u_t_ns = np.zeros(N_INPUTS, np.int64)
+        self.cstate = codec.new_codec_state(self.layout.msg_i.shape[0])
+        self.slot_msg = np.zeros(N_INPUTS, np.int64)
+        slot_messages(self.layout.sig_i, N_INPUTS, self.slot_msg)
+        self.est = Estimator(vehicle, timeout_ns=profile.slot_timeout_ns(), cycle_hz=cycle_hz, overrides=overrides)
+        self.olayout, self.omap, self.health_slots = output_layout()
+        self.o_values = np.zeros(max(self.olayout.n_slots, 1))
+        self.o_cstate = codec.new_codec_state(self.olayout.msg_i.shape[0])
+        self.o_frames = np.zeros((len(OUTPUT_MESSAGES), FRAME_BYTES), np.uint8)
+        self.faults = 0
+
+    def run(self, frames, t_rx, n, t_ns, with_health=False, invalid=False) -> int:
+        """One cycle; the output frames are ``self.o_frames[:self.n_out(with_health)]``."""
+        e = self.est
+        P, S = e.params, e.state
+        self.faults = cycle_run(frames, t_rx, n, np.int64(t_ns), self.layout.sig_i, self.layout.sig_f,
+                                self.layout.msg_i, self.u, self.cstate, self.slot_msg, self.u_t_ns, P.f, P.i, S.f,
+                                S.i, e.out, e.diag, self.olayout.sig_i, self.olayout.sig_f, self.olayout.msg_i,
+                                self.o_values, self.o_cstate, self.omap, self.o_frames,
+                                self.n_out(with_health), invalid)
+        return self.faults
+
+    @staticmethod
+    def n_out(with_health: bool) -> int:
+        return N_FRICTION_MSGS + (1 if with_health else 0)
+
+    def set_health(self, **values):
+        for k, v in values.items():
+            self.o_values[self.health_slots[k]] = v
+
+    def warmup(self):
+        """Compile (or load) the cycle on throw-away copies, then restore a fresh state."""
+        frames = np.zeros((1, FRAME_BYTES), np.uint8)
+        t = np.zeros(1, np.int64)
+        saved = (self.u.copy(), self.u_t_ns.copy(), self.cstate.copy(), self.o_cstate.copy(),
+                 self.est.state.f.copy(), self.est.state.i.copy())
+        self.run(frames, t, 0, 0, with_health=True)
+        self.u[:], self.u_t_ns[:], self.cstate[:], self.o_cstate[:] = saved[:4]
+        self.est.state.f[:], self.est.state.i[:] = saved[4:]
+
+    def input_ids(self) -> list:
+        return self.profile.frame_ids
+

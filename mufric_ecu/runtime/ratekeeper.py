@@ -1,0 +1,91 @@
+"""Fixed-rate scheduling on an absolute monotonic schedule, with timing statistics.
+
+Sleep until shortly before the deadline, then spin (bounded) to it: plain sleeps overshoot by the
+timer slack (50 us by default, ../shared/notes/field-facts.md). An overrun is counted and the
+schedule skips ahead to the next future deadline: never a burst of catch-up cycles.
+"""
+
+import time
+
+import numpy as np
+
+SPIN_NS = 150_000  # wake this early and spin the rest (timer slack is 50 us by default)
+MAX_SPIN_NS = 1_000_000  # never spin longer than this (RT throttling)
+
+
+class TimingStats:
+    """Preallocated ring buffers of per-cycle figures (ns), and counters."""
+
+    def __init__(self, capacity: int = 65536):
+        self.compute_ns = np.zeros(capacity, np.int64)
+        self.jitter_ns = np.zeros(capacity, np.int64)
+        self.latency_ns = np.zeros(capacity, np.int64)
+        self.n = 0
+        self.capacity = capacity
+        self.deadline_misses = 0
+        self.overruns = 0
+        self.period_start = 0  # index where the current health period began
+
+    def add(self, compute_ns: int, jitter_ns: int, latency_ns: int):
+        i = self.n % self.capacity
+        self.compute_ns[i] = compute_ns
+        self.jitter_ns[i] = jitter_ns
+        self.latency_ns[i] = latency_ns
+        self.n += 1
+
+    def window(self, arr, since: int):
+        """Values recorded since cycle index ``since`` (bounded by the ring's capacity)."""
+        k = min(self.n - since, self.capacity)
+        if k <= 0:
+            return arr[:0]
+        end = self.n % self.capacity
+        if end >= k:
+            return arr[end - k:end]
+        return np.concatenate([arr[self.capacity - (k - end):], arr[:end]])
+
+    def summary(self, since: int = 0) -> dict:
+        out = {"cycles": self.n, "deadline_misses": self.deadline_misses, "overruns": self.overruns}
+        for name in ("compute_ns", "jitter_ns", "latency_ns"):
+            a = self.window(getattr(self, name), since)
+            if a.size:
+                out[name.replace("_ns", "_us")] = {"p50": float(np.median(a)) / 1e3,
+                                                   "p99": float(np.percentile(a, 99)) / 1e3,
+                                                   "p999": float(np.percentile(a, 99.9)) / 1e3,
+                                                   "max": float(a.max()) / 1e3, "mean": float(a.mean()) / 1e3}
+        return out
+
+
+class RateKeeper:
+    def __init__(self, rate_hz: float, clock=time.monotonic_ns, sleep=time.sleep):
+        self.period_ns = int(round(1e9 / rate_hz))
+        self.clock = clock
+        self.sleep = sleep
+        self.next_ns = None
+        self.overruns = 0
+
+    def start(self, now_ns=None):
+        now = self.clock() if now_ns is None else now_ns
+        self.next_ns = now + self.period_ns
+
+    def wait(self) -> int:
+        """Block until the next deadline; returns how late we woke (ns, >= 0)."""
+        deadline = self.next_ns
+        now = self.clock()
+        remaining = deadline - now
+        if remaining > SPIN_NS:
+            self.sleep((remaining - SPIN_NS) / 1e9)
+        spin_end = min(deadline, self.clock() + MAX_SPIN_NS)
+        now = self.clock()
+        while now < spin_end:
+            self.sleep(0)  # yields the GIL to other threads (player, listener) without a timer sleep
+            now = self.clock()
+        late = max(now - deadline, 0)
+        self._advance(now)
+        return late
+
+    def _advance(self, now):
+        self.next_ns += self.period_ns
+        if now >= self.next_ns:  # overran: skip the missed cycles, do not burst
+            missed = (now - self.next_ns) // self.period_ns + 1
+            self.overruns += int(missed)
+            self.next_ns += missed * self.period_ns

@@ -1,0 +1,271 @@
+"""The live service: bus link + cycle + rate keeper + health, as the daemon runs it.
+
+Start-up (fail fast, typed errors): configuration, profile, vehicle, model, bus; warm-up of every
+kernel; optional real-time set-up; then ``gc.collect(); gc.freeze(); gc.disable()`` and READY=1.
+Each cycle: drain, decode, step, encode, send (one njit call for the middle three). Time handed to
+the estimator is the wall clock of the cycle (the kernel stamps received frames with the same
+clock); the schedule runs on the monotonic clock. A wall-clock jump is detected against the
+monotonic clock and counted.
+"""
+
+import gc
+import hashlib
+import json
+import logging
+import os
+import signal
+import time
+from pathlib import Path
+
+from .. import __version__
+from ..canio.buslink import BusLink
+from ..config.profile import load_profile
+from ..config.vehicle import load_vehicle
+from ..errors import BusError, ConfigError
+from .config import ServiceConfig
+from .cycle import Cycle
+from .notify import Notifier
+from .ratekeeper import RateKeeper, TimingStats
+
+log = logging.getLogger(__name__)
+
+# fault codes of the health frame's ActiveFaults bit field (documented in README, "Fault codes")
+FAULT_INPUT_MISSING = 1 << 0  # a required input missing or stale
+FAULT_OPTIONAL_MISSING = 1 << 1  # an optional input missing or stale
+FAULT_WHEEL_MISSING = 1 << 2
+FAULT_CRC = 1 << 3  # E2E CRC failures in the last health period
+FAULT_COUNTER = 1 << 4  # alive-counter failures in the last health period
+FAULT_BUS_DOWN = 1 << 5  # receive/send errors on the bus, interface down
+FAULT_TX_FULL = 1 << 6  # transmit queue full
+FAULT_OVERRUN = 1 << 7  # deadline misses in the last health period
+FAULT_CLOCK_JUMP = 1 << 8
+FAULT_ERROR_FRAMES = 1 << 9
+CLOCK_JUMP_NS = 50_000_000
+
+
+def config_hash(cfg: ServiceConfig, profile, vehicle) -> int:
+    h = hashlib.sha256()
+    for part in (cfg.source and Path(cfg.source).read_bytes() or b"", profile.sha256.encode(), vehicle.sha256.encode()):
+        h.update(part)
+    for f in profile.dbc_files:
+        h.update(f.encode())
+    return int.from_bytes(h.digest()[:4], "big")
+
+
+class Service:
+    def __init__(self, cfg: ServiceConfig, notifier: Notifier | None = None, bus_factory=None):
+        self.cfg = cfg
+        self.vehicle = load_vehicle(cfg.vehicle)
+        self.profile = load_profile(cfg.profile, self.vehicle)
+        self.cycle = Cycle(self.profile, self.vehicle, cfg.cycle_hz)
+        self.link = (bus_factory or BusLink)(cfg.bus, frame_ids=self.profile.frame_ids, fd=cfg.fd,
+                                             **cfg.bus_options)
+        self.notifier = notifier or Notifier()
+        self.stats = TimingStats()
+        self.rate = RateKeeper(cfg.cycle_hz)
+        self.hash = config_hash(cfg, self.profile, self.vehicle)
+        self.stop_requested = False
+        self.faults_active = 0
+        self.counters = {"cycles": 0, "frames_in": 0, "frames_out": 0, "clock_jumps": 0, "reopens": 0}
+        self._last_codec = None
+        self._want_stats = False
+
+    # --- start-up ---------------------------------------------------------------------------------
+    def setup_realtime(self):
+        rt = self.cfg.realtime
+        problems = []
+        if rt.cpu_affinity:
+            try:
+                os.sched_setaffinity(0, set(rt.cpu_affinity))
+            except OSError as exc:
+                problems.append(f"cpu_affinity {list(rt.cpu_affinity)}: {exc.strerror}")
+        if rt.sched_fifo_priority:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt.sched_fifo_priority))
+            except OSError as exc:
+                problems.append(f"SCHED_FIFO {rt.sched_fifo_priority}: {exc.strerror}")
+        if rt.mlockall:
+            try:
+                import ctypes
+
+                libc = ctypes.CDLL(None, use_errno=True)
+                if libc.mlockall(3) != 0:  # MCL_CURRENT | MCL_FUTURE
+                    problems.append(f"mlockall: {os.strerror(ctypes.get_errno())}")
+            except OSError as exc:
+                problems.append(f"mlockall: {exc}")
+        for p in problems:
+            if rt.required:
+                raise ConfigError(f"real-time set-up required but failed: {p}")
+            log.warning("real-time set-up: %s (continuing)", p)
+        return problems
+
+    def start(self):
+        self.cycle.warmup()
+        self.link.open()
+        self.setup_realtime()
+        signal.signal(signal.SIGTERM, self._on_term)
+        signal.signal(signal.SIGINT, self._on_term)
+        if hasattr(signal, "SIGUSR1"):
+            signal.signal(signal.SIGUSR1, self._on_usr1)
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        self.notifier.ready(f"running {self.cfg.cycle_hz} Hz on {self.cfg.bus}")
+        log.info("mufric-ecu %s running: %s Hz, bus %s, profile %s, vehicle %s", __version__, self.cfg.cycle_hz,
+                 self.cfg.bus, self.profile.name, self.vehicle.name)
+
+    def _on_term(self, signum, frame):
+        self.stop_requested = True
+
+    def _on_usr1(self, signum, frame):
+        self._want_stats = True
+
+    # --- the loop ---------------------------------------------------------------------------------
+    def run(self, duration_s: float | None = None, max_cycles: int | None = None):
+        cfg = self.cfg
+        c = self.cycle
+        link = self.link
+        health_every = cfg.cycle_hz // cfg.health_hz
+        wd_every_ns = self.notifier.watchdog_ns // 2 if self.notifier.watchdog_ns else 0
+        mono = time.monotonic_ns
+        wall = time.time_ns
+        self.rate.start()
+        t_start = mono()
+        offset = wall() - t_start  # wall - monotonic, to detect clock jumps
+        last_wd = t_start
+        health_since = 0
+        k = 0
+        end_ns = t_start + int(duration_s * 1e9) if duration_s else None
+        while not self.stop_requested:
+            late = self.rate.wait()
+            t_wake = mono()
+            t_now = wall()
+            if abs((t_now - t_wake) - offset) > CLOCK_JUMP_NS:
+                self.counters["clock_jumps"] += 1
+                self.faults_active |= FAULT_CLOCK_JUMP
+                offset = t_now - t_wake
+            n = link.drain()
+            with_health = (k % health_every) == 0
+            if with_health:
+                self._fill_health(t_wake - t_start, health_since)
+                health_since = self.stats.n
+            c.run(link.rx.rows, link.rx.t_ns, n, t_now, with_health=with_health)
+            send = (k % cfg.output_divisor) == 0
+            n_out = c.n_out(with_health) if send else 0
+            if n_out:
+                link.send_rows(c.o_frames, n_out)
+            t_done = mono()
+            lat = (t_now - int(link.rx.t_ns[:n].max())) + (t_done - t_wake) if n else 0
+            self.stats.add(t_done - t_wake, late, lat)
+            if late > self.rate.period_ns:
+                self.stats.deadline_misses += 1
+            self.counters["cycles"] += 1
+            self.counters["frames_in"] += n
+            self.counters["frames_out"] += n_out
+            if wd_every_ns and t_done - last_wd >= wd_every_ns and self.healthy():
+                self.notifier.watchdog()
+                last_wd = t_done
+            if link.counters.down and link.counters.down % 1000 == 1:
+                self._reopen()
+            if self._want_stats:
+                self._want_stats = False
+                self.write_stats()
+            k += 1
+            if end_ns is not None and t_done >= end_ns:
+                break
+            if max_cycles is not None and k >= max_cycles:
+                break
+        self.stats.overruns = self.rate.overruns
+        self.shutdown()
+
+    def healthy(self) -> bool:
+        """The loop keeps its schedule and the bus works (the watchdog is fed only then)."""
+        return not (self.faults_active & (FAULT_BUS_DOWN | FAULT_OVERRUN))
+
+    def _reopen(self):
+        self.counters["reopens"] += 1
+        try:
+            self.link.close()
+            self.link.open()
+        except BusError as exc:
+            log.warning("bus %s: reopen failed: %s", self.cfg.bus, exc)
+
+    def _fill_health(self, uptime_ns, since):
+        import numpy as np
+
+        from ..dbc import codec
+        from ..estimation.layout import (F_AZ_MISSING, F_CORE_MISSING, F_PITCH_MISSING, F_ROLL_MISSING,
+                                         F_STEER_MISSING, F_WHEEL_MISSING)
+
+        st = self.stats
+        comp = st.window(st.compute_ns, since)
+        jit = st.window(st.jitter_ns, since)
+        lat = st.window(st.latency_ns, since)
+        cs = self.cycle.cstate
+        crc = int(cs[:-1, codec.MS_CRC_ERR].sum())
+        cnt = int(cs[:-1, codec.MS_CNT_ERR].sum())
+        errf = int(cs[-1, codec.ST_ERROR_FRAMES])
+        prev = self._last_codec or (crc, cnt, errf, 0, 0, 0)
+        lc = self.link.counters
+        f = self.cycle.faults
+        faults = 0
+        faults |= FAULT_INPUT_MISSING if f & F_CORE_MISSING else 0
+        faults |= FAULT_OPTIONAL_MISSING if f & (F_AZ_MISSING | F_ROLL_MISSING | F_PITCH_MISSING | F_STEER_MISSING) else 0
+        faults |= FAULT_WHEEL_MISSING if f & F_WHEEL_MISSING else 0
+        faults |= FAULT_CRC if crc > prev[0] else 0
+        faults |= FAULT_COUNTER if cnt > prev[1] else 0
+        faults |= FAULT_ERROR_FRAMES if errf > prev[2] else 0
+        faults |= FAULT_BUS_DOWN if (lc.rx_errors + lc.tx_errors) > prev[3] else 0
+        faults |= FAULT_TX_FULL if lc.tx_full > prev[4] else 0
+        faults |= FAULT_OVERRUN if self.rate.overruns > prev[5] else 0
+        faults |= self.faults_active & FAULT_CLOCK_JUMP
+        self._last_codec = (crc, cnt, errf, lc.rx_errors + lc.tx_errors, lc.tx_full, self.rate.overruns)
+        self.faults_active = faults
+        major, minor, patch = (int(x) for x in __version__.split(".")[:3])
+        self.cycle.set_health(
+            SwVersionMajor=major, SwVersionMinor=minor, SwVersionPatch=patch, ConfigHash=self.hash,
+            Uptime=uptime_ns * 1e-9,
+            CycleTimeMean=float(comp.mean()) / 1e3 if comp.size else 0.0,
+            CycleTimeMax=float(comp.max()) / 1e3 if comp.size else 0.0,
+            WakeJitterMax=float(jit.max()) / 1e3 if jit.size else 0.0,
+            LatencyMax=float(np.max(lat)) / 1e3 if lat.size else 0.0,
+            DeadlineMisses=st.deadline_misses, ActiveFaults=faults,
+            ServiceState=2 if faults else 1)
+        self.notifier.status(f"cycles={self.counters['cycles']} misses={st.deadline_misses} faults=0x{faults:x}")
+
+    def shutdown(self):
+        """Final INVALID frames so that consumers do not keep a stale value, then STOPPING=1."""
+        self.notifier.stopping()
+        try:
+            c = self.cycle
+            c.set_health(ServiceState=3)
+            c.run(self.link.rx.rows, self.link.rx.t_ns, 0, time.time_ns(), with_health=True, invalid=True)
+            self.link.send_rows(c.o_frames, c.n_out(True))
+        finally:
+            self.link.close()
+            gc.enable()
+
+    def write_stats(self, path=None):
+        path = path or self.cfg.stats_path or f"/tmp/mufric-ecu-stats-{os.getpid()}.json"
+        s = self.stats
+        n = min(s.n, s.capacity)
+        doc = {"summary": self.summary(), "compute_ns_hist": _hist(s.compute_ns[:n]),
+               "jitter_ns_hist": _hist(s.jitter_ns[:n])}
+        Path(path).write_text(json.dumps(doc, indent=1))
+        return path
+
+    def summary(self) -> dict:
+        d = self.stats.summary()
+        d.update(self.counters)
+        d["link"] = self.link.counters.as_dict()
+        return d
+
+
+def _hist(a):
+    import numpy as np
+
+    if a.size == 0:
+        return {}
+    edges = np.unique(np.percentile(a, np.linspace(0, 100, 41)))
+    counts, edges = np.histogram(a, bins=edges if edges.size > 1 else 10)
+    return {"edges_ns": edges.tolist(), "counts": counts.tolist()}
