@@ -69,6 +69,7 @@ class Service:
         self.counters = {"cycles": 0, "frames_in": 0, "frames_out": 0, "clock_jumps": 0, "reopens": 0}
         self._last_codec = None
         self._want_stats = False
+        self._period_miss_ratio = 0.0
 
     # --- start-up ---------------------------------------------------------------------------------
     def setup_realtime(self):
@@ -179,8 +180,10 @@ class Service:
         self.shutdown()
 
     def healthy(self) -> bool:
-        """The loop keeps its schedule and the bus works (the watchdog is fed only then)."""
-        return not (self.faults_active & (FAULT_BUS_DOWN | FAULT_OVERRUN))
+        """The bus works and the loop keeps its schedule: fewer than 10 % of the last health period's
+        cycles missed their deadline (the watchdog is fed only then; a single overrun on a shared
+        machine is counted and reported, not fatal)."""
+        return not (self.faults_active & FAULT_BUS_DOWN) and self._period_miss_ratio < 0.1
 
     def _reopen(self):
         self.counters["reopens"] += 1
@@ -218,6 +221,7 @@ class Service:
         faults |= FAULT_BUS_DOWN if (lc.rx_errors + lc.tx_errors) > prev[3] else 0
         faults |= FAULT_TX_FULL if lc.tx_full > prev[4] else 0
         faults |= FAULT_OVERRUN if self.rate.overruns > prev[5] else 0
+        self._period_miss_ratio = (self.rate.overruns - prev[5]) / max(comp.size, 1)
         faults |= self.faults_active & FAULT_CLOCK_JUMP
         self._last_codec = (crc, cnt, errf, lc.rx_errors + lc.tx_errors, lc.tx_full, self.rate.overruns)
         self.faults_active = faults

@@ -1,0 +1,85 @@
+"""Offline replay: the service cycle over traces on a simulated clock."""
+
+import numpy as np
+
+from mufric_ecu.canio.candump import read_candump
+from mufric_ecu.cli.main import main
+from mufric_ecu.config.profile import load_profile
+from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.dbc import codec
+from mufric_ecu.kernels.fusion import ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.runtime.cycle import Cycle
+from mufric_ecu.runtime.offline import replay_offline
+from mufric_ecu.tools.decode import decode_outputs
+
+
+def run(trace_path, profile="native", out=None):
+    v = load_vehicle()
+    c = Cycle(load_profile(profile, v), v)
+    return replay_offline(read_candump(trace_path), c, out), c
+
+
+def test_every_cycle_sends_valid_frames_and_braking_becomes_valid(native_trace, tmp_path):
+    out = tmp_path / "o.log"
+    res, c = run(native_trace, out=out)
+    assert res.cycles >= 1499 and res.frames_in == 1500
+    tr = read_candump(out, strict=True)
+    table = decode_outputs(tr)
+    st = codec.stats_of(table.cstate)
+    # every output frame passes its own E2E CRC and counter checks
+    assert int(table.cstate[:-1, codec.MS_REJECTED].sum()) == 0 and int(st[codec.ST_UNKNOWN_ID]) == 1500
+    n_wheel = int((table.ids == 0x180).sum())
+    assert n_wheel == res.cycles
+    cols = {n: i for i, n in enumerate(table.columns)}
+    status = table.values[table.ids == 0x180][:, cols["Status_FL"]]
+    # cruising first (not observable), valid while braking with slip
+    assert np.mean(status[100:450] == ST_NOT_OBSERVABLE) > 0.95
+    assert np.mean(status[-300:] == ST_VALID) > 0.9
+    est = table.values[table.ids == 0x180][-300:, cols["MuEst_FL"]]
+    assert np.all(est > 0.3)
+
+
+def test_offline_replay_is_deterministic(native_trace, tmp_path):
+    run(native_trace, out=tmp_path / "a.log")
+    run(native_trace, out=tmp_path / "b.log")
+    assert (tmp_path / "a.log").read_bytes() == (tmp_path / "b.log").read_bytes()
+
+
+def test_gap_in_inputs_turns_invalid_and_recovers(tmp_path, native_trace):
+    lines = native_trace.read_text().splitlines()
+    cut = lines[:500] + lines[700:]  # 200 ms without input frames
+    p = tmp_path / "gap.log"
+    p.write_text("\n".join(cut) + "\n")
+    statuses = []
+    v = load_vehicle()
+    c = Cycle(load_profile("native", v), v)
+    replay_offline(read_candump(p), c, None, on_cycle=lambda k, t, cy: statuses.append(int(cy.est.out[0, 6])))
+    statuses = np.array(statuses)
+    # the 10 ms timeout (10 missed periods) expires 10 cycles into the gap: INVALID within 10 more cycles
+    gap = slice(500 + 10 + 10, 690)
+    assert np.all(statuses[gap] == ST_INVALID)
+    assert np.all(statuses[720:760] != ST_INVALID)  # back within 50 cycles of the inputs' return
+
+
+def test_replay_cli_offline_and_errors(native_trace, tmp_path, capsys):
+    out = tmp_path / "o.log"
+    assert main(["replay", str(native_trace), "--offline", "-o", str(out)]) == 0
+    assert "x real time" in capsys.readouterr().err
+    assert main(["replay", str(native_trace)]) == 2
+
+
+def test_ford_log_replays_without_false_low(ford_logs):
+    """Dry public road: no VALID/DEGRADED wheel ever reports an upper bound below 0.7."""
+    for log in ford_logs[:2]:
+        lows = []
+
+        def check(k, t, cy):
+            o = cy.est.out
+            for w in range(4):
+                if o[w, 6] in (0, 2) and o[w, 2] < 0.7:
+                    lows.append((k, w, o[w, 2]))
+
+        v = load_vehicle()
+        c = Cycle(load_profile("ford_fusion_2017", v), v)
+        res = replay_offline(read_candump(log), c, None, on_cycle=check)
+        assert res.cycles > 5000 and not lows

@@ -1,0 +1,173 @@
+"""The live service in one process over python-can's virtual bus: start-up, notify protocol,
+frames out with valid E2E, agreement with the offline replay, fault injection, shutdown."""
+
+import os
+import socket
+import threading
+
+import can
+import numpy as np
+import pytest
+
+from mufric_ecu.canio.candump import Trace, read_candump
+from mufric_ecu.canio.frames import FrameBuffer
+from mufric_ecu.config.profile import load_profile
+from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.dbc import codec
+from mufric_ecu.errors import ConfigError
+from mufric_ecu.kernels.fusion import ST_INVALID, ST_VALID
+from mufric_ecu.runtime.config import ServiceConfig, load_service_config
+from mufric_ecu.runtime.cycle import Cycle
+from mufric_ecu.runtime.notify import Notifier
+from mufric_ecu.runtime.offline import replay_offline
+from mufric_ecu.runtime.ratekeeper import RateKeeper
+from mufric_ecu.runtime.service import FAULT_INPUT_MISSING, Service
+from mufric_ecu.tools.decode import decode_outputs
+from mufric_ecu.tools.player import play
+
+
+def collect(bus):
+    msgs = []
+    while (m := bus.recv(0)) is not None:
+        if m.arbitration_id in (0x180, 0x181, 0x1F0):
+            msgs.append(m)
+    buf = FrameBuffer(max(len(msgs), 1))
+    for m in msgs:
+        buf.append(int(m.timestamp * 1e9), m.arbitration_id, bytes(m.data), m.is_fd, m.bitrate_switch)
+    return decode_outputs(Trace(buf, [0] * buf.n, ["v"], lines=buf.n))
+
+
+@pytest.fixture(scope="module")
+def live_run(native_trace, tmp_path_factory):
+    """One service run shared by the tests below: the trace played in real time, with systemd's
+    notify socket; then the same trace through the offline replay."""
+    sock_path = str(tmp_path_factory.mktemp("notify") / "notify.sock")
+    srv = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    srv.bind(sock_path)
+    srv.settimeout(0.05)
+    msgs = []
+    reading = threading.Event()
+
+    def reader():  # like systemd, read continuously: unix datagram queues hold only ~10 messages
+        while not reading.is_set():
+            try:
+                msgs.append(srv.recv(4096).decode())
+            except OSError:
+                pass
+
+    rd = threading.Thread(target=reader, daemon=True)
+    rd.start()
+    env = {"NOTIFY_SOCKET": sock_path, "WATCHDOG_USEC": "200000"}
+    chan = "svc-test"
+    svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native", vehicle="bmw_320i"), Notifier(env))
+    listener = can.Bus(interface="virtual", channel=chan)
+    trace = read_candump(native_trace)
+    svc.start()
+    done = threading.Event()
+    th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"), kwargs={"stop": done.is_set}, daemon=True)
+    th.start()
+    svc.run(duration_s=1.7)
+    done.set()
+    th.join(2)
+    reading.set()
+    rd.join(1)
+    srv.close()
+    live = collect(listener)
+    listener.shutdown()
+    v = load_vehicle()
+    off_cycle = Cycle(load_profile("native", v), v)
+    rec = []
+    replay_offline(trace, off_cycle, None, on_cycle=lambda k, t, c: rec.append(c.est.out[:4, [0, 6]].copy()))
+    return svc, live, msgs, np.array(rec)
+
+
+def test_notify_protocol(live_run):
+    svc, live, msgs, _ = live_run
+    assert msgs[0].startswith("READY=1")
+    assert sum(m == "WATCHDOG=1" for m in msgs) >= 5  # every 100 ms over ~1.7 s, only while healthy
+    assert any(m.startswith("STATUS=cycles=") for m in msgs)
+    assert msgs[-1] == "STOPPING=1"
+
+
+def test_keeps_its_rate_and_every_cycle_sends(live_run):
+    svc, live, _, _ = live_run
+    s = svc.summary()
+    assert s["cycles"] >= 1500  # 1.7 s at 1 kHz, judged by the loop's own counters
+    assert s["frames_out"] >= 2 * s["cycles"]
+    n_wheel = int((live.ids == 0x180).sum())
+    assert n_wheel == s["cycles"] + 1  # plus the final INVALID frame at shutdown
+    assert int(live.cstate[:-1, codec.MS_REJECTED].sum()) == 0  # counters and CRCs valid on every frame
+
+
+def test_live_agrees_with_offline_replay(live_run):
+    svc, live, _, offline = live_run
+    cols = {n: i for i, n in enumerate(live.columns)}
+    rows = live.values[live.ids == 0x180]
+    # the same phases: valid while braking, live and offline, with the same estimate to the DBC
+    # resolution (0.01) give or take the live timing (frames may land one cycle later)
+    i_live = np.flatnonzero(rows[:-1, cols["Status_FL"]] == ST_VALID)
+    i_off = np.flatnonzero(offline[:, 0, 1] == ST_VALID)
+    assert len(i_live) > 300 and abs(len(i_live) - len(i_off)) < 0.05 * len(i_off)
+    live_est = np.median(rows[i_live[-300:], cols["MuEst_FL"]])
+    off_est = np.median(offline[i_off[-300:], 0, 0])
+    assert live_est == pytest.approx(off_est, abs=0.02)
+    last = rows[-1]
+    assert last[cols["Status_FL"]] == ST_INVALID and np.isnan(last[cols["MuEst_FL"]])  # shutdown: SNA (not available)
+
+
+def test_health_frames_carry_version_hash_and_faults(live_run):
+    svc, live, _, _ = live_run
+    cols = {n: i for i, n in enumerate(live.columns)}
+    h = live.values[live.ids == 0x1F0]
+    assert len(h) >= 15
+    assert h[-2, cols["ConfigHash"]] == svc.hash and h[-2, cols["SwVersionMinor"]] == 1
+    assert int(h[0, cols["ActiveFaults"]]) & FAULT_INPUT_MISSING  # before the first input frame
+    assert h[-1, cols["ServiceState"]] == 3  # STOPPING
+
+
+def test_rate_keeper_skips_ahead_after_overrun_no_burst():
+    now = [0]
+
+    def clock():
+        now[0] += 1_000  # every reading of the fake clock takes 1 us
+        return now[0]
+
+    def sleep(s):
+        now[0] += int(s * 1e9)
+
+    rk = RateKeeper(1000, clock=clock, sleep=sleep)
+    rk.start(0)
+    rk.wait()
+    assert now[0] >= 1_000_000
+    now[0] += 5_500_000  # a 5.5 ms stall
+    late = rk.wait()
+    assert rk.overruns == 4 and late > 0  # deadline 2 ms served late; 3, 4, 5, 6 ms skipped
+    t = now[0]
+    rk.wait()
+    assert now[0] - t >= 400_000  # the next cycle waits for its own deadline: no catch-up burst
+
+
+@pytest.mark.parametrize("text,match", [
+    ("bus: vcan0\n", "INTERFACE:CHANNEL"),
+    ("bogus: 1\n", "unknown key 'bogus'"),
+    ("cycle_hz: 0\n", "out of range"),
+    ("realtime: {cpu_affinity: [x]}\n", "cpu_affinity"),
+    ("cycle_hz: 1000\nhealth_hz: 7\n", "must divide"),
+])
+def test_service_config_errors(tmp_path, text, match):
+    p = tmp_path / "svc.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=match):
+        load_service_config(p)
+
+
+def test_run_cli_config_error_exits_2(tmp_path):
+    import subprocess
+    import sys
+
+    p = tmp_path / "svc.yaml"
+    p.write_text("profile: nonesuch\n")
+    r = subprocess.run([sys.executable, "-m", "mufric_ecu.cli.main", "run", "--config", str(p), "--duration", "0.1"],
+                       capture_output=True, text=True, env={**os.environ, "NOTIFY_SOCKET": ""})
+    assert r.returncode == 2 and "unknown profile 'nonesuch'" in r.stderr
+    assert len([ln for ln in r.stderr.splitlines() if "error" in ln]) == 1
