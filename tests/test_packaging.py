@@ -26,10 +26,10 @@ def test_wheel_install_finds_packaged_files(tmp_path):
     subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", str(wheel)], check=True)
     # Run from an unrelated directory so that nothing resolves against the repository
     code = ("import mufric_ecu, sys; from mufric_ecu.cli.main import main; "
-            "print(mufric_ecu.__file__); sys.exit(main(['demo']))")
+            "print(mufric_ecu.__file__); sys.exit(main(['demo', '--seconds', '1']))")
     r = subprocess.run([str(py), "-c", code], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert str(env_dir) in r.stdout.splitlines()[0]
-    assert "w_fl" in r.stdout
+    assert "friction frames received" in r.stdout
     r = subprocess.run([str(env_dir / "bin" / "mufric-ecu"), "busload"], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0 and "MUFRIC_IN" in r.stdout

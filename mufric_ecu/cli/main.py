@@ -20,6 +20,7 @@ COMMANDS = {
     "bench": "bench",
     "run": "run",
     "replay": "replay",
+    "warmup": "warmup",
 }
 
 

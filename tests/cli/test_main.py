@@ -53,10 +53,16 @@ def test_busload_at_2mbps_data_phase_is_over_budget(capsys):
     assert json.loads(capsys.readouterr().out)["scenarios"]["as_sent"]["load"] > 0.60
 
 
-def test_demo_prints_signal_table(capsys):
-    assert main(["demo"]) == 0
+def test_demo_runs_the_service_and_prints_friction_and_timing(capsys):
+    assert main(["demo", "--seconds", "1.5"]) == 0
     out = capsys.readouterr().out
-    assert "w_fl" in out and "rad/s" in out and "absent in this profile: pitch_rate" in out
+    import re
+
+    n = int(re.search(r"(\d+) friction frames received", out).group(1))
+    assert n >= 1200  # ~1.5 s at 1 kHz on a shared machine
+    for w in ("FL", "FR", "RL", "RR"):
+        assert re.search(rf"^{w} +NOT_OBSERVABLE", out, re.M)  # steady driving on a dry road
+    assert "cycle compute: p50" in out
 
 
 def test_bench_json_has_the_stable_keys(capsys):

@@ -1,0 +1,27 @@
+"""``mufric-ecu warmup``: compile (or load from the numba cache) every kernel of a configuration."""
+
+import time
+
+from ..config.profile import load_profile
+from ..config.vehicle import load_vehicle
+from ..runtime.config import load_service_config
+from ..runtime.cycle import Cycle
+from .common import err
+
+
+def add_parser(sub):
+    p = sub.add_parser("warmup", help="compile the numba kernels into the cache (install step / ExecStartPre)",
+                       description="Load the configuration, profile, vehicle and model (failing with exit code 2 on "
+                                   "any error) and compile every kernel of the cycle into numba's cache "
+                                   "(NUMBA_CACHE_DIR), so that the service starts fast.")
+    p.add_argument("--config", help="service configuration YAML")
+    p.set_defaults(run=run)
+
+
+def run(args):
+    cfg = load_service_config(args.config)
+    t0 = time.perf_counter()
+    v = load_vehicle(cfg.vehicle)
+    Cycle(load_profile(cfg.profile, v), v, cfg.cycle_hz).warmup()
+    err(f"warm-up done in {time.perf_counter() - t0:.1f} s")
+    return 0
