@@ -21,6 +21,7 @@ COMMANDS = {
     "run": "run",
     "replay": "replay",
     "warmup": "warmup",
+    "check": "check",
 }
 
 

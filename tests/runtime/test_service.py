@@ -171,3 +171,17 @@ def test_run_cli_config_error_exits_2(tmp_path):
                        capture_output=True, text=True, env={**os.environ, "NOTIFY_SOCKET": ""})
     assert r.returncode == 2 and "unknown profile 'nonesuch'" in r.stderr
     assert len([ln for ln in r.stderr.splitlines() if "error" in ln]) == 1
+
+
+def test_check_command(tmp_path, capsys):
+    from pathlib import Path
+
+    from mufric_ecu.cli.main import main
+
+    example = Path(__file__).resolve().parents[2] / "systemd" / "config.example.yaml"
+    assert main(["check", "--config", str(example)]) == 0
+    assert "ok: bus socketcan:can0, profile native" in capsys.readouterr().err
+    bad = tmp_path / "c.yaml"
+    bad.write_text("profile: ford_fusion_2017\nvehicle: bmw_320i\noutput_divisor: 0\n")
+    assert main(["check", "--config", str(bad)]) == 2
+    assert "output_divisor" in capsys.readouterr().err

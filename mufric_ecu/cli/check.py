@@ -1,0 +1,30 @@
+"""``mufric-ecu check``: validate a configuration without starting anything."""
+
+from ..config.profile import load_profile
+from ..config.vehicle import load_vehicle
+from ..estimation.params import build_params
+from ..runtime.config import load_service_config
+from .common import err
+
+
+def add_parser(sub):
+    p = sub.add_parser("check", help="validate a service configuration (profile, vehicle, model, DBC)",
+                       description="Load and validate the service configuration, its signal profile and DBC files, "
+                                   "the vehicle configuration and its model file, without opening a bus or compiling "
+                                   "anything. Exit code 0 when everything is valid, 2 with one line naming the file, "
+                                   "line or key at fault otherwise.")
+    p.add_argument("--config", help="service configuration YAML (default: built-in defaults)")
+    p.set_defaults(run=run)
+
+
+def run(args):
+    cfg = load_service_config(args.config)
+    vehicle = load_vehicle(cfg.vehicle)
+    profile = load_profile(cfg.profile, vehicle)
+    build_params(vehicle, profile.slot_timeout_ns(), cfg.cycle_hz)  # model file and tunables
+    absent = [m for m, i in zip(("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"), profile.inputs[:6])
+              if i is None]
+    err(f"ok: bus {cfg.bus}, profile {profile.name} ({', '.join(profile.dbc_files)}; "
+        f"{len(profile.messages)} messages), vehicle {vehicle.name}, {cfg.cycle_hz} Hz"
+        + (f"; absent IMU inputs: {', '.join(absent)}" if absent else ""))
+    return 0

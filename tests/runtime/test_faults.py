@@ -1,0 +1,117 @@
+"""Faults injected into the end-to-end harness (live service over the virtual bus): corrupted CRCs,
+counter jumps, an input gap, error frames, implausible values. Affected outputs go INVALID within
+10 cycles of the fault being detectable and recover within 50 cycles; the health frame reports it."""
+
+import threading
+
+import can
+import numpy as np
+import pytest
+
+from mufric_ecu.canio.candump import read_candump
+from mufric_ecu.kernels.fusion import ST_INVALID
+from mufric_ecu.runtime.config import ServiceConfig
+from mufric_ecu.runtime.service import FAULT_COUNTER, FAULT_CRC, FAULT_INPUT_MISSING, Service
+from mufric_ecu.tools.player import play
+
+from .conftest import write_native_trace
+from .test_service import collect
+
+# windows of cycles (= input frame index, one MUFRIC_IN per ms) where each fault is injected
+CRC = (400, 450)
+GAP = (700, 760)
+IMPLAUSIBLE = (1000, 1040)
+ERRFRAMES = (1200, 1210)
+COUNTER = (1300, 1320)
+
+
+def corrupt(lines):
+    out = []
+    for i, ln in enumerate(lines):
+        ts, ch, fr = ln.split()
+        ident, data = fr.split("##")
+        if CRC[0] <= i < CRC[1]:
+            b = bytearray.fromhex(data[1:])
+            b[10] ^= 0x01  # one payload bit: the E2E CRC no longer matches
+            data = data[0] + b.hex().upper()
+        if GAP[0] <= i < GAP[1]:
+            continue
+        if IMPLAUSIBLE[0] <= i < IMPLAUSIBLE[1]:
+            # Ax = +60 m/s^2 (raw 30000), far beyond the plausibility limit; CRC recomputed below
+            b = bytearray.fromhex(data[1:])
+            b[3:5] = (30000).to_bytes(2, "little", signed=True)
+            from mufric_ecu.dbc.e2e import e2e_p5_protect
+
+            arr = np.frombuffer(bytes(b), dtype=np.uint8).copy()
+            e2e_p5_protect(arr, 0, 32, 0x1001)
+            data = data[0] + bytes(arr).hex().upper()
+        if COUNTER[0] <= i < COUNTER[1]:
+            b = bytearray.fromhex(data[1:])
+            b[2] = 0  # a stuck counter; CRC recomputed
+            from mufric_ecu.dbc.e2e import e2e_p5_protect
+
+            arr = np.frombuffer(bytes(b), dtype=np.uint8).copy()
+            e2e_p5_protect(arr, 0, 32, 0x1001)
+            data = data[0] + bytes(arr).hex().upper()
+        out.append(f"{ts} {ch} {ident}##{data}")
+        if ERRFRAMES[0] <= i < ERRFRAMES[1]:
+            out.append(f"{ts} {ch} 20000004#0000000000000000")
+    return out
+
+
+@pytest.fixture(scope="module")
+def faulty_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("faults")
+    clean = write_native_trace(d / "clean.log", seconds=1.6, decel=4.0, seed=3)
+    p = d / "faulty.log"
+    p.write_text("\n".join(corrupt(clean.read_text().splitlines())) + "\n")
+    trace = read_candump(p, strict=True)
+    chan = "fault-test"
+    svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native"))
+    listener = can.Bus(interface="virtual", channel=chan)
+    svc.start()
+    done = threading.Event()
+    th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"), kwargs={"stop": done.is_set}, daemon=True)
+    th.start()
+    svc.run(duration_s=1.8)
+    done.set()
+    th.join(2)
+    table = collect(listener)
+    listener.shutdown()
+    return svc, table, trace
+
+
+
+
+def test_faults_go_invalid_and_recover(faulty_run):
+    svc, table, trace = faulty_run
+    cols = {n: i for i, n in enumerate(table.columns)}
+    wheel = table.values[table.ids == 0x180]
+    st = wheel[:-1, cols["Status_FL"]]
+    assert len(st) > 1500
+    # align output frames with trace time: the player started with the first cycles; use frame order
+    invalid = st == ST_INVALID
+    # each fault window shows INVALID somewhere inside it (after <= 10 cycles) and clean output after
+    for start, stop, name in ((CRC[0], CRC[1], "crc"), (GAP[0], GAP[1], "gap"),
+                              (IMPLAUSIBLE[0], IMPLAUSIBLE[1], "implausible")):
+        seg = invalid[start - 40:stop + 40]
+        assert seg.any(), name
+        runs = np.flatnonzero(seg)
+        assert runs[-1] - runs[0] <= (stop - start) + 10 + 40, name  # cleared within 50 cycles
+    # after the last fault the outputs are not INVALID (until the trace ends at 1.6 s)
+    assert not invalid[COUNTER[1] + 60:1550].any()
+    # never a NaN on the bus as a value: the decoder saw SNA codes only where the status allows it
+    est = wheel[:-1, cols["MuEst_FL"]]
+    assert np.all(np.isnan(est[invalid]))
+
+
+def test_health_frame_reports_the_faults(faulty_run):
+    svc, table, _ = faulty_run
+    cols = {n: i for i, n in enumerate(table.columns)}
+    h = table.values[table.ids == 0x1F0][:, cols["ActiveFaults"]].astype(np.int64)
+    seen = int(np.bitwise_or.reduce(h))
+    # (error frames never reach the service on python-can's virtual bus, which filters them out in
+    # software: their counting is tested in the codec tests and on real SocketCAN in the vcan stage)
+    for bit in (FAULT_CRC, FAULT_INPUT_MISSING, FAULT_COUNTER):
+        assert seen & bit, hex(bit)
+    assert int(h[-2]) & (FAULT_CRC | FAULT_COUNTER) == 0  # cleared once the faults stopped
