@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dbc.database import get_message, get_signal, load_dbc
-from ..dbc.layout import Layout, MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of, occupied_bits
+from ..dbc.layout import E2E_FORD_SUM, Layout, MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of, occupied_bits
 from ..errors import ConfigError, DbcError
 from ..resources import resolve
 from .inputs import INPUT_INDEX, INPUTS, N_INPUTS
@@ -30,7 +30,8 @@ from .yamlio import LineDict, check_keys, load_yaml, number
 
 DEFAULT_PROFILE = "native"
 _TOP_KEYS = {"name", "description", "dbc", "messages", "inputs", "timeout_periods"}
-_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "defaults"}
+_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "checksum", "defaults"}
+CHECKSUM_KINDS = {"ford_sum": E2E_FORD_SUM}
 _IN_KEYS = {"message", "signal", "unit", "sign"}
 
 
@@ -50,8 +51,9 @@ class MessageSpec:
     rate_hz: float
     timeout_ns: int
     counter: str | None
-    e2e: int
+    e2e: int  # dbc.layout E2E_* kind
     defaults: tuple  # ((signal, value), ...) used when encoding
+    checksum: str | None = None  # signal of a non-AUTOSAR checksum (e2e == E2E_FORD_SUM)
 
 
 @dataclass(frozen=True)
@@ -98,8 +100,10 @@ class Profile:
                     sigs.append(SignalEntry(get_signal(msg, sname), extra))
                     extra += 1
             counter = get_signal(msg, spec.counter) if spec.counter else None
+            checksum = get_signal(msg, spec.checksum) if spec.checksum else None
             _, data_id = e2e_of(msg)
-            entries.append(MessageEntry(msg, tuple(sigs), counter, spec.e2e, data_id, spec.timeout_ns, self.source))
+            entries.append(MessageEntry(msg, tuple(sigs), counter, spec.e2e, data_id, spec.timeout_ns, self.source,
+                                        checksum))
         return build_layout(entries)
 
     def default_values(self) -> np.ndarray:
@@ -170,6 +174,22 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
         e2e = md.get("e2e", e2e_dbc)
         if e2e not in (0, 5):
             _fail(md, "e2e", f"e2e must be 0 (none) or 5 (AUTOSAR profile 5), got {e2e!r}")
+        cs_name = None
+        if "checksum" in md:
+            cs = md["checksum"]
+            if not isinstance(cs, LineDict):
+                _fail(md, "checksum", "checksum must be {signal: NAME, kind: ford_sum}")
+            check_keys(cs, {"signal", "kind"}, required=("signal", "kind"), what=f"message {mname} checksum")
+            if cs["kind"] not in CHECKSUM_KINDS:
+                _fail(cs, "kind", f"unknown checksum kind {cs['kind']!r} (known: {', '.join(CHECKSUM_KINDS)})")
+            try:
+                get_signal(msg, str(cs["signal"]))
+            except DbcError as exc:
+                _fail(cs, "signal", str(exc))
+            if e2e:
+                _fail(md, "checksum", "a message has either an E2E profile or a checksum, not both")
+            e2e = CHECKSUM_KINDS[cs["kind"]]
+            cs_name = str(cs["signal"])
         cnt = md.get("counter", "auto")
         if cnt == "auto":
             c = counter_signal(msg)
@@ -192,7 +212,7 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
             if isinstance(val, bool) or not isinstance(val, (int, float)):
                 _fail(defaults, sname, f"default for {sname!r} must be a number")
         specs.append(MessageSpec(mname, msg.frame_id, float(rate), int(periods * 1e9 / rate), cnt, int(e2e),
-                                 tuple((str(k), float(v)) for k, v in defaults.items())))
+                                 tuple((str(k), float(v)) for k, v in defaults.items()), cs_name))
         db_messages[mname] = msg
 
     ins = d["inputs"]

@@ -33,6 +33,9 @@ from ..canio.frames import (
 from ..jit import njit
 from .e2e import e2e_p5_check, e2e_p5_protect
 from .layout import (
+    E2E_FORD_SUM,
+    E2E_P5,
+    M_CS_SIG,
     F_C,
     F_K,
     F_OFFSET,
@@ -308,10 +311,18 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
         cstate[m, MS_LEN_ERR] += 1
         cstate[m, MS_REJECTED] += 1
         return -1
-    if msg_i[m, M_E2E] == 5 and not e2e_p5_check(buf, base + OFF_DATA, length, msg_i[m, M_DATAID]):
+    kind = msg_i[m, M_E2E]
+    if kind == E2E_P5 and not e2e_p5_check(buf, base + OFF_DATA, length, msg_i[m, M_DATAID]):
         cstate[m, MS_CRC_ERR] += 1
         cstate[m, MS_REJECTED] += 1
         return -1
+    if kind == E2E_FORD_SUM:
+        cs = msg_i[m, M_CS_SIG]
+        stored = np.int64(bits_extract(buf, base, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
+        if stored != ford_sum_checksum(buf, base, m, sig_i, msg_i):
+            cstate[m, MS_CRC_ERR] += 1
+            cstate[m, MS_REJECTED] += 1
+            return -1
     cs = msg_i[m, M_CNT_SIG]
     if cs >= 0:
         cnt = np.int64(bits_extract(buf, base, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
@@ -330,6 +341,20 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
     cstate[m, MS_LAST_T_NS] = t_ns
     cstate[m, MS_RX] += 1
     return m
+
+
+@njit
+def ford_sum_checksum(buf, base, m, sig_i, msg_i):
+    """Ford's checksum (checked on every frame of 0x91 and 0x92 in the shared Fusion logs):
+    0xFF minus the sum, over every other signal of the message, of its raw value's low and high byte."""
+    cs = msg_i[m, M_CS_SIG]
+    total = np.int64(0)
+    for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
+        if s == cs:
+            continue
+        raw = np.int64(bits_extract(buf, base, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE]) & _mask(16))
+        total += (raw & 0xFF) + (raw >> 8)
+    return (0xFF - total) & 0xFF
 
 
 @njit
@@ -474,8 +499,12 @@ def message_encode(m, values, sig_i, sig_f, msg_i, buf, base, width, cstate):
         bits_insert(buf, base, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE], raw)
     if cs >= 0:
         cstate[m, MS_TX_CNT] = (cstate[m, MS_TX_CNT] + 1) % (np.int64(1) << sig_i[cs, S_LEN])
-    if msg_i[m, M_E2E] == 5:
+    if msg_i[m, M_E2E] == E2E_P5:
         e2e_p5_protect(buf, base + OFF_DATA, length, msg_i[m, M_DATAID])
+    elif msg_i[m, M_E2E] == E2E_FORD_SUM:
+        cs = msg_i[m, M_CS_SIG]
+        bits_insert(buf, base, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE],
+                    np.uint64(ford_sum_checksum(buf, base, m, sig_i, msg_i)))
 
 
 @njit

@@ -30,8 +30,13 @@ SIG_I_COLS = 11
 F_SCALE, F_OFFSET, F_K, F_C, F_MIN, F_MAX, F_RAW_LO, F_RAW_HI = range(8)
 SIG_F_COLS = 8
 # msg_i columns
-M_ID, M_LEN, M_FLAGS, M_E2E, M_DATAID, M_CNT_SIG, M_TIMEOUT_NS, M_SIG0, M_NSIG = range(9)
-MSG_I_COLS = 9
+M_ID, M_LEN, M_FLAGS, M_E2E, M_DATAID, M_CNT_SIG, M_TIMEOUT_NS, M_SIG0, M_NSIG, M_CS_SIG = range(10)
+MSG_I_COLS = 10
+# M_E2E kinds: protection checked on receive and filled on send
+E2E_NONE = 0
+E2E_FORD_SUM = 2  # Ford: checksum = 0xFF - sum over the other signals of (raw low byte + raw high byte)
+E2E_P5 = 5  # AUTOSAR E2E profile 5
+
 # M_FLAGS bits
 MF_FD = 1
 MF_EXT = 2
@@ -57,10 +62,11 @@ class MessageEntry:
     message: object  # cantools Message
     signals: tuple  # of SignalEntry
     counter: object = None  # cantools Signal or None
-    e2e_profile: int = 0  # 0: none, 5: AUTOSAR E2E profile 5
+    e2e_profile: int = 0  # E2E_NONE, E2E_FORD_SUM (needs ``checksum``) or E2E_P5
     data_id: int = 0
     timeout_ns: int = 0
     source: str = "DBC"
+    checksum: object = None  # cantools Signal holding a non-AUTOSAR checksum (E2E_FORD_SUM)
 
 
 @dataclass
@@ -153,7 +159,14 @@ def build_layout(entries: list) -> Layout:
         sigs = list(e.signals)
         if e.counter is not None and all(se.signal is not e.counter for se in sigs):
             sigs.append(SignalEntry(e.counter, -1))
+        if e.e2e_profile == E2E_FORD_SUM:
+            if e.checksum is None:
+                raise DbcError(f"{e.source}: message {msg.name}: the Ford sum checksum needs its checksum signal")
+            # the checksum covers every signal of the message: decode the unmapped ones for it alone
+            have = {id(se.signal) for se in sigs}
+            sigs += [SignalEntry(s, -1) for s in msg.signals if id(s) not in have]
         cnt_row = -1
+        cs_row = -1
         for se in sigs:
             sig = se.signal
             _check_signal(sig, msg, e.source)
@@ -168,6 +181,8 @@ def build_layout(entries: list) -> Layout:
                 pmin, pmax = min(pmin, pmax), max(pmin, pmax)
             if sig is e.counter:
                 cnt_row = len(sig_rows)
+            if e.checksum is not None and sig is e.checksum:
+                cs_row = len(sig_rows)
             sig_rows.append([m_row, bit_position(sig), sig.length, int(sig.byte_order == "big_endian"),
                              int(sig.is_signed), sig.length if sig.is_float else 0, se.slot,
                              len(na), na[0] if na else 0, na[1] if len(na) > 1 else 0, int(_integer_conversion(sig))])
@@ -176,12 +191,12 @@ def build_layout(entries: list) -> Layout:
             if se.slot >= 0:
                 slot_of[f"{msg.name}.{sig.name}"] = se.slot
         flags = (MF_FD if msg.is_fd else 0) | (MF_EXT if msg.is_extended_frame else 0) | (MF_BRS if msg.is_fd else 0)
-        if e.e2e_profile not in (0, 5):
-            raise DbcError(f"{e.source}: message {msg.name}: E2E profile {e.e2e_profile} is not supported (0 or 5)")
+        if e.e2e_profile not in (E2E_NONE, E2E_FORD_SUM, E2E_P5):
+            raise DbcError(f"{e.source}: message {msg.name}: E2E kind {e.e2e_profile} is not supported")
         if e.e2e_profile == 5 and msg.length < 4:
             raise DbcError(f"{e.source}: message {msg.name}: E2E profile 5 needs at least 4 bytes")
         msg_rows.append([msg.frame_id, msg.length, flags, e.e2e_profile, e.data_id, cnt_row, e.timeout_ns,
-                         first, len(sig_rows) - first])
+                         first, len(sig_rows) - first, cs_row])
         msg_names.append(msg.name)
     n_slots = max([r[S_SLOT] for r in sig_rows] + [-1]) + 1
     return Layout(

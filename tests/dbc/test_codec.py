@@ -345,3 +345,26 @@ def test_multiplexed_signal_is_refused():
     msg = db.get_message_by_name("BREMSE_52")
     with pytest.raises(DbcError, match="multiplex"):
         whole_messages_layout([msg])
+
+
+def test_ford_sum_checksum_accepts_every_real_frame_and_rejects_a_flipped_bit(ford_logs):
+    from mufric_ecu.config.profile import load_profile
+
+    p = load_profile("ford_fusion_2017")
+    lay = p.layout()
+    for log in ford_logs:
+        tr = read_candump(log)
+        cst = codec.new_codec_state(lay.msg_i.shape[0])
+        codec.decode_frames(tr.frames.rows, tr.frames.t_ns, tr.n, lay.sig_i, lay.sig_f, lay.msg_i,
+                            np.zeros(lay.n_slots), cst)
+        assert int(cst[:-1, codec.MS_CRC_ERR].sum()) == 0
+        assert cst[lay.message_row("Yaw_Data_FD1"), codec.MS_RX] > 500
+    # one frame of 0x91 with one bit flipped in the yaw rate: rejected
+    tr = read_candump(ford_logs[0])
+    i = next(i for i in range(tr.n) if frame_fields(tr.frames.rows[i])[0] == 0x91)
+    rows = tr.frames.rows[i:i + 1].copy()
+    rows[0, 8 + 3] ^= 0x04
+    cst = codec.new_codec_state(lay.msg_i.shape[0])
+    acc = codec.decode_frames(rows, tr.frames.t_ns[i:i + 1], 1, lay.sig_i, lay.sig_f, lay.msg_i,
+                              np.zeros(lay.n_slots), cst)
+    assert acc == 0 and cst[lay.message_row("Yaw_Data_FD1"), codec.MS_CRC_ERR] == 1

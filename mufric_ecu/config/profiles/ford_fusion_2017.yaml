@@ -10,10 +10,13 @@ dbc:
   - {file: ford_fusion_2018_pt.dbc, strict: false}
 timeout_periods: 10
 messages:
-  Yaw_Data_FD1: {rate_hz: 100, counter: VehRollYaw_No_Cnt}       # 0x91; 8-bit counter, +1 per frame
-  Accel_Data_FD1: {rate_hz: 100, counter: VehLatLongVert_No_Cnt}  # 0x92; 8-bit counter, +1 per frame
+  # 0x91, 0x92: 8-bit counters, +1 per frame; checksum 0xFF - sum of the other signals' raw bytes
+  # (matches every frame of the four logs, see README "Ford Fusion")
+  Yaw_Data_FD1: {rate_hz: 100, counter: VehRollYaw_No_Cnt, checksum: {signal: VehRollYawW_No_Cs, kind: ford_sum}}
+  Accel_Data_FD1: {rate_hz: 100, counter: VehLatLongVert_No_Cnt,
+                   checksum: {signal: VehLatLongVertA_No_Cs, kind: ford_sum}}
   WheelSpeed: {rate_hz: 100, counter: none}                      # 0x217; no counter, no checksum
-  # 0x76: its 4-bit counter is constant (15) in every log, so it is not used for validity.
+  # 0x76: its 4-bit counter (15) and its checksum are constant in every log: neither is used.
   Steering_Wheel_Data_CG1: {rate_hz: 50, counter: none}
 inputs:
   ax: {message: Accel_Data_FD1, signal: VehLong2_A_Actl}
