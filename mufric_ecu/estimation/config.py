@@ -33,6 +33,7 @@ SCALARS = {
     "c_kappa": (20.0, 1.0, 100.0, "nominal longitudinal slip stiffness per unit load, C_kappa/F_z"),
     "c_alpha": (15.0, 1.0, 100.0, "nominal cornering stiffness per unit load, C_alpha/F_z (1/rad)"),
     "tau_att_s": (2.0, 0.05, 100.0, "roll/pitch complementary filter: correction time constant"),
+    "tau_steer_offset_s": (5.0, 0.1, 1000.0, "steering-wheel offset learning time constant (straight driving)"),
     "tau_bias_s": (5.0, 0.1, 1000.0, "bias learning time constant (standstill / steady driving)"),
     "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),
     "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the Dugoff inversion"),

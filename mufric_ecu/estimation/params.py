@@ -9,7 +9,7 @@ from ..config.rates import RATES
 from ..config.units import G0
 from ..errors import ModelError
 from .discretize import butter2_lowpass
-from .layout import (
+from .layout import (P_KSTEER, 
     N_LPF,
     N_P,
     N_RATES,
@@ -127,6 +127,7 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_KVDOT] = dt / 0.1  # wheel-speed derivative low-pass, 0.1 s
     p[P_KAPPA_DEAD] = vals["kappa_dead"]
     p[P_ALPHA_DEAD] = vals["alpha_dead_rad"]
+    p[P_KSTEER] = dt / vals["tau_steer_offset_s"]
     ms = vehicle.sprung_corner_kg
     for i in range(4):
         p[P_MC + i] = ms[i] + vehicle.unsprung_mass_kg[i]

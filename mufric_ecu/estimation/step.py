@@ -41,7 +41,7 @@ from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
 from ..kernels.slip import dugoff_invert, slip_compute
-from .layout import (PF_LIMIT, 
+from .layout import (P_KSTEER, X_STEER_OFF, PF_LIMIT, 
     CH_AX,
     CH_AY,
     CH_AZ,
@@ -176,6 +176,9 @@ from .layout import (PF_LIMIT,
 )
 
 # scratch layout (state.scratch): filter input/output vectors and the network's workspace
+STEER_LEARN_V = 5.0  # m/s: steering-offset learning only above this speed ...
+STEER_LEARN_R = 0.05  # rad/s: ... below this yaw rate ...
+STEER_LEARN_AY = 1.0  # m/s^2: ... and this lateral acceleration
 ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (see the step)
 ATT_AY_MAX = 4.0
 S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW = 0, 6, 12, 15, 18, 22, 26, 30, 34, 46
@@ -284,7 +287,14 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         ayk = math.nan
 
     # 4. velocities and attitude -------------------------------------------------------------------
-    delta = u[IN_STEER_DEG] * (math.pi / 180.0) / p[P_STEER_RATIO] if ok_st else 0.0
+    # Steering-wheel offset: a relative-to-power-on angle (the Ford logs) has an unknown straight-ahead
+    # value. While driving straight (v_x > 5 m/s, small yaw rate and a_y) the kinematic single track
+    # says delta_sw = ratio * atan(L r / v_x); the difference is learned slowly as the offset.
+    if ok_st and core and x[X_VX] > STEER_LEARN_V and abs(rr) < STEER_LEARN_R and abs(ayk) < STEER_LEARN_AY:
+        expected = math.degrees(math.atan(p[P_L] * rr / x[X_VX])) * p[P_STEER_RATIO]
+        x[X_STEER_OFF] += p[P_KSTEER] * (u[IN_STEER_DEG] - expected - x[X_STEER_OFF])
+    steer_deg = u[IN_STEER_DEG] - x[X_STEER_OFF]
+    delta = steer_deg * (math.pi / 180.0) / p[P_STEER_RATIO] if ok_st else 0.0
     vx = x[X_VX]
     vy = x[X_VY]
     cand = sc[S_NNW:S_NNW + 4]  # temporary: per-wheel v_x candidates
@@ -394,7 +404,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         sc[S_NNX + 8] = rr
         sc[S_NNX + 9] = sc[S_OUT6 + CH_AX]
         sc[S_NNX + 10] = sc[S_OUT6 + CH_AY]
-        sc[S_NNX + 11] = u[IN_STEER_DEG]
+        sc[S_NNX + 11] = steer_deg
         mu_nn = mlp_forward(nn, pi[PI_NN_SHAPE], pi[PI_NN_SHAPE + 1], pi[PI_NN_SHAPE + 2],
                             sc[S_NNX:S_NNX + NN_IN], sc[S_NNW:S_NNW + 32])
 

@@ -32,6 +32,7 @@ class ReferenceEstimator:
         self.vref_prev = 0.0
         self.vdot = 0.0
         self.init = False
+        self.steer_off = 0.0
         self.t_prev = 0
         self.steps = 0
         self.nn = (params.nn, *[int(v) for v in params.nn_shape])
@@ -75,8 +76,13 @@ class ReferenceEstimator:
         if not core:
             a[0] = a[1] = math.nan
         # velocities and attitude
-        delta = u[IN_STEER_DEG] * math.pi / 180.0 / p[L.P_STEER_RATIO] if ok["st"] else 0.0
         r = w[2]
+        # steering offset learned in straight driving against the kinematic single track
+        if ok["st"] and core and self.vx > 5.0 and abs(r) < 0.05 and abs(a[1]) < 1.0:
+            expected = math.degrees(math.atan(p[L.P_L] * r / self.vx)) * p[L.P_STEER_RATIO]
+            self.steer_off += p[L.P_KSTEER] * (u[IN_STEER_DEG] - expected - self.steer_off)
+        steer_deg = u[IN_STEER_DEG] - self.steer_off
+        delta = steer_deg * math.pi / 180.0 / p[L.P_STEER_RATIO] if ok["st"] else 0.0
         cands = [K.wheel_vx(u[IN_W_FL + i], p[L.P_R], p[L.P_XC + i], p[L.P_YC + i], self.vy, r,
                             delta if i < 2 else 0.0) if ok_w[i] else math.nan for i in range(4)]
         ax_o = a[0] if core else 0.0
@@ -150,7 +156,7 @@ class ReferenceEstimator:
             kappas[i] = kappa
         mu_nn = math.nan
         if p[L.P_W_NN] > 0 and gate and n_w == 4 and ok["st"]:
-            x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], u[IN_STEER_DEG]]
+            x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], steer_deg]
             mu_nn = K.mlp_forward(*self.nn, x)
         c = {"eps_min": p[L.P_EPS_MIN], "mu_max": p[L.P_MU_MAX], "lo": p[L.P_LO_MARGIN], "hi": p[L.P_HI_MARGIN],
              "util": p[L.P_UTIL_MARGIN], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}

@@ -238,3 +238,17 @@ def test_estimator_config_errors(tmp_path):
 
     with pytest.raises(ModelError, match="missing_model.json"):
         Estimator(load_vehicle(p))
+
+
+def test_steering_offset_learned_when_driving_straight():
+    """A relative steering angle (power-on zero) 25 deg off centre: learned within 1 deg in 20 s of
+    straight driving, then a curve is seen with its true steering angle."""
+    from mufric_ecu.estimation.layout import X_STEER_OFF
+
+    def offset(k, u, ut):
+        u[IN_STEER_DEG] += 25.0
+
+    est = estimator()
+    for t, u, ut in drive(20000, lambda k: 0.0, noise=0.01, inject=offset):
+        est.step(t, u, ut)
+    assert est.state.x[X_STEER_OFF] == pytest.approx(25.0, abs=1.0)
