@@ -343,8 +343,10 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         if ok_q:
             x[X_BQ] = bias_update(x[X_BQ], sc[S_OUT6 + CH_Q], 0.0, kb)
         x[X_BR] = bias_update(x[X_BR], sc[S_OUT6 + CH_R], 0.0, kb)
-        if ok_az:
-            x[X_BAZ] = bias_update(x[X_BAZ], sc[S_OUT6 + CH_AZ], g * math.cos(phi) * math.cos(theta), kb)
+    # the vertical offset (the Ford logs read 9.74 m/s^2 level) also in gentle driving: on average the
+    # body neither rises nor sinks, so f_z - g cos(phi) cos(theta) is offset and noise
+    if ok_az and core and (standing or (moving and gentle)):
+        x[X_BAZ] = bias_update(x[X_BAZ], sc[S_OUT6 + CH_AZ], g * math.cos(phi) * math.cos(theta), p[P_KBIAS])
 
     # 5. per corner ------------------------------------------------------------------------------
     lt = p[P_LOAD_TRANSFER] != 0.0

@@ -118,9 +118,9 @@ class ReferenceEstimator:
                 if ok[n]:
                     self.bias[n] += kb * (filt[n] - self.bias[n])
             self.bias["r"] += kb * (filt["r"] - self.bias["r"])
-            if ok["az"]:
-                self.bias["az"] += kb * (filt["az"] - g * math.cos(self.phi) * math.cos(self.theta_pitch)
-                                         - self.bias["az"])
+        if ok["az"] and core and (standing or (moving and gentle)):  # vertical offset, also in gentle driving
+            self.bias["az"] += p[L.P_KBIAS] * (filt["az"] - g * math.cos(self.phi) * math.cos(self.theta_pitch)
+                                               - self.bias["az"])
         # corners
         out = np.full((5, L.N_OUT), math.nan)
         dF = K.load_transfer(ax_o, ay_o, p[L.P_M], p[L.P_H], p[L.P_L], p[L.P_LW], p[L.P_LOAD_TRANSFER] != 0)

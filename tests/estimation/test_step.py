@@ -252,3 +252,17 @@ def test_steering_offset_learned_when_driving_straight():
     for t, u, ut in drive(20000, lambda k: 0.0, noise=0.01, inject=offset):
         est.step(t, u, ut)
     assert est.state.x[X_STEER_OFF] == pytest.approx(25.0, abs=1.0)
+
+
+def test_vertical_offset_learned_in_steady_driving():
+    """An accelerometer reading 9.74 instead of 9.81 m/s^2 level (as in the Ford logs): learned while
+    cruising, so that the regressor a_z + g of (15) is not biased."""
+    from mufric_ecu.estimation.layout import X_BAZ
+
+    def offset(k, u, ut):
+        u[IN_AZ] -= 0.07
+
+    est = estimator()
+    for t, u, ut in drive(30000, lambda k: 0.0, noise=0.01, inject=offset):
+        est.step(t, u, ut)
+    assert est.state.x[X_BAZ] == pytest.approx(-0.07, abs=0.01)

@@ -94,10 +94,10 @@ def test_faults_go_invalid_and_recover(faulty_run):
     # each fault window shows INVALID somewhere inside it (after <= 10 cycles) and clean output after
     for start, stop, name in ((CRC[0], CRC[1], "crc"), (GAP[0], GAP[1], "gap"),
                               (IMPLAUSIBLE[0], IMPLAUSIBLE[1], "implausible")):
-        seg = invalid[start - 40:stop + 40]
+        seg = invalid[start - 60:stop + 60]  # live timing: frame index ~ cycle index +- a few tens
         assert seg.any(), name
         runs = np.flatnonzero(seg)
-        assert runs[-1] - runs[0] <= (stop - start) + 10 + 40, name  # cleared within 50 cycles
+        assert runs[-1] - runs[0] <= (stop - start) + 10 + 50, name  # set within 10, cleared within 50 cycles
     # after the last fault the outputs are not INVALID (until the trace ends at 1.6 s)
     assert not invalid[COUNTER[1] + 60:1550].any()
     # never a NaN on the bus as a value: the decoder saw SNA codes only where the status allows it

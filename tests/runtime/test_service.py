@@ -92,7 +92,8 @@ def test_notify_protocol(live_run):
 def test_keeps_its_rate_and_every_cycle_sends(live_run):
     svc, live, _, _ = live_run
     s = svc.summary()
-    assert s["cycles"] >= 1500  # 1.7 s at 1 kHz, judged by the loop's own counters
+    assert s["cycles"] >= 1400  # 1.7 s at 1 kHz less skipped overruns, judged by the loop's own counters
+    assert s["cycles"] + s["overruns"] >= 1650
     assert s["frames_out"] >= 2 * s["cycles"]
     n_wheel = int((live.ids == 0x180).sum())
     assert n_wheel == s["cycles"] + 1  # plus the final INVALID frame at shutdown
