@@ -75,6 +75,19 @@ log = logging.getLogger(__name__)
 W_NN_TRAINED = 0.5  # share of the network in the fused estimate when a trained model is loaded
 
 
+# estimator tunables (estimation/config.py) copied as they are, and time constants turned into gains
+_COPIED = ((P_LAMBDA, "forgetting_factor"), (P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
+           (P_GE_X, "ge_gain_x"), (P_GE_Y, "ge_gain_y"), (P_VMIN, "v_min_mps"), (P_SLIP_TOL, "slip_tol"),
+           (P_CAR, "c_alpha_rear_n_per_rad"), (P_CKAPPA, "c_kappa"), (P_CALPHA, "c_alpha"),
+           (P_STANDSTILL, "standstill_speed_mps"), (P_EPS_MIN, "eps_min"), (P_MU_LIN_MIN, "mu_lin_min"),
+           (P_MU_MAX, "mu_max"), (P_LO_MARGIN, "bound_lo_margin"), (P_HI_MARGIN, "bound_hi_margin"),
+           (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_WIDEN, "widen_per_s"),
+           (P_CORIOLIS, "coriolis_paper"), (P_LOAD_TRANSFER, "load_transfer"), (P_KAPPA_DEAD, "kappa_dead"),
+           (P_ALPHA_DEAD, "alpha_dead_rad"))
+_GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
+          (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"))
+
+
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None) -> Params:
     """All parameter arrays of the step. ``timeout_ns`` per logical input (profile.slot_timeout_ns());
     ``overrides`` maps estimator tunables to values (tests, ablations)."""
@@ -94,40 +107,14 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_R] = vehicle.rolling_radius_m
     p[P_STEER_RATIO] = vehicle.steering_ratio
     p[P_IMU_X], p[P_IMU_Y], p[P_IMU_Z] = vehicle.imu_position_m
-    p[P_LAMBDA] = vals["forgetting_factor"]
-    p[P_P0] = vals["rls_p0"]
-    p[P_PMAX] = vals["rls_p_max"]
-    p[P_PHI_MIN] = vals["phi_min_mps2"]
-    p[P_GE_X] = vals["ge_gain_x"]
-    p[P_GE_Y] = vals["ge_gain_y"]
-    p[P_VMIN] = vals["v_min_mps"]
-    p[P_KVX] = dt / vals["tau_vx_s"]
-    p[P_KVX_SLIP] = dt / vals["tau_vx_slip_s"]
-    p[P_SLIP_TOL] = vals["slip_tol"]
-    p[P_KVY] = dt / vals["tau_vy_s"]
-    p[P_CAR] = vals["c_alpha_rear_n_per_rad"]
-    p[P_CKAPPA] = vals["c_kappa"]
-    p[P_CALPHA] = vals["c_alpha"]
-    p[P_KATT] = dt / vals["tau_att_s"]
-    p[P_KBIAS] = dt / vals["tau_bias_s"]
-    p[P_STANDSTILL] = vals["standstill_speed_mps"]
-    p[P_EPS_MIN] = vals["eps_min"]
-    p[P_MU_LIN_MIN] = vals["mu_lin_min"]
-    p[P_MU_MAX] = vals["mu_max"]
-    p[P_LO_MARGIN] = vals["bound_lo_margin"]
-    p[P_HI_MARGIN] = vals["bound_hi_margin"]
-    p[P_UTIL_MARGIN] = vals["util_margin"]
-    p[P_HOLD] = vals["hold_s"]
-    p[P_WIDEN] = vals["widen_per_s"]
-    p[P_CORIOLIS] = vals["coriolis_paper"]
-    p[P_LOAD_TRANSFER] = vals["load_transfer"]
+    for idx, key in _COPIED:
+        p[idx] = vals[key]
+    for idx, key in _GAINS:  # time constants become per-cycle gains dt / tau
+        p[idx] = dt / vals[key]
     p[P_DT_MAX] = 0.5  # a gyro sample gap above this restarts differentiation
     p[P_A_THR] = 0.5  # m/s^2: braking / driving threshold of the velocity observer's reference choice
     p[P_FZ_MIN] = 50.0  # N: below this a wheel counts as unloaded
     p[P_KVDOT] = dt / 0.1  # wheel-speed derivative low-pass, 0.1 s
-    p[P_KAPPA_DEAD] = vals["kappa_dead"]
-    p[P_ALPHA_DEAD] = vals["alpha_dead_rad"]
-    p[P_KSTEER] = dt / vals["tau_steer_offset_s"]
     ms = vehicle.sprung_corner_kg
     for i in range(4):
         p[P_MC + i] = ms[i] + vehicle.unsprung_mass_kg[i]

@@ -28,6 +28,47 @@ def write_native_trace(path, seconds=1.5, decel=6.0, seed=0):
     return path
 
 
+def collect(bus):
+    """The product's output frames a listener received, decoded (tools/decode.py)."""
+    from mufric_ecu.canio.candump import Trace
+    from mufric_ecu.canio.frames import FrameBuffer
+    from mufric_ecu.tools.decode import decode_outputs
+
+    msgs = []
+    while (m := bus.recv(0)) is not None:
+        if m.arbitration_id in (0x180, 0x181, 0x1F0):
+            msgs.append(m)
+    buf = FrameBuffer(max(len(msgs), 1))
+    for m in msgs:
+        buf.append(int(m.timestamp * 1e9), m.arbitration_id, bytes(m.data), m.is_fd, m.bitrate_switch)
+    return decode_outputs(Trace(buf, [0] * buf.n, ["v"], lines=buf.n))
+
+
+def run_live(trace, channel, duration_s, notifier=None):
+    """The service in this (main) thread on virtual:<channel>, the trace played onto the same bus by a
+    thread on its original timing, a listener collecting the output frames. Returns (service, outputs)."""
+    import threading
+
+    import can
+
+    from mufric_ecu.runtime.config import ServiceConfig
+    from mufric_ecu.runtime.service import Service
+    from mufric_ecu.tools.player import play
+
+    svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile="native", vehicle="bmw_320i"), notifier)
+    listener = can.Bus(interface="virtual", channel=channel)
+    svc.start()
+    done = threading.Event()
+    th = threading.Thread(target=play, args=(trace, f"virtual:{channel}"), kwargs={"stop": done.is_set}, daemon=True)
+    th.start()
+    svc.run(duration_s=duration_s)
+    done.set()
+    th.join(2)
+    out = collect(listener)
+    listener.shutdown()
+    return svc, out
+
+
 @pytest.fixture(scope="session")
 def native_trace(tmp_path_factory):
     return write_native_trace(tmp_path_factory.mktemp("traces") / "braking_native.log")

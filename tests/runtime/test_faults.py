@@ -2,20 +2,15 @@
 counter jumps, an input gap, error frames, implausible values. Affected outputs go INVALID within
 10 cycles of the fault being detectable and recover within 50 cycles; the health frame reports it."""
 
-import threading
 
-import can
 import numpy as np
 import pytest
 
 from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.kernels.fusion import ST_INVALID
-from mufric_ecu.runtime.config import ServiceConfig
-from mufric_ecu.runtime.service import FAULT_COUNTER, FAULT_CRC, FAULT_INPUT_MISSING, Service
-from mufric_ecu.tools.player import play
+from mufric_ecu.runtime.service import FAULT_COUNTER, FAULT_CRC, FAULT_INPUT_MISSING
 
-from .conftest import write_native_trace
-from .test_service import collect
+from .conftest import run_live, write_native_trace
 
 # windows of cycles (= input frame index, one MUFRIC_IN per ms) where each fault is injected
 CRC = (400, 450)
@@ -66,18 +61,7 @@ def faulty_run(tmp_path_factory):
     p = d / "faulty.log"
     p.write_text("\n".join(corrupt(clean.read_text().splitlines())) + "\n")
     trace = read_candump(p, strict=True)
-    chan = "fault-test"
-    svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native"))
-    listener = can.Bus(interface="virtual", channel=chan)
-    svc.start()
-    done = threading.Event()
-    th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"), kwargs={"stop": done.is_set}, daemon=True)
-    th.start()
-    svc.run(duration_s=1.8)
-    done.set()
-    th.join(2)
-    table = collect(listener)
-    listener.shutdown()
+    svc, table = run_live(trace, "fault-test", 1.8)
     return svc, table, trace
 
 

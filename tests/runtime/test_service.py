@@ -5,36 +5,22 @@ import os
 import socket
 import threading
 
-import can
 import numpy as np
 import pytest
 
-from mufric_ecu.canio.candump import Trace, read_candump
-from mufric_ecu.canio.frames import FrameBuffer
+from .conftest import run_live
+from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.dbc import codec
 from mufric_ecu.errors import ConfigError
 from mufric_ecu.kernels.fusion import ST_INVALID, ST_VALID
-from mufric_ecu.runtime.config import ServiceConfig, load_service_config
+from mufric_ecu.runtime.config import load_service_config
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.notify import Notifier
 from mufric_ecu.runtime.offline import replay_offline
 from mufric_ecu.runtime.ratekeeper import RateKeeper
-from mufric_ecu.runtime.service import FAULT_INPUT_MISSING, Service
-from mufric_ecu.tools.decode import decode_outputs
-from mufric_ecu.tools.player import play
-
-
-def collect(bus):
-    msgs = []
-    while (m := bus.recv(0)) is not None:
-        if m.arbitration_id in (0x180, 0x181, 0x1F0):
-            msgs.append(m)
-    buf = FrameBuffer(max(len(msgs), 1))
-    for m in msgs:
-        buf.append(int(m.timestamp * 1e9), m.arbitration_id, bytes(m.data), m.is_fd, m.bitrate_switch)
-    return decode_outputs(Trace(buf, [0] * buf.n, ["v"], lines=buf.n))
+from mufric_ecu.runtime.service import FAULT_INPUT_MISSING
 
 
 @pytest.fixture(scope="module")
@@ -58,22 +44,11 @@ def live_run(native_trace, tmp_path_factory):
     rd = threading.Thread(target=reader, daemon=True)
     rd.start()
     env = {"NOTIFY_SOCKET": sock_path, "WATCHDOG_USEC": "200000"}
-    chan = "svc-test"
-    svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native", vehicle="bmw_320i"), Notifier(env))
-    listener = can.Bus(interface="virtual", channel=chan)
     trace = read_candump(native_trace)
-    svc.start()
-    done = threading.Event()
-    th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"), kwargs={"stop": done.is_set}, daemon=True)
-    th.start()
-    svc.run(duration_s=1.7)
-    done.set()
-    th.join(2)
+    svc, live = run_live(trace, "svc-test", 1.7, Notifier(env))
     reading.set()
     rd.join(1)
     srv.close()
-    live = collect(listener)
-    listener.shutdown()
     v = load_vehicle()
     off_cycle = Cycle(load_profile("native", v), v)
     rec = []
