@@ -7,10 +7,10 @@ import numba
 import numpy as np
 
 from .. import __version__
-from ..tools import bench_codec, bench_step
+from ..tools import bench_codec, bench_replay, bench_step
 from .common import output_stream
 
-SECTIONS = ("codec", "step")
+SECTIONS = ("codec", "step", "replay")
 
 
 def add_parser(sub):
@@ -22,7 +22,9 @@ def add_parser(sub):
                     "one cycle's output frames encoded by the njit codec (one call from Python each) next to "
                     "cantools decode_message/encode_message on the same frames, with and without the E2E CRC. "
                     "Section 'step': the estimator step called from Python (dispatch included), from an njit "
-                    "loop (pure compute) and the readable NumPy reference step, on the same synthetic inputs.")
+                    "loop (pure compute) and the readable NumPy reference step, on the same synthetic inputs. "
+                    "Section 'replay': offline replay of the Ford Fusion logs through the service cycle "
+                    "(throughput in multiples of real time, per-cycle time including the Python loop).")
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
@@ -76,6 +78,17 @@ def run(args):
             print(f"  in njit loop    {st['step_in_njit_loop_us']:8.2f}  (dispatch {st['dispatch_us']:.2f})")
             print(f"  reference   p50 {r['p50']:8.1f}  p99 {r['p99']:8.1f}")
             print(f"  jitted step {st['ratio_vs_reference']:.0f}x faster than the reference")
+    if "replay" in wanted:
+        rp = bench_replay.run()
+        report["replay"] = rp
+        report["replay_x_realtime"] = rp["replay_x_realtime"]
+        if args.json != "-":
+            print("offline replay of real traffic (Ford Fusion logs, 1 kHz cycle on 100/50 Hz inputs):")
+            for name, r in rp["logs"].items():
+                c = r["cycle_us"]
+                print(f"  {name[:44]:<44} {r['x_realtime']:6.0f}x real time, cycle p50 {c['p50']:.1f} us "
+                      f"p99 {c['p99']:.1f} us")
+            print(f"  all logs: {rp['replay_x_realtime']:.0f}x real time")
     if args.json:
         with output_stream(args.json) as fh:
             json.dump(report, fh, indent=2)
