@@ -7,10 +7,10 @@ import numba
 import numpy as np
 
 from .. import __version__
-from ..tools import bench_codec, bench_replay, bench_step
+from ..tools import bench_codec, bench_replay, bench_step, bench_system
 from .common import output_stream
 
-SECTIONS = ("codec", "step", "replay")
+SECTIONS = ("codec", "step", "replay", "system")
 
 
 def add_parser(sub):
@@ -24,7 +24,10 @@ def add_parser(sub):
                     "Section 'step': the estimator step called from Python (dispatch included), from an njit "
                     "loop (pure compute) and the readable NumPy reference step, on the same synthetic inputs. "
                     "Section 'replay': offline replay of the Ford Fusion logs through the service cycle "
-                    "(throughput in multiples of real time, per-cycle time including the Python loop).")
+                    "(throughput in multiples of real time, per-cycle time including the Python loop). Section 'system': "
+                    "start-up to the first output frame (cold and warm numba cache), resident memory, the "
+                    "allocation check, and the project's I/O path against the baseline a user would write first "
+                    "(python-can recv per frame + cantools + the same step + cantools encode + send).")
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
@@ -89,6 +92,23 @@ def run(args):
                 print(f"  {name[:44]:<44} {r['x_realtime']:6.0f}x real time, cycle p50 {c['p50']:.1f} us "
                       f"p99 {c['p99']:.1f} us")
             print(f"  all logs: {rp['replay_x_realtime']:.0f}x real time")
+    if "system" in wanted:
+        io = bench_system.io_paths()
+        report["io_paths"] = io
+        report["ratios"] = {**report.get("ratios", {}), "vs_baseline": io["vs_baseline"]}
+        if "step" in report:
+            report["ratios"]["vs_reference_step"] = report["step"]["ratio_vs_reference"]
+        report["startup_s"] = bench_system.startup_s()
+        report["allocations"] = bench_system.allocations()
+        report["rss_mb"] = {"warm": bench_system.rss_mb()}
+        if args.json != "-":
+            p, b = io["project"], io["baseline"]
+            print("I/O path per cycle (virtual bus, 2 frames in, 2 out), us:")
+            print(f"  project   p50 {p['p50']:7.1f}  p99 {p['p99']:7.1f}")
+            print(f"  baseline  p50 {b['p50']:7.1f}  p99 {b['p99']:7.1f}   ({io['vs_baseline']:.1f}x)")
+            st = report["startup_s"]
+            print(f"start-up to first output frame: cold {st['cold']:.1f} s, warm {st['warm']:.1f} s")
+            print(f"allocations: {report['allocations']}; RSS after warm-up {report['rss_mb']['warm']:.0f} MB")
     if args.json:
         with output_stream(args.json) as fh:
             json.dump(report, fh, indent=2)

@@ -72,3 +72,11 @@ def test_bench_json_has_the_stable_keys(capsys):
     assert rep["codec"]["rejected_frames"] == 0
     assert rep["step"]["step_us"]["p50"] > 0 and rep["step"]["ratio_vs_reference"] > 1
     assert main(["bench", "--sections", "nope"]) == 2
+
+
+def test_bench_io_paths_runs_both_paths():
+    from mufric_ecu.tools.bench_system import io_paths, rss_mb
+
+    r = io_paths(200)
+    assert r["project"]["n"] == 100 and r["baseline"]["n"] == 100 and r["vs_baseline"] > 0
+    assert rss_mb() > 10

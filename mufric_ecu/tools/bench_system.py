@@ -1,0 +1,121 @@
+"""Whole-process figures: start-up to the first output frame (cold and warm numba cache), resident
+memory after warm-up, allocation check; and the I/O path a user would write first (python-can recv per
+frame + cantools decode + the same jitted step + cantools encode + send) next to the project's path
+(batch drain + one njit cycle call + send), both on python-can's virtual bus in the same run."""
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+_STARTUP = r"""
+import time, sys
+t0 = time.perf_counter()
+import numpy as np
+from mufric_ecu.config.profile import load_profile
+from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.runtime.cycle import Cycle
+from mufric_ecu.canio.frames import FRAME_BYTES
+v = load_vehicle(); c = Cycle(load_profile("native", v), v)
+c.run(np.zeros((1, FRAME_BYTES), np.uint8), np.zeros(1, np.int64), 0, 10**12, with_health=True)
+print(time.perf_counter() - t0)
+"""
+
+
+def startup_s() -> dict:
+    """Process start (interpreter + imports + configuration + compile or cache load) to the first
+    encoded output frame, in a fresh process: with an empty cache (cold) and again (warm)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = {}
+        for kind in ("cold", "warm"):
+            t0 = time.perf_counter()
+            r = subprocess.run([sys.executable, "-c", _STARTUP], env=env, capture_output=True, text=True)
+            wall = time.perf_counter() - t0
+            if r.returncode != 0:
+                raise RuntimeError(r.stderr[-500:])
+            out[kind] = wall
+        return out
+
+
+def rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def allocations() -> dict:
+    r = subprocess.run([sys.executable, "-m", "mufric_ecu.tools.alloc_check"], capture_output=True, text=True)
+    d = json.loads(r.stdout.strip().splitlines()[-1])
+    return {"in_step": d["in_step_allocations"], "boxing_unfreed": d["boxing_unfreed"],
+            "py_blocks_growth": d["py_blocks_growth"]}
+
+
+def io_paths(n_cycles: int = 3000) -> dict:
+    """Per-cycle time of the two paths, each draining the 2 native input frames of a cycle from a
+    virtual bus and sending the 2 friction frames back."""
+    import can
+    from cantools.autosar.end_to_end import apply_profile5_crc
+
+    from ..canio.buslink import BusLink
+    from ..canio.frames import frame_fields
+    from ..config.profile import load_profile
+    from ..config.vehicle import load_vehicle
+    from ..dbc.database import native_dbc
+    from ..dbc.layout import e2e_of
+    from ..runtime.cycle import Cycle
+    from .bench_codec import _stats_us, input_cycles
+
+    profile, cycles = input_cycles(256)
+    msgs = [[can.Message(arbitration_id=frame_fields(b.rows[i])[0], data=frame_fields(b.rows[i])[1], is_fd=True,
+                         bitrate_switch=True, is_extended_id=False) for i in range(b.n)] for b in cycles]
+    v = load_vehicle()
+    db = native_dbc()
+    out_msgs = [db.get_message_by_name(n) for n in ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD")]
+    res = {}
+    for name in ("project", "baseline"):
+        chan = f"bench-{name}"
+        sender = can.Bus(interface="virtual", channel=chan)
+        sink = can.Bus(interface="virtual", channel=chan)
+        cyc = Cycle(profile, v)
+        cyc.warmup()
+        link = BusLink(f"virtual:{chan}", frame_ids=profile.frame_ids).open()
+        times = np.empty(n_cycles, dtype=np.int64)
+        u_names = {m.name: m for m in profile.messages}
+        t_ns = 10**12
+        for k in range(n_cycles):
+            for m in msgs[k % 256]:
+                sender.send(m)
+            t_ns += 1_000_000
+            t0 = time.perf_counter_ns()
+            if name == "project":
+                n = link.drain()
+                cyc.run(link.rx.rows, link.rx.t_ns, n, t_ns)
+                link.send_rows(cyc.o_frames, 2)
+            else:
+                while (m := link.bus.recv(0)) is not None:
+                    d = db.decode_message(m.arbitration_id, bytes(m.data), decode_choices=False)
+                    for im in profile.inputs:
+                        if im is not None and u_names[im.message].frame_id == m.arbitration_id:
+                            pass  # a user maps the decoded dict onto the estimator's inputs here
+                    _ = d
+                cyc.run(link.rx.rows, link.rx.t_ns, 0, t_ns)  # the same jitted step (no frames: decoded above)
+                for om in out_msgs:
+                    data = db.encode_message(om.frame_id, {s.name: 0 for s in om.signals}, strict=False)
+                    link.bus.send(can.Message(arbitration_id=om.frame_id, is_fd=True, is_extended_id=False,
+                                              data=apply_profile5_crc(data, e2e_of(om)[1])))
+            times[k] = time.perf_counter_ns() - t0
+            while sink.recv(0) is not None:
+                pass
+        link.close()
+        sender.shutdown()
+        sink.shutdown()
+        res[name] = _stats_us(times[100:])
+    res["vs_baseline"] = res["baseline"]["p50"] / res["project"]["p50"]
+    return res
