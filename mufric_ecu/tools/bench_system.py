@@ -65,11 +65,11 @@ def io_paths(n_cycles: int = 3000) -> dict:
 
     from ..canio.buslink import BusLink
     from ..canio.frames import frame_fields
-    from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
     from ..dbc.database import native_dbc
     from ..dbc.layout import e2e_of
     from ..runtime.cycle import Cycle
+    from ..dbc.codec import MS_LAST_T_NS
     from .bench_codec import _stats_us, input_cycles
 
     profile, cycles = input_cycles(256)
@@ -87,7 +87,12 @@ def io_paths(n_cycles: int = 3000) -> dict:
         cyc.warmup()
         link = BusLink(f"virtual:{chan}", frame_ids=profile.frame_ids).open()
         times = np.empty(n_cycles, dtype=np.int64)
-        u_names = {m.name: m for m in profile.messages}
+        ids = {m.name: m.frame_id for m in profile.messages}
+        by_msg = {fid: [] for fid in ids.values()}
+        for slot, im in enumerate(profile.inputs):
+            if im is not None:
+                by_msg[ids[im.message]].append((slot, im.signal, im.k))
+        msg_row = {fid: cyc.layout.message_row(fid) for fid in ids.values()}
         t_ns = 10**12
         for k in range(n_cycles):
             for m in msgs[k % 256]:
@@ -101,11 +106,11 @@ def io_paths(n_cycles: int = 3000) -> dict:
             else:
                 while (m := link.bus.recv(0)) is not None:
                     d = db.decode_message(m.arbitration_id, bytes(m.data), decode_choices=False)
-                    for im in profile.inputs:
-                        if im is not None and u_names[im.message].frame_id == m.arbitration_id:
-                            pass  # a user maps the decoded dict onto the estimator's inputs here
-                    _ = d
-                cyc.run(link.rx.rows, link.rx.t_ns, 0, t_ns)  # the same jitted step (no frames: decoded above)
+                    row = msg_row[m.arbitration_id]
+                    for slot, sig, kf in by_msg[m.arbitration_id]:
+                        cyc.u[slot] = d[sig] * kf
+                    cyc.cstate[row, MS_LAST_T_NS] = int(m.timestamp * 1e9)
+                cyc.run(link.rx.rows, link.rx.t_ns, 0, t_ns)  # the same jitted step, on the values decoded above
                 for om in out_msgs:
                     data = db.encode_message(om.frame_id, {s.name: 0 for s in om.signals}, strict=False)
                     link.bus.send(can.Message(arbitration_id=om.frame_id, is_fd=True, is_extended_id=False,
