@@ -18,8 +18,8 @@ ROAD = 4
  P_PMAX, P_PHI_MIN, P_GE_X, P_GE_Y, P_VMIN, P_KVX, P_KVX_SLIP, P_SLIP_TOL, P_KVY, P_CAR, P_CKAPPA, P_CALPHA,
  P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_LO_MARGIN, P_HI_MARGIN, P_UTIL_MARGIN,
  P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
- P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER) = range(48)
-N_P_SCALARS = 48
+ P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN) = range(49)
+N_P_SCALARS = 49
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)

@@ -9,7 +9,7 @@ from ..config.rates import RATES
 from ..config.units import G0
 from ..errors import ModelError
 from .discretize import butter2_lowpass
-from .layout import (P_KSTEER, 
+from .layout import (P_DT_MIN, P_KSTEER, 
     N_LPF,
     N_P,
     N_RATES,
@@ -112,6 +112,7 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     for idx, key in _GAINS:  # time constants become per-cycle gains dt / tau
         p[idx] = dt / vals[key]
     p[P_DT_MAX] = 0.5  # a gyro sample gap above this restarts differentiation
+    p[P_DT_MIN] = 0.0005  # gyro samples closer than this (bunched frames) wait for a later one
     p[P_A_THR] = 0.5  # m/s^2: braking / driving threshold of the velocity observer's reference choice
     p[P_FZ_MIN] = 50.0  # N: below this a wheel counts as unloaded
     p[P_KVDOT] = dt / 0.1  # wheel-speed derivative low-pass, 0.1 s

@@ -41,7 +41,7 @@ from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
 from ..kernels.slip import dugoff_invert, slip_compute
-from .layout import (P_KSTEER, X_STEER_OFF, PF_LIMIT, 
+from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, PF_LIMIT, 
     CH_AX,
     CH_AY,
     CH_AZ,
@@ -267,7 +267,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     sc[S_D3 + 2] = u[IN_YAW_RATE] if ok_r else math.nan
     # inputs roll, pitch, yaw rate are consecutive slots: their sample times are u_t_ns[3:6]
     sample_diff(sc[S_D3:S_D3 + 3], u_t_ns[IN_ROLL_RATE:IN_ROLL_RATE + 3], d_last, d_last_t,
-                d_raw, p[P_DT_MAX])
+                d_raw, p[P_DT_MIN], p[P_DT_MAX])
     biquad_step(dlpf_c, dlpf_z, d_raw, sc[S_DF3:S_DF3 + 3])
     pd = sc[S_DF3] if ok_p else 0.0
     qd = sc[S_DF3 + 1] if ok_q else 0.0

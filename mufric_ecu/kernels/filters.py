@@ -35,13 +35,15 @@ def biquad_step(coef, z, x, out):
 
 
 @njit
-def sample_diff(x, x_t_ns, last_x, last_t_ns, d, dt_max_s):
+def sample_diff(x, x_t_ns, last_x, last_t_ns, d, dt_min_s, dt_max_s):
     """Derivative of held, irregularly sampled signals, on the samples' own times.
 
     A channel's derivative changes only when a new sample arrives (its time ``x_t_ns``
     differs from the last one): d = (x - x_prev) / (t - t_prev). Between samples it is
-    held, so a 100 Hz input held at 1 kHz gives no spikes. A gap over ``dt_max_s``, a
-    time going backwards or a non-finite value restarts the channel (d = 0).
+    held, so a 100 Hz input held at 1 kHz gives no spikes. Samples closer than ``dt_min_s``
+    to the last one used (frames bunched by bus or scheduler jitter) wait for a later one, so that
+    noise is never divided by a tiny interval. A gap over ``dt_max_s``, a time going backwards or a
+    non-finite value restarts the channel (d = 0).
     """
     for i in range(x.shape[0]):
         t = x_t_ns[i]
@@ -54,6 +56,8 @@ def sample_diff(x, x_t_ns, last_x, last_t_ns, d, dt_max_s):
             last_x[i] = math.nan
             continue
         dt = (t - last_t_ns[i]) * 1e-9
+        if math.isfinite(last_x[i]) and 0.0 < dt < dt_min_s:
+            continue  # too close: keep the older sample as the anchor
         if math.isfinite(last_x[i]) and 0.0 < dt <= dt_max_s:
             d[i] = (xi - last_x[i]) / dt
         else:

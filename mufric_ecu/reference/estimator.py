@@ -20,7 +20,7 @@ class ReferenceEstimator:
         self.p = p
         self.lpf = [K.Biquad(params.lpf[i]) for i in range(L.N_LPF)]
         self.dlpf = [K.Biquad(params.dlpf[i]) for i in range(L.N_RATES)]
-        self.diff = [K.SampleDiff(p[L.P_DT_MAX]) for _ in range(L.N_RATES)]
+        self.diff = [K.SampleDiff(p[L.P_DT_MIN], p[L.P_DT_MAX]) for _ in range(L.N_RATES)]
         self.arx = [K.Arx2(params.arx[i]) for i in range(4)]
         self.theta = [np.zeros(2) for _ in range(4)]
         self.Pcov = [p[L.P_P0]] * 4

@@ -34,7 +34,8 @@ class Biquad:
 class SampleDiff:
     """Derivative on the samples' own times: changes only when a new sample arrives."""
 
-    def __init__(self, dt_max_s):
+    def __init__(self, dt_min_s, dt_max_s):
+        self.dt_min = dt_min_s
         self.dt_max = dt_max_s
         self.last_x = math.nan
         self.last_t = 0
@@ -48,6 +49,8 @@ class SampleDiff:
             self.last_x = math.nan
         else:
             dt = (t_ns - self.last_t) * 1e-9
+            if math.isfinite(self.last_x) and 0 < dt < self.dt_min:
+                return self.d  # bunched samples: wait for one far enough from the anchor
             self.d = (x - self.last_x) / dt if (math.isfinite(self.last_x) and 0 < dt <= self.dt_max) else 0.0
             self.last_x = x
         self.last_t = t_ns

@@ -122,7 +122,9 @@ class Service:
         self._want_stats = True
 
     # --- the loop ---------------------------------------------------------------------------------
-    def run(self, duration_s: float | None = None, max_cycles: int | None = None):
+    def run(self, duration_s: float | None = None, max_cycles: int | None = None, on_cycle=None):
+        """The loop, until SIGTERM, ``duration_s`` or ``max_cycles``; ``on_cycle(k, t_ns, cycle)`` after
+        each cycle (tests and tools; keep it cheap)."""
         cfg = self.cfg
         c = self.cycle
         link = self.link
@@ -168,6 +170,8 @@ class Service:
                 last_wd = t_done
             if link.counters.down and link.counters.down % 1000 == 1:
                 self._reopen()
+            if on_cycle is not None:
+                on_cycle(k, t_now, c)
             if self._want_stats:
                 self._want_stats = False
                 self.write_stats()

@@ -91,11 +91,11 @@ def test_sample_diff_on_held_jittered_samples_no_spikes():
     last_x = np.full(1, np.nan)
     last_t = np.zeros(1, np.int64)
     d = np.zeros(1)
-    ref = SampleDiff(0.5)
+    ref = SampleDiff(0.0005, 0.5)
     outs, refs = [], []
     for k in range(len(t_s)):
         for _ in range(10):  # ten 1 kHz cycles see the same held sample
-            sample_diff(np.array([x_s[k]]), np.array([t_s[k]], np.int64), last_x, last_t, d, 0.5)
+            sample_diff(np.array([x_s[k]]), np.array([t_s[k]], np.int64), last_x, last_t, d, 0.0005, 0.5)
             outs.append(d[0])
             refs.append(ref.step(x_s[k], t_s[k]))
     outs = np.array(outs[20:])
@@ -110,9 +110,9 @@ def test_sample_diff_restarts_on_gap_nan_and_backwards_time():
     seq = [(1.0, 1_000_000_000), (2.0, 1_010_000_000), (3.0, 2_000_000_000), (np.nan, 2_010_000_000),
            (5.0, 2_020_000_000), (6.0, 2_030_000_000), (7.0, 2_000_000_000)]
     got = []
-    ref = SampleDiff(0.5)
+    ref = SampleDiff(0.0005, 0.5)
     for x, t in seq:
-        sample_diff(np.array([x]), np.array([t], np.int64), last_x, last_t, d, 0.5)
+        sample_diff(np.array([x]), np.array([t], np.int64), last_x, last_t, d, 0.0005, 0.5)
         got.append(d[0])
         assert math.isclose(got[-1], ref.step(x, t), rel_tol=1e-12, abs_tol=0.0)
     assert got[1] == pytest.approx(100.0)
@@ -120,3 +120,19 @@ def test_sample_diff_restarts_on_gap_nan_and_backwards_time():
     assert got[3] == 0.0 and got[4] == 0.0  # NaN restarts
     assert got[5] == pytest.approx(100.0)
     assert got[6] == 0.0  # time going backwards: no derivative
+
+
+def test_sample_diff_bunched_samples_wait_for_a_later_one():
+    last_x = np.full(1, np.nan)
+    last_t = np.zeros(1, np.int64)
+    d = np.zeros(1)
+    ref = SampleDiff(0.0005, 0.5)
+    got = []
+    # a 1 kHz ramp of slope 1/s whose frames arrive bunched: 50 us apart, then 1.95 ms apart
+    for x, t in ((0.000, 10_000_000), (0.001, 11_000_000), (0.00105, 11_050_000), (0.003, 13_000_000)):
+        sample_diff(np.array([x]), np.array([t], np.int64), last_x, last_t, d, 0.0005, 0.5)
+        got.append(d[0])
+        assert math.isclose(got[-1], ref.step(x, t), rel_tol=1e-12)
+    assert got[1] == pytest.approx(1.0)
+    assert got[2] == pytest.approx(1.0)  # 50 us after the anchor: not used yet
+    assert got[3] == pytest.approx(1.0)  # from the 11 ms anchor: (0.003 - 0.001) / 2 ms

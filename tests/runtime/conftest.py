@@ -11,7 +11,7 @@ from mufric_ecu.dbc import codec
 from mufric_ecu.tools.synthetic import drive
 
 
-def write_native_trace(path, seconds=1.5, decel=6.0, seed=0):
+def write_native_trace(path, seconds=1.5, decel=6.0, seed=0, noise=0.01):
     v = load_vehicle()
     p = load_profile("native", v)
     lay = p.layout(encode=True)
@@ -21,7 +21,7 @@ def write_native_trace(path, seconds=1.5, decel=6.0, seed=0):
     n = int(seconds * 1000)
     with CandumpWriter(path, "vcan0") as w:
         for k, (t, u, ut) in enumerate(drive(v, n, lambda k: -decel if k > n // 3 else 0.0,
-                                             slip_fn=lambda k: -0.08 if k > n // 3 else 0.0, noise=0.01, seed=seed)):
+                                             slip_fn=lambda k: -0.08 if k > n // 3 else 0.0, noise=noise, seed=seed)):
             vals[:16] = u
             codec.encode_message(0, vals, lay.sig_i, lay.sig_f, lay.msg_i, frame, 0, cst)  # MUFRIC_IN only
             w.write_row(t, frame[0])
@@ -44,7 +44,7 @@ def collect(bus):
     return decode_outputs(Trace(buf, [0] * buf.n, ["v"], lines=buf.n))
 
 
-def run_live(trace, channel, duration_s, notifier=None):
+def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
     """The service in this (main) thread on virtual:<channel>, the trace played onto the same bus by a
     thread on its original timing, a listener collecting the output frames. Returns (service, outputs)."""
     import threading
@@ -61,7 +61,7 @@ def run_live(trace, channel, duration_s, notifier=None):
     done = threading.Event()
     th = threading.Thread(target=play, args=(trace, f"virtual:{channel}"), kwargs={"stop": done.is_set}, daemon=True)
     th.start()
-    svc.run(duration_s=duration_s)
+    svc.run(duration_s=duration_s, on_cycle=on_cycle)
     done.set()
     th.join(2)
     out = collect(listener)

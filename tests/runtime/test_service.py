@@ -161,3 +161,37 @@ def test_check_command(tmp_path, capsys):
     bad.write_text("profile: ford_fusion_2017\nvehicle: bmw_320i\noutput_divisor: 0\n")
     assert main(["check", "--config", str(bad)]) == 2
     assert "output_divisor" in capsys.readouterr().err
+
+
+def test_live_and_offline_agree_cycle_by_cycle(tmp_path):
+    """The same trace live (virtual bus, real time) and offline: cycles are paired by the number of
+    input frames decoded so far; the friction signals agree within one DBC resolution unit (0.01) on at
+    least 99 % of the pairs. The trace is noise-free: live, frames that arrive two in one cycle leave
+    only the newer value (the cycle decodes into the latest value per signal), which on a noisy trace
+    changes what the filters see by more than 0.01 (measured here: 61-81 % agreement with 0.01 noise)."""
+    from .conftest import write_native_trace
+
+    native_trace = write_native_trace(tmp_path / "clean.log", noise=0.0)
+    from mufric_ecu.dbc import codec
+    from mufric_ecu.estimation.layout import O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY
+
+    cols = [O_MU, O_LO, O_HI, O_UX, O_UY, O_STATUS]
+
+    def recorder(store):
+        def rec(k, t, cy):
+            store.setdefault(int(cy.cstate[-1, codec.ST_FRAMES]), cy.est.out[:4, cols].copy())
+        return rec
+
+    live, off = {}, {}
+    trace = read_candump(native_trace)
+    run_live(trace, "agree-test", 1.7, on_cycle=recorder(live))
+    v = load_vehicle()
+    replay_offline(trace, Cycle(load_profile("native", v), v), None, on_cycle=recorder(off))
+    common = sorted(set(live) & set(off))
+    assert len(common) > 1400
+    agree = 0
+    for n in common:
+        a, b = np.round(live[n], 2), np.round(off[n], 2)  # as encoded: 0.01 resolution
+        same = (np.isnan(a) & np.isnan(b)) | (np.abs(a - b) <= 0.0100001)
+        agree += bool(same.all())
+    assert agree / len(common) >= 0.99, agree / len(common)
