@@ -99,3 +99,68 @@ def test_health_frame_reports_the_faults(faulty_run):
     for bit in (FAULT_CRC, FAULT_INPUT_MISSING, FAULT_COUNTER):
         assert seen & bit, hex(bit)
     assert int(h[-2]) & (FAULT_CRC | FAULT_COUNTER) == 0  # cleared once the faults stopped
+
+
+def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
+    """A link whose interface goes down (receive errors, ENETDOWN) and whose transmit queue is full for
+    a while: the loop keeps running, reopens the bus, reports BUS_DOWN / TX_FULL, and recovers."""
+
+    from mufric_ecu.canio.buslink import BusLink
+    from mufric_ecu.runtime.service import FAULT_BUS_DOWN, FAULT_TX_FULL
+
+    calls = {"drain": 0, "send": 0, "reopen": 0}
+
+    class FlakyLink(BusLink):
+        def drain(self):
+            calls["drain"] += 1
+            if 300 <= calls["drain"] < 400:  # interface down for ~100 ms
+                self.rx.clear()
+                self.counters.rx_errors += 1
+                self.counters.down += 1
+                return 0
+            return super().drain()
+
+        def open(self):
+            calls["reopen"] += 1
+            return super().open()
+
+        def send_rows(self, rows, n):
+            calls["send"] += 1
+            if 600 <= calls["send"] < 650:  # queue full: counted, never waited on
+                self.counters.tx_full += n
+                return 0
+            return super().send_rows(rows, n)
+
+    import threading
+
+    import can
+
+    from mufric_ecu.runtime.config import ServiceConfig
+    from mufric_ecu.runtime.service import Service
+    from mufric_ecu.tools.player import play
+
+    from .conftest import collect
+
+    trace = read_candump(write_native_trace(tmp_path / "t.log", seconds=1.2))
+    chan = "flaky-test"
+    svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native"), bus_factory=FlakyLink)
+    listener = can.Bus(interface="virtual", channel=chan)
+    svc.start()
+    done = threading.Event()
+    th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"), kwargs={"stop": done.is_set}, daemon=True)
+    th.start()
+    svc.run(duration_s=1.3)
+    done.set()
+    th.join(2)
+    table = collect(listener)
+    listener.shutdown()
+    s = svc.summary()
+    assert s["cycles"] > 1000 and calls["reopen"] >= 2  # start-up open + at least one reopen
+    assert s["link"]["tx_full"] >= 50
+    cols = {n: i for i, n in enumerate(table.columns)}
+    h = table.values[table.ids == 0x1F0][:, cols["ActiveFaults"]].astype(np.int64)
+    seen = int(np.bitwise_or.reduce(h))
+    assert seen & FAULT_BUS_DOWN and seen & FAULT_TX_FULL
+    assert int(h[-2]) & (FAULT_BUS_DOWN | FAULT_TX_FULL) == 0  # cleared after recovery
+    st = table.values[table.ids == 0x180][:, cols["Status_FL"]]
+    assert np.mean(st[-400:-200] != ST_INVALID) > 0.9  # estimates back after the outage, before the trace ends
