@@ -10,8 +10,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..canio.candump import CandumpWriter, Trace
-from ..canio.frames import CAN_EFF_FLAG, CAN_EFF_MASK, CAN_SFF_MASK
 from ..config.rates import RATES
+from ..estimation.layout import O_HI, O_LO, O_MU, O_STATUS
+from ..kernels.fusion import ST_INVALID
 from .cycle import Cycle
 
 
@@ -71,7 +72,8 @@ def replay_offline(trace: Trace, cycle: Cycle, out_path=None, output_divisor: in
                         writer.write_row(t_k, cycle.o_frames[q])
             if send:
                 res.frames_out += cycle.n_out(with_health)
-            st = int(cycle.est.out[0, 6]) if cycle.est.out[0, 6] == cycle.est.out[0, 6] else 3
+            st_fl = cycle.est.out[0, O_STATUS]
+            st = int(st_fl) if st_fl == st_fl else ST_INVALID
             status_fl[st] = status_fl.get(st, 0) + 1
             if on_cycle is not None:
                 on_cycle(k, t_k, cycle)
@@ -88,11 +90,7 @@ def replay_offline(trace: Trace, cycle: Cycle, out_path=None, output_divisor: in
     res.cycles = k
     res.wall_s = time.perf_counter() - wall0
     res.trace_s = (t_end - t0) * 1e-9
-    res.per_wheel = [tuple(float(x) for x in cycle.est.out[w, [0, 1, 2, 6]]) for w in range(5)]
+    res.per_wheel = [tuple(float(x) for x in cycle.est.out[w, [O_MU, O_LO, O_HI, O_STATUS]]) for w in range(5)]
     res.status_counts = status_fl
     return res
 
-
-def frame_id(row) -> int:
-    cid = int.from_bytes(bytes(row[0:4]), "little")
-    return cid & (CAN_EFF_MASK if cid & CAN_EFF_FLAG else CAN_SFF_MASK)

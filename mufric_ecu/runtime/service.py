@@ -115,10 +115,10 @@ class Service:
         log.info("mufric-ecu %s running: %s Hz, bus %s, profile %s, vehicle %s", __version__, self.cfg.cycle_hz,
                  self.cfg.bus, self.profile.name, self.vehicle.name)
 
-    def _on_term(self, signum, frame):
+    def _on_term(self, _signum, _frame):
         self.stop_requested = True
 
-    def _on_usr1(self, signum, frame):
+    def _on_usr1(self, _signum, _frame):
         self._want_stats = True
 
     # --- the loop ---------------------------------------------------------------------------------
@@ -201,8 +201,14 @@ class Service:
         import numpy as np
 
         from ..dbc import codec
-        from ..estimation.layout import (F_AZ_MISSING, F_CORE_MISSING, F_PITCH_MISSING, F_ROLL_MISSING,
-                                         F_STEER_MISSING, F_WHEEL_MISSING)
+        from ..estimation.layout import (
+            F_AZ_MISSING,
+            F_CORE_MISSING,
+            F_PITCH_MISSING,
+            F_ROLL_MISSING,
+            F_STEER_MISSING,
+            F_WHEEL_MISSING,
+        )
 
         st = self.stats
         comp = st.window(st.compute_ns, since)

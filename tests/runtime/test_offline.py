@@ -7,7 +7,8 @@ from mufric_ecu.cli.main import main
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.dbc import codec
-from mufric_ecu.kernels.fusion import ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.estimation.layout import O_HI, O_STATUS
+from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.offline import replay_offline
 from mufric_ecu.tools.decode import decode_outputs
@@ -53,7 +54,7 @@ def test_gap_in_inputs_turns_invalid_and_recovers(tmp_path, native_trace):
     statuses = []
     v = load_vehicle()
     c = Cycle(load_profile("native", v), v)
-    replay_offline(read_candump(p), c, None, on_cycle=lambda k, t, cy: statuses.append(int(cy.est.out[0, 6])))
+    replay_offline(read_candump(p), c, None, on_cycle=lambda k, t, cy: statuses.append(int(cy.est.out[0, O_STATUS])))
     statuses = np.array(statuses)
     # the 10 ms timeout (10 missed periods) expires 10 cycles into the gap: INVALID within 10 more cycles
     gap = slice(500 + 10 + 10, 690)
@@ -76,8 +77,8 @@ def test_ford_log_replays_without_false_low(ford_logs):
         def check(k, t, cy):
             o = cy.est.out
             for w in range(4):
-                if o[w, 6] in (0, 2) and o[w, 2] < 0.7:
-                    lows.append((k, w, o[w, 2]))
+                if o[w, O_STATUS] in (ST_VALID, ST_DEGRADED) and o[w, O_HI] < 0.7:
+                    lows.append((k, w, o[w, O_HI]))
 
         v = load_vehicle()
         c = Cycle(load_profile("ford_fusion_2017", v), v)

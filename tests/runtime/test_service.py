@@ -8,7 +8,6 @@ import threading
 import numpy as np
 import pytest
 
-from .conftest import run_live
 from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
@@ -21,6 +20,8 @@ from mufric_ecu.runtime.notify import Notifier
 from mufric_ecu.runtime.offline import replay_offline
 from mufric_ecu.runtime.ratekeeper import RateKeeper
 from mufric_ecu.runtime.service import FAULT_INPUT_MISSING
+
+from .conftest import run_live
 
 
 @pytest.fixture(scope="module")
