@@ -1,6 +1,5 @@
 """``mufric-ecu bench``: the timing benchmark (reports; never fails on noise)."""
 
-import json
 import platform
 
 import numba
@@ -8,7 +7,7 @@ import numpy as np
 
 from .. import __version__
 from ..tools import bench_codec, bench_replay, bench_step, bench_system
-from .common import output_stream
+from .common import write_json
 
 SECTIONS = ("codec", "step", "replay", "system")
 
@@ -110,7 +109,5 @@ def run(args):
             print(f"start-up to first output frame: cold {st['cold']:.1f} s, warm {st['warm']:.1f} s")
             print(f"allocations: {report['allocations']}; RSS after warm-up {report['rss_mb']['warm']:.0f} MB")
     if args.json:
-        with output_stream(args.json) as fh:
-            json.dump(report, fh, indent=2)
-            fh.write("\n")
+        write_json(args.json, report)
     return 0

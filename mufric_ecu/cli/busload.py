@@ -1,10 +1,9 @@
 """``mufric-ecu busload``: worst-case bus load of a DBC's messages at the service's rates."""
 
-import json
 
 from ..dbc.database import load_dbc
 from ..tools.busload import report
-from .common import output_stream
+from .common import write_json
 
 
 def add_parser(sub):
@@ -40,7 +39,5 @@ def run(args):
             if sc["skipped_no_rate"]:
                 print(f"  {len(sc['skipped_no_rate'])} messages without a cycle time not counted")
     if args.json:
-        with output_stream(args.json) as fh:
-            json.dump(rep, fh, indent=2)
-            fh.write("\n")
+        write_json(args.json, rep)
     return 0

@@ -1,10 +1,7 @@
 """``mufric-ecu check``: validate a configuration without starting anything."""
 
-from ..config.profile import load_profile
-from ..config.vehicle import load_vehicle
 from ..estimation.params import build_params
-from ..runtime.config import load_service_config
-from .common import err
+from .common import err, load_configured
 
 
 def add_parser(sub):
@@ -18,9 +15,7 @@ def add_parser(sub):
 
 
 def run(args):
-    cfg = load_service_config(args.config)
-    vehicle = load_vehicle(cfg.vehicle)
-    profile = load_profile(cfg.profile, vehicle)
+    cfg, vehicle, profile = load_configured(args.config)
     build_params(vehicle, profile.slot_timeout_ns(), cfg.cycle_hz)  # model file and tunables
     absent = [m for m, i in zip(("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"), profile.inputs[:6])
               if i is None]

@@ -32,5 +32,23 @@ def output_stream(path, mode="w"):
             yield fh
 
 
+def write_json(path, obj):
+    """``obj`` as indented JSON to ``path`` ('-' for stdout)."""
+    import json
+
+    with output_stream(path) as fh:
+        json.dump(obj, fh, indent=2)
+        fh.write("\n")
+
+
+def load_configured(config_path):
+    """(service configuration, vehicle, profile) of a configuration file (None: built-in defaults)."""
+    from ..runtime.config import load_service_config
+
+    cfg = load_service_config(config_path)
+    vehicle = load_vehicle(cfg.vehicle)
+    return cfg, vehicle, load_profile(cfg.profile, vehicle)
+
+
 def err(msg: str):
     print(msg, file=sys.stderr)

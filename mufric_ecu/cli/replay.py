@@ -7,7 +7,7 @@ from ..config.rates import RATES
 from ..runtime.cycle import Cycle
 from ..runtime.offline import replay_offline
 from ..tools.player import play
-from .common import add_profile_args, err, profile_from_args
+from .common import add_profile_args, err, load_configured, profile_from_args
 
 
 def add_parser(sub):
@@ -40,13 +40,7 @@ def run(args):
         err(f"{args.trace}: {r['sent']} frames sent, {r['dropped']} dropped, latest {r['late_max_us']:.0f} us late")
         return 0
     if args.config:
-        from ..config.profile import load_profile
-        from ..config.vehicle import load_vehicle
-        from ..runtime.config import load_service_config
-
-        cfg = load_service_config(args.config)
-        vehicle = load_vehicle(cfg.vehicle)
-        profile = load_profile(cfg.profile, vehicle)
+        cfg, vehicle, profile = load_configured(args.config)
         rate = cfg.cycle_hz
     else:
         profile = profile_from_args(args)

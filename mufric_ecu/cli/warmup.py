@@ -2,11 +2,8 @@
 
 import time
 
-from ..config.profile import load_profile
-from ..config.vehicle import load_vehicle
-from ..runtime.config import load_service_config
 from ..runtime.cycle import Cycle
-from .common import err
+from .common import err, load_configured
 
 
 def add_parser(sub):
@@ -19,9 +16,8 @@ def add_parser(sub):
 
 
 def run(args):
-    cfg = load_service_config(args.config)
     t0 = time.perf_counter()
-    v = load_vehicle(cfg.vehicle)
-    Cycle(load_profile(cfg.profile, v), v, cfg.cycle_hz).warmup()
+    cfg, vehicle, profile = load_configured(args.config)
+    Cycle(profile, vehicle, cfg.cycle_hz).warmup()
     err(f"warm-up done in {time.perf_counter() - t0:.1f} s")
     return 0
