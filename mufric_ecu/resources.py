@@ -11,13 +11,15 @@ from .errors import ConfigError, DbcError
 
 
 def data_dir(kind: str) -> Path:
-    """Directory of a packaged data kind: 'dbc', 'fixtures', 'profiles', 'vehicles', 'models'."""
+    """Directory of a packaged data kind: 'dbc', 'fixtures', 'profiles', 'vehicles', 'models', 'scenarios'."""
     if kind in ("dbc", "fixtures"):
         root = resources.files(f"mufric_ecu.data.{kind}")
     elif kind in ("profiles", "vehicles"):
         root = resources.files("mufric_ecu.config") / kind
     elif kind == "models":
         root = resources.files("mufric_ecu.models")
+    elif kind == "scenarios":
+        root = resources.files("mufric_ecu.sim") / "scenarios"
     else:
         raise ValueError(f"unknown data kind {kind!r}")
     return Path(str(root))

@@ -6,10 +6,10 @@ import numba
 import numpy as np
 
 from .. import __version__
-from ..tools import bench_codec, bench_replay, bench_step, bench_system
+from ..tools import bench_codec, bench_replay, bench_sim, bench_step, bench_system
 from .common import write_json
 
-SECTIONS = ("codec", "step", "replay", "system")
+SECTIONS = ("codec", "step", "replay", "system", "sim")
 
 
 def add_parser(sub):
@@ -26,7 +26,9 @@ def add_parser(sub):
                     "(throughput in multiples of real time, per-cycle time including the Python loop). Section 'system': "
                     "start-up to the first output frame (cold and warm numba cache), resident memory, the "
                     "allocation check, and the project's I/O path against the baseline a user would write first "
-                    "(python-can recv per frame + cantools + the same step + cantools encode + send).")
+                    "(python-can recv per frame + cantools + the same step + cantools encode + send). Section "
+                    "'sim': the simulator's plant loop in multiples of real time on one core over the verification "
+                    "scenarios (median of 3 runs each), and end to end with sensors, trace encoding and truth file.")
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
@@ -108,6 +110,13 @@ def run(args):
             st = report["startup_s"]
             print(f"start-up to first output frame: cold {st['cold']:.1f} s, warm {st['warm']:.1f} s")
             print(f"allocations: {report['allocations']}; RSS after warm-up {report['rss_mb']['warm']:.0f} MB")
+    if "sim" in wanted:
+        sm = bench_sim.run()
+        report["sim"] = sm
+        if args.json != "-":
+            print(f"simulator, one core: plant {sm['plant_x_realtime']:.0f}x real time over the verification scenarios "
+                  f"(per-scenario median {sm['plant_x_realtime_median']:.0f}x); end to end with trace and truth "
+                  f"{sm['end_to_end_x_realtime']:.0f}x ({sm['end_to_end_scenario']})")
     if args.json:
         write_json(args.json, report)
     return 0

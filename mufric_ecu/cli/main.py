@@ -22,6 +22,7 @@ COMMANDS = {
     "replay": "replay",
     "warmup": "warmup",
     "check": "check",
+    "sim": "sim",
 }
 
 

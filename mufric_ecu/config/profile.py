@@ -30,7 +30,7 @@ from .yamlio import LineDict, check_keys, load_yaml, number
 
 DEFAULT_PROFILE = "native"
 _TOP_KEYS = {"name", "description", "dbc", "messages", "inputs", "timeout_periods"}
-_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "checksum", "defaults"}
+_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "checksum", "defaults", "frame"}
 CHECKSUM_KINDS = {"ford_sum": E2E_FORD_SUM}
 _IN_KEYS = {"message", "signal", "unit", "sign"}
 
@@ -54,6 +54,7 @@ class MessageSpec:
     e2e: int  # dbc.layout E2E_* kind
     defaults: tuple  # ((signal, value), ...) used when encoding
     checksum: str | None = None  # signal of a non-AUTOSAR checksum (e2e == E2E_FORD_SUM)
+    fd: bool | None = None  # frame format: None = the DBC's VFrameFormat
 
 
 @dataclass(frozen=True)
@@ -103,7 +104,7 @@ class Profile:
             checksum = get_signal(msg, spec.checksum) if spec.checksum else None
             _, data_id = e2e_of(msg)
             entries.append(MessageEntry(msg, tuple(sigs), counter, spec.e2e, data_id, spec.timeout_ns, self.source,
-                                        checksum))
+                                        checksum, spec.fd))
         return build_layout(entries)
 
     def default_values(self) -> np.ndarray:
@@ -211,8 +212,14 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
                 _fail(defaults, sname, str(exc))
             if isinstance(val, bool) or not isinstance(val, (int, float)):
                 _fail(defaults, sname, f"default for {sname!r} must be a number")
+        frame = md.get("frame")
+        if frame not in (None, "classic", "fd"):
+            _fail(md, "frame", f"frame must be 'classic' or 'fd', got {frame!r}")
+        if frame == "classic" and msg.length > 8:
+            _fail(md, "frame", f"message {mname!r} is {msg.length} bytes: too long for a classic frame")
         specs.append(MessageSpec(mname, msg.frame_id, float(rate), int(periods * 1e9 / rate), cnt, int(e2e),
-                                 tuple((str(k), float(v)) for k, v in defaults.items()), cs_name))
+                                 tuple((str(k), float(v)) for k, v in defaults.items()), cs_name,
+                                 None if frame is None else frame == "fd"))
         db_messages[mname] = msg
 
     ins = d["inputs"]

@@ -77,7 +77,7 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> Vehicle:
         steering_ratio=number(d, "steering_ratio", 1, 40),
         imu_position_m=tuple(float(x) for x in imu),
         estimator=None,
-        plant=dict(d.get("plant") or {}),
+        plant=d.get("plant") or {},  # LineDict: sim/params.py validates it with line numbers
         source=str(path),
         sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
     )
@@ -86,4 +86,8 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> Vehicle:
     from ..estimation.config import load_estimator_config  # the estimator section validates against its own table
 
     est = load_estimator_config(d.get("estimator"), d, path)
-    return replace(v, estimator=est)
+    v = replace(v, estimator=est)
+    from ..sim.params import plant_params  # the simulator's section: validated here too, so errors show at load
+
+    plant_params(v)
+    return v

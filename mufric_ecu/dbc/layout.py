@@ -67,6 +67,7 @@ class MessageEntry:
     timeout_ns: int = 0
     source: str = "DBC"
     checksum: object = None  # cantools Signal holding a non-AUTOSAR checksum (E2E_FORD_SUM)
+    fd: bool | None = None  # frame format override (profile ``frame:``); None = the DBC's
 
 
 @dataclass
@@ -190,7 +191,8 @@ def build_layout(entries: list) -> Layout:
             sig_names.append(f"{msg.name}.{sig.name}")
             if se.slot >= 0:
                 slot_of[f"{msg.name}.{sig.name}"] = se.slot
-        flags = (MF_FD if msg.is_fd else 0) | (MF_EXT if msg.is_extended_frame else 0) | (MF_BRS if msg.is_fd else 0)
+        fd = msg.is_fd if e.fd is None else e.fd
+        flags = (MF_FD if fd else 0) | (MF_EXT if msg.is_extended_frame else 0) | (MF_BRS if fd else 0)
         if e.e2e_profile not in (E2E_NONE, E2E_FORD_SUM, E2E_P5):
             raise DbcError(f"{e.source}: message {msg.name}: E2E kind {e.e2e_profile} is not supported")
         if e.e2e_profile == 5 and msg.length < 4:

@@ -10,14 +10,16 @@ dbc:
   - {file: ford_fusion_2018_pt.dbc, strict: false}
 timeout_periods: 10
 messages:
+  # opendbc's DBC defaults every message to CAN FD (BA_DEF_DEF_ VFrameFormat); the car's HS-CAN is classic,
+  # as the shared logs show: frame: classic on each.
   # 0x91, 0x92: 8-bit counters, +1 per frame; checksum 0xFF - sum of the other signals' raw bytes
   # (matches every frame of the four logs, see README "Ford Fusion")
-  Yaw_Data_FD1: {rate_hz: 100, counter: VehRollYaw_No_Cnt, checksum: {signal: VehRollYawW_No_Cs, kind: ford_sum}}
-  Accel_Data_FD1: {rate_hz: 100, counter: VehLatLongVert_No_Cnt,
+  Yaw_Data_FD1: {rate_hz: 100, frame: classic, counter: VehRollYaw_No_Cnt, checksum: {signal: VehRollYawW_No_Cs, kind: ford_sum}}
+  Accel_Data_FD1: {rate_hz: 100, frame: classic, counter: VehLatLongVert_No_Cnt,
                    checksum: {signal: VehLatLongVertA_No_Cs, kind: ford_sum}}
-  WheelSpeed: {rate_hz: 100, counter: none}                      # 0x217; no counter, no checksum
+  WheelSpeed: {rate_hz: 100, frame: classic, counter: none}                   # 0x217; no counter, no checksum
   # 0x76: its 4-bit counter (15) and its checksum are constant in every log: neither is used.
-  Steering_Wheel_Data_CG1: {rate_hz: 50, counter: none}
+  Steering_Wheel_Data_CG1: {rate_hz: 50, frame: classic, counter: none}
 inputs:
   ax: {message: Accel_Data_FD1, signal: VehLong2_A_Actl}
   ay: {message: Accel_Data_FD1, signal: VehLat2_A_Actl}

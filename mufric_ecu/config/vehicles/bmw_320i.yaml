@@ -20,6 +20,13 @@ rolling_radius_m: 0.344    # [R_w] effective wheel radius
 # 3 Series' standard (non-active) steering; replace with a measured one for a real car.
 steering_ratio: 16.0
 imu_position_m: [0.0, 0.0, 0.0]  # assumed at the CG (the simulator mounts its IMU here by default)
+plant:
+  # Simulator-only parameters (sim/params.py lists every key and its default, which is CommonRoad's
+  # BMW 320i unless noted). Not in CommonRoad, assumed for a mid-size sedan: drag area c_d A (0.29 x 2.1 m^2)
+  # and rolling resistance; the CommonRoad cross-check sets both to 0, as that model has neither.
+  drag_area_m2: 0.61
+  rolling_resistance: 0.012
+  drivetrain: rwd
 estimator:
   # Song network weights. PROVISIONAL: an untrained placeholder (trained: false), never used for
   # estimates, until `mufric-ecu train` writes a trained model for this car.

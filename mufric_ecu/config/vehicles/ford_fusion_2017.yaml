@@ -20,6 +20,24 @@ cg_height_m: 0.55         # assumed: no published value; typical for a mid-size 
 rolling_radius_m: 0.325
 steering_ratio: 14.8      # assumed: the Fusion's electric power steering is quoted near 14.8:1 overall; not verified on the logs
 imu_position_m: [0.0, 0.0, 0.0]   # unknown: the restraint-control module's IMU (0x91/0x92) is taken at the centre of mass
+plant:
+  # Simulator-only parameters; all assumed (no public data): inertias from the usual estimates
+  # I_z ~ m l_F l_R, I_x (sprung) ~ 0.1 m_s (T/2)^2 x 4.4, I_y (sprung) ~ 0.9 m_s l_F l_R; springs for about 1.3 Hz
+  # (front) and 1.4 Hz (rear) sprung ride frequencies; dampers at about 25 % of critical. Tire coefficients:
+  # the BMW 320i set (sim/tire.py) for lack of this car's.
+  drivetrain: fwd
+  sprung_cg_height_m: 0.58
+  yaw_inertia_kgm2: 3200
+  roll_inertia_kgm2: 400
+  pitch_inertia_kgm2: 2600
+  spring_front_npm: 29600
+  spring_rear_npm: 22800
+  damper_front_nspm: 1850
+  damper_rear_nspm: 1500
+  aux_roll_front_nmprad: 12000
+  aux_roll_rear_nmprad: 4000
+  drag_area_m2: 0.66
+  rolling_resistance: 0.012
 estimator:
   # No trained network exists for this car yet: the same UNTRAINED placeholder as bmw_320i (never used).
   model_file: song_mlp_bmw_320i.PROVISIONAL-untrained.json

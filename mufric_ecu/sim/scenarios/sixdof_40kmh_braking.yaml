@@ -1,0 +1,12 @@
+# 6-DoF acceleration paper, Sec. V: constant 40 km/h on dry asphalt, then an emergency stop at about 9.5 s
+# (wheels locking: the paper saw longitudinal slips near 0.9, so no ABS). Dry asphalt: peak friction 1.0.
+name: sixdof_40kmh_braking
+description: 6-DoF paper run, 40 km/h then emergency braking, dry asphalt
+duration_s: 12.5
+seed: 40
+initial: {speed_kmh: 40}
+road: {mu: 1.0}
+driver:
+  speed_kmh: 40
+  brake_torque_nm: [[9.5, 0], [9.7, 9000]]
+  abs: false

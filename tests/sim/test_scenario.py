@@ -1,0 +1,59 @@
+"""Scenario YAML: the library loads; malformed files fail with file:line; grids expand."""
+
+import pytest
+
+from mufric_ecu.errors import ConfigError
+from mufric_ecu.sim.scenario import list_scenarios, load_scenarios
+
+
+def _write(tmp_path, text, name="s.yaml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def test_every_shipped_scenario_loads():
+    names = list_scenarios()
+    assert {"song_t3_7", "sixdof_60kmh_braking", "split_mu_braking", "iso3888_mu04", "steady_cruise"} <= set(names)
+    for n in names:
+        runs = load_scenarios(n)
+        assert runs and all(r.duration_s > 0 for r in runs)
+
+
+def test_song_table2_grid_has_every_combination():
+    runs = load_scenarios("song_t2_grid")
+    assert len(runs) == 4 * 7 * 3 * 3
+    combos = {(r.road_mu[0].y[0], r.steer_wheel_deg.y[0], r.torque_per_wheel_nm.y[0], r.speed0_kmh) for r in runs}
+    assert len(combos) == len(runs)
+    assert {c[0] for c in combos} == {0.2, 0.5, 0.7, 0.9}
+    assert len({r.name for r in runs}) == len(runs)
+
+
+def test_breakpoints_steps_and_sides(tmp_path):
+    p = _write(tmp_path, "duration_s: 2\nroad: {along: distance, left: [[0, 0.8], [10, 0.8], [10, 0.2]], right: 0.5}\n")
+    (sc,) = load_scenarios(p)
+    fl, fr, rl, rr = sc.road_mu
+    assert fl == rl and fr == rr
+    assert fl.sample([9.0, 11.0]).tolist() == pytest.approx([0.8, 0.2])
+    assert fr.sample([0.0, 100.0]).tolist() == [0.5, 0.5]
+    assert sc.road_along == "distance"
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("duration_s: 2\ncolour: red\n", ":2: unknown key 'colour'"),
+    ("road: {mu: 0.5}\n", "missing required key 'duration_s'"),
+    ("duration_s: 2\nroad: {mu: 3.0}\n", ":2: 'mu' = 3.0 out of range"),
+    ("duration_s: 2\nroad: {mu: [[0, 0.5], [-1, 0.4]]}\n", "must not go back"),
+    ("duration_s: 2\nroad: {mu: [[0, 0.5, 1]]}\n", "each breakpoint must be [x, value]"),
+    ("duration_s: 2\nroad: {mu: 0.5, left: 0.3}\n", "not both"),
+    ("duration_s: 2\nroad: {left: 0.3}\n", "but not right"),
+    ("duration_s: 2\ndriver: {path: figure_eight}\n", "unknown path 'figure_eight'"),
+    ("duration_s: 2\ndriver: {steer_wheel_deg: 10, path: iso3888_1}\n", "give one of"),
+    ("duration_s: 2\ndriver: {abs: maybe}\n", "'abs' must be true or false"),
+    ("duration_s: 2\ngrid: {road.mu: []}\n", "non-empty list"),
+])
+def test_bad_scenarios_name_file_and_line(tmp_path, text, needle):
+    p = _write(tmp_path, text)
+    with pytest.raises(ConfigError) as e:
+        load_scenarios(p)
+    assert needle in str(e.value) and str(p) in str(e.value)
