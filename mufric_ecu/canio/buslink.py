@@ -123,6 +123,9 @@ class BusLink:
     def __exit__(self, *exc):
         self.close()
 
+    def fileno(self) -> int:
+        return self._sock.fileno() if self._sock is not None else -1
+
     def kernel_filter_count(self) -> int:
         """Number of CAN_RAW_FILTER entries the kernel holds for our socket (-1 if not raw)."""
         if self._sock is None:

@@ -3,9 +3,12 @@
 import contextlib
 import sys
 
-from ..config.profile import DEFAULT_PROFILE, load_profile
-from ..config.vehicle import DEFAULT_VEHICLE, load_vehicle
 from ..resources import list_names
+
+# not imported from config.profile / config.vehicle: those load cantools, which numba-free light commands
+# (latency) must not pay for in the test VM
+DEFAULT_PROFILE = "native"
+DEFAULT_VEHICLE = "bmw_320i"
 
 
 def add_profile_args(p, profile_required=False):
@@ -18,6 +21,9 @@ def add_profile_args(p, profile_required=False):
 
 
 def profile_from_args(args):
+    from ..config.profile import load_profile
+    from ..config.vehicle import load_vehicle
+
     return load_profile(args.profile, load_vehicle(args.vehicle))
 
 
@@ -43,6 +49,8 @@ def write_json(path, obj):
 
 def load_configured(config_path):
     """(service configuration, vehicle, profile) of a configuration file (None: built-in defaults)."""
+    from ..config.profile import load_profile
+    from ..config.vehicle import load_vehicle
     from ..runtime.config import load_service_config
 
     cfg = load_service_config(config_path)

@@ -23,10 +23,13 @@ COMMANDS = {
     "warmup": "warmup",
     "check": "check",
     "sim": "sim",
+    "latency": "latency",
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser with every subcommand, or just ``only`` (so that ``mufric-ecu latency`` does not import
+    the numba modules of ``bench``: processes in the test VM pay ~20 s for numba)."""
     p = argparse.ArgumentParser(
         prog="mufric-ecu",
         description="Real-time per-wheel tire-road friction estimation on a CAN gateway.",
@@ -36,12 +39,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="<command>")
     sub.required = True
     for name, mod in COMMANDS.items():
-        importlib.import_module(f".{mod}", __package__).add_parser(sub)
+        if only is None or name == only:
+            importlib.import_module(f".{mod}", __package__).add_parser(sub)
     return p
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    cmd = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(cmd if cmd in COMMANDS else None)
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)

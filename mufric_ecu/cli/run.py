@@ -21,6 +21,8 @@ def add_parser(sub):
     p.add_argument("--profile", help="signal profile (name or path), overrides the configuration")
     p.add_argument("--vehicle", help="vehicle configuration (name or path), overrides the configuration")
     p.add_argument("--rate", type=int, dest="cycle_hz", help="cycle rate, Hz (default 1000)")
+    p.add_argument("--input-sync", action="store_true", default=None,
+                   help="start each cycle when an input frame arrives, the timer as fallback (raw SocketCAN)")
     p.add_argument("--duration", type=float, help="stop after this many seconds (default: until SIGTERM)")
     p.add_argument("--summary", metavar="PATH", help="write the run's counters and timing as JSON at exit")
     p.set_defaults(run=run)
@@ -29,7 +31,7 @@ def add_parser(sub):
 def run(args):
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s")
     cfg = load_service_config(args.config, bus=args.bus, profile=args.profile, vehicle=args.vehicle,
-                              cycle_hz=args.cycle_hz)
+                              cycle_hz=args.cycle_hz, input_sync=args.input_sync)
     svc = Service(cfg)
     svc.start()
     svc.run(duration_s=args.duration)

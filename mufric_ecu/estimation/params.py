@@ -124,8 +124,11 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     tf, tr = vehicle.track_front_m / 2, vehicle.track_rear_m / 2
     p[P_XC:P_XC + 4] = (vehicle.lf_m, vehicle.lf_m, -vehicle.lr_m, -vehicle.lr_m)
     p[P_YC:P_YC + 4] = (tf, -tf, tr, -tr)
-    lpf = np.tile(butter2_lowpass(vals["lpf_cutoff_hz"], cycle_hz), (N_LPF, 1))
-    dlpf = np.tile(butter2_lowpass(vals["rate_diff_cutoff_hz"], cycle_hz), (N_RATES, 1))
+    # a cycle slower than the paper's 1 kHz (the test VM runs 100 Hz) cannot hold a 50 Hz cut-off: the
+    # filters are capped at 0.4 x the cycle rate, under Nyquist with margin
+    cap = 0.4 * cycle_hz
+    lpf = np.tile(butter2_lowpass(min(vals["lpf_cutoff_hz"], cap), cycle_hz), (N_LPF, 1))
+    dlpf = np.tile(butter2_lowpass(min(vals["rate_diff_cutoff_hz"], cap), cycle_hz), (N_RATES, 1))
     arx = np.array(e.arx, dtype=np.float64)
     if timeout_ns is None:
         timeout_ns = np.full(N_INPUTS, 10 * 1_000_000_000 // cycle_hz, dtype=np.int64)

@@ -8,6 +8,7 @@
     cycle_hz: 1000
     output_divisor: 1            # friction frames every Nth cycle
     health_hz: 10
+    input_sync: false            # start each cycle when an input frame arrives (timer as fallback)
     realtime: {sched_fifo_priority: 0, cpu_affinity: [], mlockall: false, required: false}
 """
 
@@ -20,7 +21,7 @@ from ..config.yamlio import LineDict, check_keys, load_yaml, number
 from ..errors import ConfigError
 
 _KEYS = {"bus", "bus_options", "fd", "profile", "vehicle", "cycle_hz", "output_divisor", "health_hz", "realtime",
-         "stats_path"}
+         "stats_path", "input_sync"}
 _RT_KEYS = {"sched_fifo_priority", "cpu_affinity", "mlockall", "required"}
 
 
@@ -44,6 +45,7 @@ class ServiceConfig:
     health_hz: int = RATES.health_hz
     realtime: RealtimeConfig = RealtimeConfig()
     stats_path: str = ""  # SIGUSR1 writes the timing histogram here (JSON)
+    input_sync: bool = False  # cycle on input arrival, the timer as fallback (raw SocketCAN only)
     source: str = ""
 
 
@@ -59,8 +61,11 @@ def load_service_config(path=None, **overrides) -> ServiceConfig:
             if not isinstance(d["bus_options"], dict):
                 raise ConfigError(f"{d.where('bus_options')}: bus_options must be a mapping")
             vals["bus_options"] = dict(d["bus_options"])
-        if "fd" in d:
-            vals["fd"] = bool(d["fd"])
+        for k in ("fd", "input_sync"):
+            if k in d:
+                if not isinstance(d[k], bool):
+                    raise ConfigError(f"{d.where(k)}: {k} must be true or false, got {d[k]!r}")
+                vals[k] = d[k]
         for k, lo, hi in (("cycle_hz", 1, 10000), ("output_divisor", 1, 1000), ("health_hz", 1, 100)):
             if k in d:
                 vals[k] = number(d, k, lo, hi, integer=True)

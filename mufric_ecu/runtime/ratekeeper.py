@@ -83,6 +83,29 @@ class RateKeeper:
         self._advance(now)
         return late
 
+    def wait_input(self, poll) -> tuple[int, bool]:
+        """Input-synchronised wait: start the cycle as soon as ``poll(timeout_s)`` reports input, but not
+        before half a period after the last start (two frames of one sample must not make two cycles),
+        and at the latest at the fallback deadline (last start + 1.5 periods) when no input comes.
+        Returns (how late past the fallback deadline, whether input triggered it); the schedule is
+        re-anchored to each start."""
+        last = self.next_ns - self.period_ns  # the previous cycle's nominal start
+        earliest = last + self.period_ns // 2
+        fallback = last + self.period_ns + self.period_ns // 2
+        now = self.clock()
+        if earliest - now > 0:
+            self.sleep((earliest - now) / 1e9)
+        now = self.clock()
+        got = False
+        if fallback > now:
+            got = poll((fallback - now) / 1e9)
+            now = self.clock()
+        late = 0 if got else max(now - fallback, 0)
+        if not got and late > self.period_ns:
+            self.overruns += int(late // self.period_ns)
+        self.next_ns = now + self.period_ns
+        return late, got
+
     def _advance(self, now):
         self.next_ns += self.period_ns
         if now >= self.next_ns:  # overran: skip the missed cycles, do not burst

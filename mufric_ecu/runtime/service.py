@@ -139,8 +139,12 @@ class Service:
         health_since = 0
         k = 0
         end_ns = t_start + int(duration_s * 1e9) if duration_s else None
+        poll = self._input_poll() if cfg.input_sync else None
         while not self.stop_requested:
-            late = self.rate.wait()
+            if poll is not None:
+                late, _ = self.rate.wait_input(poll)
+            else:
+                late = self.rate.wait()
             t_wake = mono()
             t_now = wall()
             if abs((t_now - t_wake) - offset) > CLOCK_JUMP_NS:
@@ -182,6 +186,31 @@ class Service:
                 break
         self.stats.overruns = self.rate.overruns
         self.shutdown()
+
+    def _input_poll(self):
+        """poll(timeout_s) -> input pending, on the raw socket; None (timer only) on other interfaces."""
+        import select
+
+        if not self.link.is_raw:
+            log.warning("input_sync needs raw SocketCAN; bus %s runs on the timer", self.cfg.bus)
+            return None
+        p = select.poll()
+        fd = [self.link.fileno()]
+        p.register(fd[0], select.POLLIN)
+
+        def poll(timeout_s):
+            cur = self.link.fileno()
+            if cur != fd[0]:  # reopened after the interface went down
+                if fd[0] >= 0:
+                    p.unregister(fd[0])
+                fd[0] = cur
+                if cur < 0:
+                    time.sleep(timeout_s)
+                    return False
+                p.register(cur, select.POLLIN)
+            return bool(p.poll(max(timeout_s * 1e3, 0.0)))
+
+        return poll
 
     def healthy(self) -> bool:
         """The bus works and the loop keeps its schedule: fewer than 10 % of the last health period's

@@ -17,9 +17,11 @@ def play(trace: Trace, bus_spec: str, loop: int = 1, fd: bool = True, stop=None,
          ids=None, **options) -> dict:
     """Returns counters: sent, dropped, late_max_us. ``stop``: a callable polled between frames;
     ``ids``: send only frames with these IDs (default: all)."""
+    spec = parse_bus_spec(bus_spec)
+    if spec.interface == "socketcan" and bus is None and not options:
+        return play_raw(trace, spec.channel, loop=loop, stop=stop, speed=speed, ids=ids)
     import can
 
-    spec = parse_bus_spec(bus_spec)
     own = bus is None
     if own:
         try:
@@ -60,3 +62,40 @@ def play(trace: Trace, bus_spec: str, loop: int = 1, fd: bool = True, stop=None,
         if own:
             bus.shutdown()
     return {"sent": sent, "dropped": dropped, "late_max_us": late_max / 1e3}
+
+
+def play_raw(trace: Trace, channel: str, loop: int = 1, stop=None, speed: float = 1.0, ids=None) -> dict:
+    """``play`` on a raw SocketCAN socket (no python-can: starts at once, sends with less overhead)."""
+    from ..canio.rawsock import open_raw, send_row
+
+    s = open_raw(channel, fd=True, timestamps=False)
+    rows = trace.frames.rows[: trace.n]
+    keep = [i for i in range(trace.n) if ids is None or frame_fields(rows[i])[0] in ids]
+    t_rel = [(int(trace.frames.t_ns[i]) - int(trace.frames.t_ns[0])) for i in keep]
+    sent = dropped = down = 0
+    late_max = 0
+    try:
+        for _ in range(loop):
+            t0 = time.monotonic_ns()
+            for j, i in enumerate(keep):
+                if stop is not None and stop():
+                    return {"sent": sent, "dropped": dropped, "down": down, "late_max_us": late_max / 1e3}
+                due = t0 + int(t_rel[j] / speed)
+                now = time.monotonic_ns()
+                if due - now > 100_000:
+                    time.sleep((due - now) / 1e9)
+                late_max = max(late_max, time.monotonic_ns() - due)
+                r = send_row(s, rows[i])
+                if r == 0:
+                    sent += 1
+                elif r == 1:
+                    time.sleep(0.0005)  # queue full: one retry, then count it
+                    if send_row(s, rows[i]) == 0:
+                        sent += 1
+                    else:
+                        dropped += 1
+                else:
+                    down += 1
+    finally:
+        s.close()
+    return {"sent": sent, "dropped": dropped, "down": down, "late_max_us": late_max / 1e3}

@@ -1,0 +1,260 @@
+"""The daemon on real SocketCAN (vcan0): notify protocol, kernel filters, every cycle's frames with valid
+E2E, agreement with the offline replay, error frames, interface down/up, latency on replayed traces.
+
+One daemon serves the functional tests (the guest pays ~50 s per numba process). Judged by the daemon's
+own counters and by what a recorder captured, not by wall-clock: the guest is 20-50x slower than a car's
+gateway, so the daemon runs at 100 Hz there.
+"""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mufric_ecu.canio.candump import CandumpWriter, read_candump
+from mufric_ecu.canio.frames import frame_fields
+from mufric_ecu.vm import harness
+
+ROOT = Path(__file__).resolve().parents[2]
+
+pytestmark = pytest.mark.vcan
+
+RATE = 100 if harness.in_guest() else 1000
+CHANNEL = "vcan0"
+FIXTURE = ROOT / "fixtures" / "sim" / "sixdof_40kmh_braking.log.gz"
+FORD = ROOT / "fixtures" / "real" / "ford_fusion_2017_50kmh.candump.gz"
+PROFILE_IDS = (0x100, 0x101)
+FOREIGN_IDS = (0x123, 0x7E0)
+
+
+def _slice(src, dst, t_from, t_to, foreign=False, errors=0):
+    """Frames of ``src`` in [t_from, t_to) s, optionally with foreign-ID and error frames interleaved."""
+    tr = read_candump(src)
+    t0 = int(tr.frames.t_ns[0])
+    n_err = 0
+    with CandumpWriter(dst, CHANNEL) as w:
+        for i in range(tr.n):
+            t = int(tr.frames.t_ns[i])
+            if not (t_from <= (t - t0) / 1e9 < t_to):
+                continue
+            w.write_row(t, tr.frames.rows[i])
+            if foreign and i % 2 == 0:
+                fid = FOREIGN_IDS[(i // 2) % 2]
+                w.write(t + 20_000, fid, bytes(8))
+                w.write(t + 30_000, fid, bytes(32), fd=True, brs=True)
+            if n_err < errors and i % 97 == 0:
+                w.write(t + 40_000, 0x004, bytes(8), error=True)  # CAN_ERR_CRTL: controller problems
+                n_err += 1
+    return read_candump(dst), n_err
+
+
+class Daemon:
+    """``mufric-ecu run`` on vcan0 with a test-provided NOTIFY_SOCKET read continuously."""
+
+    def __init__(self, workdir: Path):
+        self.dir = Path(tempfile.mkdtemp(prefix="mufric-vcan-"))
+        self.notify_path = str(self.dir / "notify.sock")
+        self.sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+        self.sock.bind(self.notify_path)
+        self.sock.settimeout(0.2)
+        self.messages = []
+        self._stop = False
+        threading.Thread(target=self._read, daemon=True).start()
+        self.stats = workdir / "stats.json"
+        self.summary = workdir / "summary.json"
+        cfg = workdir / "service.yaml"
+        cfg.write_text(f"bus: socketcan:{CHANNEL}\nprofile: native\nvehicle: bmw_320i\ncycle_hz: {RATE}\n"
+                       f"input_sync: true\nstats_path: {self.stats}\n")
+        env = dict(os.environ, NOTIFY_SOCKET=self.notify_path, WATCHDOG_USEC="5000000")
+        self.log = open(workdir / "daemon.log", "w")
+        self.proc = subprocess.Popen([sys.executable, "-m", "mufric_ecu.cli.main", "run", "--config", str(cfg),
+                                      "--summary", str(self.summary)], env=env, stderr=self.log)
+
+    def _read(self):
+        while not self._stop:
+            try:
+                self.messages.append(self.sock.recv(4096).decode())
+            except (socket.timeout, OSError):
+                continue
+
+    def wait_ready(self, timeout_s=400):
+        t0 = time.monotonic()
+        while not any("READY=1" in m for m in self.messages):
+            assert self.proc.poll() is None, "daemon exited before READY=1"
+            assert time.monotonic() - t0 < timeout_s, "no READY=1"
+            time.sleep(0.2)
+
+    def snapshot(self, timeout_s=60) -> dict:
+        """SIGUSR1 -> the stats file's summary (counters, link counters)."""
+        self.stats.unlink(missing_ok=True)
+        self.proc.send_signal(signal.SIGUSR1)
+        t0 = time.monotonic()
+        while not self.stats.is_file():
+            assert time.monotonic() - t0 < timeout_s, "SIGUSR1 wrote no stats"
+            time.sleep(0.1)
+        time.sleep(0.2)
+        return json.loads(self.stats.read_text())["summary"]
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            self.proc.wait(120)
+        self._stop = True
+        self.log.close()
+
+
+@pytest.fixture(scope="module")
+def daemon(tmp_path_factory):
+    d = Daemon(tmp_path_factory.mktemp("daemon"))
+    d.wait_ready()
+    yield d
+    d.stop()
+
+
+class Recorder:
+    def __init__(self, path):
+        self.path = path
+        ready = Path(str(path) + ".ready")
+        self.proc = subprocess.Popen([sys.executable, "-m", "mufric_ecu.tools.recorder", CHANNEL, str(path),
+                                      "--ready", str(ready)])
+        t0 = time.monotonic()
+        while not ready.exists():
+            assert self.proc.poll() is None and time.monotonic() - t0 < 60, "recorder did not start"
+            time.sleep(0.05)
+
+    def stop(self):
+        time.sleep(0.5)
+        self.proc.send_signal(signal.SIGTERM)
+        self.proc.wait(60)
+        return read_candump(self.path)
+
+
+def _ids(trace):
+    return np.array([frame_fields(trace.frames.rows[i])[0] for i in range(trace.n)])
+
+
+def test_ready_status_and_watchdog(daemon):
+    time.sleep(6.0)  # WATCHDOG_USEC = 5 s: the daemon pings every 2.5 s while healthy
+    text = "\n".join(daemon.messages)
+    assert "READY=1" in text and "STATUS=" in text
+    assert daemon.proc.poll() is None
+
+
+def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_path):
+    from mufric_ecu.config.profile import load_profile
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.runtime.cycle import Cycle
+    from mufric_ecu.runtime.offline import replay_offline
+    from mufric_ecu.tools.decode import decode_outputs
+    from mufric_ecu.tools.player import play
+
+    trace, n_err = _slice(FIXTURE, tmp_path / "in.log", 8.5, 11.5, foreign=True, errors=5)
+    ids = _ids(trace)
+    n_profile = int(np.isin(ids, PROFILE_IDS).sum())
+    n_foreign = int(np.isin(ids, FOREIGN_IDS).sum())
+    before = daemon.snapshot()
+    rec = Recorder(tmp_path / "rec.log")
+    played = play(trace, f"socketcan:{CHANNEL}")
+    recd = rec.stop()
+    after = daemon.snapshot()
+    assert played["sent"] == trace.n and played["dropped"] == 0
+    # kernel filters in effect: the raw-socket drain saw the profile's frames (and error frames), never the
+    # foreign IDs it filters (python-can would silently filter in Python had the kernel filters failed)
+    drained = after["link"]["rx_frames"] - before["link"]["rx_frames"]
+    assert n_foreign > 1000
+    assert n_profile <= drained <= n_profile + n_err
+    # every cycle that ran produced its friction frames (two per cycle, plus a health frame every
+    # RATE/10 cycles), and every one reached the bus: the alive counter (byte 2, E2E profile 5) of the
+    # recorded friction frames never skips
+    cycles = after["cycles"] - before["cycles"]
+    sent = after["frames_out"] - before["frames_out"]
+    assert sent >= 2 * cycles and sent <= 2 * cycles + cycles // (RATE // 10) + 2, (sent, cycles)
+    assert after["link"]["tx_full"] == before["link"]["tx_full"]
+    rid = _ids(recd)
+    mu_rows = recd.frames.rows[: recd.n][rid == 0x180]
+    assert mu_rows.shape[0] > 50
+    steps = np.diff(mu_rows[:, 8 + 2].astype(np.int64)) % 256
+    assert np.all(steps == 1), np.unique(steps)
+    outs = decode_outputs(recd)
+    from mufric_ecu.dbc import codec
+
+    assert int(outs.cstate[:-1, codec.MS_CRC_ERR].sum()) == 0 and int(outs.cstate[:-1, codec.MS_CNT_ERR].sum()) == 0
+    assert len(outs.t_ns) == int(np.isin(rid, (0x180, 0x181, 0x1F0)).sum())
+    # the same inputs, as the daemon received them, through the offline cycle at the same rate
+    inputs = tmp_path / "daemon_inputs.log"
+    with CandumpWriter(inputs, CHANNEL) as w:
+        for i in np.flatnonzero(np.isin(rid, PROFILE_IDS)):
+            w.write_row(int(recd.frames.t_ns[i]), recd.frames.rows[i])
+    v = load_vehicle()
+    off = tmp_path / "offline.log"
+    replay_offline(read_candump(inputs), Cycle(load_profile("native", v), v, RATE), off)
+    live = outs.values[outs.ids == 0x180]
+    offl = decode_outputs(read_candump(off))
+    offl = offl.values[offl.ids == 0x180]
+    col = outs.columns.index("MuUtilX_FL")
+    live_b, off_b = live[:, col], offl[:, col]
+    # braking (from ~9.5 s of the run): the utilised friction the two see agrees
+    lb, ob = live_b[np.isfinite(live_b) & (live_b < -0.2)], off_b[np.isfinite(off_b) & (off_b < -0.2)]
+    assert lb.size > 10 and ob.size > 10
+    assert np.median(lb) == pytest.approx(np.median(ob), abs=0.05)
+    assert daemon.proc.poll() is None  # error frames did not hurt
+
+
+def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
+    from mufric_ecu.tools.player import play
+
+    before = daemon.snapshot()
+    subprocess.run(["ip", "link", "set", CHANNEL, "down"], check=True)
+    time.sleep(3.0)
+    subprocess.run(["ip", "link", "set", CHANNEL, "up"], check=True)
+    time.sleep(2.0)
+    trace, _ = _slice(FIXTURE, tmp_path / "in.log", 1.0, 2.0)
+    rec = Recorder(tmp_path / "rec.log")
+    play(trace, f"socketcan:{CHANNEL}")
+    recd = rec.stop()
+    after = daemon.snapshot()
+    assert daemon.proc.poll() is None
+    lk_b, lk_a = before["link"], after["link"]
+    assert (lk_a["rx_errors"] + lk_a["tx_errors"]) > (lk_b["rx_errors"] + lk_b["tx_errors"])
+    # output resumed after the interface came back
+    assert int((_ids(recd) == 0x180).sum()) > 20
+
+
+def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
+    out = Path(os.environ.get("MUFRIC_VM_OUT") or ROOT / "build" / "vcan")  # the host reads the figures there
+    out.mkdir(parents=True, exist_ok=True)
+    js = out / f"latency-{name}.json"
+    cmd = [sys.executable, "-m", "mufric_ecu.cli.main", "latency", str(trace), "--bus", f"socketcan:{CHANNEL}",
+           "--profile", profile, "--vehicle", vehicle, "--rate", str(RATE), "--trigger", hex(trigger),
+           "--json", str(js), "--workdir", str(tmp_path / "work")] + (["--attach"] if attach else [])
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rep = json.loads(js.read_text())
+    assert rep["latency_us"]["n"] > 20 and rep["floor_us"]["n"] > 20
+    assert rep["ratio"]["p50"] > 0
+    return rep
+
+
+def test_latency_on_a_verification_fixture(daemon, tmp_path):
+    # attached to the shared daemon (native profile, input-synchronised): one numba process fewer in the guest
+    trace, _ = _slice(FIXTURE, tmp_path / "fixture3s.log", 8.5, 11.5)
+    rep = _latency(tmp_path / "fixture3s.log", "sixdof_40kmh_braking", "native", "bmw_320i", tmp_path, 0x100,
+                   attach=True)
+    assert rep["played"]["dropped"] == 0
+    assert daemon.proc.poll() is None
+
+
+def test_latency_on_a_real_ford_log_with_classic_frames(tmp_path):
+    trace, _ = _slice(FORD, tmp_path / "ford.log", 5.0, 12.0)
+    assert not any(frame_fields(trace.frames.rows[i])[2] for i in range(trace.n))  # classic CAN only
+    _latency(tmp_path / "ford.log", "ford_fusion_2017_50kmh", "ford_fusion_2017", "ford_fusion_2017", tmp_path,
+             0x91)
