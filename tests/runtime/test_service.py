@@ -128,12 +128,46 @@ def test_rate_keeper_skips_ahead_after_overrun_no_burst():
     assert now[0] - t >= 400_000  # the next cycle waits for its own deadline: no catch-up burst
 
 
+def test_input_synchronised_wait_starts_on_input_and_falls_back_to_the_timer():
+    now = [0]
+
+    def clock():
+        now[0] += 1_000
+        return now[0]
+
+    def sleep(s):
+        now[0] += int(s * 1e9)
+
+    arrivals = [1_200_000, None]  # an input 1.2 ms into the schedule, then silence
+
+    def poll(timeout_s):
+        due = arrivals.pop(0) if arrivals else None
+        if due is not None and due <= now[0] + timeout_s * 1e9:
+            now[0] = max(now[0], due)
+            return True
+        now[0] += int(timeout_s * 1e9)
+        return False
+
+    rk = RateKeeper(1000, clock=clock, sleep=sleep)
+    rk.start(0)  # nominal next start 1 ms
+    late, got = rk.wait_input(poll)
+    assert got and late == 0 and 1_200_000 <= now[0] < 1_300_000  # started by the input, not the timer
+    t_in = now[0]
+    late, got = rk.wait_input(poll)  # no input: the fallback at 1.5 periods after that start
+    assert not got and t_in + 1_500_000 <= now[0] < t_in + 1_600_000
+    t = now[0]
+    arrivals[:] = [t + 100_000]  # an input too soon (0.1 ms): the cycle still waits half a period
+    late, got = rk.wait_input(poll)
+    assert now[0] - t >= 500_000 and got
+
+
 @pytest.mark.parametrize("text,match", [
     ("bus: vcan0\n", "INTERFACE:CHANNEL"),
     ("bogus: 1\n", "unknown key 'bogus'"),
     ("cycle_hz: 0\n", "out of range"),
     ("realtime: {cpu_affinity: [x]}\n", "cpu_affinity"),
     ("cycle_hz: 1000\nhealth_hz: 7\n", "must divide"),
+    ("input_sync: yes please\n", "input_sync must be true or false"),
 ])
 def test_service_config_errors(tmp_path, text, match):
     p = tmp_path / "svc.yaml"

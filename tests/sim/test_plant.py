@@ -149,3 +149,24 @@ def test_distance_based_friction_reaches_rear_wheels_one_wheelbase_later():
     assert k_rear > k_front
     assert s[k_rear] - s[k_front] == pytest.approx(r.vehicle.wheelbase_m, abs=0.05)
     assert load_vehicle().wheelbase_m > 2
+
+
+def test_imu_lever_arm_adds_centripetal_and_tangential_terms(tmp_path):
+    # the same steady turn seen by an IMU at the CG and one 1 m ahead of it: a_x differs by -r^2 x
+    from mufric_ecu.config.inputs import IN_AX as AX
+    from mufric_ecu.resources import data_dir
+
+    text = (data_dir("vehicles") / "bmw_320i.yaml").read_text().replace(
+        "imu_position_m: [0.0, 0.0, 0.0]", "imu_position_m: [1.0, 0.0, 0.0]")
+    vfile = tmp_path / "v.yaml"
+    vfile.write_text(text)
+    scen = tmp_path / "s.yaml"
+    scen.write_text("duration_s: 5\ninitial: {speed_kmh: 50}\ndriver: {speed_kmh: 50, steer_wheel_deg: 30, "
+                    "steer_ramp_s: 1}\nsensors: {noise: false}\n")
+    (sc,) = load_scenarios(scen)
+    at_cg = simulate(sc, load_vehicle())
+    ahead = simulate(sc, load_vehicle(vfile))
+    r = at_cg.truth[-1, TR_R]
+    assert abs(r) > 0.1
+    d = ahead.true_inputs[-1, AX] - at_cg.true_inputs[-1, AX]
+    assert d == pytest.approx(-r * r * 1.0, rel=0.02)

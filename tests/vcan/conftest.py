@@ -62,7 +62,7 @@ def _run_vm(session) -> dict:
     node_ids = " ".join(f"'{i.nodeid}'" for i in items)
     job = (f"export {RESULTS_ENV}={out}/results.jsonl {OUT_ENV}={out}/artefacts MPLCONFIGDIR={out}/mpl\n"
            f"mkdir -p {out}/artefacts\n"
-           f"{sys.executable} -m pytest -p no:cacheprovider -q --no-header -rA {node_ids}\n")
+           f"{sys.executable} -m pytest -p no:cacheprovider -q --no-header -rA --durations=0 {node_ids}\n")
     res = harness.run(job, out, timeout_s=VM_TIMEOUT_S, cwd=ROOT, numba_cache=cache)
     results = {}
     rfile = out / "results.jsonl"

@@ -1,0 +1,58 @@
+"""Latency pairing on synthetic recordings with known answers, and the command's refusal of non-SocketCAN buses."""
+
+import numpy as np
+
+from mufric_ecu.canio.candump import CandumpWriter, read_candump
+from mufric_ecu.cli.main import main
+from mufric_ecu.tools.latency import pair_latencies, stats_us, trigger_of
+
+MS = 1_000_000
+
+
+def _rec(tmp_path, events):
+    p = tmp_path / "rec.log"
+    with CandumpWriter(p, "vcan0") as w:
+        for t, ident in sorted(events):
+            w.write(t, ident, bytes(8))
+    return read_candump(p)
+
+
+def test_each_output_is_paired_with_the_newest_input_before_it(tmp_path):
+    ev = []
+    for k in range(10):  # inputs every 1 ms, an answer 300 us after every second input
+        ev.append((10**9 + k * MS, 0x100))
+        if k % 2 == 0:
+            ev.append((10**9 + k * MS + 300_000, 0x180))
+    ev.append((10**9 + 8 * MS + 500_000, 0x180))  # a second output after the same input: not a new answer
+    ev += [(10**9 + k * MS + 50_000, 0x101) for k in range(10)]  # other traffic is ignored
+    lat, periods, n = pair_latencies(_rec(tmp_path, ev), 0x100)
+    assert n == 10
+    assert lat.tolist() == [300_000] * 5
+    assert trigger_of(_rec(tmp_path, ev)) in (0x100, 0x101)
+
+
+def test_outputs_before_any_input_are_not_latencies(tmp_path):
+    lat, _, _ = pair_latencies(_rec(tmp_path, [(10**9, 0x180), (10**9 + MS, 0x100), (10**9 + 3 * MS, 0x180)]), 0x100)
+    assert lat.tolist() == [2 * MS]
+
+
+def test_stats_in_microseconds():
+    s = stats_us(np.array([1000, 2000, 3000]))
+    assert s["p50"] == 2.0 and s["max"] == 3.0 and s["n"] == 3
+    assert stats_us([])["n"] == 0
+
+
+def test_latency_needs_socketcan(tmp_path, capsys):
+    p = tmp_path / "t.log"
+    with CandumpWriter(p, "vcan0") as w:
+        w.write(10**9, 0x100, bytes(8))
+    assert main(["latency", str(p), "--bus", "virtual:x"]) == 1
+    assert "needs a SocketCAN interface" in capsys.readouterr().err
+
+
+def test_cli_defaults_match_the_configuration_modules():
+    from mufric_ecu.cli import common
+    from mufric_ecu.config.profile import DEFAULT_PROFILE
+    from mufric_ecu.config.vehicle import DEFAULT_VEHICLE
+
+    assert (common.DEFAULT_PROFILE, common.DEFAULT_VEHICLE) == (DEFAULT_PROFILE, DEFAULT_VEHICLE)
