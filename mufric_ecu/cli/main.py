@@ -24,6 +24,7 @@ COMMANDS = {
     "check": "check",
     "sim": "sim",
     "latency": "latency",
+    "eval": "eval",
 }
 
 

@@ -1,0 +1,66 @@
+"""``mufric-ecu eval``: score the estimator against simulated ground truth, with plots."""
+
+import sys
+from pathlib import Path
+
+from .common import err, write_json
+
+
+def add_parser(sub):
+    p = sub.add_parser(
+        "eval", help="score the estimator against simulated ground truth (report, summary, plots)",
+        description="Run the service's cycle offline over TRACE (the daemon's decode -> step -> encode on a "
+                    "simulated clock), decode its output frames and compare them with the truth file (default: "
+                    "the trace's .truth.npz): per wheel and road level, over VALID samples, RMSE, 95th "
+                    "percentile error, error after settling, step settling time, share VALID, bound coverage "
+                    "and width, false-low and false-high events, and the 6-DoF paper's tire-force error over "
+                    "braking. Writes DIR/report.json, DIR/summary.md and PNG plots. With --fixtures: every "
+                    "committed verification fixture against fixtures/targets.yaml, one sub-directory each.")
+    p.add_argument("trace", nargs="?", help="simulated candump trace")
+    p.add_argument("--truth", help="truth file (default: next to the trace)")
+    p.add_argument("--fixtures", action="store_true", help="evaluate every committed verification fixture")
+    p.add_argument("--profile", default="native", help="signal profile of the trace (default native)")
+    p.add_argument("--vehicle", default="bmw_320i", help="vehicle configuration (default bmw_320i)")
+    p.add_argument("--ablation", choices=["no-load-transfer"], help="switch a model part off to see its share")
+    p.add_argument("--report", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(run=run)
+
+
+def run(args):
+    from ..config.profile import load_profile
+    from ..config.vehicle import load_vehicle
+    from ..resources import data_dir
+    from ..sim.fixtures import VERIFICATION, fixture_trace
+    from ..tools.evaluate import ABLATIONS, check_targets, evaluate, load_targets, write_report
+
+    vehicle = load_vehicle(args.vehicle)
+    profile = load_profile(args.profile, vehicle)
+    targets = load_targets(data_dir("fixtures") / "targets.yaml")
+    over = ABLATIONS.get(args.ablation) if args.ablation else None
+    if args.fixtures:
+        jobs = [(n, fixture_trace(n), None) for n in VERIFICATION]
+    elif args.trace:
+        jobs = [(Path(args.trace).name.split(".")[0], Path(args.trace), args.truth)]
+    else:
+        err("mufric-ecu eval: error: give TRACE or --fixtures")
+        return 2
+    failed = 0
+    index = {}
+    for i, (name, trace, truth) in enumerate(jobs):
+        if sys.stderr.isatty():
+            print(f"\r  eval [{'#' * int(30 * i / len(jobs)):<30}] {name:<28}", end="", file=sys.stderr, flush=True)
+        rep = evaluate(trace, profile, vehicle, truth=truth, overrides=over)
+        rep["targets"] = check_targets(rep, targets) if not over else []
+        bad = [t for t in rep["targets"] if not t["pass"]]
+        failed += bool(bad)
+        out = Path(args.report) / name if len(jobs) > 1 else Path(args.report)
+        write_report(rep, out, plots=not args.no_plots)
+        index[name] = {"report": str(out / "report.json"), "targets": len(rep["targets"]), "missed": len(bad)}
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    for name, v in index.items():
+        err(f"{name}: {v['targets'] - v['missed']}/{v['targets']} targets met ({v['report']})")
+    if len(jobs) > 1:
+        write_json(str(Path(args.report) / "index.json"), index)
+    return 1 if failed else 0

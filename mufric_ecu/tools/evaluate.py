@@ -1,0 +1,264 @@
+"""Accuracy against ground truth: the service's cycle offline over a simulated trace, its decoded output
+frames compared with the truth file (``mufric-ecu eval``).
+
+The same decode -> step -> encode code as the daemon runs on a simulated clock (runtime/offline.py); the
+output frames are decoded as a consumer would decode them (quantisation and "not available" included).
+The road-friction label is the truth's ``mu_peak_x_w`` (the road level: their mean). Metrics are over the
+samples whose status is VALID, DEGRADED counted separately; event counts are runs of consecutive
+offending samples. Targets (``fixtures/targets.yaml``) are checked where given.
+"""
+
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..canio.candump import read_candump
+from ..config.yamlio import load_yaml
+from ..errors import ConfigError, TraceError
+from ..estimation.layout import O_FX
+from ..kernels.fusion import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
+from ..runtime.offline import replay_offline
+from ..sim.truth import WHEELS, load_truth, truth_path
+from .decode import decode_outputs
+
+MARGIN = 0.1  # false-low / false-high: beyond the truth by more than this
+SETTLE_S = 1.0
+EXCITED_UTIL = 0.7  # "excited": utilised friction >= 70 % of the peak
+ABLATIONS = {"no-load-transfer": {"load_transfer": 0.0}}
+
+
+def _events(mask) -> int:
+    m = np.asarray(mask, bool)
+    return int(np.count_nonzero(m[1:] & ~m[:-1]) + (1 if m.size and m[0] else 0))
+
+
+def _steps(mu, t, thr=0.1):
+    d = np.abs(np.diff(mu))
+    return [float(t[i + 1]) for i in np.flatnonzero(d > thr)]
+
+
+def channel_metrics(t, est, lo, hi, status, truth, util=None, peak=None, t_settle=None):
+    """Metrics of one estimate channel (a wheel or the road) against its truth, all arrays per cycle."""
+    valid = status == ST_VALID
+    err = est - truth
+    m = {"share_valid": float(valid.mean()), "share_degraded": float((status == ST_DEGRADED).mean()),
+         "share_not_observable": float((status == ST_NOT_OBSERVABLE).mean()), "n_valid": int(valid.sum())}
+    if valid.any():
+        e = np.abs(err[valid])
+        m.update(rmse=float(np.sqrt(np.mean(e ** 2))), p95_abs_err=float(np.percentile(e, 95)),
+                 coverage=float(np.mean((lo[valid] <= truth[valid] + 1e-9) & (truth[valid] <= hi[valid] + 1e-9))),
+                 mean_bound_width=float(np.mean(hi[valid] - lo[valid])))
+        late = valid & (t >= (t_settle if t_settle is not None else t[0] + SETTLE_S))
+        if late.any():
+            m["p95_abs_err_after_settle"] = float(np.percentile(np.abs(err[late]), 95))
+            m["max_abs_err_after_settle"] = float(np.max(np.abs(err[late])))
+    else:
+        m.update(rmse=None, p95_abs_err=None, coverage=None, mean_bound_width=None)
+    m["false_low_events"] = _events(valid & (hi < truth - MARGIN))
+    m["false_high_events"] = _events(valid & ((lo > truth + MARGIN) | (est > truth + MARGIN)))
+    steps = _steps(truth, t)
+    if steps:
+        # settled: the first VALID sample within the margin after which no VALID sample leaves it
+        ts = steps[0]
+        after = t >= ts
+        ok = valid & (np.abs(err) <= MARGIN)
+        bad = np.flatnonzero(after & valid & ~ok)
+        last_bad = bad[-1] if bad.size else -1
+        cand = np.flatnonzero(after & ok & (np.arange(t.size) > last_bad))
+        m["step_t_s"] = ts
+        m["step_settling_s"] = float(t[cand[0]] - ts) if cand.size else None
+    if util is not None and peak is not None:
+        exc = (util >= EXCITED_UTIL * peak) & (t >= t[0] + 0.5)
+        rate = len(t) / max(t[-1] - t[0], 1e-9)
+        m["excited_s"] = float(exc.sum() / rate)
+        m["share_valid_when_excited"] = float(valid[exc].mean()) if exc.any() else None
+    return m
+
+
+def _truth_at(truth, t_out):
+    tt = truth["t"]
+    idx = np.clip(np.round((t_out - tt[0]) * 1000.0).astype(np.int64), 0, tt.size - 1)
+    return idx
+
+
+def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, overrides=None) -> dict:
+    from ..runtime.cycle import Cycle
+
+    trace_path = Path(trace_path)
+    tp = truth or truth_path(trace_path)
+    if not Path(tp).is_file():
+        raise TraceError(f"{trace_path}: no truth file {tp} (give --truth)")
+    tru, meta = load_truth(tp)
+    trace = read_candump(trace_path)
+    cycle = Cycle(profile, vehicle, cycle_hz, overrides=overrides)
+    fx_hat = []
+
+    def on_cycle(k, t_k, c):
+        fx_hat.append((t_k, c.est.out[:4, O_FX].copy()))
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out.log"
+        res = replay_offline(trace, cycle, out, on_cycle=on_cycle)
+        outs = decode_outputs(read_candump(out))
+    cols = {c: i for i, c in enumerate(outs.columns)}
+    W = [w.upper() for w in WHEELS]
+    mw = outs.ids == 0x180
+    mr = outs.ids == 0x181
+    t_w = outs.t_ns[mw] / 1e9
+    vw = outs.values[mw]
+    idx = _truth_at(tru, t_w)
+    series = {"t": t_w, "wheels": {}, "truth": {k: tru[k][idx] for k in ("vx", "ax", "ay")}}
+    report = {"trace": str(trace_path), "truth": str(tp), "scenario": meta.get("scenario"), "cycles": res.cycles,
+              "x_realtime": res.trace_s / max(res.wall_s, 1e-9), "wheels": {}, "overrides": overrides or {}}
+    for i, w in enumerate(WHEELS):
+        est, lo, hi = (vw[:, cols[f"{n}_{W[i]}"]] for n in ("MuEst", "MuLo", "MuHi"))
+        st = vw[:, cols[f"Status_{W[i]}"]]
+        st = np.where(np.isfinite(st), st, 3).astype(np.int64)
+        mu_t = tru[f"mu_peak_x_{w}"][idx].astype(np.float64)
+        util = tru[f"mu_util_{w}"][idx]
+        peak = np.maximum(tru[f"mu_peak_x_{w}"][idx], tru[f"mu_peak_y_{w}"][idx])
+        m = channel_metrics(t_w, est, lo, hi, st, mu_t, util, peak)
+        series["wheels"][w] = {"est": est, "lo": lo, "hi": hi, "status": st, "truth": mu_t, "util": util}
+        report["wheels"][w] = m
+    # the 6-DoF paper's tire-force error over the braking window (a_x < -2 m/s^2 above 1 m/s)
+    if fx_hat:
+        tk = np.array([a for a, _ in fx_hat]) / 1e9
+        fxh = np.array([b for _, b in fx_hat])
+        j = _truth_at(tru, tk)
+        brake = (tru["ax"][j] < -2.0) & (tru["vx"][j] > 1.0)
+        if brake.sum() > 10:
+            for i, w in enumerate(WHEELS):
+                fx = tru[f"fx_{w}"][j][brake].astype(np.float64)
+                fh = fxh[brake, i]
+                ok = np.isfinite(fh)
+                if ok.sum() > 10 and np.linalg.norm(fx[ok]) > 0:
+                    report["wheels"][w]["force_rel_l2_braking"] = float(np.linalg.norm(fh[ok] - fx[ok]) /
+                                                                        np.linalg.norm(fx[ok]))
+    if mr.any():
+        vr = outs.values[mr]
+        t_r = outs.t_ns[mr] / 1e9
+        jr = _truth_at(tru, t_r)
+        mu_road = np.mean([tru[f"mu_peak_x_{w}"][jr] for w in WHEELS], axis=0).astype(np.float64)
+        st = vr[:, cols["MuRoadStatus"]]
+        st = np.where(np.isfinite(st), st, 3).astype(np.int64)
+        report["road"] = channel_metrics(t_r, vr[:, cols["MuRoad"]], vr[:, cols["MuRoadLo"]], vr[:, cols["MuRoadHi"]],
+                                         st, mu_road)
+        series["road"] = {"t": t_r, "est": vr[:, cols["MuRoad"]], "lo": vr[:, cols["MuRoadLo"]],
+                          "hi": vr[:, cols["MuRoadHi"]], "truth": mu_road}
+    report["_series"] = series
+    return report
+
+
+def _lookup(report, path):
+    node = report
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def load_targets(path) -> dict:
+    d = load_yaml(Path(path))
+    out = {}
+    for scen, items in d.items():
+        if not isinstance(items, list):
+            raise ConfigError(f"{d.where(scen)}: targets of {scen!r} must be a list")
+        for t in items:
+            if not isinstance(t, dict) or "metric" not in t or not ({"min", "max"} & set(t)):
+                raise ConfigError(f"{d.where(scen)}: each target needs 'metric' and 'min' or 'max', got {t!r}")
+        out[scen] = items
+    return out
+
+
+VALID_STATISTICS = ("rmse", "p95_abs_err", "coverage", "mean_bound_width")
+
+
+def check_targets(report, targets: dict) -> list:
+    """[{name, value, target, pass}] for the report's scenario ('all' applies to every scenario);
+    ``wheels.*.x`` expands to each wheel. A statistic over VALID samples of a channel that had none is
+    not applicable (passes, value None, noted); any other absent metric fails."""
+    res = []
+    for t in list(targets.get("all", [])) + list(targets.get(report.get("scenario"), [])):
+        paths = [t["metric"].replace("*", w) for w in WHEELS] if "*" in t["metric"] else [t["metric"]]
+        for p in paths:
+            v = _lookup(report, p)
+            bound = {k: t[k] for k in ("min", "max") if k in t}
+            chan = _lookup(report, p.rsplit(".", 1)[0])
+            if v is None and p.rsplit(".", 1)[-1] in VALID_STATISTICS and isinstance(chan, dict) \
+                    and chan.get("n_valid") == 0:
+                res.append({"name": p, "value": None, "target": bound, "pass": True, "note": "no VALID samples"})
+                continue
+            ok = v is not None and ("min" not in t or v >= t["min"]) and ("max" not in t or v <= t["max"])
+            res.append({"name": p, "value": v, "target": bound, "pass": bool(ok)})
+    return res
+
+
+def write_report(report, out_dir, plots=True):
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    series = report.pop("_series", None)
+    (out / "report.json").write_text(json.dumps(report, indent=1, default=float))
+    lines = [f"# {report.get('scenario') or report['trace']}", "",
+             "| channel | VALID | RMSE | p95 err | coverage | width | false low | false high | force err |",
+             "|---|---|---|---|---|---|---|---|---|"]
+
+    def f(v, fmt="{:.3f}"):
+        return "-" if v is None else fmt.format(v)
+
+    for name, m in list(report["wheels"].items()) + ([("road", report["road"])] if "road" in report else []):
+        lines.append(f"| {name} | {f(m['share_valid'], '{:.0%}')} | {f(m.get('rmse'))} | {f(m.get('p95_abs_err'))} | "
+                     f"{f(m.get('coverage'), '{:.0%}')} | {f(m.get('mean_bound_width'))} | {m['false_low_events']} | "
+                     f"{m['false_high_events']} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} |")
+    if report.get("targets"):
+        lines += ["", "| target | value | bound | pass |", "|---|---|---|---|"]
+        lines += [f"| {t['name']} | {f(t['value'])} | {t['target']} | {'yes' if t['pass'] else '**NO**'} |"
+                  for t in report["targets"]]
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    if plots and series is not None:
+        _plots(series, out, report.get("scenario") or "")
+    return out
+
+
+def _plots(s, out, title):
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, axes = plt.subplots(5 if "road" in s else 4, 1, figsize=(9, 11), sharex=True)
+    for ax, (w, d) in zip(axes, s["wheels"].items()):
+        ax.fill_between(s["t"], d["lo"], d["hi"], color="tab:blue", alpha=0.2, label="bounds")
+        ax.plot(s["t"], d["est"], color="tab:blue", lw=1, label="estimate")
+        ax.plot(s["t"], d["truth"], color="k", lw=1.2, label="truth mu_peak_x")
+        ax.plot(s["t"], d["util"], color="tab:orange", lw=0.8, alpha=0.7, label="utilised (truth)")
+        ax.set_ylabel(w)
+        ax.set_ylim(-0.05, 1.4)
+    if "road" in s:
+        r = s["road"]
+        axes[-1].fill_between(r["t"], r["lo"], r["hi"], color="tab:green", alpha=0.2)
+        axes[-1].plot(r["t"], r["est"], color="tab:green", lw=1, label="road estimate")
+        axes[-1].plot(r["t"], r["truth"], color="k", lw=1.2)
+        axes[-1].set_ylabel("road")
+        axes[-1].set_ylim(-0.05, 1.4)
+    axes[0].legend(loc="upper right", fontsize=7, ncol=4)
+    axes[0].set_title(f"{title}: friction estimate and bounds against truth")
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(out / "friction.png", dpi=90)
+    plt.close(fig)
+    fig, ax = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    ax[0].plot(s["t"], s["truth"]["vx"] * 3.6)
+    ax[0].set_ylabel("speed (km/h)")
+    ax[1].plot(s["t"], s["truth"]["ax"], label="a_x")
+    ax[1].plot(s["t"], s["truth"]["ay"], label="a_y")
+    ax[1].set_ylabel("m/s^2")
+    ax[1].legend(fontsize=7)
+    ax[1].set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(out / "motion.png", dpi=90)
+    plt.close(fig)

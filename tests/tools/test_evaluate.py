@@ -1,0 +1,65 @@
+"""Accuracy metrics on synthetic channels with known answers, targets, and one end-to-end evaluation."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.tools.evaluate import _events, channel_metrics, check_targets
+
+
+def test_event_counting():
+    assert _events([0, 1, 1, 0, 1, 0, 0, 1]) == 3
+    assert _events([1, 1]) == 1 and _events([]) == 0
+
+
+def test_channel_metrics_known_answers():
+    t = np.arange(400) * 0.01
+    truth = np.where(t < 2.0, 0.8, 0.2)
+    est = truth + 0.02
+    est[(t >= 2.0) & (t < 2.3)] = 0.8  # lags the step by 0.3 s
+    lo, hi = est - 0.1, est + 0.1
+    status = np.full(t.size, ST_VALID)
+    status[:50] = ST_NOT_OBSERVABLE
+    status[50:60] = ST_DEGRADED
+    m = channel_metrics(t, est, lo, hi, status, truth)
+    assert m["share_valid"] == pytest.approx(340 / 400)
+    assert m["share_not_observable"] == pytest.approx(50 / 400) and m["share_degraded"] == pytest.approx(10 / 400)
+    assert m["step_settling_s"] == pytest.approx(0.3, abs=0.011)
+    assert m["false_low_events"] == 0
+    assert m["false_high_events"] == 1  # the lag: estimate 0.8 on a 0.2 road, one run
+    assert m["coverage"] == pytest.approx((340 - 30) / 340)
+    assert m["mean_bound_width"] == pytest.approx(0.2)
+
+
+def test_targets_expand_wheels_and_flag_misses():
+    rep = {"scenario": "x", "wheels": {w: {"coverage": 0.95} for w in ("fl", "fr", "rl", "rr")},
+           "road": {"rmse": 0.2}}
+    rep["wheels"]["rr"]["coverage"] = 0.5
+    res = check_targets(rep, {"all": [{"metric": "wheels.*.coverage", "min": 0.9}],
+                              "x": [{"metric": "road.rmse", "max": 0.1}, {"metric": "road.missing", "max": 1}]})
+    bad = {r["name"] for r in res if not r["pass"]}
+    assert bad == {"wheels.rr.coverage", "road.rmse", "road.missing"}  # a metric that is absent never passes
+    rep["wheels"]["rr"] = {"coverage": None, "n_valid": 0}  # never VALID: coverage over VALID samples is n/a
+    res = check_targets(rep, {"all": [{"metric": "wheels.*.coverage", "min": 0.9}]})
+    assert all(r["pass"] for r in res) and [r for r in res if r.get("note")][0]["name"] == "wheels.rr.coverage"
+
+
+def test_eval_end_to_end_writes_report_summary_and_plots(tmp_path):
+    from mufric_ecu.cli.main import main
+
+    sc = tmp_path / "brake.yaml"
+    sc.write_text("duration_s: 4\ninitial: {speed_kmh: 60}\nroad: {mu: 0.5}\n"
+                  "driver: {brake_torque_nm: [[1.0, 0], [1.2, 2500]], abs: true}\n")
+    assert main(["sim", str(sc), "-o", str(tmp_path / "brake.log.gz")]) == 0
+    code = main(["eval", str(tmp_path / "brake.log.gz"), "--report", str(tmp_path / "rep")])
+    assert code in (0, 1)  # 1: a target missed (this scenario has only the 'all' targets)
+    rep = json.loads((tmp_path / "rep" / "report.json").read_text())
+    assert rep["scenario"] == "brake" and set(rep["wheels"]) == {"fl", "fr", "rl", "rr"}
+    fl = rep["wheels"]["fl"]
+    assert 0.0 <= fl["share_valid"] <= 1.0 and "force_rel_l2_braking" in fl
+    assert fl["force_rel_l2_braking"] < 1.0  # the estimator's braking force is in the truth's neighbourhood
+    assert {t["name"] for t in rep["targets"]} >= {"wheels.fl.coverage", "wheels.rr.false_high_events"}
+    assert (tmp_path / "rep" / "friction.png").stat().st_size > 10_000
+    assert "| fl |" in (tmp_path / "rep" / "summary.md").read_text()
