@@ -25,6 +25,7 @@ COMMANDS = {
     "sim": "sim",
     "latency": "latency",
     "eval": "eval",
+    "train": "train",
 }
 
 

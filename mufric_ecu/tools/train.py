@@ -1,0 +1,189 @@
+"""Training Song's network (Song et al. 2017, Sec. 3) on simulated data (``mufric-ecu train``).
+
+Data: the simulator's runs of Song's Table 2 grid (``song_t2_grid``: friction x steering-wheel angle x torque
+per wheel x initial speed, 5 s each); every run's sensor signals go through the estimator's own step, and the
+network's 12 inputs are taken where the step computes them (four wheel speeds, the step's slip ratios, its
+filtered yaw rate, a_x, a_y and the offset-corrected steering-wheel angle), so the network learns on exactly
+what it will see in the service. Target: the road friction (truth ``mu_peak_x``, mean of the four wheels).
+Samples are taken every ``stride`` ms of each run (the paper: 12,348 samples in all); the split is 70/15/15
+*by run* (samples of one run are near-duplicates). Training: Levenberg-Marquardt on the sum of squared errors
+with MATLAB trainlm's defaults (mu 1e-3, x0.1 / x10, at most 1000 epochs, early stop after 6 epochs without a
+better validation error), deterministic from the seed; R and MSE reported per split.
+"""
+
+import hashlib
+import math
+import time
+
+import numpy as np
+
+from ..config.inputs import N_INPUTS
+from ..estimation.estimator import Estimator
+from ..estimation.layout import SF_SCRATCH
+from ..estimation.model import INPUTS, LAYERS, write_model
+from ..estimation.params import P_W_NN
+from ..estimation.step import S_NNX
+from ..sim import SIM_VERSION
+from ..sim.run import MS_NS, T0_NS, simulate
+from ..sim.scenario import load_scenarios
+
+NN_IN = len(INPUTS)
+
+
+def features_of_run(res, vehicle, stride: int = 20, skip_s: float = 0.5):
+    """(X, y) of one simulated run: the step's network inputs every ``stride`` samples after ``skip_s``."""
+    est = Estimator(vehicle)
+    est.params.f[P_W_NN] = 1e-12  # makes the step fill its network inputs; its share in the fusion is nil
+    sf = est.state.f
+    u_t = np.zeros(N_INPUTS, np.int64)
+    X, y = [], []
+    mu = res.truth_road
+    for k in range(res.inputs.shape[0]):
+        t = T0_NS + k * MS_NS
+        u_t[:] = t
+        sf[SF_SCRATCH + S_NNX:SF_SCRATCH + S_NNX + NN_IN] = np.nan
+        est.step(t, res.inputs[k], u_t)
+        if k % stride or k < skip_s * 1000:
+            continue
+        x = sf[SF_SCRATCH + S_NNX:SF_SCRATCH + S_NNX + NN_IN]
+        if np.all(np.isfinite(x)):
+            X.append(x.copy())
+            y.append(mu[k])
+    return np.array(X).reshape(-1, NN_IN), np.array(y)
+
+
+def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None):
+    """Per run: (X, y). Returns the list and a hash of the data."""
+    from ..sim.plant import TR_MUX
+
+    runs = load_scenarios(scenario)
+    data = []
+    h = hashlib.sha256()
+    for i, sc in enumerate(runs):
+        res = simulate(sc, vehicle)
+        res.truth_road = res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1)
+        X, y = features_of_run(res, vehicle, stride)
+        data.append((X, y))
+        h.update(X.tobytes())
+        h.update(y.tobytes())
+        if progress is not None:
+            progress((i + 1) / len(runs))
+    return data, h.hexdigest(), runs
+
+
+# --- the network (numpy; the same arithmetic as kernels/mlp.py) ------------------------------------
+def _unpack(theta):
+    n, h1, h2, _ = LAYERS
+    i = 0
+    w1 = theta[i:i + h1 * n].reshape(h1, n)
+    i += h1 * n
+    b1 = theta[i:i + h1]
+    i += h1
+    w2 = theta[i:i + h2 * h1].reshape(h2, h1)
+    i += h2 * h1
+    b2 = theta[i:i + h2]
+    i += h2
+    w3 = theta[i:i + h2].reshape(1, h2)
+    i += h2
+    return w1, b1, w2, b2, w3, theta[i:i + 1]
+
+
+def forward_jac(theta, Xn, want_jac=True):
+    """Normalised output (N,) and its Jacobian w.r.t. theta (N x P) by back-propagation."""
+    w1, b1, w2, b2, w3, b3 = _unpack(theta)
+    a1 = np.tanh(Xn @ w1.T + b1)
+    a2 = np.tanh(a1 @ w2.T + b2)
+    out = a2 @ w3[0] + b3[0]
+    if not want_jac:
+        return out, None
+    N = Xn.shape[0]
+    d2 = w3[0] * (1 - a2 ** 2)  # N x h2
+    d1 = (d2 @ w2) * (1 - a1 ** 2)  # N x h1
+    J = np.concatenate([(d1[:, :, None] * Xn[:, None, :]).reshape(N, -1), d1,
+                        (d2[:, :, None] * a1[:, None, :]).reshape(N, -1), d2, a2, np.ones((N, 1))], axis=1)
+    return out, J
+
+
+def _init(rng):
+    """Nguyen-Widrow-like initial weights (MATLAB's initnw in spirit)."""
+    n, h1, h2, _ = LAYERS
+    parts = [rng.uniform(-1, 1, (h1, n)) * 0.7 * h1 ** (1 / n) / math.sqrt(n), rng.uniform(-1, 1, h1),
+             rng.uniform(-1, 1, (h2, h1)) * 0.7 * h2 ** (1 / h1) / math.sqrt(h1), rng.uniform(-1, 1, h2),
+             rng.uniform(-0.5, 0.5, h2), np.zeros(1)]
+    return np.concatenate([p.ravel() for p in parts])
+
+
+def train_lm(Xn_tr, yn_tr, Xn_va, yn_va, seed=0, max_epochs=1000, max_fail=6, mu=1e-3, progress=None):
+    rng = np.random.default_rng(seed)
+    theta = _init(rng)
+    best = (np.inf, theta.copy(), 0)
+    fails = 0
+    P = theta.size
+    for epoch in range(1, max_epochs + 1):
+        out, J = forward_jac(theta, Xn_tr)
+        e = yn_tr - out
+        sse = float(e @ e)
+        JtJ = J.T @ J
+        g = J.T @ e
+        while True:
+            step = np.linalg.solve(JtJ + mu * np.eye(P), g)
+            cand = theta + step
+            e2 = yn_tr - forward_jac(cand, Xn_tr, want_jac=False)[0]
+            if float(e2 @ e2) < sse:
+                theta = cand
+                mu = max(mu * 0.1, 1e-20)
+                break
+            mu *= 10.0
+            if mu > 1e10:
+                break
+        va = forward_jac(theta, Xn_va, want_jac=False)[0] - yn_va
+        va_mse = float(va @ va) / max(va.size, 1)
+        if va_mse < best[0]:
+            best, fails = (va_mse, theta.copy(), epoch), 0
+        else:
+            fails += 1
+        if progress is not None:
+            progress(epoch, sse / yn_tr.size, va_mse)
+        if fails >= max_fail or mu > 1e10:
+            break
+    return best[1], best[2], epoch
+
+
+def _norm(a, lo, hi):
+    return 2.0 * (a - lo) / (hi - lo) - 1.0
+
+
+def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=print, progress=None) -> dict:
+    t0 = time.monotonic()
+    data, data_hash, runs = build_dataset(vehicle, scenario, stride, progress=progress)
+    t_data = time.monotonic() - t0
+    rng = np.random.default_rng(seed)
+    order = rng.permutation(len(data))
+    n_tr, n_va = int(0.7 * len(data)), int(0.15 * len(data))
+    split = {"train": order[:n_tr], "validation": order[n_tr:n_tr + n_va], "test": order[n_tr + n_va:]}
+    sets = {k: (np.concatenate([data[i][0] for i in v]), np.concatenate([data[i][1] for i in v]))
+            for k, v in split.items()}
+    Xtr, ytr = sets["train"]
+    x_min, x_max = Xtr.min(axis=0), Xtr.max(axis=0)
+    x_max = np.where(x_max > x_min, x_max, x_min + 1.0)
+    y_range = (float(ytr.min()), float(ytr.max()))
+    norm = {k: (_norm(X, x_min, x_max), _norm(y, *y_range)) for k, (X, y) in sets.items()}
+    log(f"data: {len(data)} runs, {sum(len(d[1]) for d in data)} samples in {t_data:.0f} s "
+        f"(train {len(ytr)}, validation {len(sets['validation'][1])}, test {len(sets['test'][1])})")
+    t1 = time.monotonic()
+    theta, best_epoch, epochs = train_lm(*norm["train"], *norm["validation"], seed=seed)
+    t_train = time.monotonic() - t1
+    stats = {}
+    for k, (Xn, yn) in norm.items():
+        pred = (forward_jac(theta, Xn, want_jac=False)[0] + 1) / 2 * (y_range[1] - y_range[0]) + y_range[0]
+        y = sets[k][1]
+        stats[k] = {"R": float(np.corrcoef(pred, y)[0, 1]) if y.size > 1 else None,
+                    "MSE": float(np.mean((pred - y) ** 2)), "samples": int(y.size), "runs": int(len(split[k]))}
+    w1, b1, w2, b2, w3, b3 = _unpack(theta)
+    meta = {"vehicle": vehicle.name, "vehicle_sha256": vehicle.sha256, "simulator_version": SIM_VERSION,
+            "scenario": scenario, "data_sha256": data_hash, "seed": seed, "stride_ms": stride,
+            "epochs": epochs, "best_epoch": best_epoch, "training": "Levenberg-Marquardt (trainlm defaults)",
+            "split": "70/15/15 by run", "stats": stats}
+    write_model(out_path, w1, b1, w2, b2, w3, b3, x_min, x_max, y_range, trained=True, **meta)
+    return {**meta, "data_s": t_data, "train_s": t_train, "model": str(out_path)}
+

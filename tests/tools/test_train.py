@@ -1,0 +1,72 @@
+"""Training: the back-propagated Jacobian, Levenberg-Marquardt on a known function, the model file the
+estimator loads, and features taken from the estimator's own step."""
+
+import numpy as np
+import pytest
+
+from mufric_ecu.estimation.model import load_model
+from mufric_ecu.tools.train import _init, forward_jac, train_lm
+
+
+def test_jacobian_matches_finite_differences():
+    rng = np.random.default_rng(3)
+    theta = _init(rng)
+    X = rng.uniform(-1, 1, (7, 12))
+    _, J = forward_jac(theta, X)
+    h = 1e-6
+    num = np.empty_like(J)
+    for p in range(theta.size):
+        d = np.zeros_like(theta)
+        d[p] = h
+        num[:, p] = (forward_jac(theta + d, X, False)[0] - forward_jac(theta - d, X, False)[0]) / (2 * h)
+    assert np.max(np.abs(J - num)) < 1e-6
+
+
+def test_levenberg_marquardt_fits_a_smooth_function_and_stops_early():
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (3000, 12))
+    y = np.tanh(X[:, 0] * 1.5 - 0.5 * X[:, 3]) * 0.8
+    theta, best, epochs = train_lm(X[:2000], y[:2000], X[2000:], y[2000:], seed=1, max_epochs=200)
+    pred = forward_jac(theta, X[2000:], False)[0]
+    assert np.mean((pred - y[2000:]) ** 2) < 1e-3
+    assert best <= epochs <= 200
+
+
+def test_trained_model_round_trips_through_the_estimators_loader(tmp_path):
+    from mufric_ecu.estimation.model import write_model
+    from mufric_ecu.kernels.mlp import mlp_forward
+    from mufric_ecu.tools.train import _unpack
+
+    rng = np.random.default_rng(2)
+    theta = _init(rng)
+    x_min, x_max, yr = np.full(12, -2.0), np.full(12, 3.0), (0.1, 1.1)
+    write_model(tmp_path / "m.json", *_unpack(theta), x_min, x_max, yr, trained=True, vehicle="x")
+    m = load_model(tmp_path / "m.json")
+    assert m.trained
+    x = rng.uniform(-2, 3, 12)
+    xn = 2 * (x - x_min) / (x_max - x_min) - 1
+    ours = (forward_jac(theta, xn[None, :], False)[0][0] + 1) / 2 * (yr[1] - yr[0]) + yr[0]
+    assert mlp_forward(m.flat, 12, 10, 10, x, np.zeros(32)) == pytest.approx(ours, rel=1e-12)
+
+
+def test_features_come_from_the_estimators_step(tmp_path):
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.sim.plant import TR_MUX
+    from mufric_ecu.sim.run import simulate
+    from mufric_ecu.sim.scenario import load_scenarios
+    from mufric_ecu.tools.train import features_of_run
+
+    p = tmp_path / "s.yaml"
+    p.write_text("duration_s: 2\ninitial: {speed_kmh: 60}\nroad: {mu: 0.5}\n"
+                 "driver: {torque_per_wheel_nm: 200, steer_wheel_deg: 90, steer_ramp_s: 0.3}\n")
+    (sc,) = load_scenarios(p)
+    v = load_vehicle()
+    res = simulate(sc, v)
+    res.truth_road = res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1)
+    X, y = features_of_run(res, v, stride=50)
+    assert X.shape[0] > 20 and np.all(np.isfinite(X)) and np.all(y == pytest.approx(0.5))
+    k = 1000  # the row of sample 1000 (after the 0.5 s skip, every 50th)
+    row = X[(k - 500) // 50]
+    assert row[:4] == pytest.approx(res.inputs[k, 6:10], abs=1e-9)  # measured wheel speeds, as the step saw them
+    assert row[11] == pytest.approx(res.inputs[k, 10], abs=2.0)  # steering-wheel angle (offset-corrected)
+    assert row[4:8].mean() > 0  # drive torque on all wheels: traction slip on balance
