@@ -26,6 +26,7 @@ COMMANDS = {
     "latency": "latency",
     "eval": "eval",
     "train": "train",
+    "identify": "identify",
 }
 
 
