@@ -3,8 +3,8 @@
 For each friction frame (0x180) the latency is the time since the newest input frame of the trigger ID
 before it (by default the trace's most frequent ID: the IMU message), kernel time stamps on both sides;
 each trigger frame counts once (a later output that saw no newer input is not a new answer). The floor is the same measurement against a
-minimal responder (raw socket, one reply per trigger frame, as fast as Python can), in the same run on
-the same machine: the daemon's latency is reported as a ratio to it. Output period jitter is the spread
+minimal responder (raw socket, one reply per trigger frame echoing its first 8 bytes, as fast as Python
+can; replies are matched to their trigger by those bytes), in the same run on the same machine: the daemon's latency is reported as a ratio to it. Output period jitter is the spread
 of the intervals between consecutive friction frames around the daemon's cycle period.
 
 Numba-free: the daemon is a separate process (``mufric-ecu run``), so are the recorder and the responder;
@@ -66,6 +66,26 @@ def pair_latencies(rec, trigger: int, out_id: int = OUT_ID):
     first = np.ones(j.size, bool)
     first[1:] = j[1:] != j[:-1]
     return to[first] - t_in[j[first]], np.diff(t_out), int(t_in.size)
+
+
+def pair_echoes(rec, trigger: int, out_id: int = OUT_ID):
+    """Floor latencies: each reply of the responder echoes its trigger frame's payload, so it is matched to
+    the newest trigger with the same bytes before it (a backlogged responder would otherwise be credited
+    with the next, newer trigger)."""
+    last = {}
+    lat = []
+    n_trig = 0
+    for i in range(rec.n):
+        ident, data, *_ = frame_fields(rec.frames.rows[i])
+        t = int(rec.frames.t_ns[i])
+        if ident == trigger:
+            last[bytes(data[:8])] = t
+            n_trig += 1
+        elif ident == out_id:
+            t_in = last.pop(bytes(data[:8]), None)
+            if t_in is not None:
+                lat.append(t - t_in)
+    return np.array(lat, np.int64), n_trig
 
 
 class _Notify:
@@ -135,6 +155,7 @@ def responder(channel: str, trigger: int, reply_id: int = OUT_ID, stop=None, rea
     n = 0
     while not (stop is not None and stop()):
         if recv_into(s, view, row) >= 0:
+            out[8:16] = row[8:16]  # echo the trigger's first 8 bytes: the floor's pairing key
             send_row(s, out)
             n += 1
     s.close()
@@ -154,6 +175,8 @@ def _phase(trace, channel, trigger, workdir, name, speed, start_target):
         info = stop_target()
     recd = read_candump(rec_path)
     lat, periods, n_trig = pair_latencies(recd, trigger)
+    if name == "floor":
+        lat, n_trig = pair_echoes(recd, trigger)
     return {"latency": lat, "periods": periods, "triggers": n_trig, "played": played, "info": info,
             "recording": str(rec_path)}
 

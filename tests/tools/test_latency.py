@@ -56,3 +56,20 @@ def test_cli_defaults_match_the_configuration_modules():
     from mufric_ecu.config.vehicle import DEFAULT_VEHICLE
 
     assert (common.DEFAULT_PROFILE, common.DEFAULT_VEHICLE) == (DEFAULT_PROFILE, DEFAULT_VEHICLE)
+
+
+def test_floor_replies_pair_with_the_trigger_they_echo(tmp_path):
+    from mufric_ecu.tools.latency import pair_echoes
+
+    p = tmp_path / "floor.log"
+    with CandumpWriter(p, "vcan0") as w:
+        # a backlogged responder: each reply comes after the next trigger; pairing by payload still gives
+        # the true 1.5 ms, where "newest trigger before" would claim 0.5 ms
+        for k in range(5):
+            w.write(10**9 + k * MS, 0x100, bytes([k]) * 8)
+        for k in range(5):
+            w.write(10**9 + k * MS + 1_500_000, 0x180, bytes([k]) * 8 + bytes(24), fd=True)
+    rec = read_candump(p)
+    lat, n = pair_echoes(rec, 0x100)
+    assert n == 5 and lat.tolist() == [1_500_000] * 5
+    assert pair_latencies(rec, 0x100)[0].tolist() != lat.tolist()
