@@ -3,8 +3,9 @@
 For each friction frame (0x180) the latency is the time since the newest input frame of the trigger ID
 before it (by default the trace's most frequent ID: the IMU message), kernel time stamps on both sides;
 each trigger frame counts once (a later output that saw no newer input is not a new answer). The floor is the same measurement against a
-minimal responder (raw socket, one reply per trigger frame echoing its first 8 bytes, as fast as Python
-can; replies are matched to their trigger by those bytes), in the same run on the same machine: the daemon's latency is reported as a ratio to it. Output period jitter is the spread
+minimal responder (raw socket; drains, answers the newest trigger frame with a reply echoing its first 8
+bytes, as fast as Python can; replies are matched to their trigger by those bytes), in the same run on the
+same machine: the daemon's latency is reported as a ratio to it. Output period jitter is the spread
 of the intervals between consecutive friction frames around the daemon's cycle period.
 
 Numba-free: the daemon is a separate process (``mufric-ecu run``), so are the recorder and the responder;
@@ -141,7 +142,8 @@ def _stop(p, timeout=60):
 
 
 def responder(channel: str, trigger: int, reply_id: int = OUT_ID, stop=None, ready=None):
-    """The floor: answer each ``trigger`` frame with one 32-byte FD frame ``reply_id``, as fast as Python can."""
+    """The floor: answer the newest pending ``trigger`` frame with one 32-byte FD frame ``reply_id`` echoing
+    its first 8 bytes, as fast as Python can (the daemon, too, answers the newest input it drained)."""
     from ..canio.rawsock import open_raw, recv_into, send_row
 
     s = open_raw(channel, fd=True, ids=[trigger], timestamps=False)
@@ -154,10 +156,16 @@ def responder(channel: str, trigger: int, reply_id: int = OUT_ID, stop=None, rea
     view = memoryview(row)
     n = 0
     while not (stop is not None and stop()):
-        if recv_into(s, view, row) >= 0:
-            out[8:16] = row[8:16]  # echo the trigger's first 8 bytes: the floor's pairing key
-            send_row(s, out)
-            n += 1
+        if recv_into(s, view, row) < 0:
+            continue
+        # like the daemon, answer the newest pending input: drain what queued meanwhile first
+        s.setblocking(False)
+        while recv_into(s, view, row) >= 0:
+            pass
+        s.settimeout(0.1)
+        out[8:16] = row[8:16]  # echo the trigger's first 8 bytes: the floor's pairing key
+        send_row(s, out)
+        n += 1
     s.close()
     return n
 
