@@ -32,6 +32,7 @@ def add_parser(sub):
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
+    p.add_argument("--compare", metavar="OLD.json", help="compare this run's figures with an earlier --json report")
     p.set_defaults(run=run)
 
 
@@ -58,6 +59,11 @@ def run(args):
             from ..errors import ConfigError
 
             raise ConfigError(f"--sections: unknown section {s!r} (known: {', '.join(SECTIONS)})")
+    old = None
+    if args.compare:
+        from ..tools.bench_compare import load_report
+
+        old = load_report(args.compare)  # fail before the long run, not after it
     report = {"machine": machine_info()}
     if "codec" in wanted:
         c = bench_codec.run(args.iterations)
@@ -117,6 +123,17 @@ def run(args):
             print(f"simulator, one core: plant {sm['plant_x_realtime']:.0f}x real time over the verification scenarios "
                   f"(per-scenario median {sm['plant_x_realtime_median']:.0f}x); end to end with trace and truth "
                   f"{sm['end_to_end_x_realtime']:.0f}x ({sm['end_to_end_scenario']})")
+    if old is not None:
+        from ..tools.bench_compare import compare
+
+        cmp = compare(report, old)
+        report["compare"] = {"against": args.compare, **cmp}
+        if args.json != "-":
+            print(f"against {args.compare}" + ("" if cmp["same_machine"] else
+                                               " (another machine: only the ratio figures compare)") + ":")
+            for k, r in cmp["figures"].items():
+                ratio = f"{r['ratio']:.2f}x" if r["ratio"] is not None else "-"
+                print(f"  {k:<44} {r['old']:>10.3g} -> {r['new']:>10.3g}  {ratio}")
     if args.json:
         write_json(args.json, report)
     return 0

@@ -80,3 +80,19 @@ def test_bench_io_paths_runs_both_paths():
     r = io_paths(200)
     assert r["project"]["n"] == 100 and r["baseline"]["n"] == 100 and r["vs_baseline"] > 0
     assert rss_mb() > 10
+
+
+def test_bench_compare_reports_new_over_old(tmp_path, capsys):
+    old = {"machine": {"cpu": "other", "cores": 8}, "step": {"step_us": {"p50": 4.0, "p99": 9.0}, "samples": 10},
+           "replay_x_realtime": 100.0, "gone": {"p50": 1.0}}
+    (tmp_path / "old.json").write_text(json.dumps(old))
+    assert main(["bench", "--sections", "step", "-n", "200", "--compare", str(tmp_path / "old.json"),
+                 "--json", str(tmp_path / "new.json")]) == 0
+    rep = json.loads((tmp_path / "new.json").read_text())
+    c = rep["compare"]
+    assert c["same_machine"] is False and "another machine" in capsys.readouterr().out
+    row = c["figures"]["step.step_us.p50"]
+    assert row["old"] == 4.0 and row["ratio"] == pytest.approx(rep["step"]["step_us"]["p50"] / 4.0)
+    assert "step.step_us.p99" not in c["figures"]  # only medians and named figures are compared
+    assert "gone.p50" in c["only_old"]
+    assert main(["bench", "--compare", str(tmp_path / "missing.json")]) == 2

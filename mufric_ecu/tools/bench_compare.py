@@ -1,0 +1,43 @@
+"""``mufric-ecu bench --compare OLD.json``: this run's figures against an earlier report, key by key.
+
+Compares the medians (``p50``) and the scalar figures that both reports hold (ratios, x real time,
+start-up, RSS), as new / old. Reports from different machines are compared but flagged: only ratios
+measured side by side in one run are machine-independent.
+"""
+
+import json
+from pathlib import Path
+
+from ..errors import ConfigError
+
+# leaf names that are figures (timings, throughputs, ratios); everything else (counts, versions) is skipped
+FIGURES = ("p50", "x_realtime", "replay_x_realtime", "vs_baseline", "vs_reference_step", "ratio_decode",
+           "ratio_encode", "ratio_decode_e2e", "ratio_encode_e2e", "ratio_vs_reference", "step_in_njit_loop_us",
+           "cold", "warm", "plant_x_realtime", "end_to_end_x_realtime")
+
+
+def _leaves(d, prefix=""):
+    if isinstance(d, dict):
+        for k, v in d.items():
+            yield from _leaves(v, f"{prefix}.{k}" if prefix else str(k))
+    elif isinstance(d, (int, float)) and not isinstance(d, bool):
+        yield prefix, float(d)
+
+
+def load_report(path) -> dict:
+    try:
+        return json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such file") from None
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"{path}: not a bench JSON report: {exc}") from None
+
+
+def compare(new: dict, old: dict) -> dict:
+    a = {k: v for k, v in _leaves(old) if k.rsplit(".", 1)[-1] in FIGURES and not k.startswith("machine")}
+    b = {k: v for k, v in _leaves(new) if k.rsplit(".", 1)[-1] in FIGURES and not k.startswith("machine")}
+    rows = {k: {"old": a[k], "new": b[k], "ratio": (b[k] / a[k]) if a[k] else None} for k in sorted(a.keys() & b.keys())}
+    same = (old.get("machine", {}).get("cpu"), old.get("machine", {}).get("cores")) == \
+        (new.get("machine", {}).get("cpu"), new.get("machine", {}).get("cores"))
+    return {"same_machine": same, "figures": rows, "only_old": sorted(a.keys() - b.keys()),
+            "only_new": sorted(b.keys() - a.keys())}
