@@ -69,6 +69,7 @@ class Service:
         self.counters = {"cycles": 0, "frames_in": 0, "frames_out": 0, "clock_jumps": 0, "reopens": 0}
         self._last_codec = None
         self._want_stats = False
+        self._clock_jumped = False
         self._period_miss_ratio = 0.0
 
     # --- start-up ---------------------------------------------------------------------------------
@@ -149,7 +150,7 @@ class Service:
             t_now = wall()
             if abs((t_now - t_wake) - offset) > CLOCK_JUMP_NS:
                 self.counters["clock_jumps"] += 1
-                self.faults_active |= FAULT_CLOCK_JUMP
+                self._clock_jumped = True  # reported in the next health frame, then cleared
                 offset = t_now - t_wake
             n = link.drain()
             with_health = (k % health_every) == 0
@@ -261,7 +262,9 @@ class Service:
         faults |= FAULT_TX_FULL if lc.tx_full > prev[4] else 0
         faults |= FAULT_OVERRUN if self.rate.overruns > prev[5] else 0
         self._period_miss_ratio = (self.rate.overruns - prev[5]) / max(comp.size, 1)
-        faults |= self.faults_active & FAULT_CLOCK_JUMP
+        if self._clock_jumped:
+            faults |= FAULT_CLOCK_JUMP
+            self._clock_jumped = False
         self._last_codec = (crc, cnt, errf, lc.rx_errors + lc.tx_errors, lc.tx_full, self.rate.overruns)
         self.faults_active = faults
         major, minor, patch = (int(x) for x in __version__.split(".")[:3])

@@ -164,3 +164,38 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
     assert int(h[-2]) & (FAULT_BUS_DOWN | FAULT_TX_FULL) == 0  # cleared after recovery
     st = table.values[table.ids == 0x180][:, cols["Status_FL"]]
     assert np.mean(st[-400:-200] != ST_INVALID) > 0.9  # estimates back after the outage, before the trace ends
+
+
+def test_wall_clock_jump_is_reported_once_and_estimates_recover(tmp_path, monkeypatch):
+    """The wall clock steps 5 s ahead mid-run (an NTP step): the kernel (here python-can's time stamps) and
+    the cycle both see the new time. Detected, counted, reported in the health frame, cleared afterwards;
+    the friction frames are valid again at the end."""
+    import time
+
+    from mufric_ecu.runtime.service import FAULT_CLOCK_JUMP
+
+    real_ns, real_s = time.time_ns, time.time
+    step = [0]
+
+    def on_cycle(k, t_ns, cycle):
+        if k == 400:
+            step[0] = 5_000_000_000
+
+    monkeypatch.setattr(time, "time_ns", lambda: real_ns() + step[0])
+    monkeypatch.setattr(time, "time", lambda: real_s() + step[0] / 1e9)
+    trace = read_candump(write_native_trace(tmp_path / "t.log", seconds=1.6, decel=4.0, seed=5))
+    svc, table = run_live(trace, "clock-jump-test", 1.6, on_cycle=on_cycle)
+    assert svc.counters["clock_jumps"] == 1
+    cols = {n: i for i, n in enumerate(table.columns)}
+    h = table.values[table.ids == 0x1F0]
+    faults = h[:, cols["ActiveFaults"]].astype(np.int64)
+    assert np.count_nonzero(faults & FAULT_CLOCK_JUMP) == 1  # one health frame reports it
+    assert not (faults[-3:] & FAULT_CLOCK_JUMP).any()
+    mu = table.values[table.ids == 0x180]
+    st = mu[:, cols["Status_FL"]]
+    t = table.t_ns[table.ids == 0x180]
+    k_jump = int(np.argmax(np.diff(t) > 2_000_000_000)) + 1  # the listener's clock jumped too
+    assert k_jump > 300 and np.all(st[k_jump - 100:k_jump] != ST_INVALID)
+    # within 50 cycles of the jump the friction frames are valid again, to the end of the run (the last
+    # frames are the shutdown's INVALID)
+    assert np.all(st[k_jump + 50:-2] != ST_INVALID)
