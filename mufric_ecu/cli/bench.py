@@ -26,12 +26,16 @@ def add_parser(sub):
                     "(throughput in multiples of real time, per-cycle time including the Python loop). Section 'system': "
                     "start-up to the first output frame (cold and warm numba cache), resident memory, the "
                     "allocation check, and the project's I/O path against the baseline a user would write first "
-                    "(python-can recv per frame + cantools + the same step + cantools encode + send). Section "
+                    "(python-can recv per frame + cantools + the same step + cantools encode + send), and the service's "
+                    "own loop for --live-seconds on the virtual bus with a fixture played in (cycle time, wake-up "
+                    "lateness, deadline misses, RSS after). Section "
                     "'sim': the simulator's plant loop in multiples of real time on one core over the verification "
                     "scenarios (median of 3 runs each), and end to end with sensors, trace encoding and truth file.")
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
+    p.add_argument("--live-seconds", type=float, default=10.0,
+                   help="duration of the live-loop measurement in the system section (default 10 s)")
     p.add_argument("--compare", metavar="OLD.json", help="compare this run's figures with an earlier --json report")
     p.set_defaults(run=run)
 
@@ -108,6 +112,10 @@ def run(args):
         report["startup_s"] = bench_system.startup_s()
         report["allocations"] = bench_system.allocations()
         report["rss_mb"] = {"warm": bench_system.rss_mb()}
+        live = bench_system.live_loop(args.live_seconds)
+        report["live_loop"] = live
+        report["cycle_us"] = live["cycle_us"]
+        report["rss_mb"]["after_live"] = live["rss_mb_after"]
         if args.json != "-":
             p, b = io["project"], io["baseline"]
             print("I/O path per cycle (virtual bus, 2 frames in, 2 out), us:")
@@ -116,6 +124,11 @@ def run(args):
             st = report["startup_s"]
             print(f"start-up to first output frame: cold {st['cold']:.1f} s, warm {st['warm']:.1f} s")
             print(f"allocations: {report['allocations']}; RSS after warm-up {report['rss_mb']['warm']:.0f} MB")
+            c, lw = live["cycle_us"], live["wake_late_us"]
+            print(f"live loop {live['seconds']:.0f} s at {live['rate_hz']} Hz on the virtual bus ({live['fixture']}): "
+                  f"cycle p50 {c['p50']:.1f} us p99 {c['p99']:.1f} p99.9 {c['p999']:.1f} max {c['max']:.0f}; "
+                  f"wake-up late p50 {lw['p50']:.1f} us p99 {lw['p99']:.1f}; {live['deadline_misses']} deadline "
+                  f"misses in {live['cycles']} cycles; RSS after {live['rss_mb_after']:.0f} MB")
     if "sim" in wanted:
         sm = bench_sim.run()
         report["sim"] = sm

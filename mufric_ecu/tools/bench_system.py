@@ -124,3 +124,34 @@ def io_paths(n_cycles: int = 3000) -> dict:
         res[name] = _stats_us(times[100:])
     res["vs_baseline"] = res["baseline"]["p50"] / res["project"]["p50"]
     return res
+
+
+def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate_hz: int = 1000) -> dict:
+    """The service's own loop at ``rate_hz`` on python-can's virtual bus, a committed simulated fixture (native
+    profile, 1 kHz inputs) played into it by a thread: its cycle compute time, wake-up lateness and deadline
+    misses as the service records them, and the process's RSS afterwards. The player shares the GIL with the
+    loop, so this is a pessimistic figure for a gateway where the inputs come from the kernel."""
+    import threading
+
+    from ..canio.candump import read_candump
+    from ..runtime.config import ServiceConfig
+    from ..runtime.service import Service
+    from ..sim.fixtures import fixture_trace
+    from .player import play
+
+    trace = read_candump(fixture_trace(fixture))
+    svc = Service(ServiceConfig(bus="virtual:mufric-bench-live", profile="native", vehicle="bmw_320i",
+                                cycle_hz=rate_hz))
+    svc.start()
+    done = threading.Event()
+    th = threading.Thread(target=play, args=(trace, "virtual:mufric-bench-live"), kwargs={"stop": done.is_set},
+                          daemon=True)
+    th.start()
+    svc.run(duration_s=seconds)
+    done.set()
+    th.join(2.0)
+    s = svc.summary()
+    return {"seconds": seconds, "rate_hz": rate_hz, "fixture": fixture, "cycles": s["cycles"],
+            "cycle_us": s.get("compute_us"), "wake_late_us": s.get("jitter_us"), "deadline_misses":
+            s["deadline_misses"], "overruns": s["overruns"], "frames_in": s["frames_in"], "frames_out": s["frames_out"],
+            "rss_mb_after": rss_mb()}
