@@ -1,6 +1,5 @@
 """``mufric-ecu latency``: input-to-output latency of the daemon on replayed traces, against a floor."""
 
-import sys
 
 from .common import err, write_json
 

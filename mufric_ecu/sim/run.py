@@ -52,8 +52,15 @@ def road_tables(sc):
     return (ROAD_DISTANCE if sc.road_along == "distance" else ROAD_TIME), xs, ys
 
 
+_warmed = []
+
+
 def _warm_up(p, steer, speed, drive, brake, sc, basis, rx, ry, path_x, path_y):
-    """Load (or compile) the plant loop on a 1-sample run, so that the timed run measures the plant only."""
+    """Load (or compile) the plant loop once per process on a 1-sample run, so that the timed run measures
+    the plant only."""
+    if _warmed:
+        return
+    _warmed.append(True)
     sim_run(p, static_loads(p), initial_state(p, 0.0), 1, SUBSTEPS, steer[:1], speed[:1], drive[:1], brake[:1],
             sc.abs, sc.tcs, basis, rx, ry, path_x, path_y, np.zeros((1, N_TRUTH)), np.zeros((1, N_INPUTS)))
 

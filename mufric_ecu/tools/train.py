@@ -30,14 +30,14 @@ from ..sim.scenario import load_scenarios
 NN_IN = len(INPUTS)
 
 
-def features_of_run(res, vehicle, stride: int = 20, skip_s: float = 0.5):
-    """(X, y) of one simulated run: the step's network inputs every ``stride`` samples after ``skip_s``."""
+def features_of_run(res, vehicle, mu, stride: int = 20, skip_s: float = 0.5):
+    """(X, y) of one simulated run: the step's network inputs every ``stride`` samples after ``skip_s``,
+    and the road friction ``mu`` (per sample) as the target."""
     est = Estimator(vehicle)
     est.params.f[P_W_NN] = 1e-12  # makes the step fill its network inputs; its share in the fusion is nil
     sf = est.state.f
     u_t = np.zeros(N_INPUTS, np.int64)
     X, y = [], []
-    mu = res.truth_road
     for k in range(res.inputs.shape[0]):
         t = T0_NS + k * MS_NS
         u_t[:] = t
@@ -61,8 +61,7 @@ def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None):
     h = hashlib.sha256()
     for i, sc in enumerate(runs):
         res = simulate(sc, vehicle)
-        res.truth_road = res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1)
-        X, y = features_of_run(res, vehicle, stride)
+        X, y = features_of_run(res, vehicle, res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1), stride)
         data.append((X, y))
         h.update(X.tobytes())
         h.update(y.tobytes())

@@ -62,8 +62,7 @@ def test_features_come_from_the_estimators_step(tmp_path):
     (sc,) = load_scenarios(p)
     v = load_vehicle()
     res = simulate(sc, v)
-    res.truth_road = res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1)
-    X, y = features_of_run(res, v, stride=50)
+    X, y = features_of_run(res, v, res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1), stride=50)
     assert X.shape[0] > 20 and np.all(np.isfinite(X)) and np.all(y == pytest.approx(0.5))
     k = 1000  # the row of sample 1000 (after the 0.5 s skip, every 50th)
     row = X[(k - 500) // 50]

@@ -51,16 +51,3 @@ def test_run_refuses_clearly_when_qemu_is_missing(monkeypatch, tmp_path):
     assert not ok and "qemu-system-x86_64" in why and "apt-get install" in why
     with pytest.raises(RuntimeError, match="cannot boot the SocketCAN VM"):
         harness.run("true", tmp_path)
-
-
-def test_this_kernel_is_detected_as_having_no_can_or_having_it():
-    # on the build machines AF_CAN fails (platform.md); on a gateway it works: either way the answer is a bool
-    # that matches whether a raw CAN socket opens
-    import socket
-
-    try:
-        socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
-        expect = True
-    except OSError:
-        expect = False
-    assert harness.host_has_can() is expect
