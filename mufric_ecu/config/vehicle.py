@@ -83,9 +83,11 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> Vehicle:
     )
     if v.sprung_mass_kg + sum(v.unsprung_mass_kg) > v.mass_kg * 1.05 or v.sprung_mass_kg >= v.mass_kg:
         raise ConfigError(f"{d.where('sprung_mass_kg')}: sprung + unsprung masses exceed mass_kg")
-    from ..estimation.config import load_estimator_config  # the estimator section validates against its own table
+    from ..estimation.config import load_estimator_config, rigid_eta  # the estimator validates its own table
 
-    est = load_estimator_config(d.get("estimator"), d, path)
+    corner_kg = [s + u for s, u in zip(v.sprung_corner_kg, v.unsprung_mass_kg)]
+    eta = rigid_eta(v.mass_kg, v.cg_height_m, v.wheelbase_m, 0.5 * (v.track_front_m + v.track_rear_m), corner_kg)
+    est = load_estimator_config(d.get("estimator"), d, path, eta)
     v = replace(v, estimator=est)
     from ..sim.params import plant_params  # the simulator's section: validated here too, so errors show at load
 

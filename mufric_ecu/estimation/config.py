@@ -38,22 +38,34 @@ SCALARS = {
     "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),
     "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the Dugoff inversion"),
     "alpha_dead_rad": (0.02, 0.0, 0.2, "PROVISIONAL: slip-angle uncertainty (single-track v_y, steering offset)"),
-    "eps_min": (0.12, 0.0, 1.0, "PROVISIONAL (calibration): excitation below which friction is not observable"),
+    "eps_min": (0.6, 0.0, 1.0, "calibrated: brush excitation (share of sliding slip) below which friction is not observable"),
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
     "mu_max": (1.3, 0.5, 3.0, "upper bound reported when nothing narrows it (dry asphalt peak about 1.2)"),
-    "bound_lo_margin": (0.10, 0.0, 1.0, "PROVISIONAL (calibration): estimate minus this is the lower bound"),
-    "bound_hi_margin": (0.15, 0.0, 1.0, "PROVISIONAL (calibration): estimate plus this is the upper bound"),
-    "util_margin": (0.05, 0.0, 0.5, "utilised friction minus this is always a lower bound (noise)"),
+    "util_margin": (0.05, 0.0, 0.5, "calibrated: utilised friction minus this is the lower bound (noise)"),
+    "hi_util_margin": (0.20, 0.0, 1.0, "calibrated: utilisation uncertainty added for the upper bound's inversion"),
+    "hi_slip_rel_margin": (0.5, 0.0, 0.9, "calibrated: relative uncertainty of slip x stiffness for the upper bound"),
+    "slide_peak_ratio": (1.45, 1.0, 3.0, "calibrated: peak / sliding friction at most (MF: 1.39 locked on 1.0)"),
+    "sigma_past_peak": (0.2, 0.01, 1.0, "combined slip beyond which a tire is past its force peak (sliding)"),
+    "tau_bound_s": (0.2, 0.001, 10.0, "upper bound widens at once, tightens with this time constant (no chatter)"),
+    "tau_util_fast_s": (0.1, 0.005, 1.0, "fast utilisation RLS time constant: friction drops reach the bounds"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),
     "widen_per_s": (0.1, 0.0, 10.0, "bounds widen at this rate while an estimate is held"),
     "coriolis_paper": (0.0, 0.0, 1.0, "1: add (3)'s velocity x yaw-rate terms (for a derivative-of-velocity input)"),
     "load_transfer": (1.0, 0.0, 1.0, "0: ablation without load transfer (8)-(10), (13)"),
 }
-PER_CORNER = {
-    # 6-DoF paper Sec. V-A: eta_x = 0.58 (FL), 0.22 (RL) identified on their car; mirrored to the right side.
-    "eta_x": ({"fl": 0.58, "fr": 0.58, "rl": 0.22, "rr": 0.22}, -5.0, 5.0),
-    "eta_y": ({"fl": 0.0, "fr": 0.0, "rl": 0.0, "rr": 0.0}, -5.0, 5.0),  # paper: set to 0 (no lateral data)
-}
+# eta_x, eta_y of (10): default rigid_eta(), the rigid-body load transfer of (8) per unit corner mass (the
+# paper's identified 0.58 / 0.22 belong to its car; its eta_y = 0, for want of lateral data, leaves (9)
+# dividing by a lateral load transfer that (10) never added: a loaded outer wheel then read 3x its
+# utilisation in Song's cornering cases)
+PER_CORNER = {"eta_x": (-5.0, 5.0), "eta_y": (-5.0, 5.0)}
+
+
+def rigid_eta(mass_kg, cg_height_m, wheelbase_m, track_m, corner_mass_kg):
+    """(eta_x, eta_y) per corner (fl, fr, rl, rr) such that (10) adds (8)'s rigid-body load change
+    -1/2 (W_x + W_y) / m_c at FL (ISO signs: braking loads the front, a left turn the right side)."""
+    kx = [0.5 * mass_kg * cg_height_m / (wheelbase_m * m) for m in corner_mass_kg]
+    ky = [0.5 * mass_kg * cg_height_m / (track_m * m) for m in corner_mass_kg]
+    return (-kx[0], -kx[1], kx[2], kx[3]), (-ky[0], ky[1], -ky[2], ky[3])
 # PROVISIONAL ARX (12): a second-order low-pass from effective sprung to tire normal acceleration,
 # 12 Hz, damping 0.5 (a wheel-hop-like mode), unity static gain, until `mufric-ecu identify` fits it.
 PROVISIONAL_ARX = arx2_from_second_order(12.0, 0.5, 1000.0)
@@ -84,8 +96,9 @@ def _num(d, key, lo, hi, where):
     return float(v)
 
 
-def load_estimator_config(section, parent, path) -> EstimatorConfig:
-    """Validate the ``estimator:`` mapping (may be absent: all defaults) of a vehicle file."""
+def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig:
+    """Validate the ``estimator:`` mapping (may be absent: all defaults) of a vehicle file;
+    ``eta_default``: (eta_x, eta_y) tuples used where the file gives none (rigid_eta)."""
     section = section or {}
     where = parent.where("estimator") if hasattr(parent, "where") else str(path)
     if not isinstance(section, dict):
@@ -100,8 +113,11 @@ def load_estimator_config(section, parent, path) -> EstimatorConfig:
         w = section.where(k) if hasattr(section, "where") and k in section else where
         vals[k] = _num(section, k, lo, hi, w) if k in section else default
     per = {}
-    for k, (default, lo, hi) in PER_CORNER.items():
-        m = section.get(k, default)
+    for (k, (lo, hi)), default in zip(PER_CORNER.items(), eta_default):
+        if k not in section:
+            per[k] = tuple(float(x) for x in default)
+            continue
+        m = section[k]
         if not isinstance(m, dict) or set(m) != set(CORNERS):
             raise ConfigError(f"{where}: estimator.{k} must map fl, fr, rl, rr to numbers")
         per[k] = tuple(_num(m, c, lo, hi, where) for c in CORNERS)

@@ -16,10 +16,10 @@ ROAD = 4
 # --- scalar parameters (params.p) -----------------------------------------------------------------
 (P_DT, P_G, P_M, P_H, P_LF, P_LR, P_L, P_LW, P_R, P_STEER_RATIO, P_IMU_X, P_IMU_Y, P_IMU_Z, P_LAMBDA, P_P0,
  P_PMAX, P_PHI_MIN, P_GE_X, P_GE_Y, P_VMIN, P_KVX, P_KVX_SLIP, P_SLIP_TOL, P_KVY, P_CAR, P_CKAPPA, P_CALPHA,
- P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_LO_MARGIN, P_HI_MARGIN, P_UTIL_MARGIN,
+ P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_HI_SLIP_REL, P_HI_UTIL, P_UTIL_MARGIN,
  P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
- P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN) = range(49)
-N_P_SCALARS = 49
+ P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI) = range(53)
+N_P_SCALARS = 53
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -78,7 +78,7 @@ def _offsets(fields):
 PF_FIELDS = (("p", (N_P,)), ("lpf", (N_LPF, 5)), ("dlpf", (N_RATES, 5)), ("arx", (4, 5)), ("limit", (N_INPUTS,)))
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", (N_LPF, 3)), ("dlpf", (N_RATES, 3)), ("d_last", (N_RATES,)),
-             ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("ge", (4, 2)), ("held", (4,)),
+             ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("rls_fast", (4, 3)), ("ge", (4, 2)), ("held", (4,)), ("hi_lp", (4,)),
              ("scratch", (N_SCRATCH,)))
 SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)))
 PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
@@ -89,8 +89,8 @@ SI_OFF, N_SI = _offsets(SI_FIELDS)
 PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "dlpf", "arx", "limit"))
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape"))
-SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_GE, SF_HELD, SF_SCRATCH = (
-    SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "ge", "held", "scratch"))
+SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_GE, SF_HELD, SF_HILP, SF_SCRATCH = (
+    SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "ge", "held", "hi_lp", "scratch"))
 SI_DLAST_T, SI_HELD_T, SI_TI = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti"))
 
 
@@ -122,8 +122,10 @@ class State(NamedTuple):
     d_raw: np.ndarray  # float64[N_RATES] held raw derivative
     arx: np.ndarray  # float64[4, 4]
     rls: np.ndarray  # float64[4, 3]
+    rls_fast: np.ndarray  # float64[4, 3] the fast utilisation RLS
     ge: np.ndarray  # float64[4, 2]
     held: np.ndarray  # float64[4] held estimate per wheel
+    hi_lp: np.ndarray  # float64[4] low-passed upper bound per wheel
     scratch: np.ndarray  # float64[N_SCRATCH]
     d_last_t: np.ndarray  # int64[N_RATES] time of the last gyro sample
     held_t: np.ndarray  # int64[4] when the held estimate was observed
@@ -156,7 +158,9 @@ def new_state(p0: float) -> State:
     v["dlpf"][:] = np.nan
     v["d_last"][:] = np.nan
     v["held"][:] = np.nan
+    v["hi_lp"][:] = np.nan
     v["rls"][:, 2] = p0
+    v["rls_fast"][:, 2] = p0
     return State(f, i, **v, **iv)
 
 

@@ -29,13 +29,15 @@ from .layout import (P_DT_MIN, P_KSTEER,
     P_GE_X,
     P_GE_Y,
     P_H,
-    P_HI_MARGIN,
+    P_HI_SLIP_REL,
+    P_HI_UTIL,
     P_HOLD,
     P_IMU_X,
     P_IMU_Y,
     P_IMU_Z,
     P_KAPPA_DEAD,
     P_KATT,
+    P_KHI,
     P_KBIAS,
     P_KVDOT,
     P_KVX,
@@ -44,7 +46,9 @@ from .layout import (P_DT_MIN, P_KSTEER,
     P_L,
     P_LAMBDA,
     P_LF,
-    P_LO_MARGIN,
+    P_LAMBDA_FAST,
+    P_SIGMA_PEAK,
+    P_SLIDE_RATIO,
     P_LOAD_TRANSFER,
     P_LR,
     P_LW,
@@ -80,12 +84,12 @@ _COPIED = ((P_LAMBDA, "forgetting_factor"), (P_P0, "rls_p0"), (P_PMAX, "rls_p_ma
            (P_GE_X, "ge_gain_x"), (P_GE_Y, "ge_gain_y"), (P_VMIN, "v_min_mps"), (P_SLIP_TOL, "slip_tol"),
            (P_CAR, "c_alpha_rear_n_per_rad"), (P_CKAPPA, "c_kappa"), (P_CALPHA, "c_alpha"),
            (P_STANDSTILL, "standstill_speed_mps"), (P_EPS_MIN, "eps_min"), (P_MU_LIN_MIN, "mu_lin_min"),
-           (P_MU_MAX, "mu_max"), (P_LO_MARGIN, "bound_lo_margin"), (P_HI_MARGIN, "bound_hi_margin"),
+           (P_MU_MAX, "mu_max"), (P_HI_SLIP_REL, "hi_slip_rel_margin"), (P_HI_UTIL, "hi_util_margin"),
            (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_WIDEN, "widen_per_s"),
            (P_CORIOLIS, "coriolis_paper"), (P_LOAD_TRANSFER, "load_transfer"), (P_KAPPA_DEAD, "kappa_dead"),
-           (P_ALPHA_DEAD, "alpha_dead_rad"))
+           (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
-          (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"))
+          (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"))
 
 
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None) -> Params:
@@ -111,6 +115,7 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
         p[idx] = vals[key]
     for idx, key in _GAINS:  # time constants become per-cycle gains dt / tau
         p[idx] = dt / vals[key]
+    p[P_LAMBDA_FAST] = 1.0 - dt / vals["tau_util_fast_s"]  # forgetting factor of the fast RLS
     p[P_DT_MAX] = 0.5  # a gyro sample gap above this restarts differentiation
     p[P_DT_MIN] = 0.0005  # gyro samples closer than this (bunched frames) wait for a later one
     p[P_A_THR] = 0.5  # m/s^2: braking / driving threshold of the velocity observer's reference choice

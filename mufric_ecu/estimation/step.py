@@ -36,11 +36,12 @@ from ..kernels.arx import arx_step
 from ..kernels.body import attitude_update, bias_update, gravity_remove, lever_arm_remove
 from ..kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
 from ..kernels.filters import biquad_step, sample_diff
+from ..kernels.brush import brush_invert
 from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_VALID, fusion_road, fusion_wheel
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
-from ..kernels.slip import dugoff_invert, slip_compute
+from ..kernels.slip import slip_compute, slip_lin_util
 from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, PF_LIMIT, 
     CH_AX,
     CH_AY,
@@ -104,13 +105,15 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, PF_LIMIT,
     P_GE_X,
     P_GE_Y,
     P_H,
-    P_HI_MARGIN,
+    P_HI_SLIP_REL,
+    P_HI_UTIL,
     P_HOLD,
     P_IMU_X,
     P_IMU_Y,
     P_IMU_Z,
     P_KAPPA_DEAD,
     P_KATT,
+    P_KHI,
     P_KBIAS,
     P_KVDOT,
     P_KVX,
@@ -119,7 +122,9 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, PF_LIMIT,
     P_L,
     P_LAMBDA,
     P_LF,
-    P_LO_MARGIN,
+    P_LAMBDA_FAST,
+    P_SIGMA_PEAK,
+    P_SLIDE_RATIO,
     P_LOAD_TRANSFER,
     P_LR,
     P_LW,
@@ -153,8 +158,10 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, PF_LIMIT,
     SF_DRAW,
     SF_GE,
     SF_HELD,
+    SF_HILP,
     SF_LPF,
     SF_RLS,
+    SF_RLSF,
     SF_SCRATCH,
     SF_X,
     SI_DLAST_T,
@@ -182,6 +189,7 @@ STEER_LEARN_AY = 1.0  # m/s^2: ... and this lateral acceleration
 ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (see the step)
 ATT_AY_MAX = 4.0
 S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW = 0, 6, 12, 15, 18, 22, 26, 30, 34, 46
+S_LIN, S_SIG, S_U = 78, 82, 86  # per wheel: linear-model utilisation, combined slip, fused utilisation
 
 
 @njit
@@ -206,8 +214,10 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     d_raw = sf[SF_DRAW:SF_DRAW + N_RATES]
     arx_z = sf[SF_ARX:SF_ARX + 16].reshape((4, 4))
     rls = sf[SF_RLS:SF_RLS + 12].reshape((4, 3))
+    rls_f = sf[SF_RLSF:SF_RLSF + 12].reshape((4, 3))
     ge = sf[SF_GE:SF_GE + 8].reshape((4, 2))
     held = sf[SF_HELD:SF_HELD + 4]
+    hi_lp = sf[SF_HILP:SF_HILP + 4]
     sc = sf[SF_SCRATCH:SF_SCRATCH + N_SCRATCH]
     d_last_t = si[SI_DLAST_T:SI_DLAST_T + N_RATES]
     held_t = si[SI_HELD_T:SI_HELD_T + 4]
@@ -370,6 +380,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         phi_reg = azt + g
         if core and loaded:
             rls_update(rls, i, phi_reg, axw, ayw, p[P_LAMBDA], p[P_PMAX], p[P_PHI_MIN])  # (16)
+            rls_update(rls_f, i, phi_reg, axw, ayw, p[P_LAMBDA_FAST], p[P_PMAX], p[P_PHI_MIN])
             ge_update(ge, i, phi_reg, axw, ayw, p[P_GE_X], p[P_GE_Y], p[P_PHI_MIN])  # (17)
         mux = rls[i, RLS_MUX]
         muy = rls[i, RLS_MUY]
@@ -381,8 +392,16 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         else:
             kappa = math.nan
             alpha = math.nan
-        eps, mu_a = dugoff_invert(mu_use, kappa, alpha, p[P_CKAPPA], p[P_CALPHA], p[P_MU_LIN_MIN], p[P_KAPPA_DEAD],
-                                  p[P_ALPHA_DEAD])
+        # the fusion's utilisation: the paper's RLS, or the fast one when it is lower (a friction drop)
+        u_f = min(mu_use, mu_resultant(rls_f[i, RLS_MUX], rls_f[i, RLS_MUY]))
+        lin, sig = slip_lin_util(kappa, alpha, p[P_CKAPPA], p[P_CALPHA], p[P_KAPPA_DEAD], p[P_ALPHA_DEAD])
+        eps, mu_a = brush_invert(u_f, lin)
+        if not (lin >= p[P_MU_LIN_MIN]):  # slips too small for the ratio to mean anything
+            eps = 0.0
+            mu_a = math.nan
+        sc[S_LIN + i] = lin
+        sc[S_SIG + i] = sig
+        sc[S_U + i] = u_f
         out[i, O_UX] = mux
         out[i, O_UY] = muy
         out[i, O_FZ] = fz_i
@@ -418,14 +437,23 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
             for c in range(N_OUT):
                 out[i, c] = math.nan
             out[i, O_STATUS] = ST_INVALID
+            hi_lp[i] = math.nan
             continue
         degraded = degraded_all or (i < 2 and not ok_st)
         age = (t_ns - held_t[i]) * 1e-9
-        mu_use = mu_resultant(out[i, O_UX], out[i, O_UY])
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
-            mu_use, out[i, O_EXC], out[i, O_MU_A], mu_nn, p[P_W_NN], gate_car, degraded, held[i], age,
-            p[P_EPS_MIN], p[P_MU_MAX], p[P_LO_MARGIN], p[P_HI_MARGIN], p[P_UTIL_MARGIN], p[P_HOLD], p[P_WIDEN])
+            sc[S_U + i], out[i, O_EXC], out[i, O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
+            degraded, held[i], age, p[P_EPS_MIN], p[P_MU_LIN_MIN], p[P_MU_MAX], p[P_UTIL_MARGIN], p[P_HI_UTIL],
+            p[P_HI_SLIP_REL], p[P_SLIDE_RATIO], p[P_SIGMA_PEAK], p[P_HOLD], p[P_WIDEN])
         held[i] = held_mu
+        # the upper bound widens at once and tightens through a low-pass (the inversion's bound is steep
+        # near the linear range: unfiltered it chatters), never below the estimate or the lower bound
+        h = hi_lp[i]
+        h = hi if not (math.isfinite(h) and hi < h) else h + p[P_KHI] * (hi - h)
+        hi_lp[i] = h
+        hi = max(h, lo)
+        if math.isfinite(mu):
+            hi = max(hi, mu)
         if observed:
             held_t[i] = t_ns
         out[i, O_MU] = mu

@@ -1,47 +1,59 @@
 """Fusion (beyond the papers): per-wheel *available* friction with bounds and status, and the
 road-level value.
 
-Sources per wheel: the friction in use from the RLS (a lower bound on what the road offers),
-the Dugoff inversion of utilisation and slips (an estimate, meaningful only when the tire
-works in its non-linear range: excitation >= eps_min) and, when a trained model is loaded,
-Song's network. Without excitation the wheel is NOT_OBSERVABLE: no estimate, bounds from
-the friction in use up to mu_max. An observed estimate is held for ``hold_s`` with bounds
-widening at ``widen_per_s``. The margins are calibration parameters (see README).
+Per wheel: the friction in use u (the RLS of the 6-DoF paper; the smaller of a slow and a fast one,
+so that a friction drop reaches the bounds at once) is what the road offers at least: lower bound
+u - util_margin. The brush inversion (kernels/brush.py) of u and the slips gives the excitation s and,
+when s >= eps_min (the tire near its limit, where the inversion is well conditioned), the estimate.
+The upper bound is the same inversion with u raised by ``hi_util`` and the linear-model utilisation
+lowered by ``hi_slip_rel`` (slip and stiffness uncertainty); in the linear range it is mu_max. A wheel
+slipping past ``sigma_peak`` is beyond its force peak: its peak may be up to ``slide_ratio`` times the
+sliding friction it uses. Song's network (when trained) is blended into the estimate. An observed
+estimate is held for ``hold_s`` (never above what the tire shows now), its upper bound est + hi_util
+widening at ``widen_per_s``; the lower bound never rests on a held value. Calibration of the tunables: README, "Calibration".
 """
 
 import math
 
 from ..jit import njit
+from .brush import brush_invert
 
 ST_VALID, ST_NOT_OBSERVABLE, ST_DEGRADED, ST_INVALID = 0, 1, 2, 3
 
 
 @njit
-def fusion_wheel(mu_use, eps, mu_a, mu_nn, w_nn, gate, degraded, held_mu, held_age_s, eps_min, mu_max,
-                 lo_margin, hi_margin, util_margin, hold_s, widen_per_s):
+def fusion_wheel(u, eps, mu_a, l, sigma, mu_nn, w_nn, gate, degraded, held_mu, held_age_s, eps_min, mu_lin_min,
+                 mu_max, util_margin, hi_util, hi_slip_rel, slide_ratio, sigma_peak, hold_s, widen_per_s):
     """(mu, lo, hi, status, held_mu, observed_now) for one wheel.
 
+    ``eps``, ``mu_a``: brush_invert(u, l); ``l``, ``sigma``: slip_lin_util of the wheel's slips;
     ``gate``: the wheel's inputs are valid and the car moves forward above v_min;
     ``degraded``: an optional input of this wheel's methods is missing.
     """
-    if not math.isfinite(mu_use):
+    if not math.isfinite(u):
         return math.nan, math.nan, math.nan, ST_INVALID, held_mu, False
-    floor = min(max(mu_use - util_margin, 0.0), mu_max)
+    lo = min(max(u - util_margin, 0.0), mu_max)
+    hi = mu_max
+    if gate and l >= mu_lin_min:
+        _, mu_h = brush_invert(u + hi_util, l * (1.0 - hi_slip_rel))
+        if math.isfinite(mu_h):
+            hi = mu_h
+        if sigma > sigma_peak:
+            hi = max(hi, slide_ratio * u + hi_util)
+    hi = min(max(hi, lo), mu_max)
+    ok_st = ST_DEGRADED if degraded else ST_VALID
     if gate and eps >= eps_min and math.isfinite(mu_a):
         est = mu_a
         if math.isfinite(mu_nn) and w_nn > 0.0:
             est = (1.0 - w_nn) * mu_a + w_nn * mu_nn
-        est = min(max(est, mu_use), mu_max)
-        lo = max(floor, est - lo_margin)
-        hi = min(max(est + hi_margin, lo), mu_max)
-        return est, lo, hi, ST_DEGRADED if degraded else ST_VALID, est, True
+        est = min(max(est, lo), hi)
+        return est, lo, hi, ok_st, est, True
     if gate and math.isfinite(held_mu) and held_age_s <= hold_s:
-        widen = widen_per_s * held_age_s
-        est = max(held_mu, mu_use)
-        lo = max(floor, est - lo_margin - widen)
-        hi = min(max(est + hi_margin + widen, lo), mu_max)
-        return est, lo, hi, ST_DEGRADED if degraded else ST_VALID, held_mu, False
-    return math.nan, floor, mu_max, ST_NOT_OBSERVABLE, math.nan, False
+        # what the tire shows now (hi) overrules the held value
+        est = min(max(held_mu, lo), hi)
+        hi = min(est + hi_util + widen_per_s * held_age_s, hi)
+        return est, lo, hi, ok_st, held_mu, False
+    return math.nan, lo, hi, ST_NOT_OBSERVABLE, math.nan, False
 
 
 @njit

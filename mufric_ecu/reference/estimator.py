@@ -24,6 +24,9 @@ class ReferenceEstimator:
         self.arx = [K.Arx2(params.arx[i]) for i in range(4)]
         self.theta = [np.zeros(2) for _ in range(4)]
         self.Pcov = [p[L.P_P0]] * 4
+        self.theta_fast = [np.zeros(2) for _ in range(4)]
+        self.Pcov_fast = [p[L.P_P0]] * 4
+        self.hi_lp = [math.nan] * 4
         self.ge = [np.zeros(2) for _ in range(4)]
         self.held = [math.nan] * 4
         self.held_t = [0] * 4
@@ -126,6 +129,7 @@ class ReferenceEstimator:
         dF = K.load_transfer(ax_o, ay_o, p[L.P_M], p[L.P_H], p[L.P_L], p[L.P_LW], p[L.P_LOAD_TRANSFER] != 0)
         gate = core and self.vx > p[L.P_VMIN]
         kappas = [math.nan] * 4
+        u_fused, lin, sig = [math.nan] * 4, [math.nan] * 4, [math.nan] * 4
         for i in range(4):
             acx, acy, acz = K.corner_accel(a, wd, r, (self.vx, self.vy), p[L.P_XC + i], p[L.P_YC + i],
                                            p[L.P_CORIOLIS] != 0)
@@ -137,6 +141,9 @@ class ReferenceEstimator:
             if core and loaded:
                 self.theta[i], self.Pcov[i], _ = K.rls_step(self.theta[i], self.Pcov[i], phi_reg, (axw, ayw),
                                                           p[L.P_LAMBDA], p[L.P_PMAX], p[L.P_PHI_MIN])
+                self.theta_fast[i], self.Pcov_fast[i], _ = K.rls_step(
+                    self.theta_fast[i], self.Pcov_fast[i], phi_reg, (axw, ayw), p[L.P_LAMBDA_FAST], p[L.P_PMAX],
+                    p[L.P_PHI_MIN])
                 self.ge[i] = K.ge_step(self.ge[i], phi_reg, (axw, ayw), (p[L.P_GE_X], p[L.P_GE_Y]), p[L.P_PHI_MIN])
             mux, muy = self.theta[i]
             mu_use = math.hypot(mux, muy)
@@ -145,8 +152,12 @@ class ReferenceEstimator:
                                        p[L.P_LF] if i < 2 else -p[L.P_LR], d_i, p[L.P_VMIN])
             else:
                 kappa = alpha = math.nan
-            eps, mu_a = K.dugoff_invert(mu_use, kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], p[L.P_MU_LIN_MIN],
-                                        p[L.P_KAPPA_DEAD], p[L.P_ALPHA_DEAD])
+            u_fused[i] = min(mu_use, math.hypot(*self.theta_fast[i]))
+            lin[i], sig[i] = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], p[L.P_KAPPA_DEAD],
+                                                  p[L.P_ALPHA_DEAD])
+            eps, mu_a = K.brush_invert(u_fused[i], lin[i])
+            if not lin[i] >= p[L.P_MU_LIN_MIN]:
+                eps, mu_a = 0.0, math.nan
             o = out[i]
             o[L.O_UX], o[L.O_UY], o[L.O_FZ], o[L.O_FX] = mux, muy, fz_i, mux * fz_i
             o[L.O_KAPPA], o[L.O_ALPHA], o[L.O_MU_A], o[L.O_EXC] = kappa, alpha, mu_a, eps
@@ -158,8 +169,9 @@ class ReferenceEstimator:
         if p[L.P_W_NN] > 0 and gate and n_w == 4 and ok["st"]:
             x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], steer_deg]
             mu_nn = K.mlp_forward(*self.nn, x)
-        c = {"eps_min": p[L.P_EPS_MIN], "mu_max": p[L.P_MU_MAX], "lo": p[L.P_LO_MARGIN], "hi": p[L.P_HI_MARGIN],
-             "util": p[L.P_UTIL_MARGIN], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
+        c = {"eps_min": p[L.P_EPS_MIN], "lin_min": p[L.P_MU_LIN_MIN], "mu_max": p[L.P_MU_MAX],
+             "util": p[L.P_UTIL_MARGIN], "hi_util": p[L.P_HI_UTIL], "hi_slip": p[L.P_HI_SLIP_REL],
+             "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
         degraded_all = not (ok["az"] and ok["p"] and ok["q"])
         for i in range(4):
             o = out[i]
@@ -167,11 +179,15 @@ class ReferenceEstimator:
             if not (core and ok_w[i]):
                 o[:] = math.nan
                 o[L.O_STATUS] = K.INVALID
+                self.hi_lp[i] = math.nan
                 continue
             mu, lo, hi, st, held, observed = K.fusion_wheel(
-                math.hypot(o[L.O_UX], o[L.O_UY]), o[L.O_EXC], o[L.O_MU_A], mu_nn, p[L.P_W_NN], gate,
+                u_fused[i], o[L.O_EXC], o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, c)
             self.held[i] = held
+            h = self.hi_lp[i]  # upper bound: widens at once, tightens through a low-pass
+            self.hi_lp[i] = h = h + p[L.P_KHI] * (hi - h) if (math.isfinite(h) and hi < h) else hi
+            hi = max(h, lo, mu) if math.isfinite(mu) else max(h, lo)
             if observed:
                 self.held_t[i] = t
             o[L.O_MU], o[L.O_LO], o[L.O_HI], o[L.O_STATUS] = mu, lo, hi, st

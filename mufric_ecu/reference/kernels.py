@@ -154,23 +154,28 @@ def slips(vx, vy, r, omega, R, x_axle, delta, v_min):
     return -s_x, alpha
 
 
-def dugoff_invert(mu_use, kappa, alpha, c_kappa, c_alpha, mu_lin_min, kappa_dead, alpha_dead):
-    """Dugoff (Song (1)-(4)): F = F_lin lambda (2 - lambda); solve for lambda, then mu."""
+def linear_utilisation(kappa, alpha, c_kappa, c_alpha, kappa_dead, alpha_dead):
+    """(l, sigma): linear-model utilisation and combined slip, slips shrunk by their uncertainty first."""
     if not (math.isfinite(kappa) and math.isfinite(alpha)):
-        return 0.0, math.nan
-    kappa = math.copysign(max(abs(kappa) - kappa_dead, 0.0), kappa)  # slip uncertainty removed
+        return math.nan, math.nan
+    kappa = math.copysign(max(abs(kappa) - kappa_dead, 0.0), kappa)
     alpha = math.copysign(max(abs(alpha) - alpha_dead, 0.0), alpha)
     onek = max(1.0 + kappa, 0.05)
-    mu_lin = math.hypot(c_kappa * kappa, c_alpha * math.tan(alpha)) / onek
-    if not (mu_lin >= mu_lin_min) or not math.isfinite(mu_use):
+    return math.hypot(c_kappa * kappa, c_alpha * math.tan(alpha)) / onek, math.hypot(kappa, math.tan(alpha)) / onek
+
+
+def brush_invert(u, l):
+    """Brush model, parabolic pressure: u / l = 1 - s + s^2 / 3 with s = l / (3 mu); returns (s, mu)."""
+    if not (math.isfinite(u) and math.isfinite(l)) or not l > 0.0 or u < 0.0:
         return 0.0, math.nan
-    rho = mu_use / mu_lin
+    rho = u / l
     if rho >= 1.0:
-        return 0.0, 2.0 * mu_lin
-    rho = max(rho, 0.0)
-    # lambda (2 - lambda) = rho, smaller root
-    lam = (2.0 - math.sqrt(4.0 - 4.0 * rho)) / 2.0
-    return 1.0 - rho, 2.0 * lam * mu_lin
+        return 0.0, math.nan  # linear range: friction not observable
+    if rho <= 1.0 / 3.0:
+        return 1.0, u  # sliding
+    # smaller root of s^2 / 3 - s + (1 - rho) = 0
+    s = (3.0 - math.sqrt(9.0 - 12.0 * (1.0 - rho))) / 2.0
+    return s, l / (3.0 * s)
 
 
 def mlp_forward(model_flat, n, h1, h2, x):
@@ -234,23 +239,30 @@ def wheel_vx(omega, R, xc, yc, vy, r, delta):
 VALID, NOT_OBSERVABLE, DEGRADED, INVALID = 0, 1, 2, 3
 
 
-def fusion_wheel(mu_use, eps, mu_a, mu_nn, w_nn, gate, degraded, held_mu, held_age_s, c):
-    """c: dict of eps_min, mu_max, lo, hi, util, hold, widen. Returns (mu, lo, hi, status, held, observed)."""
-    if not math.isfinite(mu_use):
+def fusion_wheel(u, eps, mu_a, lin, sigma, mu_nn, w_nn, gate, degraded, held_mu, held_age_s, c):
+    """c: dict of eps_min, lin_min, mu_max, util, hi_util, hi_slip, slide, sigma_pk, hold, widen.
+    Returns (mu, lo, hi, status, held, observed)."""
+    if not math.isfinite(u):
         return math.nan, math.nan, math.nan, INVALID, held_mu, False
-    floor = min(max(mu_use - c["util"], 0.0), c["mu_max"])
+    mu_max = c["mu_max"]
+    lo = min(max(u - c["util"], 0.0), mu_max)
+    hi = mu_max
+    if gate and lin >= c["lin_min"]:
+        mu_h = brush_invert(u + c["hi_util"], lin * (1.0 - c["hi_slip"]))[1]  # pessimistic inputs
+        if math.isfinite(mu_h):
+            hi = mu_h
+        if sigma > c["sigma_pk"]:  # past the force peak: the peak may exceed the sliding friction
+            hi = max(hi, c["slide"] * u + c["hi_util"])
+    hi = min(max(hi, lo), mu_max)
     ok_status = DEGRADED if degraded else VALID
     if gate and eps >= c["eps_min"] and math.isfinite(mu_a):
         est = (1 - w_nn) * mu_a + w_nn * mu_nn if (math.isfinite(mu_nn) and w_nn > 0) else mu_a
-        est = min(max(est, mu_use), c["mu_max"])
-        lo = max(floor, est - c["lo"])
-        return est, lo, min(max(est + c["hi"], lo), c["mu_max"]), ok_status, est, True
+        est = min(max(est, lo), hi)
+        return est, lo, hi, ok_status, est, True
     if gate and math.isfinite(held_mu) and held_age_s <= c["hold"]:
-        widen = c["widen"] * held_age_s
-        est = max(held_mu, mu_use)
-        lo = max(floor, est - c["lo"] - widen)
-        return est, lo, min(max(est + c["hi"] + widen, lo), c["mu_max"]), ok_status, held_mu, False
-    return math.nan, floor, c["mu_max"], NOT_OBSERVABLE, math.nan, False
+        est = min(max(held_mu, lo), hi)
+        return est, lo, min(est + c["hi_util"] + c["widen"] * held_age_s, hi), ok_status, held_mu, False
+    return math.nan, lo, hi, NOT_OBSERVABLE, math.nan, False
 
 
 def fusion_road(mu, lo, hi, status, mu_max):

@@ -7,7 +7,7 @@ import pytest
 
 from mufric_ecu.kernels.body import gravity_remove, lever_arm_remove
 from mufric_ecu.kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
-from mufric_ecu.kernels.slip import dugoff_invert, slip_compute
+from mufric_ecu.kernels.slip import slip_compute
 from mufric_ecu.reference import kernels as R
 
 G = 9.80665
@@ -88,34 +88,3 @@ def test_slips_free_rolling_braking_and_cornering():
     assert math.isfinite(k) and math.isfinite(a)
     assert slip_compute(13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.0, 2.0) == pytest.approx(
         R.slips(13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.0, 2.0))
-
-
-def dugoff_force(mu, kappa, alpha, ck, ca):
-    """Dugoff's normalised force magnitude (Song (1)-(4)) for friction mu."""
-    lin = math.hypot(ck * kappa, ca * math.tan(alpha)) / (1 + kappa)
-    lam = mu / (2 * lin)
-    return lin * (lam * (2 - lam) if lam < 1 else 1.0)
-
-
-@pytest.mark.parametrize("mu", [0.15, 0.4, 0.8, 1.1])
-@pytest.mark.parametrize("kappa,alpha", [(-0.08, 0.0), (-0.15, 0.02), (0.05, 0.06)])
-def test_dugoff_inversion_recovers_friction_in_the_nonlinear_range(mu, kappa, alpha):
-    ck, ca = 20.0, 15.0
-    f = dugoff_force(mu, kappa, alpha, ck, ca)
-    eps, mu_hat = dugoff_invert(f, kappa, alpha, ck, ca, 0.01, 0.0, 0.0)
-    lin = math.hypot(ck * kappa, ca * math.tan(alpha)) / (1 + kappa)
-    if mu < 2 * lin:  # non-linear range: exactly invertible
-        assert mu_hat == pytest.approx(mu, rel=1e-9) and eps > 0
-    else:  # linear range: only the Dugoff boundary 2 mu_lin (a lower bound) is known
-        assert eps == 0.0 and mu_hat == pytest.approx(2 * lin)
-    assert (eps, mu_hat) == pytest.approx(R.dugoff_invert(f, kappa, alpha, ck, ca, 0.01, 0.0, 0.0))
-
-
-def test_dugoff_small_slip_not_informative_and_dead_band_is_conservative():
-    assert dugoff_invert(0.05, 0.001, 0.0, 20, 15, 0.04, 0.0, 0.0)[1] != dugoff_invert(0.05, 0.001, 0.0, 20, 15, 0.04,
-                                                                                      0.0, 0.0)[1]  # NaN
-    # a dead band can only lower the excitation (never turn an uncertain slip into "saturated")
-    e0, _ = dugoff_invert(0.3, -0.05, 0.03, 20, 15, 0.01, 0.0, 0.0)
-    e1, _ = dugoff_invert(0.3, -0.05, 0.03, 20, 15, 0.01, 0.01, 0.02)
-    assert e1 <= e0
-    assert dugoff_invert(0.3, np.nan, 0.0, 20, 15, 0.01, 0.01, 0.02)[0] == 0.0

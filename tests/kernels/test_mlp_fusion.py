@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from mufric_ecu.estimation.model import LAYERS, load_model, write_model
+from mufric_ecu.kernels.brush import brush_invert
 from mufric_ecu.kernels.fusion import ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, fusion_road, fusion_wheel
 from mufric_ecu.kernels.mlp import mlp_forward, mlp_size
 from mufric_ecu.reference import kernels as R
@@ -74,31 +75,68 @@ def test_write_then_load_round_trip(tmp_path):
     assert m.trained and np.array_equal(m.flat[:h1 * n], parts[0].ravel())
 
 
-C = dict(eps_min=0.12, mu_max=1.3, lo=0.1, hi=0.15, util=0.05, hold=2.0, widen=0.1)
-ARGS = (C["eps_min"], C["mu_max"], C["lo"], C["hi"], C["util"], C["hold"], C["widen"])
+C = dict(eps_min=0.6, lin_min=0.04, mu_max=1.3, util=0.05, hi_util=0.2, hi_slip=0.5, slide=1.45, sigma_pk=0.2,
+         hold=2.0, widen=0.1)
+ARGS = tuple(C[k] for k in ("eps_min", "lin_min", "mu_max", "util", "hi_util", "hi_slip", "slide", "sigma_pk", "hold",
+                            "widen"))
 
 
-def test_fusion_wheel_not_observable_without_excitation_wide_bounds():
-    mu, lo, hi, st, held, obs = fusion_wheel(0.05, 0.0, 0.1, math.nan, 0.0, True, False, math.nan, 99.0, *ARGS)
+def wheel(u, lin, sigma=0.05, held=math.nan, age=99.0, gate=True, degraded=False, mu_nn=math.nan, w_nn=0.0):
+    eps, mu_a = brush_invert(u, lin)
+    ours = fusion_wheel(u, eps, mu_a, lin, sigma, mu_nn, w_nn, gate, degraded, held, age, *ARGS)
+    ref = R.fusion_wheel(u, eps, mu_a, lin, sigma, mu_nn, w_nn, gate, degraded, held, age, C)
+    assert ours == pytest.approx(ref, nan_ok=True)
+    return ours
+
+
+def test_fusion_wheel_not_observable_in_the_linear_range_with_wide_bounds():
+    mu, lo, hi, st, held, obs = wheel(0.05, 0.05)  # the tire makes its linear force: no saturation seen
     assert st == ST_NOT_OBSERVABLE and math.isnan(mu) and lo == pytest.approx(0.0) and hi == 1.3 and not obs
 
 
-def test_fusion_wheel_valid_with_excitation_and_held_afterwards():
-    mu, lo, hi, st, held, obs = fusion_wheel(0.3, 0.6, 0.35, math.nan, 0.0, True, False, math.nan, 0.0, *ARGS)
-    assert st == ST_VALID and mu == pytest.approx(0.35) and lo == pytest.approx(0.25) and hi == pytest.approx(0.5)
-    assert obs and held == mu
-    # one second later without excitation: held, bounds wider by widen_per_s * 1 s
-    mu2, lo2, hi2, st2, _, obs2 = fusion_wheel(0.02, 0.0, math.nan, math.nan, 0.0, True, False, held, 1.0, *ARGS)
-    assert st2 == ST_VALID and not obs2 and mu2 == pytest.approx(0.35)
-    assert lo2 == pytest.approx(0.15) and hi2 == pytest.approx(0.6)
+def test_fusion_wheel_valid_near_the_limit_and_bounds_bracket_the_brush_friction():
+    # a brush tire on mu = 0.5 at s = 0.8 of its sliding slip: l = 3 mu s, u = l (1 - s + s^2 / 3)
+    mu_true, s = 0.5, 0.8
+    l = 3 * mu_true * s
+    u = l * (1 - s + s * s / 3)
+    mu, lo, hi, st, held, obs = wheel(u, l)
+    assert st == ST_VALID and obs and held == mu
+    assert mu == pytest.approx(mu_true, rel=1e-9)
+    assert lo == pytest.approx(u - 0.05) and lo < mu_true < hi
+    # the upper bound is the inversion with pessimistic inputs; here those reach the linear range: mu_max
+    assert math.isnan(brush_invert(u + 0.2, l * 0.5)[1]) and hi == 1.3
+    # a tire sliding well beyond its sliding slip gives a narrow upper bound: mu = 0.3, l = 3
+    mu3, lo3, hi3, st3, *_ = wheel(0.3, 3.0, sigma=0.15)
+    assert mu3 == pytest.approx(0.3) and hi3 == pytest.approx(brush_invert(0.5, 1.5)[1]) and hi3 < 0.6
+    # one second later in the linear range: held, upper bound est + hi_util + widen * 1 s, lower from u now
+    mu2, lo2, hi2, st2, _, obs2 = wheel(0.02, 0.02, held=held, age=1.0)
+    assert st2 == ST_VALID and not obs2 and mu2 == pytest.approx(mu_true)
+    assert lo2 == pytest.approx(0.0) and hi2 == pytest.approx(mu_true + 0.2 + 0.1)
     # past the hold time: not observable again
-    assert fusion_wheel(0.02, 0.0, math.nan, math.nan, 0.0, True, False, held, 2.5, *ARGS)[3] == ST_NOT_OBSERVABLE
+    assert wheel(0.02, 0.02, held=held, age=2.5)[3] == ST_NOT_OBSERVABLE
+
+
+def test_held_estimate_never_above_what_the_tire_shows_now():
+    # held 1.0, but the tire now saturates at 0.3 (sliding): the evidence caps the held value
+    mu, lo, hi, st, *_ = wheel(0.3, 3.0, sigma=0.1, held=1.0, age=0.5)
+    assert hi < 1.0 and mu <= hi
+
+
+def test_sliding_past_the_peak_widens_the_upper_bound():
+    # a locked wheel (sigma 1) sliding at 0.7: the peak can be up to slide_ratio x higher
+    mu, lo, hi, st, *_ = wheel(0.7, 20.0, sigma=1.0)
+    assert st == ST_VALID and mu == pytest.approx(0.7) and hi == pytest.approx(min(1.45 * 0.7 + 0.2, 1.3))
+    # the same utilisation at a slip before the peak: no widening beyond the inversion's bound
+    assert wheel(0.7, 20.0, sigma=0.1)[2] < hi
 
 
 def test_fusion_never_below_utilised_friction_and_invalid_on_nan():
-    mu, lo, hi, st, *_ = fusion_wheel(0.9, 0.5, 0.6, math.nan, 0.0, True, False, math.nan, 0.0, *ARGS)
-    assert mu >= 0.9 and lo >= 0.85 and hi >= mu
-    assert fusion_wheel(math.nan, 0.5, 0.6, math.nan, 0.0, True, False, math.nan, 0.0, *ARGS)[3] == ST_INVALID
+    mu, lo, hi, st, *_ = wheel(0.9, 3.0)
+    assert mu >= 0.85 and lo >= 0.85 and hi >= mu
+    assert wheel(math.nan, 1.5)[3] == ST_INVALID
+    # below v_min (gate off) the slips mean nothing: not observable, no upper-bound claim
+    mu, lo, hi, st, *_ = wheel(0.5, 1.0, gate=False)
+    assert st == ST_NOT_OBSERVABLE and hi == 1.3
 
 
 def test_fusion_road_and_reference():

@@ -31,6 +31,6 @@ estimator:
   # Song network weights. PROVISIONAL: an untrained placeholder (trained: false), never used for
   # estimates, until `mufric-ecu train` writes a trained model for this car.
   model_file: song_mlp_bmw_320i.PROVISIONAL-untrained.json
-  # ARX suspension model (12) and eta_x, eta_y (10): PROVISIONAL defaults (estimation/config.py) until
-  # `mufric-ecu identify` fits them; ISO signs (a_x < 0 braking).
-  eta_x: {fl: -0.58, fr: -0.58, rl: -0.22, rr: -0.22}   # 6-DoF paper Sec. V-A magnitudes; its x'' counts deceleration positive
+  # ARX suspension model (12): PROVISIONAL default (estimation/config.py) until `mufric-ecu identify`
+  # fits one that improves `mufric-ecu eval`. eta_x, eta_y (10): not given, so the rigid-body load
+  # transfer of (8) from the geometry above (estimation/config.py rigid_eta).

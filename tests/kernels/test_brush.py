@@ -1,0 +1,61 @@
+"""Brush model (Pacejka, parabolic pressure): its inversion against the textbook force formula, the
+linear-model utilisation of the slips, and both against the NumPy reference."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mufric_ecu.kernels.brush import brush_invert, brush_lateral
+from mufric_ecu.kernels.slip import slip_lin_util
+from mufric_ecu.reference import kernels as R
+
+FZ, A, CPY_A2 = 4000.0, 0.08, 50000.0  # N, m, c_py a^2 (N per unit slip): C_alpha = 2 c_py a^2 = 1e5 N/rad
+
+
+@pytest.mark.parametrize("mu", [0.1, 0.3, 0.6, 1.0, 1.2])
+@pytest.mark.parametrize("alpha_deg", [0.5, 1.0, 2.0, 4.0, 8.0])
+def test_inversion_recovers_friction_from_the_textbook_force(mu, alpha_deg):
+    ta = math.tan(math.radians(alpha_deg))
+    fy, _ = brush_lateral(mu, FZ, CPY_A2, A, ta)
+    u = abs(fy) / FZ
+    l = 2.0 * CPY_A2 * ta / FZ  # the linear force C_alpha tan(alpha) per unit load
+    s, mu_hat = brush_invert(u, l)
+    theta_sigma = 2.0 * CPY_A2 / (3.0 * mu * FZ) * ta
+    if theta_sigma >= 1.0:  # sliding: the force is mu F_z and the inversion says so
+        assert s == 1.0 and mu_hat == pytest.approx(mu, rel=1e-12)
+    else:
+        assert s == pytest.approx(theta_sigma, rel=1e-9) and mu_hat == pytest.approx(mu, rel=1e-9)
+    assert brush_invert(u, l) == pytest.approx(R.brush_invert(u, l), rel=1e-12)
+
+
+def test_linear_range_and_bad_input_are_not_observable():
+    assert brush_invert(0.2, 0.2)[0] == 0.0 and math.isnan(brush_invert(0.2, 0.2)[1])  # u = l: no saturation seen
+    assert math.isnan(brush_invert(0.3, 0.25)[1])  # more utilisation than the linear model: noise, not friction
+    for u, l in [(math.nan, 1.0), (0.5, math.nan), (0.5, 0.0), (-0.1, 1.0), (math.inf, 1.0), (0.5, -math.inf)]:
+        s, mu = brush_invert(u, l)
+        assert s == 0.0 and math.isnan(mu)
+
+
+def test_aligning_moment_vanishes_at_sliding_and_has_the_trail_sign():
+    ta = math.tan(math.radians(1.0))
+    fy, mz = brush_lateral(1.0, FZ, CPY_A2, A, ta)
+    assert fy > 0 and mz < 0  # pneumatic trail behind the contact centre: M_z opposes F_y
+    # small slip: trail a / 3 of the parabolic pressure distribution
+    fy0, mz0 = brush_lateral(1.0, FZ, CPY_A2, A, 1e-6)
+    assert -mz0 / fy0 == pytest.approx(A / 3.0, rel=1e-4)
+    assert brush_lateral(0.3, FZ, CPY_A2, A, math.tan(math.radians(10.0)))[1] == 0.0
+
+
+def test_linear_utilisation_dead_band_only_lowers_it_and_matches_reference():
+    l0, s0 = slip_lin_util(-0.05, 0.03, 20.0, 15.0, 0.0, 0.0)
+    assert l0 == pytest.approx(math.hypot(20 * 0.05, 15 * math.tan(0.03)) / 0.95)
+    assert s0 == pytest.approx(math.hypot(0.05, math.tan(0.03)) / 0.95)
+    l1, _ = slip_lin_util(-0.05, 0.03, 20.0, 15.0, 0.01, 0.02)
+    assert l1 < l0  # an uncertain slip never reads as more saturation
+    assert all(math.isnan(x) for x in slip_lin_util(np.nan, 0.0, 20, 15, 0.0, 0.0))
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        k, a = rng.uniform(-0.99, 1.0), rng.uniform(-0.5, 0.5)
+        assert slip_lin_util(k, a, 20.0, 15.0, 0.01, 0.02) == pytest.approx(
+            R.linear_utilisation(k, a, 20.0, 15.0, 0.01, 0.02), rel=1e-12)
