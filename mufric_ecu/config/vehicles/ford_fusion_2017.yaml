@@ -41,5 +41,5 @@ plant:
 estimator:
   # No trained network exists for this car yet: the same UNTRAINED placeholder as bmw_320i (never used).
   model_file: song_mlp_bmw_320i.PROVISIONAL-untrained.json
-  # ARX (12) and eta (10): provisional defaults, as for bmw_320i (no identification data for this car).
-  eta_x: {fl: -0.58, fr: -0.58, rl: -0.22, rr: -0.22}
+  # ARX (12): the provisional default, as for bmw_320i (no identification data for this car); eta (10):
+  # not given, so the rigid-body load transfer of (8) from the geometry above.
