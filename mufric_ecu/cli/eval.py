@@ -22,6 +22,9 @@ def add_parser(sub):
     p.add_argument("--profile", default="native", help="signal profile of the trace (default native)")
     p.add_argument("--vehicle", default="bmw_320i", help="vehicle configuration (default bmw_320i)")
     p.add_argument("--ablation", choices=["no-load-transfer"], help="switch a model part off to see its share")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override an estimator tunable of the vehicle file for this run (repeatable; calibration: "
+                        "compare the totals line of runs side by side)")
     p.add_argument("--report", required=True, metavar="DIR", help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(run=run)
@@ -37,7 +40,13 @@ def run(args):
     vehicle = load_vehicle(args.vehicle)
     profile = load_profile(args.profile, vehicle)
     targets = load_targets(data_dir("fixtures") / "targets.yaml")
-    over = ABLATIONS.get(args.ablation) if args.ablation else None
+    over = dict(ABLATIONS.get(args.ablation) or {}) if args.ablation else {}
+    try:
+        over.update(parse_overrides(args.set))
+    except ValueError as e:
+        err(f"mufric-ecu eval: error: {e}")
+        return 2
+    over = over or None
     if args.fixtures:
         jobs = [(n, fixture_trace(n), None) for n in VERIFICATION]
     elif args.trace:
@@ -47,6 +56,7 @@ def run(args):
         return 2
     failed = 0
     index = {}
+    totals = {"false_high_events": 0, "false_low_events": 0, "coverage": []}
     for i, (name, trace, truth) in enumerate(jobs):
         if sys.stderr.isatty():
             print(f"\r  eval [{'#' * int(30 * i / len(jobs)):<30}] {name:<28}", end="", file=sys.stderr, flush=True)
@@ -57,10 +67,41 @@ def run(args):
         out = Path(args.report) / name if len(jobs) > 1 else Path(args.report)
         write_report(rep, out, plots=not args.no_plots)
         index[name] = {"report": str(out / "report.json"), "targets": len(rep["targets"]), "missed": len(bad)}
+        for m in rep["wheels"].values():
+            totals["false_high_events"] += m["false_high_events"]
+            totals["false_low_events"] += m["false_low_events"]
+            if m["coverage"] is not None:
+                totals["coverage"].append(m["coverage"])
     if sys.stderr.isatty():
         print(file=sys.stderr)
     for name, v in index.items():
         err(f"{name}: {v['targets'] - v['missed']}/{v['targets']} targets met ({v['report']})")
+    cov = totals["coverage"]
+    totals["mean_coverage"] = sum(cov) / len(cov) if cov else None
+    del totals["coverage"]
+    mc = f"{totals['mean_coverage']:.3f}" if cov else "n/a"
+    err(f"total over {len(jobs)} trace(s), all wheels: {totals['false_high_events']} false-high and "
+        f"{totals['false_low_events']} false-low events, mean coverage {mc}" + (f" (overrides {over})" if over else ""))
     if len(jobs) > 1:
-        write_json(str(Path(args.report) / "index.json"), index)
+        write_json(str(Path(args.report) / "index.json"), {"traces": index, "totals": totals, "overrides": over or {}})
     return 1 if failed else 0
+
+
+def parse_overrides(items) -> dict:
+    """``KEY=VALUE`` strings -> estimator overrides, checked against the tunables' table and ranges."""
+    from ..estimation.config import SCALARS
+
+    out = {}
+    for it in items:
+        key, sep, val = it.partition("=")
+        if not sep or key not in SCALARS:
+            raise ValueError(f"--set {it!r}: expected KEY=VALUE with KEY one of {', '.join(sorted(SCALARS))}")
+        try:
+            v = float(val)
+        except ValueError:
+            raise ValueError(f"--set {it!r}: {val!r} is not a number") from None
+        lo, hi = SCALARS[key][1], SCALARS[key][2]
+        if not lo <= v <= hi:
+            raise ValueError(f"--set {it!r}: {key} must be in [{lo}, {hi}]")
+        out[key] = v
+    return out

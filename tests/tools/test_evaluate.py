@@ -63,3 +63,21 @@ def test_eval_end_to_end_writes_report_summary_and_plots(tmp_path):
     assert {t["name"] for t in rep["targets"]} >= {"wheels.fl.coverage", "wheels.rr.false_high_events"}
     assert (tmp_path / "rep" / "friction.png").stat().st_size > 10_000
     assert "| fl |" in (tmp_path / "rep" / "summary.md").read_text()
+
+
+def test_eval_set_overrides_a_tunable_and_rejects_unknown_keys(tmp_path, capsys):
+    from mufric_ecu.cli.main import main
+    from mufric_ecu.sim.fixtures import fixture_trace
+
+    trace = str(fixture_trace("split_mu_braking"))
+    assert main(["eval", trace, "--no-plots", "--report", str(tmp_path / "a")]) in (0, 1)
+    assert main(["eval", trace, "--no-plots", "--set", "util_margin=0.4", "--report", str(tmp_path / "b")]) in (0, 1)
+    err = capsys.readouterr().err
+    assert "overrides {'util_margin': 0.4}" in err and "false-high" in err
+    a, b = (json.loads((tmp_path / d / "report.json").read_text()) for d in "ab")
+    assert b["overrides"] == {"util_margin": 0.4}
+    # a lower bound 0.35 further below the utilisation: wider bounds wherever a wheel is VALID
+    assert b["wheels"]["fl"]["mean_bound_width"] > a["wheels"]["fl"]["mean_bound_width"] + 0.1
+    assert main(["eval", trace, "--set", "nonesuch=1", "--report", str(tmp_path / "c")]) == 2
+    assert main(["eval", trace, "--set", "eps_min=7", "--report", str(tmp_path / "c")]) == 2
+    assert "eps_min must be in [0.0, 1.0]" in capsys.readouterr().err
