@@ -46,6 +46,10 @@ SCALARS = {
     "hi_slip_rel_margin": (0.5, 0.0, 0.9, "calibrated: relative uncertainty of slip x stiffness for the upper bound"),
     "slide_peak_ratio": (1.45, 1.0, 3.0, "calibrated: peak / sliding friction at most (MF: 1.39 locked on 1.0)"),
     "sigma_past_peak": (0.2, 0.01, 1.0, "combined slip beyond which a tire is past its force peak (sliding)"),
+    "sideslip_rate_max_mps2": (3.0, 0.5, 20.0, "|a_y - v_x r| (side-slip rate) above this: the car slides or spins, "
+                               "per-corner attribution and slips fail: friction not observable (normal driving "
+                               "stays below 1.9 on the verification fixtures, spins reach 6-15)"),
+    "tau_sideslip_s": (1.0, 0.01, 100.0, "side-slip rate monitor: peak hold decaying with this time constant"),
     "tau_bound_s": (0.2, 0.001, 10.0, "upper bound widens at once, tightens with this time constant (no chatter)"),
     "tau_util_fast_s": (0.1, 0.005, 1.0, "fast utilisation RLS time constant: friction drops reach the bounds"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),

@@ -18,8 +18,8 @@ ROAD = 4
  P_PMAX, P_PHI_MIN, P_GE_X, P_GE_Y, P_VMIN, P_KVX, P_KVX_SLIP, P_SLIP_TOL, P_KVY, P_CAR, P_CKAPPA, P_CALPHA,
  P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_HI_SLIP_REL, P_HI_UTIL, P_UTIL_MARGIN,
  P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
- P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI) = range(53)
-N_P_SCALARS = 53
+ P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI, P_SIDESLIP_MAX, P_KSIDESLIP) = range(55)
+N_P_SCALARS = 55
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -33,8 +33,8 @@ N_LPF = 6
 N_RATES = 3  # differentiated gyro channels p, q, r
 
 # --- scalar state (state.x) -----------------------------------------------------------------------
-(X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF) = range(12)
-N_X = 12
+(X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP) = range(13)
+N_X = 13
 TI_T_PREV, TI_STEPS = range(2)
 N_SCRATCH = 96
 NN_IN = 12
@@ -56,6 +56,7 @@ F_STEER_MISSING = 16
 F_WHEEL_MISSING = 32
 F_STANDSTILL = 64
 F_REVERSING = 128
+F_BODY_SLIDING = 256  # side-slip rate |a_y - v_x r| beyond sideslip_rate_max: the car slides or spins
 
 
 # --- flat buffers ---------------------------------------------------------------------------------

@@ -37,6 +37,8 @@ from .layout import (P_DT_MIN, P_KSTEER,
     P_IMU_Z,
     P_KAPPA_DEAD,
     P_KATT,
+    P_KSIDESLIP,
+    P_SIDESLIP_MAX,
     P_KHI,
     P_KBIAS,
     P_KVDOT,
@@ -87,9 +89,9 @@ _COPIED = ((P_LAMBDA, "forgetting_factor"), (P_P0, "rls_p0"), (P_PMAX, "rls_p_ma
            (P_MU_MAX, "mu_max"), (P_HI_SLIP_REL, "hi_slip_rel_margin"), (P_HI_UTIL, "hi_util_margin"),
            (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_WIDEN, "widen_per_s"),
            (P_CORIOLIS, "coriolis_paper"), (P_LOAD_TRANSFER, "load_transfer"), (P_KAPPA_DEAD, "kappa_dead"),
-           (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"))
+           (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"), (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
-          (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"))
+          (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"), (P_KSIDESLIP, "tau_sideslip_s"))
 
 
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None) -> Params:

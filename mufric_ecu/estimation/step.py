@@ -42,7 +42,7 @@ from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
 from ..kernels.slip import slip_compute, slip_lin_util
-from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, PF_LIMIT, 
+from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING, P_SIDESLIP_MAX, P_KSIDESLIP, PF_LIMIT, 
     CH_AX,
     CH_AY,
     CH_AZ,
@@ -338,6 +338,14 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         faults |= F_STANDSTILL
     if vx < -p[P_VMIN]:
         faults |= F_REVERSING
+    # side-slip rate v_y' ~ a_y - v_x r, peak-held: in a slide or spin the corners' accelerations are
+    # rotation, not tire force per corner mass, and the slips are unknown
+    if core:
+        e = abs(ay_obs - vx * rr)
+        x[X_SIDESLIP] = e if e > x[X_SIDESLIP] else x[X_SIDESLIP] + p[P_KSIDESLIP] * (e - x[X_SIDESLIP])
+    sliding = core and x[X_SIDESLIP] > p[P_SIDESLIP_MAX]
+    if sliding:
+        faults |= F_BODY_SLIDING
     # The attitude references assume a_x = dv_x/dt of the wheels and a_y = v_x r: both fail under hard
     # braking/driving (a constant slip s makes the wheels decelerate (1 - s) times slower) and near the
     # tire limit, so the slow correction runs in gentle driving only.
@@ -368,7 +376,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         sc[S_AYC + i] = ayc
         sc[S_AZE + i] = azc + p[P_ETAX + i] * axk + p[P_ETAY + i] * ayk  # (10)
     arx_step(arx_c, arx_z, sc[S_AZE:S_AZE + 4], sc[S_AZT:S_AZT + 4])  # (12)
-    gate_car = core and vx > p[P_VMIN]
+    gate_car = core and vx > p[P_VMIN] and not sliding
     for i in range(4):
         axc = sc[S_AXC + i]
         ayc = sc[S_AYC + i]
@@ -401,7 +409,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
             mu_a = math.nan
         sc[S_LIN + i] = lin
         sc[S_SIG + i] = sig
-        sc[S_U + i] = u_f
+        sc[S_U + i] = 0.0 if sliding else u_f  # sliding: no lower bound either
         out[i, O_UX] = mux
         out[i, O_UY] = muy
         out[i, O_FZ] = fz_i

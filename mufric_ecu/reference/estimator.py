@@ -27,6 +27,7 @@ class ReferenceEstimator:
         self.theta_fast = [np.zeros(2) for _ in range(4)]
         self.Pcov_fast = [p[L.P_P0]] * 4
         self.hi_lp = [math.nan] * 4
+        self.sideslip = 0.0
         self.ge = [np.zeros(2) for _ in range(4)]
         self.held = [math.nan] * 4
         self.held_t = [0] * 4
@@ -104,6 +105,11 @@ class ReferenceEstimator:
         standing = math.isfinite(vref) and abs(vref) < p[L.P_STANDSTILL]
         moving = self.vx > p[L.P_VMIN] and not slipping
         faults |= (L.F_STANDSTILL if standing else 0) | (L.F_REVERSING if self.vx < -p[L.P_VMIN] else 0)
+        if core:  # side-slip rate a_y - v_x r, peak-held with a slow decay
+            e = abs(ay_o - self.vx * r)
+            self.sideslip = e if e > self.sideslip else self.sideslip + p[L.P_KSIDESLIP] * (e - self.sideslip)
+        sliding = core and self.sideslip > p[L.P_SIDESLIP_MAX]
+        faults |= L.F_BODY_SLIDING if sliding else 0
         phi = self.phi + w[0] * dt
         th = self.theta_pitch + w[1] * dt
         gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0  # attitude references hold in gentle driving
@@ -127,7 +133,7 @@ class ReferenceEstimator:
         # corners
         out = np.full((5, L.N_OUT), math.nan)
         dF = K.load_transfer(ax_o, ay_o, p[L.P_M], p[L.P_H], p[L.P_L], p[L.P_LW], p[L.P_LOAD_TRANSFER] != 0)
-        gate = core and self.vx > p[L.P_VMIN]
+        gate = core and self.vx > p[L.P_VMIN] and not sliding
         kappas = [math.nan] * 4
         u_fused, lin, sig = [math.nan] * 4, [math.nan] * 4, [math.nan] * 4
         for i in range(4):
@@ -152,7 +158,7 @@ class ReferenceEstimator:
                                        p[L.P_LF] if i < 2 else -p[L.P_LR], d_i, p[L.P_VMIN])
             else:
                 kappa = alpha = math.nan
-            u_fused[i] = min(mu_use, math.hypot(*self.theta_fast[i]))
+            u_fused[i] = 0.0 if sliding else min(mu_use, math.hypot(*self.theta_fast[i]))
             lin[i], sig[i] = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], p[L.P_KAPPA_DEAD],
                                                   p[L.P_ALPHA_DEAD])
             eps, mu_a = K.brush_invert(u_fused[i], lin[i])
