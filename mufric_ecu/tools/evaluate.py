@@ -120,6 +120,13 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         util = tru[f"mu_util_{w}"][idx]
         peak = np.maximum(tru[f"mu_peak_x_{w}"][idx], tru[f"mu_peak_y_{w}"][idx])
         m = channel_metrics(t_w, est, lo, hi, st, mu_t, util, peak)
+        # the 6-DoF method's own output: the RLS friction in use against the truth's utilisation, moving
+        u_hat = np.hypot(vw[:, cols[f"MuUtilX_{W[i]}"]], vw[:, cols[f"MuUtilY_{W[i]}"]])
+        mov = np.isfinite(u_hat) & (tru["vx"][idx] > 3.0) & (t_w >= t_w[0] + SETTLE_S)
+        if mov.sum() > 10:
+            du = u_hat[mov] - util[mov]
+            m["util_median_err"] = float(np.median(du))
+            m["util_p95_abs_err"] = float(np.percentile(np.abs(du), 95))
         series["wheels"][w] = {"est": est, "lo": lo, "hi": hi, "status": st, "truth": mu_t, "util": util}
         report["wheels"][w] = m
     # the 6-DoF paper's tire-force error over the braking window (a_x < -2 m/s^2 above 1 m/s)
@@ -202,8 +209,8 @@ def write_report(report, out_dir, plots=True):
     series = report.pop("_series", None)
     (out / "report.json").write_text(json.dumps(report, indent=1, default=float))
     lines = [f"# {report.get('scenario') or report['trace']}", "",
-             "| channel | VALID | RMSE | p95 err | coverage | width | false low | false high | force err |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "| channel | VALID | RMSE | p95 err | coverage | width | false low | false high | force err | util p95 err |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
 
     def f(v, fmt="{:.3f}"):
         return "-" if v is None else fmt.format(v)
@@ -211,7 +218,7 @@ def write_report(report, out_dir, plots=True):
     for name, m in list(report["wheels"].items()) + ([("road", report["road"])] if "road" in report else []):
         lines.append(f"| {name} | {f(m['share_valid'], '{:.0%}')} | {f(m.get('rmse'))} | {f(m.get('p95_abs_err'))} | "
                      f"{f(m.get('coverage'), '{:.0%}')} | {f(m.get('mean_bound_width'))} | {m['false_low_events']} | "
-                     f"{m['false_high_events']} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} |")
+                     f"{m['false_high_events']} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} | {f(m.get('util_p95_abs_err'))} |")
     if report.get("targets"):
         lines += ["", "| target | value | bound | pass |", "|---|---|---|---|"]
         lines += [f"| {t['name']} | {f(t['value'])} | {t['target']} | {'yes' if t['pass'] else '**NO**'} |"

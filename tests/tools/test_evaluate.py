@@ -60,6 +60,8 @@ def test_eval_end_to_end_writes_report_summary_and_plots(tmp_path):
     fl = rep["wheels"]["fl"]
     assert 0.0 <= fl["share_valid"] <= 1.0 and "force_rel_l2_braking" in fl
     assert fl["force_rel_l2_braking"] < 1.0  # the estimator's braking force is in the truth's neighbourhood
+    # ABS braking on 0.5: the RLS friction in use follows the truth's utilisation (0.5 on the road at most)
+    assert abs(fl["util_median_err"]) < 0.1 and fl["util_p95_abs_err"] < 0.5
     assert {t["name"] for t in rep["targets"]} >= {"wheels.fl.coverage", "wheels.rr.false_high_events"}
     assert (tmp_path / "rep" / "friction.png").stat().st_size > 10_000
     assert "| fl |" in (tmp_path / "rep" / "summary.md").read_text()
