@@ -50,7 +50,9 @@ SCALARS = {
                                "per-corner attribution and slips fail: friction not observable (normal driving "
                                "stays below 1.9 on the verification fixtures, spins reach 6-15)"),
     "tau_sideslip_s": (1.0, 0.01, 100.0, "side-slip rate monitor: peak hold decaying with this time constant"),
-    "tau_bound_s": (0.2, 0.001, 10.0, "upper bound widens at once, tightens with this time constant (no chatter)"),
+    "tau_bound_s": (0.2, 0.001, 10.0, "upper bound tightens through a low-pass of this time constant (no chatter)"),
+    "bound_rise_per_s": (2.0, 0.1, 1000.0, "upper bound widens at most this fast (1/s): a one-cycle input difference "
+                         "moves it by at most 0.002 at 1 kHz"),
     "tau_util_fast_s": (0.1, 0.005, 1.0, "fast utilisation RLS time constant: friction drops reach the bounds"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),
     "widen_per_s": (0.1, 0.0, 10.0, "bounds widen at this rate while an estimate is held"),

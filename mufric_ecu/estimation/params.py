@@ -29,6 +29,7 @@ from .layout import (P_DT_MIN, P_KSTEER,
     P_GE_X,
     P_GE_Y,
     P_H,
+    P_HI_RISE,
     P_HI_SLIP_REL,
     P_HI_UTIL,
     P_HOLD,
@@ -118,6 +119,7 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     for idx, key in _GAINS:  # time constants become per-cycle gains dt / tau
         p[idx] = dt / vals[key]
     p[P_LAMBDA_FAST] = 1.0 - dt / vals["tau_util_fast_s"]  # forgetting factor of the fast RLS
+    p[P_HI_RISE] = dt * vals["bound_rise_per_s"]
     p[P_DT_MAX] = 0.5  # a gyro sample gap above this restarts differentiation
     p[P_DT_MIN] = 0.0005  # gyro samples closer than this (bunched frames) wait for a later one
     p[P_A_THR] = 0.5  # m/s^2: braking / driving threshold of the velocity observer's reference choice

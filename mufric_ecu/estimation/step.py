@@ -105,6 +105,7 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING
     P_GE_X,
     P_GE_Y,
     P_H,
+    P_HI_RISE,
     P_HI_SLIP_REL,
     P_HI_UTIL,
     P_HOLD,
@@ -159,6 +160,7 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING
     SF_GE,
     SF_HELD,
     SF_HILP,
+    SF_LINLP,
     SF_LPF,
     SF_RLS,
     SF_RLSF,
@@ -218,6 +220,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     ge = sf[SF_GE:SF_GE + 8].reshape((4, 2))
     held = sf[SF_HELD:SF_HELD + 4]
     hi_lp = sf[SF_HILP:SF_HILP + 4]
+    lin_lp = sf[SF_LINLP:SF_LINLP + 8].reshape((4, 2))
     sc = sf[SF_SCRATCH:SF_SCRATCH + N_SCRATCH]
     d_last_t = si[SI_DLAST_T:SI_DLAST_T + N_RATES]
     held_t = si[SI_HELD_T:SI_HELD_T + 4]
@@ -403,6 +406,16 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         # the fusion's utilisation: the paper's RLS, or the fast one when it is lower (a friction drop)
         u_f = min(mu_use, mu_resultant(rls_f[i, RLS_MUX], rls_f[i, RLS_MUY]))
         lin, sig = slip_lin_util(kappa, alpha, p[P_CKAPPA], p[P_CALPHA], p[P_KAPPA_DEAD], p[P_ALPHA_DEAD])
+        # averaged over the fast RLS's window: the inversion compares utilisation and slip of one time span
+        kf = 1.0 - p[P_LAMBDA_FAST]
+        if math.isfinite(lin) and math.isfinite(lin_lp[i, 0]):
+            lin_lp[i, 0] += kf * (lin - lin_lp[i, 0])
+            lin_lp[i, 1] += kf * (sig - lin_lp[i, 1])
+        else:
+            lin_lp[i, 0] = lin
+            lin_lp[i, 1] = sig
+        lin = lin_lp[i, 0]
+        sig = lin_lp[i, 1]
         eps, mu_a = brush_invert(u_f, lin)
         if not (lin >= p[P_MU_LIN_MIN]):  # slips too small for the ratio to mean anything
             eps = 0.0
@@ -454,10 +467,15 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
             degraded, held[i], age, p[P_EPS_MIN], p[P_MU_LIN_MIN], p[P_MU_MAX], p[P_UTIL_MARGIN], p[P_HI_UTIL],
             p[P_HI_SLIP_REL], p[P_SLIDE_RATIO], p[P_SIGMA_PEAK], p[P_HOLD], p[P_WIDEN])
         held[i] = held_mu
-        # the upper bound widens at once and tightens through a low-pass (the inversion's bound is steep
-        # near the linear range: unfiltered it chatters), never below the estimate or the lower bound
+        # the upper bound widens at a bounded rate and tightens through a low-pass (the inversion's bound
+        # is steep near the linear range: unfiltered it chatters), never below the estimate or the lower bound
         h = hi_lp[i]
-        h = hi if not (math.isfinite(h) and hi < h) else h + p[P_KHI] * (hi - h)
+        if not math.isfinite(h):
+            h = hi
+        elif hi < h:
+            h += p[P_KHI] * (hi - h)
+        else:
+            h = min(hi, h + p[P_HI_RISE])
         hi_lp[i] = h
         hi = max(h, lo)
         if math.isfinite(mu):

@@ -28,6 +28,7 @@ class ReferenceEstimator:
         self.Pcov_fast = [p[L.P_P0]] * 4
         self.hi_lp = [math.nan] * 4
         self.sideslip = 0.0
+        self.lin_lp = [(math.nan, math.nan)] * 4
         self.ge = [np.zeros(2) for _ in range(4)]
         self.held = [math.nan] * 4
         self.held_t = [0] * 4
@@ -159,8 +160,15 @@ class ReferenceEstimator:
             else:
                 kappa = alpha = math.nan
             u_fused[i] = 0.0 if sliding else min(mu_use, math.hypot(*self.theta_fast[i]))
-            lin[i], sig[i] = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], p[L.P_KAPPA_DEAD],
-                                                  p[L.P_ALPHA_DEAD])
+            l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], p[L.P_KAPPA_DEAD],
+                                                p[L.P_ALPHA_DEAD])
+            kf = 1.0 - p[L.P_LAMBDA_FAST]  # averaged over the fast RLS's window
+            if math.isfinite(l_now) and math.isfinite(self.lin_lp[i][0]):
+                self.lin_lp[i] = (self.lin_lp[i][0] + kf * (l_now - self.lin_lp[i][0]),
+                                  self.lin_lp[i][1] + kf * (s_now - self.lin_lp[i][1]))
+            else:
+                self.lin_lp[i] = (l_now, s_now)
+            lin[i], sig[i] = self.lin_lp[i]
             eps, mu_a = K.brush_invert(u_fused[i], lin[i])
             if not lin[i] >= p[L.P_MU_LIN_MIN]:
                 eps, mu_a = 0.0, math.nan
@@ -191,8 +199,12 @@ class ReferenceEstimator:
                 u_fused[i], o[L.O_EXC], o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, c)
             self.held[i] = held
-            h = self.hi_lp[i]  # upper bound: widens at once, tightens through a low-pass
-            self.hi_lp[i] = h = h + p[L.P_KHI] * (hi - h) if (math.isfinite(h) and hi < h) else hi
+            h = self.hi_lp[i]  # upper bound: widens at a bounded rate, tightens through a low-pass
+            if not math.isfinite(h):
+                h = hi
+            else:
+                h = h + p[L.P_KHI] * (hi - h) if hi < h else min(hi, h + p[L.P_HI_RISE])
+            self.hi_lp[i] = h
             hi = max(h, lo, mu) if math.isfinite(mu) else max(h, lo)
             if observed:
                 self.held_t[i] = t
