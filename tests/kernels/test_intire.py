@@ -1,0 +1,94 @@
+"""In-tire accelerometer kernel (Hong et al.) on revolutions from the flexible-carcass sensor model
+(sim/tiresensor.py, whose parameters differ from the kernel's nominal ones): patch detection, forces,
+the brush solve, NOT_OBSERVABLE on the toe angle alone, and bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mufric_ecu.kernels.intire import (IO_A, IO_FY, IO_MU, IO_N_PATCH, IO_STATUS, IT_BAD_INPUT, IT_BAD_PATCH,
+                                       IT_NOT_OBSERVABLE, IT_OK, MAXP, MODE_PAPER, MODE_PROFILE, N_IO,
+                                       intire_revolution, trail_ratio_invert)
+from mufric_ecu.sim.tiresensor import TireSensorModel, revolution
+
+MODEL = TireSensorModel()
+R0, C_BEND, ETA, N_FIT, U_MIN, X_MIN = 0.344, 6000.0, 0.25, 5, 0.05, 0.3  # the estimator's nominal values, not the model's
+
+
+class Kernel:
+    def __init__(self):
+        self.bufs = [np.zeros((N_FIT, MAXP)) for _ in range(4)]
+        self.blen = np.zeros(N_FIT)
+        self.ring = np.zeros(2)
+        self.scratch = np.zeros(MAXP)
+        self.out = np.zeros(N_IO)
+
+    def __call__(self, a_r, a_y, fz, mode):
+        st = intire_revolution(a_r, a_y, len(a_r), MODEL.fs_hz, fz, R0, C_BEND, ETA, mode, N_FIT, U_MIN, X_MIN, *self.bufs,
+                               self.blen, self.ring, self.scratch, self.out)
+        return st, self.out.copy()
+
+
+def run(mu, alpha_deg, v=17.0, fz=4000.0, mode=MODE_PROFILE, revs=15, seed=0):
+    rng = np.random.default_rng(seed)
+    k = Kernel()
+    outs = []
+    for i in range(revs):
+        a_r, a_y, info = revolution(MODEL, fz, math.radians(alpha_deg), mu, v, rng)
+        st, out = k(a_r, a_y, fz, mode)
+        assert st == int(out[IO_STATUS])
+        assert (st == IT_OK) == math.isfinite(out[IO_MU])  # a friction only with status OK
+        if i >= N_FIT:
+            outs.append(out)
+    return np.array(outs), info
+
+
+def test_trail_ratio_inversion_gives_the_paper_modes_factor():
+    # paper mode: mu = |F_y| / F_z k(eta), k = 1 / (3 x (1 - x + x^2 / 3)); the issue quotes 2.9 and 1.24
+    for eta, k_expected in ((0.25, 2.9), (0.1, 1.24)):
+        x = trail_ratio_invert(eta)
+        assert (1 - x) ** 3 / (3 * (1 - x + x * x / 3)) == pytest.approx(eta, abs=1e-9)
+        assert 1.0 / (3 * x * (1 - x + x * x / 3)) == pytest.approx(k_expected, rel=0.02)
+    assert trail_ratio_invert(0.34) == 0.0 and trail_ratio_invert(-0.1) == 1.0
+
+
+@pytest.mark.parametrize("v", [9.0, 26.7, 36.1])
+def test_patch_found_from_the_radial_jerk(v):
+    r, info = run(1.0, 1.0, v=v)
+    assert np.all(r[:, IO_STATUS] != IT_BAD_PATCH)
+    assert np.median(r[:, IO_N_PATCH]) == pytest.approx(info["n_patch"], abs=2)
+    assert np.median(r[:, IO_A]) == pytest.approx(info["a_m"], rel=0.05)
+
+
+@pytest.mark.parametrize("mu,alpha_deg", [(1.0, 1.0), (1.0, 4.0), (0.1, 0.5), (0.1, 2.0)])
+def test_profile_mode_lateral_force_despite_shift_compression_and_noise(mu, alpha_deg):
+    r, info = run(mu, alpha_deg)
+    assert np.mean(r[:, IO_FY]) == pytest.approx(info["fy_n"], rel=0.10)
+
+
+@pytest.mark.parametrize("alpha_deg", [1.0, 2.0, 4.0])
+def test_profile_mode_reads_ice_when_the_tire_slides(alpha_deg):
+    r, _ = run(0.1, alpha_deg)
+    ok = r[:, IO_STATUS] == IT_OK
+    assert ok.all() and np.mean(r[ok, IO_MU]) == pytest.approx(0.1, abs=0.02)
+
+
+@pytest.mark.parametrize("mode", [MODE_PAPER, MODE_PROFILE])
+@pytest.mark.parametrize("mu", [1.0, 0.1])
+def test_toe_angle_alone_is_not_observable(mode, mu):
+    r, _ = run(mu, 0.15, v=13.3, mode=mode)  # Hong Sec. 3.3: straight at 48 km/h on the 0.15 deg toe
+    assert np.all(r[:, IO_STATUS] == IT_NOT_OBSERVABLE) and np.all(np.isnan(r[:, IO_MU]))
+
+
+def test_bad_input_never_gives_a_friction():
+    k = Kernel()
+    a_r, a_y, _ = revolution(MODEL, 4000.0, math.radians(2.0), 1.0, 17.0, np.random.default_rng(1))
+    bad = a_y.copy()
+    bad[100] = np.nan
+    assert k(a_r, bad, 4000.0, MODE_PROFILE)[0] == IT_BAD_INPUT
+    assert k(np.full_like(a_r, -800.0), a_y, 4000.0, MODE_PROFILE)[0] == IT_BAD_PATCH  # no patch in the signal
+    assert k(a_r[:10], a_y[:10], 4000.0, MODE_PROFILE)[0] == IT_BAD_INPUT
+    assert k(a_r, a_y, 0.0, MODE_PROFILE)[0] == IT_BAD_INPUT  # no normal load
+    for st, out in (k(a_r, bad, 4000.0, MODE_PAPER), k(np.zeros_like(a_r), a_y, 4000.0, MODE_PAPER)):
+        assert st != IT_OK and math.isnan(out[IO_MU])
