@@ -34,15 +34,15 @@ from ..config.inputs import (
 from ..jit import njit
 from ..kernels.arx import arx_step
 from ..kernels.body import attitude_update, bias_update, gravity_remove, lever_arm_remove
+from ..kernels.brush import brush_invert
 from ..kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
 from ..kernels.filters import biquad_step, sample_diff
-from ..kernels.brush import brush_invert
 from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_VALID, fusion_road, fusion_wheel
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
 from ..kernels.slip import slip_compute, slip_lin_util
-from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING, P_SIDESLIP_MAX, P_KSIDESLIP, PF_LIMIT, 
+from .layout import (
     CH_AX,
     CH_AY,
     CH_AZ,
@@ -60,6 +60,7 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING
     D_VX,
     D_VY,
     F_AZ_MISSING,
+    F_BODY_SLIDING,
     F_CORE_MISSING,
     F_PITCH_MISSING,
     F_REVERSING,
@@ -97,6 +98,7 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING
     P_CORIOLIS,
     P_DT,
     P_DT_MAX,
+    P_DT_MIN,
     P_EPS_MIN,
     P_ETAX,
     P_ETAY,
@@ -114,18 +116,18 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING
     P_IMU_Z,
     P_KAPPA_DEAD,
     P_KATT,
-    P_KHI,
     P_KBIAS,
+    P_KHI,
+    P_KSIDESLIP,
+    P_KSTEER,
     P_KVDOT,
     P_KVX,
     P_KVX_SLIP,
     P_KVY,
     P_L,
     P_LAMBDA,
-    P_LF,
     P_LAMBDA_FAST,
-    P_SIGMA_PEAK,
-    P_SLIDE_RATIO,
+    P_LF,
     P_LOAD_TRANSFER,
     P_LR,
     P_LW,
@@ -136,6 +138,9 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING
     P_PHI_MIN,
     P_PMAX,
     P_R,
+    P_SIDESLIP_MAX,
+    P_SIGMA_PEAK,
+    P_SLIDE_RATIO,
     P_SLIP_TOL,
     P_STANDSTILL,
     P_STEER_RATIO,
@@ -147,6 +152,7 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING
     P_YC,
     PF_ARX,
     PF_DLPF,
+    PF_LIMIT,
     PF_LPF,
     PF_NN,
     PF_P,
@@ -177,6 +183,8 @@ from .layout import (P_DT_MIN, P_KSTEER, X_STEER_OFF, X_SIDESLIP, F_BODY_SLIDING
     X_BR,
     X_INIT,
     X_PHI,
+    X_SIDESLIP,
+    X_STEER_OFF,
     X_THETA,
     X_VDOT,
     X_VREF_PREV,

@@ -61,13 +61,13 @@ def trail_ratio_invert(tr):
 
 
 @njit
-def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, x_min, buf_y, buf_g, buf_y1, buf_g1,
-                      buf_len, ring, scratch, out):
+def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, x_min, buf_y, buf_g, buf_mom, buf_len,
+                      ring, out):
     """Process one revolution of ``n`` samples (a_r, a_y at ``fs``) and fit over the last ``n_fit``.
 
-    Buffers (preallocated, (n_fit_max, MAXP)): buf_y / buf_g the stored (fitted) deflection profiles
-    and their regressors for alpha; buf_y1 / buf_g1 the same for the curvature slope c1; buf_len their
-    lengths; ring[R_COUNT], ring[R_NEXT]; scratch float64[MAXP]. Writes out[IO_*]; returns the status.
+    Buffers (preallocated): buf_y / buf_g (n_fit, MAXP) the stored (fitted) deflection profiles and their
+    regressors for alpha, buf_len (n_fit,) their lengths; buf_mom (n_fit, 3) per revolution y'_T, y_T, a for
+    the profile mode; ring[R_COUNT], ring[R_NEXT]. Writes out[IO_*]; returns the status.
     """
     for c in range(N_IO):
         out[c] = math.nan
@@ -102,7 +102,6 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     out[IO_STATUS] = IT_BAD_PATCH
     if iL < 0 or iT < 0 or m < 8 or m + 1 > MAXP or m > n // 4 or jmax < 5.0 * mean_jerk or -jmin < 5.0 * mean_jerk:
         return IT_BAD_PATCH
-    omega = 2.0 * math.pi * fs / n
     phi = math.pi * m / n  # half the patch angle
     a = r0 * math.sin(phi)
     dt = 1.0 / fs
@@ -128,7 +127,7 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     for i in range(i2, ic + 1):
         mean23 += sgn * a_y[i]
     mean23 /= ic - i2 + 1
-    cat1 = acc1 > acc2 and acc2 > acc3 and mean23 > 0.0
+    cat1 = acc1 > acc2 > acc3 and mean23 > 0.0
     out[IO_CATEGORY] = 1.0 if cat1 else 2.0
     # (8)-(13): double integration from the leading edge with zero boundary conditions; x - x_L = -s
     sub = a_y[ic]  # (8): the centre value holds the shift B (and 2 alpha v_c^2)
@@ -144,8 +143,6 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     y1 = 0.0
     buf_y[k, 0] = 0.0
     buf_g[k, 0] = 0.0
-    buf_y1[k, 0] = 0.0
-    buf_g1[k, 0] = 0.0
     for j in range(m):
         i = iL + j
         ay0 = a_y[i] - (sub if cat1 else 0.0)
@@ -165,9 +162,9 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     # patch (by parts, with zero boundary values at the leading edge), the revolution's mean (the shift B)
     # removed first; the compressive component is even about the centre with zero slope at the edges,
     # so it adds to neither
-    buf_y1[k, 0] = vel1 / vbar
-    buf_y1[k, 1] = y1
-    buf_y1[k, 2] = a
+    buf_mom[k, 0] = vel1 / vbar
+    buf_mom[k, 1] = y1
+    buf_mom[k, 2] = a
     # (14): least squares over the stored profiles of the last n_fit revolutions (this one included)
     cnt = min(int(ring[R_COUNT]) + 1, n_fit)
     num = 0.0
@@ -179,8 +176,8 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
         for j in range(int(buf_len[kk])):
             num += buf_y[kk, j] * buf_g[kk, j]
             den += buf_g[kk, j] * buf_g[kk, j]
-        yp += buf_y1[kk, 0]
-        mom += buf_y1[kk, 1] - buf_y1[kk, 2] * buf_y1[kk, 0]
+        yp += buf_mom[kk, 0]
+        mom += buf_mom[kk, 1] - buf_mom[kk, 2] * buf_mom[kk, 0]
     ring[R_COUNT] = cnt
     ring[R_NEXT] = (k + 1) % n_fit
     if not den > 0.0:

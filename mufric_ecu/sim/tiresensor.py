@@ -78,9 +78,9 @@ def revolution(m: TireSensorModel, fz: float, alpha_rad: float, mu: float, v_mps
     ``info``: fy_n, mz_nm, a_m, n_patch (samples in the patch)."""
     r0 = m.r0_m
     omega = max(v_mps, 0.5) / r0
-    n = int(round(2.0 * math.pi / omega * m.fs_hz))
+    n = round(2.0 * math.pi / omega * m.fs_hz)
     a = patch_half_length(m, fz)
-    xg, q, vg, fy, mz = tread_forces(m, fz, math.tan(alpha_rad), mu)
+    xg, q, _, fy, mz = tread_forces(m, fz, math.tan(alpha_rad), mu)
     # fine circumferential grid (4x the sample rate), position s from the patch centre
     over = 4
     nf = n * over

@@ -18,8 +18,7 @@ import sys
 
 import numpy as np
 
-from ..kernels.intire import IO_MU, IO_STATUS, IT_NOT_OBSERVABLE, IT_OK, MAXP, MODE_PAPER, MODE_PROFILE, N_IO
-from ..kernels.intire import intire_revolution
+from ..kernels.intire import IO_MU, IT_NOT_OBSERVABLE, IT_OK, MAXP, MODE_PAPER, MODE_PROFILE, N_IO, intire_revolution
 from ..sim.tiresensor import TireSensorModel, revolution
 
 R0, C_BEND, ETA, N_FIT, U_MIN, X_MIN = 0.344, 6000.0, 0.25, 5, 0.05, 0.3  # the kernel's nominal parameters
@@ -31,15 +30,14 @@ class IntireKernel:
 
     def __init__(self, mode, fs):
         self.mode, self.fs = mode, fs
-        self.bufs = [np.zeros((N_FIT, MAXP)) for _ in range(4)]
+        self.bufs = (np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, 3)))
         self.blen = np.zeros(N_FIT)
         self.ring = np.zeros(2)
-        self.scratch = np.zeros(MAXP)
         self.out = np.zeros(N_IO)
 
     def step(self, a_r, a_y, fz):
         st = intire_revolution(a_r, a_y, len(a_r), self.fs, fz, R0, C_BEND, ETA, self.mode, N_FIT, U_MIN, X_MIN, *self.bufs,
-                               self.blen, self.ring, self.scratch, self.out)
+                               self.blen, self.ring, self.out)
         return st, float(self.out[IO_MU])
 
 

@@ -7,9 +7,23 @@ import math
 import numpy as np
 import pytest
 
-from mufric_ecu.kernels.intire import (IO_A, IO_FY, IO_MU, IO_N_PATCH, IO_STATUS, IT_BAD_INPUT, IT_BAD_PATCH,
-                                       IT_NOT_OBSERVABLE, IT_OK, MAXP, MODE_PAPER, MODE_PROFILE, N_IO,
-                                       intire_revolution, trail_ratio_invert)
+from mufric_ecu.kernels.intire import (
+    IO_A,
+    IO_FY,
+    IO_MU,
+    IO_N_PATCH,
+    IO_STATUS,
+    IT_BAD_INPUT,
+    IT_BAD_PATCH,
+    IT_NOT_OBSERVABLE,
+    IT_OK,
+    MAXP,
+    MODE_PAPER,
+    MODE_PROFILE,
+    N_IO,
+    intire_revolution,
+    trail_ratio_invert,
+)
 from mufric_ecu.sim.tiresensor import TireSensorModel, revolution
 
 MODEL = TireSensorModel()
@@ -18,15 +32,14 @@ R0, C_BEND, ETA, N_FIT, U_MIN, X_MIN = 0.344, 6000.0, 0.25, 5, 0.05, 0.3  # the 
 
 class Kernel:
     def __init__(self):
-        self.bufs = [np.zeros((N_FIT, MAXP)) for _ in range(4)]
+        self.bufs = (np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, 3)))
         self.blen = np.zeros(N_FIT)
         self.ring = np.zeros(2)
-        self.scratch = np.zeros(MAXP)
         self.out = np.zeros(N_IO)
 
     def __call__(self, a_r, a_y, fz, mode):
         st = intire_revolution(a_r, a_y, len(a_r), MODEL.fs_hz, fz, R0, C_BEND, ETA, mode, N_FIT, U_MIN, X_MIN, *self.bufs,
-                               self.blen, self.ring, self.scratch, self.out)
+                               self.blen, self.ring, self.out)
         return st, self.out.copy()
 
 
