@@ -6,10 +6,10 @@ import numba
 import numpy as np
 
 from .. import __version__
-from ..tools import bench_codec, bench_replay, bench_sim, bench_step, bench_system
+from ..tools import bench_codec, bench_intire, bench_replay, bench_sim, bench_step, bench_system
 from .common import write_json
 
-SECTIONS = ("codec", "step", "replay", "system", "sim")
+SECTIONS = ("codec", "step", "replay", "system", "sim", "intire")
 
 
 def add_parser(sub):
@@ -30,7 +30,9 @@ def add_parser(sub):
                     "own loop for --live-seconds on the virtual bus with a fixture played in (cycle time, wake-up "
                     "lateness, deadline misses, RSS after). Section "
                     "'sim': the simulator's plant loop in multiples of real time on one core over the verification "
-                    "scenarios (median of 3 runs each), and end to end with sensors, trace encoding and truth file.")
+                    "scenarios (median of 3 runs each), and end to end with sensors, trace encoding and truth file. "
+                    "Section 'intire': the in-tire accelerometer kernel, one revolution per call at 32, 96 and "
+                    "130 km/h, next to its NumPy reference.")
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
@@ -136,6 +138,15 @@ def run(args):
             print(f"simulator, one core: plant {sm['plant_x_realtime']:.0f}x real time over the verification scenarios "
                   f"(per-scenario median {sm['plant_x_realtime_median']:.0f}x); end to end with trace and truth "
                   f"{sm['end_to_end_x_realtime']:.0f}x ({sm['end_to_end_scenario']})")
+    if "intire" in wanted:
+        it = bench_intire.run()
+        report["intire"] = it
+        if args.json != "-":
+            print("in-tire kernel, one revolution per call from Python (profile mode), us:")
+            for k, r in it.items():
+                c = r["kernel_us"]
+                print(f"  {k:>7} ({r['samples_per_rev']:4d} samples)  p50 {c['p50']:6.1f}  p99 {c['p99']:6.1f}  "
+                      f"max {c['max']:7.1f}   reference p50 {r['reference_us_p50']:7.1f}")
     if old is not None:
         from ..tools.bench_compare import compare
 

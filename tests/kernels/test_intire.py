@@ -105,3 +105,23 @@ def test_bad_input_never_gives_a_friction():
     assert k(a_r, a_y, 0.0, MODE_PROFILE)[0] == IT_BAD_INPUT  # no normal load
     for st, out in (k(a_r, bad, 4000.0, MODE_PAPER), k(np.zeros_like(a_r), a_y, 4000.0, MODE_PAPER)):
         assert st != IT_OK and math.isnan(out[IO_MU])
+
+
+@pytest.mark.parametrize("mode", [MODE_PAPER, MODE_PROFILE])
+def test_kernel_matches_the_numpy_reference_with_bad_revolutions_interleaved(mode):
+    from mufric_ecu.reference.intire import IntireReference
+
+    rng = np.random.default_rng(7)
+    k = Kernel()
+    ref = IntireReference(N_FIT)
+    for i in range(40):
+        mu, alpha, v, fz = rng.choice([0.1, 0.4, 1.0]), rng.uniform(-4, 4), rng.uniform(8, 36), rng.uniform(2500, 6000)
+        a_r, a_y, _ = revolution(MODEL, fz, math.radians(alpha), mu, v, rng)
+        if i % 9 == 4:
+            a_y[rng.integers(len(a_y))] = np.inf  # discarded, not guessed
+        if i % 11 == 6:
+            a_r = np.full_like(a_r, -500.0) + rng.normal(0, 4, len(a_r))  # no patch to be found
+        st, out = k(a_r, a_y, fz, mode)
+        st_r, out_r = ref.step(a_r, a_y, MODEL.fs_hz, fz, R0, C_BEND, ETA, mode, U_MIN, X_MIN)
+        assert st == st_r
+        np.testing.assert_allclose(out, out_r, rtol=1e-9, atol=1e-12, equal_nan=True)
