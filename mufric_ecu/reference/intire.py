@@ -5,8 +5,24 @@ import math
 
 import numpy as np
 
-from ..kernels.intire import (IO_A, IO_CATEGORY, IO_FY, IO_MU, IO_MZ, IO_N_PATCH, IO_STATUS, IO_TRAIL, IO_X,
-                              IT_BAD_INPUT, IT_BAD_PATCH, IT_NOT_OBSERVABLE, IT_OK, MAXP, MODE_PAPER, N_IO)
+from ..kernels.intire import (
+    IO_A,
+    IO_CATEGORY,
+    IO_FY,
+    IO_MU,
+    IO_MZ,
+    IO_N_PATCH,
+    IO_STATUS,
+    IO_TRAIL,
+    IO_X,
+    IT_BAD_INPUT,
+    IT_BAD_PATCH,
+    IT_NOT_OBSERVABLE,
+    IT_OK,
+    MAXP,
+    MODE_PAPER,
+    N_IO,
+)
 from ..kernels.intire import trail_ratio_invert as _trail_njit
 
 H = 3  # the jerk's half span in samples
