@@ -6,7 +6,7 @@ import numba
 import numpy as np
 
 from .. import __version__
-from ..tools import bench_codec, bench_intire, bench_replay, bench_sim, bench_step, bench_system
+from ..tools import bench_codec, bench_replay, bench_sim, bench_step, bench_system
 from .common import write_json
 
 SECTIONS = ("codec", "step", "replay", "system", "sim", "intire")
@@ -38,6 +38,9 @@ def add_parser(sub):
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
     p.add_argument("--live-seconds", type=float, default=10.0,
                    help="duration of the live-loop measurement in the system section (default 10 s)")
+    p.add_argument("--fifo", type=int, default=0, metavar="PRIO",
+                   help="system section: run the live loop a second time under SCHED_FIFO at this priority (1-99), "
+                        "side by side with the default scheduler")
     p.add_argument("--compare", metavar="OLD.json", help="compare this run's figures with an earlier --json report")
     p.set_defaults(run=run)
 
@@ -118,6 +121,13 @@ def run(args):
         report["live_loop"] = live
         report["cycle_us"] = live["cycle_us"]
         report["rss_mb"]["after_live"] = live["rss_mb_after"]
+        if args.live_seconds >= 600:  # the "after a 10-minute run"
+            report["rss_mb"]["after_run"] = live["rss_mb_after"]
+        lives = [live]
+        if args.fifo:
+            live_f = bench_system.live_loop(args.live_seconds, fifo_priority=args.fifo)
+            report["live_loop_fifo"] = live_f
+            lives.append(live_f)
         if args.json != "-":
             p, b = io["project"], io["baseline"]
             print("I/O path per cycle (virtual bus, 2 frames in, 2 out), us:")
@@ -126,11 +136,14 @@ def run(args):
             st = report["startup_s"]
             print(f"start-up to first output frame: cold {st['cold']:.1f} s, warm {st['warm']:.1f} s")
             print(f"allocations: {report['allocations']}; RSS after warm-up {report['rss_mb']['warm']:.0f} MB")
-            c, lw = live["cycle_us"], live["wake_late_us"]
-            print(f"live loop {live['seconds']:.0f} s at {live['rate_hz']} Hz on the virtual bus ({live['fixture']}): "
-                  f"cycle p50 {c['p50']:.1f} us p99 {c['p99']:.1f} p99.9 {c['p999']:.1f} max {c['max']:.0f}; "
-                  f"wake-up late p50 {lw['p50']:.1f} us p99 {lw['p99']:.1f}; {live['deadline_misses']} deadline "
-                  f"misses in {live['cycles']} cycles; RSS after {live['rss_mb_after']:.0f} MB")
+            for lv in lives:
+                c, lw = lv["cycle_us"], lv["wake_late_us"]
+                sched = f"SCHED_FIFO {lv['sched_fifo_priority']}" if lv["sched_fifo_priority"] else "default scheduler"
+                print(f"live loop {lv['seconds']:.0f} s at {lv['rate_hz']} Hz on the virtual bus ({lv['fixture']}, "
+                      f"{sched}): cycle p50 {c['p50']:.1f} us p99 {c['p99']:.1f} p99.9 {c['p999']:.1f} max "
+                      f"{c['max']:.0f}; wake-up late p50 {lw['p50']:.1f} us p99 {lw['p99']:.1f} max {lw['max']:.0f}; "
+                      f"{lv['deadline_misses']} deadline misses in {lv['cycles']} cycles; RSS after "
+                      f"{lv['rss_mb_after']:.0f} MB")
     if "sim" in wanted:
         sm = bench_sim.run()
         report["sim"] = sm
@@ -139,6 +152,8 @@ def run(args):
                   f"(per-scenario median {sm['plant_x_realtime_median']:.0f}x); end to end with trace and truth "
                   f"{sm['end_to_end_x_realtime']:.0f}x ({sm['end_to_end_scenario']})")
     if "intire" in wanted:
+        from ..tools import bench_intire  # imported here: the system section's RSS is the service's, not the bench's
+
         it = bench_intire.run()
         report["intire"] = it
         if args.json != "-":

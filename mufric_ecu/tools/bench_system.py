@@ -126,11 +126,15 @@ def io_paths(n_cycles: int = 3000) -> dict:
     return res
 
 
-def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate_hz: int = 1000) -> dict:
+def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate_hz: int = 1000,
+              fifo_priority: int = 0) -> dict:
     """The service's own loop at ``rate_hz`` on python-can's virtual bus, a committed simulated fixture (native
-    profile, 1 kHz inputs) played into it by a thread: its cycle compute time, wake-up lateness and deadline
-    misses as the service records them, and the process's RSS afterwards. The player shares the GIL with the
-    loop, so this is a pessimistic figure for a gateway where the inputs come from the kernel."""
+    profile, 1 kHz inputs) played into it by a thread, looped for as long as the run lasts: its cycle compute
+    time, wake-up lateness and deadline misses as the service records them, and the process's RSS afterwards.
+    The player shares the GIL with the loop, so this is a pessimistic figure for a gateway where the inputs
+    come from the kernel. ``fifo_priority`` > 0 runs the loop under SCHED_FIFO (the service's real-time
+    set-up, required: an error where the scheduler refuses it)."""
+    import math
     import threading
 
     from ..canio.candump import read_candump
@@ -140,18 +144,23 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
     from .player import play
 
     trace = read_candump(fixture_trace(fixture))
+    from ..runtime.config import RealtimeConfig
+
+    rt = RealtimeConfig(sched_fifo_priority=fifo_priority, required=True) if fifo_priority > 0 else RealtimeConfig()
     svc = Service(ServiceConfig(bus="virtual:mufric-bench-live", profile="native", vehicle="bmw_320i",
-                                cycle_hz=rate_hz))
+                                cycle_hz=rate_hz, realtime=rt))
     svc.start()
     done = threading.Event()
-    th = threading.Thread(target=play, args=(trace, "virtual:mufric-bench-live"), kwargs={"stop": done.is_set},
-                          daemon=True)
+    span_s = max(float(trace.frames.t_ns[trace.n - 1] - trace.frames.t_ns[0]) * 1e-9, 1e-3) if trace.n else 1.0
+    th = threading.Thread(target=play, args=(trace, "virtual:mufric-bench-live"),
+                          kwargs={"stop": done.is_set, "loop": math.ceil(seconds / span_s) + 1}, daemon=True)
     th.start()
     svc.run(duration_s=seconds)
     done.set()
     th.join(2.0)
     s = svc.summary()
-    return {"seconds": seconds, "rate_hz": rate_hz, "fixture": fixture, "cycles": s["cycles"],
+    return {"seconds": seconds, "rate_hz": rate_hz, "fixture": fixture, "sched_fifo_priority": fifo_priority,
+            "cycles": s["cycles"],
             "cycle_us": s.get("compute_us"), "wake_late_us": s.get("jitter_us"), "deadline_misses":
             s["deadline_misses"], "overruns": s["overruns"], "frames_in": s["frames_in"], "frames_out": s["frames_out"],
             "rss_mb_after": rss_mb()}
