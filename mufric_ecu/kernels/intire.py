@@ -24,7 +24,9 @@ the trail ratio t / a = (1 - x)^3 / (3 (1 - x + x^2 / 3)) fixes x, then mu = |F_
 A trail ratio at or above 1/3 is the linear range, too little slip for friction: NOT_OBSERVABLE (the
 paper's straight driving on the toe angle), and so, in the profile mode, is x below ``x_min`` (mu =
 u / (3 x ...) grows without bound as x -> 0, and a trail biased high reads as high grip); at or below 0, full sliding: mu = |F_y| / F_z.
-Also NOT_OBSERVABLE: |F_y| / F_z below ``u_min``.
+Also NOT_OBSERVABLE: |F_y| / F_z below ``u_min``, fewer than 3 revolutions stored, or a force measure
+whose mean over the stored revolutions is within SNR_MIN standard errors of zero (a random shift per
+revolution, Fig. 9, can otherwise pass for a lateral force on the toe angle alone).
 """
 
 import math
@@ -36,9 +38,11 @@ IT_OK, IT_NOT_OBSERVABLE, IT_BAD_PATCH, IT_BAD_INPUT = 0, 1, 2, 3
 # out[] columns
 (IO_MU, IO_FY, IO_MZ, IO_TRAIL, IO_A, IO_STATUS, IO_CATEGORY, IO_N_PATCH, IO_X) = range(9)
 N_IO = 9
-MAXP = 512  # most samples a stored patch profile keeps (a patch at 10 kHz below 10 km/h is longer)
+MAXP = 1024  # most samples a stored patch profile keeps (at 14 kHz a 0.15 m patch below 7.4 km/h is longer)
 # ring[] columns: count of stored revolutions, next slot
 R_COUNT, R_NEXT = 0, 1
+N_MOM = 4  # buf_mom columns: y'_T, y_T, a, this revolution's alpha
+SNR_MIN = 3.0  # the force measure's mean must exceed this many of its standard errors
 
 
 @njit
@@ -66,13 +70,19 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     """Process one revolution of ``n`` samples (a_r, a_y at ``fs``) and fit over the last ``n_fit``.
 
     Buffers (preallocated): buf_y / buf_g (n_fit, MAXP) the stored (fitted) deflection profiles and their
-    regressors for alpha, buf_len (n_fit,) their lengths; buf_mom (n_fit, 3) per revolution y'_T, y_T, a for
-    the profile mode; ring[R_COUNT], ring[R_NEXT]. Writes out[IO_*]; returns the status.
+    regressors for alpha, buf_len (n_fit,) their lengths; buf_mom (n_fit, N_MOM) per revolution y'_T, y_T, a
+    for the profile mode and the revolution's own alpha; ring[R_COUNT], ring[R_NEXT]. Writes out[IO_*]; returns the status.
     """
     for c in range(N_IO):
         out[c] = math.nan
     out[IO_STATUS] = IT_BAD_INPUT
-    if n < 16 or n > a_r.shape[0] or not (fs > 0.0) or not (fz > 0.0) or not (r0 > 0.0) or not (c_bend > 0.0):
+    if n < 16 or n > a_r.shape[0] or n > a_y.shape[0] or not (fs > 0.0) or not (fz > 0.0) or not (r0 > 0.0) \
+            or not (c_bend > 0.0):
+        return IT_BAD_INPUT
+    # buffers of the wrong shape would be written out of bounds (numba does not check): refuse them
+    if (n_fit < 1 or buf_y.shape[0] < n_fit or buf_g.shape[0] < n_fit or buf_mom.shape[0] < n_fit
+            or buf_len.shape[0] < n_fit or buf_y.shape[1] < MAXP or buf_g.shape[1] < MAXP or buf_mom.shape[1] < N_MOM
+            or ring.shape[0] < 2 or out.shape[0] < N_IO or not (0.0 <= ring[R_NEXT] < n_fit)):
         return IT_BAD_INPUT
     for i in range(n):
         if not (math.isfinite(a_r[i]) and math.isfinite(a_y[i])):
@@ -165,6 +175,13 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     buf_mom[k, 0] = vel1 / vbar
     buf_mom[k, 1] = y1
     buf_mom[k, 2] = a
+    # this revolution's own alpha (before (15) replaces its profile), for the spread test below
+    num_k = 0.0
+    den_k = 0.0
+    for j in range(m + 1):
+        num_k += buf_y[k, j] * buf_g[k, j]
+        den_k += buf_g[k, j] * buf_g[k, j]
+    buf_mom[k, 3] = num_k / den_k if den_k > 0.0 else 0.0
     # (14): least squares over the stored profiles of the last n_fit revolutions (this one included)
     cnt = min(int(ring[R_COUNT]) + 1, n_fit)
     num = 0.0
@@ -185,6 +202,18 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     alpha = num / den
     yp /= cnt
     mom /= cnt
+    # the force measure per revolution (paper: alpha_k; profile: y'_T / 2a) must stand out of its own
+    # revolution-to-revolution spread (the random shift, noise): mean beyond SNR_MIN standard errors
+    f_sum = 0.0
+    f_sq = 0.0
+    for r in range(cnt):
+        kk = (k - r) % n_fit
+        f = buf_mom[kk, 3] if mode == MODE_PAPER else buf_mom[kk, 0] / (2.0 * buf_mom[kk, 2])
+        f_sum += f
+        f_sq += f * f
+    f_mean = f_sum / cnt
+    f_var = max(f_sq / cnt - f_mean * f_mean, 0.0) * cnt / max(cnt - 1, 1)
+    distinct = cnt >= 3 and abs(f_mean) > SNR_MIN * math.sqrt(f_var / cnt)
     # (15): the stored profile becomes its fit
     for j in range(int(buf_len[k])):
         buf_y[k, j] = alpha * buf_g[k, j]
@@ -199,7 +228,7 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     out[IO_FY] = fy
     out[IO_MZ] = mz
     u = abs(fy) / fz
-    if not (u >= u_min) or not math.isfinite(u):
+    if not (u >= u_min) or not math.isfinite(u) or not distinct:
         out[IO_STATUS] = IT_NOT_OBSERVABLE
         return IT_NOT_OBSERVABLE
     tr = -mz / (fy * a)

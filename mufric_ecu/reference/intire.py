@@ -22,6 +22,7 @@ from ..kernels.intire import (
     MAXP,
     MODE_PAPER,
     N_IO,
+    SNR_MIN,
 )
 from ..kernels.intire import trail_ratio_invert as _trail_njit
 
@@ -82,7 +83,7 @@ class IntireReference:
         free = seg - np.mean(a_y)
         v1 = _cumtrapz(free, dt)
         y1 = _cumtrapz(v1, dt)
-        self.revs.append([y, g, (v1[-1] / vbar, y1[-1], a)])
+        self.revs.append([y, g, (v1[-1] / vbar, y1[-1], a, float(y @ g / (g @ g)))])
         self.revs = self.revs[-self.n_fit:]
         ys = np.concatenate([r[0] for r in self.revs])
         gs = np.concatenate([r[1] for r in self.revs])
@@ -98,7 +99,9 @@ class IntireReference:
             mz = -c_bend * mom / (2 * a)
         out[IO_FY], out[IO_MZ] = fy, mz
         u = abs(fy) / fz
-        if not u >= u_min:
+        f = np.array([r[2][3] if mode == MODE_PAPER else r[2][0] / (2 * r[2][2]) for r in self.revs])
+        distinct = len(f) >= 3 and abs(f.mean()) > SNR_MIN * np.std(f, ddof=1) / math.sqrt(len(f))
+        if not u >= u_min or not distinct:
             out[IO_STATUS] = IT_NOT_OBSERVABLE
             return IT_NOT_OBSERVABLE, out
         tr = -mz / (fy * a)

@@ -37,7 +37,7 @@ class TireSensorModel:
     edge_m: float = 0.006  # circumferential smoothing of the radial edges
     shift_std_mps2: float = 8.0  # per-revolution random lateral shift (Hong Fig. 9)
     noise_std_mps2: float = 4.0  # white noise per sample, both axes
-    fs_hz: float = 10000.0  # sample rate (10 kHz: 36 samples in a 0.13 m patch at 130 km/h)
+    fs_hz: float = 14000.0  # sample rate of dbc/mufric_tire.dbc (14 kHz: 50 samples in a 0.13 m patch at 130 km/h)
 
 
 def patch_half_length(m: TireSensorModel, fz: float) -> float:

@@ -18,7 +18,17 @@ import sys
 
 import numpy as np
 
-from ..kernels.intire import IO_MU, IT_NOT_OBSERVABLE, IT_OK, MAXP, MODE_PAPER, MODE_PROFILE, N_IO, intire_revolution
+from ..kernels.intire import (
+    IO_MU,
+    IT_NOT_OBSERVABLE,
+    IT_OK,
+    MAXP,
+    MODE_PAPER,
+    MODE_PROFILE,
+    N_IO,
+    N_MOM,
+    intire_revolution,
+)
 from ..sim.tiresensor import TireSensorModel, revolution
 
 R0, C_BEND, ETA, N_FIT, U_MIN, X_MIN = 0.344, 6000.0, 0.25, 5, 0.05, 0.3  # the kernel's nominal parameters
@@ -30,7 +40,7 @@ class IntireKernel:
 
     def __init__(self, mode, fs):
         self.mode, self.fs = mode, fs
-        self.bufs = (np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, 3)))
+        self.bufs = (np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, N_MOM)))
         self.blen = np.zeros(N_FIT)
         self.ring = np.zeros(2)
         self.out = np.zeros(N_IO)

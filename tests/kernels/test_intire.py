@@ -2,6 +2,7 @@
 (sim/tiresensor.py, whose parameters differ from the kernel's nominal ones): patch detection, forces,
 the brush solve, NOT_OBSERVABLE on the toe angle alone, and bad input."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -21,6 +22,7 @@ from mufric_ecu.kernels.intire import (
     MODE_PAPER,
     MODE_PROFILE,
     N_IO,
+    N_MOM,
     intire_revolution,
     trail_ratio_invert,
 )
@@ -32,7 +34,7 @@ R0, C_BEND, ETA, N_FIT, U_MIN, X_MIN = 0.344, 6000.0, 0.25, 5, 0.05, 0.3  # the 
 
 class Kernel:
     def __init__(self):
-        self.bufs = (np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, 3)))
+        self.bufs = (np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, N_MOM)))
         self.blen = np.zeros(N_FIT)
         self.ring = np.zeros(2)
         self.out = np.zeros(N_IO)
@@ -76,8 +78,17 @@ def test_patch_found_from_the_radial_jerk(v):
 
 @pytest.mark.parametrize("mu,alpha_deg", [(1.0, 1.0), (1.0, 4.0), (0.1, 0.5), (0.1, 2.0)])
 def test_profile_mode_lateral_force_despite_shift_compression_and_noise(mu, alpha_deg):
+    global MODEL
     r, info = run(mu, alpha_deg)
-    assert np.mean(r[:, IO_FY]) == pytest.approx(info["fy_n"], rel=0.10)
+    ideal = MODEL
+    try:  # the same tire with an ideal sensor: no random shift, no compressive component, no noise
+        MODEL = dataclasses.replace(MODEL, comp_defl_m=0.0, shift_std_mps2=0.0, noise_std_mps2=0.0)
+        r0, _ = run(mu, alpha_deg)
+    finally:
+        MODEL = ideal
+    assert np.mean(r[:, IO_FY]) == pytest.approx(np.mean(r0[:, IO_FY]), rel=0.03)  # the disturbances cancel
+    # against the model's own force: the kernel's nominal bending stiffness is not the carcass's (+6..11 %)
+    assert np.mean(r[:, IO_FY]) == pytest.approx(info["fy_n"], rel=0.15)
 
 
 @pytest.mark.parametrize("alpha_deg", [1.0, 2.0, 4.0])
@@ -125,3 +136,13 @@ def test_kernel_matches_the_numpy_reference_with_bad_revolutions_interleaved(mod
         st_r, out_r = ref.step(a_r, a_y, MODEL.fs_hz, fz, R0, C_BEND, ETA, mode, U_MIN, X_MIN)
         assert st == st_r
         np.testing.assert_allclose(out, out_r, rtol=1e-9, atol=1e-12, equal_nan=True)
+
+
+def test_buffers_of_the_wrong_shape_are_refused_not_overrun():
+    k = Kernel()
+    a_r, a_y, _ = revolution(MODEL, 4000.0, math.radians(2.0), 1.0, 17.0, np.random.default_rng(2))
+    k.bufs = (k.bufs[0], k.bufs[1], np.zeros((N_FIT, N_MOM - 1)))  # one column short
+    assert k(a_r, a_y, 4000.0, MODE_PROFILE)[0] == IT_BAD_INPUT
+    k = Kernel()
+    k.ring[1] = N_FIT  # a corrupt ring index
+    assert k(a_r, a_y, 4000.0, MODE_PROFILE)[0] == IT_BAD_INPUT
