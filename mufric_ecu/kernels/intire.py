@@ -24,6 +24,10 @@ the trail ratio t / a = (1 - x)^3 / (3 (1 - x + x^2 / 3)) fixes x, then mu = |F_
 A trail ratio at or above 1/3 is the linear range, too little slip for friction: NOT_OBSERVABLE (the
 paper's straight driving on the toe angle), and so, in the profile mode, is x below ``x_min`` (mu =
 u / (3 x ...) grows without bound as x -> 0, and a trail biased high reads as high grip); at or below 0, full sliding: mu = |F_y| / F_z.
+``intire_assemble`` collects a revolution from the modules' 14-sample blocks (dbc/mufric_tire.dbc):
+a missing, repeated or reordered block, a failed CRC or counter, or a non-finite sample discards the
+revolution it falls in.
+
 Also NOT_OBSERVABLE: |F_y| / F_z below ``u_min``, fewer than 3 revolutions stored, or a force measure
 whose mean over the stored revolutions is within SNR_MIN standard errors of zero (a random shift per
 revolution, Fig. 9, can otherwise pass for a lateral force on the toe angle alone).
@@ -241,3 +245,58 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
     out[IO_MU] = u / (3.0 * x * (1.0 - x + x * x / 3.0))
     out[IO_STATUS] = IT_OK
     return IT_OK
+
+
+# revolution assembly from the modules' blocks (dbc/mufric_tire.dbc): state columns
+(AS_LEN, AS_LAST_SEQ, AS_GOOD, AS_STARTED, AS_OUT_LEN) = range(5)
+N_AS = 5
+AS_NONE, AS_READY, AS_DISCARDED = 0, 1, 2
+
+
+@njit
+def intire_assemble(seq, rev_start, ok, samples_r, samples_y, n_s, st, cur_r, cur_y, rev_r, rev_y):
+    """Append one block of ``n_s`` samples (sequence number ``seq`` mod 2^16, ``rev_start`` when it begins a
+    revolution, ``ok`` False when its CRC or counter failed) to the revolution being collected in
+    cur_r/cur_y. A block that starts a revolution closes the previous one: complete and in order, it is
+    copied to rev_r/rev_y, its length put in st[AS_OUT_LEN] and AS_READY returned; a gap, a step back, a
+    failed block or an overlong revolution discards it (AS_DISCARDED), never patched. Otherwise AS_NONE.
+    st: float64[N_AS], zeros at start; rev_r/rev_y at least as long as cur_r.
+    """
+    status = AS_NONE
+    cap = cur_r.shape[0]
+    if n_s < 0 or n_s > samples_r.shape[0] or n_s > samples_y.shape[0] or rev_r.shape[0] < cap \
+            or rev_y.shape[0] < cap or cur_y.shape[0] < cap:
+        st[AS_GOOD] = 0.0
+        return AS_NONE
+    n_cur = int(st[AS_LEN])
+    started = st[AS_STARTED] != 0.0
+    in_order = not started or seq == (int(st[AS_LAST_SEQ]) + 1) % 65536
+    st[AS_LAST_SEQ] = seq
+    if rev_start:
+        if started:
+            if st[AS_GOOD] != 0.0 and in_order and n_cur > 0:
+                for i in range(n_cur):
+                    rev_r[i] = cur_r[i]
+                    rev_y[i] = cur_y[i]
+                st[AS_OUT_LEN] = n_cur
+                status = AS_READY
+            else:
+                status = AS_DISCARDED
+        st[AS_STARTED] = 1.0
+        st[AS_GOOD] = 1.0
+        n_cur = 0
+    elif not started:
+        return AS_NONE  # before the first revolution start: nothing to attach the block to
+    elif not in_order:
+        st[AS_GOOD] = 0.0
+    if not ok or n_cur + n_s > cap:
+        st[AS_GOOD] = 0.0
+    else:
+        for i in range(n_s):
+            cur_r[n_cur + i] = samples_r[i]
+            cur_y[n_cur + i] = samples_y[i]
+            if not (math.isfinite(samples_r[i]) and math.isfinite(samples_y[i])):
+                st[AS_GOOD] = 0.0
+        n_cur += n_s
+    st[AS_LEN] = n_cur
+    return status

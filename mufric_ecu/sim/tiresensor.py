@@ -110,3 +110,17 @@ def revolution(m: TireSensorModel, fz: float, alpha_rad: float, mu: float, v_mps
     a_y = a_lat_meas[::over] + rng.normal(0.0, m.shift_std_mps2) + rng.normal(0.0, m.noise_std_mps2, n)
     n_patch = int(np.count_nonzero(inside[::over]))
     return a_r, a_y, {"fy_n": fy, "mz_nm": mz, "a_m": a, "n_patch": n_patch}
+
+
+def blocks(revs, n_s: int = 14, seq0: int = 0):
+    """Split revolutions [(a_r, a_y), ...] into the modules' blocks (seq, rev_start, a_r[n_s], a_y[n_s]), as
+    dbc/mufric_tire.dbc carries them. The module cuts revolutions on block boundaries: each revolution is
+    trimmed to whole blocks (the samples past the last whole block, under 1 ms, are dropped)."""
+    out = []
+    seq = seq0
+    for a_r, a_y in revs:
+        nb = len(a_r) // n_s
+        for b in range(nb):
+            out.append((seq % 65536, b == 0, a_r[b * n_s:(b + 1) * n_s], a_y[b * n_s:(b + 1) * n_s]))
+            seq += 1
+    return out

@@ -146,3 +146,43 @@ def test_buffers_of_the_wrong_shape_are_refused_not_overrun():
     k = Kernel()
     k.ring[1] = N_FIT  # a corrupt ring index
     assert k(a_r, a_y, 4000.0, MODE_PROFILE)[0] == IT_BAD_INPUT
+
+
+def assemble_all(blks, cap=8192):
+    from mufric_ecu.kernels.intire import N_AS, AS_OUT_LEN, AS_READY, intire_assemble
+
+    st = np.zeros(N_AS)
+    cur_r, cur_y, rev_r, rev_y = (np.zeros(cap) for _ in range(4))
+    got = []
+    for seq, start, br, by in blks:
+        s = intire_assemble(seq, start, True, br, by, len(br), st, cur_r, cur_y, rev_r, rev_y)
+        if s == AS_READY:
+            n = int(st[AS_OUT_LEN])
+            got.append((rev_r[:n].copy(), rev_y[:n].copy()))
+        elif s != 0:
+            got.append(None)
+    return got
+
+
+def test_blocks_reassemble_into_revolutions_and_gaps_discard_them():
+    from mufric_ecu.sim.tiresensor import blocks
+
+    rng = np.random.default_rng(4)
+    revs = [revolution(MODEL, 4000.0, math.radians(1.0), 1.0, 20.0, rng)[:2] for _ in range(5)]
+    blks = blocks(revs, seq0=65530)  # the sequence number wraps inside the run
+    got = assemble_all(blks)
+    assert len(got) == 4  # the last revolution closes only with the next start
+    for (gr, gy), (a_r, a_y) in zip(got, revs):
+        n = len(a_r) // 14 * 14
+        assert np.array_equal(gr, a_r[:n]) and np.array_equal(gy, a_y[:n])
+    # a lost block in revolution 1 and two blocks swapped in revolution 3: both discarded, the rest kept
+    per = len(revs[0][0]) // 14
+    lost = [b for i, b in enumerate(blks) if i != per + 5]
+    i3 = 3 * per + 2
+    lost[i3 - 1], lost[i3] = lost[i3], lost[i3 - 1]
+    got = assemble_all(lost)
+    assert [g is None for g in got] == [False, True, False, True]
+    # the kernel accepts the reassembled revolution
+    k = Kernel()
+    st, _ = k(got[0][0], got[0][1], 4000.0, MODE_PROFILE)
+    assert st in (IT_OK, IT_NOT_OBSERVABLE)
