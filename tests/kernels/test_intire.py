@@ -149,7 +149,7 @@ def test_buffers_of_the_wrong_shape_are_refused_not_overrun():
 
 
 def assemble_all(blks, cap=8192):
-    from mufric_ecu.kernels.intire import N_AS, AS_OUT_LEN, AS_READY, intire_assemble
+    from mufric_ecu.kernels.intire import AS_OUT_LEN, AS_READY, N_AS, intire_assemble
 
     st = np.zeros(N_AS)
     cur_r, cur_y, rev_r, rev_y = (np.zeros(cap) for _ in range(4))
