@@ -9,7 +9,7 @@ from .. import __version__
 from ..tools import bench_codec, bench_replay, bench_sim, bench_step, bench_system
 from .common import write_json
 
-SECTIONS = ("codec", "step", "replay", "system", "sim", "intire")
+SECTIONS = ("codec", "step", "native", "replay", "system", "sim", "intire")
 
 
 def add_parser(sub):
@@ -31,7 +31,9 @@ def add_parser(sub):
                     "lateness, deadline misses, RSS after). Section "
                     "'sim': the simulator's plant loop in multiples of real time on one core over the verification "
                     "scenarios (median of 3 runs each), and end to end with sensors, trace encoding and truth file. "
-                    "Section 'intire': the in-tire accelerometer kernel, one revolution per call at 32, 96 and "
+                    "Section 'native': the estimator step against its C port (mufric_ecu/native/step_ref.c) compiled "
+                    "with the system compiler at -O2, outputs checked to 1e-9, both driven by a compiled loop "
+                    "(skipped with a message without a compiler). Section 'intire': the in-tire accelerometer kernel, one revolution per call at 32, 96 and "
                     "130 km/h, next to its NumPy reference.")
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
@@ -151,6 +153,21 @@ def run(args):
             print(f"simulator, one core: plant {sm['plant_x_realtime']:.0f}x real time over the verification scenarios "
                   f"(per-scenario median {sm['plant_x_realtime_median']:.0f}x); end to end with trace and truth "
                   f"{sm['end_to_end_x_realtime']:.0f}x ({sm['end_to_end_scenario']})")
+    if "native" in wanted:
+        from ..tools import bench_native
+
+        nt = bench_native.run()
+        report["native"] = nt
+        if nt["available"]:
+            report["ratios"] = {**report.get("ratios", {}), "vs_c_reference": nt["jit_vs_c"]}
+        if args.json != "-":
+            if not nt["available"]:
+                print(f"native reference: {nt['reason']}")
+            else:
+                print(f"estimator step against its C port ({nt['compiler']} -O2, {nt['steps']} steps x {nt['repeats']}, "
+                      f"both driven by a compiled loop): C {nt['c_step_us_mean']:.2f} us, jitted "
+                      f"{nt['jit_step_in_njit_loop_us_mean']:.2f} us per step ({nt['jit_vs_c']:.1f}x); outputs "
+                      f"{'match' if nt['match_1e9'] else 'DIFFER'} (largest relative difference {nt['max_rel_diff']:.1e})")
     if "intire" in wanted:
         from ..tools import bench_intire  # imported here: the system section's RSS is the service's, not the bench's
 

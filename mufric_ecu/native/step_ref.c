@@ -1,0 +1,529 @@
+/* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
+ * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
+ * checks it against the jitted step on the same inputs and times it from a loop in C.
+ *
+ * The same flat buffers as the njit step (estimation/layout.py): params pf/pi, state sf/si, out (5 x N_OUT),
+ * diag. Every index constant comes from the generated layout.h (tools/bench_native.py writes it from the
+ * Python constants), so the two cannot drift apart silently. Operation order follows the Python code so
+ * that results agree to rounding; min/max follow Python's builtins (the first argument unless the second
+ * is smaller), which matters only for NaN.
+ */
+#define _GNU_SOURCE
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+#include <math.h>
+#include <stdint.h>
+#include <time.h>
+
+#include "layout.h"
+
+static inline double pmin(double a, double b) { return (b < a) ? b : a; }
+static inline double pmax(double a, double b) { return (b > a) ? b : a; }
+static inline int fin(double x) { return isfinite(x); }
+
+static void biquad_step(const double *coef, double *z, const double *x, double *out, int n) {
+    for (int i = 0; i < n; i++) {
+        double xi = x[i];
+        const double *c = coef + 5 * i;
+        double *zi = z + 3 * i;
+        if (!fin(xi)) { out[i] = zi[2]; continue; }
+        double b0 = c[0];
+        if (isnan(zi[2])) {
+            zi[0] = xi * (1.0 - b0);
+            zi[1] = xi * (c[2] - c[4]);
+        }
+        double y = b0 * xi + zi[0];
+        zi[0] = c[1] * xi - c[3] * y + zi[1];
+        zi[1] = c[2] * xi - c[4] * y;
+        zi[2] = y;
+        out[i] = y;
+    }
+}
+
+static void sample_diff(const double *x, const int64_t *x_t, double *last_x, int64_t *last_t, double *d,
+                        double dt_min, double dt_max, int n) {
+    for (int i = 0; i < n; i++) {
+        int64_t t = x_t[i];
+        if (t == last_t[i]) continue;
+        double xi = x[i];
+        if (!fin(xi)) { d[i] = 0.0; last_t[i] = t; last_x[i] = NAN; continue; }
+        double dt = (double)(t - last_t[i]) * 1e-9;
+        if (fin(last_x[i]) && 0.0 < dt && dt < dt_min) continue;
+        if (fin(last_x[i]) && 0.0 < dt && dt <= dt_max) d[i] = (xi - last_x[i]) / dt;
+        else d[i] = 0.0;
+        last_x[i] = xi;
+        last_t[i] = t;
+    }
+}
+
+static void arx_step(const double *coef, double *z, const double *u, double *out, int n) {
+    for (int i = 0; i < n; i++) {
+        const double *c = coef + 5 * i;
+        double *zi = z + 4 * i;
+        double ui = u[i];
+        if (!fin(ui)) { out[i] = zi[2]; continue; }
+        double y = (-c[0] * zi[2] - c[1] * zi[3] + c[2] * ui + c[3] * zi[0] + c[4] * zi[1]);
+        zi[1] = zi[0];
+        zi[0] = ui;
+        zi[3] = zi[2];
+        zi[2] = y;
+        out[i] = y;
+    }
+}
+
+static int valid(const double *u, const int64_t *ut, const int64_t *to, const double *limit, int k, int64_t t) {
+    return to[k] > 0 && fin(u[k]) && fabs(u[k]) <= limit[k] && (t - ut[k]) <= to[k];
+}
+
+static void attitude_update(double *phi, double *theta, double p, double q, double fx, double fy, double vx,
+                            double vx_dot, double r, double g, double dt, double k, int correct) {
+    double ph = *phi + p * dt, th = *theta + q * dt;
+    if (correct) {
+        double ct = cos(th);
+        double s_phi = (fy - vx * r) / (g * pmax(ct, 0.5));
+        double s_th = (vx_dot - fx) / g;
+        s_phi = pmin(pmax(s_phi, -0.5), 0.5);
+        s_th = pmin(pmax(s_th, -0.5), 0.5);
+        ph = ph + k * (asin(s_phi) - ph);
+        th = th + k * (asin(s_th) - th);
+    }
+    *phi = pmin(pmax(ph, -0.5), 0.5);
+    *theta = pmin(pmax(th, -0.5), 0.5);
+}
+
+static double wheel_vx(double omega, double R, double xc, double yc, double vy, double r, double delta) {
+    double vyc = vy + xc * r;
+    double cd = cos(delta);
+    if (cd < 0.3) cd = 0.3;
+    return (R * omega - vyc * sin(delta)) / cd + yc * r;
+}
+
+static void velocity_observer(double *vx, double *vy, const double *v, int n_ok, double ax, double ay, double r,
+                              double m, double lf, double L, double car, double dt, double k_vx, double k_vx_slip,
+                              double slip_tol, double k_vy, double v_min, double a_thr, double *ref_out,
+                              int *slipping_out) {
+    double vx_pred = *vx + dt * (ax + *vy * r);
+    double ref = NAN;
+    if (n_ok > 0) {
+        double lo = INFINITY, hi = -INFINITY, s = 0.0;
+        for (int i = 0; i < 4; i++)
+            if (fin(v[i])) { lo = pmin(lo, v[i]); hi = pmax(hi, v[i]); s += v[i]; }
+        if (ax < -a_thr) ref = hi;
+        else if (ax > a_thr) ref = lo;
+        else ref = s / n_ok;
+    }
+    int slipping = 0;
+    double nvx;
+    if (fin(ref)) {
+        double mismatch = fabs(ref - vx_pred) / pmax(fabs(vx_pred), 1.0);
+        slipping = mismatch > slip_tol;
+        double k = slipping ? k_vx_slip : k_vx;
+        nvx = vx_pred + pmin(k, 1.0) * (ref - vx_pred);
+        if (fabs(ref) < 0.05 && fabs(ax) < 0.5) nvx = ref;
+    } else {
+        nvx = vx_pred;
+    }
+    double nvy;
+    if (fabs(nvx) > v_min) {
+        double vy_model = (L - lf) * r - nvx * m * lf * ay / (L * car);
+        double vy_pred = *vy + dt * (ay - nvx * r);
+        nvy = vy_pred + pmin(k_vy, 1.0) * (vy_model - vy_pred);
+    } else {
+        nvy = (L - lf) * r;
+    }
+    *vx = nvx;
+    *vy = nvy;
+    *ref_out = ref;
+    *slipping_out = slipping;
+}
+
+static int rls_update(double *th, double phi, double yx, double yy, double lam, double p_max, double phi_min) {
+    if (!(phi >= phi_min) || !fin(yx) || !fin(yy) || !fin(phi)) return 1;
+    double P = th[2];
+    double den = lam + P * phi * phi;
+    double K = P * phi / den;
+    th[0] += K * (yx - th[0] * phi);
+    th[1] += K * (yy - th[1] * phi);
+    P = (P - K * phi * P) / lam;
+    th[2] = pmin(P, p_max);
+    return 0;
+}
+
+static int ge_update(double *th, double phi, double yx, double yy, double gx, double gy, double phi_min) {
+    if (!(phi >= phi_min) || !fin(yx) || !fin(yy) || !fin(phi)) return 1;
+    th[0] = (1.0 - gx * phi * phi) * th[0] + gx * yx * phi;
+    th[1] = (1.0 - gy * phi * phi) * th[1] + gy * yy * phi;
+    return 0;
+}
+
+static void brush_invert(double u, double l, double *s_out, double *mu_out) {
+    if (!(fin(u) && fin(l)) || !(l > 0.0) || u < 0.0) { *s_out = 0.0; *mu_out = NAN; return; }
+    double rho = u / l;
+    if (rho >= 1.0) { *s_out = 0.0; *mu_out = NAN; return; }
+    if (rho <= 1.0 / 3.0) { *s_out = 1.0; *mu_out = u; return; }
+    double s = 0.5 * (3.0 - sqrt(12.0 * rho - 3.0));
+    *s_out = s;
+    *mu_out = l / (3.0 * s);
+}
+
+static void fusion_wheel(double u, double eps, double mu_a, double l, double sigma, double mu_nn, double w_nn, int gate,
+                         int degraded, double held_mu, double held_age, const double *p, double *mu_o, double *lo_o,
+                         double *hi_o, int *st_o, double *held_o, int *obs_o) {
+    double mu_max = p[P_MU_MAX];
+    *obs_o = 0;
+    if (!fin(u)) { *mu_o = NAN; *lo_o = NAN; *hi_o = NAN; *st_o = ST_INVALID; *held_o = held_mu; return; }
+    double lo = pmin(pmax(u - p[P_UTIL_MARGIN], 0.0), mu_max);
+    double hi = mu_max;
+    if (gate && l >= p[P_MU_LIN_MIN]) {
+        double s_h, mu_h;
+        brush_invert(u + p[P_HI_UTIL], l * (1.0 - p[P_HI_SLIP_REL]), &s_h, &mu_h);
+        if (fin(mu_h)) hi = mu_h;
+        if (sigma > p[P_SIGMA_PEAK]) hi = pmax(hi, p[P_SLIDE_RATIO] * u + p[P_HI_UTIL]);
+    }
+    hi = pmin(pmax(hi, lo), mu_max);
+    int ok_st = degraded ? ST_DEGRADED : ST_VALID;
+    if (gate && eps >= p[P_EPS_MIN] && fin(mu_a)) {
+        double est = mu_a;
+        if (fin(mu_nn) && w_nn > 0.0) est = (1.0 - w_nn) * mu_a + w_nn * mu_nn;
+        est = pmin(pmax(est, lo), hi);
+        *mu_o = est; *lo_o = lo; *hi_o = hi; *st_o = ok_st; *held_o = est; *obs_o = 1;
+        return;
+    }
+    if (gate && fin(held_mu) && held_age <= p[P_HOLD]) {
+        double est = pmin(pmax(held_mu, lo), hi);
+        double h2 = pmin(est + p[P_HI_UTIL] + p[P_WIDEN] * held_age, hi);
+        *mu_o = est; *lo_o = lo; *hi_o = h2; *st_o = ok_st; *held_o = held_mu;
+        return;
+    }
+    *mu_o = NAN; *lo_o = lo; *hi_o = hi; *st_o = ST_NOT_OBSERVABLE; *held_o = NAN;
+}
+
+static void fusion_road(double *out, double mu_max) {
+    int n_est = 0, n_valid = 0, n_invalid = 0, n_deg = 0;
+    double s = 0.0, lo_r = INFINITY, hi_r = -INFINITY;
+    for (int i = 0; i < 4; i++) {
+        double *o = out + i * N_OUT;
+        double st = o[O_STATUS];
+        if (st == ST_INVALID) { n_invalid++; continue; }
+        if (st == ST_DEGRADED) n_deg++;
+        if (st == ST_VALID) n_valid++;
+        if (fin(o[O_MU])) {
+            n_est++;
+            s += o[O_MU];
+            lo_r = pmin(lo_r, o[O_LO]);
+            hi_r = pmax(hi_r, o[O_HI]);
+        }
+    }
+    double *r = out + ROAD * N_OUT;
+    for (int c = 0; c < N_OUT; c++) r[c] = NAN;
+    if (n_invalid == 4) { r[O_CONF] = 0.0; r[O_STATUS] = ST_INVALID; return; }
+    if (n_est == 0) {
+        lo_r = INFINITY;
+        for (int i = 0; i < 4; i++)
+            if (out[i * N_OUT + O_STATUS] != ST_INVALID) lo_r = pmin(lo_r, out[i * N_OUT + O_LO]);
+        r[O_LO] = lo_r; r[O_HI] = mu_max; r[O_CONF] = 0.0; r[O_STATUS] = ST_NOT_OBSERVABLE;
+        return;
+    }
+    double width = (hi_r - lo_r) / mu_max;
+    r[O_MU] = s / n_est;
+    r[O_LO] = lo_r;
+    r[O_HI] = hi_r;
+    r[O_CONF] = (n_est / 4.0) * pmax(0.0, 1.0 - width);
+    r[O_STATUS] = (n_valid > 0 && n_invalid == 0 && n_deg == 0) ? ST_VALID : ST_DEGRADED;
+}
+
+static double mlp_forward(const double *nn, int n_in, int h1, int h2, const double *x, double *scr) {
+    int o_w1 = 0, o_b1 = o_w1 + h1 * n_in, o_w2 = o_b1 + h1, o_b2 = o_w2 + h2 * h1, o_w3 = o_b2 + h2,
+        o_b3 = o_w3 + h2, o_xmin = o_b3 + 1, o_xmax = o_xmin + n_in, o_ymin = o_xmax + n_in;
+    for (int j = 0; j < n_in; j++) {
+        if (!fin(x[j])) return NAN;
+        double lo = nn[o_xmin + j], span = nn[o_xmax + j] - lo, xn = 0.0;
+        if (span > 0.0) xn = 2.0 * (x[j] - lo) / span - 1.0;
+        scr[j] = xn;
+    }
+    for (int k = 0; k < h1; k++) {
+        double s = nn[o_b1 + k];
+        for (int j = 0; j < n_in; j++) s += nn[o_w1 + k * n_in + j] * scr[j];
+        scr[n_in + k] = tanh(s);
+    }
+    for (int k = 0; k < h2; k++) {
+        double s = nn[o_b2 + k];
+        for (int j = 0; j < h1; j++) s += nn[o_w2 + k * h1 + j] * scr[n_in + j];
+        scr[n_in + h1 + k] = tanh(s);
+    }
+    double s = nn[o_b3];
+    for (int j = 0; j < h2; j++) s += nn[o_w3 + j] * scr[n_in + h1 + j];
+    return (s + 1.0) * 0.5 * (nn[o_ymin + 1] - nn[o_ymin]) + nn[o_ymin];
+}
+
+int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const double *pf, const int64_t *pi,
+                    double *sf, int64_t *si, double *out, double *diag) {
+    const double *p = pf + PF_P;
+    const double *lpf_c = pf + PF_LPF, *dlpf_c = pf + PF_DLPF, *arx_c = pf + PF_ARX, *nn = pf + PF_NN;
+    const int64_t *timeout = pi + PI_TIMEOUT;
+    const double *limit = pf + PF_LIMIT;
+    double *x = sf + SF_X, *lpf_z = sf + SF_LPF, *dlpf_z = sf + SF_DLPF, *d_last = sf + SF_DLAST,
+           *d_raw = sf + SF_DRAW, *arx_z = sf + SF_ARX, *rls = sf + SF_RLS, *rls_f = sf + SF_RLSF, *ge = sf + SF_GE,
+           *held = sf + SF_HELD, *hi_lp = sf + SF_HILP, *lin_lp = sf + SF_LINLP, *sc = sf + SF_SCRATCH;
+    int64_t *d_last_t = si + SI_DLAST_T, *held_t = si + SI_HELD_T, *ti = si + SI_TI;
+    double g = p[P_G], dt = p[P_DT];
+    if (ti[TI_STEPS] > 0) {
+        double dt_meas = (double)(t_ns - ti[TI_T_PREV]) * 1e-9;
+        if (dt_meas > 0.2 * dt && dt_meas < 5.0 * dt) dt = dt_meas;
+    }
+    ti[TI_T_PREV] = t_ns;
+    ti[TI_STEPS] += 1;
+
+    /* 1. validity */
+    int64_t faults = 0;
+    int ok_ax = valid(u, u_t, timeout, limit, IN_AX, t_ns), ok_ay = valid(u, u_t, timeout, limit, IN_AY, t_ns),
+        ok_az = valid(u, u_t, timeout, limit, IN_AZ, t_ns), ok_p = valid(u, u_t, timeout, limit, IN_ROLL_RATE, t_ns),
+        ok_q = valid(u, u_t, timeout, limit, IN_PITCH_RATE, t_ns), ok_r = valid(u, u_t, timeout, limit, IN_YAW_RATE, t_ns),
+        ok_st = valid(u, u_t, timeout, limit, IN_STEER_DEG, t_ns);
+    int core = ok_ax && ok_ay && ok_r;
+    if (!core) faults |= F_CORE_MISSING;
+    if (!ok_az) faults |= F_AZ_MISSING;
+    if (!ok_p) faults |= F_ROLL_MISSING;
+    if (!ok_q) faults |= F_PITCH_MISSING;
+    if (!ok_st) faults |= F_STEER_MISSING;
+    int ok_w[4], n_w = 0;
+    for (int i = 0; i < 4; i++) {
+        ok_w[i] = valid(u, u_t, timeout, limit, IN_W_FL + i, t_ns);
+        if (ok_w[i]) n_w++; else faults |= F_WHEEL_MISSING;
+    }
+
+    /* 2. conditioning */
+    sc[S_IN6 + CH_AX] = ok_ax ? u[IN_AX] : NAN;
+    sc[S_IN6 + CH_AY] = ok_ay ? u[IN_AY] : NAN;
+    sc[S_IN6 + CH_AZ] = ok_az ? u[IN_AZ] : NAN;
+    sc[S_IN6 + CH_P] = ok_p ? u[IN_ROLL_RATE] : NAN;
+    sc[S_IN6 + CH_Q] = ok_q ? u[IN_PITCH_RATE] : NAN;
+    sc[S_IN6 + CH_R] = ok_r ? u[IN_YAW_RATE] : NAN;
+    biquad_step(lpf_c, lpf_z, sc + S_IN6, sc + S_OUT6, N_LPF);
+    double pr = ok_p ? sc[S_OUT6 + CH_P] - x[X_BP] : 0.0;
+    double qr = ok_q ? sc[S_OUT6 + CH_Q] - x[X_BQ] : 0.0;
+    double rr = ok_r ? sc[S_OUT6 + CH_R] - x[X_BR] : 0.0;
+    sc[S_D3] = ok_p ? u[IN_ROLL_RATE] : NAN;
+    sc[S_D3 + 1] = ok_q ? u[IN_PITCH_RATE] : NAN;
+    sc[S_D3 + 2] = ok_r ? u[IN_YAW_RATE] : NAN;
+    sample_diff(sc + S_D3, u_t + IN_ROLL_RATE, d_last, d_last_t, d_raw, p[P_DT_MIN], p[P_DT_MAX], N_RATES);
+    biquad_step(dlpf_c, dlpf_z, d_raw, sc + S_DF3, N_RATES);
+    double pd = ok_p ? sc[S_DF3] : 0.0, qd = ok_q ? sc[S_DF3 + 1] : 0.0, rd = ok_r ? sc[S_DF3 + 2] : 0.0;
+
+    /* 3. body */
+    double fx = sc[S_OUT6 + CH_AX], fy = sc[S_OUT6 + CH_AY], fz;
+    if (ok_az) fz = sc[S_OUT6 + CH_AZ] - x[X_BAZ];
+    else fz = g * cos(x[X_PHI]) * cos(x[X_THETA]);
+    double st_ = sin(x[X_THETA]), ct_ = cos(x[X_THETA]);
+    double axk = fx + g * st_, ayk = fy - g * sin(x[X_PHI]) * ct_, azk = fz - g * cos(x[X_PHI]) * ct_;
+    {
+        double rx = p[P_IMU_X], ry = p[P_IMU_Y], rz = p[P_IMU_Z];
+        double c1x = qd * rz - rd * ry, c1y = rd * rx - pd * rz, c1z = pd * ry - qd * rx;
+        double wr = pr * rx + qr * ry + rr * rz, ww = pr * pr + qr * qr + rr * rr;
+        double c2x = pr * wr - rx * ww, c2y = qr * wr - ry * ww, c2z = rr * wr - rz * ww;
+        axk = axk - c1x - c2x;
+        ayk = ayk - c1y - c2y;
+        azk = azk - c1z - c2z;
+    }
+    if (!core) { axk = NAN; ayk = NAN; }
+
+    /* 4. velocities and attitude */
+    if (ok_st && core && x[X_VX] > STEER_LEARN_V && fabs(rr) < STEER_LEARN_R && fabs(ayk) < STEER_LEARN_AY) {
+        double expected = (atan(p[P_L] * rr / x[X_VX]) * (180.0 / M_PI)) * p[P_STEER_RATIO];
+        x[X_STEER_OFF] += p[P_KSTEER] * (u[IN_STEER_DEG] - expected - x[X_STEER_OFF]);
+    }
+    double steer_deg = u[IN_STEER_DEG] - x[X_STEER_OFF];
+    double delta = ok_st ? steer_deg * (M_PI / 180.0) / p[P_STEER_RATIO] : 0.0;
+    double vx = x[X_VX], vy = x[X_VY];
+    double cand[4];
+    for (int i = 0; i < 4; i++) {
+        if (ok_w[i]) cand[i] = wheel_vx(u[IN_W_FL + i], p[P_R], p[P_XC + i], p[P_YC + i], vy, rr, i < 2 ? delta : 0.0);
+        else cand[i] = NAN;
+    }
+    for (int i = 0; i < 4; i++) sc[S_NNW + i] = cand[i];  /* the njit step keeps them there too */
+    double ax_obs = core ? axk : 0.0, ay_obs = core ? ayk : 0.0;
+    if (x[X_INIT] == 0.0 && n_w > 0) {
+        double s = 0.0;
+        for (int i = 0; i < 4; i++) if (fin(cand[i])) s += cand[i];
+        vx = s / n_w;
+        x[X_VREF_PREV] = vx;
+        x[X_INIT] = 1.0;
+    }
+    double vref;
+    int slipping;
+    velocity_observer(&vx, &vy, cand, n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt, p[P_KVX],
+                      p[P_KVX_SLIP], p[P_SLIP_TOL], p[P_KVY], p[P_VMIN], p[P_A_THR], &vref, &slipping);
+    x[X_VX] = vx;
+    x[X_VY] = vy;
+    if (fin(vref)) {
+        x[X_VDOT] += p[P_KVDOT] * ((vref - x[X_VREF_PREV]) / dt - x[X_VDOT]);
+        x[X_VREF_PREV] = vref;
+    }
+    int standing = fin(vref) && fabs(vref) < p[P_STANDSTILL];
+    int moving = vx > p[P_VMIN] && !slipping;
+    if (standing) faults |= F_STANDSTILL;
+    if (vx < -p[P_VMIN]) faults |= F_REVERSING;
+    if (core) {
+        double e = fabs(ay_obs - vx * rr);
+        x[X_SIDESLIP] = e > x[X_SIDESLIP] ? e : x[X_SIDESLIP] + p[P_KSIDESLIP] * (e - x[X_SIDESLIP]);
+    }
+    int sliding = core && x[X_SIDESLIP] > p[P_SIDESLIP_MAX];
+    if (sliding) faults |= F_BODY_SLIDING;
+    int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX;
+    double phi = x[X_PHI], theta = x[X_THETA];
+    attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
+                    core && (standing || (moving && gentle)));
+    x[X_PHI] = phi;
+    x[X_THETA] = theta;
+    if (standing && core) {
+        double kb = p[P_KBIAS];
+        if (ok_p) x[X_BP] = x[X_BP] + kb * (sc[S_OUT6 + CH_P] - 0.0 - x[X_BP]);
+        if (ok_q) x[X_BQ] = x[X_BQ] + kb * (sc[S_OUT6 + CH_Q] - 0.0 - x[X_BQ]);
+        x[X_BR] = x[X_BR] + kb * (sc[S_OUT6 + CH_R] - 0.0 - x[X_BR]);
+    }
+    if (ok_az && core && (standing || (moving && gentle)))
+        x[X_BAZ] = x[X_BAZ] + p[P_KBIAS] * (sc[S_OUT6 + CH_AZ] - g * cos(phi) * cos(theta) - x[X_BAZ]);
+
+    /* 5. per corner */
+    int lt = p[P_LOAD_TRANSFER] != 0.0;
+    double dF[4] = {0.0, 0.0, 0.0, 0.0};
+    if (lt) {
+        double wx = p[P_M] * ax_obs * p[P_H] / p[P_L], wy = p[P_M] * ay_obs * p[P_H] / p[P_LW];
+        dF[0] = 0.5 * (-wx - wy); dF[1] = 0.5 * (-wx + wy); dF[2] = 0.5 * (wx - wy); dF[3] = 0.5 * (wx + wy);
+    }
+    for (int i = 0; i < 4; i++) {
+        double xc = p[P_XC + i], yc = p[P_YC + i];
+        double azc = azk + yc * pd - xc * qd, axc, ayc;
+        if (p[P_CORIOLIS] != 0.0) { axc = axk - yc * rd + vy * rr; ayc = ayk + xc * rd - vx * rr; }
+        else { axc = axk - yc * rd - rr * rr * xc; ayc = ayk + xc * rd - rr * rr * yc; }
+        sc[S_AXC + i] = axc;
+        sc[S_AYC + i] = ayc;
+        sc[S_AZE + i] = azc + p[P_ETAX + i] * axk + p[P_ETAY + i] * ayk;
+    }
+    arx_step(arx_c, arx_z, sc + S_AZE, sc + S_AZT, 4);
+    int gate_car = core && vx > p[P_VMIN] && !sliding;
+    for (int i = 0; i < 4; i++) {
+        double axc = sc[S_AXC + i], ayc = sc[S_AYC + i], azt = sc[S_AZT + i];
+        double mc = p[P_MC + i], fz_i = mc * (azt + g), den = fz_i - dF[i], axe = axc, aye = ayc;
+        int loaded = 1;
+        if (!(den > p[P_FZ_MIN]) || !(fz_i > p[P_FZ_MIN])) loaded = 0;
+        else { double f = fz_i / den; axe = axc * f; aye = ayc * f; }
+        double d_i = i < 2 ? delta : 0.0, c = cos(d_i), s = sin(d_i);
+        double axw = c * axe + s * aye, ayw = -s * axe + c * aye;
+        double phi_reg = azt + g;
+        if (core && loaded) {
+            rls_update(rls + 3 * i, phi_reg, axw, ayw, p[P_LAMBDA], p[P_PMAX], p[P_PHI_MIN]);
+            rls_update(rls_f + 3 * i, phi_reg, axw, ayw, p[P_LAMBDA_FAST], p[P_PMAX], p[P_PHI_MIN]);
+            ge_update(ge + 2 * i, phi_reg, axw, ayw, p[P_GE_X], p[P_GE_Y], p[P_PHI_MIN]);
+        }
+        double mux = rls[3 * i], muy = rls[3 * i + 1];
+        double mu_use = sqrt(mux * mux + muy * muy);
+        double x_axle = i < 2 ? p[P_LF] : -p[P_LR];
+        double kappa = NAN, alpha = NAN;
+        if (ok_w[i]) {
+            double vlat = vy + x_axle * rr, dn = pmax(fabs(vx), p[P_VMIN]);
+            alpha = d_i - atan(vlat / dn);
+            double V = sqrt(vx * vx + vlat * vlat), vw = pmax(V * cos(alpha), p[P_VMIN]);
+            kappa = p[P_R] * u[IN_W_FL + i] / vw - 1.0;
+        }
+        double u_f = pmin(mu_use, sqrt(rls_f[3 * i] * rls_f[3 * i] + rls_f[3 * i + 1] * rls_f[3 * i + 1]));
+        double lin = NAN, sig = NAN;
+        if (fin(kappa) && fin(alpha)) {
+            double k2 = copysign(pmax(fabs(kappa) - p[P_KAPPA_DEAD], 0.0), kappa);
+            double a2 = copysign(pmax(fabs(alpha) - p[P_ALPHA_DEAD], 0.0), alpha);
+            double onek = pmax(1.0 + k2, 0.05), ta = tan(a2), lx = p[P_CKAPPA] * k2, ly = p[P_CALPHA] * ta;
+            lin = sqrt(lx * lx + ly * ly) / onek;
+            sig = sqrt(k2 * k2 + ta * ta) / onek;
+        }
+        double kf = 1.0 - p[P_LAMBDA_FAST];
+        double *ll = lin_lp + 2 * i;
+        if (fin(lin) && fin(ll[0])) { ll[0] += kf * (lin - ll[0]); ll[1] += kf * (sig - ll[1]); }
+        else { ll[0] = lin; ll[1] = sig; }
+        lin = ll[0];
+        sig = ll[1];
+        double eps, mu_a;
+        brush_invert(u_f, lin, &eps, &mu_a);
+        if (!(lin >= p[P_MU_LIN_MIN])) { eps = 0.0; mu_a = NAN; }
+        sc[S_LIN + i] = lin;
+        sc[S_SIG + i] = sig;
+        sc[S_U + i] = sliding ? 0.0 : u_f;
+        double *o = out + i * N_OUT;
+        o[O_UX] = mux; o[O_UY] = muy; o[O_FZ] = fz_i; o[O_FX] = mux * fz_i; o[O_KAPPA] = kappa; o[O_ALPHA] = alpha;
+        o[O_MU_A] = mu_a; o[O_EXC] = eps; o[O_MU_GE] = sqrt(ge[2 * i] * ge[2 * i] + ge[2 * i + 1] * ge[2 * i + 1]);
+        if (!(core && ok_w[i])) { o[O_UX] = NAN; o[O_UY] = NAN; o[O_EXC] = NAN; }
+        sc[S_NNX + 4 + i] = kappa;
+    }
+
+    /* 6. Song's network */
+    double mu_nn = NAN;
+    if (p[P_W_NN] > 0.0 && gate_car && n_w == 4 && ok_st) {
+        for (int i = 0; i < 4; i++) sc[S_NNX + i] = u[IN_W_FL + i];
+        sc[S_NNX + 8] = rr;
+        sc[S_NNX + 9] = sc[S_OUT6 + CH_AX];
+        sc[S_NNX + 10] = sc[S_OUT6 + CH_AY];
+        sc[S_NNX + 11] = steer_deg;
+        mu_nn = mlp_forward(nn, (int)pi[PI_NN_SHAPE], (int)pi[PI_NN_SHAPE + 1], (int)pi[PI_NN_SHAPE + 2], sc + S_NNX,
+                            sc + S_NNW);
+    }
+
+    /* 7. fusion */
+    int degraded_all = !ok_az || !ok_p || !ok_q;
+    for (int i = 0; i < 4; i++) {
+        double *o = out + i * N_OUT;
+        o[O_MU_NN] = mu_nn;
+        if (!(core && ok_w[i])) {
+            for (int c = 0; c < N_OUT; c++) o[c] = NAN;
+            o[O_STATUS] = ST_INVALID;
+            hi_lp[i] = NAN;
+            continue;
+        }
+        int degraded = degraded_all || (i < 2 && !ok_st);
+        double age = (double)(t_ns - held_t[i]) * 1e-9;
+        double mu, lo, hi, held_mu;
+        int st, observed;
+        fusion_wheel(sc[S_U + i], o[O_EXC], o[O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
+                     degraded, held[i], age, p, &mu, &lo, &hi, &st, &held_mu, &observed);
+        held[i] = held_mu;
+        double h = hi_lp[i];
+        if (!fin(h)) h = hi;
+        else if (hi < h) h += p[P_KHI] * (hi - h);
+        else h = pmin(hi, h + p[P_HI_RISE]);
+        hi_lp[i] = h;
+        hi = pmax(h, lo);
+        if (fin(mu)) hi = pmax(hi, mu);
+        if (observed) held_t[i] = t_ns;
+        o[O_MU] = mu; o[O_LO] = lo; o[O_HI] = hi; o[O_STATUS] = st;
+    }
+    fusion_road(out, p[P_MU_MAX]);
+    out[ROAD * N_OUT + O_MU_NN] = mu_nn;
+
+    /* sanitize */
+    for (int i = 0; i < 5; i++) {
+        double *o = out + i * N_OUT;
+        for (int c = 0; c < N_OUT; c++) if (isinf(o[c])) o[c] = NAN;
+        double st = o[O_STATUS];
+        if (st == ST_VALID || st == ST_DEGRADED) {
+            int ok = 1;
+            double v3[3] = {o[O_MU], o[O_LO], o[O_HI]};
+            for (int c = 0; c < 3; c++) if (!(v3[c] >= 0.0 && v3[c] <= p[P_MU_MAX])) ok = 0;
+            if (!ok) { o[O_MU] = NAN; o[O_LO] = NAN; o[O_HI] = NAN; o[O_STATUS] = ST_INVALID; }
+        }
+    }
+    diag[D_VX] = vx; diag[D_VY] = vy; diag[D_PHI] = phi; diag[D_THETA] = theta; diag[D_AX] = axk; diag[D_AY] = ayk;
+    diag[D_AZ] = azk; diag[D_VREF] = vref; diag[D_SLIPPING] = slipping ? 1.0 : 0.0; diag[D_FAULTS] = (double)faults;
+    return faults;
+}
+
+/* n steps over recorded inputs (u: n x N_INPUTS, u_t: n x N_INPUTS, t: n), outputs of every step into
+ * out_all (n x 5 x N_OUT); per-step times in ns into ns_out (clock_gettime around each call). */
+void mufric_run(int64_t n, const int64_t *t, const double *u, const int64_t *u_t, const double *pf, const int64_t *pi,
+                double *sf, int64_t *si, double *out_all, double *diag, int64_t *ns_out) {
+    struct timespec a, b;
+    for (int64_t k = 0; k < n; k++) {
+        clock_gettime(CLOCK_MONOTONIC, &a);
+        mufric_step(t[k], u + k * N_INPUTS, u_t + k * N_INPUTS, pf, pi, sf, si, out_all + k * 5 * N_OUT, diag);
+        clock_gettime(CLOCK_MONOTONIC, &b);
+        ns_out[k] = (int64_t)(b.tv_sec - a.tv_sec) * 1000000000LL + (b.tv_nsec - a.tv_nsec);
+    }
+}

@@ -1,0 +1,22 @@
+"""The C port of the estimator step (the timing benchmark's native reference) computes what the jitted step
+computes: every output of every step within 1e-9 over a noisy braking run with held production-rate inputs."""
+
+import pytest
+
+from mufric_ecu.tools import bench_native
+
+
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH")
+def test_c_port_matches_the_jitted_step():
+    r = bench_native.run(n=1500, repeats=1)
+    assert r["available"] and r["match_1e9"], r["max_rel_diff"]
+    assert r["c_step_us_mean"] > 0 and r["jit_step_in_njit_loop_us_mean"] > 0
+
+
+def test_header_names_every_index_the_c_code_uses():
+    import re
+
+    h = bench_native.layout_header()
+    defined = set(re.findall(r"#define (\w+)", h))
+    used = set(re.findall(r"\b((?:P|O|SF|SI|PF|PI|X|CH|D|F|TI|N|S|IN|ST)_[A-Z0-9_]+)\b", bench_native.SOURCE.read_text()))
+    assert used - defined == set()
