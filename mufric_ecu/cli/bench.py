@@ -92,6 +92,7 @@ def run(args):
     if "step" in wanted:
         st = bench_step.run(args.iterations)
         report["step"] = st
+        report["step_us"] = {k: st["step_us"][k] for k in ("p50", "p99")}  # the stable top-level key
         if args.json != "-":
             j, r = st["step_us"], st["reference_step_us"]
             print("estimator step (four wheels, one call from Python), us:")
