@@ -6,7 +6,7 @@ import pytest
 from mufric_ecu.tools import bench_native
 
 
-@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH")
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
 def test_c_port_matches_the_jitted_step():
     r = bench_native.run(n=1500, repeats=1)
     assert r["available"] and r["match_1e9"], r["max_rel_diff"]
