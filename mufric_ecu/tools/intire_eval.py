@@ -45,10 +45,15 @@ class IntireKernel:
         self.ring = np.zeros(2)
         self.out = np.zeros(N_IO)
 
+    def process(self, a_r, a_y, fz, mode=None):
+        """(status, out): one revolution through the kernel; ``out`` is this object's buffer (IO_* columns)."""
+        st = intire_revolution(a_r, a_y, len(a_r), self.fs, fz, R0, C_BEND, ETA, self.mode if mode is None else mode,
+                               N_FIT, U_MIN, X_MIN, *self.bufs, self.blen, self.ring, self.out)
+        return st, self.out
+
     def step(self, a_r, a_y, fz):
-        st = intire_revolution(a_r, a_y, len(a_r), self.fs, fz, R0, C_BEND, ETA, self.mode, N_FIT, U_MIN, X_MIN, *self.bufs,
-                               self.blen, self.ring, self.out)
-        return st, float(self.out[IO_MU])
+        st, out = self.process(a_r, a_y, fz)
+        return st, float(out[IO_MU])
 
 
 def wheel_states_lane_change(speed_kmh, mu, duration_s=12.0):

@@ -18,31 +18,26 @@ from mufric_ecu.kernels.intire import (
     IT_BAD_PATCH,
     IT_NOT_OBSERVABLE,
     IT_OK,
-    MAXP,
     MODE_PAPER,
     MODE_PROFILE,
-    N_IO,
     N_MOM,
-    intire_revolution,
     trail_ratio_invert,
 )
 from mufric_ecu.sim.tiresensor import TireSensorModel, revolution
+from mufric_ecu.tools.intire_eval import C_BEND, ETA, N_FIT, R0, U_MIN, X_MIN, IntireKernel  # nominal, not the model's
 
 MODEL = TireSensorModel()
-R0, C_BEND, ETA, N_FIT, U_MIN, X_MIN = 0.344, 6000.0, 0.25, 5, 0.05, 0.3  # the estimator's nominal values, not the model's
 
 
-class Kernel:
+class Kernel(IntireKernel):
+    """The kernel with its buffers; the mode is chosen per call, the output copied."""
+
     def __init__(self):
-        self.bufs = (np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, MAXP)), np.zeros((N_FIT, N_MOM)))
-        self.blen = np.zeros(N_FIT)
-        self.ring = np.zeros(2)
-        self.out = np.zeros(N_IO)
+        super().__init__(MODE_PROFILE, MODEL.fs_hz)
 
     def __call__(self, a_r, a_y, fz, mode):
-        st = intire_revolution(a_r, a_y, len(a_r), MODEL.fs_hz, fz, R0, C_BEND, ETA, mode, N_FIT, U_MIN, X_MIN, *self.bufs,
-                               self.blen, self.ring, self.out)
-        return st, self.out.copy()
+        st, out = self.process(a_r, a_y, fz, mode)
+        return st, out.copy()
 
 
 def run(mu, alpha_deg, v=17.0, fz=4000.0, mode=MODE_PROFILE, revs=15, seed=0):
