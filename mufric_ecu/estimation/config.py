@@ -36,7 +36,7 @@ SCALARS = {
     "tau_steer_offset_s": (5.0, 0.1, 1000.0, "steering-wheel offset learning time constant (straight driving)"),
     "tau_bias_s": (5.0, 0.1, 1000.0, "bias learning time constant (standstill / steady driving)"),
     "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),
-    "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the Dugoff inversion"),
+    "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the brush inversion"),
     "alpha_dead_rad": (0.02, 0.0, 0.2, "PROVISIONAL: slip-angle uncertainty (single-track v_y, steering offset)"),
     "eps_min": (0.6, 0.0, 1.0, "calibrated: brush excitation (share of sliding slip) below which friction is not observable"),
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),

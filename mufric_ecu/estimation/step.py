@@ -10,7 +10,7 @@ Order of work (papers in ../shared/papers/):
  5. per corner: corner accelerations (2)-(3), load transfer (4), (8), effective normal
     acceleration (10), ARX suspension filter (12), effective planar accelerations (9)/(13),
     steering rotation (14), RLS (16) and gradient estimator (17), resultant (18), slips (19),
-    Dugoff inversion (Song (1)-(4));
+    linear-model utilisation, averaged, and the brush inversion (kernels/brush.py);
  6. Song's network (road level, when a trained model is loaded);
  7. fusion per wheel and for the road.
 Time comes in as ``t_ns`` (int64, from the frame source or trace): nothing here reads a clock.
