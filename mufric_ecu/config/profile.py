@@ -104,7 +104,7 @@ class Profile:
             checksum = get_signal(msg, spec.checksum) if spec.checksum else None
             _, data_id = e2e_of(msg)
             entries.append(MessageEntry(msg, tuple(sigs), counter, spec.e2e, data_id, spec.timeout_ns, self.source,
-                                        checksum, spec.fd))
+                                        checksum, spec.fd, int(1e9 / spec.rate_hz)))
         return build_layout(entries)
 
     def default_values(self) -> np.ndarray:

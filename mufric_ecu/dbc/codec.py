@@ -36,6 +36,7 @@ from .layout import (
     E2E_FORD_SUM,
     E2E_P5,
     M_CS_SIG,
+    M_PERIOD_NS,
     F_C,
     F_K,
     F_OFFSET,
@@ -67,8 +68,9 @@ from .layout import (
 )
 
 # codec state, message rows: receive side, then the transmit counter
-MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED, MS_TX_CNT = range(9)
-CODEC_STATE_COLS = 9
+(MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED, MS_TX_CNT,
+ MS_SAMPLE_T_NS) = range(10)
+CODEC_STATE_COLS = 10
 # codec state, last row: frames seen, frames not decoded by cause, encoder events
 ST_FRAMES, ST_UNKNOWN_ID, ST_ERROR_FRAMES, ST_RTR, ST_NA_VALUES, ST_ENC_NAN, ST_ENC_CLAMPED = range(7)
 
@@ -77,12 +79,16 @@ ST_FRAMES, ST_UNKNOWN_ID, ST_ERROR_FRAMES, ST_RTR, ST_NA_VALUES, ST_ENC_NAN, ST_
 MAX_BAD_COUNTER = 5
 ENC_OK, ENC_NAN, ENC_CLAMPED = 0, 1, 2
 NEVER = np.iinfo(np.int64).min
+# Sample clock: the receive-time error's share taken per frame, and the error (in periods) that restarts it
+SAMPLE_CLOCK_SHIFT = 5  # 1/32: bus jitter of sigma gives sample-time steps of ~sigma/23
+SAMPLE_CLOCK_RESTART = 4
 
 
 def new_codec_state(n_messages: int) -> np.ndarray:
     st = np.zeros((n_messages + 1, CODEC_STATE_COLS), dtype=np.int64)
     st[:n_messages, MS_LAST_CNT] = -1
     st[:n_messages, MS_LAST_T_NS] = NEVER
+    st[:n_messages, MS_SAMPLE_T_NS] = NEVER
     return st
 
 
@@ -324,11 +330,13 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
             cstate[m, MS_REJECTED] += 1
             return -1
     cs = msg_i[m, M_CNT_SIG]
+    periods = np.int64(0)  # frames since the last one by the counter; 0: unknown
     if cs >= 0:
         cnt = np.int64(bits_extract(buf, base, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
         last = cstate[m, MS_LAST_CNT]
         if last >= 0:
             modulus = np.int64(1) << sig_i[cs, S_LEN]
+            periods = (cnt - last) % modulus
             if (last + 1) % modulus != cnt:
                 cstate[m, MS_CNT_ERR] += 1
                 cstate[m, MS_CNT_FAIL] = min(cstate[m, MS_CNT_FAIL] + 1, MAX_BAD_COUNTER)
@@ -340,7 +348,34 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
             return -1
     cstate[m, MS_LAST_T_NS] = t_ns
     cstate[m, MS_RX] += 1
+    sample_clock_update(cstate, m, t_ns, periods, msg_i[m, M_PERIOD_NS])
     return m
+
+
+@njit
+def sample_clock_update(cstate, m, t_ns, periods, period_ns):
+    """The accepted frame's sample time (``cstate[m, MS_SAMPLE_T_NS]``), free of bus jitter.
+
+    Receive times carry the bus's arbitration delays and the receiver's scheduling: differentiated
+    directly (the gyro rates), 0.1 ms of jitter on a 1 ms period is 10 % of noise. A sender
+    samples on its own clock, so the sample time advances by ``periods`` nominal periods (from
+    the alive counter; without one, the receive interval rounded, at least one), corrected by
+    1/32 of the receive-time error so that it follows the sender's clock drift and the mean
+    latency. It restarts at the receive time on the first frame, with no period configured, and
+    when the error reaches SAMPLE_CLOCK_RESTART periods (a gap, a stalled sender, a clock jump).
+    """
+    ts = cstate[m, MS_SAMPLE_T_NS]
+    if period_ns <= 0 or ts == NEVER:
+        cstate[m, MS_SAMPLE_T_NS] = t_ns
+        return
+    if periods <= 0:
+        periods = max((t_ns - ts + period_ns // 2) // period_ns, np.int64(1))
+    pred = ts + periods * period_ns
+    err = t_ns - pred
+    if abs(err) >= SAMPLE_CLOCK_RESTART * period_ns:
+        cstate[m, MS_SAMPLE_T_NS] = t_ns
+    else:
+        cstate[m, MS_SAMPLE_T_NS] = pred + (err >> SAMPLE_CLOCK_SHIFT)
 
 
 @njit
@@ -363,25 +398,31 @@ def decode_frames(frames, t_ns, n, sig_i, sig_f, msg_i, values, cstate):
 
     Returns the number of frames accepted.
     """
-    top = cstate.shape[0] - 1
     buf = frames.reshape(frames.size)  # flat view: rows are addressed by offset, no per-frame view objects
     width = frames.shape[1]
     accepted = 0
     for i in range(n):
-        base = i * width
-        m = frame_accept(buf, base, t_ns[i], sig_i, sig_f, msg_i, cstate)
-        if m < 0:
-            continue
-        accepted += 1
-        for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
-            slot = sig_i[s, S_SLOT]
-            if slot < 0:
-                continue
-            ok, v = signal_decode(buf, base, s, sig_i, sig_f)
-            values[slot] = v
-            if not ok:
-                cstate[top, ST_NA_VALUES] += 1
+        if decode_frame(buf, i * width, t_ns[i], sig_i, sig_f, msg_i, values, cstate) >= 0:
+            accepted += 1
     return accepted
+
+
+@njit
+def decode_frame(buf, base, t_ns, sig_i, sig_f, msg_i, values, cstate):
+    """Decode the frame at ``buf[base:]`` into its slots; its message row if accepted, else -1."""
+    m = frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate)
+    if m < 0:
+        return m
+    top = cstate.shape[0] - 1
+    for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
+        slot = sig_i[s, S_SLOT]
+        if slot < 0:
+            continue
+        ok, v = signal_decode(buf, base, s, sig_i, sig_f)
+        values[slot] = v
+        if not ok:
+            cstate[top, ST_NA_VALUES] += 1
+    return m
 
 
 @njit

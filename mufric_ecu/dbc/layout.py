@@ -9,7 +9,8 @@ named by the index constants below:
   applied after DBC scaling (``value = (raw * scale + offset) * k + c``), then the
   physical range of the field, then its raw range (as floats, for clamping on encode);
 * ``msg_i`` (int64): frame ID, length, flags, E2E profile and data ID, counter
-  signal row, timeout, and the contiguous range of its signal rows.
+  signal row, timeout, the contiguous range of its signal rows, checksum signal row
+  and nominal period (for the sample clock, codec.sample_clock_update).
 
 Bit positions: a little-endian signal stores its least significant bit's index
 (byte * 8 + bit, cantools' ``start``); a big-endian one stores its most
@@ -30,8 +31,8 @@ SIG_I_COLS = 11
 F_SCALE, F_OFFSET, F_K, F_C, F_MIN, F_MAX, F_RAW_LO, F_RAW_HI = range(8)
 SIG_F_COLS = 8
 # msg_i columns
-M_ID, M_LEN, M_FLAGS, M_E2E, M_DATAID, M_CNT_SIG, M_TIMEOUT_NS, M_SIG0, M_NSIG, M_CS_SIG = range(10)
-MSG_I_COLS = 10
+M_ID, M_LEN, M_FLAGS, M_E2E, M_DATAID, M_CNT_SIG, M_TIMEOUT_NS, M_SIG0, M_NSIG, M_CS_SIG, M_PERIOD_NS = range(11)
+MSG_I_COLS = 11
 # M_E2E kinds: protection checked on receive and filled on send
 E2E_NONE = 0
 E2E_FORD_SUM = 2  # Ford: checksum = 0xFF - sum over the other signals of (raw low byte + raw high byte)
@@ -68,6 +69,7 @@ class MessageEntry:
     source: str = "DBC"
     checksum: object = None  # cantools Signal holding a non-AUTOSAR checksum (E2E_FORD_SUM)
     fd: bool | None = None  # frame format override (profile ``frame:``); None = the DBC's
+    period_ns: int = 0  # nominal send period (profile rate); 0: no sample clock, sample time = receive time
 
 
 @dataclass
@@ -198,7 +200,7 @@ def build_layout(entries: list) -> Layout:
         if e.e2e_profile == 5 and msg.length < 4:
             raise DbcError(f"{e.source}: message {msg.name}: E2E profile 5 needs at least 4 bytes")
         msg_rows.append([msg.frame_id, msg.length, flags, e.e2e_profile, e.data_id, cnt_row, e.timeout_ns,
-                         first, len(sig_rows) - first, cs_row])
+                         first, len(sig_rows) - first, cs_row, e.period_ns])
         msg_names.append(msg.name)
     n_slots = max([r[S_SLOT] for r in sig_rows] + [-1]) + 1
     return Layout(

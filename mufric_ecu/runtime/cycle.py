@@ -9,16 +9,28 @@ import math
 import numpy as np
 
 from ..canio.frames import FRAME_BYTES
-from ..config.inputs import N_INPUTS
+from ..config.inputs import IN_AX, N_INPUTS
 from ..dbc import codec
 from ..dbc.database import native_dbc
-from ..dbc.layout import S_MSG, S_SLOT, MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of
+from ..dbc.layout import (
+    M_PERIOD_NS,
+    M_TIMEOUT_NS,
+    S_MSG,
+    S_SLOT,
+    MessageEntry,
+    SignalEntry,
+    build_layout,
+    counter_signal,
+    e2e_of,
+)
+from ..errors import ConfigError
 from ..estimation.estimator import Estimator
-from ..estimation.layout import O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD
+from ..estimation.layout import D_FAULTS, O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD
 from ..estimation.step import estimator_step
 from ..jit import njit
 from ..kernels.fusion import ST_INVALID
 
+STEP_ON = ("auto", "timer")
 OUTPUT_MESSAGES = ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD", "MUFRIC_HEALTH")
 N_FRICTION_MSGS = 2  # MU_WHEEL and MU_ROAD: every output cycle; HEALTH at its own rate
 WHEELS = ("FL", "FR", "RL", "RR")
@@ -73,21 +85,46 @@ def slot_messages(sig_i, n_inputs, out):
 
 
 @njit
-def cycle_run(frames, t_rx, n, t_ns, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
+def _input_times(cstate, slot_msg, u_t_ns):
+    for k in range(u_t_ns.shape[0]):
+        m = slot_msg[k]
+        u_t_ns[k] = cstate[m, codec.MS_SAMPLE_T_NS] if m >= 0 else 0
+
+
+@njit
+def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
               pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
               n_out, invalid):
     """One cycle. Returns the estimator's fault bits.
 
-    Decodes ``n`` frames into ``u`` (each input's time: its message's last accepted frame), steps
-    the estimator at ``t_ns``, maps its outputs into the output messages' slots and encodes the
-    first ``n_out`` output messages into ``o_frames``. With ``invalid`` the friction outputs are
-    sent as INVALID / not available (start-up, shutdown, faults).
+    Decodes ``n`` frames into ``u`` (each input's time: its message's sample time, the receive
+    time without the bus jitter, codec.sample_clock_update) and advances the estimator:
+
+    * timer mode (``trig`` < 0): one step at the cycle's time ``t_ns``, on the newest values;
+    * sample mode (``trig``: the message row that carries the IMU at the cycle rate): one step
+      per accepted frame of that message, at its sample time, on the values decoded up to it -
+      frames bunched into one cycle by the bus or the scheduler are all used, and a cycle without
+      one does not step, so the step sequence is the sample sequence, live as in replay. When
+      that message has been silent for its timeout, the step runs on the cycle's time (so that
+      the timeout is seen).
+
+    Then maps the outputs into the output messages' slots and encodes the first ``n_out`` output
+    messages into ``o_frames``. With ``invalid`` the friction outputs are sent as INVALID / not
+    available (start-up, shutdown, faults).
     """
-    codec.decode_frames(frames, t_rx, n, sig_i, sig_f, msg_i, u, cstate)
-    for k in range(u.shape[0]):
-        m = slot_msg[k]
-        u_t_ns[k] = cstate[m, codec.MS_LAST_T_NS] if m >= 0 else 0
-    faults = estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
+    buf = frames.reshape(frames.size)
+    width = frames.shape[1]
+    stepped = False
+    for i in range(n):
+        m = codec.decode_frame(buf, i * width, t_rx[i], sig_i, sig_f, msg_i, u, cstate)
+        if trig >= 0 and m == trig:
+            _input_times(cstate, slot_msg, u_t_ns)
+            estimator_step(cstate[trig, codec.MS_SAMPLE_T_NS], u, u_t_ns, pf, pi, sf, si, est_out, diag)
+            stepped = True
+    if trig < 0 or (not stepped and cstate[trig, codec.MS_LAST_T_NS] < t_ns - msg_i[trig, M_TIMEOUT_NS]):
+        _input_times(cstate, slot_msg, u_t_ns)
+        estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
+    faults = np.int64(diag[D_FAULTS])
     for j in range(omap.shape[0]):
         v = est_out[omap[j, 1], omap[j, 2]]
         kind = omap[j, 3]
@@ -105,7 +142,7 @@ def cycle_run(frames, t_rx, n, t_ns, sig_i, sig_f, msg_i, u, cstate, slot_msg, u
 
 
 class Cycle:
-    def __init__(self, profile, vehicle, cycle_hz: int = 1000, overrides=None):
+    def __init__(self, profile, vehicle, cycle_hz: int = 1000, overrides=None, step_on: str = "auto"):
         self.profile = profile
         self.vehicle = vehicle
         self.cycle_hz = cycle_hz
@@ -115,6 +152,7 @@ class Cycle:
         self.cstate = codec.new_codec_state(self.layout.msg_i.shape[0])
         self.slot_msg = np.zeros(N_INPUTS, np.int64)
         slot_messages(self.layout.sig_i, N_INPUTS, self.slot_msg)
+        self.trigger = self._trigger(step_on)
         self.est = Estimator(vehicle, timeout_ns=profile.slot_timeout_ns(), cycle_hz=cycle_hz, overrides=overrides)
         self.olayout, self.omap, self.health_slots = output_layout()
         self.o_values = np.zeros(max(self.olayout.n_slots, 1))
@@ -126,12 +164,23 @@ class Cycle:
         """One cycle; the output frames are ``self.o_frames[:self.n_out(with_health)]``."""
         e = self.est
         P, S = e.params, e.state
-        self.faults = cycle_run(frames, t_rx, n, np.int64(t_ns), self.layout.sig_i, self.layout.sig_f,
+        self.faults = cycle_run(frames, t_rx, n, np.int64(t_ns), self.trigger, self.layout.sig_i, self.layout.sig_f,
                                 self.layout.msg_i, self.u, self.cstate, self.slot_msg, self.u_t_ns, P.f, P.i, S.f,
                                 S.i, e.out, e.diag, self.olayout.sig_i, self.olayout.sig_f, self.olayout.msg_i,
                                 self.o_values, self.o_cstate, self.omap, self.o_frames,
                                 self.n_out(with_health), invalid)
         return self.faults
+
+    def _trigger(self, step_on: str) -> int:
+        """The sample mode's message row (see cycle_run), or -1 for the timer mode. ``auto``: sample
+        mode when the IMU's message comes at the cycle rate (a 100 Hz IMU is held, the estimator's
+        filters are designed for the cycle rate)."""
+        if step_on not in STEP_ON:
+            raise ConfigError(f"step_on must be one of {', '.join(STEP_ON)}, got {step_on!r}")
+        m = int(self.slot_msg[IN_AX])
+        if step_on == "timer" or m < 0:
+            return -1
+        return m if self.layout.msg_i[m, M_PERIOD_NS] * self.cycle_hz == 1_000_000_000 else -1
 
     @staticmethod
     def n_out(with_health: bool) -> int:

@@ -69,7 +69,7 @@ def io_paths(n_cycles: int = 3000) -> dict:
     from ..dbc.database import native_dbc
     from ..dbc.layout import e2e_of
     from ..runtime.cycle import Cycle
-    from ..dbc.codec import MS_LAST_T_NS
+    from ..dbc.codec import MS_SAMPLE_T_NS
     from .bench_codec import _stats_us, input_cycles
 
     profile, cycles = input_cycles(256)
@@ -109,7 +109,7 @@ def io_paths(n_cycles: int = 3000) -> dict:
                     row = msg_row[m.arbitration_id]
                     for slot, sig, kf in by_msg[m.arbitration_id]:
                         cyc.u[slot] = d[sig] * kf
-                    cyc.cstate[row, MS_LAST_T_NS] = int(m.timestamp * 1e9)
+                    cyc.cstate[row, MS_SAMPLE_T_NS] = int(m.timestamp * 1e9)  # the baseline: receive times
                 cyc.run(link.rx.rows, link.rx.t_ns, 0, t_ns)  # the same jitted step, on the values decoded above
                 for om in out_msgs:
                     data = db.encode_message(om.frame_id, {s.name: 0 for s in om.signals}, strict=False)

@@ -15,7 +15,7 @@ from mufric_ecu.canio.frames import FRAME_BYTES, FrameBuffer, frame_fields
 from mufric_ecu.dbc import codec
 from mufric_ecu.dbc.database import load_dbc
 from mufric_ecu.errors import DbcError
-from mufric_ecu.dbc.layout import (MessageEntry, SignalEntry, build_layout, e2e_of, na_raw_values,
+from mufric_ecu.dbc.layout import (MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of, na_raw_values,
                                    whole_messages_layout)
 
 DBCS = [("mufric.dbc", True), ("abs.dbc", True), ("ford_lincoln_base_pt.dbc", False), ("ford_fusion_2018_pt.dbc", False)]
@@ -368,3 +368,66 @@ def test_ford_sum_checksum_accepts_every_real_frame_and_rejects_a_flipped_bit(fo
     acc = codec.decode_frames(rows, tr.frames.t_ns[i:i + 1], 1, lay.sig_i, lay.sig_f, lay.msg_i,
                               np.zeros(lay.n_slots), cst)
     assert acc == 0 and cst[lay.message_row("Yaw_Data_FD1"), codec.MS_CRC_ERR] == 1
+
+
+# --- the sample clock (codec.sample_clock_update) ---------------------------------------------------------
+
+def clocked_in(period_ns=1_000_000, counter=True):
+    msg, _ = native_in()
+    sigs = tuple(SignalEntry(s, i) for i, s in enumerate(msg.signals))
+    prof, did = e2e_of(msg)
+    return msg, build_layout([MessageEntry(msg, sigs, counter_signal(msg) if counter else None, prof, did,
+                                           period_ns=period_ns)])
+
+
+def sample_times(layout, buf, t_rx):
+    """Decode frame by frame at the receive times ``t_rx``; the sample time after each."""
+    values = np.full(layout.n_slots, np.nan)
+    cst = codec.new_codec_state(1)
+    out = np.zeros(len(t_rx), np.int64)
+    for i, t in enumerate(t_rx):
+        codec.decode_frames(buf.rows[i:i + 1], np.array([t], np.int64), 1, layout.sig_i, layout.sig_f,
+                            layout.msg_i, values, cst)
+        out[i] = cst[0, codec.MS_SAMPLE_T_NS]
+    return out
+
+
+def test_sample_clock_removes_bus_jitter_and_follows_the_mean_latency():
+    msg, layout = clocked_in()
+    n = 400
+    buf = encoded_frames(msg, layout, n)
+    rng = np.random.default_rng(3)
+    t_rx = np.arange(n, dtype=np.int64) * 1_000_000 + rng.uniform(0, 300_000, n).astype(np.int64)
+    ts = sample_times(layout, buf, t_rx)
+    # intervals: receive times spread by the jitter (sd ~120 us), sample times by a few us
+    assert np.std(np.diff(t_rx)) > 100_000
+    assert np.std(np.diff(ts[100:])) < 0.1 * np.std(np.diff(t_rx))
+    # phase: the sample times settle on the mean latency (150 us) within a fraction of the jitter
+    assert abs(np.mean(ts[200:] - np.arange(200, n) * 1_000_000) - 150_000) < 40_000
+
+
+def test_sample_clock_counts_lost_frames_and_restarts_after_a_gap():
+    msg, layout = clocked_in()
+    buf = encoded_frames(msg, layout, 40)  # counters 0..39 (8-bit counter)
+    keep = list(range(10)) + list(range(13, 20)) + list(range(30, 40))  # 3 lost; then 10 lost, rx late
+    rows = FrameBuffer(len(keep))
+    rows.rows[:] = buf.rows[keep]
+    t_rx = [k * 1_000_000 for k in keep[:17]] + [k * 1_000_000 + 9_000_000 for k in keep[17:]]
+    ts = sample_times(layout, rows, np.array(t_rx, np.int64))
+    assert ts[10] - ts[9] == 4_000_000 - 0  # counter 9 -> 13: four periods, on time
+    # counter 19 -> 30: 11 periods by the counter but 20 ms by the receive time: the clock restarts
+    assert ts[17] == t_rx[17]
+    assert ts[-1] - ts[17] == 9 * 1_000_000
+
+
+def test_sample_clock_without_counter_rounds_the_interval_and_without_period_is_the_receive_time():
+    msg, layout = clocked_in(counter=False)
+    buf = encoded_frames(msg, layout, 6)
+    t_rx = np.array([0, 1_200_000, 2_100_000, 4_050_000, 4_300_000, 5_000_000], np.int64)
+    ts = sample_times(layout, buf, t_rx)
+    # 0 -> 1 period (+1/32 of 0.2 ms) -> 2 -> 4 (two periods by rounding) -> bunched (one period) -> 5
+    assert ts[1] == 1_000_000 + 200_000 // 32
+    assert ts[3] - ts[2] == 2_000_000 + (4_050_000 - ts[2] - 2_000_000) // 32
+    assert ts[4] - ts[3] == 1_000_000 + (4_300_000 - ts[3] - 1_000_000) // 32
+    _, plain = clocked_in(period_ns=0, counter=False)
+    assert list(sample_times(plain, buf, t_rx)) == list(t_rx)

@@ -1,12 +1,14 @@
 """Offline replay: the service cycle over traces on a simulated clock."""
 
 import numpy as np
+import pytest
 
 from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.cli.main import main
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.dbc import codec
+from mufric_ecu.errors import ConfigError
 from mufric_ecu.estimation.layout import O_HI, O_STATUS
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.runtime.cycle import Cycle
@@ -84,3 +86,42 @@ def test_ford_log_replays_without_false_low(ford_logs):
         c = Cycle(load_profile("ford_fusion_2017", v), v)
         res = replay_offline(read_candump(log), c, None, on_cycle=check)
         assert res.cycles > 5000 and not lows
+
+
+def _by_frame_count(trace, step_on):
+    v = load_vehicle()
+    c = Cycle(load_profile("native", v), v, step_on=step_on)
+    store = {}
+    replay_offline(trace, c, None, on_cycle=lambda k, t, cy: store.setdefault(
+        int(cy.cstate[-1, codec.ST_FRAMES]), cy.est.out[:4, :7].copy()))
+    return store
+
+
+def test_sample_mode_steps_once_per_imu_frame_however_the_frames_bunch(native_trace):
+    """Every fifth frame held back to its successor's receive time (two frames in one cycle, none in
+    the one before): in the sample mode the estimator sees the same sample sequence, so its outputs
+    after each frame equal the even trace's; the timer mode loses the held-back samples."""
+    clean = read_candump(native_trace)
+    bunched = read_candump(native_trace)
+    t = bunched.frames.t_ns[:bunched.n]
+    idx = np.arange(3, bunched.n - 1, 5)
+    t[idx] = t[idx + 1]
+    ref, got = _by_frame_count(clean, "auto"), _by_frame_count(bunched, "auto")
+    common = sorted(set(ref) & set(got))
+    assert len(common) > 1000
+    worst = max(np.nanmax(np.abs(ref[n] - got[n])) for n in common if not np.isnan(ref[n]).all())
+    assert worst < 0.01  # within the DBC resolution: only the sample clock saw the late receive times
+    ref_t, got_t = _by_frame_count(clean, "timer"), _by_frame_count(bunched, "timer")
+    worst_t = max(np.nanmax(np.abs(ref_t[n] - got_t[n])) for n in sorted(set(ref_t) & set(got_t))
+                  if not np.isnan(ref_t[n]).all())
+    assert worst_t > 0.1
+
+
+def test_sample_mode_only_where_the_imu_comes_at_the_cycle_rate():
+    v = load_vehicle()
+    assert Cycle(load_profile("native", v), v).trigger >= 0
+    assert Cycle(load_profile("native", v), v, step_on="timer").trigger == -1
+    fv = load_vehicle("ford_fusion_2017")
+    assert Cycle(load_profile("ford_fusion_2017", fv), fv).trigger == -1  # 50-100 Hz messages: held, timer mode
+    with pytest.raises(ConfigError, match="step_on"):
+        Cycle(load_profile("native", v), v, step_on="imu")

@@ -89,9 +89,8 @@ def test_live_agrees_with_offline_replay(live_run):
     assert len(i_live) > 300 and len(i_off) > 300
     live_est = np.median(rows[i_live[-300:], cols["MuEst_FL"]])
     off_est = np.median(offline[i_off[-300:], 0, 0])
-    # on this noisy trace live sample loss (two frames in one cycle keep only the newer) moves the
-    # estimate by a few hundredths (seen: up to 0.03); equality to the resolution is tested noise-free below
-    assert live_est == pytest.approx(off_est, abs=0.06)
+    # the same step sequence live and offline (sample mode): equal to the DBC resolution
+    assert live_est == pytest.approx(off_est, abs=0.0100001)
     last = rows[-1]
     assert last[cols["Status_FL"]] == ST_INVALID and np.isnan(last[cols["MuEst_FL"]])  # shutdown: SNA (not available)
 
@@ -202,15 +201,13 @@ def test_check_command(tmp_path, capsys):
     assert "output_divisor" in capsys.readouterr().err
 
 
-def test_live_and_offline_agree_cycle_by_cycle(tmp_path):
-    """The same trace live (virtual bus, real time) and offline: cycles are paired by the number of
-    input frames decoded so far; the friction signals agree within one DBC resolution unit (0.01) of the
-    offline value of the same or a neighbouring cycle on at least 99 % of the pairs. The trace is noise-free: live, frames that arrive two in one cycle leave
-    only the newer value (the cycle decodes into the latest value per signal), which on a noisy trace
-    changes what the filters see by more than 0.01 (measured here: 61-81 % agreement with 0.01 noise)."""
-    from .conftest import write_native_trace
-
-    native_trace = write_native_trace(tmp_path / "clean.log", noise=0.0)
+def test_live_and_offline_agree_cycle_by_cycle(native_trace):
+    """The same noisy trace live (virtual bus, real time) and offline: cycles are paired by the number of
+    input frames decoded so far; the friction signals agree within one DBC resolution unit (0.01) on at
+    least 99 % of the pairs. The estimator steps once per IMU sample at the sample's time (cycle_run's
+    sample mode, codec.sample_clock_update), so frames that the live loop receives two in one cycle or
+    with scheduler jitter give the same step sequence as the replay. (Before the sample mode: 27-79 %
+    agreement with this noise.)"""
     from mufric_ecu.dbc import codec
     from mufric_ecu.estimation.layout import O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY
 
@@ -228,17 +225,9 @@ def test_live_and_offline_agree_cycle_by_cycle(tmp_path):
     replay_offline(trace, Cycle(load_profile("native", v), v), None, on_cycle=recorder(off))
     common = sorted(set(live) & set(off))
     assert len(common) > 700  # frames that arrive two in a cycle share one count: fewer pairs under load
-    keys = sorted(off)
-    pos = {n: j for j, n in enumerate(keys)}
     agree = 0
     for n in common:
-        # one cycle of phase allowed: where a live cycle wakes relative to a frame's arrival is not
-        # deterministic, so a live value may equal the offline one of the neighbouring cycle
-        j = pos[n]
-        nb = np.stack([np.round(off[keys[m]], 2) for m in range(max(j - 1, 0), min(j + 2, len(keys)))])
-        a = np.round(live[n], 2)  # as encoded: 0.01 resolution
-        lo = np.nanmin(np.where(np.isnan(nb), np.inf, nb), axis=0) - 0.0100001
-        hi = np.nanmax(np.where(np.isnan(nb), -np.inf, nb), axis=0) + 0.0100001
-        same = (np.isnan(a) & np.isnan(nb).any(axis=0)) | ((a >= lo) & (a <= hi))
+        a, b = np.round(live[n], 2), np.round(off[n], 2)  # as encoded: 0.01 resolution
+        same = (np.isnan(a) & np.isnan(b)) | (np.abs(a - b) <= 0.0100001)
         agree += bool(same.all())
     assert agree / len(common) >= 0.99, agree / len(common)
