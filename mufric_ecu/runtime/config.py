@@ -9,6 +9,7 @@
     output_divisor: 1            # friction frames every Nth cycle
     health_hz: 10
     input_sync: false            # start each cycle when an input frame arrives (timer as fallback)
+    step_on: auto                # auto: one estimator step per IMU frame when the IMU comes at cycle_hz; timer
     realtime: {sched_fifo_priority: 0, cpu_affinity: [], mlockall: false, required: false}
 """
 
@@ -21,7 +22,8 @@ from ..config.yamlio import LineDict, check_keys, load_yaml, number
 from ..errors import ConfigError
 
 _KEYS = {"bus", "bus_options", "fd", "profile", "vehicle", "cycle_hz", "output_divisor", "health_hz", "realtime",
-         "stats_path", "input_sync"}
+         "stats_path", "input_sync", "step_on"}
+STEP_ON = ("auto", "timer")  # how the estimator advances: runtime/cycle.py cycle_run
 _RT_KEYS = {"sched_fifo_priority", "cpu_affinity", "mlockall", "required"}
 
 
@@ -46,6 +48,7 @@ class ServiceConfig:
     realtime: RealtimeConfig = RealtimeConfig()
     stats_path: str = ""  # SIGUSR1 writes the timing histogram here (JSON)
     input_sync: bool = False  # cycle on input arrival, the timer as fallback (raw SocketCAN only)
+    step_on: str = "auto"  # runtime/cycle.py STEP_ON
     source: str = ""
 
 
@@ -57,6 +60,11 @@ def load_service_config(path=None, **overrides) -> ServiceConfig:
         src = str(path)
         check_keys(d, _KEYS, what="service configuration")
         vals.update({k: d[k] for k in ("bus", "profile", "vehicle", "stats_path") if k in d})
+        if "step_on" in d:
+            if d["step_on"] not in STEP_ON:
+                raise ConfigError(f"{d.where('step_on')}: step_on must be one of {', '.join(STEP_ON)}, "
+                                  f"got {d['step_on']!r}")
+            vals["step_on"] = d["step_on"]
         if "bus_options" in d:
             if not isinstance(d["bus_options"], dict):
                 raise ConfigError(f"{d.where('bus_options')}: bus_options must be a mapping")

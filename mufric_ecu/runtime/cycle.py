@@ -29,8 +29,8 @@ from ..estimation.layout import D_FAULTS, O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STA
 from ..estimation.step import estimator_step
 from ..jit import njit
 from ..kernels.fusion import ST_INVALID
+from .config import STEP_ON
 
-STEP_ON = ("auto", "timer")
 OUTPUT_MESSAGES = ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD", "MUFRIC_HEALTH")
 N_FRICTION_MSGS = 2  # MU_WHEEL and MU_ROAD: every output cycle; HEALTH at its own rate
 WHEELS = ("FL", "FR", "RL", "RR")

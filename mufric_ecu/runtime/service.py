@@ -57,7 +57,7 @@ class Service:
         self.cfg = cfg
         self.vehicle = load_vehicle(cfg.vehicle)
         self.profile = load_profile(cfg.profile, self.vehicle)
-        self.cycle = Cycle(self.profile, self.vehicle, cfg.cycle_hz)
+        self.cycle = Cycle(self.profile, self.vehicle, cfg.cycle_hz, step_on=cfg.step_on)
         self.link = (bus_factory or BusLink)(cfg.bus, frame_ids=self.profile.frame_ids, fd=cfg.fd,
                                              **cfg.bus_options)
         self.notifier = notifier or Notifier()

@@ -167,6 +167,7 @@ def test_input_synchronised_wait_starts_on_input_and_falls_back_to_the_timer():
     ("realtime: {cpu_affinity: [x]}\n", "cpu_affinity"),
     ("cycle_hz: 1000\nhealth_hz: 7\n", "must divide"),
     ("input_sync: yes please\n", "input_sync must be true or false"),
+    ("step_on: imu\n", "step_on must be one of auto, timer"),
 ])
 def test_service_config_errors(tmp_path, text, match):
     p = tmp_path / "svc.yaml"
