@@ -119,16 +119,17 @@ def run(args):
             report["ratios"]["vs_reference_step"] = report["step"]["ratio_vs_reference"]
         report["startup_s"] = bench_system.startup_s()
         report["allocations"] = bench_system.allocations()
-        report["rss_mb"] = {"warm": bench_system.rss_mb()}
-        live = bench_system.live_loop(args.live_seconds)
+        # the service's own process (the loop and its player thread): its RSS is the service's, not the bench's
+        live = bench_system.live_loop_process(args.live_seconds)
         report["live_loop"] = live
         report["cycle_us"] = live["cycle_us"]
-        report["rss_mb"]["after_live"] = live["rss_mb_after"]
+        report["rss_mb"] = {"warm": live["rss_mb_warm"], "after_live": live["rss_mb_after"],
+                            "bench_process": bench_system.rss_mb()}
         if args.live_seconds >= 600:  # the "after a 10-minute run"
             report["rss_mb"]["after_run"] = live["rss_mb_after"]
         lives = [live]
         if args.fifo:
-            live_f = bench_system.live_loop(args.live_seconds, fifo_priority=args.fifo)
+            live_f = bench_system.live_loop_process(args.live_seconds, fifo_priority=args.fifo)
             report["live_loop_fifo"] = live_f
             lives.append(live_f)
         if args.json != "-":
@@ -138,15 +139,16 @@ def run(args):
             print(f"  baseline  p50 {b['p50']:7.1f}  p99 {b['p99']:7.1f}   ({io['vs_baseline']:.1f}x)")
             st = report["startup_s"]
             print(f"start-up to first output frame: cold {st['cold']:.1f} s, warm {st['warm']:.1f} s")
-            print(f"allocations: {report['allocations']}; RSS after warm-up {report['rss_mb']['warm']:.0f} MB")
+            print(f"allocations: {report['allocations']}; service process RSS after warm-up "
+                  f"{report['rss_mb']['warm']:.0f} MB (bench process {report['rss_mb']['bench_process']:.0f} MB)")
             for lv in lives:
                 c, lw = lv["cycle_us"], lv["wake_late_us"]
                 sched = f"SCHED_FIFO {lv['sched_fifo_priority']}" if lv["sched_fifo_priority"] else "default scheduler"
                 print(f"live loop {lv['seconds']:.0f} s at {lv['rate_hz']} Hz on the virtual bus ({lv['fixture']}, "
                       f"{sched}): cycle p50 {c['p50']:.1f} us p99 {c['p99']:.1f} p99.9 {c['p999']:.1f} max "
                       f"{c['max']:.0f}; wake-up late p50 {lw['p50']:.1f} us p99 {lw['p99']:.1f} max {lw['max']:.0f}; "
-                      f"{lv['deadline_misses']} deadline misses in {lv['cycles']} cycles; RSS after "
-                      f"{lv['rss_mb_after']:.0f} MB")
+                      f"{lv['deadline_misses']} deadline misses in {lv['cycles']} cycles; service RSS "
+                      f"{lv['rss_mb_warm']:.0f} MB warm, {lv['rss_mb_after']:.0f} MB after")
     if "sim" in wanted:
         sm = bench_sim.run()
         report["sim"] = sm

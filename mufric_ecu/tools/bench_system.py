@@ -150,6 +150,7 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
     svc = Service(ServiceConfig(bus="virtual:mufric-bench-live", profile="native", vehicle="bmw_320i",
                                 cycle_hz=rate_hz, realtime=rt))
     svc.start()
+    rss_warm = rss_mb()
     done = threading.Event()
     span_s = max(float(trace.frames.t_ns[trace.n - 1] - trace.frames.t_ns[0]) * 1e-9, 1e-3) if trace.n else 1.0
     th = threading.Thread(target=play, args=(trace, "virtual:mufric-bench-live"),
@@ -163,4 +164,25 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
             "cycles": s["cycles"],
             "cycle_us": s.get("compute_us"), "wake_late_us": s.get("jitter_us"), "deadline_misses":
             s["deadline_misses"], "overruns": s["overruns"], "frames_in": s["frames_in"], "frames_out": s["frames_out"],
-            "rss_mb_after": rss_mb()}
+            "rss_mb_warm": rss_warm, "rss_mb_after": rss_mb(), "pid": os.getpid()}
+
+
+def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0) -> dict:
+    """:func:`live_loop` in a fresh process (the service and its player thread, nothing of the bench), so
+    that its RSS figures are the running service's."""
+    cmd = [sys.executable, "-m", "mufric_ecu.tools.bench_system", "--live-seconds", str(seconds),
+           "--fifo", str(fifo_priority)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds * 3 + 300)
+    if r.returncode != 0:
+        raise RuntimeError(f"live loop process failed: {r.stderr.strip()[-500:]}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description="The service's live loop on the virtual bus (one JSON line).")
+    ap.add_argument("--live-seconds", type=float, default=10.0)
+    ap.add_argument("--fifo", type=int, default=0)
+    a = ap.parse_args()
+    sys.stdout.write(json.dumps(live_loop(a.live_seconds, fifo_priority=a.fifo)) + "\n")
