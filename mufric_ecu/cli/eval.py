@@ -25,6 +25,8 @@ def add_parser(sub):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override an estimator tunable of the vehicle file for this run (repeatable; calibration: "
                         "compare the totals line of runs side by side)")
+    p.add_argument("--tire", choices=["auto", "on", "off"], default="auto",
+                   help="the in-tire source: auto = where the truth says the run had the modules (default)")
     p.add_argument("--report", required=True, metavar="DIR", help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(run=run)
@@ -34,7 +36,7 @@ def run(args):
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
     from ..resources import data_dir
-    from ..sim.fixtures import VERIFICATION, fixture_trace
+    from ..sim.fixtures import ALL_FIXTURES, fixture_trace
     from ..tools.evaluate import ABLATIONS, check_targets, evaluate, load_targets, write_report
 
     vehicle = load_vehicle(args.vehicle)
@@ -48,7 +50,7 @@ def run(args):
         return 2
     over = over or None
     if args.fixtures:
-        jobs = [(n, fixture_trace(n), None) for n in VERIFICATION]
+        jobs = [(n, fixture_trace(n), None) for n in ALL_FIXTURES]
     elif args.trace:
         jobs = [(Path(args.trace).name.split(".")[0], Path(args.trace), args.truth)]
     else:
@@ -60,7 +62,7 @@ def run(args):
     for i, (name, trace, truth) in enumerate(jobs):
         if sys.stderr.isatty():
             print(f"\r  eval [{'#' * int(30 * i / len(jobs)):<30}] {name:<28}", end="", file=sys.stderr, flush=True)
-        rep = evaluate(trace, profile, vehicle, truth=truth, overrides=over)
+        rep = evaluate(trace, profile, vehicle, truth=truth, overrides=over, tire=args.tire)
         rep["targets"] = check_targets(rep, targets) if not over else []
         bad = [t for t in rep["targets"] if not t["pass"]]
         failed += bool(bad)

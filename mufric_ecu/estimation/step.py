@@ -494,17 +494,12 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         out[i, O_LO] = lo
         out[i, O_HI] = hi
         out[i, O_STATUS] = st
-    mu_r, lo_r, hi_r, conf, st_r = fusion_road(out, O_MU, O_LO, O_HI, O_STATUS, p[P_MU_MAX])
     for c in range(N_OUT):
         out[ROAD, c] = math.nan
-    out[ROAD, O_MU] = mu_r
-    out[ROAD, O_LO] = lo_r
-    out[ROAD, O_HI] = hi_r
-    out[ROAD, O_CONF] = conf
-    out[ROAD, O_STATUS] = st_r
+    road_fuse(out, p[P_MU_MAX])
     out[ROAD, O_MU_NN] = mu_nn
 
-    _sanitize(out, p[P_MU_MAX])
+    outputs_sanitize(out, p[P_MU_MAX])
     diag[D_VX] = vx
     diag[D_VY] = vy
     diag[D_PHI] = phi
@@ -527,7 +522,18 @@ def _valid(u, u_t_ns, timeout_ns, limit, k, t_ns):
 
 
 @njit
-def _sanitize(out, mu_max):
+def road_fuse(out, mu_max):
+    """The road row's estimate, bounds, confidence and status from the four wheel rows (fusion_road)."""
+    mu_r, lo_r, hi_r, conf, st_r = fusion_road(out, O_MU, O_LO, O_HI, O_STATUS, mu_max)
+    out[ROAD, O_MU] = mu_r
+    out[ROAD, O_LO] = lo_r
+    out[ROAD, O_HI] = hi_r
+    out[ROAD, O_CONF] = conf
+    out[ROAD, O_STATUS] = st_r
+
+
+@njit
+def outputs_sanitize(out, mu_max):
     """Last line of defence: no Inf leaves the step, and a friction output that is not a finite
     number in [0, mu_max] turns its row INVALID (NaN), never a plausible-looking value."""
     for i in range(out.shape[0]):

@@ -98,3 +98,31 @@ def fusion_road(tab, c_mu, c_lo, c_hi, c_st, mu_max):
     conf = (n_est / 4.0) * max(0.0, 1.0 - width)
     st_r = ST_VALID if (n_valid > 0 and n_invalid == 0 and n_deg == 0) else ST_DEGRADED
     return s / n_est, lo_r, hi_r, conf, st_r
+
+
+TF_UNUSED, TF_NARROWED, TF_CONFLICT = 0, 1, 2
+
+
+@njit
+def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, tol, mu_max):
+    """(mu, lo, hi, status, use) of one wheel: the vehicle-sensor fusion's output (``*_v``) with the in-tire
+    source's estimate ``mu_t`` (Hong et al., kernels/intire.py), ``age_s`` old, as an upper bound only.
+
+    The in-tire source counts while it is at most ``max_age_s`` old and finite, and not on an INVALID
+    wheel (its normal force comes from the vehicle sensors). It caps the upper bound at mu_t + ``tol`` and
+    the estimate with it (TF_NARROWED); it never raises the lower bound or the estimate, nor makes a wheel
+    VALID: on the simulator's flexible-carcass tire its friction reads up to 0.18 high where the carcass
+    lengthens the trail (tools/intire_eval.py, eval of fixtures/sim/tire_cornering_mu03), so as a lower bound
+    it would be the dangerous direction. A cap below the vehicle's lower bound (the utilisation it
+    measures) means the in-tire value is wrong: the vehicle's output stands, TF_CONFLICT.
+    """
+    if st_v == ST_INVALID or not (age_s <= max_age_s) or not (mu_t >= 0.0 and mu_t <= mu_max):
+        return mu_v, lo_v, hi_v, st_v, TF_UNUSED
+    cap = min(mu_t + tol, mu_max)
+    lo = lo_v if math.isfinite(lo_v) else 0.0
+    hi = hi_v if math.isfinite(hi_v) else mu_max
+    if cap < lo:
+        return mu_v, lo_v, hi_v, st_v, TF_CONFLICT
+    hi = min(hi, cap)
+    mu = min(mu_v, hi) if math.isfinite(mu_v) else mu_v
+    return mu, lo_v, hi, st_v, TF_NARROWED

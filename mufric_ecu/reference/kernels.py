@@ -277,3 +277,16 @@ def fusion_road(mu, lo, hi, status, mu_max):
     conf = len(est) / 4.0 * max(0.0, 1.0 - (hi_r - lo_r) / mu_max)
     all_valid = all(status[i] not in (INVALID, DEGRADED) for i in wheels) and any(status[i] == VALID for i in wheels)
     return sum(mu[i] for i in est) / len(est), lo_r, hi_r, conf, VALID if all_valid else DEGRADED
+
+
+def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, tol, mu_max):
+    """kernels/fusion.py fusion_tire: returns (mu, lo, hi, status, use) with use 0 unused, 1 narrowed,
+    2 conflict."""
+    usable = st_v != INVALID and age_s <= max_age_s and 0.0 <= mu_t <= mu_max  # NaN compares False
+    if not usable:
+        return mu_v, lo_v, hi_v, st_v, 0
+    cap = min(mu_t + tol, mu_max)
+    if cap < (lo_v if math.isfinite(lo_v) else 0.0):
+        return mu_v, lo_v, hi_v, st_v, 2
+    hi = min(hi_v if math.isfinite(hi_v) else mu_max, cap)
+    return (min(mu_v, hi) if math.isfinite(mu_v) else mu_v), lo_v, hi, st_v, 1

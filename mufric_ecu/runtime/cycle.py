@@ -25,10 +25,11 @@ from ..dbc.layout import (
 )
 from ..errors import ConfigError
 from ..estimation.estimator import Estimator
-from ..estimation.layout import D_FAULTS, O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD
+from ..estimation.layout import D_FAULTS, P_MU_MAX, O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD
 from ..estimation.step import estimator_step
 from ..jit import njit
 from ..kernels.fusion import ST_INVALID
+from ..estimation.tiresource import NoTireSource, TireSource, TireSourceConfig, tire_frame, tire_update
 from .config import STEP_ON
 
 OUTPUT_MESSAGES = ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD", "MUFRIC_HEALTH")
@@ -94,7 +95,8 @@ def _input_times(cstate, slot_msg, u_t_ns):
 @njit
 def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
               pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
-              n_out, invalid):
+              n_out, invalid, tire_on, t_sig_i, t_sig_f, t_msg_i, t_values, t_cstate, tmap, tp, asm, cur, rev, blk,
+              buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts, use):
     """One cycle. Returns the estimator's fault bits.
 
     Decodes ``n`` frames into ``u`` (each input's time: its message's sample time, the receive
@@ -108,6 +110,9 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
       that message has been silent for its timeout, the step runs on the cycle's time (so that
       the timeout is seen).
 
+    With ``tire_on`` the in-tire source's frames (estimation/tiresource.py) are filed into their
+    wheels' revolutions instead, one revolution is processed and the source fused into the outputs.
+
     Then maps the outputs into the output messages' slots and encodes the first ``n_out`` output
     messages into ``o_frames``. With ``invalid`` the friction outputs are sent as INVALID / not
     available (start-up, shutdown, faults).
@@ -116,6 +121,9 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
     width = frames.shape[1]
     stepped = False
     for i in range(n):
+        if tire_on and tire_frame(buf, i * width, t_rx[i], t_sig_i, t_sig_f, t_msg_i, t_values, t_cstate, tmap, tp,
+                                  asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts, use):
+            continue
         m = codec.decode_frame(buf, i * width, t_rx[i], sig_i, sig_f, msg_i, u, cstate)
         if trig >= 0 and m == trig:
             _input_times(cstate, slot_msg, u_t_ns)
@@ -125,6 +133,9 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
         _input_times(cstate, slot_msg, u_t_ns)
         estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
     faults = np.int64(diag[D_FAULTS])
+    if tire_on:
+        tire_update(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, t_values, t_cstate, tmap, tp, asm, cur, rev, blk, buf_y,
+                    buf_g, buf_mom, buf_len, ring, t_out, ts, use)
     for j in range(omap.shape[0]):
         v = est_out[omap[j, 1], omap[j, 2]]
         kind = omap[j, 3]
@@ -142,7 +153,8 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
 
 
 class Cycle:
-    def __init__(self, profile, vehicle, cycle_hz: int = 1000, overrides=None, step_on: str = "auto"):
+    def __init__(self, profile, vehicle, cycle_hz: int = 1000, overrides=None, step_on: str = "auto",
+                 tire: TireSourceConfig | None = None):
         self.profile = profile
         self.vehicle = vehicle
         self.cycle_hz = cycle_hz
@@ -159,6 +171,9 @@ class Cycle:
         self.o_cstate = codec.new_codec_state(self.olayout.msg_i.shape[0])
         self.o_frames = np.zeros((len(OUTPUT_MESSAGES), FRAME_BYTES), np.uint8)
         self.faults = 0
+        # the in-tire source (its frames on the same drain); without one, placeholders of the right types
+        self.tire_on = tire is not None
+        self.tire = TireSource(tire, mu_max=float(self.est.params.p[P_MU_MAX])) if tire is not None else NoTireSource()
 
     def run(self, frames, t_rx, n, t_ns, with_health=False, invalid=False) -> int:
         """One cycle; the output frames are ``self.o_frames[:self.n_out(with_health)]``."""
@@ -168,7 +183,7 @@ class Cycle:
                                 self.layout.msg_i, self.u, self.cstate, self.slot_msg, self.u_t_ns, P.f, P.i, S.f,
                                 S.i, e.out, e.diag, self.olayout.sig_i, self.olayout.sig_f, self.olayout.msg_i,
                                 self.o_values, self.o_cstate, self.omap, self.o_frames,
-                                self.n_out(with_health), invalid)
+                                self.n_out(with_health), invalid, self.tire_on, *self.tire.arrays())
         return self.faults
 
     def _trigger(self, step_on: str) -> int:

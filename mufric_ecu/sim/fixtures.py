@@ -26,6 +26,9 @@ from .truth import load_truth, truth_path
 VERIFICATION = ("song_t3_1", "song_t3_2", "song_t3_3", "song_t3_4", "song_t3_5", "song_t3_6", "song_t3_7",
                 "sixdof_40kmh_braking", "sixdof_60kmh_braking", "split_mu_braking", "mu_step_braking",
                 "iso3888_mu04", "iso3888_mu08", "steady_cruise", "low_mu_acceleration")
+# with the in-tire accelerometer modules' frames (sensors: {tire: true}; issue 9)
+TIRE_FIXTURES = ("tire_cornering_mu03", "tire_cruise_mu09")
+ALL_FIXTURES = VERIFICATION + TIRE_FIXTURES
 
 
 def fixture_dir() -> Path:
@@ -62,9 +65,9 @@ def identical(a_trace: Path, b_trace: Path) -> list[str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="Regenerate (or --check) the committed simulated fixtures.")
     ap.add_argument("--check", action="store_true", help="regenerate into a temporary directory and compare")
-    ap.add_argument("names", nargs="*", help=f"scenarios (default: all {len(VERIFICATION)})")
+    ap.add_argument("names", nargs="*", help=f"scenarios (default: all {len(ALL_FIXTURES)})")
     args = ap.parse_args(argv)
-    names = args.names or list(VERIFICATION)
+    names = args.names or list(ALL_FIXTURES)
     if not args.check:
         fixture_dir().mkdir(parents=True, exist_ok=True)
         for n in names:

@@ -19,6 +19,7 @@ from .driver import driver_inputs
 from .params import plant_params, static_loads
 from .plant import N_TRUTH, ROAD_DISTANCE, ROAD_TIME, initial_state, sim_run
 from .sensors import apply_sensors
+from .tireframes import TIRE_CHANNEL, TireFrames
 from .truth import save_truth, truth_arrays, truth_path
 
 SUBSTEPS = 2  # 0.5 ms plant step: the unsprung heave mode (~12 Hz) and the slip dynamics stay well resolved
@@ -102,6 +103,7 @@ def write_trace(res: SimResult, profile, path, channel: str = "vcan0", jitter_us
     u = res.inputs
     t_ns = res.t_ns
     count = 0
+    tire = TireFrames(res.scenario.seed) if res.scenario.tire_sensor else None
     with CandumpWriter(path, channel) as w:
         for k in range(u.shape[0]):
             if progress is not None and k % 1000 == 0:
@@ -114,6 +116,12 @@ def write_trace(res: SimResult, profile, path, channel: str = "vcan0", jitter_us
                 jit = int(rng.uniform(-jitter_us, jitter_us) * 1000) if jitter_us else 0
                 w.write_row(int(t_ns[k]) + 100_000 * j + 50_000 + jit, frame[0])
                 count += 1
+            if tire is not None:  # the modules' bus: 4 frames per ms after the vehicle's
+                for wheel in range(4):
+                    row = tire.frame_at(wheel, res.truth[k])
+                    if row is not None:
+                        w.write_row(int(t_ns[k]) + 500_000 + 100_000 * wheel, row, TIRE_CHANNEL)
+                        count += 1
     return count
 
 
@@ -128,6 +136,8 @@ def write_outputs(res: SimResult, profile, out_path, channel: str = "vcan0", pro
             "vehicle_sha256": res.vehicle.sha256, "profile": profile.name, "seed": sc.seed,
             "simulator_version": SIM_VERSION, "duration_s": sc.duration_s,
             "scenario_sha256": hashlib.sha256(src.read_bytes()).hexdigest() if src else ""}
+    if sc.tire_sensor:  # only then: the fixtures without the modules keep their meta
+        meta["tire_sensor"] = True
     tp = truth_path(out_path)
     save_truth(tp, truth_arrays(res.truth, res.t_ns / 1e9), meta)
     return {"trace": str(out_path), "truth": tp, "frames": frames, "samples": res.truth.shape[0],

@@ -27,6 +27,8 @@ Format (every key but ``duration_s`` optional; see ``sim/scenarios/`` for the li
       abs: true                         # slip limiters (plant.slip_limit)
       tcs: false
     sensors: {noise: true}              # false: ideal sensors (the DBC's resolution still applies)
+                                        # tire: true adds the in-tire accelerometer modules' frames
+                                        # (dbc/mufric_tire.dbc, channel vcan1; sim/tireframes.py)
     grid:                               # optional: one run per combination, named <name>_<index>
       road.mu: [0.2, 0.5]
       driver.steer_wheel_deg: [0, 90, -90]
@@ -86,6 +88,7 @@ class Scenario:
     tcs: bool
     noise: bool
     source: str = ""
+    tire_sensor: bool = False
 
     @property
     def n_samples(self) -> int:
@@ -195,7 +198,7 @@ def scenario_from_dict(d: LineDict, name: str) -> Scenario:
     initial = _mapping(d, "initial")
     check_keys(initial, {"speed_kmh"}, what="initial")
     sensors = _mapping(d, "sensors")
-    check_keys(sensors, {"noise"}, what="sensors")
+    check_keys(sensors, {"noise", "tire"}, what="sensors")
     along, mu = _road(_mapping(d, "road")) if "road" in d else ("time", (Breakpoints((0.0,), (1.0,)),) * 4)
     drv = _driver(_mapping(d, "driver"))
     for key in ("vehicle", "profile", "name", "description"):
@@ -206,7 +209,8 @@ def scenario_from_dict(d: LineDict, name: str) -> Scenario:
         duration_s=number(d, "duration_s", 0.01, MAX_DURATION_S), vehicle=d.get("vehicle", "bmw_320i"),
         profile=d.get("profile", "native"), seed=int(number(d, "seed", 0, 2**31, default=0, integer=True)),
         speed0_kmh=number(initial, "speed_kmh", 0, 300, default=0.0), road_along=along, road_mu=mu,
-        steer_sine=drv.pop("steer_sine"), **drv, noise=_flag(sensors, "noise", True), source=d.source)
+        steer_sine=drv.pop("steer_sine"), **drv, noise=_flag(sensors, "noise", True), source=d.source,
+        tire_sensor=_flag(sensors, "tire", False))
 
 
 def _set_path(d: LineDict, dotted: str, value, where: str):

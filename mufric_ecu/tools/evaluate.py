@@ -17,8 +17,10 @@ import numpy as np
 from ..canio.candump import read_candump
 from ..config.yamlio import load_yaml
 from ..errors import ConfigError, TraceError
+from ..dbc import codec
 from ..estimation.layout import O_FX
-from ..kernels.fusion import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
+from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS
+from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, TF_CONFLICT, TF_NARROWED
 from ..runtime.offline import replay_offline
 from ..sim.truth import WHEELS, load_truth, truth_path
 from .decode import decode_outputs
@@ -56,6 +58,14 @@ def channel_metrics(t, est, lo, hi, status, truth, util=None, peak=None, t_settl
             m["max_abs_err_after_settle"] = float(np.max(np.abs(err[late])))
     else:
         m.update(rmse=None, p95_abs_err=None, coverage=None, mean_bound_width=None)
+    # the bounds on every sample that has them (VALID, DEGRADED and NOT_OBSERVABLE): what a consumer can use
+    # where no estimate is claimed
+    bnd = (status != ST_INVALID) & np.isfinite(lo) & np.isfinite(hi)
+    m["n_bounded"] = int(bnd.sum())
+    m["coverage_bounded"] = float(np.mean((lo[bnd] <= truth[bnd] + 1e-9) & (truth[bnd] <= hi[bnd] + 1e-9))) \
+        if bnd.any() else None
+    m["mean_bound_width_bounded"] = float(np.mean(hi[bnd] - lo[bnd])) if bnd.any() else None
+    m["false_low_events_bounded"] = _events(bnd & (hi < truth - MARGIN))
     m["false_low_events"] = _events(valid & (hi < truth - MARGIN))
     m["false_high_events"] = _events(valid & ((lo > truth + MARGIN) | (est > truth + MARGIN)))
     steps = _steps(truth, t)
@@ -83,7 +93,10 @@ def _truth_at(truth, t_out):
     return idx
 
 
-def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, overrides=None) -> dict:
+def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, overrides=None, tire="auto") -> dict:
+    """Offline cycle over the trace, scored against the truth. ``tire``: the in-tire source on, off, or
+    ``auto`` (on where the truth's meta says the run had the modules)."""
+    from ..estimation.tiresource import TireSourceConfig
     from ..runtime.cycle import Cycle
 
     trace_path = Path(trace_path)
@@ -92,11 +105,15 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         raise TraceError(f"{trace_path}: no truth file {tp} (give --truth)")
     tru, meta = load_truth(tp)
     trace = read_candump(trace_path)
-    cycle = Cycle(profile, vehicle, cycle_hz, overrides=overrides)
+    tire_on = tire == "on" or (tire == "auto" and bool(meta.get("tire_sensor")))
+    cycle = Cycle(profile, vehicle, cycle_hz, overrides=overrides, tire=TireSourceConfig() if tire_on else None)
     fx_hat = []
+    tire_use = []
 
     def on_cycle(k, t_k, c):
         fx_hat.append((t_k, c.est.out[:4, O_FX].copy()))
+        if tire_on:
+            tire_use.append(c.tire.use.copy())
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "out.log"
@@ -111,7 +128,16 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
     idx = _truth_at(tru, t_w)
     series = {"t": t_w, "wheels": {}, "truth": {k: tru[k][idx] for k in ("vx", "ax", "ay")}}
     report = {"trace": str(trace_path), "truth": str(tp), "scenario": meta.get("scenario"), "cycles": res.cycles,
-              "x_realtime": res.trace_s / max(res.wall_s, 1e-9), "wheels": {}, "overrides": overrides or {}}
+              "x_realtime": res.trace_s / max(res.wall_s, 1e-9), "wheels": {}, "overrides": overrides or {},
+              "tire_source": tire_on}
+    if tire_on:
+        tu = np.array(tire_use)
+        ts = cycle.tire.ts
+        report["tire"] = {"revolutions": int(ts[TS_REVS]), "revolutions_ok": int(ts[TS_OK]),
+                          "revolutions_discarded": int(ts[TS_DISCARDED]),
+                          "frames_rejected": int(cycle.tire.cstate[:-1, codec.MS_REJECTED].sum()),
+                          "share_narrowed": {w: float(np.mean(tu[:, i] == TF_NARROWED)) for i, w in enumerate(WHEELS)},
+                          "share_conflict": {w: float(np.mean(tu[:, i] == TF_CONFLICT)) for i, w in enumerate(WHEELS)}}
     for i, w in enumerate(WHEELS):
         est, lo, hi = (vw[:, cols[f"{n}_{W[i]}"]] for n in ("MuEst", "MuLo", "MuHi"))
         st = vw[:, cols[f"Status_{W[i]}"]]

@@ -103,7 +103,7 @@ def test_committed_fixture_regenerates_identically(tmp_path):
 
 
 def test_every_verification_scenario_is_committed():
-    for name in fixtures.VERIFICATION:
+    for name in fixtures.ALL_FIXTURES:
         assert fixtures.fixture_trace(name).is_file()
         truth, meta = load_truth(str(fixtures.fixture_trace(name)).replace(".log.gz", ".truth.npz"))
         assert meta["scenario"] == name

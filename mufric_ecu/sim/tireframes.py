@@ -1,0 +1,59 @@
+"""The in-tire accelerometer modules' frames for a simulated run (dbc/mufric_tire.dbc, Hong et al.).
+
+Each wheel's module samples one revolution at a time from the wheel's state when the revolution starts
+(normal force, slip angle, lateral friction peak, speed: sim/tiresensor.py) and sends it as 14-sample
+blocks, one frame per millisecond, with its wheel ID, block sequence number, counter and E2E CRC. Below
+MIN_SPEED_MPS it sends nothing (a revolution would outlast the receiver's buffer: estimation/tiresource.py
+REV_CAP).
+"""
+
+from collections import deque
+
+import numpy as np
+
+from ..canio.frames import FRAME_BYTES
+from ..dbc import codec
+from ..estimation.tiresource import N_BLOCK, TM_REV_START, TM_SEQ, TM_WHEEL, TM_R0, TM_Y0, tire_layout, tire_slot_map
+from .plant import TR_ALPHA, TR_FZ, TR_MUY, TR_VX
+from .tiresensor import TireSensorModel, blocks, revolution
+
+MIN_SPEED_MPS = 3.0
+TIRE_CHANNEL = "vcan1"
+
+
+class TireFrames:
+    """Frame by frame, per millisecond and wheel, from the run's truth."""
+
+    def __init__(self, seed: int, model: TireSensorModel = TireSensorModel()):
+        self.model = model
+        self.layout = tire_layout()
+        self.tmap = tire_slot_map(self.layout)
+        self.cst = codec.new_codec_state(4)
+        self.vals = np.zeros(self.layout.n_slots)
+        self.frame = np.zeros((1, FRAME_BYTES), np.uint8)
+        self.queues = [deque() for _ in range(4)]
+        self.seq = [0] * 4
+        self.rng = np.random.default_rng(seed + 104729)
+
+    def frame_at(self, w: int, truth_row):
+        """The frame wheel ``w``'s module sends in this millisecond (``self.frame[0]``), or None."""
+        q = self.queues[w]
+        if not q:
+            v = abs(float(truth_row[TR_VX]))
+            if v < MIN_SPEED_MPS:
+                return None
+            a_r, a_y, _ = revolution(self.model, float(truth_row[TR_FZ + w]), float(truth_row[TR_ALPHA + w]),
+                                     float(truth_row[TR_MUY + w]), v, self.rng)
+            bl = blocks([(a_r, a_y)], N_BLOCK, self.seq[w])
+            self.seq[w] = (self.seq[w] + len(bl)) % 65536
+            q.extend(bl)
+        seq, start, a_r, a_y = q.popleft()
+        tm = self.tmap[w]
+        self.vals[tm[TM_WHEEL]] = w
+        self.vals[tm[TM_REV_START]] = 1.0 if start else 0.0
+        self.vals[tm[TM_SEQ]] = seq
+        self.vals[tm[TM_R0:TM_R0 + N_BLOCK]] = a_r
+        self.vals[tm[TM_Y0:TM_Y0 + N_BLOCK]] = a_y
+        codec.encode_message(w, self.vals, self.layout.sig_i, self.layout.sig_f, self.layout.msg_i, self.frame, 0,
+                             self.cst)
+        return self.frame[0]

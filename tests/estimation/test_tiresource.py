@@ -1,0 +1,102 @@
+"""The in-tire source in the cycle: the modules' frames assembled into revolutions, bad frames discarding
+theirs, and the fusion never raising what the vehicle sensors say (estimation/tiresource.py)."""
+
+import numpy as np
+import pytest
+
+from mufric_ecu.canio.candump import read_candump
+from mufric_ecu.canio.frames import FrameBuffer
+from mufric_ecu.config.profile import load_profile
+from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.dbc import codec
+from mufric_ecu.estimation.layout import O_HI, O_LO, O_MU, O_STATUS
+from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_REVS, TireSourceConfig
+from mufric_ecu.kernels.fusion import TF_NARROWED
+from mufric_ecu.kernels.intire import IO_MU
+from mufric_ecu.runtime.cycle import Cycle
+from mufric_ecu.runtime.offline import replay_offline
+from mufric_ecu.sim.fixtures import fixture_trace
+from mufric_ecu.sim.plant import N_TRUTH, TR_ALPHA, TR_FZ, TR_MUY, TR_VX
+from mufric_ecu.sim.tireframes import TireFrames
+
+
+def module_frames(seconds=1.0):
+    """Every wheel's module at a steady state (54 km/h, 3 kN, 2 deg, friction 0.3), a frame per ms."""
+    row = np.zeros(N_TRUTH)
+    row[TR_VX] = 15.0
+    row[TR_FZ:TR_FZ + 4] = 3000.0
+    row[TR_ALPHA:TR_ALPHA + 4] = 0.035
+    row[TR_MUY:TR_MUY + 4] = 0.3
+    tf = TireFrames(seed=1)
+    n = int(seconds * 1000)
+    buf = FrameBuffer(4 * n)
+    for k in range(n):
+        for w in range(4):
+            buf.rows[buf.n] = tf.frame_at(w, row)
+            buf.t_ns[buf.n] = 10**9 + k * 1_000_000 + 500_000 + 100_000 * w
+            buf.n += 1
+    return buf
+
+
+def run(buf, tire=True):
+    v = load_vehicle()
+    c = Cycle(load_profile("native", v), v, tire=TireSourceConfig() if tire else None)
+    c.warmup()
+    for k in range(0, buf.n, 4):  # the four wheels' frames of one millisecond per cycle
+        c.run(buf.rows[k:k + 4], buf.t_ns[k:k + 4], 4, int(buf.t_ns[k]) + 500_000)
+    return c
+
+
+def test_frames_assemble_into_revolutions_and_are_not_unknown_to_the_vehicle_codec():
+    c = run(module_frames())
+    # 2 pi x 0.3443 m / 15 m/s = 144 ms a revolution (2014 samples, 143 whole blocks): 6 complete per wheel
+    # in 1 s (the first start opens the first)
+    assert c.tire.ts[TS_REVS] == 24 and c.tire.ts[TS_DISCARDED] == 0
+    assert codec.stats_of(c.cstate)[codec.ST_UNKNOWN_ID] == 0
+    assert int(c.tire.cstate[:-1, codec.MS_REJECTED].sum()) == 0
+
+
+@pytest.mark.parametrize("damage", ["lost", "crc", "wheel_id"])
+def test_a_lost_corrupted_or_misaddressed_frame_discards_its_revolution(damage):
+    buf = module_frames()
+    k = 4 * 300  # FL's frame of ms 300: inside its third revolution
+    if damage == "lost":
+        keep = np.ones(buf.n, bool)
+        keep[k] = False
+        b2 = FrameBuffer(buf.n)
+        b2.rows[:buf.n - 1], b2.t_ns[:buf.n - 1] = buf.rows[:buf.n][keep], buf.t_ns[:buf.n][keep]
+        b2.n = buf.n - 1
+        b2.rows[b2.n] = b2.rows[b2.n - 1]  # keep whole milliseconds: the last frame twice (a repeat: discarded too)
+        b2.t_ns[b2.n] = b2.t_ns[b2.n - 1]
+        b2.n += 1
+        buf = b2
+    elif damage == "crc":
+        buf.rows[k, 8 + 40] ^= 0x01
+    else:
+        buf.rows[k + 1] = buf.rows[k]  # FL's frame on FR's ID: the module's wheel ID does not match
+        buf.rows[k + 1, 0] = 0x01  # 0x301
+    c = run(buf)
+    assert c.tire.ts[TS_DISCARDED] >= 1
+    assert c.tire.ts[TS_REVS] <= 23
+
+
+def test_on_the_cornering_fixture_the_source_only_caps_never_raises():
+    v = load_vehicle()
+    trace = read_candump(fixture_trace("tire_cornering_mu03"))
+    rec = {}
+    for on in (True, False):
+        c = Cycle(load_profile("native", v), v, tire=TireSourceConfig() if on else None)
+        rows = []
+        replay_offline(trace, c, None, on_cycle=lambda k, t, cy: rows.append(
+            (cy.est.out[:4, [O_MU, O_LO, O_HI, O_STATUS]].copy(), cy.tire.use[:4].copy() if cy.tire_on else None,
+             cy.tire.out[:4, IO_MU].copy() if cy.tire_on else None)))
+        rec[on] = rows
+    narrowed = 0
+    for (a, use, mu_t), (b, _, _) in zip(rec[True], rec[False]):
+        np.testing.assert_array_equal(a[:, 3], b[:, 3])  # the status is the vehicle sensors'
+        np.testing.assert_array_equal(a[:, 1], b[:, 1])  # so is the lower bound
+        assert np.all((a[:, 2] <= b[:, 2] + 1e-12) | np.isnan(b[:, 2]))
+        n = use == TF_NARROWED
+        narrowed += int(n.sum())
+        assert np.all(a[n, 2] <= mu_t[n] + 0.15 + 1e-12)
+    assert narrowed > 100  # the source did act (seen: FL, 7.8 % of the cycles)

@@ -1,0 +1,60 @@
+"""The in-tire source in the fusion (kernels/fusion.py fusion_tire) against its reference and by case."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mufric_ecu.kernels.fusion import (
+    ST_DEGRADED,
+    ST_INVALID,
+    ST_NOT_OBSERVABLE,
+    ST_VALID,
+    TF_CONFLICT,
+    TF_NARROWED,
+    TF_UNUSED,
+    fusion_tire,
+)
+from mufric_ecu.reference import kernels as R
+
+MU_MAX, TOL, AGE = 1.3, 0.15, 0.5
+
+
+def fuse(mu_v, lo_v, hi_v, st_v, mu_t, age=0.1):
+    return fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age, AGE, TOL, MU_MAX)
+
+
+def test_caps_the_upper_bound_and_the_estimate_never_the_lower_bound_or_the_status():
+    mu, lo, hi, st, use = fuse(math.nan, 0.1, 1.3, ST_NOT_OBSERVABLE, 0.3)
+    assert use == TF_NARROWED and st == ST_NOT_OBSERVABLE and math.isnan(mu)
+    assert (lo, hi) == pytest.approx((0.1, 0.45))
+    mu, lo, hi, st, use = fuse(0.8, 0.4, 1.0, ST_VALID, 0.5)  # a high estimate comes down to the cap
+    assert st == ST_VALID and (mu, lo, hi) == pytest.approx((0.65, 0.4, 0.65))
+    mu, lo, hi, st, use = fuse(0.5, 0.4, 0.6, ST_DEGRADED, 0.9)  # a cap above the vehicle's bound changes nothing
+    assert (mu, lo, hi, st, use) == (0.5, 0.4, 0.6, ST_DEGRADED, TF_NARROWED)
+
+
+def test_a_cap_below_the_measured_utilisation_is_a_conflict_and_changes_nothing():
+    assert fuse(0.9, 0.85, 1.2, ST_VALID, 0.3) == (0.9, 0.85, 1.2, ST_VALID, TF_CONFLICT)
+
+
+@pytest.mark.parametrize("st_v,mu_t,age", [(ST_INVALID, 0.5, 0.1), (ST_VALID, math.nan, 0.1), (ST_VALID, 0.5, 0.6),
+                                           (ST_VALID, math.inf, 0.1), (ST_VALID, -0.2, 0.1), (ST_VALID, 0.5, math.nan)])
+def test_unused_when_stale_non_finite_out_of_range_or_the_wheel_is_invalid(st_v, mu_t, age):
+    v = (0.5, 0.4, 0.9, st_v)
+    assert fuse(*v, mu_t, age) == (*v, TF_UNUSED)
+
+
+def test_matches_the_reference_on_random_cases():
+    rng = np.random.default_rng(5)
+    for _ in range(3000):
+        st_v = int(rng.integers(0, 4))
+        lo = rng.uniform(0, 1.0) if rng.random() > 0.1 else math.nan
+        hi = (lo if math.isfinite(lo) else 0.0) + rng.uniform(0, 0.8)
+        mu_v = rng.uniform(0, 1.3) if rng.random() > 0.3 else math.nan
+        mu_t = rng.choice([rng.uniform(-0.1, 1.4), math.nan, math.inf])
+        age = rng.uniform(0, 1.0)
+        got = fuse(mu_v, lo, hi, st_v, mu_t, age)
+        ref = R.fusion_tire(mu_v, lo, hi, st_v, mu_t, age, AGE, TOL, MU_MAX)
+        assert got[3:] == ref[3:]
+        np.testing.assert_allclose(got[:3], ref[:3], rtol=0, atol=1e-12, equal_nan=True)
