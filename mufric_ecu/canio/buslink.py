@@ -76,12 +76,15 @@ class LinkCounters:
 
 
 class BusLink:
-    def __init__(self, spec: str | BusSpec, frame_ids=(), fd: bool = True, capacity: int = 512, **options):
+    def __init__(self, spec: str | BusSpec, frame_ids=(), fd: bool = True, capacity: int = 512,
+                 rx: FrameBuffer | None = None, **options):
+        """``rx``: receive into this buffer (shared with another link, see ``drain(keep=True)``)."""
         self.spec = spec if isinstance(spec, BusSpec) else parse_bus_spec(spec)
         self.frame_ids = list(frame_ids)
         self.fd = fd
         self.options = options
-        self.rx = FrameBuffer(capacity)
+        self.rx = rx if rx is not None else FrameBuffer(capacity)
+        capacity = self.rx.capacity
         self.counters = LinkCounters()
         self.bus = None
         self._sock = None
@@ -133,9 +136,11 @@ class BusLink:
         raw = self._sock.getsockopt(SOL_CAN_RAW, CAN_RAW_FILTER, 8 * 512)
         return len(raw) // 8
 
-    def drain(self) -> int:
-        """Read every pending frame into ``self.rx`` (cleared first); returns the count."""
-        self.rx.clear()
+    def drain(self, keep: bool = False) -> int:
+        """Read every pending frame into ``self.rx`` (cleared first, unless ``keep``: appended after what
+        another link sharing the buffer drained this cycle); returns the buffer's frame count."""
+        if not keep:
+            self.rx.clear()
         if self._sock is not None:
             return self._drain_raw(self._sock)
         return self._drain_python_can()

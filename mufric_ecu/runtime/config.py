@@ -10,6 +10,8 @@
     health_hz: 10
     input_sync: false            # start each cycle when an input frame arrives (timer as fallback)
     step_on: auto                # auto: one estimator step per IMU frame when the IMU comes at cycle_hz; timer
+    tire_sensor: false           # the in-tire accelerometer modules (dbc/mufric_tire.dbc) as a friction source
+    tire_bus: ""                 # their own CAN FD interface (INTERFACE:CHANNEL); empty: on the bus above
     realtime: {sched_fifo_priority: 0, cpu_affinity: [], mlockall: false, required: false}
 """
 
@@ -22,7 +24,7 @@ from ..config.yamlio import LineDict, check_keys, load_yaml, number
 from ..errors import ConfigError
 
 _KEYS = {"bus", "bus_options", "fd", "profile", "vehicle", "cycle_hz", "output_divisor", "health_hz", "realtime",
-         "stats_path", "input_sync", "step_on"}
+         "stats_path", "input_sync", "step_on", "tire_sensor", "tire_bus"}
 STEP_ON = ("auto", "timer")  # how the estimator advances: runtime/cycle.py cycle_run
 _RT_KEYS = {"sched_fifo_priority", "cpu_affinity", "mlockall", "required"}
 
@@ -49,6 +51,8 @@ class ServiceConfig:
     stats_path: str = ""  # SIGUSR1 writes the timing histogram here (JSON)
     input_sync: bool = False  # cycle on input arrival, the timer as fallback (raw SocketCAN only)
     step_on: str = "auto"  # runtime/cycle.py STEP_ON
+    tire_sensor: bool = False
+    tire_bus: str = ""
     source: str = ""
 
 
@@ -59,7 +63,7 @@ def load_service_config(path=None, **overrides) -> ServiceConfig:
         d = load_yaml(Path(path))
         src = str(path)
         check_keys(d, _KEYS, what="service configuration")
-        vals.update({k: d[k] for k in ("bus", "profile", "vehicle", "stats_path") if k in d})
+        vals.update({k: d[k] for k in ("bus", "profile", "vehicle", "stats_path", "tire_bus") if k in d})
         if "step_on" in d:
             if d["step_on"] not in STEP_ON:
                 raise ConfigError(f"{d.where('step_on')}: step_on must be one of {', '.join(STEP_ON)}, "
@@ -69,7 +73,7 @@ def load_service_config(path=None, **overrides) -> ServiceConfig:
             if not isinstance(d["bus_options"], dict):
                 raise ConfigError(f"{d.where('bus_options')}: bus_options must be a mapping")
             vals["bus_options"] = dict(d["bus_options"])
-        for k in ("fd", "input_sync"):
+        for k in ("fd", "input_sync", "tire_sensor"):
             if k in d:
                 if not isinstance(d[k], bool):
                     raise ConfigError(f"{d.where(k)}: {k} must be true or false, got {d[k]!r}")
@@ -91,6 +95,12 @@ def load_service_config(path=None, **overrides) -> ServiceConfig:
     vals.update({k: v for k, v in overrides.items() if v is not None})
     cfg = ServiceConfig(**vals, source=src)
     parse_bus_spec(cfg.bus)  # fail fast on a malformed bus spec
+    if cfg.tire_bus:
+        if not isinstance(cfg.tire_bus, str):
+            raise ConfigError(f"{src or 'configuration'}: tire_bus must be INTERFACE:CHANNEL, got {cfg.tire_bus!r}")
+        parse_bus_spec(cfg.tire_bus)
+        if not cfg.tire_sensor:
+            raise ConfigError(f"{src or 'configuration'}: tire_bus is set but tire_sensor is false")
     if cfg.cycle_hz % cfg.health_hz:
         raise ConfigError(f"{src or 'configuration'}: health_hz {cfg.health_hz} must divide cycle_hz {cfg.cycle_hz}")
     return cfg

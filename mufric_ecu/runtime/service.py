@@ -22,6 +22,7 @@ from ..canio.buslink import BusLink
 from ..config.profile import load_profile
 from ..config.vehicle import load_vehicle
 from ..errors import BusError, ConfigError
+from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS, TireSourceConfig
 from .config import ServiceConfig
 from .cycle import Cycle
 from .notify import Notifier
@@ -57,9 +58,13 @@ class Service:
         self.cfg = cfg
         self.vehicle = load_vehicle(cfg.vehicle)
         self.profile = load_profile(cfg.profile, self.vehicle)
-        self.cycle = Cycle(self.profile, self.vehicle, cfg.cycle_hz, step_on=cfg.step_on)
-        self.link = (bus_factory or BusLink)(cfg.bus, frame_ids=self.profile.frame_ids, fd=cfg.fd,
-                                             **cfg.bus_options)
+        self.cycle = Cycle(self.profile, self.vehicle, cfg.cycle_hz, step_on=cfg.step_on,
+                           tire=TireSourceConfig() if cfg.tire_sensor else None)
+        tire_ids = self.cycle.tire.ids if cfg.tire_sensor else []
+        ids = list(self.profile.frame_ids) + (tire_ids if not cfg.tire_bus else [])
+        self.link = (bus_factory or BusLink)(cfg.bus, frame_ids=ids, fd=cfg.fd, **cfg.bus_options)
+        # the tire modules' own interface drains into the same buffer after the vehicle bus: one cycle call
+        self.tire_link = BusLink(cfg.tire_bus, frame_ids=tire_ids, fd=True, rx=self.link.rx) if cfg.tire_bus else None
         self.notifier = notifier or Notifier()
         self.stats = TimingStats()
         self.rate = RateKeeper(cfg.cycle_hz)
@@ -104,6 +109,8 @@ class Service:
     def start(self):
         self.cycle.warmup()
         self.link.open()
+        if self.tire_link is not None:
+            self.tire_link.open()
         self.setup_realtime()
         signal.signal(signal.SIGTERM, self._on_term)
         signal.signal(signal.SIGINT, self._on_term)
@@ -153,6 +160,8 @@ class Service:
                 self._clock_jumped = True  # reported in the next health frame, then cleared
                 offset = t_now - t_wake
             n = link.drain()
+            if self.tire_link is not None:
+                n = self.tire_link.drain(keep=True)
             with_health = (k % health_every) == 0
             if with_health:
                 self._fill_health(t_wake - t_start, health_since)
@@ -174,7 +183,9 @@ class Service:
                 self.notifier.watchdog()
                 last_wd = t_done
             if link.counters.down and link.counters.down % 1000 == 1:
-                self._reopen()
+                self._reopen(self.link, cfg.bus)
+            if self.tire_link is not None and self.tire_link.counters.down % 1000 == 1:
+                self._reopen(self.tire_link, cfg.tire_bus)
             if on_cycle is not None:
                 on_cycle(k, t_now, c)
             if self._want_stats:
@@ -219,13 +230,13 @@ class Service:
         machine is counted and reported, not fatal)."""
         return not (self.faults_active & FAULT_BUS_DOWN) and self._period_miss_ratio < 0.1
 
-    def _reopen(self):
+    def _reopen(self, link, spec):
         self.counters["reopens"] += 1
         try:
-            self.link.close()
-            self.link.open()
+            link.close()
+            link.open()
         except BusError as exc:
-            log.warning("bus %s: reopen failed: %s", self.cfg.bus, exc)
+            log.warning("bus %s: reopen failed: %s", spec, exc)
 
     def _fill_health(self, uptime_ns, since):
         import numpy as np
@@ -250,6 +261,8 @@ class Service:
         errf = int(cs[-1, codec.ST_ERROR_FRAMES])
         prev = self._last_codec or (crc, cnt, errf, 0, 0, 0)
         lc = self.link.counters
+        tl = self.tire_link.counters if self.tire_link is not None else None
+        bus_err = lc.rx_errors + lc.tx_errors + (tl.rx_errors if tl is not None else 0)
         f = self.cycle.faults
         faults = 0
         faults |= FAULT_INPUT_MISSING if f & F_CORE_MISSING else 0
@@ -258,14 +271,14 @@ class Service:
         faults |= FAULT_CRC if crc > prev[0] else 0
         faults |= FAULT_COUNTER if cnt > prev[1] else 0
         faults |= FAULT_ERROR_FRAMES if errf > prev[2] else 0
-        faults |= FAULT_BUS_DOWN if (lc.rx_errors + lc.tx_errors) > prev[3] else 0
+        faults |= FAULT_BUS_DOWN if bus_err > prev[3] else 0
         faults |= FAULT_TX_FULL if lc.tx_full > prev[4] else 0
         faults |= FAULT_OVERRUN if self.rate.overruns > prev[5] else 0
         self._period_miss_ratio = (self.rate.overruns - prev[5]) / max(comp.size, 1)
         if self._clock_jumped:
             faults |= FAULT_CLOCK_JUMP
             self._clock_jumped = False
-        self._last_codec = (crc, cnt, errf, lc.rx_errors + lc.tx_errors, lc.tx_full, self.rate.overruns)
+        self._last_codec = (crc, cnt, errf, bus_err, lc.tx_full, self.rate.overruns)
         self.faults_active = faults
         major, minor, patch = (int(x) for x in __version__.split(".")[:3])
         self.cycle.set_health(
@@ -289,6 +302,8 @@ class Service:
             self.link.send_rows(c.o_frames, c.n_out(True))
         finally:
             self.link.close()
+            if self.tire_link is not None:
+                self.tire_link.close()
             gc.enable()
 
     def write_stats(self, path=None):
@@ -304,6 +319,12 @@ class Service:
         d = self.stats.summary()
         d.update(self.counters)
         d["link"] = self.link.counters.as_dict()
+        if self.tire_link is not None:
+            d["tire_link"] = self.tire_link.counters.as_dict()
+        if self.cfg.tire_sensor:
+            ts = self.cycle.tire.ts
+            d["tire"] = {"revolutions": int(ts[TS_REVS]), "revolutions_ok": int(ts[TS_OK]),
+                         "revolutions_discarded": int(ts[TS_DISCARDED])}
         return d
 
 

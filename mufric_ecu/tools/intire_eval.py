@@ -123,19 +123,21 @@ def main(argv=None):
             st, est = run_states(t, np.full(n, 4000.0), np.full(n, math.radians(0.15)), np.full(n, 13.3),
                                  np.full(n, mu), model, mode, rng, t_from=0.0)
             print(f"   {name:>8} mu {mu}: {np.mean(st == IT_NOT_OBSERVABLE):.0%} / {np.mean(st == IT_OK):.0%}")
-    print("3. steady slip angle, 60 km/h, F_z 4 kN, profile mode: mean |error| of mu (share OK)")
     alphas = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
-    print("   mu \\ alpha " + " ".join(f"{a:>12.1f}" for a in alphas))
-    for mu in (0.1, 0.3, 0.6, 1.0):
-        row = []
-        for a in alphas:
-            n = 200
-            t = np.linspace(0, 4, n)
-            st, est = run_states(t, np.full(n, 4000.0), np.full(n, math.radians(a)), np.full(n, 16.7),
-                                 np.full(n, mu), model, MODE_PROFILE, rng, t_from=0.0)
-            ok = st == IT_OK
-            row.append(f"{np.mean(np.abs(est[ok] - mu)):6.3f} ({ok.mean():3.0%})" if ok.any() else f"{'n/o':>6} ({0:3.0%})")
-        print(f"   {mu:>11} " + " ".join(f"{c:>12}" for c in row))
+    for fz in (4000.0, 2200.0):
+        print(f"3. steady slip angle, 60 km/h, F_z {fz / 1000:.1f} kN, profile mode: mean error of mu, signed "
+              "(share OK)")
+        print("   mu \\ alpha " + " ".join(f"{a:>14.1f}" for a in alphas))
+        for mu in (0.1, 0.3, 0.6, 1.0):
+            row = []
+            for a in alphas:
+                n = 200
+                t = np.linspace(0, 4, n)
+                st, est = run_states(t, np.full(n, fz), np.full(n, math.radians(a)), np.full(n, 16.7),
+                                     np.full(n, mu), model, MODE_PROFILE, rng, t_from=0.0)
+                ok = st == IT_OK
+                row.append(f"{np.mean(est[ok] - mu):+7.3f} ({ok.mean():3.0%})" if ok.any() else f"{'n/o':>7} ({0:3.0%})")
+            print(f"   {mu:>11} " + " ".join(f"{c:>14}" for c in row))
     return 0
 
 

@@ -232,3 +232,44 @@ def test_live_and_offline_agree_cycle_by_cycle(native_trace):
         same = (np.isnan(a) & np.isnan(b)) | (np.abs(a - b) <= 0.0100001)
         agree += bool(same.all())
     assert agree / len(common) >= 0.99, agree / len(common)
+
+
+def test_tire_modules_on_their_own_bus_reach_the_cycle_live():
+    """The in-tire modules' frames on a second virtual bus (tire_bus) drain into the same cycle: their
+    revolutions are assembled and processed live, none discarded (estimation/tiresource.py)."""
+    import threading
+
+    from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_REVS
+    from mufric_ecu.runtime.config import ServiceConfig
+    from mufric_ecu.runtime.service import Service
+    from mufric_ecu.sim.fixtures import fixture_trace
+    from mufric_ecu.tools.player import play
+
+    trace = read_candump(fixture_trace("tire_cornering_mu03"))
+    svc = Service(ServiceConfig(bus="virtual:tire-veh", profile="native", vehicle="bmw_320i", tire_sensor=True,
+                                tire_bus="virtual:tire-mod"))
+    assert svc.cycle.tire_on
+    svc.start()
+    done = threading.Event()
+    tire_ids = set(svc.cycle.tire.ids)
+    veh_ids = {0x100, 0x101}
+    players = [threading.Thread(target=play, args=(trace, spec), kwargs={"stop": done.is_set, "ids": ids},
+                                daemon=True) for spec, ids in (("virtual:tire-veh", veh_ids), ("virtual:tire-mod", tire_ids))]
+    for th in players:
+        th.start()
+    svc.run(duration_s=2.0)
+    done.set()
+    for th in players:
+        th.join(2)
+    ts = svc.cycle.tire.ts
+    # 50 km/h: a revolution every ~0.155 s per wheel, so ~45 in 2 s over four wheels (fewer under load)
+    assert ts[TS_REVS] >= 30 and ts[TS_DISCARDED] == 0
+    assert codec.stats_of(svc.cycle.cstate)[codec.ST_UNKNOWN_ID] == 0
+    assert svc.summary()["tire"]["revolutions"] == ts[TS_REVS]
+
+
+def test_tire_bus_without_tire_sensor_is_a_configuration_error(tmp_path):
+    p = tmp_path / "svc.yaml"
+    p.write_text("tire_bus: virtual:x\n")
+    with pytest.raises(ConfigError, match="tire_sensor is false"):
+        load_service_config(p)
