@@ -54,6 +54,11 @@ TS_NEXT, TS_REVS, TS_OK, TS_DISCARDED = 8, 9, 10, 11
 N_TS = 12
 # tire_update's per-wheel use of the source (kernels/fusion.py TF_*), for the eval and the health report
 N_TU = 4
+# The state lives in two flat buffers (tf float64, ti int64) so that the cycle takes two arguments for it,
+# not sixteen (each array argument costs ~70 ns to unbox per call); ti's header gives the sizes and offsets.
+(H_NSLOTS, H_NFIT, H_NCS, H_VALUES, H_TP, H_ASM, H_CUR, H_REV, H_BLK, H_BUFY, H_BUFG, H_MOM, H_BLEN, H_RING, H_OUT,
+ H_CSTATE, H_TMAP, H_TS, H_USE) = range(19)
+N_H = 19
 
 
 @dataclass(frozen=True)
@@ -102,47 +107,77 @@ def tire_slot_map(layout) -> np.ndarray:
 
 class TireSource:
     def __init__(self, cfg: TireSourceConfig = TireSourceConfig(), mu_max: float = 1.3):
+        self.cfg = cfg
         self.layout = tire_layout()
         self.ids = [int(r) for r in self.layout.msg_i[:, M_ID]]
-        self.values = np.full(self.layout.n_slots, np.nan)
-        self.cstate = codec.new_codec_state(len(WHEEL_MESSAGES))
-        self.tmap = tire_slot_map(self.layout)
-        self.tp = np.zeros(N_TP)
+        nf, ns = cfg.n_fit, self.layout.n_slots
+        cs = codec.new_codec_state(len(WHEEL_MESSAGES))
+        f_parts = [(H_VALUES, (ns,)), (H_TP, (N_TP,)), (H_ASM, (4, N_AS)), (H_CUR, (4, 2, REV_CAP)),
+                   (H_REV, (4, 2, REV_CAP)), (H_BLK, (2, N_BLOCK)), (H_BUFY, (4, nf, MAXP)), (H_BUFG, (4, nf, MAXP)),
+                   (H_MOM, (4, nf, N_MOM)), (H_BLEN, (4, nf)), (H_RING, (4, 2)), (H_OUT, (4, N_IO))]
+        i_parts = [(H_CSTATE, cs.shape), (H_TMAP, (4, N_TM)), (H_TS, (N_TS,)), (H_USE, (N_TU,))]
+        self.tf = np.zeros(sum(int(np.prod(sh)) for _, sh in f_parts))
+        self.ti = np.zeros(N_H + sum(int(np.prod(sh)) for _, sh in i_parts), np.int64)
+        self.ti[H_NSLOTS], self.ti[H_NFIT], self.ti[H_NCS] = ns, nf, cs.shape[1]
+        views = {}
+        for buf, parts, o in ((self.tf, f_parts, 0), (self.ti, i_parts, N_H)):
+            for h, sh in parts:
+                self.ti[h] = o
+                n = int(np.prod(sh))
+                views[h] = buf[o:o + n].reshape(sh)
+                o += n
+        self.values, self.tp, self.asm, self.cur, self.rev, self.blk = (views[h] for h in (H_VALUES, H_TP, H_ASM, H_CUR,
+                                                                                         H_REV, H_BLK))
+        self.buf_y, self.buf_g, self.buf_mom, self.buf_len, self.ring, self.out = (
+            views[h] for h in (H_BUFY, H_BUFG, H_MOM, H_BLEN, H_RING, H_OUT))
+        self.cstate, self.tmap, self.ts, self.use = (views[h] for h in (H_CSTATE, H_TMAP, H_TS, H_USE))
+        self.values[:] = np.nan
+        self.out[:] = np.nan
+        self.cstate[:] = cs
+        self.tmap[:] = tire_slot_map(self.layout)
         self.tp[[TP_FS, TP_R0, TP_CBEND, TP_ETA, TP_MODE, TP_NFIT, TP_UMIN, TP_XMIN, TP_TOL, TP_MAX_AGE, TP_MU_MAX]] = (
             cfg.fs_hz, cfg.r0_m, cfg.c_bend, cfg.eta, cfg.mode, cfg.n_fit, cfg.u_min, cfg.x_min, cfg.tol,
             cfg.max_age_s, mu_max)
-        self.cfg = cfg
-        self.asm = np.zeros((4, N_AS))
-        self.cur = np.zeros((4, 2, REV_CAP))
-        self.rev = np.zeros((4, 2, REV_CAP))
-        self.blk = np.zeros((2, N_BLOCK))
-        self.buf_y = np.zeros((4, cfg.n_fit, MAXP))
-        self.buf_g = np.zeros((4, cfg.n_fit, MAXP))
-        self.buf_mom = np.zeros((4, cfg.n_fit, N_MOM))
-        self.buf_len = np.zeros((4, cfg.n_fit))
-        self.ring = np.zeros((4, 2))
-        self.out = np.full((4, N_IO), np.nan)
-        self.ts = np.zeros(N_TS, np.int64)
         self.ts[4:8] = codec.NEVER
-        self.use = np.zeros(N_TU, np.int64)
 
     def arrays(self):
-        """The arrays tire_frame and tire_update take, in their order."""
+        """The arrays the cycle takes for the source, in its order."""
         L = self.layout
-        return (L.sig_i, L.sig_f, L.msg_i, self.values, self.cstate, self.tmap, self.tp, self.asm, self.cur,
-                self.rev, self.blk, self.buf_y, self.buf_g, self.buf_mom, self.buf_len, self.ring, self.out,
-                self.ts, self.use)
+        return L.sig_i, L.sig_f, L.msg_i, self.tf, self.ti
+
+
+@njit
+def tire_views(tf, ti):
+    """The source's arrays as views of its two flat buffers (TireSource's layout)."""
+    ns, nf, ncs = ti[H_NSLOTS], ti[H_NFIT], ti[H_NCS]
+    values = tf[ti[H_VALUES]:ti[H_VALUES] + ns]
+    tp = tf[ti[H_TP]:ti[H_TP] + N_TP]
+    asm = tf[ti[H_ASM]:ti[H_ASM] + 4 * N_AS].reshape((4, N_AS))
+    cur = tf[ti[H_CUR]:ti[H_CUR] + 8 * REV_CAP].reshape((4, 2, REV_CAP))
+    rev = tf[ti[H_REV]:ti[H_REV] + 8 * REV_CAP].reshape((4, 2, REV_CAP))
+    blk = tf[ti[H_BLK]:ti[H_BLK] + 2 * N_BLOCK].reshape((2, N_BLOCK))
+    buf_y = tf[ti[H_BUFY]:ti[H_BUFY] + 4 * nf * MAXP].reshape((4, nf, MAXP))
+    buf_g = tf[ti[H_BUFG]:ti[H_BUFG] + 4 * nf * MAXP].reshape((4, nf, MAXP))
+    buf_mom = tf[ti[H_MOM]:ti[H_MOM] + 4 * nf * N_MOM].reshape((4, nf, N_MOM))
+    buf_len = tf[ti[H_BLEN]:ti[H_BLEN] + 4 * nf].reshape((4, nf))
+    ring = tf[ti[H_RING]:ti[H_RING] + 8].reshape((4, 2))
+    out = tf[ti[H_OUT]:ti[H_OUT] + 4 * N_IO].reshape((4, N_IO))
+    cstate = ti[ti[H_CSTATE]:ti[H_CSTATE] + 5 * ncs].reshape((5, ncs))
+    tmap = ti[ti[H_TMAP]:ti[H_TMAP] + 4 * N_TM].reshape((4, N_TM))
+    ts = ti[ti[H_TS]:ti[H_TS] + N_TS]
+    use = ti[ti[H_USE]:ti[H_USE] + N_TU]
+    return values, cstate, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, out, ts, use
 
 
 class NoTireSource:
-    """Stands in for a TireSource where the service has none: tiny arrays of the same types, so that the
-    cycle compiles once for both."""
+    """Stands in for a TireSource where the service has none: arrays of the same types (never read), so
+    that the cycle compiles once for both."""
+
+    ids = ()
 
     def arrays(self):
-        i2, f1, f2, f3 = np.zeros((1, 1), np.int64), np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1, 1))
-        return (i2, f2, i2, f1, i2.copy(), i2.copy(), np.zeros(N_TP), f2.copy(), f3, f3.copy(), f2.copy(), f3.copy(),
-                f3.copy(), f3.copy(), f2.copy(), f2.copy(), f2.copy(), np.zeros(N_TS, np.int64),
-                np.zeros(N_TU, np.int64))
+        return np.zeros((1, 1), np.int64), np.zeros((1, 1)), np.zeros((1, 1), np.int64), np.zeros(1), \
+            np.zeros(N_H, np.int64)
 
 
 @njit

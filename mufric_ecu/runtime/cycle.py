@@ -25,11 +25,18 @@ from ..dbc.layout import (
 )
 from ..errors import ConfigError
 from ..estimation.estimator import Estimator
-from ..estimation.layout import D_FAULTS, P_MU_MAX, O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD
+from ..estimation.layout import D_FAULTS, O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, P_MU_MAX, ROAD
 from ..estimation.step import estimator_step
+from ..estimation.tiresource import (
+    NoTireSource,
+    TireSource,
+    TireSourceConfig,
+    tire_frame,
+    tire_update,
+    tire_views,
+)
 from ..jit import njit
 from ..kernels.fusion import ST_INVALID
-from ..estimation.tiresource import NoTireSource, TireSource, TireSourceConfig, tire_frame, tire_update
 from .config import STEP_ON
 
 OUTPUT_MESSAGES = ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD", "MUFRIC_HEALTH")
@@ -93,10 +100,43 @@ def _input_times(cstate, slot_msg, u_t_ns):
 
 
 @njit
+def _frame_step(buf, base, t, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf, pi, sf, si, est_out, diag):
+    """Decode one vehicle frame; in the sample mode, step on it if it is the IMU's. True if stepped."""
+    m = codec.decode_frame(buf, base, t, sig_i, sig_f, msg_i, u, cstate)
+    if trig >= 0 and m == trig:
+        _input_times(cstate, slot_msg, u_t_ns)
+        estimator_step(cstate[trig, codec.MS_SAMPLE_T_NS], u, u_t_ns, pf, pi, sf, si, est_out, diag)
+        return True
+    return False
+
+
+@njit
+def _frames_with_tire(buf, width, t_rx, n, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf, pi, sf, si,
+                      est_out, diag, t_sig_i, t_sig_f, t_msg_i, tf, ti):
+    (values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts,
+     use) = tire_views(tf, ti)
+    stepped = False
+    for i in range(n):
+        if tire_frame(buf, i * width, t_rx[i], t_sig_i, t_sig_f, t_msg_i, values, t_cs, tmap, tp, asm, cur, rev,
+                      blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts, use):
+            continue
+        stepped |= _frame_step(buf, i * width, t_rx[i], trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf,
+                               pi, sf, si, est_out, diag)
+    return stepped
+
+
+@njit
+def _tire_after_step(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, tf, ti):
+    (values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts,
+     use) = tire_views(tf, ti)
+    tire_update(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g,
+                buf_mom, buf_len, ring, t_out, ts, use)
+
+
+@njit
 def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
               pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
-              n_out, invalid, tire_on, t_sig_i, t_sig_f, t_msg_i, t_values, t_cstate, tmap, tp, asm, cur, rev, blk,
-              buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts, use):
+              n_out, invalid, tire_on, t_sig_i, t_sig_f, t_msg_i, tf, ti):
     """One cycle. Returns the estimator's fault bits.
 
     Decodes ``n`` frames into ``u`` (each input's time: its message's sample time, the receive
@@ -110,8 +150,9 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
       that message has been silent for its timeout, the step runs on the cycle's time (so that
       the timeout is seen).
 
-    With ``tire_on`` the in-tire source's frames (estimation/tiresource.py) are filed into their
-    wheels' revolutions instead, one revolution is processed and the source fused into the outputs.
+    With ``tire_on`` the in-tire source's frames (estimation/tiresource.py, state in ``tf``/``ti``)
+    are filed into their wheels' revolutions instead, one revolution is processed and the source
+    fused into the outputs.
 
     Then maps the outputs into the output messages' slots and encodes the first ``n_out`` output
     messages into ``o_frames``. With ``invalid`` the friction outputs are sent as INVALID / not
@@ -120,22 +161,19 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
     buf = frames.reshape(frames.size)
     width = frames.shape[1]
     stepped = False
-    for i in range(n):
-        if tire_on and tire_frame(buf, i * width, t_rx[i], t_sig_i, t_sig_f, t_msg_i, t_values, t_cstate, tmap, tp,
-                                  asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts, use):
-            continue
-        m = codec.decode_frame(buf, i * width, t_rx[i], sig_i, sig_f, msg_i, u, cstate)
-        if trig >= 0 and m == trig:
-            _input_times(cstate, slot_msg, u_t_ns)
-            estimator_step(cstate[trig, codec.MS_SAMPLE_T_NS], u, u_t_ns, pf, pi, sf, si, est_out, diag)
-            stepped = True
+    if tire_on:
+        stepped = _frames_with_tire(buf, width, t_rx, n, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf,
+                                    pi, sf, si, est_out, diag, t_sig_i, t_sig_f, t_msg_i, tf, ti)
+    else:
+        for i in range(n):
+            stepped |= _frame_step(buf, i * width, t_rx[i], trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
+                                   pf, pi, sf, si, est_out, diag)
     if trig < 0 or (not stepped and cstate[trig, codec.MS_LAST_T_NS] < t_ns - msg_i[trig, M_TIMEOUT_NS]):
         _input_times(cstate, slot_msg, u_t_ns)
         estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
     faults = np.int64(diag[D_FAULTS])
     if tire_on:
-        tire_update(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, t_values, t_cstate, tmap, tp, asm, cur, rev, blk, buf_y,
-                    buf_g, buf_mom, buf_len, ring, t_out, ts, use)
+        _tire_after_step(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, tf, ti)
     for j in range(omap.shape[0]):
         v = est_out[omap[j, 1], omap[j, 2]]
         kind = omap[j, 3]

@@ -60,7 +60,7 @@ class Service:
         self.profile = load_profile(cfg.profile, self.vehicle)
         self.cycle = Cycle(self.profile, self.vehicle, cfg.cycle_hz, step_on=cfg.step_on,
                            tire=TireSourceConfig() if cfg.tire_sensor else None)
-        tire_ids = self.cycle.tire.ids if cfg.tire_sensor else []
+        tire_ids = list(self.cycle.tire.ids)
         ids = list(self.profile.frame_ids) + (tire_ids if not cfg.tire_bus else [])
         self.link = (bus_factory or BusLink)(cfg.bus, frame_ids=ids, fd=cfg.fd, **cfg.bus_options)
         # the tire modules' own interface drains into the same buffer after the vehicle bus: one cycle call

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..canio.frames import FRAME_BYTES
 from ..dbc import codec
-from ..estimation.tiresource import N_BLOCK, TM_REV_START, TM_SEQ, TM_WHEEL, TM_R0, TM_Y0, tire_layout, tire_slot_map
+from ..estimation.tiresource import N_BLOCK, TM_R0, TM_REV_START, TM_SEQ, TM_WHEEL, TM_Y0, tire_layout, tire_slot_map
 from .plant import TR_ALPHA, TR_FZ, TR_MUY, TR_VX
 from .tiresensor import TireSensorModel, blocks, revolution
 
@@ -24,8 +24,8 @@ TIRE_CHANNEL = "vcan1"
 class TireFrames:
     """Frame by frame, per millisecond and wheel, from the run's truth."""
 
-    def __init__(self, seed: int, model: TireSensorModel = TireSensorModel()):
-        self.model = model
+    def __init__(self, seed: int, model: TireSensorModel | None = None):
+        self.model = model or TireSensorModel()
         self.layout = tire_layout()
         self.tmap = tire_slot_map(self.layout)
         self.cst = codec.new_codec_state(4)

@@ -66,10 +66,10 @@ def io_paths(n_cycles: int = 3000) -> dict:
     from ..canio.buslink import BusLink
     from ..canio.frames import frame_fields
     from ..config.vehicle import load_vehicle
+    from ..dbc.codec import MS_SAMPLE_T_NS
     from ..dbc.database import native_dbc
     from ..dbc.layout import e2e_of
     from ..runtime.cycle import Cycle
-    from ..dbc.codec import MS_SAMPLE_T_NS
     from .bench_codec import _stats_us, input_cycles
 
     profile, cycles = input_cycles(256)

@@ -16,8 +16,8 @@ import numpy as np
 
 from ..canio.candump import read_candump
 from ..config.yamlio import load_yaml
-from ..errors import ConfigError, TraceError
 from ..dbc import codec
+from ..errors import ConfigError, TraceError
 from ..estimation.layout import O_FX
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS
 from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, TF_CONFLICT, TF_NARROWED

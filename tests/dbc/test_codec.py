@@ -14,9 +14,16 @@ from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.canio.frames import FRAME_BYTES, FrameBuffer, frame_fields
 from mufric_ecu.dbc import codec
 from mufric_ecu.dbc.database import load_dbc
+from mufric_ecu.dbc.layout import (
+    MessageEntry,
+    SignalEntry,
+    build_layout,
+    counter_signal,
+    e2e_of,
+    na_raw_values,
+    whole_messages_layout,
+)
 from mufric_ecu.errors import DbcError
-from mufric_ecu.dbc.layout import (MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of, na_raw_values,
-                                   whole_messages_layout)
 
 DBCS = [("mufric.dbc", True), ("abs.dbc", True), ("ford_lincoln_base_pt.dbc", False), ("ford_fusion_2018_pt.dbc", False)]
 
