@@ -18,8 +18,9 @@ ROAD = 4
  P_PMAX, P_PHI_MIN, P_GE_X, P_GE_Y, P_VMIN, P_KVX, P_KVX_SLIP, P_SLIP_TOL, P_KVY, P_CAR, P_CKAPPA, P_CALPHA,
  P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_HI_SLIP_REL, P_HI_UTIL, P_UTIL_MARGIN,
  P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
- P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI, P_SIDESLIP_MAX, P_KSIDESLIP, P_HI_RISE) = range(56)
-N_P_SCALARS = 56
+ P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI, P_SIDESLIP_MAX, P_KSIDESLIP, P_HI_RISE,
+ P_EXC_DWELL) = range(57)
+N_P_SCALARS = 57
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -80,7 +81,7 @@ PF_FIELDS = (("p", (N_P,)), ("lpf", (N_LPF, 5)), ("dlpf", (N_RATES, 5)), ("arx",
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", (N_LPF, 3)), ("dlpf", (N_RATES, 3)), ("d_last", (N_RATES,)),
              ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("rls_fast", (4, 3)), ("ge", (4, 2)), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", (4, 2)),
-             ("scratch", (N_SCRATCH,)))
+             ("exc_s", (4,)), ("scratch", (N_SCRATCH,)))
 SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)))
 PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
 PI_OFF, N_PI = _offsets(PI_FIELDS)
@@ -90,8 +91,9 @@ SI_OFF, N_SI = _offsets(SI_FIELDS)
 PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "dlpf", "arx", "limit"))
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape"))
-SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_SCRATCH = (
-    SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "ge", "held", "hi_lp", "lin_lp", "scratch"))
+SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC, SF_SCRATCH = (
+    SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "ge", "held", "hi_lp", "lin_lp",
+                           "exc_s", "scratch"))
 SI_DLAST_T, SI_HELD_T, SI_TI = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti"))
 
 
@@ -128,6 +130,7 @@ class State(NamedTuple):
     held: np.ndarray  # float64[4] held estimate per wheel
     hi_lp: np.ndarray  # float64[4] low-passed upper bound per wheel
     lin_lp: np.ndarray  # float64[4, 2] low-passed linear-model utilisation and combined slip
+    exc_s: np.ndarray  # float64[4] how long the excitation has stood at eps_min
     scratch: np.ndarray  # float64[N_SCRATCH]
     d_last_t: np.ndarray  # int64[N_RATES] time of the last gyro sample
     held_t: np.ndarray  # int64[4] when the held estimate was observed

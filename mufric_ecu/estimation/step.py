@@ -100,6 +100,7 @@ from .layout import (
     P_DT_MAX,
     P_DT_MIN,
     P_EPS_MIN,
+    P_EXC_DWELL,
     P_ETAX,
     P_ETAY,
     P_FZ_MIN,
@@ -165,6 +166,7 @@ from .layout import (
     SF_DRAW,
     SF_GE,
     SF_HELD,
+    SF_EXC,
     SF_HILP,
     SF_LINLP,
     SF_LPF,
@@ -228,6 +230,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     ge = sf[SF_GE:SF_GE + 8].reshape((4, 2))
     held = sf[SF_HELD:SF_HELD + 4]
     hi_lp = sf[SF_HILP:SF_HILP + 4]
+    exc_s = sf[SF_EXC:SF_EXC + 4]
     lin_lp = sf[SF_LINLP:SF_LINLP + 8].reshape((4, 2))
     sc = sf[SF_SCRATCH:SF_SCRATCH + N_SCRATCH]
     d_last_t = si[SI_DLAST_T:SI_DLAST_T + N_RATES]
@@ -467,11 +470,18 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
                 out[i, c] = math.nan
             out[i, O_STATUS] = ST_INVALID
             hi_lp[i] = math.nan
+            exc_s[i] = 0.0
             continue
         degraded = degraded_all or (i < 2 and not ok_st)
         age = (t_ns - held_t[i]) * 1e-9
+        # the excitation counts once it has stood at eps_min for the dwell: right after a friction step the
+        # fast utilisation still holds the old road's friction, and its inversion reads high
+        eps = out[i, O_EXC]
+        exc_s[i] = exc_s[i] + p[P_DT] if eps >= p[P_EPS_MIN] else 0.0
+        if exc_s[i] < p[P_EXC_DWELL]:
+            eps = 0.0
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
-            sc[S_U + i], out[i, O_EXC], out[i, O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
+            sc[S_U + i], eps, out[i, O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
             degraded, held[i], age, p[P_EPS_MIN], p[P_MU_LIN_MIN], p[P_MU_MAX], p[P_UTIL_MARGIN], p[P_HI_UTIL],
             p[P_HI_SLIP_REL], p[P_SLIDE_RATIO], p[P_SIGMA_PEAK], p[P_HOLD], p[P_WIDEN])
         held[i] = held_mu

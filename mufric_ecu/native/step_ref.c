@@ -265,7 +265,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     const double *limit = pf + PF_LIMIT;
     double *x = sf + SF_X, *lpf_z = sf + SF_LPF, *dlpf_z = sf + SF_DLPF, *d_last = sf + SF_DLAST,
            *d_raw = sf + SF_DRAW, *arx_z = sf + SF_ARX, *rls = sf + SF_RLS, *rls_f = sf + SF_RLSF, *ge = sf + SF_GE,
-           *held = sf + SF_HELD, *hi_lp = sf + SF_HILP, *lin_lp = sf + SF_LINLP, *sc = sf + SF_SCRATCH;
+           *held = sf + SF_HELD, *hi_lp = sf + SF_HILP, *lin_lp = sf + SF_LINLP, *exc_s = sf + SF_EXC, *sc = sf + SF_SCRATCH;
     int64_t *d_last_t = si + SI_DLAST_T, *held_t = si + SI_HELD_T, *ti = si + SI_TI;
     double g = p[P_G], dt = p[P_DT];
     if (ti[TI_STEPS] > 0) {
@@ -476,13 +476,17 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             for (int c = 0; c < N_OUT; c++) o[c] = NAN;
             o[O_STATUS] = ST_INVALID;
             hi_lp[i] = NAN;
+            exc_s[i] = 0.0;
             continue;
         }
         int degraded = degraded_all || (i < 2 && !ok_st);
         double age = (double)(t_ns - held_t[i]) * 1e-9;
+        double eps = o[O_EXC];
+        exc_s[i] = eps >= p[P_EPS_MIN] ? exc_s[i] + p[P_DT] : 0.0;
+        if (exc_s[i] < p[P_EXC_DWELL]) eps = 0.0;
         double mu, lo, hi, held_mu;
         int st, observed;
-        fusion_wheel(sc[S_U + i], o[O_EXC], o[O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
+        fusion_wheel(sc[S_U + i], eps, o[O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
                      degraded, held[i], age, p, &mu, &lo, &hi, &st, &held_mu, &observed);
         held[i] = held_mu;
         double h = hi_lp[i];

@@ -27,6 +27,7 @@ class ReferenceEstimator:
         self.theta_fast = [np.zeros(2) for _ in range(4)]
         self.Pcov_fast = [p[L.P_P0]] * 4
         self.hi_lp = [math.nan] * 4
+        self.exc_s = [0.0] * 4
         self.sideslip = 0.0
         self.lin_lp = [(math.nan, math.nan)] * 4
         self.ge = [np.zeros(2) for _ in range(4)]
@@ -194,9 +195,13 @@ class ReferenceEstimator:
                 o[:] = math.nan
                 o[L.O_STATUS] = K.INVALID
                 self.hi_lp[i] = math.nan
+                self.exc_s[i] = 0.0
                 continue
+            # the excitation counts once it has stood at eps_min for the dwell
+            self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
+            eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] else 0.0
             mu, lo, hi, st, held, observed = K.fusion_wheel(
-                u_fused[i], o[L.O_EXC], o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
+                u_fused[i], eps, o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, c)
             self.held[i] = held
             h = self.hi_lp[i]  # upper bound: widens at a bounded rate, tightens through a low-pass
