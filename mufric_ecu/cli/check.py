@@ -19,7 +19,13 @@ def run(args):
     build_params(vehicle, profile.slot_timeout_ns(), cfg.cycle_hz)  # model file and tunables
     absent = [m for m, i in zip(("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"), profile.inputs[:6])
               if i is None]
+    tire = ""
+    if cfg.tire_sensor:
+        from ..estimation.tiresource import TIRE_DBC, tire_layout
+
+        tire_layout()  # the modules' DBC loads and flattens
+        tire = f"; in-tire modules ({TIRE_DBC}) on {cfg.tire_bus or cfg.bus}"
     err(f"ok: bus {cfg.bus}, profile {profile.name} ({', '.join(profile.dbc_files)}; "
         f"{len(profile.messages)} messages), vehicle {vehicle.name}, {cfg.cycle_hz} Hz"
-        + (f"; absent IMU inputs: {', '.join(absent)}" if absent else ""))
+        + (f"; absent IMU inputs: {', '.join(absent)}" if absent else "") + tire)
     return 0

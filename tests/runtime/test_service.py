@@ -200,6 +200,10 @@ def test_check_command(tmp_path, capsys):
     bad.write_text("profile: ford_fusion_2017\nvehicle: bmw_320i\noutput_divisor: 0\n")
     assert main(["check", "--config", str(bad)]) == 2
     assert "output_divisor" in capsys.readouterr().err
+    tire = tmp_path / "t.yaml"
+    tire.write_text("tire_sensor: true\ntire_bus: socketcan:can1\n")
+    assert main(["check", "--config", str(tire)]) == 0
+    assert "in-tire modules (mufric_tire.dbc) on socketcan:can1" in capsys.readouterr().err
 
 
 def test_live_and_offline_agree_cycle_by_cycle(native_trace):
