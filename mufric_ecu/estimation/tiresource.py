@@ -11,6 +11,7 @@ wheel's normal force from the vehicle-sensor estimator, and fuses every wheel wh
 is fresh into the estimator's outputs.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,11 +21,13 @@ from ..dbc.database import load_dbc
 from ..dbc.layout import M_ID, whole_messages_layout
 from ..errors import ConfigError
 from ..jit import njit
+from ..kernels.brush import brush_mu_from_share
 from ..kernels.fusion import fusion_tire
 from ..kernels.intire import (
     AS_OUT_LEN,
     AS_READY,
-    IO_MU,
+    IO_STATUS,
+    IO_X,
     IT_OK,
     MAXP,
     MODE_PAPER,
@@ -35,7 +38,7 @@ from ..kernels.intire import (
     intire_assemble,
     intire_revolution,
 )
-from .layout import O_FZ, O_HI, O_LO, O_MU, O_STATUS
+from .layout import O_FZ, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY
 from .step import outputs_sanitize, road_fuse
 
 TIRE_DBC = "mufric_tire.dbc"
@@ -57,8 +60,8 @@ N_TU = 4
 # The state lives in two flat buffers (tf float64, ti int64) so that the cycle takes two arguments for it,
 # not sixteen (each array argument costs ~70 ns to unbox per call); ti's header gives the sizes and offsets.
 (H_NSLOTS, H_NFIT, H_NCS, H_VALUES, H_TP, H_ASM, H_CUR, H_REV, H_BLK, H_BUFY, H_BUFG, H_MOM, H_BLEN, H_RING, H_OUT,
- H_CSTATE, H_TMAP, H_TS, H_USE) = range(19)
-N_H = 19
+ H_MUT, H_CSTATE, H_TMAP, H_TS, H_USE) = range(20)
+N_H = 20
 
 
 @dataclass(frozen=True)
@@ -114,7 +117,8 @@ class TireSource:
         cs = codec.new_codec_state(len(WHEEL_MESSAGES))
         f_parts = [(H_VALUES, (ns,)), (H_TP, (N_TP,)), (H_ASM, (4, N_AS)), (H_CUR, (4, 2, REV_CAP)),
                    (H_REV, (4, 2, REV_CAP)), (H_BLK, (2, N_BLOCK)), (H_BUFY, (4, nf, MAXP)), (H_BUFG, (4, nf, MAXP)),
-                   (H_MOM, (4, nf, N_MOM)), (H_BLEN, (4, nf)), (H_RING, (4, 2)), (H_OUT, (4, N_IO))]
+                   (H_MOM, (4, nf, N_MOM)), (H_BLEN, (4, nf)), (H_RING, (4, 2)), (H_OUT, (4, N_IO)),
+                   (H_MUT, (4,))]
         i_parts = [(H_CSTATE, cs.shape), (H_TMAP, (4, N_TM)), (H_TS, (N_TS,)), (H_USE, (N_TU,))]
         self.tf = np.zeros(sum(int(np.prod(sh)) for _, sh in f_parts))
         self.ti = np.zeros(N_H + sum(int(np.prod(sh)) for _, sh in i_parts), np.int64)
@@ -128,11 +132,12 @@ class TireSource:
                 o += n
         self.values, self.tp, self.asm, self.cur, self.rev, self.blk = (views[h] for h in (H_VALUES, H_TP, H_ASM, H_CUR,
                                                                                          H_REV, H_BLK))
-        self.buf_y, self.buf_g, self.buf_mom, self.buf_len, self.ring, self.out = (
-            views[h] for h in (H_BUFY, H_BUFG, H_MOM, H_BLEN, H_RING, H_OUT))
+        self.buf_y, self.buf_g, self.buf_mom, self.buf_len, self.ring, self.out, self.mu_t = (
+            views[h] for h in (H_BUFY, H_BUFG, H_MOM, H_BLEN, H_RING, H_OUT, H_MUT))
         self.cstate, self.tmap, self.ts, self.use = (views[h] for h in (H_CSTATE, H_TMAP, H_TS, H_USE))
         self.values[:] = np.nan
         self.out[:] = np.nan
+        self.mu_t[:] = np.nan
         self.cstate[:] = cs
         self.tmap[:] = tire_slot_map(self.layout)
         self.tp[[TP_FS, TP_R0, TP_CBEND, TP_ETA, TP_MODE, TP_NFIT, TP_UMIN, TP_XMIN, TP_TOL, TP_MAX_AGE, TP_MU_MAX]] = (
@@ -162,11 +167,12 @@ def tire_views(tf, ti):
     buf_len = tf[ti[H_BLEN]:ti[H_BLEN] + 4 * nf].reshape((4, nf))
     ring = tf[ti[H_RING]:ti[H_RING] + 8].reshape((4, 2))
     out = tf[ti[H_OUT]:ti[H_OUT] + 4 * N_IO].reshape((4, N_IO))
+    mu_t = tf[ti[H_MUT]:ti[H_MUT] + 4]
     cstate = ti[ti[H_CSTATE]:ti[H_CSTATE] + 5 * ncs].reshape((5, ncs))
     tmap = ti[ti[H_TMAP]:ti[H_TMAP] + 4 * N_TM].reshape((4, N_TM))
     ts = ti[ti[H_TS]:ti[H_TS] + N_TS]
     use = ti[ti[H_USE]:ti[H_USE] + N_TU]
-    return values, cstate, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, out, ts, use
+    return values, cstate, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, out, mu_t, ts, use
 
 
 class NoTireSource:
@@ -209,7 +215,7 @@ def tire_frame(buf, base, t_ns, sig_i, sig_f, msg_i, values, cstate, tmap, tp, a
 
 @njit
 def tire_update(t_ns, est_out, sig_i, sig_f, msg_i, values, cstate, tmap, tp, asm, cur, rev, blk, buf_y, buf_g,
-                buf_mom, buf_len, ring, out, ts, use):
+                buf_mom, buf_len, ring, out, mu_t, ts, use):
     """At most one pending revolution through the kernel, then every wheel's fusion (fusion_tire) into
     ``est_out`` rows 0-3 and the road row again; ``use[w]``: what the source did for wheel w (TF_*)."""
     for k in range(4):
@@ -230,8 +236,13 @@ def tire_update(t_ns, est_out, sig_i, sig_f, msg_i, values, cstate, tmap, tp, as
         break
     for w in range(4):
         age_s = (t_ns - ts[4 + w]) * 1e-9 if ts[4 + w] != codec.NEVER else np.inf
+        # the source's friction: its sliding share x (from the trail ratio) with the utilisation the vehicle
+        # sensors measure now (the in-tire F_y scale depends on the carcass and the load; the 6-DoF RLS
+        # utilisation does not), by the brush model
+        x = out[w, IO_X] if out[w, IO_STATUS] == IT_OK else np.nan
+        mu_t[w] = brush_mu_from_share(math.hypot(est_out[w, O_UX], est_out[w, O_UY]), x)
         mu, lo, hi, st, u = fusion_tire(est_out[w, O_MU], est_out[w, O_LO], est_out[w, O_HI], est_out[w, O_STATUS],
-                                        out[w, IO_MU], age_s, tp[TP_MAX_AGE], tp[TP_TOL], tp[TP_MU_MAX])
+                                        mu_t[w], age_s, tp[TP_MAX_AGE], tp[TP_TOL], tp[TP_MU_MAX])
         est_out[w, O_MU] = mu
         est_out[w, O_LO] = lo
         est_out[w, O_HI] = hi

@@ -45,3 +45,15 @@ def brush_lateral(mu, fz, c_py_a2, a, tan_alpha):
     fy = 3.0 * mu * fz * ts * (1.0 - x + ts * ts / 3.0)
     mz = -mu * fz * a * ts * (1.0 - 3.0 * x + 3.0 * ts * ts - x * x * x)
     return fy, mz
+
+
+@njit
+def brush_mu_from_share(u, x):
+    """mu from the utilised friction ``u`` = |F_y| / F_z and x = |theta sigma| (the share of the sliding slip
+    angle reached, as the in-tire source's trail ratio gives it): |F_y| / (mu F_z) = 3 x (1 - x + x^2 / 3)
+    for x < 1, 1 beyond (brush_lateral). NaN where x <= 0 (linear range) or the inputs are not finite."""
+    if not (math.isfinite(u) and math.isfinite(x)) or not (x > 0.0) or u < 0.0:
+        return math.nan
+    if x >= 1.0:
+        return u
+    return u / (3.0 * x * (1.0 - x + x * x / 3.0))

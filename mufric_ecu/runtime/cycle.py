@@ -113,7 +113,7 @@ def _frame_step(buf, base, t, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_
 @njit
 def _frames_with_tire(buf, width, t_rx, n, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf, pi, sf, si,
                       est_out, diag, t_sig_i, t_sig_f, t_msg_i, tf, ti):
-    (values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts,
+    (values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, mu_t, ts,
      use) = tire_views(tf, ti)
     stepped = False
     for i in range(n):
@@ -127,10 +127,10 @@ def _frames_with_tire(buf, width, t_rx, n, trig, sig_i, sig_f, msg_i, u, cstate,
 
 @njit
 def _tire_after_step(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, tf, ti):
-    (values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts,
+    (values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, mu_t, ts,
      use) = tire_views(tf, ti)
     tire_update(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g,
-                buf_mom, buf_len, ring, t_out, ts, use)
+                buf_mom, buf_len, ring, t_out, mu_t, ts, use)
 
 
 @njit

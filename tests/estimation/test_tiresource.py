@@ -12,7 +12,6 @@ from mufric_ecu.dbc import codec
 from mufric_ecu.estimation.layout import O_HI, O_LO, O_MU, O_STATUS
 from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_REVS, TireSourceConfig
 from mufric_ecu.kernels.fusion import TF_NARROWED
-from mufric_ecu.kernels.intire import IO_MU
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.offline import replay_offline
 from mufric_ecu.sim.fixtures import fixture_trace
@@ -89,7 +88,7 @@ def test_on_the_cornering_fixture_the_source_only_caps_never_raises():
         rows = []
         replay_offline(trace, c, None, on_cycle=lambda k, t, cy: rows.append(
             (cy.est.out[:4, [O_MU, O_LO, O_HI, O_STATUS]].copy(), cy.tire.use[:4].copy() if cy.tire_on else None,
-             cy.tire.out[:4, IO_MU].copy() if cy.tire_on else None)))
+             cy.tire.mu_t.copy() if cy.tire_on else None)))
         rec[on] = rows
     narrowed = 0
     for (a, use, mu_t), (b, _, _) in zip(rec[True], rec[False]):

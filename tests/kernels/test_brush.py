@@ -59,3 +59,17 @@ def test_linear_utilisation_dead_band_only_lowers_it_and_matches_reference():
         k, a = rng.uniform(-0.99, 1.0), rng.uniform(-0.5, 0.5)
         assert slip_lin_util(k, a, 20.0, 15.0, 0.01, 0.02) == pytest.approx(
             R.linear_utilisation(k, a, 20.0, 15.0, 0.01, 0.02), rel=1e-12)
+
+
+def test_mu_from_share_inverts_the_lateral_force_formula():
+    from mufric_ecu.kernels.brush import brush_lateral, brush_mu_from_share
+
+    c_py_a2 = 7.0e6 * 0.07 ** 2
+    for mu in (0.1, 0.3, 0.9):
+        for fz in (2000.0, 4000.0):
+            for deg in (0.3, 1.0, 2.0, 6.0):
+                ta = math.tan(math.radians(deg))
+                fy, _ = brush_lateral(mu, fz, c_py_a2, 0.07, ta)
+                x = min(2.0 * c_py_a2 / (3.0 * mu * fz) * ta, 1.0)
+                assert brush_mu_from_share(abs(fy) / fz, x) == pytest.approx(mu, rel=1e-12)
+    assert math.isnan(brush_mu_from_share(0.2, 0.0)) and math.isnan(brush_mu_from_share(math.nan, 0.5))
