@@ -437,7 +437,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         out[i, O_UX] = mux
         out[i, O_UY] = muy
         out[i, O_FZ] = fz_i
-        out[i, O_FX] = mux * fz_i
+        out[i, O_FX] = p[P_MC + i] * axw  # the force of (9)/(13)-(14) itself, before the RLS averages it
         out[i, O_KAPPA] = kappa
         out[i, O_ALPHA] = alpha
         out[i, O_MU_A] = mu_a

@@ -449,7 +449,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         sc[S_SIG + i] = sig;
         sc[S_U + i] = sliding ? 0.0 : u_f;
         double *o = out + i * N_OUT;
-        o[O_UX] = mux; o[O_UY] = muy; o[O_FZ] = fz_i; o[O_FX] = mux * fz_i; o[O_KAPPA] = kappa; o[O_ALPHA] = alpha;
+        o[O_UX] = mux; o[O_UY] = muy; o[O_FZ] = fz_i; o[O_FX] = p[P_MC + i] * axw; o[O_KAPPA] = kappa; o[O_ALPHA] = alpha;
         o[O_MU_A] = mu_a; o[O_EXC] = eps; o[O_MU_GE] = sqrt(ge[2 * i] * ge[2 * i] + ge[2 * i + 1] * ge[2 * i + 1]);
         if (!(core && ok_w[i])) { o[O_UX] = NAN; o[O_UY] = NAN; o[O_EXC] = NAN; }
         sc[S_NNX + 4 + i] = kappa;

@@ -174,7 +174,7 @@ class ReferenceEstimator:
             if not lin[i] >= p[L.P_MU_LIN_MIN]:
                 eps, mu_a = 0.0, math.nan
             o = out[i]
-            o[L.O_UX], o[L.O_UY], o[L.O_FZ], o[L.O_FX] = mux, muy, fz_i, mux * fz_i
+            o[L.O_UX], o[L.O_UY], o[L.O_FZ], o[L.O_FX] = mux, muy, fz_i, p[L.P_MC + i] * axw  # (9)/(13)-(14)
             o[L.O_KAPPA], o[L.O_ALPHA], o[L.O_MU_A], o[L.O_EXC] = kappa, alpha, mu_a, eps
             o[L.O_MU_GE] = math.hypot(*self.ge[i])
             if not (core and ok_w[i]):

@@ -92,8 +92,11 @@ def test_rls_converges_to_true_utilised_friction_in_braking():
         est.step(t, u, ut)
     assert est.out[:4, O_UX] == pytest.approx([-6.0 / G] * 4, abs=0.01)
     assert est.out[:4, O_UY] == pytest.approx([0.0] * 4, abs=0.01)
-    # the force estimate the evaluation scores: F_x = mu_x F_z
-    assert est.out[W_FL, O_FX] == pytest.approx(est.out[W_FL, O_UX] * est.out[W_FL, O_FZ])
+    # the force estimate the evaluation scores: the corner mass times its effective acceleration ((9)/(13)-(14),
+    # before the RLS), here the braking deceleration: -6 m/s^2 x m_corner
+    from mufric_ecu.estimation.layout import P_MC
+
+    assert est.out[W_FL, O_FX] == pytest.approx(-6.0 * est.params.p[P_MC + W_FL], rel=0.03)
 
 
 def test_rls_with_load_transfer_and_matching_eta_converges_and_loads_the_front():
