@@ -10,7 +10,7 @@ from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.dbc import codec
 from mufric_ecu.estimation.layout import O_HI, O_LO, O_MU, O_STATUS
-from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_REVS, TireSourceConfig
+from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS, TireSourceConfig
 from mufric_ecu.kernels.fusion import TF_NARROWED
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.offline import replay_offline
@@ -99,3 +99,43 @@ def test_on_the_cornering_fixture_the_source_only_caps_never_raises():
         narrowed += int(n.sum())
         assert np.all(a[n, 2] <= mu_t[n] + 0.15 + 1e-12)
     assert narrowed > 100  # the source did act (seen: FL, 7.8 % of the cycles)
+
+
+def test_garbage_on_the_tire_ids_never_crashes_nor_reaches_the_outputs():
+    """Random payloads, lengths and flags on the modules' IDs, mixed into the cornering fixture's first
+    second: every cycle runs, the friction outputs stay what the vehicle sensors alone give (the source
+    needs OK revolutions, and garbage makes none), and the codec counts the rejects."""
+    from mufric_ecu.canio.frames import FRAME_BYTES, frame_fields, write_frame
+
+    v = load_vehicle()
+    trace = read_candump(fixture_trace("tire_cornering_mu03"))
+    n = int(np.searchsorted(trace.frames.t_ns[:trace.n], trace.frames.t_ns[0] + 1_000_000_000))
+    keep = [i for i in range(n) if frame_fields(trace.frames.rows[i])[0] in (0x100, 0x101)]  # vehicle frames only
+    rng = np.random.default_rng(7)
+    rows, times = [], []
+    for i in keep:
+        rows.append(trace.frames.rows[i].copy())
+        times.append(int(trace.frames.t_ns[i]))
+        if rng.random() < 0.8:
+            r = np.zeros(FRAME_BYTES, np.uint8)
+            write_frame(r, int(rng.choice([0x300, 0x301, 0x302, 0x303])), bytes(rng.integers(0, 256, 64, np.uint8)),
+                        fd=bool(rng.random() < 0.9))
+            r[4] = int(rng.choice([0, 8, 12, 64]))  # wrong lengths too
+            rows.append(r)
+            times.append(int(trace.frames.t_ns[i]) + 1)
+    buf = FrameBuffer(len(rows))
+    buf.rows[:], buf.t_ns[:] = np.array(rows), np.array(times, np.int64)
+    buf.n = len(rows)
+    from mufric_ecu.canio.candump import Trace
+
+    mixed = Trace(buf, [0] * buf.n, ["vcan0"], lines=buf.n)
+    outs = {}
+    for on in (True, False):
+        c = Cycle(load_profile("native", v), v, tire=TireSourceConfig() if on else None)
+        rec = []
+        replay_offline(mixed, c, None, on_cycle=lambda k, t, cy: rec.append(cy.est.out[:5, [O_MU, O_LO, O_HI, O_STATUS]].copy()))
+        outs[on] = np.array(rec)
+        if on:
+            assert c.tire.ts[TS_OK] == 0
+            assert int(c.tire.cstate[:-1, codec.MS_REJECTED].sum()) > 100  # CRC and length failures, counted
+    np.testing.assert_array_equal(outs[True], outs[False])
