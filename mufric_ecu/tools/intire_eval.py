@@ -18,8 +18,11 @@ import sys
 
 import numpy as np
 
+from ..estimation.tiresource import TireSourceConfig
+from ..kernels.brush import brush_mu_from_share
 from ..kernels.intire import (
     IO_MU,
+    IO_X,
     IT_NOT_OBSERVABLE,
     IT_OK,
     MAXP,
@@ -31,7 +34,9 @@ from ..kernels.intire import (
 )
 from ..sim.tiresensor import TireSensorModel, revolution
 
-R0, C_BEND, ETA, N_FIT, U_MIN, X_MIN = 0.344, 6000.0, 0.25, 5, 0.05, 0.3  # the kernel's nominal parameters
+_NOMINAL = TireSourceConfig()  # the kernel's nominal parameters, as the service runs it
+R0, C_BEND, ETA, N_FIT, U_MIN, X_MIN = (_NOMINAL.r0_m, _NOMINAL.c_bend, _NOMINAL.eta, _NOMINAL.n_fit, _NOMINAL.u_min,
+                                        _NOMINAL.x_min)
 MODES = {"paper": MODE_PAPER, "profile": MODE_PROFILE}
 
 
@@ -78,15 +83,20 @@ def wheel_states_lane_change(speed_kmh, mu, duration_s=12.0):
     return tr["t"], tr["fz_fl"], tr["alpha_fl"], tr["vx"], tr["mu_peak_y_fl"]
 
 
-def run_states(t, fz, alpha, v, mu_peak, model, mode, rng, t_from=1.5):
-    """Revolution by revolution along the wheel's state; returns statuses and estimates."""
+def run_states(t, fz, alpha, v, mu_peak, model, mode, rng, t_from=1.5, fused=False):
+    """Revolution by revolution along the wheel's state; returns statuses and estimates. ``fused``: the
+    estimate the service's fusion uses instead (estimation/tiresource.py): the kernel's sliding share x with
+    the utilisation the vehicle sensors would measure, here the sensor tire's own |F_y| / F_z."""
     k = IntireKernel(mode, model.fs_hz)
     ti = t_from
     st_all, mu_all = [], []
     while ti < t[-1]:
         j = int(np.searchsorted(t, ti))
-        a_r, a_y, _ = revolution(model, float(fz[j]), float(alpha[j]), float(mu_peak[j]), float(v[j]), rng)
-        st, mu = k.step(a_r, a_y, float(fz[j]))
+        a_r, a_y, info = revolution(model, float(fz[j]), float(alpha[j]), float(mu_peak[j]), float(v[j]), rng)
+        st, out = k.process(a_r, a_y, float(fz[j]))
+        mu = float(out[IO_MU])
+        if fused:
+            mu = brush_mu_from_share(abs(info["fy_n"]) / float(fz[j]), float(out[IO_X])) if st == IT_OK else math.nan
         st_all.append(st)
         mu_all.append(mu)
         ti += len(a_r) / model.fs_hz
@@ -96,48 +106,56 @@ def run_states(t, fz, alpha, v, mu_peak, model, mode, rng, t_from=1.5):
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m mufric_ecu.tools.intire_eval", description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--parts", default="1,2,3", help="which cases: 1 lane change, 2 toe angle, 3 steady slip")
     args = ap.parse_args(argv)
+    parts = {int(x) for x in args.parts.split(",") if x.strip()}
     model = TireSensorModel()
     rng = np.random.default_rng(args.seed)
-    print("1. slow lane change (steering wheel +-5 deg, 0.25 Hz), front left: mean / sigma of mu over OK revolutions")
-    print("   (share OK in brackets)")
-    print(f"   {'km/h':>5} {'mode':>8} {'asphalt 1.0':>22} {'ice 0.1':>22}  separated (no overlap of mean +- 2 sigma)")
-    for kmh in (32, 48, 64, 80, 96):
-        states = {mu: wheel_states_lane_change(kmh, mu) for mu in (1.0, 0.1)}
+    if 1 in parts:
+        print("1. slow lane change (steering wheel +-5 deg, 0.25 Hz), front left: mean / sigma of mu over OK revolutions")
+        print("   (share OK in brackets)")
+        print(f"   {'km/h':>5} {'mode':>8} {'asphalt 1.0':>22} {'ice 0.1':>22}  separated (no overlap of mean +- 2 sigma)")
+        for kmh in (32, 48, 64, 80, 96):
+            states = {mu: wheel_states_lane_change(kmh, mu) for mu in (1.0, 0.1)}
+            for name, mode in MODES.items():
+                cells, stats = [], {}
+                for mu in (1.0, 0.1):
+                    st, est = run_states(*states[mu], model, mode, rng)
+                    ok = st == IT_OK
+                    m, s = (float(np.mean(est[ok])), float(np.std(est[ok]))) if ok.any() else (math.nan, math.nan)
+                    stats[mu] = (m, s)
+                    cells.append(f"{m:6.3f} / {s:5.3f} ({ok.mean():4.0%})")
+                (ma, sa), (mi, si) = stats[1.0], stats[0.1]
+                sep = "yes" if (ma - 2 * sa) > (mi + 2 * si) else "no"
+                print(f"   {kmh:>5} {name:>8} {cells[0]:>22} {cells[1]:>22}  {sep}")
+    if 2 in parts:
+        rng = np.random.default_rng(args.seed + 1)  # each part its own stream: --parts picks any
+        print("2. straight on the 0.15 deg toe angle, 48 km/h, F_z 4 kN: share NOT_OBSERVABLE / share OK")
         for name, mode in MODES.items():
-            cells, stats = [], {}
             for mu in (1.0, 0.1):
-                st, est = run_states(*states[mu], model, mode, rng)
-                ok = st == IT_OK
-                m, s = (float(np.mean(est[ok])), float(np.std(est[ok]))) if ok.any() else (math.nan, math.nan)
-                stats[mu] = (m, s)
-                cells.append(f"{m:6.3f} / {s:5.3f} ({ok.mean():4.0%})")
-            (ma, sa), (mi, si) = stats[1.0], stats[0.1]
-            sep = "yes" if (ma - 2 * sa) > (mi + 2 * si) else "no"
-            print(f"   {kmh:>5} {name:>8} {cells[0]:>22} {cells[1]:>22}  {sep}")
-    print("2. straight on the 0.15 deg toe angle, 48 km/h, F_z 4 kN: share NOT_OBSERVABLE / share OK")
-    for name, mode in MODES.items():
-        for mu in (1.0, 0.1):
-            n = 400
-            t = np.linspace(0, 10, n)
-            st, est = run_states(t, np.full(n, 4000.0), np.full(n, math.radians(0.15)), np.full(n, 13.3),
-                                 np.full(n, mu), model, mode, rng, t_from=0.0)
-            print(f"   {name:>8} mu {mu}: {np.mean(st == IT_NOT_OBSERVABLE):.0%} / {np.mean(st == IT_OK):.0%}")
-    alphas = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
-    for fz in (4000.0, 2200.0):
-        print(f"3. steady slip angle, 60 km/h, F_z {fz / 1000:.1f} kN, profile mode: mean error of mu, signed "
-              "(share OK)")
-        print("   mu \\ alpha " + " ".join(f"{a:>14.1f}" for a in alphas))
-        for mu in (0.1, 0.3, 0.6, 1.0):
-            row = []
-            for a in alphas:
-                n = 200
-                t = np.linspace(0, 4, n)
-                st, est = run_states(t, np.full(n, fz), np.full(n, math.radians(a)), np.full(n, 16.7),
-                                     np.full(n, mu), model, MODE_PROFILE, rng, t_from=0.0)
-                ok = st == IT_OK
-                row.append(f"{np.mean(est[ok] - mu):+7.3f} ({ok.mean():3.0%})" if ok.any() else f"{'n/o':>7} ({0:3.0%})")
-            print(f"   {mu:>11} " + " ".join(f"{c:>14}" for c in row))
+                n = 400
+                t = np.linspace(0, 10, n)
+                st, est = run_states(t, np.full(n, 4000.0), np.full(n, math.radians(0.15)), np.full(n, 13.3),
+                                     np.full(n, mu), model, mode, rng, t_from=0.0)
+                print(f"   {name:>8} mu {mu}: {np.mean(st == IT_NOT_OBSERVABLE):.0%} / {np.mean(st == IT_OK):.0%}")
+    if 3 in parts:
+        rng = np.random.default_rng(args.seed + 2)
+        alphas = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0)
+        for fz, fused in ((4000.0, False), (2200.0, False), (4000.0, True), (2200.0, True)):
+            what = "the fused value (kernel's x, measured utilisation)" if fused else "the kernel's own mu"
+            print(f"3. steady slip angle, 60 km/h, F_z {fz / 1000:.1f} kN, profile mode, {what}: mean error, signed "
+                  "(share OK)")
+            print("   mu \\ alpha " + " ".join(f"{a:>14.1f}" for a in alphas))
+            for mu in (0.1, 0.3, 0.6, 1.0):
+                row = []
+                for a in alphas:
+                    n = 200
+                    t = np.linspace(0, 4, n)
+                    st, est = run_states(t, np.full(n, fz), np.full(n, math.radians(a)), np.full(n, 16.7),
+                                         np.full(n, mu), model, MODE_PROFILE, rng, t_from=0.0, fused=fused)
+                    ok = st == IT_OK
+                    row.append(f"{np.mean(est[ok] - mu):+7.3f} ({ok.mean():3.0%})" if ok.any() else f"{'n/o':>7} ({0:3.0%})")
+                print(f"   {mu:>11} " + " ".join(f"{c:>14}" for c in row))
     return 0
 
 
