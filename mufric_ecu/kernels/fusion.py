@@ -112,8 +112,9 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, tol, mu_max):
     wheel (its normal force comes from the vehicle sensors). It caps the upper bound at mu_t + ``tol`` and
     the estimate with it (TF_NARROWED); it never raises the lower bound or the estimate, nor makes a wheel
     VALID: on the simulator's flexible-carcass tire its friction reads up to 0.18 high where the carcass
-    lengthens the trail (tools/intire_eval.py, eval of fixtures/sim/tire_cornering_mu03), so as a lower bound
-    it would be the dangerous direction. A cap below the vehicle's lower bound (the utilisation it
+    lengthens the trail (tools/intire_eval.py), and a value up to ``max_age_s`` old is stale after a friction
+    drop (an ice patch), so as a lower bound or an estimate it would be the dangerous direction; as a cap,
+    high or stale only means less narrowing. A cap below the vehicle's lower bound (the utilisation it
     measures) means the in-tire value is wrong: the vehicle's output stands, TF_CONFLICT.
     """
     if st_v == ST_INVALID or not (age_s <= max_age_s) or not (mu_t >= 0.0 and mu_t <= mu_max):
