@@ -44,6 +44,9 @@ def collect(bus):
     return decode_outputs(Trace(buf, [0] * buf.n, ["v"], lines=buf.n))
 
 
+IMU_GAP_MAX_NS = 8_000_000  # below the native IMU message's 10 ms timeout
+
+
 def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
     """The service in this (main) thread on virtual:<channel>, the trace played onto the same bus by a
     thread on its original timing, a listener collecting the output frames. Returns (service, outputs)."""
@@ -55,13 +58,33 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
     from mufric_ecu.runtime.service import Service
     from mufric_ecu.tools.player import play
 
+    from mufric_ecu.dbc import codec
+
     svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile="native", vehicle="bmw_320i"), notifier)
     listener = can.Bus(interface="virtual", channel=channel)
     svc.start()
     done = threading.Event()
     th = threading.Thread(target=play, args=(trace, f"virtual:{channel}"), kwargs={"stop": done.is_set}, daemon=True)
+    # the longest silence of the IMU message as the service received it (a loaded machine can stall the
+    # player thread past the message's 10 ms timeout: the service then rightly goes INVALID, and the run
+    # is no longer the trace's timing)
+    last = [None]
+    svc.max_imu_gap_ns = 0
+    svc.imu_gaps = []  # silences longer than IMU_GAP_MAX_NS
+
+    def watch(k, t, cy):
+        t_rx = int(cy.cstate[cy.trigger, codec.MS_LAST_T_NS])
+        if t_rx != codec.NEVER:
+            if last[0] is not None and t_rx != last[0] and th.is_alive():
+                svc.max_imu_gap_ns = max(svc.max_imu_gap_ns, t_rx - last[0])
+                if t_rx - last[0] > IMU_GAP_MAX_NS:
+                    svc.imu_gaps.append(t_rx - last[0])
+            last[0] = t_rx
+        if on_cycle is not None:
+            on_cycle(k, t, cy)
+
     th.start()
-    svc.run(duration_s=duration_s, on_cycle=on_cycle)
+    svc.run(duration_s=duration_s, on_cycle=watch)
     done.set()
     th.join(2)
     out = collect(listener)

@@ -61,8 +61,29 @@ def faulty_run(tmp_path_factory):
     p = d / "faulty.log"
     p.write_text("\n".join(corrupt(clean.read_text().splitlines())) + "\n")
     trace = read_candump(p, strict=True)
-    svc, table = run_live(trace, "fault-test", 1.8)
+    # the injected faults silence the accepted IMU frames three times (CRC 50 ms, gap 60 ms, stuck counter
+    # ~17 ms); a usable run has no other silence past the timeout
+    for attempt in range(3):
+        svc, table = run_live(trace, f"fault-test-{attempt}", 1.8)
+        if len(svc.imu_gaps) <= 3:
+            break
+    assert len(svc.imu_gaps) <= 3, f"the player stalled past the IMU timeout in 3 runs: {svc.imu_gaps}"
     return svc, table, trace
+
+
+def invalid_by_ms(table, cols):
+    """FL INVALID per millisecond of trace time: output frames placed by their receive time from the first
+    output that is not INVALID (the first input frame's), so that cycles the loop skipped after an overrun
+    do not shift the windows."""
+    m = table.ids == 0x180
+    st = table.values[m][:-1, cols["Status_FL"]]
+    t = table.t_ns[m][:-1]
+    ok = np.flatnonzero(st != ST_INVALID)
+    idx = np.round((t - t[ok[0]]) / 1e6).astype(np.int64)
+    out = np.zeros(int(idx.max()) + 1, bool)
+    keep = idx >= 0
+    out[idx[keep]] = st[keep] == ST_INVALID
+    return out
 
 
 
@@ -73,12 +94,11 @@ def test_faults_go_invalid_and_recover(faulty_run):
     wheel = table.values[table.ids == 0x180]
     st = wheel[:-1, cols["Status_FL"]]
     assert len(st) > 1500
-    # align output frames with trace time: the player started with the first cycles; use frame order
-    invalid = st == ST_INVALID
+    invalid = invalid_by_ms(table, cols)  # by trace time (frame index = ms)
     # each fault window shows INVALID somewhere inside it (after <= 10 cycles) and clean output after
     for start, stop, name in ((CRC[0], CRC[1], "crc"), (GAP[0], GAP[1], "gap"),
                               (IMPLAUSIBLE[0], IMPLAUSIBLE[1], "implausible")):
-        seg = invalid[start - 60:stop + 60]  # live timing: frame index ~ cycle index +- a few tens
+        seg = invalid[start - 60:stop + 60]  # live timing: +- a few tens of ms
         assert seg.any(), name
         runs = np.flatnonzero(seg)
         assert runs[-1] - runs[0] <= (stop - start) + 10 + 50, name  # set within 10, cleared within 50 cycles
@@ -86,7 +106,7 @@ def test_faults_go_invalid_and_recover(faulty_run):
     assert not invalid[COUNTER[1] + 60:1550].any()
     # never a NaN on the bus as a value: the decoder saw SNA codes only where the status allows it
     est = wheel[:-1, cols["MuEst_FL"]]
-    assert np.all(np.isnan(est[invalid]))
+    assert np.all(np.isnan(est[st == ST_INVALID]))
 
 
 def test_health_frame_reports_the_faults(faulty_run):
