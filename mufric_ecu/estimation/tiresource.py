@@ -187,8 +187,7 @@ class NoTireSource:
 
 
 @njit
-def tire_frame(buf, base, t_ns, sig_i, sig_f, msg_i, values, cstate, tmap, tp, asm, cur, rev, blk, buf_y, buf_g,
-               buf_mom, buf_len, ring, out, ts, use):
+def tire_frame(buf, base, t_ns, sig_i, sig_f, msg_i, values, cstate, tmap, asm, cur, rev, blk, ts):
     """The frame at ``buf[base:]`` if it is a tire module's: decoded, its block filed into its wheel's
     revolution. Returns True when the frame was a tire frame (accepted or not)."""
     m = codec.frame_message(codec.frame_id_word(buf, base), msg_i)
@@ -214,8 +213,7 @@ def tire_frame(buf, base, t_ns, sig_i, sig_f, msg_i, values, cstate, tmap, tp, a
 
 
 @njit
-def tire_update(t_ns, est_out, sig_i, sig_f, msg_i, values, cstate, tmap, tp, asm, cur, rev, blk, buf_y, buf_g,
-                buf_mom, buf_len, ring, out, mu_t, ts, use):
+def tire_update(t_ns, est_out, tp, asm, rev, buf_y, buf_g, buf_mom, buf_len, ring, out, mu_t, ts, use):
     """At most one pending revolution through the kernel, then every wheel's fusion (fusion_tire) into
     ``est_out`` rows 0-3 and the road row again; ``use[w]``: what the source did for wheel w (TF_*)."""
     for k in range(4):

@@ -117,8 +117,7 @@ def _frames_with_tire(buf, width, t_rx, n, trig, sig_i, sig_f, msg_i, u, cstate,
      use) = tire_views(tf, ti)
     stepped = False
     for i in range(n):
-        if tire_frame(buf, i * width, t_rx[i], t_sig_i, t_sig_f, t_msg_i, values, t_cs, tmap, tp, asm, cur, rev,
-                      blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, ts, use):
+        if tire_frame(buf, i * width, t_rx[i], t_sig_i, t_sig_f, t_msg_i, values, t_cs, tmap, asm, cur, rev, blk, ts):
             continue
         stepped |= _frame_step(buf, i * width, t_rx[i], trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf,
                                pi, sf, si, est_out, diag)
@@ -126,11 +125,10 @@ def _frames_with_tire(buf, width, t_rx, n, trig, sig_i, sig_f, msg_i, u, cstate,
 
 
 @njit
-def _tire_after_step(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, tf, ti):
+def _tire_after_step(t_ns, est_out, tf, ti):
     (values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g, buf_mom, buf_len, ring, t_out, mu_t, ts,
      use) = tire_views(tf, ti)
-    tire_update(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, values, t_cs, tmap, tp, asm, cur, rev, blk, buf_y, buf_g,
-                buf_mom, buf_len, ring, t_out, mu_t, ts, use)
+    tire_update(t_ns, est_out, tp, asm, rev, buf_y, buf_g, buf_mom, buf_len, ring, t_out, mu_t, ts, use)
 
 
 @njit
@@ -173,7 +171,7 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
         estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
     faults = np.int64(diag[D_FAULTS])
     if tire_on:
-        _tire_after_step(t_ns, est_out, t_sig_i, t_sig_f, t_msg_i, tf, ti)
+        _tire_after_step(t_ns, est_out, tf, ti)
     for j in range(omap.shape[0]):
         v = est_out[omap[j, 1], omap[j, 2]]
         kind = omap[j, 3]
