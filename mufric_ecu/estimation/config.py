@@ -56,6 +56,8 @@ SCALARS = {
     "tau_util_fast_s": (0.1, 0.005, 1.0, "fast utilisation RLS time constant: friction drops reach the bounds"),
     "excite_dwell_s": (0.02, 0.0, 2.0, "VALID only once the brush excitation has stood at eps_min this long: the fast "
                        "utilisation window (tau_util_fast_s) then holds no friction from before a friction step"),
+    "nn_input_margin": (0.1, 0.0, 10.0, "Song's network answers only for inputs inside its training range widened by "
+                        "this share of the half-range (normalised |x| <= 1 + margin): outside it extrapolates"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),
     "widen_per_s": (0.1, 0.0, 10.0, "bounds widen at this rate while an estimate is held"),
     "coriolis_paper": (0.0, 0.0, 1.0, "1: add (3)'s velocity x yaw-rate terms (for a derivative-of-velocity input)"),

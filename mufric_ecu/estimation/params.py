@@ -34,6 +34,7 @@ from .layout import (
     P_HI_SLIP_REL,
     P_HI_UTIL,
     P_EXC_DWELL,
+    P_NN_MARGIN,
     P_HOLD,
     P_IMU_X,
     P_IMU_Y,
@@ -91,7 +92,7 @@ _COPIED = ((P_LAMBDA, "forgetting_factor"), (P_P0, "rls_p0"), (P_PMAX, "rls_p_ma
            (P_CAR, "c_alpha_rear_n_per_rad"), (P_CKAPPA, "c_kappa"), (P_CALPHA, "c_alpha"),
            (P_STANDSTILL, "standstill_speed_mps"), (P_EPS_MIN, "eps_min"), (P_MU_LIN_MIN, "mu_lin_min"),
            (P_MU_MAX, "mu_max"), (P_HI_SLIP_REL, "hi_slip_rel_margin"), (P_HI_UTIL, "hi_util_margin"),
-           (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_EXC_DWELL, "excite_dwell_s"), (P_WIDEN, "widen_per_s"),
+           (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_EXC_DWELL, "excite_dwell_s"), (P_NN_MARGIN, "nn_input_margin"), (P_WIDEN, "widen_per_s"),
            (P_CORIOLIS, "coriolis_paper"), (P_LOAD_TRANSFER, "load_transfer"), (P_KAPPA_DEAD, "kappa_dead"),
            (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"), (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
@@ -144,16 +145,20 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     arx = np.array(e.arx, dtype=np.float64)
     if timeout_ns is None:
         timeout_ns = np.full(N_INPUTS, 10 * 1_000_000_000 // cycle_hz, dtype=np.int64)
-    nn, shape, trained = _network(e)
+    nn, shape, trained = _network(e, vehicle.name)
     p[P_W_NN] = W_NN_TRAINED if trained else 0.0
     return new_params(p, lpf, dlpf, arx, np.array(INPUT_LIMITS), nn, np.asarray(timeout_ns, dtype=np.int64),
                       np.array(shape, np.int64))
 
 
-def _network(e):
+def _network(e, vehicle_name):
     if not e.model_file:
         raise ModelError("vehicle configuration names no estimator.model_file")
     m = load_model(e.model_path)
     if not m.trained:
         log.warning("model %s is an untrained placeholder: the network is not used", e.model_path)
+    elif m.meta.get("vehicle") not in (None, vehicle_name):
+        # a warning, not an error: `mufric-ecu train --vehicle` must load a copied vehicle file naming it
+        log.warning("model %s was trained for vehicle %r, not %r: its inputs' scaling is another car's; train "
+                    "one with `mufric-ecu train --vehicle FILE`", e.model_path, m.meta["vehicle"], vehicle_name)
     return m.flat, m.shape, m.trained

@@ -101,6 +101,7 @@ from .layout import (
     P_DT_MIN,
     P_EPS_MIN,
     P_EXC_DWELL,
+    P_NN_MARGIN,
     P_ETAX,
     P_ETAY,
     P_FZ_MIN,
@@ -459,7 +460,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         sc[S_NNX + 10] = sc[S_OUT6 + CH_AY]
         sc[S_NNX + 11] = steer_deg
         mu_nn = mlp_forward(nn, pi[PI_NN_SHAPE], pi[PI_NN_SHAPE + 1], pi[PI_NN_SHAPE + 2],
-                            sc[S_NNX:S_NNX + NN_IN], sc[S_NNW:S_NNW + 32])
+                            sc[S_NNX:S_NNX + NN_IN], p[P_NN_MARGIN], sc[S_NNW:S_NNW + 32])
 
     # 7. fusion ----------------------------------------------------------------------------------
     degraded_all = (not ok_az) or (not ok_p) or (not ok_q)

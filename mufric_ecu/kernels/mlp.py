@@ -15,11 +15,11 @@ def mlp_size(n_in: int, h1: int, h2: int) -> int:
 
 
 @njit
-def mlp_forward(nn, n_in, h1, h2, x, scratch):
+def mlp_forward(nn, n_in, h1, h2, x, x_margin, scratch):
     """Network output for input ``x`` (n_in,), de-normalised; ``scratch`` holds n_in + h1 + h2 floats.
 
-    Returns NaN for a non-finite input (no extrapolation guard beyond that: the fusion
-    decides whether the network's answer is used).
+    Returns NaN for a non-finite input and for one outside the training range widened by
+    ``x_margin`` (normalised |x| > 1 + x_margin): a network extrapolates without saying so.
     """
     o_w1 = 0
     o_b1 = o_w1 + h1 * n_in
@@ -38,6 +38,8 @@ def mlp_forward(nn, n_in, h1, h2, x, scratch):
         xn = 0.0
         if span > 0.0:
             xn = 2.0 * (x[j] - lo) / span - 1.0
+        if abs(xn) > 1.0 + x_margin:
+            return math.nan
         scratch[j] = xn
     for k in range(h1):
         s = nn[o_b1 + k]

@@ -233,13 +233,15 @@ static void fusion_road(double *out, double mu_max) {
     r[O_STATUS] = (n_valid > 0 && n_invalid == 0 && n_deg == 0) ? ST_VALID : ST_DEGRADED;
 }
 
-static double mlp_forward(const double *nn, int n_in, int h1, int h2, const double *x, double *scr) {
+static double mlp_forward(const double *nn, int n_in, int h1, int h2, const double *x, double x_margin,
+                          double *scr) {
     int o_w1 = 0, o_b1 = o_w1 + h1 * n_in, o_w2 = o_b1 + h1, o_b2 = o_w2 + h2 * h1, o_w3 = o_b2 + h2,
         o_b3 = o_w3 + h2, o_xmin = o_b3 + 1, o_xmax = o_xmin + n_in, o_ymin = o_xmax + n_in;
     for (int j = 0; j < n_in; j++) {
         if (!fin(x[j])) return NAN;
         double lo = nn[o_xmin + j], span = nn[o_xmax + j] - lo, xn = 0.0;
         if (span > 0.0) xn = 2.0 * (x[j] - lo) / span - 1.0;
+        if (fabs(xn) > 1.0 + x_margin) return NAN;
         scr[j] = xn;
     }
     for (int k = 0; k < h1; k++) {
@@ -464,7 +466,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         sc[S_NNX + 10] = sc[S_OUT6 + CH_AY];
         sc[S_NNX + 11] = steer_deg;
         mu_nn = mlp_forward(nn, (int)pi[PI_NN_SHAPE], (int)pi[PI_NN_SHAPE + 1], (int)pi[PI_NN_SHAPE + 2], sc + S_NNX,
-                            sc + S_NNW);
+                            p[P_NN_MARGIN], sc + S_NNW);
     }
 
     /* 7. fusion */

@@ -183,7 +183,7 @@ class ReferenceEstimator:
         mu_nn = math.nan
         if p[L.P_W_NN] > 0 and gate and n_w == 4 and ok["st"]:
             x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], steer_deg]
-            mu_nn = K.mlp_forward(*self.nn, x)
+            mu_nn = K.mlp_forward(*self.nn, x, p[L.P_NN_MARGIN])
         c = {"eps_min": p[L.P_EPS_MIN], "lin_min": p[L.P_MU_LIN_MIN], "mu_max": p[L.P_MU_MAX],
              "util": p[L.P_UTIL_MARGIN], "hi_util": p[L.P_HI_UTIL], "hi_slip": p[L.P_HI_SLIP_REL],
              "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}

@@ -178,8 +178,9 @@ def brush_invert(u, l):
     return s, l / (3.0 * s)
 
 
-def mlp_forward(model_flat, n, h1, h2, x):
-    """Song's network from its matrices: mapminmax, tanh, tanh, linear, reverse mapminmax."""
+def mlp_forward(model_flat, n, h1, h2, x, x_margin=math.inf):
+    """Song's network from its matrices: mapminmax, tanh, tanh, linear, reverse mapminmax; NaN for an
+    input outside the training range widened by ``x_margin`` of its half-range."""
     f = np.asarray(model_flat, dtype=float)
     o = 0
     W1 = f[o:o + h1 * n].reshape(h1, n); o += h1 * n
@@ -194,7 +195,10 @@ def mlp_forward(model_flat, n, h1, h2, x):
     x = np.asarray(x, dtype=float)
     if not np.all(np.isfinite(x)):
         return math.nan
-    xn = 2.0 * (x - xmin) / (xmax - xmin) - 1.0
+    span = xmax - xmin
+    xn = np.where(span > 0, 2.0 * (x - xmin) / np.where(span > 0, span, 1.0) - 1.0, 0.0)
+    if np.any(np.abs(xn) > 1.0 + x_margin):
+        return math.nan
     a1 = np.tanh(W1 @ xn + b1)
     a2 = np.tanh(W2 @ a1 + b2)
     yn = (W3 @ a2 + b3)[0]

@@ -209,6 +209,11 @@ def load_targets(path) -> dict:
 VALID_STATISTICS = ("rmse", "p95_abs_err", "coverage", "mean_bound_width")
 
 
+# the outputs are quantised to 0.01 and decoded through float32 (dbc/mufric.dbc): an error of exactly a
+# target's value (0.35 against 0.30) reads up to ~1e-8 above it
+TARGET_TOL = 1e-6
+
+
 def check_targets(report, targets: dict) -> list:
     """[{name, value, target, pass}] for the report's scenario ('all' applies to every scenario);
     ``wheels.*.x`` expands to each wheel. A statistic over VALID samples of a channel that had none is
@@ -224,7 +229,8 @@ def check_targets(report, targets: dict) -> list:
                     and chan.get("n_valid") == 0:
                 res.append({"name": p, "value": None, "target": bound, "pass": True, "note": "no VALID samples"})
                 continue
-            ok = v is not None and ("min" not in t or v >= t["min"]) and ("max" not in t or v <= t["max"])
+            ok = v is not None and ("min" not in t or v >= t["min"] - TARGET_TOL) \
+                and ("max" not in t or v <= t["max"] + TARGET_TOL)
             res.append({"name": p, "value": v, "target": bound, "pass": bool(ok)})
     return res
 

@@ -5,8 +5,12 @@ per wheel x initial speed, 5 s each); every run's sensor signals go through the 
 network's 12 inputs are taken where the step computes them (four wheel speeds, the step's slip ratios, its
 filtered yaw rate, a_x, a_y and the offset-corrected steering-wheel angle), so the network learns on exactly
 what it will see in the service. Target: the road friction (truth ``mu_peak_x``, mean of the four wheels).
-Samples are taken every ``stride`` ms of each run (the paper: 12,348 samples in all); the split is 70/15/15
-*by run* (samples of one run are near-duplicates). Training: Levenberg-Marquardt on the sum of squared errors
+Samples are taken every ``stride`` ms of each run (the paper: 12,348 samples in all), only where the
+estimator is excited (the brush excitation at ``eps_min`` on a wheel): the fusion blends the network in only
+there (kernels/fusion.py), and elsewhere the inputs carry no friction information - a cruising car's wheel
+speeds, accelerations and steering are the same on ice and on asphalt, so those samples only teach the
+network the grid's mean (R 0.75 on the test split with them, 0.99 without, ``--all-samples``). The paper's
+samples come from braking and steering manoeuvres. The split is 70/15/15 *by run* (samples of one run are near-duplicates). Training: Levenberg-Marquardt on the sum of squared errors
 with MATLAB trainlm's defaults (mu 1e-3, x0.1 / x10, at most 1000 epochs, early stop after 6 epochs without a
 better validation error), deterministic from the seed; R and MSE reported per split.
 """
@@ -18,10 +22,11 @@ import time
 import numpy as np
 
 from ..config.inputs import N_INPUTS
+from ..errors import ConfigError
 from ..estimation.estimator import Estimator
-from ..estimation.layout import SF_SCRATCH
+from ..estimation.layout import O_EXC, SF_SCRATCH
 from ..estimation.model import INPUTS, LAYERS, write_model
-from ..estimation.params import P_W_NN
+from ..estimation.params import P_EPS_MIN, P_W_NN
 from ..estimation.step import S_NNX
 from ..sim import SIM_VERSION
 from ..sim.run import MS_NS, T0_NS, simulate
@@ -30,11 +35,14 @@ from ..sim.scenario import load_scenarios
 NN_IN = len(INPUTS)
 
 
-def features_of_run(res, vehicle, mu, stride: int = 20, skip_s: float = 0.5):
-    """(X, y) of one simulated run: the step's network inputs every ``stride`` samples after ``skip_s``,
-    and the road friction ``mu`` (per sample) as the target."""
+def features_of_run(res, vehicle, mu, stride: int = 20, skip_s: float = 0.5, excited_only: bool = True):
+    """(X, y) of one simulated run: the step's network inputs every ``stride`` samples after ``skip_s``
+    (with ``excited_only``, those where a wheel's brush excitation reaches ``eps_min``), and the road
+    friction ``mu`` (per sample) as the target."""
     est = Estimator(vehicle)
     est.params.f[P_W_NN] = 1e-12  # makes the step fill its network inputs; its share in the fusion is nil
+    eps_min = est.params.p[P_EPS_MIN]
+    exc = est.out[:4, O_EXC]
     sf = est.state.f
     u_t = np.zeros(N_INPUTS, np.int64)
     X, y = [], []
@@ -45,6 +53,8 @@ def features_of_run(res, vehicle, mu, stride: int = 20, skip_s: float = 0.5):
         est.step(t, res.inputs[k], u_t)
         if k % stride or k < skip_s * 1000:
             continue
+        if excited_only and not np.any(exc >= eps_min):
+            continue
         x = sf[SF_SCRATCH + S_NNX:SF_SCRATCH + S_NNX + NN_IN]
         if np.all(np.isfinite(x)):
             X.append(x.copy())
@@ -52,7 +62,7 @@ def features_of_run(res, vehicle, mu, stride: int = 20, skip_s: float = 0.5):
     return np.array(X).reshape(-1, NN_IN), np.array(y)
 
 
-def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None):
+def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None, excited_only=True):
     """Per run: (X, y). Returns the list and a hash of the data."""
     from ..sim.plant import TR_MUX
 
@@ -61,7 +71,8 @@ def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None):
     h = hashlib.sha256()
     for i, sc in enumerate(runs):
         res = simulate(sc, vehicle)
-        X, y = features_of_run(res, vehicle, res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1), stride)
+        X, y = features_of_run(res, vehicle, res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1), stride,
+                               excited_only=excited_only)
         data.append((X, y))
         h.update(X.tobytes())
         h.update(y.tobytes())
@@ -152,9 +163,15 @@ def _norm(a, lo, hi):
     return 2.0 * (a - lo) / (hi - lo) - 1.0
 
 
-def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=print, progress=None) -> dict:
+def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=print, progress=None,
+          excited_only=True) -> dict:
     t0 = time.monotonic()
-    data, data_hash, runs = build_dataset(vehicle, scenario, stride, progress=progress)
+    data, data_hash, runs = build_dataset(vehicle, scenario, stride, progress=progress, excited_only=excited_only)
+    empty = [sc.name for sc, (_, y) in zip(runs, data) if y.size == 0]
+    if len(empty) == len(runs):
+        raise ConfigError(f"scenario {scenario!r}: no run excites the tires enough to train on (brush "
+                          f"excitation below eps_min throughout; add braking, traction or steering)")
+    data = [d for d in data if d[1].size]  # the split is by run: a run without samples is no run
     t_data = time.monotonic() - t0
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(data))
@@ -181,6 +198,8 @@ def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=pri
     w1, b1, w2, b2, w3, b3 = _unpack(theta)
     meta = {"vehicle": vehicle.name, "vehicle_sha256": vehicle.sha256, "simulator_version": SIM_VERSION,
             "scenario": scenario, "data_sha256": data_hash, "seed": seed, "stride_ms": stride,
+            "samples": "excited only (brush excitation >= eps_min on a wheel)" if excited_only else "all",
+            "runs_without_samples": len(empty),
             "epochs": epochs, "best_epoch": best_epoch, "training": "Levenberg-Marquardt (trainlm defaults)",
             "split": "70/15/15 by run", "stats": stats}
     write_model(out_path, w1, b1, w2, b2, w3, b3, x_min, x_max, y_range, trained=True, **meta)

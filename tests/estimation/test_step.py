@@ -236,7 +236,7 @@ def test_estimator_config_errors(tmp_path):
         with pytest.raises(ConfigError, match=match):
             load_vehicle(p)
     p = tmp_path / "v.yaml"
-    p.write_text(base.replace("song_mlp_bmw_320i.PROVISIONAL-untrained.json", "missing_model.json"))
+    p.write_text(base.replace("model_file: song_mlp_bmw_320i.json", "model_file: missing_model.json"))
     from mufric_ecu.errors import ModelError
 
     with pytest.raises(ModelError, match="missing_model.json"):

@@ -32,17 +32,30 @@ def test_mlp_hand_computed_tiny_network():
     a2 = math.tanh(2.0 * a1[0] - 1.0 * a1[1])
     yn = 1.5 * a2 - 0.2
     expected = (yn + 1.0) / 2.0 * 1.0 + 0.0
-    assert mlp_forward(nn, n, h1, h2, x, np.zeros(8)) == pytest.approx(expected, rel=1e-14)
-    assert math.isnan(mlp_forward(nn, n, h1, h2, np.array([np.nan, 1.0]), np.zeros(8)))
+    assert mlp_forward(nn, n, h1, h2, x, 0.1, np.zeros(8)) == pytest.approx(expected, rel=1e-14)
+    assert math.isnan(mlp_forward(nn, n, h1, h2, np.array([np.nan, 1.0]), 0.1, np.zeros(8)))
+    # outside the training range: x0 = 10.4 is normalised 1.08 (inside 1 + 0.1), 10.6 is 1.12 (outside)
+    assert math.isfinite(mlp_forward(nn, n, h1, h2, np.array([10.4, 1.0]), 0.1, np.zeros(8)))
+    assert math.isnan(mlp_forward(nn, n, h1, h2, np.array([10.6, 1.0]), 0.1, np.zeros(8)))
+    assert math.isnan(mlp_forward(nn, n, h1, h2, np.array([5.0, -2.3]), 0.1, np.zeros(8)))
+    assert math.isfinite(mlp_forward(nn, n, h1, h2, np.array([10.6, 1.0]), 0.2, np.zeros(8)))
 
 
-def test_mlp_matches_reference_on_the_shipped_model():
-    m = load_model(data_dir("models") / "song_mlp_bmw_320i.PROVISIONAL-untrained.json")
+@pytest.mark.parametrize("name", ["song_mlp_bmw_320i.PROVISIONAL-untrained.json", "song_mlp_bmw_320i.json"])
+def test_mlp_matches_reference_on_the_shipped_models(name):
+    m = load_model(data_dir("models") / name)
+    lo, hi = m.flat[-26:-14], m.flat[-14:-2]  # x_min, x_max (kernels/mlp.py layout)
     rng = np.random.default_rng(0)
-    for _ in range(100):
-        x = rng.uniform(-1, 1, 12) * np.r_[[100] * 4, [0.3] * 4, 1, 10, 10, 400]
-        ours = mlp_forward(m.flat, *m.shape, x, np.zeros(40))
-        assert ours == pytest.approx(R.mlp_forward(m.flat, *m.shape, x), rel=1e-12)
+    n_nan = 0
+    for _ in range(200):
+        x = lo + (hi - lo) * rng.uniform(-0.2, 1.2, 12)  # normalised -1.4 .. 1.4: some outside the margin
+        ours = mlp_forward(m.flat, *m.shape, x, 0.1, np.zeros(40))
+        ref = R.mlp_forward(m.flat, *m.shape, x, 0.1)
+        n_nan += math.isnan(ours)
+        assert math.isnan(ours) == math.isnan(ref)
+        if not math.isnan(ref):
+            assert ours == pytest.approx(ref, rel=1e-12)
+    assert 0 < n_nan < 200
 
 
 def test_model_file_errors_are_clear(tmp_path):

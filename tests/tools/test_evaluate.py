@@ -45,6 +45,13 @@ def test_targets_expand_wheels_and_flag_misses():
     res = check_targets(rep, {"all": [{"metric": "wheels.*.coverage", "min": 0.9}]})
     assert all(r["pass"] for r in res) and [r for r in res if r.get("note")][0]["name"] == "wheels.rr.coverage"
 
+    # an error of 0.05 as the decoded float32 output makes it (song_t3_3: 0.0500000059604645) meets a 0.05
+    # target; a step more does not
+    for err, ok in ((0.05 + 6e-9, True), (0.06, False), (0.0501, False)):
+        rep = {"scenario": "x", "road": {"max_abs_err_after_settle": err}}
+        (r,) = check_targets(rep, {"x": [{"metric": "road.max_abs_err_after_settle", "max": 0.05}]})
+        assert r["pass"] is ok, err
+
 
 def test_eval_end_to_end_writes_report_summary_and_plots(tmp_path):
     from mufric_ecu.cli.main import main

@@ -28,9 +28,9 @@ plant:
   rolling_resistance: 0.012
   drivetrain: rwd
 estimator:
-  # Song network weights. PROVISIONAL: an untrained placeholder (trained: false), never used for
-  # estimates, until `mufric-ecu train` writes a trained model for this car.
-  model_file: song_mlp_bmw_320i.PROVISIONAL-untrained.json
+  # Song network weights, trained for this file: `mufric-ecu train -o mufric_ecu/models/song_mlp_bmw_320i.json
+  # --seed 0` (song_t2_grid, excited samples only; R and data hash in the model file's meta).
+  model_file: song_mlp_bmw_320i.json
   # ARX suspension model (12): PROVISIONAL default (estimation/config.py) until `mufric-ecu identify`
   # fits one that improves `mufric-ecu eval`. eta_x, eta_y (10): not given, so the rigid-body load
   # transfer of (8) from the geometry above (estimation/config.py rigid_eta).
