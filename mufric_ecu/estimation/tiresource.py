@@ -50,8 +50,9 @@ TM_WHEEL, TM_REV_START, TM_SEQ, TM_R0 = 0, 1, 2, 3
 TM_Y0 = TM_R0 + N_BLOCK
 N_TM = TM_Y0 + N_BLOCK
 # tp (float64 parameters)
-(TP_FS, TP_R0, TP_CBEND, TP_ETA, TP_MODE, TP_NFIT, TP_UMIN, TP_XMIN, TP_TOL, TP_MAX_AGE, TP_MU_MAX) = range(11)
-N_TP = 11
+(TP_FS, TP_R0, TP_CBEND, TP_ETA, TP_MODE, TP_NFIT, TP_UMIN, TP_XMIN, TP_TOL, TP_MAX_AGE, TP_MU_MAX,
+ TP_VALID_AGE) = range(12)
+N_TP = 12
 # ts (int64 state): per wheel pending flag, last OK time; then the round-robin pointer and counters
 TS_NEXT, TS_REVS, TS_OK, TS_DISCARDED = 8, 9, 10, 11
 N_TS = 12
@@ -79,12 +80,13 @@ class TireSourceConfig:
     x_min: float = 0.3
     tol: float = 0.15  # the bounds the source claims: intire_eval's steady-slip errors were <= 0.12 where it answers
     max_age_s: float = 0.5  # a revolution takes 0.1 s at 80 km/h, 0.4 s at 20 km/h
+    valid_age_s: float = 0.25  # the source alone makes a wheel VALID only this fresh (kernels/fusion.py)
 
     def __post_init__(self):
         if self.mode not in (MODE_PAPER, MODE_PROFILE):
             raise ConfigError(f"tire source: mode must be {MODE_PAPER} (paper) or {MODE_PROFILE} (profile)")
         if not (self.fs_hz > 0 and self.r0_m > 0 and self.c_bend > 0 and 1 <= self.n_fit <= 50 and self.tol > 0
-                and self.max_age_s > 0):
+                and self.max_age_s > 0 and 0 <= self.valid_age_s <= self.max_age_s):
             raise ConfigError(f"tire source: parameter out of range in {self}")
 
 
@@ -140,9 +142,9 @@ class TireSource:
         self.mu_t[:] = np.nan
         self.cstate[:] = cs
         self.tmap[:] = tire_slot_map(self.layout)
-        self.tp[[TP_FS, TP_R0, TP_CBEND, TP_ETA, TP_MODE, TP_NFIT, TP_UMIN, TP_XMIN, TP_TOL, TP_MAX_AGE, TP_MU_MAX]] = (
-            cfg.fs_hz, cfg.r0_m, cfg.c_bend, cfg.eta, cfg.mode, cfg.n_fit, cfg.u_min, cfg.x_min, cfg.tol,
-            cfg.max_age_s, mu_max)
+        self.tp[[TP_FS, TP_R0, TP_CBEND, TP_ETA, TP_MODE, TP_NFIT, TP_UMIN, TP_XMIN, TP_TOL, TP_MAX_AGE, TP_MU_MAX,
+                 TP_VALID_AGE]] = (cfg.fs_hz, cfg.r0_m, cfg.c_bend, cfg.eta, cfg.mode, cfg.n_fit, cfg.u_min,
+                                   cfg.x_min, cfg.tol, cfg.max_age_s, mu_max, cfg.valid_age_s)
         self.ts[4:8] = codec.NEVER
 
     def arrays(self):
@@ -240,7 +242,7 @@ def tire_update(t_ns, est_out, tp, asm, rev, buf_y, buf_g, buf_mom, buf_len, rin
         x = out[w, IO_X] if out[w, IO_STATUS] == IT_OK else np.nan
         mu_t[w] = brush_mu_from_share(math.hypot(est_out[w, O_UX], est_out[w, O_UY]), x)
         mu, lo, hi, st, u = fusion_tire(est_out[w, O_MU], est_out[w, O_LO], est_out[w, O_HI], est_out[w, O_STATUS],
-                                        mu_t[w], age_s, tp[TP_MAX_AGE], tp[TP_TOL], tp[TP_MU_MAX])
+                                        mu_t[w], age_s, tp[TP_MAX_AGE], tp[TP_VALID_AGE], tp[TP_TOL], tp[TP_MU_MAX])
         est_out[w, O_MU] = mu
         est_out[w, O_LO] = lo
         est_out[w, O_HI] = hi

@@ -100,22 +100,24 @@ def fusion_road(tab, c_mu, c_lo, c_hi, c_st, mu_max):
     return s / n_est, lo_r, hi_r, conf, st_r
 
 
-TF_UNUSED, TF_NARROWED, TF_CONFLICT = 0, 1, 2
+TF_UNUSED, TF_NARROWED, TF_CONFLICT, TF_ESTIMATE = 0, 1, 2, 3
 
 
 @njit
-def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, tol, mu_max):
+def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol, mu_max):
     """(mu, lo, hi, status, use) of one wheel: the vehicle-sensor fusion's output (``*_v``) with the in-tire
-    source's estimate ``mu_t`` (Hong et al., kernels/intire.py), ``age_s`` old, as an upper bound only.
+    source's estimate ``mu_t`` (Hong et al., kernels/intire.py), ``age_s`` old.
 
     The in-tire source counts while it is at most ``max_age_s`` old and finite, and not on an INVALID
     wheel (its normal force comes from the vehicle sensors). It caps the upper bound at mu_t + ``tol`` and
-    the estimate with it (TF_NARROWED); it never raises the lower bound or the estimate, nor makes a wheel
-    VALID: on the simulator's flexible-carcass tire its friction reads up to 0.18 high where the carcass
-    lengthens the trail (tools/intire_eval.py), and a value up to ``max_age_s`` old is stale after a friction
-    drop (an ice patch), so as a lower bound or an estimate it would be the dangerous direction; as a cap,
-    high or stale only means less narrowing. A cap below the vehicle's lower bound (the utilisation it
-    measures) means the in-tire value is wrong: the vehicle's output stands, TF_CONFLICT.
+    the estimate with it (TF_NARROWED). Where the vehicle sensors see too little excitation
+    (NOT_OBSERVABLE) and the value is at most ``valid_age_s`` old, it is the estimate, VALID, with bounds
+    mu_t -+ ``tol`` inside the vehicle's (TF_ESTIMATE): the source's friction (the kernel's sliding share
+    with the vehicle's utilisation, tools/intire_eval.py part 3) read 0.00-0.08 high and never low on the
+    simulator's flexible-carcass tire. It never overrides a VALID vehicle estimate nor raises one: a value
+    ``max_age_s`` old is stale after a friction drop (an ice patch), the dangerous direction; as a cap, high
+    or stale only means less narrowing. A cap below the vehicle's lower bound (the utilisation it measures)
+    means the in-tire value is wrong: the vehicle's output stands, TF_CONFLICT.
     """
     if st_v == ST_INVALID or not (age_s <= max_age_s) or not (mu_t >= 0.0 and mu_t <= mu_max):
         return mu_v, lo_v, hi_v, st_v, TF_UNUSED
@@ -125,5 +127,8 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, tol, mu_max):
     if cap < lo:
         return mu_v, lo_v, hi_v, st_v, TF_CONFLICT
     hi = min(hi, cap)
+    if st_v == ST_NOT_OBSERVABLE and age_s <= valid_age_s:
+        mu = min(mu_t, hi)
+        return mu, min(max(lo, mu_t - tol), mu), hi, ST_VALID, TF_ESTIMATE
     mu = min(mu_v, hi) if math.isfinite(mu_v) else mu_v
     return mu, lo_v, hi, st_v, TF_NARROWED

@@ -283,9 +283,9 @@ def fusion_road(mu, lo, hi, status, mu_max):
     return sum(mu[i] for i in est) / len(est), lo_r, hi_r, conf, VALID if all_valid else DEGRADED
 
 
-def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, tol, mu_max):
+def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol, mu_max):
     """kernels/fusion.py fusion_tire: returns (mu, lo, hi, status, use) with use 0 unused, 1 narrowed,
-    2 conflict."""
+    2 conflict, 3 the estimate."""
     usable = st_v != INVALID and age_s <= max_age_s and 0.0 <= mu_t <= mu_max  # NaN compares False
     if not usable:
         return mu_v, lo_v, hi_v, st_v, 0
@@ -293,4 +293,8 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, tol, mu_max):
     if cap < (lo_v if math.isfinite(lo_v) else 0.0):
         return mu_v, lo_v, hi_v, st_v, 2
     hi = min(hi_v if math.isfinite(hi_v) else mu_max, cap)
+    if st_v == NOT_OBSERVABLE and age_s <= valid_age_s:
+        lo = max(lo_v if math.isfinite(lo_v) else 0.0, mu_t - tol)
+        mu = min(mu_t, hi)
+        return mu, min(lo, mu), hi, VALID, 3
     return (min(mu_v, hi) if math.isfinite(mu_v) else mu_v), lo_v, hi, st_v, 1

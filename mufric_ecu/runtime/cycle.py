@@ -169,8 +169,10 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
     if trig < 0 or (not stepped and cstate[trig, codec.MS_LAST_T_NS] < t_ns - msg_i[trig, M_TIMEOUT_NS]):
         _input_times(cstate, slot_msg, u_t_ns)
         estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
+        stepped = True
     faults = np.int64(diag[D_FAULTS])
-    if tire_on:
+    if tire_on and stepped:
+        # on the step's fresh outputs only: a cycle that re-sends must not fuse the fused outputs again
         _tire_after_step(t_ns, est_out, tf, ti)
     for j in range(omap.shape[0]):
         v = est_out[omap[j, 1], omap[j, 2]]

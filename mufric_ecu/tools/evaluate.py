@@ -20,7 +20,7 @@ from ..dbc import codec
 from ..errors import ConfigError, TraceError
 from ..estimation.layout import O_FX
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS
-from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, TF_CONFLICT, TF_NARROWED
+from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, TF_CONFLICT, TF_ESTIMATE, TF_NARROWED
 from ..runtime.offline import replay_offline
 from ..sim.truth import WHEELS, load_truth, truth_path
 from .decode import decode_outputs
@@ -137,7 +137,8 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
                           "revolutions_discarded": int(ts[TS_DISCARDED]),
                           "frames_rejected": int(cycle.tire.cstate[:-1, codec.MS_REJECTED].sum()),
                           "share_narrowed": {w: float(np.mean(tu[:, i] == TF_NARROWED)) for i, w in enumerate(WHEELS)},
-                          "share_conflict": {w: float(np.mean(tu[:, i] == TF_CONFLICT)) for i, w in enumerate(WHEELS)}}
+                          "share_conflict": {w: float(np.mean(tu[:, i] == TF_CONFLICT)) for i, w in enumerate(WHEELS)},
+                          "share_estimate": {w: float(np.mean(tu[:, i] == TF_ESTIMATE)) for i, w in enumerate(WHEELS)}}
     for i, w in enumerate(WHEELS):
         est, lo, hi = (vw[:, cols[f"{n}_{W[i]}"]] for n in ("MuEst", "MuLo", "MuHi"))
         st = vw[:, cols[f"Status_{W[i]}"]]

@@ -11,7 +11,7 @@ from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.dbc import codec
 from mufric_ecu.estimation.layout import O_HI, O_LO, O_MU, O_STATUS
 from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS, TireSourceConfig
-from mufric_ecu.kernels.fusion import TF_NARROWED
+from mufric_ecu.kernels.fusion import ST_NOT_OBSERVABLE, ST_VALID, TF_ESTIMATE, TF_NARROWED
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.offline import replay_offline
 from mufric_ecu.sim.fixtures import fixture_trace
@@ -79,7 +79,11 @@ def test_a_lost_corrupted_or_misaddressed_frame_discards_its_revolution(damage):
     assert c.tire.ts[TS_REVS] <= 23
 
 
-def test_on_the_cornering_fixture_the_source_only_caps_never_raises():
+def test_on_the_cornering_fixture_the_source_caps_and_answers_only_where_the_vehicle_cannot():
+    """Against the vehicle sensors alone on the cornering fixture: where the source is the estimate the
+    vehicle said NOT_OBSERVABLE, the wheel is VALID within mu_t -+ 0.15 and inside the vehicle's bounds,
+    and the truth (0.3) within 0.1; elsewhere status and lower bound are the vehicle's, the upper bound
+    never above it."""
     v = load_vehicle()
     trace = read_candump(fixture_trace("tire_cornering_mu03"))
     rec = {}
@@ -90,15 +94,21 @@ def test_on_the_cornering_fixture_the_source_only_caps_never_raises():
             (cy.est.out[:4, [O_MU, O_LO, O_HI, O_STATUS]].copy(), cy.tire.use[:4].copy() if cy.tire_on else None,
              cy.tire.mu_t.copy() if cy.tire_on else None)))
         rec[on] = rows
-    narrowed = 0
+    narrowed = estimated = 0
     for (a, use, mu_t), (b, _, _) in zip(rec[True], rec[False]):
-        np.testing.assert_array_equal(a[:, 3], b[:, 3])  # the status is the vehicle sensors'
-        np.testing.assert_array_equal(a[:, 1], b[:, 1])  # so is the lower bound
+        e = use == TF_ESTIMATE
+        estimated += int(e.sum())
+        assert np.all(b[e, 3] == ST_NOT_OBSERVABLE) and np.all(a[e, 3] == ST_VALID)
+        assert np.all((a[e, 1] >= b[e, 1] - 1e-12) & (a[e, 2] <= b[e, 2] + 1e-12))
+        assert np.all((a[e, 0] >= a[e, 1]) & (a[e, 0] <= a[e, 2]) & (a[e, 2] <= mu_t[e] + 0.15 + 1e-12))
+        assert np.all(np.abs(a[e, 0] - 0.3) < 0.1)
+        np.testing.assert_array_equal(a[~e, 3], b[~e, 3])
+        np.testing.assert_array_equal(a[~e, 1], b[~e, 1])
         assert np.all((a[:, 2] <= b[:, 2] + 1e-12) | np.isnan(b[:, 2]))
         n = use == TF_NARROWED
         narrowed += int(n.sum())
         assert np.all(a[n, 2] <= mu_t[n] + 0.15 + 1e-12)
-    assert narrowed > 100  # the source did act (seen: FL, 7.8 % of the cycles)
+    assert estimated > 1000  # the source did act
 
 
 def test_garbage_on_the_tire_ids_never_crashes_nor_reaches_the_outputs():

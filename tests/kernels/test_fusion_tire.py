@@ -11,23 +11,35 @@ from mufric_ecu.kernels.fusion import (
     ST_NOT_OBSERVABLE,
     ST_VALID,
     TF_CONFLICT,
+    TF_ESTIMATE,
     TF_NARROWED,
     TF_UNUSED,
     fusion_tire,
 )
 from mufric_ecu.reference import kernels as R
 
-MU_MAX, TOL, AGE = 1.3, 0.15, 0.5
+MU_MAX, TOL, AGE, VALID_AGE = 1.3, 0.15, 0.5, 0.25
 
 
 def fuse(mu_v, lo_v, hi_v, st_v, mu_t, age=0.1):
-    return fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age, AGE, TOL, MU_MAX)
+    return fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age, AGE, VALID_AGE, TOL, MU_MAX)
 
 
-def test_caps_the_upper_bound_and_the_estimate_never_the_lower_bound_or_the_status():
+def test_a_fresh_value_is_the_estimate_where_the_vehicle_sees_too_little():
     mu, lo, hi, st, use = fuse(math.nan, 0.1, 1.3, ST_NOT_OBSERVABLE, 0.3)
+    assert use == TF_ESTIMATE and st == ST_VALID and (mu, lo, hi) == pytest.approx((0.3, 0.15, 0.45))
+    # inside the vehicle's bounds: its measured utilisation 0.2 stays the lower bound, its 0.4 the upper
+    mu, lo, hi, st, use = fuse(math.nan, 0.2, 0.4, ST_NOT_OBSERVABLE, 0.3)
+    assert (mu, lo, hi, st, use) == pytest.approx((0.3, 0.2, 0.4, ST_VALID, TF_ESTIMATE))
+    mu, lo, hi, st, use = fuse(math.nan, 0.1, 0.25, ST_NOT_OBSERVABLE, 0.3)  # never above the vehicle's bound
+    assert st == ST_VALID and mu == pytest.approx(0.25) and lo <= mu <= hi
+    # older than valid_age: a cap only, the wheel stays NOT_OBSERVABLE
+    mu, lo, hi, st, use = fuse(math.nan, 0.1, 1.3, ST_NOT_OBSERVABLE, 0.3, age=0.3)
     assert use == TF_NARROWED and st == ST_NOT_OBSERVABLE and math.isnan(mu)
     assert (lo, hi) == pytest.approx((0.1, 0.45))
+
+
+def test_caps_a_vehicle_estimate_never_raises_it():
     mu, lo, hi, st, use = fuse(0.8, 0.4, 1.0, ST_VALID, 0.5)  # a high estimate comes down to the cap
     assert st == ST_VALID and (mu, lo, hi) == pytest.approx((0.65, 0.4, 0.65))
     mu, lo, hi, st, use = fuse(0.5, 0.4, 0.6, ST_DEGRADED, 0.9)  # a cap above the vehicle's bound changes nothing
@@ -55,6 +67,6 @@ def test_matches_the_reference_on_random_cases():
         mu_t = rng.choice([rng.uniform(-0.1, 1.4), math.nan, math.inf])
         age = rng.uniform(0, 1.0)
         got = fuse(mu_v, lo, hi, st_v, mu_t, age)
-        ref = R.fusion_tire(mu_v, lo, hi, st_v, mu_t, age, AGE, TOL, MU_MAX)
+        ref = R.fusion_tire(mu_v, lo, hi, st_v, mu_t, age, AGE, VALID_AGE, TOL, MU_MAX)
         assert got[3:] == ref[3:]
         np.testing.assert_allclose(got[:3], ref[:3], rtol=0, atol=1e-12, equal_nan=True)
