@@ -181,8 +181,8 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     assert after["link"]["tx_full"] == before["link"]["tx_full"]
     rid = _ids(recd)
     mu_rows = recd.frames.rows[: recd.n][rid == 0x180]
-    # the TCG guest's throughput varies with the host's load (one CI run recorded 47 friction frames in this
-    # window): enough rows for the braking comparison below is what matters, and every one counted
+    # the TCG guest's throughput varies with the host's load (in this window one CI run recorded 47 friction
+    # frames, a quiet host 302): enough rows for the braking comparison below is what matters, every one counted
     sys.stderr.write(f"{mu_rows.shape[0]} friction frames recorded, {cycles} cycles between the snapshots\n")
     assert mu_rows.shape[0] > 30, (mu_rows.shape[0], cycles)
     steps = np.diff(mu_rows[:, 8 + 2].astype(np.int64)) % 256
