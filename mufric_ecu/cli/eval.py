@@ -37,11 +37,12 @@ def run(args):
     from ..config.vehicle import load_vehicle
     from ..resources import data_dir
     from ..sim.fixtures import ALL_FIXTURES, fixture_trace
-    from ..tools.evaluate import ABLATIONS, check_targets, evaluate, load_targets, write_report
+    from ..tools.evaluate import ABLATIONS, check_targets, evaluate, load_known_misses, load_targets, write_report
 
     vehicle = load_vehicle(args.vehicle)
     profile = load_profile(args.profile, vehicle)
     targets = load_targets(data_dir("fixtures") / "targets.yaml")
+    known = load_known_misses(data_dir("fixtures") / "known_misses.yaml")
     over = dict(ABLATIONS.get(args.ablation) or {}) if args.ablation else {}
     try:
         over.update(parse_overrides(args.set))
@@ -68,7 +69,9 @@ def run(args):
         failed += bool(bad)
         out = Path(args.report) / name if len(jobs) > 1 else Path(args.report)
         write_report(rep, out, plots=not args.no_plots)
-        index[name] = {"report": str(out / "report.json"), "targets": len(rep["targets"]), "missed": len(bad)}
+        new = [t["name"] for t in bad if t["name"] not in known.get(name, {})]
+        index[name] = {"report": str(out / "report.json"), "targets": len(rep["targets"]), "missed": len(bad),
+                       "new_misses": new}
         for m in rep["wheels"].values():
             totals["false_high_events"] += m["false_high_events"]
             totals["false_low_events"] += m["false_low_events"]
@@ -77,7 +80,10 @@ def run(args):
     if sys.stderr.isatty():
         print(file=sys.stderr)
     for name, v in index.items():
-        err(f"{name}: {v['targets'] - v['missed']}/{v['targets']} targets met ({v['report']})")
+        known_n = v["missed"] - len(v["new_misses"])
+        err(f"{name}: {v['targets'] - v['missed']}/{v['targets']} targets met"
+            + (f", {known_n} known miss{'es' if known_n > 1 else ''}" if known_n else "")
+            + "".join(f", NEW MISS {m}" for m in v["new_misses"]) + f" ({v['report']})")
     cov = totals["coverage"]
     totals["mean_coverage"] = sum(cov) / len(cov) if cov else None
     del totals["coverage"]

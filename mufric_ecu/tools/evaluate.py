@@ -207,6 +207,17 @@ def load_targets(path) -> dict:
     return out
 
 
+def load_known_misses(path) -> dict:
+    """fixtures/known_misses.yaml: {fixture: {metric path: why}}, the targets missed today."""
+    d = load_yaml(Path(path))
+    out = {}
+    for scen, items in d.items():
+        if not isinstance(items, dict) or not all(isinstance(k, str) for k in items):
+            raise ConfigError(f"{d.where(scen)}: known misses of {scen!r} must map metric paths to reasons")
+        out[scen] = {k: str(v) for k, v in items.items()}
+    return out
+
+
 VALID_STATISTICS = ("rmse", "p95_abs_err", "coverage", "mean_bound_width")
 
 
