@@ -56,6 +56,12 @@ SCALARS = {
     "tau_util_fast_s": (0.1, 0.005, 1.0, "fast utilisation RLS time constant: friction drops reach the bounds"),
     "excite_dwell_s": (0.02, 0.0, 2.0, "VALID only once the brush excitation has stood at eps_min this long: the fast "
                        "utilisation window (tau_util_fast_s) then holds no friction from before a friction step"),
+    "split_slip_ratio": (1.3, 1.0, 100.0, "split friction across an axle: a wheel whose linear-model utilisation "
+                         "(its slip) exceeds this times its partner's plus split_lin_margin is on the lower "
+                         "friction; (9)/(13) give it the axle's force by load, more than it can give: no lower "
+                         "bound, not observed"),
+    "split_lin_margin": (0.1, 0.0, 10.0, "see split_slip_ratio (0.1: a slip difference of 0.005 at the nominal "
+                         "stiffness 20)"),
     "nn_input_margin": (0.1, 0.0, 10.0, "Song's network answers only for inputs inside its training range widened by "
                         "this share of the half-range (normalised |x| <= 1 + margin): outside it extrapolates"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),

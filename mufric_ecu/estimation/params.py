@@ -35,6 +35,8 @@ from .layout import (
     P_HI_UTIL,
     P_EXC_DWELL,
     P_NN_MARGIN,
+    P_SPLIT_LIN,
+    P_SPLIT_RATIO,
     P_HOLD,
     P_IMU_X,
     P_IMU_Y,
@@ -92,7 +94,8 @@ _COPIED = ((P_LAMBDA, "forgetting_factor"), (P_P0, "rls_p0"), (P_PMAX, "rls_p_ma
            (P_CAR, "c_alpha_rear_n_per_rad"), (P_CKAPPA, "c_kappa"), (P_CALPHA, "c_alpha"),
            (P_STANDSTILL, "standstill_speed_mps"), (P_EPS_MIN, "eps_min"), (P_MU_LIN_MIN, "mu_lin_min"),
            (P_MU_MAX, "mu_max"), (P_HI_SLIP_REL, "hi_slip_rel_margin"), (P_HI_UTIL, "hi_util_margin"),
-           (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_EXC_DWELL, "excite_dwell_s"), (P_NN_MARGIN, "nn_input_margin"), (P_WIDEN, "widen_per_s"),
+           (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_EXC_DWELL, "excite_dwell_s"), (P_NN_MARGIN, "nn_input_margin"),
+           (P_SPLIT_RATIO, "split_slip_ratio"), (P_SPLIT_LIN, "split_lin_margin"), (P_WIDEN, "widen_per_s"),
            (P_CORIOLIS, "coriolis_paper"), (P_LOAD_TRANSFER, "load_transfer"), (P_KAPPA_DEAD, "kappa_dead"),
            (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"), (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),

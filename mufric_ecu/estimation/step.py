@@ -37,7 +37,7 @@ from ..kernels.body import attitude_update, bias_update, gravity_remove, lever_a
 from ..kernels.brush import brush_invert
 from ..kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
 from ..kernels.filters import biquad_step, sample_diff
-from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_VALID, fusion_road, fusion_wheel
+from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_VALID, fusion_road, fusion_wheel, split_axle
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
@@ -102,6 +102,8 @@ from .layout import (
     P_EPS_MIN,
     P_EXC_DWELL,
     P_NN_MARGIN,
+    P_SPLIT_LIN,
+    P_SPLIT_RATIO,
     P_ETAX,
     P_ETAY,
     P_FZ_MIN,
@@ -481,10 +483,18 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         exc_s[i] = exc_s[i] + p[P_DT] if eps >= p[P_EPS_MIN] else 0.0
         if exc_s[i] < p[P_EXC_DWELL]:
             eps = 0.0
+        # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
+        # that slips much more per utilisation than its partner is credited with more than it gives
+        split = split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
+                           p[P_SPLIT_LIN], p[P_UTIL_MARGIN])
+        if split:
+            eps = 0.0
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
             sc[S_U + i], eps, out[i, O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
             degraded, held[i], age, p[P_EPS_MIN], p[P_MU_LIN_MIN], p[P_MU_MAX], p[P_UTIL_MARGIN], p[P_HI_UTIL],
             p[P_HI_SLIP_REL], p[P_SLIDE_RATIO], p[P_SIGMA_PEAK], p[P_HOLD], p[P_WIDEN])
+        if split:
+            lo = 0.0  # its utilisation is the axle's, not its own: no lower bound
         held[i] = held_mu
         # the upper bound widens at a bounded rate and tightens through a low-pass (the inversion's bound
         # is steep near the linear range: unfiltered it chatters), never below the estimate or the lower bound

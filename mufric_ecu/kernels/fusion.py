@@ -100,6 +100,19 @@ def fusion_road(tab, c_mu, c_lo, c_hi, c_st, mu_max):
     return s / n_est, lo_r, hi_r, conf, st_r
 
 
+@njit
+def split_axle(l_i, u_i, l_j, u_j, ratio, margin, u_floor):
+    """True when wheel i looks to be on lower friction than its axle partner j: its slip per utilisation
+    (linear-model utilisation l over the measured u, u floored at ``u_floor``) exceeds ``ratio`` times
+    the partner's plus ``margin``. The 6-DoF paper's per-corner force ((9), (13)-(14)) differs left to
+    right only by load and rotation terms, so on split friction the low side is credited with about the
+    axle's mean utilisation, more than it gives: its utilisation is no lower bound there. On one road the
+    inner wheel of a bend slips more but is also more utilised (less load), so the ratio stays near 1."""
+    if not (math.isfinite(u_i) and math.isfinite(u_j)):
+        return False
+    return l_i / max(u_i, u_floor) > ratio * (l_j / max(u_j, u_floor)) + margin  # NaN l: False
+
+
 TF_UNUSED, TF_NARROWED, TF_CONFLICT, TF_ESTIMATE = 0, 1, 2, 3
 
 

@@ -233,6 +233,12 @@ static void fusion_road(double *out, double mu_max) {
     r[O_STATUS] = (n_valid > 0 && n_invalid == 0 && n_deg == 0) ? ST_VALID : ST_DEGRADED;
 }
 
+/* kernels/fusion.py split_axle */
+static int split_axle(double l_i, double u_i, double l_j, double u_j, double ratio, double margin, double u_floor) {
+    if (!(fin(u_i) && fin(u_j))) return 0;
+    return l_i / pmax(u_i, u_floor) > ratio * (l_j / pmax(u_j, u_floor)) + margin;
+}
+
 static double mlp_forward(const double *nn, int n_in, int h1, int h2, const double *x, double x_margin,
                           double *scr) {
     int o_w1 = 0, o_b1 = o_w1 + h1 * n_in, o_w2 = o_b1 + h1, o_b2 = o_w2 + h2 * h1, o_w3 = o_b2 + h2,
@@ -486,10 +492,15 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double eps = o[O_EXC];
         exc_s[i] = eps >= p[P_EPS_MIN] ? exc_s[i] + p[P_DT] : 0.0;
         if (exc_s[i] < p[P_EXC_DWELL]) eps = 0.0;
+        /* split friction across the axle: this wheel slips far more than its partner */
+        int split = split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
+                               p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);
+        if (split) eps = 0.0;
         double mu, lo, hi, held_mu;
         int st, observed;
         fusion_wheel(sc[S_U + i], eps, o[O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
                      degraded, held[i], age, p, &mu, &lo, &hi, &st, &held_mu, &observed);
+        if (split) lo = 0.0;
         held[i] = held_mu;
         double h = hi_lp[i];
         if (!fin(h)) h = hi;

@@ -200,9 +200,14 @@ class ReferenceEstimator:
             # the excitation counts once it has stood at eps_min for the dwell
             self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
             eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] else 0.0
+            # split friction across the axle: this wheel slips far more than its partner
+            split = K.split_axle(lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
+                                 p[L.P_UTIL_MARGIN])
             mu, lo, hi, st, held, observed = K.fusion_wheel(
-                u_fused[i], eps, o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
+                u_fused[i], 0.0 if split else eps, o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, c)
+            if split:
+                lo = 0.0
             self.held[i] = held
             h = self.hi_lp[i]  # upper bound: widens at a bounded rate, tightens through a low-pass
             if not math.isfinite(h):

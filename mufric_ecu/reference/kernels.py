@@ -283,6 +283,13 @@ def fusion_road(mu, lo, hi, status, mu_max):
     return sum(mu[i] for i in est) / len(est), lo_r, hi_r, conf, VALID if all_valid else DEGRADED
 
 
+def split_axle(l_i, u_i, l_j, u_j, ratio, margin, u_floor):
+    """kernels/fusion.py split_axle: wheel i slips far more per utilisation than its axle partner j."""
+    if not (math.isfinite(u_i) and math.isfinite(u_j)):
+        return False
+    return l_i / max(u_i, u_floor) > ratio * (l_j / max(u_j, u_floor)) + margin
+
+
 def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol, mu_max):
     """kernels/fusion.py fusion_tire: returns (mu, lo, hi, status, use) with use 0 unused, 1 narrowed,
     2 conflict, 3 the estimate."""

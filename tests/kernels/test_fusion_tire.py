@@ -70,3 +70,19 @@ def test_matches_the_reference_on_random_cases():
         ref = R.fusion_tire(mu_v, lo, hi, st_v, mu_t, age, AGE, VALID_AGE, TOL, MU_MAX)
         assert got[3:] == ref[3:]
         np.testing.assert_allclose(got[:3], ref[:3], rtol=0, atol=1e-12, equal_nan=True)
+
+
+def test_split_axle_flags_the_low_side_of_split_friction_not_the_inner_wheel_of_a_bend():
+    from mufric_ecu.kernels.fusion import split_axle
+
+    args = (1.3, 0.1, 0.05)
+    # split braking (split_mu_braking at 1.2 s): the low side slips twice as much at the same utilisation
+    assert split_axle(1.27, 0.29, 0.77, 0.35, *args) and not split_axle(0.77, 0.35, 1.27, 0.29, *args)
+    # a bend with drive torque: the inner wheel slips more, but it is also more utilised (less load)
+    assert not split_axle(0.6, 0.40, 0.4, 0.28, *args)
+    # nothing to compare: a wheel without slips, or without a utilisation
+    assert not split_axle(math.nan, 0.3, 0.5, 0.3, *args) and not split_axle(0.9, math.nan, 0.1, 0.3, *args)
+    rng = np.random.default_rng(2)
+    for _ in range(2000):
+        v = [rng.choice([rng.uniform(0, 2), math.nan, 0.0]) for _ in range(4)]
+        assert split_axle(*v, *args) == R.split_axle(*v, *args)
