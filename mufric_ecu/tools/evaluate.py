@@ -36,6 +36,17 @@ def _events(mask) -> int:
     return int(np.count_nonzero(m[1:] & ~m[:-1]) + (1 if m.size and m[0] else 0))
 
 
+def _longest_s(mask, t) -> float:
+    """Duration of the longest run of True in ``mask`` (s; 0 without one), one sample period per sample."""
+    m = np.asarray(mask, bool)
+    if not m.any():
+        return 0.0
+    edges = np.diff(np.concatenate(([0], m.view(np.int8), [0])))
+    run = int(np.max(np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)))
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    return run * dt
+
+
 def _steps(mu, t, thr=0.1):
     d = np.abs(np.diff(mu))
     return [float(t[i + 1]) for i in np.flatnonzero(d > thr)]
@@ -67,7 +78,9 @@ def channel_metrics(t, est, lo, hi, status, truth, util=None, peak=None, t_settl
     m["mean_bound_width_bounded"] = float(np.mean(hi[bnd] - lo[bnd])) if bnd.any() else None
     m["false_low_events_bounded"] = _events(bnd & (hi < truth - MARGIN))
     m["false_low_events"] = _events(valid & (hi < truth - MARGIN))
-    m["false_high_events"] = _events(valid & ((lo > truth + MARGIN) | (est > truth + MARGIN)))
+    high = valid & ((lo > truth + MARGIN) | (est > truth + MARGIN))
+    m["false_high_events"] = _events(high)
+    m["false_high_longest_s"] = _longest_s(high, t)  # a 6 ms detection lag is not a 2 s held value
     steps = _steps(truth, t)
     if steps:
         # settled: the first VALID sample within the margin after which no VALID sample leaves it
@@ -247,6 +260,11 @@ def check_targets(report, targets: dict) -> list:
     return res
 
 
+def _longest_txt(m) -> str:
+    d = m.get("false_high_longest_s") or 0.0
+    return f" (longest {d * 1000:.0f} ms)" if m["false_high_events"] and d else ""
+
+
 def write_report(report, out_dir, plots=True):
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -262,7 +280,7 @@ def write_report(report, out_dir, plots=True):
     for name, m in list(report["wheels"].items()) + ([("road", report["road"])] if "road" in report else []):
         lines.append(f"| {name} | {f(m['share_valid'], '{:.0%}')} | {f(m.get('rmse'))} | {f(m.get('p95_abs_err'))} | "
                      f"{f(m.get('coverage'), '{:.0%}')} | {f(m.get('mean_bound_width'))} | {m['false_low_events']} | "
-                     f"{m['false_high_events']} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} | {f(m.get('util_p95_abs_err'))} |")
+                     f"{m['false_high_events']}{_longest_txt(m)} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} | {f(m.get('util_p95_abs_err'))} |")
     if report.get("targets"):
         lines += ["", "| target | value | bound | pass |", "|---|---|---|---|"]
         lines += [f"| {t['name']} | {f(t['value'])} | {t['target']} | {'yes' if t['pass'] else '**NO**'} |"

@@ -29,6 +29,7 @@ def test_channel_metrics_known_answers():
     assert m["step_settling_s"] == pytest.approx(0.3, abs=0.011)
     assert m["false_low_events"] == 0
     assert m["false_high_events"] == 1  # the lag: estimate 0.8 on a 0.2 road, one run
+    assert m["false_high_longest_s"] == pytest.approx(0.3, abs=1e-9)  # 30 samples of 0.01 s
     assert m["coverage"] == pytest.approx((340 - 30) / 340)
     assert m["mean_bound_width"] == pytest.approx(0.2)
 
