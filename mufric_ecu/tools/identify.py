@@ -5,12 +5,16 @@ Per corner: input u = alpha_z + eta_x x''_c + eta_y y''_c, the corner's sprung n
 and the CG accelerations exactly as the estimator's step computes them (taken from its scratch and
 diagnostics while it runs over the run's sensor signals); output y = F_z / (m_s + m_u) - g from the
 truth's normal force. The second-order ARX is parameterised as a discretised second-order low-pass
-(natural frequency, damping, gain: always stable, the paper's positivity constraint by construction) and
-fitted with eta_x (and eta_y) by output-error least squares: an equation-error ARX fit at 1 kHz only learns
-that the output is smooth (poles at 0.995, measured here). The paper minimised the infinity norm; least
-squares is used (smooth) and the infinity norm reported. eta_y stays 0, as in the paper, when the run has
-no lateral excitation (|a_y| below 0.5 m/s^2 throughout). Fit on one run (the paper: 40 km/h), validated on another
-(60 km/h): the report gives the validation error, and the YAML fragment goes into the vehicle file.
+(natural frequency and damping: always stable, the paper's positivity constraint by construction) with
+unity static gain, and fitted with eta_x (and eta_y) by output-error least squares: an equation-error ARX
+fit at 1 kHz only learns that the output is smooth (poles at 0.995, measured here). The gain is fixed
+because in steady state the corner's normal acceleration is its quasi-static input (the load transfer is
+eta's part); fitted freely it trades off against eta and the fit degenerates (gains 0.20-0.87 with eta at
+the bounds of +-3 on the 40 km/h braking run). The paper minimised the infinity norm; least squares is
+used (smooth) and the infinity norm reported. eta_y is fitted only when the run corners (|a_y| reaches
+2 m/s^2); otherwise it is not identifiable, the vehicle file keeps its own (the rigid-body default) and the
+fragment leaves it out. Fit on one run (the paper: 40 km/h), validated on another (60 km/h): the report
+gives the validation error, and the YAML fragment goes into the vehicle file.
 """
 
 import numpy as np
@@ -28,10 +32,11 @@ from ..sim.scenario import load_scenarios
 from ..sim.truth import WHEELS
 
 FS_HZ = 1000.0
-# (f_n Hz, zeta, gain, eta_x, eta_y): start and bounds of the output-error fit
-START = (10.0, 0.5, 1.0, 0.0, 0.0)
-LOWER = (0.5, 0.05, 0.2, -3.0, -3.0)
-UPPER = (60.0, 3.0, 5.0, 3.0, 3.0)
+# (f_n Hz, zeta, eta_x, eta_y): start and bounds of the output-error fit
+START = (10.0, 0.5, 0.0, 0.0)
+LOWER = (0.5, 0.05, -3.0, -3.0)
+UPPER = (60.0, 3.0, 3.0, 3.0)
+LATERAL_MPS2 = 2.0  # |a_y| a run must reach for eta_y to be fitted
 
 
 def signals(scenario, vehicle):
@@ -73,18 +78,19 @@ def arx_sim(coef, u):
     return lfilter(b, a, u, zi=lfilter_zi(b, a) * u[0])[0]
 
 
-def fit_corner(az, ax, ay, y, lateral: bool):
-    """Output-error least squares over (f_n, zeta, gain, eta_x[, eta_y]); returns (theta, rms, inf)."""
+def fit_corner(az, ax, ay, y, lateral: bool, eta_y_fixed: float = 0.0):
+    """Output-error least squares over (f_n, zeta, eta_x[, eta_y]) with unity gain (eta_y fixed at
+    ``eta_y_fixed`` unless ``lateral``); returns ((f_n, zeta, gain, eta_x, eta_y), rms, inf)."""
     from scipy.optimize import least_squares
 
-    n = 5 if lateral else 4
+    n = 4 if lateral else 3
 
     def resid(th):
-        ey = th[4] if lateral else 0.0
-        return arx_sim(arx_of(th[0], th[1], th[2]), az + th[3] * ax + ey * ay) - y
+        ey = th[3] if lateral else eta_y_fixed
+        return arx_sim(arx_of(th[0], th[1], 1.0), az + th[2] * ax + ey * ay) - y
 
-    r = least_squares(resid, START[:n], bounds=(LOWER[:n], UPPER[:n]), x_scale=(5.0, 0.3, 0.5, 0.3, 0.3)[:n])
-    th = list(r.x) + ([] if lateral else [0.0])
+    r = least_squares(resid, START[:n], bounds=(LOWER[:n], UPPER[:n]), x_scale=(5.0, 0.3, 0.3, 0.3)[:n])
+    th = [r.x[0], r.x[1], 1.0, r.x[2], r.x[3] if lateral else eta_y_fixed]
     e = resid(r.x)
     return th, float(np.sqrt(np.mean(e ** 2))), float(np.max(np.abs(e)))
 
@@ -92,10 +98,10 @@ def fit_corner(az, ax, ay, y, lateral: bool):
 def identify(vehicle, fit="sixdof_40kmh_braking", validate="sixdof_60kmh_braking", skip_s=0.5) -> dict:
     az, ax, ay, y, _ = signals(fit, vehicle)
     k0 = int(skip_s * 1000)  # the filters' start-up transient
-    lateral = bool(np.max(np.abs(ay[k0:])) >= 0.5)
+    lateral = bool(np.max(np.abs(ay[k0:])) >= LATERAL_MPS2)
     out = {"fit": fit, "validate": validate, "eta_y_fitted": lateral, "corners": {}}
     for i, w in enumerate(WHEELS):
-        th, rms, inf = fit_corner(az[k0:, i], ax[k0:], ay[k0:], y[k0:, i], lateral)
+        th, rms, inf = fit_corner(az[k0:, i], ax[k0:], ay[k0:], y[k0:, i], lateral, vehicle.estimator.eta_y[i])
         th = [float(v) for v in th]
         out["corners"][w] = {"fn_hz": th[0], "zeta": th[1], "gain": th[2], "eta_x": th[3], "eta_y": th[4],
                              "arx": [float(v) for v in arx_of(*th[:3])], "fit_rms": rms, "fit_inf": inf}
@@ -116,6 +122,7 @@ def yaml_fragment(result) -> str:
              + ", ".join(f"{w} {c[w]['validation_rms']:.3f}" for w in CORNERS) + " m/s^2",
              "  arx:"]
     lines += [f"    {w}: [{', '.join(f'{v:.9g}' for v in c[w]['arx'])}]" for w in CORNERS]
-    lines.append("  eta_x: {" + ", ".join(f"{w}: {c[w]['eta_x']:.2f}" for w in CORNERS) + "}")
-    lines.append("  eta_y: {" + ", ".join(f"{w}: {c[w]['eta_y']:.2f}" for w in CORNERS) + "}")
+    lines.append("  eta_x: {" + ", ".join(f"{w}: {c[w]['eta_x']:.3f}" for w in CORNERS) + "}")
+    if result["eta_y_fitted"]:
+        lines.append("  eta_y: {" + ", ".join(f"{w}: {c[w]['eta_y']:.3f}" for w in CORNERS) + "}")
     return "\n".join(lines) + "\n"

@@ -226,7 +226,10 @@ def test_estimator_config_errors(tmp_path):
     from mufric_ecu.errors import ConfigError
     from mufric_ecu.resources import data_dir
 
-    base = (data_dir("vehicles") / "bmw_320i.yaml").read_text()
+    import re
+
+    base = re.sub(r"  arx:\n(    .*\n)+", "", (data_dir("vehicles") / "bmw_320i.yaml").read_text())  # its own ARX
+    assert "arx:" not in base
     for extra, match in (("  forgetting_factor: 1.5\n", "forgetting_factor"), ("  bogus_gain: 1\n", "unknown key"),
                          ("  arx: {fl: [0, 0, 1, 0, 0]}\n", "arx must map"),
                          ("  arx: {fl: [-2.5, 1.2, 1, 0, 0], fr: [0, 0, 1, 0, 0], rl: [0, 0, 1, 0, 0], "

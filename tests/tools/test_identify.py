@@ -22,10 +22,10 @@ def test_output_error_fit_recovers_a_known_corner(lateral):
     az = 0.8 * np.sin(2 * np.pi * 1.3 * t) + 0.3 * np.sin(2 * np.pi * 7.0 * t) + rng.normal(0, 0.05, n)
     ax = np.where(t > 3.0, -6.0, 0.0) + rng.normal(0, 0.05, n)
     ay = 2.0 * np.sin(2 * np.pi * 0.4 * t) if lateral else np.zeros(n)
-    truth = (9.0, 0.35, 1.2, -0.4, 0.7 if lateral else 0.0)
+    truth = (9.0, 0.35, 1.0, -0.4, 0.7 if lateral else -0.3)
     y = arx_sim(arx_of(*truth[:3]), az + truth[3] * ax + truth[4] * ay) + rng.normal(0, 0.02, n)
-    th, rms, inf = fit_corner(az, ax, ay, y, lateral)
+    th, rms, inf = fit_corner(az, ax, ay, y, lateral, eta_y_fixed=-0.3)
     assert th[0] == pytest.approx(9.0, rel=0.1) and th[1] == pytest.approx(0.35, abs=0.08)
-    assert th[2] == pytest.approx(1.2, rel=0.05) and th[3] == pytest.approx(-0.4, abs=0.03)
-    assert th[4] == pytest.approx(truth[4], abs=0.05)
+    assert th[2] == 1.0 and th[3] == pytest.approx(-0.4, abs=0.03)  # unity static gain, by construction
+    assert th[4] == pytest.approx(truth[4], abs=0.05)  # fitted with lateral data, else the given value
     assert rms < 0.03

@@ -31,6 +31,14 @@ estimator:
   # Song network weights, trained for this file: `mufric-ecu train -o mufric_ecu/models/song_mlp_bmw_320i.json
   # --seed 0` (song_t2_grid, excited samples only; R and data hash in the model file's meta).
   model_file: song_mlp_bmw_320i.json
-  # ARX suspension model (12): PROVISIONAL default (estimation/config.py) until `mufric-ecu identify`
-  # fits one that improves `mufric-ecu eval`. eta_x, eta_y (10): not given, so the rigid-body load
-  # transfer of (8) from the geometry above (estimation/config.py rigid_eta).
+  # ARX suspension model (12) and eta_x (10) from `mufric-ecu identify` (unity static gain; validation
+  # error as a share of the output's spread: fl 20 %, fr 19 %, rl 34 %, rr 33 %). eta_y: not identifiable
+  # from the braking runs (no cornering), so the rigid-body load transfer of (8) from the geometry above
+  # (estimation/config.py rigid_eta).
+  # mufric-ecu identify: fit on sixdof_40kmh_braking, validated on sixdof_60kmh_braking; validation RMS fl 0.244, fr 0.231, rl 0.485, rr 0.474 m/s^2
+  arx:
+    fl: [-1.99345079, 0.993937224, 0.000121608841, 0.000243217682, 0.000121608841]
+    fr: [-1.99587606, 0.996298712, 0.000105663033, 0.000211326065, 0.000105663033]
+    rl: [-1.99033403, 0.99098329, 0.000162315841, 0.000324631682, 0.000162315841]
+    rr: [-1.9922563, 0.992849525, 0.000148304997, 0.000296609993, 0.000148304997]
+  eta_x: {fl: -0.442, fr: -0.445, rl: 0.483, rr: 0.479}
