@@ -8,7 +8,7 @@ from ..config.inputs import INPUT_LIMITS, N_INPUTS
 from ..config.rates import RATES
 from ..config.units import G0
 from ..errors import ModelError
-from .discretize import butter2_lowpass
+from .discretize import ARX_FS_HZ, arx2_resample, butter2_lowpass
 from .layout import (
     N_LPF,
     N_P,
@@ -126,6 +126,13 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     for idx, key in _GAINS:  # time constants become per-cycle gains dt / tau
         p[idx] = dt / vals[key]
     p[P_LAMBDA_FAST] = 1.0 - dt / vals["tau_util_fast_s"]  # forgetting factor of the fast RLS
+    # the paper's lambda (16) and gamma (17) are per 1 kHz sample: the same memory and adaptation speed in
+    # seconds at another cycle rate (at 100 Hz lambda 0.995 unchanged would remember 2 s, not 0.2 s)
+    per_ms = 1000.0 / cycle_hz
+    p[P_LAMBDA] = vals["forgetting_factor"] ** per_ms
+    ge_cap = 0.5 / G0 ** 2  # (17) is stable while gamma (a_z + g)^2 < 2: margin for a_z up to g
+    p[P_GE_X] = min(vals["ge_gain_x"] * per_ms, ge_cap)
+    p[P_GE_Y] = min(vals["ge_gain_y"] * per_ms, ge_cap)
     p[P_HI_RISE] = dt * vals["bound_rise_per_s"]
     p[P_DT_MAX] = 0.5  # a gyro sample gap above this restarts differentiation
     p[P_DT_MIN] = 0.0005  # gyro samples closer than this (bunched frames) wait for a later one
@@ -146,6 +153,8 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     lpf = np.tile(butter2_lowpass(min(vals["lpf_cutoff_hz"], cap), cycle_hz), (N_LPF, 1))
     dlpf = np.tile(butter2_lowpass(min(vals["rate_diff_cutoff_hz"], cap), cycle_hz), (N_RATES, 1))
     arx = np.array(e.arx, dtype=np.float64)
+    if cycle_hz != ARX_FS_HZ:  # the files' coefficients are discrete at 1 kHz
+        arx = np.array([arx2_resample(c, ARX_FS_HZ, cycle_hz) for c in arx])
     if timeout_ns is None:
         timeout_ns = np.full(N_INPUTS, 10 * 1_000_000_000 // cycle_hz, dtype=np.int64)
     nn, shape, trained = _network(e, vehicle.name)

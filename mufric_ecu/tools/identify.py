@@ -22,7 +22,7 @@ import numpy as np
 from ..config.inputs import N_INPUTS
 from ..config.units import G0
 from ..config.vehicle import CORNERS
-from ..estimation.discretize import arx2_from_second_order
+from ..estimation.discretize import ARX_FS_HZ, arx2_from_second_order
 from ..estimation.estimator import Estimator
 from ..estimation.layout import D_AX, D_AY, SF_SCRATCH
 from ..estimation.params import P_ETAX, P_ETAY, P_MC
@@ -31,7 +31,7 @@ from ..sim.run import MS_NS, T0_NS, simulate
 from ..sim.scenario import load_scenarios
 from ..sim.truth import WHEELS
 
-FS_HZ = 1000.0
+FS_HZ = ARX_FS_HZ  # the vehicle files' ARX rate (params.py resamples it for other cycle rates)
 # (f_n Hz, zeta, eta_x, eta_y): start and bounds of the output-error fit
 START = (10.0, 0.5, 0.0, 0.0)
 LOWER = (0.5, 0.05, -3.0, -3.0)
