@@ -207,6 +207,8 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     live_b, off_b = live[:, col], offl[:, col]
     # braking (from ~9.5 s of the run): the utilised friction the two see agrees
     lb, ob = live_b[np.isfinite(live_b) & (live_b < -0.2)], off_b[np.isfinite(off_b) & (off_b < -0.2)]
+    sys.stderr.write(f"braking utilisation FL median: live {np.median(lb):.3f} ({lb.size} frames), offline "
+                     f"{np.median(ob):.3f} ({ob.size})\n")
     assert lb.size > 10 and ob.size > 10
     assert np.median(lb) == pytest.approx(np.median(ob), abs=0.05)
     assert daemon.proc.poll() is None  # error frames did not hurt
