@@ -42,7 +42,8 @@ SCALARS = {
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
     "mu_max": (1.3, 0.5, 3.0, "upper bound reported when nothing narrows it (dry asphalt peak about 1.2)"),
     "util_margin": (0.05, 0.0, 0.5, "calibrated: utilised friction minus this is the lower bound (noise)"),
-    "hi_util_margin": (0.20, 0.0, 1.0, "calibrated: utilisation uncertainty added for the upper bound's inversion"),
+    "hi_util_margin": (0.30, 0.0, 1.0, "calibrated: utilisation uncertainty added for the upper bound's inversion "
+                       "(0.20 left the rear bounds of locked-wheel braking below the truth 13-20 % of the time)"),
     "hi_slip_rel_margin": (0.5, 0.0, 0.9, "calibrated: relative uncertainty of slip x stiffness for the upper bound"),
     "slide_peak_ratio": (1.45, 1.0, 3.0, "calibrated: peak / sliding friction at most (MF: 1.39 locked on 1.0)"),
     "sigma_past_peak": (0.2, 0.01, 1.0, "combined slip beyond which a tire is past its force peak (sliding)"),
