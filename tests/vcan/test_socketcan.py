@@ -210,7 +210,9 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     sys.stderr.write(f"braking utilisation FL median: live {np.median(lb):.3f} ({lb.size} frames), offline "
                      f"{np.median(ob):.3f} ({ob.size})\n")
     assert lb.size > 10 and ob.size > 10
-    assert np.median(lb) == pytest.approx(np.median(ob), abs=0.05)
+    # the guest's cycles come irregularly (TCG; 919-1031 cycles where 900 are due), the offline replay's
+    # exactly at the rate: CI rehearsals measured live - offline = -0.02, +0.04 (tolerance: twice that)
+    assert np.median(lb) == pytest.approx(np.median(ob), abs=0.08)
     assert daemon.proc.poll() is None  # error frames did not hurt
 
 
