@@ -37,7 +37,8 @@ def run(args):
     from ..config.vehicle import load_vehicle
     from ..resources import data_dir
     from ..sim.fixtures import ALL_FIXTURES, fixture_trace
-    from ..tools.evaluate import ABLATIONS, check_targets, evaluate, load_known_misses, load_targets, write_report
+    from ..tools.evaluate import (ABLATIONS, check_targets, compare_known, evaluate, load_known_misses, load_targets,
+                                  write_report)
 
     vehicle = load_vehicle(args.vehicle)
     profile = load_profile(args.profile, vehicle)
@@ -69,7 +70,7 @@ def run(args):
         failed += bool(bad)
         out = Path(args.report) / name if len(jobs) > 1 else Path(args.report)
         write_report(rep, out, plots=not args.no_plots)
-        new = [t["name"] for t in bad if t["name"] not in known.get(name, {})]
+        new, _ = compare_known(rep["targets"], known.get(name, {}))
         index[name] = {"report": str(out / "report.json"), "targets": len(rep["targets"]), "missed": len(bad),
                        "new_misses": new}
         for m in rep["wheels"].values():

@@ -89,8 +89,9 @@ W_NN_TRAINED = 0.5  # share of the network in the fused estimate when a trained 
 
 
 # estimator tunables (estimation/config.py) copied as they are, and time constants turned into gains
-_COPIED = ((P_LAMBDA, "forgetting_factor"), (P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
-           (P_GE_X, "ge_gain_x"), (P_GE_Y, "ge_gain_y"), (P_VMIN, "v_min_mps"), (P_SLIP_TOL, "slip_tol"),
+# (lambda and the GE gains are per 1 kHz sample: build_params converts them for the cycle rate)
+_COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
+           (P_VMIN, "v_min_mps"), (P_SLIP_TOL, "slip_tol"),
            (P_CAR, "c_alpha_rear_n_per_rad"), (P_CKAPPA, "c_kappa"), (P_CALPHA, "c_alpha"),
            (P_STANDSTILL, "standstill_speed_mps"), (P_EPS_MIN, "eps_min"), (P_MU_LIN_MIN, "mu_lin_min"),
            (P_MU_MAX, "mu_max"), (P_HI_SLIP_REL, "hi_slip_rel_margin"), (P_HI_UTIL, "hi_util_margin"),

@@ -231,6 +231,14 @@ def load_known_misses(path) -> dict:
     return out
 
 
+def compare_known(targets_result, known_for_fixture) -> tuple:
+    """(new, fixed) metric names of one fixture's check_targets result against its known misses: missed
+    and not listed (a regression), listed and met (an improvement to record)."""
+    new = [r["name"] for r in targets_result if not r["pass"] and r["name"] not in known_for_fixture]
+    fixed = [r["name"] for r in targets_result if r["pass"] and r["name"] in known_for_fixture]
+    return new, fixed
+
+
 VALID_STATISTICS = ("rmse", "p95_abs_err", "coverage", "mean_bound_width")
 
 

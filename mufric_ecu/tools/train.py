@@ -10,7 +10,8 @@ estimator is excited (the brush excitation at ``eps_min`` on a wheel): the fusio
 there (kernels/fusion.py), and elsewhere the inputs carry no friction information - a cruising car's wheel
 speeds, accelerations and steering are the same on ice and on asphalt, so those samples only teach the
 network the grid's mean (R 0.75 on the test split with them, 0.99 without, ``--all-samples``). The paper's
-samples come from braking and steering manoeuvres. The split is 70/15/15 *by run* (samples of one run are near-duplicates). Training: Levenberg-Marquardt on the sum of squared errors
+samples come from braking and steering manoeuvres. The split is 70/15/15 *by run* (samples of one run are
+near-duplicates). Training: Levenberg-Marquardt on the sum of squared errors
 with MATLAB trainlm's defaults (mu 1e-3, x0.1 / x10, at most 1000 epochs, early stop after 6 epochs without a
 better validation error), deterministic from the seed; R and MSE reported per split.
 """
@@ -167,8 +168,8 @@ def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=pri
           excited_only=True) -> dict:
     t0 = time.monotonic()
     data, data_hash, runs = build_dataset(vehicle, scenario, stride, progress=progress, excited_only=excited_only)
-    empty = [sc.name for sc, (_, y) in zip(runs, data) if y.size == 0]
-    if len(empty) == len(runs):
+    n_empty = sum(1 for _, y in data if y.size == 0)
+    if n_empty == len(runs):
         raise ConfigError(f"scenario {scenario!r}: no run excites the tires enough to train on (brush "
                           f"excitation below eps_min throughout; add braking, traction or steering)")
     data = [d for d in data if d[1].size]  # the split is by run: a run without samples is no run
@@ -199,7 +200,7 @@ def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=pri
     meta = {"vehicle": vehicle.name, "vehicle_sha256": vehicle.sha256, "simulator_version": SIM_VERSION,
             "scenario": scenario, "data_sha256": data_hash, "seed": seed, "stride_ms": stride,
             "samples": "excited only (brush excitation >= eps_min on a wheel)" if excited_only else "all",
-            "runs_without_samples": len(empty),
+            "runs_without_samples": n_empty,
             "epochs": epochs, "best_epoch": best_epoch, "training": "Levenberg-Marquardt (trainlm defaults)",
             "split": "70/15/15 by run", "stats": stats}
     write_model(out_path, w1, b1, w2, b2, w3, b3, x_min, x_max, y_range, trained=True, **meta)

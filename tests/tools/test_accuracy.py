@@ -9,7 +9,7 @@ from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.resources import data_dir
 from mufric_ecu.sim.fixtures import ALL_FIXTURES, fixture_trace
-from mufric_ecu.tools.evaluate import check_targets, evaluate, load_known_misses, load_targets
+from mufric_ecu.tools.evaluate import check_targets, compare_known, evaluate, load_known_misses, load_targets
 
 
 @pytest.fixture(scope="module")
@@ -29,11 +29,10 @@ def test_every_fixture_meets_its_targets_but_the_listed_misses(results):
         names = {r["name"] for r in res}
         listed = known.get(name, {})
         assert set(listed) <= names, f"{name}: known_misses.yaml lists targets that do not exist: {set(listed) - names}"
-        for r in res:
-            if not r["pass"] and r["name"] not in listed:
-                new.append(f"{name}: {r['name']} = {r['value']} (target {r['target']})")
-            elif r["pass"] and r["name"] in listed:
-                fixed.append(f"{name}: {r['name']} = {r['value']}")
+        value = {r["name"]: (r["value"], r["target"]) for r in res}
+        n, f = compare_known(res, listed)
+        new += [f"{name}: {m} = {value[m][0]} (target {value[m][1]})" for m in n]
+        fixed += [f"{name}: {m} = {value[m][0]}" for m in f]
     assert not new, "targets newly missed (regressions):\n" + "\n".join(new)
     assert not fixed, "targets now met: delete them from fixtures/known_misses.yaml:\n" + "\n".join(fixed)
 
