@@ -69,6 +69,9 @@ SCALARS = {
     "widen_per_s": (0.1, 0.0, 10.0, "bounds widen at this rate while an estimate is held"),
     "coriolis_paper": (0.0, 0.0, 1.0, "1: add (3)'s velocity x yaw-rate terms (for a derivative-of-velocity input)"),
     "load_transfer": (1.0, 0.0, 1.0, "0: ablation without load transfer (8)-(10), (13)"),
+    "x_factor_static": (1.0, 0.0, 1.0, "1: (9)'s factor for a_x is F_z_eff / ((m_s + m_u) g), the steady state of (13) "
+                        "(sixdof braking front force error 0.10 -> 0.05); 0: F_z_eff / (F_z_eff - W/2) of (13) "
+                        "as printed, which divides (12)'s lagging F_z_eff by (4)'s instantaneous W"),
 }
 # eta_x, eta_y of (10): default rigid_eta(), the rigid-body load transfer of (8) per unit corner mass (the
 # paper's identified 0.58 / 0.22 belong to its car; its eta_y = 0, for want of lateral data, leaves (9)

@@ -103,6 +103,7 @@ from .layout import (
     P_EXC_DWELL,
     P_NN_MARGIN,
     P_SPLIT_LIN,
+    P_XFACTOR_STATIC,
     P_SPLIT_RATIO,
     P_ETAX,
     P_ETAY,
@@ -349,7 +350,9 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     if math.isfinite(vref):
         x[X_VDOT] += p[P_KVDOT] * ((vref - x[X_VREF_PREV]) / dt - x[X_VDOT])
         x[X_VREF_PREV] = vref
-    standing = math.isfinite(vref) and abs(vref) < p[P_STANDSTILL]
+    # locked wheels read 0 while the car slides: the observer's a_x prediction then departs from them
+    # (slipping), and standstill learning there would pull the pitch toward a_x / g
+    standing = math.isfinite(vref) and abs(vref) < p[P_STANDSTILL] and not slipping
     moving = vx > p[P_VMIN] and not slipping
     if standing:
         faults |= F_STANDSTILL
@@ -393,13 +396,22 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         sc[S_AYC + i] = ayc
         sc[S_AZE + i] = azc + p[P_ETAX + i] * axk + p[P_ETAY + i] * ayk  # (10)
     arx_step(arx_c, arx_z, sc[S_AZE:S_AZE + 4], sc[S_AZT:S_AZT + 4])  # (12)
+    # (9)'s factor F_z_eff / F_z for a_x. (13) computes F_z as F_z_eff - W/2: F_z_eff comes through the
+    # suspension filter (12) with its lag, W of (4) at once, so at the onset of braking the difference fell
+    # below the static load and the front force read +35 % (sixdof_40kmh_braking, 10.6 s). In steady state
+    # (12) carries W_x and F_z_eff - W/2 is the static (m_s + m_u) g of (7), which x_factor_static uses
+    # always. a_y keeps (13): in steady cornering its F_z_eff - W_y/2 carries the roll-stiffness split
+    # between the axles that (4)'s halves do not (the static form read Song cases 1, 3, 5 0.01-0.03 lower).
+    x_static = lt and p[P_XFACTOR_STATIC] != 0.0
     gate_car = core and vx > p[P_VMIN] and not sliding
     for i in range(4):
         axc = sc[S_AXC + i]
         ayc = sc[S_AYC + i]
-        dfi = df0 if i == 0 else (df1 if i == 1 else (df2 if i == 2 else df3))
         azt = sc[S_AZT + i]
+        dfi = df0 if i == 0 else (df1 if i == 1 else (df2 if i == 2 else df3))
         axe, aye, fz_i, loaded = effective_planar(axc, ayc, azt, p[P_MC + i], dfi, g, p[P_FZ_MIN])  # (9), (13)
+        if x_static and loaded:
+            axe = axc * fz_i / (p[P_MC + i] * g)
         d_i = delta if i < 2 else 0.0
         axw, ayw = steer_rotate(axe, aye, d_i)  # (14)
         phi_reg = azt + g

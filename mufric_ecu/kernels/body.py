@@ -42,7 +42,7 @@ def lever_arm_remove(ax, ay, az, p, q, r, pd, qd, rd, rx, ry, rz):
 
 @njit
 def attitude_update(phi, theta, p, q, fx, fy, vx, vx_dot, r, g, dt, k_corr, correct):
-    """Roll and pitch: integrated body rates, pulled slowly toward the angles that explain
+    """Roll and pitch: integrated Euler rates of the body rates, pulled slowly toward the angles that explain
     the gravity seen in f_x, f_y given the kinematic accelerations known from the wheels
     (a_y about v_x r, a_x about dv_x/dt). ``k_corr`` = dt / tau; ``correct`` = 0 while that
     reference is unreliable (low speed with slip, missing inputs).
@@ -50,8 +50,13 @@ def attitude_update(phi, theta, p, q, fx, fy, vx, vx_dot, r, g, dt, k_corr, corr
     The angle includes body roll/pitch on the suspension, road bank/grade and a static
     mounting misalignment: all of them leak gravity into f_x, f_y alike.
     """
-    phi = phi + p * dt
-    theta = theta + q * dt
+    # Euler-angle rates from body rates (ZYX): in a turn the yaw rate shows on the rolled body's q axis,
+    # and theta += q dt drifted by r sin(phi) (0.025 rad/s at 6.4 m/s^2, song_t3_1)
+    sp = math.sin(phi)
+    cp = math.cos(phi)
+    phi_dot = p + math.tan(theta) * (q * sp + r * cp)
+    theta = theta + (q * cp - r * sp) * dt
+    phi = phi + phi_dot * dt
     if correct:
         ct = math.cos(theta)
         s_phi = (fy - vx * r) / (g * max(ct, 0.5))

@@ -78,7 +78,8 @@ static int valid(const double *u, const int64_t *ut, const int64_t *to, const do
 
 static void attitude_update(double *phi, double *theta, double p, double q, double fx, double fy, double vx,
                             double vx_dot, double r, double g, double dt, double k, int correct) {
-    double ph = *phi + p * dt, th = *theta + q * dt;
+    double sp = sin(*phi), cp = cos(*phi);  /* Euler rates of the body rates (ZYX) */
+    double ph = *phi + (p + tan(*theta) * (q * sp + r * cp)) * dt, th = *theta + (q * cp - r * sp) * dt;
     if (correct) {
         double ct = cos(th);
         double s_phi = (fy - vx * r) / (g * pmax(ct, 0.5));
@@ -368,7 +369,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         x[X_VDOT] += p[P_KVDOT] * ((vref - x[X_VREF_PREV]) / dt - x[X_VDOT]);
         x[X_VREF_PREV] = vref;
     }
-    int standing = fin(vref) && fabs(vref) < p[P_STANDSTILL];
+    int standing = fin(vref) && fabs(vref) < p[P_STANDSTILL] && !slipping;  /* locked wheels: not standing */
     int moving = vx > p[P_VMIN] && !slipping;
     if (standing) faults |= F_STANDSTILL;
     if (vx < -p[P_VMIN]) faults |= F_REVERSING;
@@ -417,6 +418,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         int loaded = 1;
         if (!(den > p[P_FZ_MIN]) || !(fz_i > p[P_FZ_MIN])) loaded = 0;
         else { double f = fz_i / den; axe = axc * f; aye = ayc * f; }
+        if (loaded && p[P_LOAD_TRANSFER] != 0.0 && p[P_XFACTOR_STATIC] != 0.0) axe = axc * fz_i / (mc * g);
         double d_i = i < 2 ? delta : 0.0, c = cos(d_i), s = sin(d_i);
         double axw = c * axe + s * aye, ayw = -s * axe + c * aye;
         double phi_reg = azt + g;

@@ -104,7 +104,7 @@ class ReferenceEstimator:
         if math.isfinite(vref):
             self.vdot += p[L.P_KVDOT] * ((vref - self.vref_prev) / dt - self.vdot)
             self.vref_prev = vref
-        standing = math.isfinite(vref) and abs(vref) < p[L.P_STANDSTILL]
+        standing = math.isfinite(vref) and abs(vref) < p[L.P_STANDSTILL] and not slipping  # locked wheels
         moving = self.vx > p[L.P_VMIN] and not slipping
         faults |= (L.F_STANDSTILL if standing else 0) | (L.F_REVERSING if self.vx < -p[L.P_VMIN] else 0)
         if core:  # side-slip rate a_y - v_x r, peak-held with a slow decay
@@ -112,8 +112,9 @@ class ReferenceEstimator:
             self.sideslip = e if e > self.sideslip else self.sideslip + p[L.P_KSIDESLIP] * (e - self.sideslip)
         sliding = core and self.sideslip > p[L.P_SIDESLIP_MAX]
         faults |= L.F_BODY_SLIDING if sliding else 0
-        phi = self.phi + w[0] * dt
-        th = self.theta_pitch + w[1] * dt
+        sp, cp = math.sin(self.phi), math.cos(self.phi)  # Euler rates of the body rates (ZYX)
+        phi = self.phi + (w[0] + math.tan(self.theta_pitch) * (w[1] * sp + w[2] * cp)) * dt
+        th = self.theta_pitch + (w[1] * cp - w[2] * sp) * dt
         gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0  # attitude references hold in gentle driving
         if core and (standing or (moving and gentle)):
             k = p[L.P_KATT]
@@ -143,6 +144,8 @@ class ReferenceEstimator:
                                            p[L.P_CORIOLIS] != 0)
             az_t = self.arx[i].step(acz + p[L.P_ETAX + i] * a[0] + p[L.P_ETAY + i] * a[1])
             axe, aye, fz_i, loaded = K.effective_planar(acx, acy, az_t, p[L.P_MC + i], dF[i], g, p[L.P_FZ_MIN])
+            if loaded and p[L.P_LOAD_TRANSFER] != 0 and p[L.P_XFACTOR_STATIC] != 0:
+                axe = acx * fz_i / (p[L.P_MC + i] * g)  # steady-state (13) for a_x (step.py)
             d_i = delta if i < 2 else 0.0
             axw, ayw = K.steer_rotate(axe, aye, d_i)
             phi_reg = az_t + g

@@ -144,6 +144,20 @@ def test_standstill_and_moving_off_again():
     assert est.diag[D_VX] == pytest.approx(4.0, abs=0.3)  # 2 m/s^2 for 2 s
 
 
+def test_locked_wheels_are_not_standstill():
+    """Wheels locked at 7 m/s^2 from 20 m/s read 0 while the car slides on: no standstill fault, and no
+    standstill learning (it pulled the pitch toward a_x / g: 0.2 rad in sixdof_40kmh_braking)."""
+    from mufric_ecu.estimation.layout import D_THETA, F_STANDSTILL
+
+    est = estimator()
+    faults = []
+    for t, u, ut in drive(2500, lambda k: -7.0 if k > 1000 else 0.0, slip_fn=lambda k: -1.0 if k > 1050 else 0.0):
+        faults.append(est.step(t, u, ut))
+    assert not any(f & F_STANDSTILL for f in faults[1100:])
+    assert abs(est.diag[D_THETA]) < 0.01
+    assert est.diag[D_VX] > 3.0  # still carried by a_x (truth 9.5; the locked wheels pull at tau_vx_slip_s)
+
+
 def test_missing_and_stale_inputs():
     def kill(slot, start, stop):
         def inject(k, u, ut):

@@ -88,3 +88,22 @@ def test_slips_free_rolling_braking_and_cornering():
     assert math.isfinite(k) and math.isfinite(a)
     assert slip_compute(13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.0, 2.0) == pytest.approx(
         R.slips(13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.0, 2.0))
+
+
+def test_attitude_integrates_euler_rates_in_a_steady_rolled_turn():
+    """A steady turn (yaw rate 0.27 rad/s) with the body rolled 0.1 rad and level in pitch: the gyros
+    read q = r_psi sin(phi), r = r_psi cos(phi). Integrating q as the pitch rate drifted 0.027 rad/s
+    (song_t3_1); the Euler rates keep roll and pitch where they are."""
+    from mufric_ecu.kernels.body import attitude_update
+
+    phi, theta, psi_dot, dt = 0.1, 0.0, 0.27, 1e-3
+    q, r = psi_dot * math.sin(phi), psi_dot * math.cos(phi)
+    for _ in range(10_000):
+        phi, theta = attitude_update(phi, theta, 0.0, q, 0.0, 0.0, 20.0, 0.0, r, G, dt, 0.0, False)
+    assert theta == pytest.approx(0.0, abs=1e-6)
+    assert phi == pytest.approx(0.1, abs=1e-6)
+    # level roll, no yaw: q is the pitch rate (0.01 rad/s for 1 s)
+    phi, theta = 0.0, 0.0
+    for _ in range(1000):
+        phi, theta = attitude_update(phi, theta, 0.0, 0.01, 0.0, 0.0, 20.0, 0.0, 0.0, G, dt, 0.0, False)
+    assert theta == pytest.approx(0.01, rel=1e-9) and phi == 0.0
