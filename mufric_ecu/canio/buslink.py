@@ -12,13 +12,13 @@ kernel and counted by the decoder (CAN_ERR_FLAG), never decoded as data.
 import errno
 import logging
 import socket
-import struct
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import BusError, ConfigError
+from .rawsock import ANC_SIZE, SO_RXQ_OVFL, SO_TIMESTAMPNS, ancillary
 from .frames import (
     CAN_EFF_MASK,
     CAN_SFF_MASK,
@@ -32,11 +32,8 @@ from .frames import (
 
 log = logging.getLogger(__name__)
 
-SO_TIMESTAMPNS = 35  # linux/asm-generic/socket.h
 SOL_CAN_RAW = 101  # SOL_CAN_BASE + CAN_RAW
 CAN_RAW_FILTER = 1
-_TIMESPEC = struct.Struct("@qq")
-_ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size)
 
 
 @dataclass(frozen=True)
@@ -64,8 +61,10 @@ def kernel_filters(frame_ids, extended=()) -> list:
 
 
 class LinkCounters:
-    __slots__ = ("rx_frames", "rx_bad_size", "rx_overflow", "rx_errors", "tx_frames", "tx_full", "tx_errors",
-                 "down")
+    # rx_kernel_dropped: frames the kernel dropped because the socket's queue was full (SO_RXQ_OVFL), as of
+    # the last frame received; the process was too slow to drain it (rx_overflow: our buffer was full)
+    __slots__ = ("rx_frames", "rx_bad_size", "rx_overflow", "rx_kernel_dropped", "rx_errors", "tx_frames",
+                 "tx_full", "tx_errors", "down")
 
     def __init__(self):
         for k in self.__slots__:
@@ -108,6 +107,10 @@ class BusLink:
         if self.spec.interface == "socketcan" and isinstance(sock, socket.socket):
             sock.setblocking(False)
             sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, SO_RXQ_OVFL, 1)
+            except OSError as exc:  # counting kernel drops is a diagnostic, not a requirement
+                log.warning("bus %s: kernel drop counter unavailable: %s", self.spec, exc)
             self._sock = sock
         return self
 
@@ -154,7 +157,7 @@ class BusLink:
                 break
             i = rx.n
             try:
-                nbytes, anc, _flags, _addr = sock.recvmsg_into([self._views[i]], _ANC_SIZE)
+                nbytes, anc, _flags, _addr = sock.recvmsg_into([self._views[i]], ANC_SIZE)
             except (BlockingIOError, InterruptedError):
                 break
             except OSError as exc:
@@ -170,11 +173,9 @@ class BusLink:
             else:
                 c.rx_bad_size += 1
                 continue
-            t_ns = 0
-            for level, kind, data in anc:
-                if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
-                    sec, nsec = _TIMESPEC.unpack_from(data)
-                    t_ns = sec * 1_000_000_000 + nsec
+            t_ns, dropped = ancillary(anc)
+            if dropped >= 0:
+                c.rx_kernel_dropped = dropped
             rx.t_ns[i] = t_ns if t_ns else time.time_ns()
             rx.n += 1
             c.rx_frames += 1

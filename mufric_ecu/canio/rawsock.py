@@ -13,6 +13,7 @@ from ..errors import BusError
 from .frames import CANFD_FDF, CLASSIC_FRAME_BYTES, FRAME_BYTES, OFF_FLAGS
 
 SO_TIMESTAMPNS = 35  # linux/asm-generic/socket.h
+SO_RXQ_OVFL = 40  # each received message then carries the socket's count of frames the kernel dropped
 SOL_CAN_RAW = 101
 CAN_RAW_FILTER = 1
 CAN_RAW_ERR_FILTER = 2
@@ -20,7 +21,22 @@ CAN_RAW_RECV_OWN_MSGS = 4
 CAN_RAW_FD_FRAMES = 5
 CAN_ERR_MASK = 0x1FFFFFFF
 _TIMESPEC = struct.Struct("@qq")
-ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size)
+_U32 = struct.Struct("=I")
+ANC_SIZE = socket.CMSG_SPACE(_TIMESPEC.size) + socket.CMSG_SPACE(_U32.size)
+
+
+def ancillary(anc) -> tuple[int, int]:
+    """(kernel receive time in ns or 0, the socket's kernel drop count or -1) of one received message."""
+    t_ns, dropped = 0, -1
+    for level, kind, data in anc:
+        if level != socket.SOL_SOCKET:
+            continue
+        if kind == SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
+            sec, nsec = _TIMESPEC.unpack_from(data)
+            t_ns = sec * 1_000_000_000 + nsec
+        elif kind == SO_RXQ_OVFL and len(data) >= _U32.size:
+            dropped = _U32.unpack_from(data)[0]
+    return t_ns, dropped
 
 
 def open_raw(channel: str, fd: bool = True, ids=None, errors: bool = False, blocking: bool = True,
@@ -76,8 +92,4 @@ def recv_into(s: socket.socket, view, row) -> int:
         row[OFF_FLAGS] |= CANFD_FDF
     else:
         return -2
-    for level, kind, data in anc:
-        if level == socket.SOL_SOCKET and kind == SO_TIMESTAMPNS and len(data) >= _TIMESPEC.size:
-            sec, nsec = _TIMESPEC.unpack_from(data)
-            return sec * 1_000_000_000 + nsec
-    return 0
+    return ancillary(anc)[0]

@@ -28,6 +28,8 @@ SCALARS = {
     "tau_vx_s": (0.05, 0.001, 10.0, "velocity observer: correction time constant toward wheel speeds"),
     "tau_vx_slip_s": (5.0, 0.01, 100.0, "velocity observer: correction time constant while wheels slip"),
     "slip_tol": (0.04, 0.001, 0.5, "velocity observer: relative wheel/prediction mismatch counted as slip"),
+    "vx_accel_tol_mps2": (1.0, 0.0, 20.0, "velocity observer: braking (driving), the wheels pull v_x down (up) at most "
+                          "this much faster than a_x (accelerometer and attitude error allowance)"),
     "tau_vy_s": (0.3, 0.01, 100.0, "lateral velocity: time constant toward the single-track estimate"),
     "c_alpha_rear_n_per_rad": (80000.0, 1000.0, 1e6, "nominal rear-axle cornering stiffness (single-track vy)"),
     "c_kappa": (20.0, 1.0, 100.0, "nominal longitudinal slip stiffness per unit load, C_kappa/F_z"),
@@ -55,6 +57,12 @@ SCALARS = {
     "bound_rise_per_s": (2.0, 0.1, 1000.0, "upper bound widens at most this fast (1/s): a one-cycle input difference "
                          "moves it by at most 0.002 at 1 kHz"),
     "tau_util_fast_s": (0.1, 0.005, 1.0, "fast utilisation RLS time constant: friction drops reach the bounds"),
+    "tau_util_drop_s": (0.005, 0.001, 1.0, "friction-drop detector: low-pass of the instantaneous utilisation"),
+    "util_drop_delta": (0.15, 0.01, 1.0, "friction-drop detector: the fast utilisation restarts from the instantaneous one "
+                        "when that falls this far below it"),
+    "drop_hold_s": (0.05, 0.0, 2.0, "after a friction drop on an excited wheel no wheel is observed until the rear axle "
+                    "has crossed it (wheelbase / v_x) plus this: the 6-DoF method shares the body's deceleration by "
+                    "load, so the front read the rears' grip (mu_step_braking: 0.4 on 0.3 for 0.12 s)"),
     "excite_dwell_s": (0.02, 0.0, 2.0, "VALID only once the brush excitation has stood at eps_min this long: the fast "
                        "utilisation window (tau_util_fast_s) then holds no friction from before a friction step"),
     "split_slip_ratio": (1.3, 1.0, 100.0, "split friction across an axle: a wheel whose linear-model utilisation "

@@ -19,8 +19,8 @@ ROAD = 4
  P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_HI_SLIP_REL, P_HI_UTIL, P_UTIL_MARGIN,
  P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
  P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI, P_SIDESLIP_MAX, P_KSIDESLIP, P_HI_RISE,
- P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC) = range(61)
-N_P_SCALARS = 61
+ P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD) = range(65)
+N_P_SCALARS = 65
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -34,8 +34,8 @@ N_LPF = 6
 N_RATES = 3  # differentiated gyro channels p, q, r
 
 # --- scalar state (state.x) -----------------------------------------------------------------------
-(X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP) = range(13)
-N_X = 13
+(X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S) = range(14)
+N_X = 14
 TI_T_PREV, TI_STEPS = range(2)
 N_SCRATCH = 96
 NN_IN = 12
@@ -80,7 +80,7 @@ def _offsets(fields):
 PF_FIELDS = (("p", (N_P,)), ("lpf", (N_LPF, 5)), ("dlpf", (N_RATES, 5)), ("arx", (4, 5)), ("limit", (N_INPUTS,)))
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", (N_LPF, 3)), ("dlpf", (N_RATES, 3)), ("d_last", (N_RATES,)),
-             ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("rls_fast", (4, 3)), ("ge", (4, 2)), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", (4, 2)),
+             ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("rls_fast", (4, 3)), ("u_vf", (4, 3)), ("ge", (4, 2)), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", (4, 2)),
              ("exc_s", (4,)), ("scratch", (N_SCRATCH,)))
 SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)))
 PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
@@ -91,8 +91,8 @@ SI_OFF, N_SI = _offsets(SI_FIELDS)
 PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "dlpf", "arx", "limit"))
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape"))
-SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC, SF_SCRATCH = (
-    SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "ge", "held", "hi_lp", "lin_lp",
+SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_UVF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC, SF_SCRATCH = (
+    SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "u_vf", "ge", "held", "hi_lp", "lin_lp",
                            "exc_s", "scratch"))
 SI_DLAST_T, SI_HELD_T, SI_TI = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti"))
 
@@ -126,6 +126,7 @@ class State(NamedTuple):
     arx: np.ndarray  # float64[4, 4]
     rls: np.ndarray  # float64[4, 3]
     rls_fast: np.ndarray  # float64[4, 3] the fast utilisation RLS
+    u_vf: np.ndarray  # float64[4, 3] the friction-drop detector: low-passed instantaneous mu_x, mu_y; flag
     ge: np.ndarray  # float64[4, 2]
     held: np.ndarray  # float64[4] held estimate per wheel
     hi_lp: np.ndarray  # float64[4] low-passed upper bound per wheel
@@ -165,6 +166,8 @@ def new_state(p0: float) -> State:
     v["held"][:] = np.nan
     v["hi_lp"][:] = np.nan
     v["lin_lp"][:] = np.nan
+    v["u_vf"][:, :2] = np.nan
+    v["x"][X_DROP_S] = 1e9  # no friction drop yet
     v["rls"][:, 2] = p0
     v["rls_fast"][:, 2] = p0
     return State(f, i, **v, **iv)

@@ -40,7 +40,7 @@ from ..kernels.filters import biquad_step, sample_diff
 from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_VALID, fusion_road, fusion_wheel, split_axle
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
-from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_update
+from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
 from ..kernels.slip import slip_compute, slip_lin_util
 from .layout import (
     CH_AX,
@@ -104,6 +104,10 @@ from .layout import (
     P_NN_MARGIN,
     P_SPLIT_LIN,
     P_XFACTOR_STATIC,
+    P_A_TOL,
+    P_KVF,
+    P_DROP_DELTA,
+    P_DROP_HOLD,
     P_SPLIT_RATIO,
     P_ETAX,
     P_ETAY,
@@ -176,6 +180,7 @@ from .layout import (
     SF_LPF,
     SF_RLS,
     SF_RLSF,
+    SF_UVF,
     SF_SCRATCH,
     SF_X,
     SI_DLAST_T,
@@ -190,6 +195,7 @@ from .layout import (
     X_INIT,
     X_PHI,
     X_SIDESLIP,
+    X_DROP_S,
     X_STEER_OFF,
     X_THETA,
     X_VDOT,
@@ -231,6 +237,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     arx_z = sf[SF_ARX:SF_ARX + 16].reshape((4, 4))
     rls = sf[SF_RLS:SF_RLS + 12].reshape((4, 3))
     rls_f = sf[SF_RLSF:SF_RLSF + 12].reshape((4, 3))
+    u_vf = sf[SF_UVF:SF_UVF + 12].reshape((4, 3))
     ge = sf[SF_GE:SF_GE + 8].reshape((4, 2))
     held = sf[SF_HELD:SF_HELD + 4]
     hi_lp = sf[SF_HILP:SF_HILP + 4]
@@ -344,7 +351,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         x[X_INIT] = 1.0
     vx, vy, vref, slipping = velocity_observer_step(
         vx, vy, cand[0], cand[1], cand[2], cand[3], n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt,
-        p[P_KVX], p[P_KVX_SLIP], p[P_SLIP_TOL], p[P_KVY], p[P_VMIN], p[P_A_THR])
+        p[P_KVX], p[P_KVX_SLIP], p[P_SLIP_TOL], p[P_KVY], p[P_VMIN], p[P_A_THR], p[P_A_TOL])
     x[X_VX] = vx
     x[X_VY] = vy
     if math.isfinite(vref):
@@ -403,8 +410,10 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     # always. a_y keeps (13): in steady cornering its F_z_eff - W_y/2 carries the roll-stiffness split
     # between the axles that (4)'s halves do not (the static form read Song cases 1, 3, 5 0.01-0.03 lower).
     x_static = lt and p[P_XFACTOR_STATIC] != 0.0
+    x[X_DROP_S] += dt
     gate_car = core and vx > p[P_VMIN] and not sliding
     for i in range(4):
+        restart = 0
         axc = sc[S_AXC + i]
         ayc = sc[S_AYC + i]
         azt = sc[S_AZT + i]
@@ -418,6 +427,9 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         if core and loaded:
             rls_update(rls, i, phi_reg, axw, ayw, p[P_LAMBDA], p[P_PMAX], p[P_PHI_MIN])  # (16)
             rls_update(rls_f, i, phi_reg, axw, ayw, p[P_LAMBDA_FAST], p[P_PMAX], p[P_PHI_MIN])
+            restart = rls_drop_reset(rls_f, i, u_vf, phi_reg, axw, ayw, p[P_KVF], p[P_DROP_DELTA], p[P_PHI_MIN])
+            if restart:
+                lin_lp[i, 0] = math.nan  # the slips' average restarts with the utilisation's
             ge_update(ge, i, phi_reg, axw, ayw, p[P_GE_X], p[P_GE_Y], p[P_PHI_MIN])  # (17)
         mux = rls[i, RLS_MUX]
         muy = rls[i, RLS_MUY]
@@ -446,6 +458,8 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         if not (lin >= p[P_MU_LIN_MIN]):  # slips too small for the ratio to mean anything
             eps = 0.0
             mu_a = math.nan
+        if core and loaded and restart and eps >= p[P_EPS_MIN]:
+            x[X_DROP_S] = 0.0  # less utilisation at a saturated tire: a friction drop (a brake release lowers the slip)
         sc[S_LIN + i] = lin
         sc[S_SIG + i] = sig
         sc[S_U + i] = 0.0 if sliding else u_f  # sliding: no lower bound either
@@ -499,8 +513,13 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         # that slips much more per utilisation than its partner is credited with more than it gives
         split = split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                            p[P_SPLIT_LIN], p[P_UTIL_MARGIN])
+        # every wheel while a friction drop crosses the wheelbase: the 6-DoF method shares the body's
+        # deceleration by load, so the front that met the drop is credited with the rears' grip
+        if x[X_DROP_S] < p[P_L] / max(vx, p[P_VMIN]) + p[P_DROP_HOLD]:
+            split = True
         if split:
             eps = 0.0
+            held[i] = math.nan  # the wheel is on lower friction than its partner: what it showed before is gone
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
             sc[S_U + i], eps, out[i, O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
             degraded, held[i], age, p[P_EPS_MIN], p[P_MU_LIN_MIN], p[P_MU_MAX], p[P_UTIL_MARGIN], p[P_HI_UTIL],

@@ -26,7 +26,7 @@ def wheel_vx(omega, R, xc, yc, vy, r, delta):
 
 @njit
 def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, lf, L, c_alpha_r, dt,
-                           k_vx, k_vx_slip, slip_tol, k_vy, v_min, a_thr):
+                           k_vx, k_vx_slip, slip_tol, k_vy, v_min, a_thr, a_tol):
     """One step. v_fl..v_rr: per-wheel v_x candidates (NaN where the wheel speed is missing),
     n_ok: how many are valid. Returns (v_x, v_y, reference, slipping).
 
@@ -58,6 +58,13 @@ def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, l
         slipping = mismatch > slip_tol
         k = k_vx_slip if slipping else k_vx
         vx = vx_pred + min(k, 1.0) * (ref - vx_pred)
+        # Braking (driving), wheels below (above) the prediction carry no speed information while they
+        # slip, and otherwise pull v_x at most a_tol faster than a_x says: wheels sliding into ABS slip
+        # over 0.2 s stayed inside slip_tol at every step and took v_x along (-8 %, mu_step_braking)
+        if ax < -a_thr and ref < vx_pred:
+            vx = vx_pred if slipping else max(vx, vx_pred - a_tol * dt)
+        elif ax > a_thr and ref > vx_pred:
+            vx = vx_pred if slipping else min(vx, vx_pred + a_tol * dt)
         if abs(ref) < 0.05 and abs(ax) < 0.5:
             vx = ref  # standing: no integration drift
     else:

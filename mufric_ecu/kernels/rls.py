@@ -33,6 +33,37 @@ def rls_update(theta, i, phi, yx, yy, lam, p_max, phi_min):
 
 
 @njit
+def rls_drop_reset(theta, i, vf, phi, yx, yy, k, delta, phi_min):
+    """Friction-drop detector for wheel row ``i`` of the fast RLS ``theta`` (n, 3).
+
+    ``vf`` (n, 3): the instantaneous mu_x, mu_y = y / phi low-passed with gain ``k`` (a few ms), and a
+    flag; when its resultant falls more than ``delta`` below theta's, theta restarts from it, and follows
+    it down while it keeps falling (the flag): the fast RLS's window (0.1 s) would otherwise hold the
+    friction from before a drop that long (mu_step_braking: 0.24 s above the new road). Returns 1 on a
+    restart, else 0.
+    """
+    if not (phi >= phi_min) or not math.isfinite(yx) or not math.isfinite(yy) or not math.isfinite(phi):
+        return 0
+    mx = yx / phi
+    my = yy / phi
+    if math.isfinite(vf[i, 0]):
+        vf[i, 0] += k * (mx - vf[i, 0])
+        vf[i, 1] += k * (my - vf[i, 1])
+    else:
+        vf[i, 0] = mx
+        vf[i, 1] = my
+    u_vf = mu_resultant(vf[i, 0], vf[i, 1])
+    u_th = mu_resultant(theta[i, RLS_MUX], theta[i, RLS_MUY])
+    if u_vf < u_th - delta or (vf[i, 2] != 0.0 and u_vf < u_th):
+        theta[i, RLS_MUX] = vf[i, 0]
+        theta[i, RLS_MUY] = vf[i, 1]
+        vf[i, 2] = 1.0
+        return 1
+    vf[i, 2] = 0.0
+    return 0
+
+
+@njit
 def ge_update(theta, i, phi, yx, yy, gx, gy, phi_min):
     """Gradient estimator (17) for wheel row ``i`` of ``theta`` (n, 2): mu = (1 - G phi^2) mu + G y phi."""
     if not (phi >= phi_min) or not math.isfinite(yx) or not math.isfinite(yy) or not math.isfinite(phi):

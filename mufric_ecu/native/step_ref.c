@@ -102,7 +102,7 @@ static double wheel_vx(double omega, double R, double xc, double yc, double vy, 
 
 static void velocity_observer(double *vx, double *vy, const double *v, int n_ok, double ax, double ay, double r,
                               double m, double lf, double L, double car, double dt, double k_vx, double k_vx_slip,
-                              double slip_tol, double k_vy, double v_min, double a_thr, double *ref_out,
+                              double slip_tol, double k_vy, double v_min, double a_thr, double a_tol, double *ref_out,
                               int *slipping_out) {
     double vx_pred = *vx + dt * (ax + *vy * r);
     double ref = NAN;
@@ -121,6 +121,8 @@ static void velocity_observer(double *vx, double *vy, const double *v, int n_ok,
         slipping = mismatch > slip_tol;
         double k = slipping ? k_vx_slip : k_vx;
         nvx = vx_pred + pmin(k, 1.0) * (ref - vx_pred);
+        if (ax < -a_thr && ref < vx_pred) nvx = slipping ? vx_pred : pmax(nvx, vx_pred - a_tol * dt);
+        else if (ax > a_thr && ref > vx_pred) nvx = slipping ? vx_pred : pmin(nvx, vx_pred + a_tol * dt);
         if (fabs(ref) < 0.05 && fabs(ax) < 0.5) nvx = ref;
     } else {
         nvx = vx_pred;
@@ -137,6 +139,24 @@ static void velocity_observer(double *vx, double *vy, const double *v, int n_ok,
     *vy = nvy;
     *ref_out = ref;
     *slipping_out = slipping;
+}
+
+/* kernels/rls.py rls_drop_reset */
+static int rls_drop_reset(double *th, double *vf, double phi, double yx, double yy, double k, double delta,
+                          double phi_min) {
+    if (!(phi >= phi_min) || !fin(yx) || !fin(yy) || !fin(phi)) return 0;
+    double mx = yx / phi, my = yy / phi;
+    if (fin(vf[0])) { vf[0] += k * (mx - vf[0]); vf[1] += k * (my - vf[1]); }
+    else { vf[0] = mx; vf[1] = my; }
+    double u_vf = sqrt(vf[0] * vf[0] + vf[1] * vf[1]), u_th = sqrt(th[0] * th[0] + th[1] * th[1]);
+    if (u_vf < u_th - delta || (vf[2] != 0.0 && u_vf < u_th)) {
+        th[0] = vf[0];
+        th[1] = vf[1];
+        vf[2] = 1.0;
+        return 1;
+    }
+    vf[2] = 0.0;
+    return 0;
 }
 
 static int rls_update(double *th, double phi, double yx, double yy, double lam, double p_max, double phi_min) {
@@ -273,7 +293,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     const int64_t *timeout = pi + PI_TIMEOUT;
     const double *limit = pf + PF_LIMIT;
     double *x = sf + SF_X, *lpf_z = sf + SF_LPF, *dlpf_z = sf + SF_DLPF, *d_last = sf + SF_DLAST,
-           *d_raw = sf + SF_DRAW, *arx_z = sf + SF_ARX, *rls = sf + SF_RLS, *rls_f = sf + SF_RLSF, *ge = sf + SF_GE,
+           *d_raw = sf + SF_DRAW, *arx_z = sf + SF_ARX, *rls = sf + SF_RLS, *rls_f = sf + SF_RLSF, *u_vf = sf + SF_UVF, *ge = sf + SF_GE,
            *held = sf + SF_HELD, *hi_lp = sf + SF_HILP, *lin_lp = sf + SF_LINLP, *exc_s = sf + SF_EXC, *sc = sf + SF_SCRATCH;
     int64_t *d_last_t = si + SI_DLAST_T, *held_t = si + SI_HELD_T, *ti = si + SI_TI;
     double g = p[P_G], dt = p[P_DT];
@@ -362,7 +382,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     double vref;
     int slipping;
     velocity_observer(&vx, &vy, cand, n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt, p[P_KVX],
-                      p[P_KVX_SLIP], p[P_SLIP_TOL], p[P_KVY], p[P_VMIN], p[P_A_THR], &vref, &slipping);
+                      p[P_KVX_SLIP], p[P_SLIP_TOL], p[P_KVY], p[P_VMIN], p[P_A_THR], p[P_A_TOL], &vref, &slipping);
     x[X_VX] = vx;
     x[X_VY] = vy;
     if (fin(vref)) {
@@ -412,7 +432,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     }
     arx_step(arx_c, arx_z, sc + S_AZE, sc + S_AZT, 4);
     int gate_car = core && vx > p[P_VMIN] && !sliding;
+    x[X_DROP_S] += dt;
     for (int i = 0; i < 4; i++) {
+        int restart = 0;
         double axc = sc[S_AXC + i], ayc = sc[S_AYC + i], azt = sc[S_AZT + i];
         double mc = p[P_MC + i], fz_i = mc * (azt + g), den = fz_i - dF[i], axe = axc, aye = ayc;
         int loaded = 1;
@@ -425,6 +447,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (core && loaded) {
             rls_update(rls + 3 * i, phi_reg, axw, ayw, p[P_LAMBDA], p[P_PMAX], p[P_PHI_MIN]);
             rls_update(rls_f + 3 * i, phi_reg, axw, ayw, p[P_LAMBDA_FAST], p[P_PMAX], p[P_PHI_MIN]);
+            restart = rls_drop_reset(rls_f + 3 * i, u_vf + 3 * i, phi_reg, axw, ayw, p[P_KVF], p[P_DROP_DELTA],
+                                     p[P_PHI_MIN]);
+            if (restart) lin_lp[2 * i] = NAN;
             ge_update(ge + 2 * i, phi_reg, axw, ayw, p[P_GE_X], p[P_GE_Y], p[P_PHI_MIN]);
         }
         double mux = rls[3 * i], muy = rls[3 * i + 1];
@@ -455,6 +480,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double eps, mu_a;
         brush_invert(u_f, lin, &eps, &mu_a);
         if (!(lin >= p[P_MU_LIN_MIN])) { eps = 0.0; mu_a = NAN; }
+        if (core && loaded && restart && eps >= p[P_EPS_MIN]) x[X_DROP_S] = 0.0;  /* a friction drop */
         sc[S_LIN + i] = lin;
         sc[S_SIG + i] = sig;
         sc[S_U + i] = sliding ? 0.0 : u_f;
@@ -497,7 +523,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         /* split friction across the axle: this wheel slips far more than its partner */
         int split = split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                                p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);
-        if (split) eps = 0.0;
+        if (x[X_DROP_S] < p[P_L] / pmax(vx, p[P_VMIN]) + p[P_DROP_HOLD]) split = 1;  /* a friction drop crosses */
+        if (split) { eps = 0.0; held[i] = NAN; }  /* lower friction than its partner: no held value */
         double mu, lo, hi, held_mu;
         int st, observed;
         fusion_wheel(sc[S_U + i], eps, o[O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,

@@ -26,6 +26,9 @@ class ReferenceEstimator:
         self.Pcov = [p[L.P_P0]] * 4
         self.theta_fast = [np.zeros(2) for _ in range(4)]
         self.Pcov_fast = [p[L.P_P0]] * 4
+        self.vf = [np.full(2, np.nan) for _ in range(4)]
+        self.falling = [False] * 4
+        self.drop_s = 1e9  # since the last friction drop on an excited wheel
         self.hi_lp = [math.nan] * 4
         self.exc_s = [0.0] * 4
         self.sideslip = 0.0
@@ -100,7 +103,7 @@ class ReferenceEstimator:
             self.init = True
         self.vx, self.vy, vref, slipping = K.velocity_observer(
             self.vx, self.vy, cands, ax_o, ay_o, r, p[L.P_M], p[L.P_LF], p[L.P_L], p[L.P_CAR], dt, p[L.P_KVX],
-            p[L.P_KVX_SLIP], p[L.P_SLIP_TOL], p[L.P_KVY], p[L.P_VMIN], p[L.P_A_THR])
+            p[L.P_KVX_SLIP], p[L.P_SLIP_TOL], p[L.P_KVY], p[L.P_VMIN], p[L.P_A_THR], p[L.P_A_TOL])
         if math.isfinite(vref):
             self.vdot += p[L.P_KVDOT] * ((vref - self.vref_prev) / dt - self.vdot)
             self.vref_prev = vref
@@ -139,6 +142,7 @@ class ReferenceEstimator:
         gate = core and self.vx > p[L.P_VMIN] and not sliding
         kappas = [math.nan] * 4
         u_fused, lin, sig = [math.nan] * 4, [math.nan] * 4, [math.nan] * 4
+        self.drop_s += dt
         for i in range(4):
             acx, acy, acz = K.corner_accel(a, wd, r, (self.vx, self.vy), p[L.P_XC + i], p[L.P_YC + i],
                                            p[L.P_CORIOLIS] != 0)
@@ -149,12 +153,17 @@ class ReferenceEstimator:
             d_i = delta if i < 2 else 0.0
             axw, ayw = K.steer_rotate(axe, aye, d_i)
             phi_reg = az_t + g
+            restart = False
             if core and loaded:
                 self.theta[i], self.Pcov[i], _ = K.rls_step(self.theta[i], self.Pcov[i], phi_reg, (axw, ayw),
                                                           p[L.P_LAMBDA], p[L.P_PMAX], p[L.P_PHI_MIN])
                 self.theta_fast[i], self.Pcov_fast[i], _ = K.rls_step(
                     self.theta_fast[i], self.Pcov_fast[i], phi_reg, (axw, ayw), p[L.P_LAMBDA_FAST], p[L.P_PMAX],
                     p[L.P_PHI_MIN])
+                self.theta_fast[i], self.vf[i], self.falling[i], restart = K.rls_drop_reset(
+                    self.theta_fast[i], self.vf[i], self.falling[i], phi_reg, (axw, ayw), p[L.P_KVF], p[L.P_DROP_DELTA], p[L.P_PHI_MIN])
+                if restart:
+                    self.lin_lp[i] = (math.nan, math.nan)
                 self.ge[i] = K.ge_step(self.ge[i], phi_reg, (axw, ayw), (p[L.P_GE_X], p[L.P_GE_Y]), p[L.P_PHI_MIN])
             mux, muy = self.theta[i]
             mu_use = math.hypot(mux, muy)
@@ -176,6 +185,8 @@ class ReferenceEstimator:
             eps, mu_a = K.brush_invert(u_fused[i], lin[i])
             if not lin[i] >= p[L.P_MU_LIN_MIN]:
                 eps, mu_a = 0.0, math.nan
+            if core and loaded and restart and eps >= p[L.P_EPS_MIN]:
+                self.drop_s = 0.0  # a friction drop at a saturated tire
             o = out[i]
             o[L.O_UX], o[L.O_UY], o[L.O_FZ], o[L.O_FX] = mux, muy, fz_i, p[L.P_MC + i] * axw  # (9)/(13)-(14)
             o[L.O_KAPPA], o[L.O_ALPHA], o[L.O_MU_A], o[L.O_EXC] = kappa, alpha, mu_a, eps
@@ -206,6 +217,10 @@ class ReferenceEstimator:
             # split friction across the axle: this wheel slips far more than its partner
             split = K.split_axle(lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
                                  p[L.P_UTIL_MARGIN])
+            # every wheel while a friction drop crosses the wheelbase
+            split = split or self.drop_s < p[L.P_L] / max(self.vx, p[L.P_VMIN]) + p[L.P_DROP_HOLD]
+            if split:
+                self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
                 u_fused[i], 0.0 if split else eps, o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, c)

@@ -87,6 +87,20 @@ def rls_step(theta, P, phi, y, lam, p_max, phi_min):
     return theta, P, True
 
 
+def rls_drop_reset(theta, vf, falling, phi, y, k, delta, phi_min):
+    """Friction-drop detector: vf, the instantaneous y / phi low-passed; theta restarts from it when its
+    resultant falls delta below theta's and follows it while it keeps falling. Returns
+    (theta, vf, falling, restarted)."""
+    y = np.asarray(y, dtype=float)
+    if not (math.isfinite(phi) and phi >= phi_min and np.all(np.isfinite(y))):
+        return theta, vf, falling, False
+    vf = y / phi if not np.all(np.isfinite(vf)) else vf + k * (y / phi - vf)
+    u_vf, u_th = math.hypot(*vf), math.hypot(*theta)
+    if u_vf < u_th - delta or (falling and u_vf < u_th):
+        return vf.copy(), vf, True, True
+    return theta, vf, False, False
+
+
 def ge_step(theta, phi, y, gamma, phi_min):
     """(17): theta = (I - Gamma phi^2) theta + Gamma y phi."""
     y = np.asarray(y, dtype=float)
@@ -206,7 +220,7 @@ def mlp_forward(model_flat, n, h1, h2, x, x_margin=math.inf):
 
 
 def velocity_observer(vx, vy, cands, ax, ay, r, m, lf, L, c_alpha_r, dt, k_vx, k_vx_slip, slip_tol, k_vy, v_min,
-                      a_thr):
+                      a_thr, a_tol):
     """v_x anchored on the wheels (fastest when braking, slowest when driving, else mean), carried
     by dv_x/dt = a_x + v_y r; v_y pulled toward the single-track steady state."""
     vx_pred = vx + dt * (ax + vy * r)
@@ -219,6 +233,10 @@ def velocity_observer(vx, vy, cands, ax, ay, r, m, lf, L, c_alpha_r, dt, k_vx, k
         slipping = abs(ref - vx_pred) / max(abs(vx_pred), 1.0) > slip_tol
         k = min(k_vx_slip if slipping else k_vx, 1.0)
         vx = vx_pred + k * (ref - vx_pred)
+        if ax < -a_thr and ref < vx_pred:  # braking: slipping wheels carry no speed, others pull at most a_tol
+            vx = vx_pred if slipping else max(vx, vx_pred - a_tol * dt)
+        elif ax > a_thr and ref > vx_pred:
+            vx = vx_pred if slipping else min(vx, vx_pred + a_tol * dt)
         if abs(ref) < 0.05 and abs(ax) < 0.5:
             vx = ref
     else:

@@ -97,3 +97,18 @@ def test_raw_send_never_blocks_counts_full_queue():
         sent_total += link.send_rows(buf.rows, 64)
     assert link.counters.tx_full > 0
     assert sent_total + link.counters.tx_full == 200 * 64
+
+
+def test_ancillary_data_gives_kernel_time_and_drop_count():
+    """SO_TIMESTAMPNS and SO_RXQ_OVFL control messages as the kernel attaches them (the VM test reads them
+    off a real socket); other levels and short data are ignored."""
+    import socket
+    import struct
+
+    from mufric_ecu.canio.rawsock import SO_RXQ_OVFL, SO_TIMESTAMPNS, ancillary
+
+    ts = struct.pack("@qq", 1_700_000_000, 123_456_789)
+    anc = [(socket.SOL_SOCKET, SO_TIMESTAMPNS, ts), (socket.SOL_SOCKET, SO_RXQ_OVFL, struct.pack("=I", 7))]
+    assert ancillary(anc) == (1_700_000_000_123_456_789, 7)
+    assert ancillary([(socket.SOL_SOCKET, SO_TIMESTAMPNS, ts)]) == (1_700_000_000_123_456_789, -1)
+    assert ancillary([(socket.SOL_SOCKET, SO_RXQ_OVFL, b"\x01"), (101, SO_TIMESTAMPNS, ts)]) == (0, -1)

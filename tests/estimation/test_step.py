@@ -158,6 +158,36 @@ def test_locked_wheels_are_not_standstill():
     assert est.diag[D_VX] > 3.0  # still carried by a_x (truth 9.5; the locked wheels pull at tau_vx_slip_s)
 
 
+def test_friction_drop_while_braking_stops_observing_until_the_rear_axle_has_crossed():
+    """ABS braking at 8 m/s^2 (slip -0.1) onto a low-friction road: the deceleration drops to 2.7 m/s^2
+    with the slip held (a saturated tire giving less): no wheel is observed for wheelbase / v_x + drop_hold_s
+    (the 6-DoF method credits the front with the rears' grip meanwhile), then it is VALID on the new road.
+    A brake release (deceleration and slip both to zero) is no drop: the held estimate stays."""
+    from mufric_ecu.estimation.layout import P_DROP_HOLD, P_L, X_DROP_S
+
+    def run(ax_after, slip_after):
+        est = estimator()
+        st, xs = [], []
+        for t, u, ut in drive(3000, lambda k: 0.0 if k < 500 else (-8.0 if k < 2000 else ax_after),
+                              slip_fn=lambda k: 0.0 if k < 500 else (-0.1 if k < 2000 else slip_after), noise=0.01):
+            est.step(t, u, ut)
+            st.append(est.out[:4, O_STATUS].copy())
+            xs.append((est.state.x[X_DROP_S], est.diag[D_VX], est.out[W_FL, O_MU]))
+        return est, np.array(st), xs
+
+    est, st, xs = run(-2.7, -0.1)
+    assert np.all(st[1900:2000] == ST_VALID)
+    hold = est.params.p[P_L] / xs[2000][1] + est.params.p[P_DROP_HOLD]
+    k_drop = next(k for k in range(2000, 2100) if xs[k][0] < 0.01)
+    assert k_drop < 2030  # detected within 30 ms
+    assert np.all(st[k_drop:k_drop + int(hold * 1000) - 5] == ST_NOT_OBSERVABLE)
+    assert np.all(st[2600:] == ST_VALID)
+    assert xs[-1][2] < 0.4  # on the new road (2.7 / g = 0.28 utilised)
+    est, st, xs = run(0.0, 0.0)
+    assert all(x[0] > 1.0 for x in xs[1900:])  # no drop
+    assert np.all(st[2000:2500, :] == ST_VALID)  # the held estimate (hold_s 2 s)
+
+
 def test_missing_and_stale_inputs():
     def kill(slot, start, stop):
         def inject(k, u, ut):

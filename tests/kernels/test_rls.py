@@ -80,3 +80,57 @@ def test_ge_converges_slower_than_rls_but_to_the_same_value():
 
 def test_resultant():
     assert mu_resultant(0.6, 0.8) == pytest.approx(1.0)
+
+
+def _fast_rls_with_drop(reset: bool, n=400, step=200, delta=0.15):
+    """Fast RLS (0.1 s at 1 kHz) over a utilisation step 0.85 -> 0.27 at ``step``; returns its resultant."""
+    from mufric_ecu.kernels.rls import rls_drop_reset
+
+    th = np.array([[0.85, 0.0, 0.01]])
+    vf = np.zeros((1, 3))
+    vf[:, :2] = np.nan
+    out = []
+    for k in range(n):
+        mu = 0.85 if k < step else 0.27
+        rls_update(th, 0, G, -mu * G, 0.0, 0.99, 1.0, 2.0)
+        if reset:
+            rls_drop_reset(th, 0, vf, G, -mu * G, 0.0, 0.2, delta, 2.0)
+        out.append(mu_resultant(th[0, 0], th[0, 1]))
+    return np.array(out)
+
+
+def test_drop_reset_brings_a_friction_drop_to_the_fast_utilisation_within_milliseconds():
+    plain = _fast_rls_with_drop(False)
+    fast = _fast_rls_with_drop(True)
+    # without the detector 0.1 s of memory: still above 0.37 after 50 ms
+    assert plain[250] > 0.37
+    # with it (5 ms low-pass at gain 0.2 per sample): within 0.1 of the new value after 10 samples
+    assert np.all(fast[210:] < 0.37) and fast[399] == pytest.approx(0.27, abs=1e-3)
+    # before the step, and for a rise, it never acts
+    assert np.array_equal(plain[:200], fast[:200])
+
+
+def test_drop_reset_ignores_bad_input_and_matches_reference():
+    from mufric_ecu.kernels.rls import rls_drop_reset
+    from mufric_ecu.reference.kernels import rls_drop_reset as ref_reset
+
+    th = np.array([[0.5, 0.1, 0.01]])
+    vf = np.zeros((1, 3))
+    vf[:, :2] = np.nan
+    for phi, yx in ((1.0, -5.0), (G, np.nan), (np.inf, 1.0)):  # unloaded, NaN, Inf
+        assert rls_drop_reset(th, 0, vf, phi, yx, 0.0, 0.2, 0.15, 2.0) == 0
+    assert np.all(np.isnan(vf[0, :2])) and th[0, 0] == 0.5
+    rng = np.random.default_rng(3)
+    n_reset = 0
+    th_r, vf_r, falling = th[0, :2].copy(), np.full(2, np.nan), False
+    for k in range(500):
+        if k % 100 == 0:  # the friction in use back up at 0.8, then a drop to 0.2 after 50 samples
+            th[0, :2] = th_r = np.array([-0.8, 0.0])
+        phi = G + rng.normal(0, 1.0)
+        y = rng.normal(0, 1.0, 2) + np.array([-0.8 if k % 100 < 50 else -0.2, 0.0]) * phi
+        a = rls_drop_reset(th, 0, vf, phi, y[0], y[1], 0.2, 0.15, 2.0)
+        th_r, vf_r, falling, b = ref_reset(th_r, vf_r, falling, phi, y, 0.2, 0.15, 2.0)
+        assert bool(a) == b
+        assert np.allclose(th[0, :2], th_r, rtol=1e-12) and np.allclose(vf[0, :2], vf_r, rtol=1e-12)
+        n_reset += b
+    assert n_reset > 10  # the random sequence exercises the restart

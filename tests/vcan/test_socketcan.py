@@ -170,8 +170,12 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     # kernel filters in effect: the raw-socket drain saw the profile's frames (and error frames), never the
     # foreign IDs it filters (python-can would silently filter in Python had the kernel filters failed)
     drained = after["link"]["rx_frames"] - before["link"]["rx_frames"]
+    # a guest starved by a busy host lets the socket's queue overflow: the kernel drops frames, and the link
+    # reports them (SO_RXQ_OVFL); none may go missing uncounted
+    kdrop = after["link"]["rx_kernel_dropped"] - before["link"]["rx_kernel_dropped"]
+    sys.stderr.write(f"{drained} profile frames drained, {kdrop} dropped by the kernel, {n_profile} sent\n")
     assert n_foreign > 1000
-    assert n_profile <= drained <= n_profile + n_err
+    assert n_profile <= drained + kdrop <= n_profile + n_err
     # every cycle that ran produced its friction frames (two per cycle, plus a health frame every
     # RATE/10 cycles), and every one reached the bus: the alive counter (byte 2, E2E profile 5) of the
     # recorded friction frames never skips
