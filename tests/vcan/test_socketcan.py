@@ -205,8 +205,9 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     off = tmp_path / "offline.log"
     replay_offline(read_candump(inputs), Cycle(load_profile("native", v), v, RATE), off)
     live = outs.values[outs.ids == 0x180]
-    offl = decode_outputs(read_candump(off))
-    offl = offl.values[offl.ids == 0x180]
+    t_live = outs.t_ns[outs.ids == 0x180]
+    offd = decode_outputs(read_candump(off))
+    offl, t_off = offd.values[offd.ids == 0x180], offd.t_ns[offd.ids == 0x180]
     col = outs.columns.index("MuUtilX_FL")
     live_b, off_b = live[:, col], offl[:, col]
     # braking (from ~9.5 s of the run): the utilised friction the two see agrees
@@ -214,9 +215,17 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     sys.stderr.write(f"braking utilisation FL median: live {np.median(lb):.3f} ({lb.size} frames), offline "
                      f"{np.median(ob):.3f} ({ob.size})\n")
     assert lb.size > 10 and ob.size > 10
-    # the guest's cycles come irregularly (TCG; 919-1031 cycles where 900 are due), the offline replay's
-    # exactly at the rate: CI rehearsals measured live - offline = -0.02, +0.04 (tolerance: twice that)
-    assert np.median(lb) == pytest.approx(np.median(ob), abs=0.08)
+    # compared at the same instants: each live frame against the offline frame of the nearest cycle (both on
+    # the recorder's clock). The slow guest sends fewer frames, unevenly over the stop (29 of a rehearsal's
+    # braking frames against 46 offline: the two medians differed by 0.07, the paired difference is the test)
+    j = np.clip(np.searchsorted(t_off, t_live), 1, t_off.size - 1)
+    j = np.where(np.abs(t_off[j - 1] - t_live) < np.abs(t_off[j] - t_live), j - 1, j)
+    near = np.abs(t_off[j] - t_live) < 2 * 1_000_000_000 // RATE
+    pair = near & np.isfinite(live_b) & np.isfinite(off_b[j]) & (live_b < -0.2)
+    d = live_b[pair] - off_b[j][pair]
+    sys.stderr.write(f"paired live - offline: median {np.median(d):+.3f} over {d.size} frames\n")
+    assert d.size > 10
+    assert abs(np.median(d)) <= 0.08
     assert daemon.proc.poll() is None  # error frames did not hurt
 
 
