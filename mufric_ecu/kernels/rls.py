@@ -46,6 +46,7 @@ def rls_drop_reset(theta, i, vf, phi, yx, yy, k, delta, phi_min):
         return 0
     mx = yx / phi
     my = yy / phi
+    k = min(k, 1.0)  # dt / tau at a slow cycle rate (100 Hz: 2) would overshoot
     if math.isfinite(vf[i, 0]):
         vf[i, 0] += k * (mx - vf[i, 0])
         vf[i, 1] += k * (my - vf[i, 1])

@@ -146,6 +146,7 @@ static int rls_drop_reset(double *th, double *vf, double phi, double yx, double 
                           double phi_min) {
     if (!(phi >= phi_min) || !fin(yx) || !fin(yy) || !fin(phi)) return 0;
     double mx = yx / phi, my = yy / phi;
+    k = pmin(k, 1.0);  /* dt / tau at a slow cycle rate would overshoot */
     if (fin(vf[0])) { vf[0] += k * (mx - vf[0]); vf[1] += k * (my - vf[1]); }
     else { vf[0] = mx; vf[1] = my; }
     double u_vf = sqrt(vf[0] * vf[0] + vf[1] * vf[1]), u_th = sqrt(th[0] * th[0] + th[1] * th[1]);

@@ -94,7 +94,7 @@ def rls_drop_reset(theta, vf, falling, phi, y, k, delta, phi_min):
     y = np.asarray(y, dtype=float)
     if not (math.isfinite(phi) and phi >= phi_min and np.all(np.isfinite(y))):
         return theta, vf, falling, False
-    vf = y / phi if not np.all(np.isfinite(vf)) else vf + k * (y / phi - vf)
+    vf = y / phi if not np.all(np.isfinite(vf)) else vf + min(k, 1.0) * (y / phi - vf)
     u_vf, u_th = math.hypot(*vf), math.hypot(*theta)
     if u_vf < u_th - delta or (falling and u_vf < u_th):
         return vf.copy(), vf, True, True

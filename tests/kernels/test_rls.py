@@ -134,3 +134,15 @@ def test_drop_reset_ignores_bad_input_and_matches_reference():
         assert np.allclose(th[0, :2], th_r, rtol=1e-12) and np.allclose(vf[0, :2], vf_r, rtol=1e-12)
         n_reset += b
     assert n_reset > 10  # the random sequence exercises the restart
+
+
+def test_drop_detector_gain_above_one_is_capped():
+    """At a 100 Hz cycle dt / tau_util_drop_s is 2: uncapped the low-pass alternated around its input
+    (vf = 2 x - vf) and restarted the fast RLS on every other sample; capped it is the input itself."""
+    from mufric_ecu.kernels.rls import rls_drop_reset
+
+    th = np.array([[0.5, 0.0, 0.01]])
+    vf = np.zeros((1, 3))
+    vf[0, :2] = (0.0, 0.0)  # a stale start far from the input
+    restarts = [rls_drop_reset(th, 0, vf, G, 0.5 * G, 0.0, 2.0, 0.15, 2.0) for _ in range(20)]
+    assert vf[0, 0] == pytest.approx(0.5) and sum(restarts) == 0
