@@ -492,6 +492,9 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
 
     # 7. fusion ----------------------------------------------------------------------------------
     degraded_all = (not ok_az) or (not ok_p) or (not ok_q)
+    # a friction drop is crossing the wheelbase: the 6-DoF method shares the body's deceleration by load, so
+    # the front that met it is credited with the rears' grip; no wheel is observed, held values are stale
+    crossing = x[X_DROP_S] < p[P_L] / max(vx, p[P_VMIN]) + p[P_DROP_HOLD]
     for i in range(4):
         out[i, O_MU_NN] = mu_nn
         if not (core and ok_w[i]):
@@ -513,13 +516,10 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         # that slips much more per utilisation than its partner is credited with more than it gives
         split = split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                            p[P_SPLIT_LIN], p[P_UTIL_MARGIN])
-        # every wheel while a friction drop crosses the wheelbase: the 6-DoF method shares the body's
-        # deceleration by load, so the front that met the drop is credited with the rears' grip
-        if x[X_DROP_S] < p[P_L] / max(vx, p[P_VMIN]) + p[P_DROP_HOLD]:
-            split = True
+        split = split or crossing
         if split:
             eps = 0.0
-            held[i] = math.nan  # the wheel is on lower friction than its partner: what it showed before is gone
+            held[i] = math.nan  # lower friction than its partner (or a drop crossing): what it showed is gone
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
             sc[S_U + i], eps, out[i, O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
             degraded, held[i], age, p[P_EPS_MIN], p[P_MU_LIN_MIN], p[P_MU_MAX], p[P_UTIL_MARGIN], p[P_HI_UTIL],

@@ -505,6 +505,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     }
 
     /* 7. fusion */
+    int crossing = x[X_DROP_S] < p[P_L] / pmax(vx, p[P_VMIN]) + p[P_DROP_HOLD];  /* a friction drop crosses */
     int degraded_all = !ok_az || !ok_p || !ok_q;
     for (int i = 0; i < 4; i++) {
         double *o = out + i * N_OUT;
@@ -524,7 +525,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         /* split friction across the axle: this wheel slips far more than its partner */
         int split = split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                                p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);
-        if (x[X_DROP_S] < p[P_L] / pmax(vx, p[P_VMIN]) + p[P_DROP_HOLD]) split = 1;  /* a friction drop crosses */
+        if (crossing) split = 1;
         if (split) { eps = 0.0; held[i] = NAN; }  /* lower friction than its partner: no held value */
         double mu, lo, hi, held_mu;
         int st, observed;

@@ -202,6 +202,7 @@ class ReferenceEstimator:
              "util": p[L.P_UTIL_MARGIN], "hi_util": p[L.P_HI_UTIL], "hi_slip": p[L.P_HI_SLIP_REL],
              "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
         degraded_all = not (ok["az"] and ok["p"] and ok["q"])
+        crossing = self.drop_s < p[L.P_L] / max(self.vx, p[L.P_VMIN]) + p[L.P_DROP_HOLD]  # a friction drop
         for i in range(4):
             o = out[i]
             o[L.O_MU_NN] = mu_nn
@@ -217,8 +218,7 @@ class ReferenceEstimator:
             # split friction across the axle: this wheel slips far more than its partner
             split = K.split_axle(lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
                                  p[L.P_UTIL_MARGIN])
-            # every wheel while a friction drop crosses the wheelbase
-            split = split or self.drop_s < p[L.P_L] / max(self.vx, p[L.P_VMIN]) + p[L.P_DROP_HOLD]
+            split = split or crossing  # every wheel while a friction drop crosses the wheelbase
             if split:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
