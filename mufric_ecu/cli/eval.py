@@ -6,6 +6,9 @@ from pathlib import Path
 from .common import err, write_json
 
 
+ABLATION_NAMES = ("no-load-transfer", "no-torque-share")  # tools/evaluate.py ABLATIONS (not imported here: numba)
+
+
 def add_parser(sub):
     p = sub.add_parser(
         "eval", help="score the estimator against simulated ground truth (report, summary, plots)",
@@ -21,7 +24,9 @@ def add_parser(sub):
     p.add_argument("--fixtures", action="store_true", help="evaluate every committed verification fixture")
     p.add_argument("--profile", default="native", help="signal profile of the trace (default native)")
     p.add_argument("--vehicle", default="bmw_320i", help="vehicle configuration (default bmw_320i)")
-    p.add_argument("--ablation", choices=["no-load-transfer"], help="switch a model part off to see its share")
+    p.add_argument("--ablation", choices=ABLATION_NAMES, help="switch a model part off to see its share: "
+                   "no-load-transfer (the 6-DoF paper's (8)-(10), (13)), no-torque-share (each wheel's own force "
+                   "from its torque input; without it the corners share the body's force by load)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override an estimator tunable of the vehicle file for this run (repeatable; calibration: "
                         "compare the totals line of runs side by side)")
@@ -60,7 +65,7 @@ def run(args):
         return 2
     failed = 0
     index = {}
-    totals = {"false_high_events": 0, "false_low_events": 0, "coverage": []}
+    totals = {"false_high_events": 0, "false_low_events": 0, "coverage": [], "n_valid": 0, "n_covered": 0.0}
     for i, (name, trace, truth) in enumerate(jobs):
         if sys.stderr.isatty():
             print(f"\r  eval [{'#' * int(30 * i / len(jobs)):<30}] {name:<28}", end="", file=sys.stderr, flush=True)
@@ -78,6 +83,8 @@ def run(args):
             totals["false_low_events"] += m["false_low_events"]
             if m["coverage"] is not None:
                 totals["coverage"].append(m["coverage"])
+                totals["n_valid"] += m["n_valid"]  # pooled: every VALID wheel sample of every trace counts once
+                totals["n_covered"] += m["coverage"] * m["n_valid"]
     if sys.stderr.isatty():
         print(file=sys.stderr)
     for name, v in index.items():
@@ -87,10 +94,13 @@ def run(args):
             + "".join(f", NEW MISS {m}" for m in v["new_misses"]) + f" ({v['report']})")
     cov = totals["coverage"]
     totals["mean_coverage"] = sum(cov) / len(cov) if cov else None
-    del totals["coverage"]
+    totals["pooled_coverage"] = totals["n_covered"] / totals["n_valid"] if totals["n_valid"] else None
+    del totals["coverage"], totals["n_covered"]
     mc = f"{totals['mean_coverage']:.3f}" if cov else "n/a"
+    pc = (f", truth inside the bounds on {100 * totals['pooled_coverage']:.2f} % of {totals['n_valid']} VALID wheel "
+          f"samples" if totals["n_valid"] else "")
     err(f"total over {len(jobs)} trace(s), all wheels: {totals['false_high_events']} false-high and "
-        f"{totals['false_low_events']} false-low events, mean coverage {mc}" + (f" (overrides {over})" if over else ""))
+        f"{totals['false_low_events']} false-low events, mean coverage {mc}{pc}" + (f" (overrides {over})" if over else ""))
     if len(jobs) > 1:
         write_json(str(Path(args.report) / "index.json"), {"traces": index, "totals": totals, "overrides": over or {}})
     return 1 if failed else 0

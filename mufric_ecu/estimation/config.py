@@ -40,7 +40,8 @@ SCALARS = {
     "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),
     "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the brush inversion"),
     "alpha_dead_rad": (0.02, 0.0, 0.2, "PROVISIONAL: slip-angle uncertainty (single-track v_y, steering offset)"),
-    "eps_min": (0.6, 0.0, 1.0, "calibrated: brush excitation (share of sliding slip) below which friction is not observable"),
+    "eps_min": (0.55, 0.0, 1.0, "calibrated: brush excitation (share of sliding slip) below which friction is not observable "
+                "(0.6 before the torque share: split_mu_braking FL, ABS on 0.9, VALID 48 % of its excited time, 0.55: 99 %)"),
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
     "mu_max": (1.3, 0.5, 3.0, "upper bound reported when nothing narrows it (dry asphalt peak about 1.2)"),
     "util_margin": (0.05, 0.0, 0.5, "calibrated: utilised friction minus this is the lower bound (noise)"),
@@ -71,6 +72,13 @@ SCALARS = {
                          "bound, not observed"),
     "split_lin_margin": (0.1, 0.0, 10.0, "see split_slip_ratio (0.1: a slip difference of 0.005 at the nominal "
                          "stiffness 20)"),
+    "torque_split": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the axle's 6-DoF force is shared between left "
+                     "and right by the difference of the wheels' own forces (T - J dw/dt) / R, not by load as (9)/(13) "
+                     "do (split friction: the low side was credited with the axle's mean); 0: by load"),
+    "wheel_inertia_kgm2": (1.7, 0.0, 100.0, "spin inertia J of a wheel with its brake disc and drive shaft, for "
+                           "(T - J dw/dt) / R (CommonRoad BMW 320i I_y_w)"),
+    "torque_lock_ratio": (0.5, 0.0, 1.0, "a wheel turning slower than this share of v_x is locked: its brake torque is "
+                          "not its road force, and its axle falls back to the load share"),
     "nn_input_margin": (0.1, 0.0, 10.0, "Song's network answers only for inputs inside its training range widened by "
                         "this share of the half-range (normalised |x| <= 1 + margin): outside it extrapolates"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),

@@ -19,8 +19,9 @@ ROAD = 4
  P_KATT, P_KBIAS, P_STANDSTILL, P_EPS_MIN, P_MU_LIN_MIN, P_MU_MAX, P_HI_SLIP_REL, P_HI_UTIL, P_UTIL_MARGIN,
  P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
  P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI, P_SIDESLIP_MAX, P_KSIDESLIP, P_HI_RISE,
- P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD) = range(65)
-N_P_SCALARS = 65
+ P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
+ P_TQ_SPLIT, P_J_WHEEL, P_TQ_LOCK) = range(68)
+N_P_SCALARS = 68
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -37,7 +38,7 @@ N_RATES = 3  # differentiated gyro channels p, q, r
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S) = range(14)
 N_X = 14
 TI_T_PREV, TI_STEPS = range(2)
-N_SCRATCH = 96
+N_SCRATCH = 122
 NN_IN = 12
 
 # --- outputs (out[wheel or ROAD, O_*]) --------------------------------------------------------------
@@ -81,8 +82,8 @@ PF_FIELDS = (("p", (N_P,)), ("lpf", (N_LPF, 5)), ("dlpf", (N_RATES, 5)), ("arx",
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", (N_LPF, 3)), ("dlpf", (N_RATES, 3)), ("d_last", (N_RATES,)),
              ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("rls_fast", (4, 3)), ("u_vf", (4, 3)), ("ge", (4, 2)), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", (4, 2)),
-             ("exc_s", (4,)), ("scratch", (N_SCRATCH,)))
-SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)))
+             ("exc_s", (4,)), ("w_last", (4,)), ("w_draw", (4,)), ("tq_lpf", (4, 3)), ("scratch", (N_SCRATCH,)))
+SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)), ("w_last_t", (4,)))
 PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
 PI_OFF, N_PI = _offsets(PI_FIELDS)
 SF_OFF, N_SF = _offsets(SF_FIELDS)
@@ -91,10 +92,11 @@ SI_OFF, N_SI = _offsets(SI_FIELDS)
 PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "dlpf", "arx", "limit"))
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape"))
-SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_UVF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC, SF_SCRATCH = (
+(SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_UVF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC,
+ SF_WLAST, SF_WDRAW, SF_TQLPF, SF_SCRATCH) = (
     SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "u_vf", "ge", "held", "hi_lp", "lin_lp",
-                           "exc_s", "scratch"))
-SI_DLAST_T, SI_HELD_T, SI_TI = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti"))
+                           "exc_s", "w_last", "w_draw", "tq_lpf", "scratch"))
+SI_DLAST_T, SI_HELD_T, SI_TI, SI_WLAST_T = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti", "w_last_t"))
 
 
 def _views(buf, offsets, fields):
@@ -132,10 +134,14 @@ class State(NamedTuple):
     hi_lp: np.ndarray  # float64[4] low-passed upper bound per wheel
     lin_lp: np.ndarray  # float64[4, 2] low-passed linear-model utilisation and combined slip
     exc_s: np.ndarray  # float64[4] how long the excitation has stood at eps_min
+    w_last: np.ndarray  # float64[4] last wheel-speed sample (its derivative for the torque force)
+    w_draw: np.ndarray  # float64[4] held raw wheel angular acceleration
+    tq_lpf: np.ndarray  # float64[4, 3] low-pass of the torque forces (T - J dw/dt) / R
     scratch: np.ndarray  # float64[N_SCRATCH]
     d_last_t: np.ndarray  # int64[N_RATES] time of the last gyro sample
     held_t: np.ndarray  # int64[4] when the held estimate was observed
     ti: np.ndarray  # int64[2]
+    w_last_t: np.ndarray  # int64[4] time of the last wheel-speed sample
 
 
 def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape) -> Params:
@@ -163,6 +169,8 @@ def new_state(p0: float) -> State:
     v["lpf"][:] = np.nan  # biquad_step initialises each channel on its first finite sample
     v["dlpf"][:] = np.nan
     v["d_last"][:] = np.nan
+    v["w_last"][:] = np.nan
+    v["tq_lpf"][:] = np.nan
     v["held"][:] = np.nan
     v["hi_lp"][:] = np.nan
     v["lin_lp"][:] = np.nan

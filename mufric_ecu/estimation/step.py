@@ -27,6 +27,7 @@ from ..config.inputs import (
     IN_PITCH_RATE,
     IN_ROLL_RATE,
     IN_STEER_DEG,
+    IN_TQ_FL,
     IN_W_FL,
     IN_YAW_RATE,
     N_INPUTS,
@@ -35,7 +36,8 @@ from ..jit import njit
 from ..kernels.arx import arx_step
 from ..kernels.body import attitude_update, bias_update, gravity_remove, lever_arm_remove
 from ..kernels.brush import brush_invert
-from ..kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
+from ..kernels.corner import (corner_accel, effective_planar, load_transfer, steer_rotate, torque_share,
+                              wheel_torque_force)
 from ..kernels.filters import biquad_step, sample_diff
 from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_VALID, fusion_road, fusion_wheel, split_axle
 from ..kernels.mlp import mlp_forward
@@ -109,6 +111,9 @@ from .layout import (
     P_DROP_DELTA,
     P_DROP_HOLD,
     P_SPLIT_RATIO,
+    P_TQ_SPLIT,
+    P_J_WHEEL,
+    P_TQ_LOCK,
     P_ETAX,
     P_ETAY,
     P_FZ_MIN,
@@ -182,10 +187,14 @@ from .layout import (
     SF_RLSF,
     SF_UVF,
     SF_SCRATCH,
+    SF_TQLPF,
+    SF_WDRAW,
+    SF_WLAST,
     SF_X,
     SI_DLAST_T,
     SI_HELD_T,
     SI_TI,
+    SI_WLAST_T,
     TI_STEPS,
     TI_T_PREV,
     X_BAZ,
@@ -212,6 +221,8 @@ ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (s
 ATT_AY_MAX = 4.0
 S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW = 0, 6, 12, 15, 18, 22, 26, 30, 34, 46
 S_LIN, S_SIG, S_U = 78, 82, 86  # per wheel: linear-model utilisation, combined slip, fused utilisation
+S_AXW, S_AYW, S_FZI, S_LOADED = 90, 94, 98, 102  # per wheel: (9)/(13)-(14) wheel-frame accelerations, F_z, loaded
+S_WIN, S_FTQIN, S_FTQ, S_TQON = 106, 110, 114, 118  # per wheel: speed, torque force raw/filtered, shared by torque
 
 
 @njit
@@ -243,10 +254,14 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     hi_lp = sf[SF_HILP:SF_HILP + 4]
     exc_s = sf[SF_EXC:SF_EXC + 4]
     lin_lp = sf[SF_LINLP:SF_LINLP + 8].reshape((4, 2))
+    w_last = sf[SF_WLAST:SF_WLAST + 4]
+    w_draw = sf[SF_WDRAW:SF_WDRAW + 4]
+    tq_z = sf[SF_TQLPF:SF_TQLPF + 12].reshape((4, 3))
     sc = sf[SF_SCRATCH:SF_SCRATCH + N_SCRATCH]
     d_last_t = si[SI_DLAST_T:SI_DLAST_T + N_RATES]
     held_t = si[SI_HELD_T:SI_HELD_T + 4]
     ti = si[SI_TI:SI_TI + 2]
+    w_last_t = si[SI_WLAST_T:SI_WLAST_T + 4]
     g = p[P_G]
     dt = p[P_DT]
     if ti[TI_STEPS] > 0:
@@ -410,19 +425,45 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     # always. a_y keeps (13): in steady cornering its F_z_eff - W_y/2 carries the roll-stiffness split
     # between the axles that (4)'s halves do not (the static form read Song cases 1, 3, 5 0.01-0.03 lower).
     x_static = lt and p[P_XFACTOR_STATIC] != 0.0
+    for i in range(4):
+        dfi = df0 if i == 0 else (df1 if i == 1 else (df2 if i == 2 else df3))
+        axe, aye, fz_i, loaded = effective_planar(sc[S_AXC + i], sc[S_AYC + i], sc[S_AZT + i], p[P_MC + i], dfi, g,
+                                                  p[P_FZ_MIN])  # (9), (13)
+        if x_static and loaded:
+            axe = sc[S_AXC + i] * fz_i / (p[P_MC + i] * g)
+        axw, ayw = steer_rotate(axe, aye, delta if i < 2 else 0.0)  # (14)
+        sc[S_AXW + i] = axw
+        sc[S_AYW + i] = ayw
+        sc[S_FZI + i] = fz_i
+        sc[S_LOADED + i] = 1.0 if loaded else 0.0
+    # each wheel's own force (T - J w') / R, through the 6-DoF signals' low-pass (the same 50 Hz design, so
+    # both sides of the split are of one time); a locked wheel's brake torque is a reaction, not its force
+    for i in range(4):
+        sc[S_WIN + i] = u[IN_W_FL + i] if ok_w[i] else math.nan
+    sample_diff(sc[S_WIN:S_WIN + 4], u_t_ns[IN_W_FL:IN_W_FL + 4], w_last, w_last_t, w_draw, p[P_DT_MIN], p[P_DT_MAX])
+    for i in range(4):
+        turning = ok_w[i] and u[IN_W_FL + i] * p[P_R] >= p[P_TQ_LOCK] * vx
+        if turning and _valid(u, u_t_ns, timeout_ns, limit, IN_TQ_FL + i, t_ns):
+            sc[S_FTQIN + i] = wheel_torque_force(u[IN_TQ_FL + i], w_draw[i], p[P_R], p[P_J_WHEEL])
+        else:
+            sc[S_FTQIN + i] = math.nan
+    biquad_step(lpf_c[:4], tq_z, sc[S_FTQIN:S_FTQIN + 4], sc[S_FTQ:S_FTQ + 4])
+    for i in range(4):
+        on = (p[P_TQ_SPLIT] != 0.0 and core and vx > p[P_VMIN] and math.isfinite(sc[S_FTQIN + i])
+              and sc[S_LOADED + i] != 0.0)
+        sc[S_TQON + i] = 1.0 if on else 0.0
+    n_tq = torque_share(sc[S_AXW:S_AXW + 4], p[P_MC:P_MC + 4], sc[S_FZI:S_FZI + 4], sc[S_FTQ:S_FTQ + 4],
+                        sc[S_TQON:S_TQON + 4])
     x[X_DROP_S] += dt
     gate_car = core and vx > p[P_VMIN] and not sliding
     for i in range(4):
         restart = 0
-        axc = sc[S_AXC + i]
-        ayc = sc[S_AYC + i]
         azt = sc[S_AZT + i]
-        dfi = df0 if i == 0 else (df1 if i == 1 else (df2 if i == 2 else df3))
-        axe, aye, fz_i, loaded = effective_planar(axc, ayc, azt, p[P_MC + i], dfi, g, p[P_FZ_MIN])  # (9), (13)
-        if x_static and loaded:
-            axe = axc * fz_i / (p[P_MC + i] * g)
+        axw = sc[S_AXW + i]
+        ayw = sc[S_AYW + i]
+        fz_i = sc[S_FZI + i]
+        loaded = sc[S_LOADED + i] != 0.0
         d_i = delta if i < 2 else 0.0
-        axw, ayw = steer_rotate(axe, aye, d_i)  # (14)
         phi_reg = azt + g
         if core and loaded:
             rls_update(rls, i, phi_reg, axw, ayw, p[P_LAMBDA], p[P_PMAX], p[P_PHI_MIN])  # (16)
@@ -514,8 +555,10 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
             eps = 0.0
         # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
         # that slips much more per utilisation than its partner is credited with more than it gives
-        split = split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
-                           p[P_SPLIT_LIN], p[P_UTIL_MARGIN])
+        # (with the torque split the axle's wheels carry their own forces: the guard is not needed)
+        split = not (n_tq > 0 and sc[S_TQON + i] != 0.0 and sc[S_TQON + (i ^ 1)] != 0.0) and split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)],
+                                                            sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO], p[P_SPLIT_LIN],
+                                                            p[P_UTIL_MARGIN])
         split = split or crossing
         if split:
             eps = 0.0

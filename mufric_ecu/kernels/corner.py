@@ -55,3 +55,38 @@ def steer_rotate(x, y, delta):
     c = math.cos(delta)
     s = math.sin(delta)
     return c * x + s * y, -s * x + c * y
+
+
+@njit
+def wheel_torque_force(torque, w_dot, R, J):
+    """A wheel's own longitudinal road force from its spin balance J w' = T - F_x R: F_x = (T - J w') / R
+    (T drive + / brake -, N m; w' rad/s^2). Not a 6-DoF paper quantity: its (9)/(13) share an axle's
+    force between the wheels by load, which on split friction credits the low side with the axle's mean."""
+    return (torque - J * w_dot) / R
+
+
+@njit
+def torque_share(ax_w, m_c, fz, f_tq, on):
+    """Share the 6-DoF force among the wheels whose own torque forces ``f_tq`` are known (``on``), in place.
+
+    (9)/(13)-(14) give each corner the body's acceleration in proportion to its load, so a wheel on lower
+    friction than the others is credited with their grip (split friction: the 0.2 side read 0.38). For the
+    set S of wheels with ``on``: F_i = F_i,6DoF + f_i - (F_z,i / sum_S F_z) sum_S f. The set's total stays
+    the paper's (a torque error common to all, a brake-gain error, cancels), the differences between the
+    wheels come from their torques; on a uniform road (f_i proportional to F_z,i) nothing changes.
+    ax_w, fz, f_tq (4,): wheel-frame accelerations (m/s^2), normal forces (N), torque forces (N); m_c (4,):
+    corner masses. Returns the number of wheels shared (below 2 nothing is changed)."""
+    n = 0
+    fz_s = 0.0
+    f_s = 0.0
+    for i in range(4):
+        if on[i] != 0.0:
+            n += 1
+            fz_s += fz[i]
+            f_s += f_tq[i]
+    if n < 2 or not (fz_s > 0.0):
+        return 0
+    for i in range(4):
+        if on[i] != 0.0:
+            ax_w[i] += (f_tq[i] - fz[i] / fz_s * f_s) / m_c[i]
+    return n

@@ -295,8 +295,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     const double *limit = pf + PF_LIMIT;
     double *x = sf + SF_X, *lpf_z = sf + SF_LPF, *dlpf_z = sf + SF_DLPF, *d_last = sf + SF_DLAST,
            *d_raw = sf + SF_DRAW, *arx_z = sf + SF_ARX, *rls = sf + SF_RLS, *rls_f = sf + SF_RLSF, *u_vf = sf + SF_UVF, *ge = sf + SF_GE,
-           *held = sf + SF_HELD, *hi_lp = sf + SF_HILP, *lin_lp = sf + SF_LINLP, *exc_s = sf + SF_EXC, *sc = sf + SF_SCRATCH;
-    int64_t *d_last_t = si + SI_DLAST_T, *held_t = si + SI_HELD_T, *ti = si + SI_TI;
+           *held = sf + SF_HELD, *hi_lp = sf + SF_HILP, *lin_lp = sf + SF_LINLP, *exc_s = sf + SF_EXC, *sc = sf + SF_SCRATCH,
+           *w_last = sf + SF_WLAST, *w_draw = sf + SF_WDRAW, *tq_z = sf + SF_TQLPF;
+    int64_t *d_last_t = si + SI_DLAST_T, *held_t = si + SI_HELD_T, *ti = si + SI_TI, *w_last_t = si + SI_WLAST_T;
     double g = p[P_G], dt = p[P_DT];
     if (ti[TI_STEPS] > 0) {
         double dt_meas = (double)(t_ns - ti[TI_T_PREV]) * 1e-9;
@@ -432,10 +433,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         sc[S_AZE + i] = azc + p[P_ETAX + i] * axk + p[P_ETAY + i] * ayk;
     }
     arx_step(arx_c, arx_z, sc + S_AZE, sc + S_AZT, 4);
-    int gate_car = core && vx > p[P_VMIN] && !sliding;
-    x[X_DROP_S] += dt;
     for (int i = 0; i < 4; i++) {
-        int restart = 0;
         double axc = sc[S_AXC + i], ayc = sc[S_AYC + i], azt = sc[S_AZT + i];
         double mc = p[P_MC + i], fz_i = mc * (azt + g), den = fz_i - dF[i], axe = axc, aye = ayc;
         int loaded = 1;
@@ -443,7 +441,42 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         else { double f = fz_i / den; axe = axc * f; aye = ayc * f; }
         if (loaded && p[P_LOAD_TRANSFER] != 0.0 && p[P_XFACTOR_STATIC] != 0.0) axe = axc * fz_i / (mc * g);
         double d_i = i < 2 ? delta : 0.0, c = cos(d_i), s = sin(d_i);
-        double axw = c * axe + s * aye, ayw = -s * axe + c * aye;
+        sc[S_AXW + i] = c * axe + s * aye;
+        sc[S_AYW + i] = -s * axe + c * aye;
+        sc[S_FZI + i] = fz_i;
+        sc[S_LOADED + i] = loaded ? 1.0 : 0.0;
+    }
+    /* kernels/corner.py wheel_torque_force, torque_share */
+    for (int i = 0; i < 4; i++) sc[S_WIN + i] = ok_w[i] ? u[IN_W_FL + i] : NAN;
+    sample_diff(sc + S_WIN, u_t + IN_W_FL, w_last, w_last_t, w_draw, p[P_DT_MIN], p[P_DT_MAX], 4);
+    for (int i = 0; i < 4; i++) {
+        int turning = ok_w[i] && u[IN_W_FL + i] * p[P_R] >= p[P_TQ_LOCK] * vx;
+        if (turning && valid(u, u_t, timeout, limit, IN_TQ_FL + i, t_ns))
+            sc[S_FTQIN + i] = (u[IN_TQ_FL + i] - p[P_J_WHEEL] * w_draw[i]) / p[P_R];
+        else sc[S_FTQIN + i] = NAN;
+    }
+    biquad_step(lpf_c, tq_z, sc + S_FTQIN, sc + S_FTQ, 4);
+    for (int i = 0; i < 4; i++)
+        sc[S_TQON + i] = (p[P_TQ_SPLIT] != 0.0 && core && vx > p[P_VMIN] && fin(sc[S_FTQIN + i])
+                          && sc[S_LOADED + i] != 0.0) ? 1.0 : 0.0;
+    int n_tq = 0;
+    {
+        double fz_s = 0.0, f_s = 0.0;
+        for (int i = 0; i < 4; i++)
+            if (sc[S_TQON + i] != 0.0) { n_tq++; fz_s += sc[S_FZI + i]; f_s += sc[S_FTQ + i]; }
+        if (n_tq < 2 || !(fz_s > 0.0)) n_tq = 0;
+        else
+            for (int i = 0; i < 4; i++)
+                if (sc[S_TQON + i] != 0.0)
+                    sc[S_AXW + i] += (sc[S_FTQ + i] - sc[S_FZI + i] / fz_s * f_s) / p[P_MC + i];
+    }
+    int gate_car = core && vx > p[P_VMIN] && !sliding;
+    x[X_DROP_S] += dt;
+    for (int i = 0; i < 4; i++) {
+        int restart = 0;
+        double azt = sc[S_AZT + i], axw = sc[S_AXW + i], ayw = sc[S_AYW + i], fz_i = sc[S_FZI + i];
+        int loaded = sc[S_LOADED + i] != 0.0;
+        double d_i = i < 2 ? delta : 0.0;
         double phi_reg = azt + g;
         if (core && loaded) {
             rls_update(rls + 3 * i, phi_reg, axw, ayw, p[P_LAMBDA], p[P_PMAX], p[P_PHI_MIN]);
@@ -523,7 +556,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         exc_s[i] = eps >= p[P_EPS_MIN] ? exc_s[i] + p[P_DT] : 0.0;
         if (exc_s[i] < p[P_EXC_DWELL]) eps = 0.0;
         /* split friction across the axle: this wheel slips far more than its partner */
-        int split = split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
+        int split = !(n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0) &&
+                    split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                                p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);
         if (crossing) split = 1;
         if (split) { eps = 0.0; held[i] = NAN; }  /* lower friction than its partner: no held value */

@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 
-from ..config.inputs import IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_W_FL, IN_YAW_RATE
+from ..config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_TQ_FL, IN_W_FL,
+                             IN_YAW_RATE)
 from ..estimation import layout as L
 from . import kernels as K
 
@@ -22,6 +23,8 @@ class ReferenceEstimator:
         self.dlpf = [K.Biquad(params.dlpf[i]) for i in range(L.N_RATES)]
         self.diff = [K.SampleDiff(p[L.P_DT_MIN], p[L.P_DT_MAX]) for _ in range(L.N_RATES)]
         self.arx = [K.Arx2(params.arx[i]) for i in range(4)]
+        self.w_diff = [K.SampleDiff(p[L.P_DT_MIN], p[L.P_DT_MAX]) for _ in range(4)]  # wheel angular accelerations
+        self.tq_lpf = [K.Biquad(params.lpf[i]) for i in range(4)]  # torque forces, the 6-DoF signals' low-pass
         self.theta = [np.zeros(2) for _ in range(4)]
         self.Pcov = [p[L.P_P0]] * 4
         self.theta_fast = [np.zeros(2) for _ in range(4)]
@@ -143,6 +146,7 @@ class ReferenceEstimator:
         kappas = [math.nan] * 4
         u_fused, lin, sig = [math.nan] * 4, [math.nan] * 4, [math.nan] * 4
         self.drop_s += dt
+        planar = []
         for i in range(4):
             acx, acy, acz = K.corner_accel(a, wd, r, (self.vx, self.vy), p[L.P_XC + i], p[L.P_YC + i],
                                            p[L.P_CORIOLIS] != 0)
@@ -150,8 +154,25 @@ class ReferenceEstimator:
             axe, aye, fz_i, loaded = K.effective_planar(acx, acy, az_t, p[L.P_MC + i], dF[i], g, p[L.P_FZ_MIN])
             if loaded and p[L.P_LOAD_TRANSFER] != 0 and p[L.P_XFACTOR_STATIC] != 0:
                 axe = acx * fz_i / (p[L.P_MC + i] * g)  # steady-state (13) for a_x (step.py)
+            axw, ayw = K.steer_rotate(axe, aye, delta if i < 2 else 0.0)
+            planar.append([az_t, axw, ayw, fz_i, loaded])
+        # each wheel's own force (T - J w') / R, low-passed; not while locked (step.py)
+        f_in, f_tq = [math.nan] * 4, [math.nan] * 4
+        for i in range(4):
+            w_dot = self.w_diff[i].step(u[IN_W_FL + i] if ok_w[i] else math.nan, u_t[IN_W_FL + i])
+            turning = ok_w[i] and u[IN_W_FL + i] * p[L.P_R] >= p[L.P_TQ_LOCK] * self.vx
+            if turning and self.valid(u, u_t, IN_TQ_FL + i, t):
+                f_in[i] = (u[IN_TQ_FL + i] - p[L.P_J_WHEEL] * w_dot) / p[L.P_R]
+            f_tq[i] = self.tq_lpf[i].step(f_in[i])
+        tq_on = [p[L.P_TQ_SPLIT] != 0 and core and self.vx > p[L.P_VMIN] and math.isfinite(f_in[i]) and planar[i][4]
+                 for i in range(4)]
+        ax_new, n_tq = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], f_tq,
+                                      tq_on)
+        for i in range(4):
+            planar[i][1] = ax_new[i]
+        for i in range(4):
+            az_t, axw, ayw, fz_i, loaded = planar[i]
             d_i = delta if i < 2 else 0.0
-            axw, ayw = K.steer_rotate(axe, aye, d_i)
             phi_reg = az_t + g
             restart = False
             if core and loaded:
@@ -216,8 +237,9 @@ class ReferenceEstimator:
             self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
             eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] else 0.0
             # split friction across the axle: this wheel slips far more than its partner
-            split = K.split_axle(lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
-                                 p[L.P_UTIL_MARGIN])
+            # with the torque share the axle's wheels carry their own forces: no split guard
+            split = not (n_tq > 0 and tq_on[i] and tq_on[i ^ 1]) and K.split_axle(
+                lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN], p[L.P_UTIL_MARGIN])
             split = split or crossing  # every wheel while a friction drop crosses the wheelbase
             if split:
                 self.held[i] = math.nan  # lower friction than its partner: no held value

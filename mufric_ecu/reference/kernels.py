@@ -159,6 +159,19 @@ def steer_rotate(x, y, delta):
     return tuple(R @ np.array([x, y]))
 
 
+def torque_share(ax_w, m_c, fz, f_tq, on):
+    """kernels/corner.py torque_share: the set's 6-DoF force, the wheels' differences from their torques."""
+    idx = [i for i in range(4) if on[i]]
+    fz_s = sum(fz[i] for i in idx)
+    f_s = sum(f_tq[i] for i in idx)
+    ax = list(ax_w)
+    if len(idx) < 2 or not fz_s > 0:
+        return ax, 0
+    for i in idx:
+        ax[i] = ax_w[i] + (f_tq[i] - fz[i] / fz_s * f_s) / m_c[i]
+    return ax, len(idx)
+
+
 def slips(vx, vy, r, omega, R, x_axle, delta, v_min):
     """(19a)-(19b); returns the ISO slip ratio kappa = -s_x and the slip angle."""
     v_lat = vy + x_axle * r

@@ -33,12 +33,15 @@ PLANT_KEYS = {
     "rolling_resistance": (0.0, 0.0, 0.1, "coefficient f_r; 0 in CommonRoad"),
     "max_steer_deg": (61.08, 1.0, 90.0, "road-wheel steering limit [steering.max = 1.066 rad]"),
     "slip_limit": (0.12, 0.02, 0.5, "ABS/TCS slip-ratio threshold; 0.12 typical of production ABS targets"),
+    "abs_rear_select_low": (1.0, 0.0, 1.0, "1: the rear ABS releases both rear brakes by the wheel that slips more "
+                            "(select-low, production practice: on split friction the rear keeps its side force and "
+                            "the car its lane); 0: each wheel alone"),
 }
 DRIVETRAINS = {"fwd": (1.0, 0.0), "rwd": (0.0, 1.0), "awd": (0.5, 0.5)}  # (front, rear) drive torque share
 
 (P_M, P_MS, P_MU0, P_MU1, P_MU2, P_MU3, P_LF, P_LR, P_TF, P_TR, P_HS, P_R, P_IXX, P_IYY, P_IZZ,
  P_KSF, P_KSR, P_CSF, P_CSR, P_KAF, P_KAR, P_KT, P_IW, P_BRAKE_FRONT, P_DRIVE_FRONT, P_CDA, P_FRR,
- P_MAX_STEER, P_SLIP_LIMIT, P_STEER_RATIO, P_TIRE_MODEL, P_IMU_X, P_IMU_Y, P_IMU_Z, P_TIRE) = range(35)
+ P_MAX_STEER, P_SLIP_LIMIT, P_STEER_RATIO, P_TIRE_MODEL, P_IMU_X, P_IMU_Y, P_IMU_Z, P_ABS_SELECT_LOW, P_TIRE) = range(36)
 N_PLANT = P_TIRE + len(TIRE_COEFFS)
 RHO_AIR = 1.2  # kg/m^3 at 20 degC, sea level
 
@@ -92,6 +95,7 @@ def plant_params(vehicle, overrides: dict | None = None) -> np.ndarray:
     p[P_CDA], p[P_FRR] = v["drag_area_m2"], v["rolling_resistance"]
     p[P_MAX_STEER] = np.radians(v["max_steer_deg"])
     p[P_SLIP_LIMIT] = v["slip_limit"]
+    p[P_ABS_SELECT_LOW] = v["abs_rear_select_low"]
     p[P_STEER_RATIO] = vehicle.steering_ratio
     p[P_TIRE_MODEL] = model
     p[P_IMU_X:P_IMU_Z + 1] = vehicle.imu_position_m

@@ -28,7 +28,7 @@ from ..config.units import G0
 from ..jit import njit
 from .params import (P_BRAKE_FRONT, P_CDA, P_CSF, P_CSR, P_DRIVE_FRONT, P_FRR, P_HS, P_IMU_X, P_IMU_Y, P_IMU_Z,
                      P_IW, P_IXX, P_IYY, P_IZZ, P_KAF, P_KAR, P_KSF, P_KSR, P_KT, P_LF, P_LR, P_M, P_MAX_STEER, P_MS,
-                     P_MU0, P_R, P_SLIP_LIMIT, P_STEER_RATIO, P_TF, P_TIRE, P_TIRE_MODEL, P_TR, RHO_AIR)
+                     P_MU0, P_R, P_ABS_SELECT_LOW, P_SLIP_LIMIT, P_STEER_RATIO, P_TF, P_TIRE, P_TIRE_MODEL, P_TR, RHO_AIR)
 from .tire import tire_forces
 
 # state vector
@@ -248,8 +248,11 @@ def sim_run(p, fz0, x, n, substeps, steer, speed_ref, drive, brake, abs_on, tcs_
             # ABS / TCS: slip limiters that release torque past the slip threshold (previous sample's slip)
             if k > 0:
                 kap = truth[k - 1, TR_SLIP + i]
+                kap_b = kap
+                if not front and p[P_ABS_SELECT_LOW] != 0.0:
+                    kap_b = min(truth[k - 1, TR_SLIP + 2], truth[k - 1, TR_SLIP + 3])  # select-low rear axle
                 if abs_on:
-                    x[X_GB + i] = max(x[X_GB + i] - 0.05, 0.0) if kap < -p[P_SLIP_LIMIT] else min(
+                    x[X_GB + i] = max(x[X_GB + i] - 0.05, 0.0) if kap_b < -p[P_SLIP_LIMIT] else min(
                         x[X_GB + i] + 0.01, 1.0)
                 if tcs_on:
                     x[X_GD + i] = max(x[X_GD + i] - 0.05, 0.0) if kap > p[P_SLIP_LIMIT] else min(

@@ -24,7 +24,7 @@ from ..estimation import layout as layout_mod
 from ..estimation import step as step_mod
 from ..estimation.estimator import Estimator
 from ..kernels import fusion as fusion_mod
-from .synthetic import drive
+from .synthetic import drive, torques_split
 
 SOURCE = Path(__file__).resolve().parents[1] / "native" / "step_ref.c"
 PREFIXES = ("P_", "O_", "SF_", "SI_", "PF_", "PI_", "X_", "CH_", "D_", "F_", "TI_", "N_", "S_", "IN_", "ST_",
@@ -77,7 +77,8 @@ def recorded_inputs(n: int = 4000):
     wheel speeds at 100 Hz and steering at 50 Hz held between samples."""
     v = load_vehicle()
     runs = list(drive(v, n, lambda k: -6.0 if k > n * 0.4 else 0.3, lambda k: 2.0,
-                      lambda k: -0.06 if k > n * 0.4 else 0.0, noise=0.02, wheel_period=10, steer_period=20))
+                      lambda k: -0.06 if k > n * 0.4 else 0.0, noise=0.02, wheel_period=10, steer_period=20,
+                      torque_fn=torques_split(n * 0.4)))
     ts = np.array([r[0] for r in runs], dtype=np.int64)
     us = np.ascontiguousarray([r[1] for r in runs], dtype=np.float64)
     uts = np.ascontiguousarray([r[2] for r in runs], dtype=np.int64)

@@ -13,7 +13,7 @@ from ..estimation.step import estimator_step
 from ..jit import njit
 from ..reference.estimator import ReferenceEstimator
 from .bench_codec import _stats_us
-from .synthetic import drive
+from .synthetic import drive, torques_split
 
 
 @njit
@@ -28,7 +28,7 @@ def run(n: int = 20000, n_ref: int = 2000) -> dict:
     v = load_vehicle()
     runs = [(t, u.copy(), ut.copy()) for t, u, ut in drive(
         v, 2000, lambda k: -6.0 if k > 800 else 0.3, lambda k: 2.0, lambda k: -0.06 if k > 800 else 0.0, noise=0.02,
-        wheel_period=10, steer_period=20)]
+        wheel_period=10, steer_period=20, torque_fn=torques_split(800))]
     ts = np.array([r[0] for r in runs], dtype=np.int64)
     us = np.array([r[1] for r in runs])
     uts = np.array([r[2] for r in runs])

@@ -28,7 +28,9 @@ from .decode import decode_outputs
 MARGIN = 0.1  # false-low / false-high: beyond the truth by more than this
 SETTLE_S = 1.0
 EXCITED_UTIL = 0.7  # "excited": utilised friction >= 70 % of the peak
-ABLATIONS = {"no-load-transfer": {"load_transfer": 0.0}}
+# model parts an evaluation can switch off (--ablation) to show their share
+ABLATIONS = {"no-load-transfer": {"load_transfer": 0.0},  # (8)-(10), (13) of the 6-DoF paper
+             "no-torque-share": {"torque_split": 0.0}}  # the wheels' own forces from their torques
 
 
 def _events(mask) -> int:

@@ -9,8 +9,8 @@ import math
 
 import numpy as np
 
-from ..config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_STEER_RATE, IN_W_FL,
-                             IN_YAW_RATE, N_INPUTS)
+from ..config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_STEER_RATE, IN_TQ_FL,
+                             IN_W_FL, IN_YAW_RATE, N_INPUTS)
 from ..config.units import G0
 
 MS = 1_000_000
@@ -18,11 +18,12 @@ T0 = 10**12
 
 
 def drive(vehicle, n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0, seed=0, noise=0.0, jitter_ns=0,
-          wheel_period=1, steer_period=1, present=None, inject=None):
+          wheel_period=1, steer_period=1, present=None, inject=None, torque_fn=None):
     """Yield (t_ns, u, u_t_ns) of a flat-road run at 1 kHz: a_x, a_y given per cycle, yaw rate
     a_y / v_x, all wheels at (1 + slip) v_x / R, steering from the kinematic single track.
     ``wheel_period``/``steer_period`` hold those inputs (production 100 / 50 Hz); ``present``
-    masks absent inputs; ``inject(k, u, u_t_ns)`` corrupts cycle k."""
+    masks absent inputs; ``inject(k, u, u_t_ns)`` corrupts cycle k; ``torque_fn(k)`` gives the four wheel
+    torques (N m, with the wheel speeds' period; absent without it)."""
     rng = np.random.default_rng(seed)
     u = np.full(N_INPUTS, np.nan)
     ut = np.zeros(N_INPUTS, np.int64)
@@ -42,6 +43,9 @@ def drive(vehicle, n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0
             for i in range(4):
                 u[IN_W_FL + i] = vx * (1.0 + slip_fn(k)) / R + (rng.normal(0, noise) if noise else 0.0)
                 ut[IN_W_FL + i] = t
+            if torque_fn is not None:
+                u[IN_TQ_FL:IN_TQ_FL + 4] = torque_fn(k)
+                ut[IN_TQ_FL:IN_TQ_FL + 4] = t
         if k % steer_period == 0:
             u[IN_STEER_DEG] = math.degrees(math.atan(vehicle.wheelbase_m * r / max(vx, 1.0))) * vehicle.steering_ratio
             u[IN_STEER_RATE] = 0.0
@@ -50,7 +54,15 @@ def drive(vehicle, n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0
             u[~present] = np.nan
         if inject is not None:
             inject(k, u, ut)
-        yield t, u, ut
+        yield t, u.copy(), ut.copy()  # copies: a caller keeping the cycles (list(drive(...))) gets each one
+
+
+def torques_split(k0, shares=(0.3, 0.2, 0.3, 0.2), total_nm=-2400.0):
+    """A ``torque_fn`` for ``drive``: from cycle k0 the total brake torque split unevenly between the sides
+    (left 60 %), so that the benchmark's step runs the torque share with unequal wheels."""
+    tq = total_nm * np.asarray(shares)
+    zero = np.zeros(4)
+    return lambda k: tq if k > k0 else zero
 
 
 def braking_check(decel=6.0, slip=-0.05, n=3000, start=1000, noise=0.02):

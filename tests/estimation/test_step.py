@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mufric_ecu.config.inputs import IN_AY, IN_AZ, IN_STEER_DEG, IN_W_FL, IN_YAW_RATE, N_INPUTS
+from mufric_ecu.config.inputs import IN_AY, IN_AZ, IN_STEER_DEG, IN_TQ_FL, IN_W_FL, IN_YAW_RATE, N_INPUTS
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.estimation.estimator import Estimator
@@ -81,6 +81,68 @@ def test_step_matches_reference_with_network_weight_and_ablations():
 
     est.params.p[P_W_NN] = 0.5  # exercise the network path (its answer is meaningless: untrained)
     assert_matches_reference(est, runs)
+
+
+def _split_torques(decel, shares, slip=-0.05, k0=500, noise=0.0, seed=1):
+    """Wheel torques that make wheel i carry shares[i] of the braking force m a (from cycle k0), with the
+    spin term J w' of wheels decelerating at (1 + slip) a: T = R F + J w'."""
+    from mufric_ecu.estimation.config import SCALARS
+
+    rng = np.random.default_rng(seed)
+    R, J, m = VEH.rolling_radius_m, SCALARS["wheel_inertia_kgm2"][0], VEH.mass_kg
+    w_dot = -(1.0 + slip) * decel / R
+    forces = -m * decel * np.asarray(shares)
+
+    def fn(k):
+        if k <= k0:
+            return np.zeros(4)
+        return R * forces + J * w_dot + (rng.normal(0, noise, 4) if noise else 0.0)
+    return fn, forces
+
+
+def test_step_matches_reference_with_torque_inputs_locked_wheel_and_gaps():
+    fn, _ = _split_torques(5.0, (0.4, 0.2, 0.25, 0.15), noise=20.0)
+
+    def inject(k, u, ut):
+        if 1200 <= k < 1300:
+            u[IN_W_FL + 1] = 0.0  # FR locked: its brake torque is not its force
+        if k == 1700:
+            u[IN_TQ_FL + 3] = np.nan  # torque RR missing one cycle
+        if 2000 <= k < 2040:
+            ut[IN_TQ_FL] -= 50 * MS  # torque FL stale
+
+    runs = drive(3000, lambda k: -5.0 if k > 500 else 0.0, lambda k: 1.0, lambda k: -0.05 if k > 500 else 0.0,
+                 noise=0.02, jitter_ns=200_000, inject=inject, torque_fn=fn)
+    assert_matches_reference(estimator(), runs)
+
+
+def test_torque_inputs_give_each_wheel_its_own_force_on_split_friction():
+    """Braking at 5 m/s^2 with the left wheels carrying 65 % of the force (split friction): (9)/(13)
+    alone share each axle's force by load (left = right); with the wheel torques every corner's force
+    is its own (T - J w') / R, within 4 % of the axle's force, and the left wheels' utilisation is the higher."""
+    shares = (0.4, 0.2, 0.25, 0.15)
+    fn, forces = _split_torques(5.0, shares)
+    runs = list(drive(2500, lambda k: -5.0 if k > 500 else 0.0, slip_fn=lambda k: -0.05 if k > 500 else 0.0,
+                      noise=0.02, torque_fn=fn))
+    fx = {}
+    for split in (1.0, 0.0):
+        est = estimator(torque_split=split)
+        for t, u, ut in runs:
+            est.step(t, u, ut)
+        fx[split] = est.out[:4, O_FX].copy()
+        ux = est.out[:4, O_UX].copy()
+    axle = (forces[0] + forces[1], forces[2] + forces[3])
+    for i in range(4):
+        assert fx[1.0][i] == pytest.approx(forces[i], abs=0.04 * abs(axle[i // 2]))
+    for a in (0, 1):  # by load (torque_split=0): the sides differ by under 10 % of the axle's force, truly by 23-33 %
+        assert abs(fx[0.0][2 * a] - fx[0.0][2 * a + 1]) < 0.1 * abs(axle[a])
+        true_d = forces[2 * a] - forces[2 * a + 1]
+        assert abs(fx[1.0][2 * a] - fx[1.0][2 * a + 1] - true_d) < 0.05 * abs(axle[a])
+    assert ux[0] == pytest.approx(ux[1], abs=0.05)  # one utilisation per axle
+    est = estimator()
+    for t, u, ut in runs:
+        est.step(t, u, ut)
+    assert est.out[W_FL, O_UX] < est.out[W_FL + 1, O_UX] - 0.2  # braking: more negative on the high side
 
 
 def test_rls_converges_to_true_utilised_friction_in_braking():

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from mufric_ecu.kernels.body import gravity_remove, lever_arm_remove
-from mufric_ecu.kernels.corner import corner_accel, effective_planar, load_transfer, steer_rotate
+from mufric_ecu.kernels.corner import (corner_accel, effective_planar, load_transfer, steer_rotate, torque_share,
+                                      wheel_torque_force)
 from mufric_ecu.kernels.slip import slip_compute
 from mufric_ecu.reference import kernels as R
 
@@ -107,3 +108,42 @@ def test_attitude_integrates_euler_rates_in_a_steady_rolled_turn():
     for _ in range(1000):
         phi, theta = attitude_update(phi, theta, 0.0, 0.01, 0.0, 0.0, 20.0, 0.0, 0.0, G, dt, 0.0, False)
     assert theta == pytest.approx(0.01, rel=1e-9) and phi == 0.0
+
+
+def test_wheel_torque_force_spin_balance():
+    # braking 1000 N m on a wheel decelerating at 20 rad/s^2 (J 1.5): the road takes 1000 - 30 N m
+    assert wheel_torque_force(-1000.0, -20.0, 0.3, 1.5) == pytest.approx((-1000.0 + 30.0) / 0.3)
+    assert wheel_torque_force(200.0, 0.0, 0.3, 1.5) == pytest.approx(200.0 / 0.3)
+
+
+def _share(ax, m, fz, f, on):
+    a = np.array(ax, float)
+    n = torque_share(a, np.array(m, float), np.array(fz, float), np.array(f, float), np.array(on, float))
+    ref, n_ref = R.torque_share(ax, m, fz, f, on)
+    assert n == n_ref and np.allclose(a, ref, rtol=1e-12, atol=1e-12)
+    return a, n
+
+
+def test_torque_share_keeps_the_total_and_takes_the_differences_from_the_torques():
+    m = [420.0, 410.0, 380.0, 390.0]
+    fz = [4800.0, 4700.0, 3100.0, 3200.0]
+    f = [-3000.0, -700.0, -1500.0, -600.0]  # split friction: the left wheels give more
+    c = sum(f) / sum(fz)
+    ax6 = [c * z / mi for z, mi in zip(fz, m)]  # the 6-DoF share of the same total: by load
+    a, n = _share(ax6, m, fz, f, [1, 1, 1, 1])
+    assert n == 4
+    assert a * np.array(m) == pytest.approx(f)  # every wheel its own force
+    # a total that the torques do not explain (drag, a gain error) stays shared by load
+    ax_more = [1.1 * v for v in ax6]
+    a, _ = _share(ax_more, m, fz, f, [1, 1, 1, 1])
+    assert (a * np.array(m)).sum() == pytest.approx(np.dot(ax_more, m))
+    assert np.diff(a[:2] * m[:2]) == pytest.approx(np.diff(f[:2]) + 0.1 * c * np.diff(fz[:2]))
+    # on a uniform road (f proportional to F_z) nothing changes, whatever a common torque gain error
+    for gain in (1.0, 0.8, 1.25):
+        a, _ = _share(ax6, m, fz, [-0.5 * gain * z for z in fz], [1, 1, 1, 1])
+        assert np.allclose(a, ax6)
+    # only the wheels with a known torque force: one wheel alone is left as it is
+    a, n = _share(ax6, m, fz, f, [1, 1, 0, 0])
+    assert n == 2 and np.allclose(a[2:], ax6[2:]) and (a[:2] * m[:2]).sum() == pytest.approx(np.dot(ax6[:2], m[:2]))
+    a, n = _share(ax6, m, fz, f, [0, 1, 0, 0])
+    assert n == 0 and np.allclose(a, ax6)

@@ -170,3 +170,19 @@ def test_imu_lever_arm_adds_centripetal_and_tangential_terms(tmp_path):
     assert abs(r) > 0.1
     d = ahead.true_inputs[-1, AX] - at_cg.true_inputs[-1, AX]
     assert d == pytest.approx(-r * r * 1.0, rel=0.02)
+
+
+def test_select_low_rear_abs_keeps_a_split_friction_stop_straight(tmp_path):
+    """Split friction (left 0.9, right 0.2), full ABS braking: with the rear brakes released by the wheel that
+    slips more (select-low, the default) both rear torques stay equal and the car stops nearly straight;
+    each rear wheel on its own spins it."""
+    from mufric_ecu.sim.plant import TR_PSI, TR_TORQUE
+
+    text = ("duration_s: 4\ninitial: {speed_kmh: 80}\nroad: {left: 0.9, right: 0.2}\n"
+            "driver: {brake_torque_nm: [[0.5, 0], [0.7, 6000]], abs: true}\n")
+    low = _sim(tmp_path, text)
+    alone = _sim(tmp_path, text, {"abs_rear_select_low": 0.0}, name="alone.yaml")
+    rl, rr = low.truth[:, TR_TORQUE + 2], low.truth[:, TR_TORQUE + 3]
+    assert np.max(np.abs(rl - rr)) < 1e-6 * np.max(np.abs(rl))
+    assert np.max(np.abs(low.truth[:, TR_PSI])) < math.radians(15)
+    assert np.max(np.abs(alone.truth[:, TR_PSI])) > math.radians(45)

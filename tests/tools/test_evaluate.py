@@ -91,3 +91,21 @@ def test_eval_set_overrides_a_tunable_and_rejects_unknown_keys(tmp_path, capsys)
     assert main(["eval", trace, "--set", "nonesuch=1", "--report", str(tmp_path / "c")]) == 2
     assert main(["eval", trace, "--set", "eps_min=7", "--report", str(tmp_path / "c")]) == 2
     assert "eps_min must be in [0.0, 1.0]" in capsys.readouterr().err
+
+
+def test_ablation_no_torque_share_shows_what_the_wheel_torques_contribute(tmp_path):
+    """split_mu_braking (left 0.9, right 0.2, ABS): with the wheel torques each wheel's braking force is its
+    own; without them (9)/(13) share each axle's force by load, and the 0.2 side is credited with the mean."""
+    from mufric_ecu.cli.eval import ABLATION_NAMES
+    from mufric_ecu.cli.main import main
+    from mufric_ecu.sim.fixtures import fixture_trace
+    from mufric_ecu.tools.evaluate import ABLATIONS
+
+    assert set(ABLATION_NAMES) == set(ABLATIONS)
+    trace = str(fixture_trace("split_mu_braking"))
+    assert main(["eval", trace, "--no-plots", "--report", str(tmp_path / "a")]) in (0, 1)
+    assert main(["eval", trace, "--no-plots", "--ablation", "no-torque-share", "--report", str(tmp_path / "b")]) in (0, 1)
+    a, b = (json.loads((tmp_path / d / "report.json").read_text())["wheels"] for d in "ab")
+    for w in ("fr", "rr"):  # the low side
+        assert a[w]["force_rel_l2_braking"] < 0.3 < b[w]["force_rel_l2_braking"]
+        assert a[w]["util_p95_abs_err"] < b[w]["util_p95_abs_err"]
