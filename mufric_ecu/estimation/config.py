@@ -79,6 +79,10 @@ SCALARS = {
                            "(T - J dw/dt) / R (CommonRoad BMW 320i I_y_w)"),
     "torque_lock_ratio": (0.5, 0.0, 1.0, "a wheel turning slower than this share of v_x is locked: its brake torque is "
                           "not its road force, and its axle falls back to the load share"),
+    "torque_rel_tol": (0.05, 0.0, 1.0, "relative error of a wheel torque signal (brake pressure x pad friction): a "
+                       "wheel's departure from the load share shrinks by this share of its torque force first "
+                       "(split_mu_braking FR/RR VALID and covered with 0.15; a 15 % left-right error without it: "
+                       "mu_step_braking's 0.3 side 0.1 high for 0.6 s)"),
     "nn_input_margin": (0.1, 0.0, 10.0, "Song's network answers only for inputs inside its training range widened by "
                         "this share of the half-range (normalised |x| <= 1 + margin): outside it extrapolates"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),

@@ -114,6 +114,7 @@ from .layout import (
     P_TQ_SPLIT,
     P_J_WHEEL,
     P_TQ_LOCK,
+    P_TQ_TOL,
     P_ETAX,
     P_ETAY,
     P_FZ_MIN,
@@ -222,7 +223,8 @@ ATT_AY_MAX = 4.0
 S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW = 0, 6, 12, 15, 18, 22, 26, 30, 34, 46
 S_LIN, S_SIG, S_U = 78, 82, 86  # per wheel: linear-model utilisation, combined slip, fused utilisation
 S_AXW, S_AYW, S_FZI, S_LOADED = 90, 94, 98, 102  # per wheel: (9)/(13)-(14) wheel-frame accelerations, F_z, loaded
-S_WIN, S_FTQIN, S_FTQ, S_TQON = 106, 110, 114, 118  # per wheel: speed, torque force raw/filtered, shared by torque
+S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC = 106, 110, 114, 118, 122  # per wheel: speed, torque force raw/filtered,
+# shared by torque, torque_share's scratch
 
 
 @njit
@@ -453,7 +455,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
               and sc[S_LOADED + i] != 0.0)
         sc[S_TQON + i] = 1.0 if on else 0.0
     n_tq = torque_share(sc[S_AXW:S_AXW + 4], p[P_MC:P_MC + 4], sc[S_FZI:S_FZI + 4], sc[S_FTQ:S_FTQ + 4],
-                        sc[S_TQON:S_TQON + 4])
+                        sc[S_TQON:S_TQON + 4], p[P_TQ_TOL], sc[S_TQC:S_TQC + 4])
     x[X_DROP_S] += dt
     gate_car = core and vx > p[P_VMIN] and not sliding
     for i in range(4):

@@ -66,16 +66,20 @@ def wheel_torque_force(torque, w_dot, R, J):
 
 
 @njit
-def torque_share(ax_w, m_c, fz, f_tq, on):
+def torque_share(ax_w, m_c, fz, f_tq, on, tol, c):
     """Share the 6-DoF force among the wheels whose own torque forces ``f_tq`` are known (``on``), in place.
 
     (9)/(13)-(14) give each corner the body's acceleration in proportion to its load, so a wheel on lower
     friction than the others is credited with their grip (split friction: the 0.2 side read 0.38). For the
-    set S of wheels with ``on``: F_i = F_i,6DoF + f_i - (F_z,i / sum_S F_z) sum_S f. The set's total stays
-    the paper's (a torque error common to all, a brake-gain error, cancels), the differences between the
-    wheels come from their torques; on a uniform road (f_i proportional to F_z,i) nothing changes.
-    ax_w, fz, f_tq (4,): wheel-frame accelerations (m/s^2), normal forces (N), torque forces (N); m_c (4,):
-    corner masses. Returns the number of wheels shared (below 2 nothing is changed)."""
+    set S of wheels with ``on``, each wheel's departure from the load share, c_i = f_i - (F_z,i / sum_S F_z)
+    sum_S f, is added to its 6-DoF force: the set's total stays the paper's (a torque error common to all
+    wheels cancels), the differences come from the torques, and on a uniform road (f proportional to F_z)
+    nothing changes. A wheel torque reported from brake pressure carries the pads' friction error, which
+    differs between wheels: each c_i first shrinks by ``tol`` |f_i| toward 0 (a 15 % side-to-side error read
+    as a difference put the 0.3 side of a uniform stop 0.1 high), and the shrunk departures are re-centred
+    to sum to 0 by load. ax_w, fz, f_tq (4,): wheel-frame accelerations (m/s^2), normal forces (N), torque
+    forces (N); m_c (4,): corner masses; c (4,): scratch. Returns the number of wheels shared (below 2
+    nothing is changed)."""
     n = 0
     fz_s = 0.0
     f_s = 0.0
@@ -86,7 +90,15 @@ def torque_share(ax_w, m_c, fz, f_tq, on):
             f_s += f_tq[i]
     if n < 2 or not (fz_s > 0.0):
         return 0
+    c_s = 0.0
+    for i in range(4):
+        c[i] = 0.0
+        if on[i] != 0.0:
+            d = f_tq[i] - fz[i] / fz_s * f_s
+            shrink = tol * abs(f_tq[i])
+            c[i] = d - shrink if d > shrink else (d + shrink if d < -shrink else 0.0)
+            c_s += c[i]
     for i in range(4):
         if on[i] != 0.0:
-            ax_w[i] += (f_tq[i] - fz[i] / fz_s * f_s) / m_c[i]
+            ax_w[i] += (c[i] - fz[i] / fz_s * c_s) / m_c[i]
     return n

@@ -465,10 +465,19 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         for (int i = 0; i < 4; i++)
             if (sc[S_TQON + i] != 0.0) { n_tq++; fz_s += sc[S_FZI + i]; f_s += sc[S_FTQ + i]; }
         if (n_tq < 2 || !(fz_s > 0.0)) n_tq = 0;
-        else
+        else {
+            double c_s = 0.0, *c = sc + S_TQC;
+            for (int i = 0; i < 4; i++) {
+                c[i] = 0.0;
+                if (sc[S_TQON + i] != 0.0) {
+                    double d = sc[S_FTQ + i] - sc[S_FZI + i] / fz_s * f_s, shrink = p[P_TQ_TOL] * fabs(sc[S_FTQ + i]);
+                    c[i] = d > shrink ? d - shrink : (d < -shrink ? d + shrink : 0.0);
+                    c_s += c[i];
+                }
+            }
             for (int i = 0; i < 4; i++)
-                if (sc[S_TQON + i] != 0.0)
-                    sc[S_AXW + i] += (sc[S_FTQ + i] - sc[S_FZI + i] / fz_s * f_s) / p[P_MC + i];
+                if (sc[S_TQON + i] != 0.0) sc[S_AXW + i] += (c[i] - sc[S_FZI + i] / fz_s * c_s) / p[P_MC + i];
+        }
     }
     int gate_car = core && vx > p[P_VMIN] && !sliding;
     x[X_DROP_S] += dt;

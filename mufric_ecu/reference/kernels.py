@@ -159,16 +159,22 @@ def steer_rotate(x, y, delta):
     return tuple(R @ np.array([x, y]))
 
 
-def torque_share(ax_w, m_c, fz, f_tq, on):
-    """kernels/corner.py torque_share: the set's 6-DoF force, the wheels' differences from their torques."""
+def torque_share(ax_w, m_c, fz, f_tq, on, tol):
+    """kernels/corner.py torque_share: the set's 6-DoF force; each wheel's departure from the load share,
+    shrunk by tol |f_i| toward 0 and re-centred by load, from its torque."""
     idx = [i for i in range(4) if on[i]]
     fz_s = sum(fz[i] for i in idx)
     f_s = sum(f_tq[i] for i in idx)
     ax = list(ax_w)
     if len(idx) < 2 or not fz_s > 0:
         return ax, 0
+    c = {}
     for i in idx:
-        ax[i] = ax_w[i] + (f_tq[i] - fz[i] / fz_s * f_s) / m_c[i]
+        d = f_tq[i] - fz[i] / fz_s * f_s
+        c[i] = math.copysign(max(abs(d) - tol * abs(f_tq[i]), 0.0), d)
+    c_s = sum(c.values())
+    for i in idx:
+        ax[i] = ax_w[i] + (c[i] - fz[i] / fz_s * c_s) / m_c[i]
     return ax, len(idx)
 
 

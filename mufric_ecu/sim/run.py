@@ -83,7 +83,7 @@ def simulate(sc, vehicle=None, plant_overrides=None) -> SimResult:
     if not np.all(np.isfinite(truth)):
         raise ConfigError(f"{sc.source or sc.name}: the simulation diverged (non-finite state); check the plant "
                           "parameters and the driver inputs")
-    return SimResult(sc, vehicle, truth, sens, apply_sensors(sens, sc.seed, sc.noise), wall)
+    return SimResult(sc, vehicle, truth, sens, apply_sensors(sens, sc.seed, sc.noise, sc.torque_gain), wall)
 
 
 def write_trace(res: SimResult, profile, path, channel: str = "vcan0", jitter_us: float = 20.0, progress=None) -> int:

@@ -27,6 +27,8 @@ Format (every key but ``duration_s`` optional; see ``sim/scenarios/`` for the li
       abs: true                         # slip limiters (plant.slip_limit)
       tcs: false
     sensors: {noise: true}              # false: ideal sensors (the DBC's resolution still applies)
+                                        # torque_gain: [1.1, 1.0, 1.1, 1.0] scales the reported wheel
+                                        # torques (a brake-pressure estimate's pad-friction error)
                                         # tire: true adds the in-tire accelerometer modules' frames
                                         # (dbc/mufric_tire.dbc, channel vcan1; sim/tireframes.py)
     grid:                               # optional: one run per combination, named <name>_<index>
@@ -89,6 +91,7 @@ class Scenario:
     noise: bool
     source: str = ""
     tire_sensor: bool = False
+    torque_gain: tuple = (1.0, 1.0, 1.0, 1.0)  # reported / true wheel torque, fl, fr, rl, rr
 
     @property
     def n_samples(self) -> int:
@@ -198,7 +201,7 @@ def scenario_from_dict(d: LineDict, name: str) -> Scenario:
     initial = _mapping(d, "initial")
     check_keys(initial, {"speed_kmh"}, what="initial")
     sensors = _mapping(d, "sensors")
-    check_keys(sensors, {"noise", "tire"}, what="sensors")
+    check_keys(sensors, {"noise", "tire", "torque_gain"}, what="sensors")
     along, mu = _road(_mapping(d, "road")) if "road" in d else ("time", (Breakpoints((0.0,), (1.0,)),) * 4)
     drv = _driver(_mapping(d, "driver"))
     for key in ("vehicle", "profile", "name", "description"):
@@ -210,7 +213,17 @@ def scenario_from_dict(d: LineDict, name: str) -> Scenario:
         profile=d.get("profile", "native"), seed=int(number(d, "seed", 0, 2**31, default=0, integer=True)),
         speed0_kmh=number(initial, "speed_kmh", 0, 300, default=0.0), road_along=along, road_mu=mu,
         steer_sine=drv.pop("steer_sine"), **drv, noise=_flag(sensors, "noise", True), source=d.source,
-        tire_sensor=_flag(sensors, "tire", False))
+        tire_sensor=_flag(sensors, "tire", False), torque_gain=_torque_gain(sensors))
+
+
+def _torque_gain(sensors) -> tuple:
+    g = sensors.get("torque_gain", 1.0)
+    vals = g if isinstance(g, list) else [g]
+    if len(vals) not in (1, 4) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and 0.1 <= v <= 10.0
+                                          for v in vals):
+        raise ConfigError(f"{sensors.where('torque_gain')}: torque_gain must be a number or four numbers "
+                          f"(fl, fr, rl, rr), each in [0.1, 10]")
+    return tuple(float(v) for v in (vals * 4 if len(vals) == 1 else vals))
 
 
 def _set_path(d: LineDict, dotted: str, value, where: str):

@@ -10,7 +10,7 @@ the trace writer samples these 1 kHz values at it.
 
 import numpy as np
 
-from ..config.inputs import IN_AX, IN_AZ, IN_ROLL_RATE, IN_STEER_DEG, IN_STEER_RATE, IN_W_FL, IN_YAW_RATE
+from ..config.inputs import IN_AX, IN_AZ, IN_ROLL_RATE, IN_STEER_DEG, IN_STEER_RATE, IN_TQ_FL, IN_W_FL, IN_YAW_RATE
 
 # (noise density per sqrt(Hz), bias sigma, bias random walk per sqrt(s), quantum) per family
 SENSOR_SPEC = {
@@ -22,9 +22,11 @@ SENSOR_SPEC = {
 FS_HZ = 1000.0
 
 
-def apply_sensors(true_u: np.ndarray, seed: int, noise: bool = True) -> np.ndarray:
-    """Measured logical inputs (n x 16) from the true ones; torques pass unchanged (they are commands)."""
+def apply_sensors(true_u: np.ndarray, seed: int, noise: bool = True, torque_gain=(1.0, 1.0, 1.0, 1.0)) -> np.ndarray:
+    """Measured logical inputs (n x 16) from the true ones. Torques are commands: no noise, only
+    ``torque_gain`` per wheel (a brake-pressure estimate's pad-friction error; 1 by default)."""
     u = true_u.copy()
+    u[:, IN_TQ_FL:IN_TQ_FL + 4] *= np.asarray(torque_gain, dtype=np.float64)
     if not noise:
         return u
     rng = np.random.default_rng(seed)

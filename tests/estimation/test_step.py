@@ -120,13 +120,15 @@ def test_torque_inputs_give_each_wheel_its_own_force_on_split_friction():
     """Braking at 5 m/s^2 with the left wheels carrying 65 % of the force (split friction): (9)/(13)
     alone share each axle's force by load (left = right); with the wheel torques every corner's force
     is its own (T - J w') / R, within 4 % of the axle's force, and the left wheels' utilisation is the higher."""
+    from mufric_ecu.estimation.layout import P_TQ_TOL
+
     shares = (0.4, 0.2, 0.25, 0.15)
     fn, forces = _split_torques(5.0, shares)
     runs = list(drive(2500, lambda k: -5.0 if k > 500 else 0.0, slip_fn=lambda k: -0.05 if k > 500 else 0.0,
                       noise=0.02, torque_fn=fn))
     fx = {}
     for split in (1.0, 0.0):
-        est = estimator(torque_split=split)
+        est = estimator(torque_split=split, torque_rel_tol=0.0)  # exact torques: no tolerance needed
         for t, u, ut in runs:
             est.step(t, u, ut)
         fx[split] = est.out[:4, O_FX].copy()
@@ -139,9 +141,12 @@ def test_torque_inputs_give_each_wheel_its_own_force_on_split_friction():
         true_d = forces[2 * a] - forces[2 * a + 1]
         assert abs(fx[1.0][2 * a] - fx[1.0][2 * a + 1] - true_d) < 0.05 * abs(axle[a])
     assert ux[0] == pytest.approx(ux[1], abs=0.05)  # one utilisation per axle
-    est = estimator()
+    est = estimator()  # the default tolerance of a torque signal's gain error shrinks the difference a little
     for t, u, ut in runs:
         est.step(t, u, ut)
+    tol = est.params.p[P_TQ_TOL]
+    d = est.out[W_FL, O_FX] - est.out[W_FL + 1, O_FX]
+    assert forces[0] - forces[1] < d < forces[0] - forces[1] + 2 * tol * (abs(forces[0]) + abs(forces[1]))
     assert est.out[W_FL, O_UX] < est.out[W_FL + 1, O_UX] - 0.2  # braking: more negative on the high side
 
 

@@ -116,10 +116,11 @@ def test_wheel_torque_force_spin_balance():
     assert wheel_torque_force(200.0, 0.0, 0.3, 1.5) == pytest.approx(200.0 / 0.3)
 
 
-def _share(ax, m, fz, f, on):
+def _share(ax, m, fz, f, on, tol=0.0):
     a = np.array(ax, float)
-    n = torque_share(a, np.array(m, float), np.array(fz, float), np.array(f, float), np.array(on, float))
-    ref, n_ref = R.torque_share(ax, m, fz, f, on)
+    n = torque_share(a, np.array(m, float), np.array(fz, float), np.array(f, float), np.array(on, float), tol,
+                     np.zeros(4))
+    ref, n_ref = R.torque_share(ax, m, fz, f, on, tol)
     assert n == n_ref and np.allclose(a, ref, rtol=1e-12, atol=1e-12)
     return a, n
 
@@ -147,3 +148,28 @@ def test_torque_share_keeps_the_total_and_takes_the_differences_from_the_torques
     assert n == 2 and np.allclose(a[2:], ax6[2:]) and (a[:2] * m[:2]).sum() == pytest.approx(np.dot(ax6[:2], m[:2]))
     a, n = _share(ax6, m, fz, f, [0, 1, 0, 0])
     assert n == 0 and np.allclose(a, ax6)
+
+
+
+def test_torque_share_tolerates_a_wheel_torque_gain_error():
+    """Brake torque comes from pressure x pad friction: one wheel's signal 10 % off on a uniform road is
+    no friction difference (tol 0.1: nothing moves); split friction still moves the forces, each wheel's
+    within tol |f_i| (plus the re-centring) of its own torque force."""
+    m = [420.0, 410.0, 380.0, 390.0]
+    fz = [4800.0, 4700.0, 3100.0, 3200.0]
+    c = -0.5
+    ax6 = [c * z / mi for z, mi in zip(fz, m)]
+    f = [c * z for z in fz]
+    f[1] *= 1.1
+    a, n = _share(ax6, m, fz, f, [1, 1, 1, 1], tol=0.1)
+    assert n == 4 and np.allclose(a, ax6)
+    a0, _ = _share(ax6, m, fz, f, [1, 1, 1, 1], tol=0.0)
+    assert not np.allclose(a0, ax6)  # without the tolerance the error reads as a difference
+    f = [-3000.0, -700.0, -1500.0, -600.0]
+    k = sum(f) / sum(fz)
+    ax6 = [k * z / mi for z, mi in zip(fz, m)]
+    a, _ = _share(ax6, m, fz, f, [1, 1, 1, 1], tol=0.05)
+    F = a * np.array(m)
+    assert F.sum() == pytest.approx(sum(f))
+    assert np.all(np.abs(F - f) <= 0.05 * np.abs(f) + 0.05 * max(abs(v) for v in f))
+    assert F[0] < F[1] - 1500.0 and F[2] < F[3] - 600.0  # the high side still carries more

@@ -51,9 +51,30 @@ def test_breakpoints_steps_and_sides(tmp_path):
     ("duration_s: 2\ndriver: {steer_wheel_deg: 10, path: iso3888_1}\n", "give one of"),
     ("duration_s: 2\ndriver: {abs: maybe}\n", "'abs' must be true or false"),
     ("duration_s: 2\ngrid: {road.mu: []}\n", "non-empty list"),
+    ("duration_s: 2\nsensors: {torque_gain: [1.0, 1.1]}\n", "torque_gain must be a number or four numbers"),
+    ("duration_s: 2\nsensors: {torque_gain: 0}\n", "each in [0.1, 10]"),
 ])
 def test_bad_scenarios_name_file_and_line(tmp_path, text, needle):
     p = _write(tmp_path, text)
     with pytest.raises(ConfigError) as e:
         load_scenarios(p)
     assert needle in str(e.value) and str(p) in str(e.value)
+
+
+def test_torque_gain_scales_the_reported_wheel_torques(tmp_path):
+    """sensors.torque_gain: a brake-pressure estimate's pad-friction error, per wheel; the plant's torque is
+    the truth, the reported one (the trace's) is scaled."""
+    import numpy as np
+
+    from mufric_ecu.config.inputs import IN_TQ_FL
+    from mufric_ecu.sim.plant import TR_TORQUE
+    from mufric_ecu.sim.run import simulate
+
+    p = _write(tmp_path, "duration_s: 1\ninitial: {speed_kmh: 50}\nsensors: {torque_gain: [0.8, 1.0, 1.0, 1.25]}\n"
+                         "driver: {brake_torque_nm: [[0.2, 0], [0.3, 2000]]}\n")
+    (sc,) = load_scenarios(p)
+    assert sc.torque_gain == (0.8, 1.0, 1.0, 1.25)
+    r = simulate(sc)
+    tq_true = r.truth[:, TR_TORQUE:TR_TORQUE + 4]
+    assert np.abs(tq_true[500:]).min() > 100.0  # braking
+    assert r.inputs[:, IN_TQ_FL:IN_TQ_FL + 4] == pytest.approx(tq_true * np.array([0.8, 1.0, 1.0, 1.25]))
