@@ -204,7 +204,13 @@ def test_wall_clock_jump_is_reported_once_and_estimates_recover(tmp_path, monkey
     monkeypatch.setattr(time, "time_ns", lambda: real_ns() + step[0])
     monkeypatch.setattr(time, "time", lambda: real_s() + step[0] / 1e9)
     trace = read_candump(write_native_trace(tmp_path / "t.log", seconds=1.6, decel=4.0, seed=5))
-    svc, table = run_live(trace, "clock-jump-test", 1.6, on_cycle=on_cycle)
+    for attempt in range(3):  # a run whose player stalled past the IMU timeout is not the trace's timing
+        step[0] = 0
+        svc, table = run_live(trace, f"clock-jump-test-{attempt}", 1.6, on_cycle=on_cycle)
+        stalls = [g for g in svc.imu_gaps if g < 1_000_000_000]  # the 5 s jump itself is no stall
+        if not stalls:
+            break
+    assert not stalls, f"the player stalled past the IMU timeout in 3 runs: {stalls}"
     assert svc.counters["clock_jumps"] == 1
     cols = {n: i for i, n in enumerate(table.columns)}
     h = table.values[table.ids == 0x1F0]
@@ -218,4 +224,6 @@ def test_wall_clock_jump_is_reported_once_and_estimates_recover(tmp_path, monkey
     assert k_jump > 300 and np.all(st[k_jump - 100:k_jump] != ST_INVALID)
     # within 50 cycles of the jump the friction frames are valid again, to the end of the run (the last
     # frames are the shutdown's INVALID)
-    assert np.all(st[k_jump + 50:-2] != ST_INVALID)
+    bad = np.flatnonzero(st[k_jump + 50:-2] == ST_INVALID)
+    assert bad.size == 0, (f"INVALID frames {bad.size} of {st.size - k_jump - 52} after the jump, at "
+                           f"{(bad[:5] + k_jump + 50 - st.size).tolist()} from the end; IMU gaps {svc.imu_gaps}")
