@@ -83,6 +83,10 @@ SCALARS = {
                        "wheel's departure from the load share shrinks by this share of its torque force first "
                        "(split_mu_braking FR/RR VALID and covered with 0.15; a 15 % left-right error without it: "
                        "mu_step_braking's 0.3 side 0.1 high for 0.6 s)"),
+    "torque_sum_tol": (1.0, 0.05, 10.0, "the wheel torques are used only while their total force agrees with the 6-DoF "
+                       "method's within this share of it (at least of 0.2 x the load: the torques carry drag and "
+                       "rolling resistance too; the fixtures' mismatch reaches 0.59 of that): a wrong sign or scale "
+                       "in the profile would invert the wheels' differences (fault F_TORQUE_IMPLAUSIBLE)"),
     "nn_input_margin": (0.1, 0.0, 10.0, "Song's network answers only for inputs inside its training range widened by "
                         "this share of the half-range (normalised |x| <= 1 + margin): outside it extrapolates"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),

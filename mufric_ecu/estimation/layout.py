@@ -20,8 +20,8 @@ ROAD = 4
  P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
  P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI, P_SIDESLIP_MAX, P_KSIDESLIP, P_HI_RISE,
  P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
- P_TQ_SPLIT, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL) = range(69)
-N_P_SCALARS = 69
+ P_TQ_SPLIT, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR) = range(71)
+N_P_SCALARS = 71
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -59,6 +59,7 @@ F_WHEEL_MISSING = 32
 F_STANDSTILL = 64
 F_REVERSING = 128
 F_BODY_SLIDING = 256  # side-slip rate |a_y - v_x r| beyond sideslip_rate_max: the car slides or spins
+F_TORQUE_IMPLAUSIBLE = 512  # wheel torques present but their total disagrees with the 6-DoF force: not used
 
 
 # --- flat buffers ---------------------------------------------------------------------------------

@@ -46,6 +46,8 @@ from .layout import (
     P_J_WHEEL,
     P_TQ_LOCK,
     P_TQ_TOL,
+    P_TQ_SUM_TOL,
+    P_TQ_SUM_FLOOR,
     P_HOLD,
     P_IMU_X,
     P_IMU_Y,
@@ -105,7 +107,7 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_STANDSTILL, "standstill_speed_mps"), (P_EPS_MIN, "eps_min"), (P_MU_LIN_MIN, "mu_lin_min"),
            (P_MU_MAX, "mu_max"), (P_HI_SLIP_REL, "hi_slip_rel_margin"), (P_HI_UTIL, "hi_util_margin"),
            (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_EXC_DWELL, "excite_dwell_s"), (P_NN_MARGIN, "nn_input_margin"),
-           (P_SPLIT_RATIO, "split_slip_ratio"), (P_SPLIT_LIN, "split_lin_margin"), (P_XFACTOR_STATIC, "x_factor_static"), (P_A_TOL, "vx_accel_tol_mps2"), (P_DROP_DELTA, "util_drop_delta"), (P_DROP_HOLD, "drop_hold_s"), (P_TQ_SPLIT, "torque_split"), (P_J_WHEEL, "wheel_inertia_kgm2"), (P_TQ_LOCK, "torque_lock_ratio"), (P_TQ_TOL, "torque_rel_tol"), (P_WIDEN, "widen_per_s"),
+           (P_SPLIT_RATIO, "split_slip_ratio"), (P_SPLIT_LIN, "split_lin_margin"), (P_XFACTOR_STATIC, "x_factor_static"), (P_A_TOL, "vx_accel_tol_mps2"), (P_DROP_DELTA, "util_drop_delta"), (P_DROP_HOLD, "drop_hold_s"), (P_TQ_SPLIT, "torque_split"), (P_J_WHEEL, "wheel_inertia_kgm2"), (P_TQ_LOCK, "torque_lock_ratio"), (P_TQ_TOL, "torque_rel_tol"), (P_TQ_SUM_TOL, "torque_sum_tol"), (P_WIDEN, "widen_per_s"),
            (P_CORIOLIS, "coriolis_paper"), (P_LOAD_TRANSFER, "load_transfer"), (P_KAPPA_DEAD, "kappa_dead"),
            (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"), (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
@@ -148,6 +150,7 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_DT_MIN] = 0.0005  # gyro samples closer than this (bunched frames) wait for a later one
     p[P_A_THR] = 0.5  # m/s^2: braking / driving threshold of the velocity observer's reference choice
     p[P_FZ_MIN] = 50.0  # N: below this a wheel counts as unloaded
+    p[P_TQ_SUM_FLOOR] = 0.2  # torque_sum_tol's floor, share of the load (the fixtures' mismatch: up to 0.12)
     p[P_KVDOT] = dt / 0.1  # wheel-speed derivative low-pass, 0.1 s
     ms = vehicle.sprung_corner_kg
     for i in range(4):

@@ -69,6 +69,7 @@ from .layout import (
     F_ROLL_MISSING,
     F_STANDSTILL,
     F_STEER_MISSING,
+    F_TORQUE_IMPLAUSIBLE,
     F_WHEEL_MISSING,
     N_LPF,
     N_OUT,
@@ -115,6 +116,8 @@ from .layout import (
     P_J_WHEEL,
     P_TQ_LOCK,
     P_TQ_TOL,
+    P_TQ_SUM_TOL,
+    P_TQ_SUM_FLOOR,
     P_ETAX,
     P_ETAY,
     P_FZ_MIN,
@@ -455,7 +458,10 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
               and sc[S_LOADED + i] != 0.0)
         sc[S_TQON + i] = 1.0 if on else 0.0
     n_tq = torque_share(sc[S_AXW:S_AXW + 4], p[P_MC:P_MC + 4], sc[S_FZI:S_FZI + 4], sc[S_FTQ:S_FTQ + 4],
-                        sc[S_TQON:S_TQON + 4], p[P_TQ_TOL], sc[S_TQC:S_TQC + 4])
+                        sc[S_TQON:S_TQON + 4], p[P_TQ_TOL], p[P_TQ_SUM_TOL], p[P_TQ_SUM_FLOOR],
+                        sc[S_TQC:S_TQC + 4])
+    if n_tq < 0:
+        faults |= F_TORQUE_IMPLAUSIBLE
     x[X_DROP_S] += dt
     gate_car = core and vx > p[P_VMIN] and not sliding
     for i in range(4):

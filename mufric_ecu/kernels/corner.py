@@ -66,7 +66,7 @@ def wheel_torque_force(torque, w_dot, R, J):
 
 
 @njit
-def torque_share(ax_w, m_c, fz, f_tq, on, tol, c):
+def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c):
     """Share the 6-DoF force among the wheels whose own torque forces ``f_tq`` are known (``on``), in place.
 
     (9)/(13)-(14) give each corner the body's acceleration in proportion to its load, so a wheel on lower
@@ -77,9 +77,14 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, c):
     nothing changes. A wheel torque reported from brake pressure carries the pads' friction error, which
     differs between wheels: each c_i first shrinks by ``tol`` |f_i| toward 0 (a 15 % side-to-side error read
     as a difference put the 0.3 side of a uniform stop 0.1 high), and the shrunk departures are re-centred
-    to sum to 0 by load. ax_w, fz, f_tq (4,): wheel-frame accelerations (m/s^2), normal forces (N), torque
-    forces (N); m_c (4,): corner masses; c (4,): scratch. Returns the number of wheels shared (below 2
-    nothing is changed)."""
+    to sum to 0 by load. The torques must tell the set's total as the 6-DoF method does, within ``sum_tol``
+    times the larger of that total and ``sum_floor`` times the set's load (the torques also carry drag,
+    rolling resistance and cornering drag, which the accelerometer does not: up to 0.12 of the load apart
+    on the fixtures): a sign convention or scaling that disagrees (a brake pressure mapped as drive torque)
+    would invert the differences; then nothing is changed and -1 returned.
+    ax_w, fz, f_tq (4,): wheel-frame accelerations (m/s^2), normal forces (N), torque forces (N); m_c (4,):
+    corner masses; c (4,): scratch. Returns the number of wheels shared (0: fewer than 2, nothing
+    changed; -1: implausible torques, nothing changed)."""
     n = 0
     fz_s = 0.0
     f_s = 0.0
@@ -90,6 +95,12 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, c):
             f_s += f_tq[i]
     if n < 2 or not (fz_s > 0.0):
         return 0
+    f6_s = 0.0
+    for i in range(4):
+        if on[i] != 0.0:
+            f6_s += m_c[i] * ax_w[i]
+    if not (abs(f_s - f6_s) <= sum_tol * max(abs(f6_s), sum_floor * fz_s)):
+        return -1
     c_s = 0.0
     for i in range(4):
         c[i] = 0.0

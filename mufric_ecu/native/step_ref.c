@@ -464,8 +464,14 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double fz_s = 0.0, f_s = 0.0;
         for (int i = 0; i < 4; i++)
             if (sc[S_TQON + i] != 0.0) { n_tq++; fz_s += sc[S_FZI + i]; f_s += sc[S_FTQ + i]; }
+        double f6_s = 0.0;
+        for (int i = 0; i < 4; i++)
+            if (sc[S_TQON + i] != 0.0) f6_s += p[P_MC + i] * sc[S_AXW + i];
         if (n_tq < 2 || !(fz_s > 0.0)) n_tq = 0;
-        else {
+        else if (!(fabs(f_s - f6_s) <= p[P_TQ_SUM_TOL] * pmax(fabs(f6_s), p[P_TQ_SUM_FLOOR] * fz_s))) {
+            n_tq = -1;
+            faults |= F_TORQUE_IMPLAUSIBLE;
+        } else {
             double c_s = 0.0, *c = sc + S_TQC;
             for (int i = 0; i < 4; i++) {
                 c[i] = 0.0;

@@ -167,7 +167,8 @@ class ReferenceEstimator:
         tq_on = [p[L.P_TQ_SPLIT] != 0 and core and self.vx > p[L.P_VMIN] and math.isfinite(f_in[i]) and planar[i][4]
                  for i in range(4)]
         ax_new, n_tq = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], f_tq,
-                                      tq_on, p[L.P_TQ_TOL])
+                                      tq_on, p[L.P_TQ_TOL], p[L.P_TQ_SUM_TOL], p[L.P_TQ_SUM_FLOOR])
+        faults |= L.F_TORQUE_IMPLAUSIBLE if n_tq < 0 else 0
         for i in range(4):
             planar[i][1] = ax_new[i]
         for i in range(4):

@@ -159,7 +159,7 @@ def steer_rotate(x, y, delta):
     return tuple(R @ np.array([x, y]))
 
 
-def torque_share(ax_w, m_c, fz, f_tq, on, tol):
+def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor):
     """kernels/corner.py torque_share: the set's 6-DoF force; each wheel's departure from the load share,
     shrunk by tol |f_i| toward 0 and re-centred by load, from its torque."""
     idx = [i for i in range(4) if on[i]]
@@ -168,6 +168,9 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol):
     ax = list(ax_w)
     if len(idx) < 2 or not fz_s > 0:
         return ax, 0
+    f6_s = sum(m_c[i] * ax_w[i] for i in idx)  # the torques must tell the 6-DoF total (sign, scale)
+    if not abs(f_s - f6_s) <= sum_tol * max(abs(f6_s), sum_floor * fz_s):
+        return ax, -1
     c = {}
     for i in idx:
         d = f_tq[i] - fz[i] / fz_s * f_s

@@ -41,6 +41,7 @@ FAULT_TX_FULL = 1 << 6  # transmit queue full
 FAULT_OVERRUN = 1 << 7  # deadline misses in the last health period
 FAULT_CLOCK_JUMP = 1 << 8
 FAULT_ERROR_FRAMES = 1 << 9
+FAULT_TORQUE_IMPLAUSIBLE = 1 << 10  # wheel torques disagree with the 6-DoF force (sign, scale): not used
 CLOCK_JUMP_NS = 50_000_000
 
 
@@ -248,6 +249,7 @@ class Service:
             F_PITCH_MISSING,
             F_ROLL_MISSING,
             F_STEER_MISSING,
+            F_TORQUE_IMPLAUSIBLE,
             F_WHEEL_MISSING,
         )
 
@@ -268,6 +270,7 @@ class Service:
         faults |= FAULT_INPUT_MISSING if f & F_CORE_MISSING else 0
         faults |= FAULT_OPTIONAL_MISSING if f & (F_AZ_MISSING | F_ROLL_MISSING | F_PITCH_MISSING | F_STEER_MISSING) else 0
         faults |= FAULT_WHEEL_MISSING if f & F_WHEEL_MISSING else 0
+        faults |= FAULT_TORQUE_IMPLAUSIBLE if f & F_TORQUE_IMPLAUSIBLE else 0
         faults |= FAULT_CRC if crc > prev[0] else 0
         faults |= FAULT_COUNTER if cnt > prev[1] else 0
         faults |= FAULT_ERROR_FRAMES if errf > prev[2] else 0

@@ -150,6 +150,29 @@ def test_torque_inputs_give_each_wheel_its_own_force_on_split_friction():
     assert est.out[W_FL, O_UX] < est.out[W_FL + 1, O_UX] - 0.2  # braking: more negative on the high side
 
 
+def test_wheel_torques_of_the_wrong_sign_are_refused_and_reported():
+    """A profile mapping brake torque with the wrong sign: the torques' total opposes the 6-DoF braking force,
+    so they are not used (fault F_TORQUE_IMPLAUSIBLE), the corners keep the load share and the axle's split
+    guard; with the right sign no fault."""
+    from mufric_ecu.estimation.layout import F_TORQUE_IMPLAUSIBLE
+
+    fn, _ = _split_torques(5.0, (0.4, 0.2, 0.25, 0.15))
+    runs = list(drive(2500, lambda k: -5.0 if k > 500 else 0.0, slip_fn=lambda k: -0.05 if k > 500 else 0.0,
+                      noise=0.02, torque_fn=fn))
+    flipped = [(t, np.where(np.arange(N_INPUTS) >= IN_TQ_FL, -u, u), ut) for t, u, ut in runs]
+    est, load_share = estimator(), estimator(torque_split=0.0)
+    faults = []
+    for (t, u, ut), (_, uf, _) in zip(runs, flipped):
+        load_share.step(t, u, ut)
+        faults.append(est.step(t, uf, ut))
+    assert all(f & F_TORQUE_IMPLAUSIBLE for f in faults[700:])  # braking: clearly opposed
+    assert np.allclose(est.out[:4, O_FX], load_share.out[:4, O_FX], equal_nan=True)
+    est = estimator()
+    faults = [est.step(t, u, ut) for t, u, ut in runs]
+    # (the synthetic slip steps at k = 500 within one cycle: J w' spikes the torque forces for ~10 ms)
+    assert not any(f & F_TORQUE_IMPLAUSIBLE for f in faults[550:])
+
+
 def test_rls_converges_to_true_utilised_friction_in_braking():
     """Uniform braking at 6 m/s^2: with equal utilisation at every wheel the true utilised friction is
     a_x / g; with the load-transfer model off (eta = 0) the per-wheel RLS must find it exactly."""

@@ -116,11 +116,11 @@ def test_wheel_torque_force_spin_balance():
     assert wheel_torque_force(200.0, 0.0, 0.3, 1.5) == pytest.approx(200.0 / 0.3)
 
 
-def _share(ax, m, fz, f, on, tol=0.0):
+def _share(ax, m, fz, f, on, tol=0.0, sum_tol=1.0, floor=0.2):
     a = np.array(ax, float)
     n = torque_share(a, np.array(m, float), np.array(fz, float), np.array(f, float), np.array(on, float), tol,
-                     np.zeros(4))
-    ref, n_ref = R.torque_share(ax, m, fz, f, on, tol)
+                     sum_tol, floor, np.zeros(4))
+    ref, n_ref = R.torque_share(ax, m, fz, f, on, tol, sum_tol, floor)
     assert n == n_ref and np.allclose(a, ref, rtol=1e-12, atol=1e-12)
     return a, n
 
@@ -173,3 +173,20 @@ def test_torque_share_tolerates_a_wheel_torque_gain_error():
     assert F.sum() == pytest.approx(sum(f))
     assert np.all(np.abs(F - f) <= 0.05 * np.abs(f) + 0.05 * max(abs(v) for v in f))
     assert F[0] < F[1] - 1500.0 and F[2] < F[3] - 600.0  # the high side still carries more
+
+
+def test_torque_share_refuses_torques_that_disagree_with_the_6dof_total():
+    """A profile that maps a brake pressure as drive torque (sign) or N m as kN m (scale) would invert or
+    blow up the wheels' differences: the torques' total must agree with the 6-DoF force."""
+    m = [420.0, 410.0, 380.0, 390.0]
+    fz = [4800.0, 4700.0, 3100.0, 3200.0]
+    f = [-3000.0, -700.0, -1500.0, -600.0]
+    k = sum(f) / sum(fz)
+    ax6 = [k * z / mi for z, mi in zip(fz, m)]
+    assert _share(ax6, m, fz, f, [1, 1, 1, 1])[1] == 4
+    for bad in ([-v for v in f], [3.0 * v for v in f]):
+        a, n = _share(ax6, m, fz, bad, [1, 1, 1, 1])
+        assert n == -1 and np.allclose(a, ax6)
+    # cruising: the torques carry drag and rolling resistance the accelerometer does not see (floor 0.2 x load)
+    a, n = _share([0.0] * 4, m, fz, [100.0, 100.0, 100.0, 100.0], [1, 1, 1, 1])
+    assert n == 4

@@ -11,7 +11,9 @@ from mufric_ecu.dbc import codec
 from mufric_ecu.tools.synthetic import drive
 
 
-def write_native_trace(path, seconds=1.5, decel=6.0, seed=0, noise=0.01):
+def write_native_trace(path, seconds=1.5, decel=6.0, seed=0, noise=0.01, torque_fn=None):
+    """MUFRIC_IN frames of a synthetic braking run; with ``torque_fn`` (tools/synthetic.drive's) the
+    MUFRIC_TORQUE frames too."""
     v = load_vehicle()
     p = load_profile("native", v)
     lay = p.layout(encode=True)
@@ -21,10 +23,14 @@ def write_native_trace(path, seconds=1.5, decel=6.0, seed=0, noise=0.01):
     n = int(seconds * 1000)
     with CandumpWriter(path, "vcan0") as w:
         for k, (t, u, ut) in enumerate(drive(v, n, lambda k: -decel if k > n // 3 else 0.0,
-                                             slip_fn=lambda k: -0.08 if k > n // 3 else 0.0, noise=noise, seed=seed)):
+                                             slip_fn=lambda k: -0.08 if k > n // 3 else 0.0, noise=noise, seed=seed,
+                                             torque_fn=torque_fn)):
             vals[:16] = u
-            codec.encode_message(0, vals, lay.sig_i, lay.sig_f, lay.msg_i, frame, 0, cst)  # MUFRIC_IN only
+            codec.encode_message(0, vals, lay.sig_i, lay.sig_f, lay.msg_i, frame, 0, cst)  # MUFRIC_IN
             w.write_row(t, frame[0])
+            if torque_fn is not None:
+                codec.encode_message(1, vals, lay.sig_i, lay.sig_f, lay.msg_i, frame, 0, cst)  # MUFRIC_TORQUE
+                w.write_row(t, frame[0])
     return path
 
 

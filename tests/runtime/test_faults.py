@@ -227,3 +227,35 @@ def test_wall_clock_jump_is_reported_once_and_estimates_recover(tmp_path, monkey
     bad = np.flatnonzero(st[k_jump + 50:-2] == ST_INVALID)
     assert bad.size == 0, (f"INVALID frames {bad.size} of {st.size - k_jump - 52} after the jump, at "
                            f"{(bad[:5] + k_jump + 50 - st.size).tolist()} from the end; IMU gaps {svc.imu_gaps}")
+
+
+def test_wheel_torques_of_the_wrong_sign_are_reported_and_not_used(tmp_path):
+    """A profile whose torque signal has the wrong sign (brake torque positive): the service reports
+    FAULT_TORQUE_IMPLAUSIBLE in the health frame while braking and keeps estimating (friction frames not
+    INVALID); with the right sign the fault never shows."""
+    from mufric_ecu.runtime.service import FAULT_TORQUE_IMPLAUSIBLE
+    from mufric_ecu.tools.synthetic import torques_split
+
+    def run(sign, name):
+        fn = torques_split(530, total_nm=sign * -1500.0)  # 4 m/s^2 x 1520 kg x 0.3 m ~ 1800 N m
+        trace = read_candump(write_native_trace(tmp_path / f"{name}.log", seconds=1.6, decel=4.0, seed=6,
+                                                torque_fn=fn))
+        for attempt in range(3):  # a run whose player stalled past the IMU timeout is not the trace's timing
+            svc, table = run_live(trace, f"{name}-{attempt}", 1.6)
+            if not svc.imu_gaps:
+                break
+        assert not svc.imu_gaps, f"the player stalled past the IMU timeout in 3 runs: {svc.imu_gaps}"
+        cols = {n: i for i, n in enumerate(table.columns)}
+        h = table.values[table.ids == 0x1F0][:, cols["ActiveFaults"]].astype(np.int64)
+        st = table.values[table.ids == 0x180][:, cols["Status_FL"]]
+        return h, st
+
+    h, st = run(-1.0, "torque-wrong-sign")
+    print("health frames with the fault:", np.count_nonzero(h & FAULT_TORQUE_IMPLAUSIBLE), "of", len(h))
+    assert np.count_nonzero(h & FAULT_TORQUE_IMPLAUSIBLE) >= 5  # 10 Hz health frames over ~1 s of braking
+    assert not (h[:3] & FAULT_TORQUE_IMPLAUSIBLE).any()  # not before braking
+    assert np.all(st[200:-2] != ST_INVALID)
+    h, st = run(1.0, "torque-right-sign")
+    # the synthetic wheel slip steps within one cycle at the brake onset: J w' spikes the torque forces and
+    # trips the check for ~8 ms, which a 10 Hz health frame may catch once
+    assert np.count_nonzero(h & FAULT_TORQUE_IMPLAUSIBLE) <= 1
