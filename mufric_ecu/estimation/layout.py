@@ -38,7 +38,7 @@ N_RATES = 3  # differentiated gyro channels p, q, r
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S) = range(14)
 N_X = 14
 TI_T_PREV, TI_STEPS = range(2)
-N_SCRATCH = 126
+N_SCRATCH = 130
 NN_IN = 12
 
 # --- outputs (out[wheel or ROAD, O_*]) --------------------------------------------------------------

@@ -226,8 +226,8 @@ ATT_AY_MAX = 4.0
 S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW = 0, 6, 12, 15, 18, 22, 26, 30, 34, 46
 S_LIN, S_SIG, S_U = 78, 82, 86  # per wheel: linear-model utilisation, combined slip, fused utilisation
 S_AXW, S_AYW, S_FZI, S_LOADED = 90, 94, 98, 102  # per wheel: (9)/(13)-(14) wheel-frame accelerations, F_z, loaded
-S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC = 106, 110, 114, 118, 122  # per wheel: speed, torque force raw/filtered,
-# shared by torque, torque_share's scratch
+S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU = 106, 110, 114, 118, 122, 126  # per wheel: speed, torque force
+# raw/filtered, shared by torque, torque_share's scratch, the shared force's uncertainty (N)
 
 
 @njit
@@ -459,7 +459,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         sc[S_TQON + i] = 1.0 if on else 0.0
     n_tq = torque_share(sc[S_AXW:S_AXW + 4], p[P_MC:P_MC + 4], sc[S_FZI:S_FZI + 4], sc[S_FTQ:S_FTQ + 4],
                         sc[S_TQON:S_TQON + 4], p[P_TQ_TOL], p[P_TQ_SUM_TOL], p[P_TQ_SUM_FLOOR],
-                        sc[S_TQC:S_TQC + 4])
+                        sc[S_TQC:S_TQC + 4], sc[S_TQU:S_TQU + 4])
     if n_tq < 0:
         faults |= F_TORQUE_IMPLAUSIBLE
     x[X_DROP_S] += dt
@@ -577,6 +577,8 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
             p[P_HI_SLIP_REL], p[P_SLIDE_RATIO], p[P_SIGMA_PEAK], p[P_HOLD], p[P_WIDEN])
         if split:
             lo = 0.0  # its utilisation is the axle's, not its own: no lower bound
+        if sc[S_TQU + i] > 0.0 and sc[S_FZI + i] > 0.0:  # the torque signals' error on the shared force
+            lo = max(lo - sc[S_TQU + i] / sc[S_FZI + i], 0.0)
         held[i] = held_mu
         # the upper bound widens at a bounded rate and tightens through a low-pass (the inversion's bound
         # is steep near the linear range: unfiltered it chatters), never below the estimate or the lower bound

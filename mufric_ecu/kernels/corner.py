@@ -66,7 +66,7 @@ def wheel_torque_force(torque, w_dot, R, J):
 
 
 @njit
-def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c):
+def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c, unc):
     """Share the 6-DoF force among the wheels whose own torque forces ``f_tq`` are known (``on``), in place.
 
     (9)/(13)-(14) give each corner the body's acceleration in proportion to its load, so a wheel on lower
@@ -81,14 +81,18 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c):
     times the larger of that total and ``sum_floor`` times the set's load (the torques also carry drag,
     rolling resistance and cornering drag, which the accelerometer does not: up to 0.12 of the load apart
     on the fixtures): a sign convention or scaling that disagrees (a brake pressure mapped as drive torque)
-    would invert the differences; then nothing is changed and -1 returned.
+    would invert the differences; then nothing is changed and -1 returned. ``unc`` (4,) receives each
+    wheel's force uncertainty where the share moved anything (0 elsewhere), 2 tol (|f_i| + F_z,i / sum_S F_z
+    sum_S |f|) (N): the shrink plus gain errors up to ``tol`` on every wheel (random trials: the force
+    error reached 1.5 x the single-tol term, 0.78 x this); the lower bound carries it.
     ax_w, fz, f_tq (4,): wheel-frame accelerations (m/s^2), normal forces (N), torque forces (N); m_c (4,):
-    corner masses; c (4,): scratch. Returns the number of wheels shared (0: fewer than 2, nothing
+    corner masses; c (4,): scratch; unc (4,): out. Returns the number of wheels shared (0: fewer than 2, nothing
     changed; -1: implausible torques, nothing changed)."""
     n = 0
     fz_s = 0.0
     f_s = 0.0
     for i in range(4):
+        unc[i] = 0.0
         if on[i] != 0.0:
             n += 1
             fz_s += fz[i]
@@ -109,7 +113,15 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c):
             shrink = tol * abs(f_tq[i])
             c[i] = d - shrink if d > shrink else (d + shrink if d < -shrink else 0.0)
             c_s += c[i]
+    moved = False
+    abs_s = 0.0
+    for i in range(4):
+        if on[i] != 0.0:
+            moved = moved or c[i] != 0.0
+            abs_s += abs(f_tq[i])
     for i in range(4):
         if on[i] != 0.0:
             ax_w[i] += (c[i] - fz[i] / fz_s * c_s) / m_c[i]
+            if moved:
+                unc[i] = 2.0 * tol * (abs(f_tq[i]) + fz[i] / fz_s * abs_s)
     return n

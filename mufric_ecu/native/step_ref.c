@@ -460,6 +460,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         sc[S_TQON + i] = (p[P_TQ_SPLIT] != 0.0 && core && vx > p[P_VMIN] && fin(sc[S_FTQIN + i])
                           && sc[S_LOADED + i] != 0.0) ? 1.0 : 0.0;
     int n_tq = 0;
+    for (int i = 0; i < 4; i++) sc[S_TQU + i] = 0.0;
     {
         double fz_s = 0.0, f_s = 0.0;
         for (int i = 0; i < 4; i++)
@@ -481,8 +482,15 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                     c_s += c[i];
                 }
             }
+            int moved = 0;
+            double abs_s = 0.0;
             for (int i = 0; i < 4; i++)
-                if (sc[S_TQON + i] != 0.0) sc[S_AXW + i] += (c[i] - sc[S_FZI + i] / fz_s * c_s) / p[P_MC + i];
+                if (sc[S_TQON + i] != 0.0) { moved = moved || c[i] != 0.0; abs_s += fabs(sc[S_FTQ + i]); }
+            for (int i = 0; i < 4; i++)
+                if (sc[S_TQON + i] != 0.0) {
+                    sc[S_AXW + i] += (c[i] - sc[S_FZI + i] / fz_s * c_s) / p[P_MC + i];
+                    if (moved) sc[S_TQU + i] = 2.0 * p[P_TQ_TOL] * (fabs(sc[S_FTQ + i]) + sc[S_FZI + i] / fz_s * abs_s);
+                }
         }
     }
     int gate_car = core && vx > p[P_VMIN] && !sliding;
@@ -581,6 +589,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         fusion_wheel(sc[S_U + i], eps, o[O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
                      degraded, held[i], age, p, &mu, &lo, &hi, &st, &held_mu, &observed);
         if (split) lo = 0.0;
+        if (sc[S_TQU + i] > 0.0 && sc[S_FZI + i] > 0.0) lo = pmax(lo - sc[S_TQU + i] / sc[S_FZI + i], 0.0);
         held[i] = held_mu;
         double h = hi_lp[i];
         if (!fin(h)) h = hi;

@@ -166,7 +166,7 @@ class ReferenceEstimator:
             f_tq[i] = self.tq_lpf[i].step(f_in[i])
         tq_on = [p[L.P_TQ_SPLIT] != 0 and core and self.vx > p[L.P_VMIN] and math.isfinite(f_in[i]) and planar[i][4]
                  for i in range(4)]
-        ax_new, n_tq = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], f_tq,
+        ax_new, n_tq, tq_unc = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], f_tq,
                                       tq_on, p[L.P_TQ_TOL], p[L.P_TQ_SUM_TOL], p[L.P_TQ_SUM_FLOOR])
         faults |= L.F_TORQUE_IMPLAUSIBLE if n_tq < 0 else 0
         for i in range(4):
@@ -249,6 +249,8 @@ class ReferenceEstimator:
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, c)
             if split:
                 lo = 0.0
+            if tq_unc[i] > 0 and planar[i][3] > 0:  # the torques' error on the shared force (step.py)
+                lo = max(lo - tq_unc[i] / planar[i][3], 0.0)
             self.held[i] = held
             h = self.hi_lp[i]  # upper bound: widens at a bounded rate, tightens through a low-pass
             if not math.isfinite(h):

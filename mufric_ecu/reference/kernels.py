@@ -161,24 +161,29 @@ def steer_rotate(x, y, delta):
 
 def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor):
     """kernels/corner.py torque_share: the set's 6-DoF force; each wheel's departure from the load share,
-    shrunk by tol |f_i| toward 0 and re-centred by load, from its torque."""
+    shrunk by tol |f_i| toward 0 and re-centred by load, from its torque. Returns (ax, n, uncertainty)."""
     idx = [i for i in range(4) if on[i]]
     fz_s = sum(fz[i] for i in idx)
     f_s = sum(f_tq[i] for i in idx)
     ax = list(ax_w)
+    unc = [0.0] * 4
     if len(idx) < 2 or not fz_s > 0:
-        return ax, 0
+        return ax, 0, unc
     f6_s = sum(m_c[i] * ax_w[i] for i in idx)  # the torques must tell the 6-DoF total (sign, scale)
     if not abs(f_s - f6_s) <= sum_tol * max(abs(f6_s), sum_floor * fz_s):
-        return ax, -1
+        return ax, -1, unc
     c = {}
     for i in idx:
         d = f_tq[i] - fz[i] / fz_s * f_s
         c[i] = math.copysign(max(abs(d) - tol * abs(f_tq[i]), 0.0), d)
     c_s = sum(c.values())
+    moved = any(v != 0.0 for v in c.values())
+    abs_s = sum(abs(f_tq[i]) for i in idx)
     for i in idx:
         ax[i] = ax_w[i] + (c[i] - fz[i] / fz_s * c_s) / m_c[i]
-    return ax, len(idx)
+        if moved:  # the torques' relative error on what the share moved: the lower bound carries it
+            unc[i] = 2.0 * tol * (abs(f_tq[i]) + fz[i] / fz_s * abs_s)
+    return ax, len(idx), unc
 
 
 def slips(vx, vy, r, omega, R, x_axle, delta, v_min):

@@ -118,10 +118,12 @@ def test_wheel_torque_force_spin_balance():
 
 def _share(ax, m, fz, f, on, tol=0.0, sum_tol=1.0, floor=0.2):
     a = np.array(ax, float)
+    unc = np.full(4, np.nan)
     n = torque_share(a, np.array(m, float), np.array(fz, float), np.array(f, float), np.array(on, float), tol,
-                     sum_tol, floor, np.zeros(4))
-    ref, n_ref = R.torque_share(ax, m, fz, f, on, tol, sum_tol, floor)
+                     sum_tol, floor, np.zeros(4), unc)
+    ref, n_ref, unc_ref = R.torque_share(ax, m, fz, f, on, tol, sum_tol, floor)
     assert n == n_ref and np.allclose(a, ref, rtol=1e-12, atol=1e-12)
+    assert np.allclose(unc, unc_ref, rtol=1e-12, atol=1e-12)
     return a, n
 
 
@@ -190,3 +192,26 @@ def test_torque_share_refuses_torques_that_disagree_with_the_6dof_total():
     # cruising: the torques carry drag and rolling resistance the accelerometer does not see (floor 0.2 x load)
     a, n = _share([0.0] * 4, m, fz, [100.0, 100.0, 100.0, 100.0], [1, 1, 1, 1])
     assert n == 4
+
+
+def test_torque_share_uncertainty_covers_gain_errors_up_to_the_tolerance():
+    """Random split roads (utilisation 0.1-1.0 per wheel) and torque gain errors up to +-tol on every wheel:
+    each shared wheel's force stays within the uncertainty the lower bound subtracts; nothing moved (a
+    uniform road): no uncertainty."""
+    m = np.array([420.0, 410.0, 380.0, 390.0])
+    fz = np.array([4800.0, 4700.0, 3100.0, 3200.0])
+    rng = np.random.default_rng(0)
+    tol = 0.05
+    checked = 0
+    for _ in range(500):
+        f_true = -rng.uniform(0.1, 1.0, 4) * fz
+        ax6 = f_true.sum() / fz.sum() * fz / m
+        a, unc = ax6.copy(), np.zeros(4)
+        torque_share(a, m, fz, f_true * (1 + rng.uniform(-tol, tol, 4)), np.ones(4), tol, 1.0, 0.2, np.zeros(4), unc)
+        if unc.max() > 0:
+            checked += 1
+            assert np.all(np.abs(a * m - f_true) <= unc)
+    assert checked > 400
+    a, unc = ax6.copy(), np.zeros(4)
+    torque_share(a, m, fz, -0.5 * fz, np.ones(4), tol, 1.0, 0.2, np.zeros(4), unc)
+    assert np.all(unc == 0.0)
