@@ -72,9 +72,9 @@ SCALARS = {
                          "bound, not observed"),
     "split_lin_margin": (0.1, 0.0, 10.0, "see split_slip_ratio (0.1: a slip difference of 0.005 at the nominal "
                          "stiffness 20)"),
-    "torque_split": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the axle's 6-DoF force is shared between left "
-                     "and right by the difference of the wheels' own forces (T - J dw/dt) / R, not by load as (9)/(13) "
-                     "do (split friction: the low side was credited with the axle's mean); 0: by load"),
+    "torque_share": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the 6-DoF force is shared between the wheels by "
+                     "the differences of their own forces (T - J dw/dt) / R, not by load as (9)/(13) do (split "
+                     "friction: the low side was credited with the axle's mean); 0: by load"),
     "wheel_inertia_kgm2": (1.7, 0.0, 100.0, "spin inertia J of a wheel with its brake disc and drive shaft, for "
                            "(T - J dw/dt) / R (CommonRoad BMW 320i I_y_w)"),
     "torque_lock_ratio": (0.5, 0.0, 1.0, "a wheel turning slower than this share of v_x is locked: its brake torque is "

@@ -112,7 +112,7 @@ from .layout import (
     P_DROP_DELTA,
     P_DROP_HOLD,
     P_SPLIT_RATIO,
-    P_TQ_SPLIT,
+    P_TQ_SHARE,
     P_J_WHEEL,
     P_TQ_LOCK,
     P_TQ_TOL,
@@ -454,7 +454,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
             sc[S_FTQIN + i] = math.nan
     biquad_step(lpf_c[:4], tq_z, sc[S_FTQIN:S_FTQIN + 4], sc[S_FTQ:S_FTQ + 4])
     for i in range(4):
-        on = (p[P_TQ_SPLIT] != 0.0 and core and vx > p[P_VMIN] and math.isfinite(sc[S_FTQIN + i])
+        on = (p[P_TQ_SHARE] != 0.0 and core and vx > p[P_VMIN] and math.isfinite(sc[S_FTQIN + i])
               and sc[S_LOADED + i] != 0.0)
         sc[S_TQON + i] = 1.0 if on else 0.0
     n_tq = torque_share(sc[S_AXW:S_AXW + 4], p[P_MC:P_MC + 4], sc[S_FZI:S_FZI + 4], sc[S_FTQ:S_FTQ + 4],
@@ -563,10 +563,10 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
             eps = 0.0
         # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
         # that slips much more per utilisation than its partner is credited with more than it gives
-        # (with the torque split the axle's wheels carry their own forces: the guard is not needed)
-        split = not (n_tq > 0 and sc[S_TQON + i] != 0.0 and sc[S_TQON + (i ^ 1)] != 0.0) and split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)],
-                                                            sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO], p[P_SPLIT_LIN],
-                                                            p[P_UTIL_MARGIN])
+        # (where the torques share the axle's force its wheels carry their own forces: no guard needed)
+        shared = n_tq > 0 and sc[S_TQON + i] != 0.0 and sc[S_TQON + (i ^ 1)] != 0.0
+        split = not shared and split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)],
+                                          p[P_SPLIT_RATIO], p[P_SPLIT_LIN], p[P_UTIL_MARGIN])
         split = split or crossing
         if split:
             eps = 0.0

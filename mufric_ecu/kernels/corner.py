@@ -91,12 +91,14 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c, unc):
     n = 0
     fz_s = 0.0
     f_s = 0.0
+    abs_s = 0.0
     for i in range(4):
         unc[i] = 0.0
         if on[i] != 0.0:
             n += 1
             fz_s += fz[i]
             f_s += f_tq[i]
+            abs_s += abs(f_tq[i])
     if n < 2 or not (fz_s > 0.0):
         return 0
     f6_s = 0.0
@@ -106,6 +108,7 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c, unc):
     if not (abs(f_s - f6_s) <= sum_tol * max(abs(f6_s), sum_floor * fz_s)):
         return -1
     c_s = 0.0
+    moved = False
     for i in range(4):
         c[i] = 0.0
         if on[i] != 0.0:
@@ -113,12 +116,7 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c, unc):
             shrink = tol * abs(f_tq[i])
             c[i] = d - shrink if d > shrink else (d + shrink if d < -shrink else 0.0)
             c_s += c[i]
-    moved = False
-    abs_s = 0.0
-    for i in range(4):
-        if on[i] != 0.0:
             moved = moved or c[i] != 0.0
-            abs_s += abs(f_tq[i])
     for i in range(4):
         if on[i] != 0.0:
             ax_w[i] += (c[i] - fz[i] / fz_s * c_s) / m_c[i]

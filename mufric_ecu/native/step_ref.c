@@ -457,7 +457,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     }
     biquad_step(lpf_c, tq_z, sc + S_FTQIN, sc + S_FTQ, 4);
     for (int i = 0; i < 4; i++)
-        sc[S_TQON + i] = (p[P_TQ_SPLIT] != 0.0 && core && vx > p[P_VMIN] && fin(sc[S_FTQIN + i])
+        sc[S_TQON + i] = (p[P_TQ_SHARE] != 0.0 && core && vx > p[P_VMIN] && fin(sc[S_FTQIN + i])
                           && sc[S_LOADED + i] != 0.0) ? 1.0 : 0.0;
     int n_tq = 0;
     for (int i = 0; i < 4; i++) sc[S_TQU + i] = 0.0;

@@ -164,7 +164,7 @@ class ReferenceEstimator:
             if turning and self.valid(u, u_t, IN_TQ_FL + i, t):
                 f_in[i] = (u[IN_TQ_FL + i] - p[L.P_J_WHEEL] * w_dot) / p[L.P_R]
             f_tq[i] = self.tq_lpf[i].step(f_in[i])
-        tq_on = [p[L.P_TQ_SPLIT] != 0 and core and self.vx > p[L.P_VMIN] and math.isfinite(f_in[i]) and planar[i][4]
+        tq_on = [p[L.P_TQ_SHARE] != 0 and core and self.vx > p[L.P_VMIN] and math.isfinite(f_in[i]) and planar[i][4]
                  for i in range(4)]
         ax_new, n_tq, tq_unc = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], f_tq,
                                       tq_on, p[L.P_TQ_TOL], p[L.P_TQ_SUM_TOL], p[L.P_TQ_SUM_FLOOR])

@@ -30,7 +30,7 @@ SETTLE_S = 1.0
 EXCITED_UTIL = 0.7  # "excited": utilised friction >= 70 % of the peak
 # model parts an evaluation can switch off (--ablation) to show their share
 ABLATIONS = {"no-load-transfer": {"load_transfer": 0.0},  # (8)-(10), (13) of the 6-DoF paper
-             "no-torque-share": {"torque_split": 0.0}}  # the wheels' own forces from their torques
+             "no-torque-share": {"torque_share": 0.0}}  # the wheels' own forces from their torques
 
 
 def _events(mask) -> int:

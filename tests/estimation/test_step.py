@@ -128,7 +128,7 @@ def test_torque_inputs_give_each_wheel_its_own_force_on_split_friction():
                       noise=0.02, torque_fn=fn))
     fx = {}
     for split in (1.0, 0.0):
-        est = estimator(torque_split=split, torque_rel_tol=0.0)  # exact torques: no tolerance needed
+        est = estimator(torque_share=split, torque_rel_tol=0.0)  # exact torques: no tolerance needed
         for t, u, ut in runs:
             est.step(t, u, ut)
         fx[split] = est.out[:4, O_FX].copy()
@@ -136,7 +136,7 @@ def test_torque_inputs_give_each_wheel_its_own_force_on_split_friction():
     axle = (forces[0] + forces[1], forces[2] + forces[3])
     for i in range(4):
         assert fx[1.0][i] == pytest.approx(forces[i], abs=0.04 * abs(axle[i // 2]))
-    for a in (0, 1):  # by load (torque_split=0): the sides differ by under 10 % of the axle's force, truly by 23-33 %
+    for a in (0, 1):  # by load (torque_share=0): the sides differ by under 10 % of the axle's force, truly by 23-33 %
         assert abs(fx[0.0][2 * a] - fx[0.0][2 * a + 1]) < 0.1 * abs(axle[a])
         true_d = forces[2 * a] - forces[2 * a + 1]
         assert abs(fx[1.0][2 * a] - fx[1.0][2 * a + 1] - true_d) < 0.05 * abs(axle[a])
@@ -160,7 +160,7 @@ def test_wheel_torques_of_the_wrong_sign_are_refused_and_reported():
     runs = list(drive(2500, lambda k: -5.0 if k > 500 else 0.0, slip_fn=lambda k: -0.05 if k > 500 else 0.0,
                       noise=0.02, torque_fn=fn))
     flipped = [(t, np.where(np.arange(N_INPUTS) >= IN_TQ_FL, -u, u), ut) for t, u, ut in runs]
-    est, load_share = estimator(), estimator(torque_split=0.0)
+    est, load_share = estimator(), estimator(torque_share=0.0)
     faults = []
     for (t, u, ut), (_, uf, _) in zip(runs, flipped):
         load_share.step(t, u, ut)
