@@ -50,9 +50,14 @@ SCALARS = {
     "hi_slip_rel_margin": (0.5, 0.0, 0.9, "calibrated: relative uncertainty of slip x stiffness for the upper bound"),
     "slide_peak_ratio": (1.45, 1.0, 3.0, "calibrated: peak / sliding friction at most (MF: 1.39 locked on 1.0)"),
     "sigma_past_peak": (0.2, 0.01, 1.0, "combined slip beyond which a tire is past its force peak (sliding)"),
-    "sideslip_rate_max_mps2": (3.0, 0.5, 20.0, "|a_y - v_x r| (side-slip rate) above this: the car slides or spins, "
-                               "per-corner attribution and slips fail: friction not observable (normal driving "
-                               "stays below 1.9 on the verification fixtures, spins reach 6-15)"),
+    "sideslip_rate_max_mps2": (3.0, 0.5, 20.0, "|a_y - v_x r| (side-slip rate) above this: the car slides, the single-track "
+                               "v_y and the attitude reference fail (slide_window_s; normal driving stays below "
+                               "1.9 on the verification fixtures, slides reach 6-15)"),
+    "slide_yaw_rate_max_radps": (0.5, 0.0, 5.0, "in a slide friction stays observable below this yaw rate: the corner-mass "
+                                 "split of (9) credits each tire with m_i r^2 x_i the body's rotation needs, at "
+                                 "0.5 rad/s at most 0.04 of its load (util_margin 0.05); 0 stops it in every slide"),
+    "slide_window_s": (2.0, 0.0, 30.0, "in a slide v_y integrates a_y - v_x r: observable for this long (an a_y error "
+                       "of 0.2 m/s^2 is 0.4 m/s of v_y, 0.02 rad of slip angle at 20 m/s, alpha_dead_rad)"),
     "tau_sideslip_s": (1.0, 0.01, 100.0, "side-slip rate monitor: peak hold decaying with this time constant"),
     "tau_bound_s": (0.2, 0.001, 10.0, "upper bound tightens through a low-pass of this time constant (no chatter)"),
     "bound_rise_per_s": (2.0, 0.1, 1000.0, "upper bound widens at most this fast (1/s): a one-cycle input difference "

@@ -20,8 +20,8 @@ ROAD = 4
  P_HOLD, P_WIDEN, P_CORIOLIS, P_LOAD_TRANSFER, P_W_NN, P_DT_MAX, P_A_THR, P_FZ_MIN, P_KVDOT,
  P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI, P_SIDESLIP_MAX, P_KSIDESLIP, P_HI_RISE,
  P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
- P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR) = range(71)
-N_P_SCALARS = 71
+ P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW) = range(73)
+N_P_SCALARS = 73
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -35,8 +35,9 @@ N_LPF = 6
 N_RATES = 3  # differentiated gyro channels p, q, r
 
 # --- scalar state (state.x) -----------------------------------------------------------------------
-(X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S) = range(14)
-N_X = 14
+(X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S,
+ X_SLIDE_S) = range(15)
+N_X = 15
 TI_T_PREV, TI_STEPS = range(2)
 N_SCRATCH = 130
 NN_IN = 12

@@ -157,6 +157,8 @@ from .layout import (
     P_PMAX,
     P_R,
     P_SIDESLIP_MAX,
+    P_SLIDE_R_MAX,
+    P_SLIDE_WINDOW,
     P_SIGMA_PEAK,
     P_SLIDE_RATIO,
     P_SLIP_TOL,
@@ -208,6 +210,7 @@ from .layout import (
     X_INIT,
     X_PHI,
     X_SIDESLIP,
+    X_SLIDE_S,
     X_DROP_S,
     X_STEER_OFF,
     X_THETA,
@@ -369,9 +372,13 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         vx = s / n_w
         x[X_VREF_PREV] = vx
         x[X_INIT] = 1.0
+    # in a slide (last cycle's side-slip monitor) the single-track model's steady v_y is wrong: within the
+    # slide window v_y integrates a_y - v_x r alone
+    slide_obs = x[X_SIDESLIP] > p[P_SIDESLIP_MAX] and x[X_SLIDE_S] < p[P_SLIDE_WINDOW]
+    k_vy = 0.0 if slide_obs else p[P_KVY]
     vx, vy, vref, slipping = velocity_observer_step(
         vx, vy, cand[0], cand[1], cand[2], cand[3], n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt,
-        p[P_KVX], p[P_KVX_SLIP], p[P_SLIP_TOL], p[P_KVY], p[P_VMIN], p[P_A_THR], p[P_A_TOL])
+        p[P_KVX], p[P_KVX_SLIP], p[P_SLIP_TOL], k_vy, p[P_VMIN], p[P_A_THR], p[P_A_TOL])
     x[X_VX] = vx
     x[X_VY] = vy
     if math.isfinite(vref):
@@ -385,18 +392,25 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         faults |= F_STANDSTILL
     if vx < -p[P_VMIN]:
         faults |= F_REVERSING
-    # side-slip rate v_y' ~ a_y - v_x r, peak-held: in a slide or spin the corners' accelerations are
-    # rotation, not tire force per corner mass, and the slips are unknown
+    # side-slip rate v_y' ~ a_y - v_x r, peak-held: the car slides. For slide_window_s at a yaw rate below
+    # slide_yaw_rate_max the slips come from the integrated v_y and the corner forces stay the tires';
+    # beyond (a spin) the corners' accelerations are rotation, not tire force per corner mass, and the
+    # slips are unknown: nothing is observable
     if core:
         e = abs(ay_obs - vx * rr)
         x[X_SIDESLIP] = e if e > x[X_SIDESLIP] else x[X_SIDESLIP] + p[P_KSIDESLIP] * (e - x[X_SIDESLIP])
     sliding = core and x[X_SIDESLIP] > p[P_SIDESLIP_MAX]
     if sliding:
         faults |= F_BODY_SLIDING
+        x[X_SLIDE_S] += dt
+    else:
+        x[X_SLIDE_S] = 0.0
+    spinning = sliding and not (abs(rr) < p[P_SLIDE_R_MAX] and x[X_SLIDE_S] <= p[P_SLIDE_WINDOW])
     # The attitude references assume a_x = dv_x/dt of the wheels and a_y = v_x r: both fail under hard
     # braking/driving (a constant slip s makes the wheels decelerate (1 - s) times slower) and near the
     # tire limit, so the slow correction runs in gentle driving only.
-    gentle = abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX
+    # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either.
+    gentle = abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
     phi, theta = attitude_update(x[X_PHI], x[X_THETA], pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
                                  core and (standing or (moving and gentle)))
     x[X_PHI] = phi
@@ -463,7 +477,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     if n_tq < 0:
         faults |= F_TORQUE_IMPLAUSIBLE
     x[X_DROP_S] += dt
-    gate_car = core and vx > p[P_VMIN] and not sliding
+    gate_car = core and vx > p[P_VMIN] and not spinning
     for i in range(4):
         restart = 0
         azt = sc[S_AZT + i]
@@ -511,7 +525,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
             x[X_DROP_S] = 0.0  # less utilisation at a saturated tire: a friction drop (a brake release lowers the slip)
         sc[S_LIN + i] = lin
         sc[S_SIG + i] = sig
-        sc[S_U + i] = 0.0 if sliding else u_f  # sliding: no lower bound either
+        sc[S_U + i] = 0.0 if spinning else u_f  # spinning: no lower bound either
         out[i, O_UX] = mux
         out[i, O_UY] = muy
         out[i, O_FZ] = fz_i
@@ -529,7 +543,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
 
     # 6. Song's network (road level) -------------------------------------------------------------
     mu_nn = math.nan
-    if p[P_W_NN] > 0.0 and gate_car and n_w == 4 and ok_st:
+    if p[P_W_NN] > 0.0 and gate_car and not sliding and n_w == 4 and ok_st:
         for i in range(4):
             sc[S_NNX + i] = u[IN_W_FL + i]
         sc[S_NNX + 8] = rr

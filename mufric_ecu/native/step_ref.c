@@ -383,8 +383,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     }
     double vref;
     int slipping;
+    /* within a slide's window (last cycle's monitor) v_y integrates alone */
+    int slide_obs = x[X_SIDESLIP] > p[P_SIDESLIP_MAX] && x[X_SLIDE_S] < p[P_SLIDE_WINDOW];
     velocity_observer(&vx, &vy, cand, n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt, p[P_KVX],
-                      p[P_KVX_SLIP], p[P_SLIP_TOL], p[P_KVY], p[P_VMIN], p[P_A_THR], p[P_A_TOL], &vref, &slipping);
+                      p[P_KVX_SLIP], p[P_SLIP_TOL], slide_obs ? 0.0 : p[P_KVY], p[P_VMIN], p[P_A_THR], p[P_A_TOL],
+                      &vref, &slipping);
     x[X_VX] = vx;
     x[X_VY] = vy;
     if (fin(vref)) {
@@ -400,8 +403,14 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         x[X_SIDESLIP] = e > x[X_SIDESLIP] ? e : x[X_SIDESLIP] + p[P_KSIDESLIP] * (e - x[X_SIDESLIP]);
     }
     int sliding = core && x[X_SIDESLIP] > p[P_SIDESLIP_MAX];
-    if (sliding) faults |= F_BODY_SLIDING;
-    int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX;
+    if (sliding) {
+        faults |= F_BODY_SLIDING;
+        x[X_SLIDE_S] += dt;
+    } else {
+        x[X_SLIDE_S] = 0.0;
+    }
+    int spinning = sliding && !(fabs(rr) < p[P_SLIDE_R_MAX] && x[X_SLIDE_S] <= p[P_SLIDE_WINDOW]);
+    int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding;
     double phi = x[X_PHI], theta = x[X_THETA];
     attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
                     core && (standing || (moving && gentle)));
@@ -493,7 +502,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                 }
         }
     }
-    int gate_car = core && vx > p[P_VMIN] && !sliding;
+    int gate_car = core && vx > p[P_VMIN] && !spinning;
     x[X_DROP_S] += dt;
     for (int i = 0; i < 4; i++) {
         int restart = 0;
@@ -540,7 +549,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (core && loaded && restart && eps >= p[P_EPS_MIN]) x[X_DROP_S] = 0.0;  /* a friction drop */
         sc[S_LIN + i] = lin;
         sc[S_SIG + i] = sig;
-        sc[S_U + i] = sliding ? 0.0 : u_f;
+        sc[S_U + i] = spinning ? 0.0 : u_f;
         double *o = out + i * N_OUT;
         o[O_UX] = mux; o[O_UY] = muy; o[O_FZ] = fz_i; o[O_FX] = p[P_MC + i] * axw; o[O_KAPPA] = kappa; o[O_ALPHA] = alpha;
         o[O_MU_A] = mu_a; o[O_EXC] = eps; o[O_MU_GE] = sqrt(ge[2 * i] * ge[2 * i] + ge[2 * i + 1] * ge[2 * i + 1]);
@@ -550,7 +559,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
 
     /* 6. Song's network */
     double mu_nn = NAN;
-    if (p[P_W_NN] > 0.0 && gate_car && n_w == 4 && ok_st) {
+    if (p[P_W_NN] > 0.0 && gate_car && !sliding && n_w == 4 && ok_st) {
         for (int i = 0; i < 4; i++) sc[S_NNX + i] = u[IN_W_FL + i];
         sc[S_NNX + 8] = rr;
         sc[S_NNX + 9] = sc[S_OUT6 + CH_AX];

@@ -35,6 +35,7 @@ class ReferenceEstimator:
         self.hi_lp = [math.nan] * 4
         self.exc_s = [0.0] * 4
         self.sideslip = 0.0
+        self.slide_s = 0.0  # time in the current slide
         self.lin_lp = [(math.nan, math.nan)] * 4
         self.ge = [np.zeros(2) for _ in range(4)]
         self.held = [math.nan] * 4
@@ -104,9 +105,12 @@ class ReferenceEstimator:
             self.vx = sum(c for c in cands if math.isfinite(c)) / n_w
             self.vref_prev = self.vx
             self.init = True
+        # within a slide's window (last cycle's monitor) v_y integrates alone: the single track is wrong there
+        slide_obs = self.sideslip > p[L.P_SIDESLIP_MAX] and self.slide_s < p[L.P_SLIDE_WINDOW]
         self.vx, self.vy, vref, slipping = K.velocity_observer(
             self.vx, self.vy, cands, ax_o, ay_o, r, p[L.P_M], p[L.P_LF], p[L.P_L], p[L.P_CAR], dt, p[L.P_KVX],
-            p[L.P_KVX_SLIP], p[L.P_SLIP_TOL], p[L.P_KVY], p[L.P_VMIN], p[L.P_A_THR], p[L.P_A_TOL])
+            p[L.P_KVX_SLIP], p[L.P_SLIP_TOL], 0.0 if slide_obs else p[L.P_KVY], p[L.P_VMIN], p[L.P_A_THR],
+            p[L.P_A_TOL])
         if math.isfinite(vref):
             self.vdot += p[L.P_KVDOT] * ((vref - self.vref_prev) / dt - self.vdot)
             self.vref_prev = vref
@@ -118,10 +122,14 @@ class ReferenceEstimator:
             self.sideslip = e if e > self.sideslip else self.sideslip + p[L.P_KSIDESLIP] * (e - self.sideslip)
         sliding = core and self.sideslip > p[L.P_SIDESLIP_MAX]
         faults |= L.F_BODY_SLIDING if sliding else 0
+        self.slide_s = self.slide_s + dt if sliding else 0.0
+        # a spin: beyond the slide window or the yaw rate at which the corner split still holds
+        spinning = sliding and not (abs(r) < p[L.P_SLIDE_R_MAX] and self.slide_s <= p[L.P_SLIDE_WINDOW])
         sp, cp = math.sin(self.phi), math.cos(self.phi)  # Euler rates of the body rates (ZYX)
         phi = self.phi + (w[0] + math.tan(self.theta_pitch) * (w[1] * sp + w[2] * cp)) * dt
         th = self.theta_pitch + (w[1] * cp - w[2] * sp) * dt
-        gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0  # attitude references hold in gentle driving
+        # attitude references hold in gentle driving, not in a slide (a_y != v_x r)
+        gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
         if core and (standing or (moving and gentle)):
             k = p[L.P_KATT]
             s_phi = min(max((filt["ay"] - self.vx * r) / (g * max(math.cos(th), 0.5)), -0.5), 0.5)
@@ -142,7 +150,7 @@ class ReferenceEstimator:
         # corners
         out = np.full((5, L.N_OUT), math.nan)
         dF = K.load_transfer(ax_o, ay_o, p[L.P_M], p[L.P_H], p[L.P_L], p[L.P_LW], p[L.P_LOAD_TRANSFER] != 0)
-        gate = core and self.vx > p[L.P_VMIN] and not sliding
+        gate = core and self.vx > p[L.P_VMIN] and not spinning
         kappas = [math.nan] * 4
         u_fused, lin, sig = [math.nan] * 4, [math.nan] * 4, [math.nan] * 4
         self.drop_s += dt
@@ -194,7 +202,8 @@ class ReferenceEstimator:
                                        p[L.P_LF] if i < 2 else -p[L.P_LR], d_i, p[L.P_VMIN])
             else:
                 kappa = alpha = math.nan
-            u_fused[i] = 0.0 if sliding else min(mu_use, math.hypot(*self.theta_fast[i]))
+            u_f = min(mu_use, math.hypot(*self.theta_fast[i]))
+            u_fused[i] = 0.0 if spinning else u_f  # a spin: no lower bound (the inversion below still runs)
             l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], p[L.P_KAPPA_DEAD],
                                                 p[L.P_ALPHA_DEAD])
             kf = 1.0 - p[L.P_LAMBDA_FAST]  # averaged over the fast RLS's window
@@ -204,7 +213,7 @@ class ReferenceEstimator:
             else:
                 self.lin_lp[i] = (l_now, s_now)
             lin[i], sig[i] = self.lin_lp[i]
-            eps, mu_a = K.brush_invert(u_fused[i], lin[i])
+            eps, mu_a = K.brush_invert(u_f, lin[i])
             if not lin[i] >= p[L.P_MU_LIN_MIN]:
                 eps, mu_a = 0.0, math.nan
             if core and loaded and restart and eps >= p[L.P_EPS_MIN]:
@@ -217,7 +226,7 @@ class ReferenceEstimator:
                 o[L.O_UX] = o[L.O_UY] = o[L.O_EXC] = math.nan
             kappas[i] = kappa
         mu_nn = math.nan
-        if p[L.P_W_NN] > 0 and gate and n_w == 4 and ok["st"]:
+        if p[L.P_W_NN] > 0 and gate and not sliding and n_w == 4 and ok["st"]:
             x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], steer_deg]
             mu_nn = K.mlp_forward(*self.nn, x, p[L.P_NN_MARGIN])
         c = {"eps_min": p[L.P_EPS_MIN], "lin_min": p[L.P_MU_LIN_MIN], "mu_max": p[L.P_MU_MAX],

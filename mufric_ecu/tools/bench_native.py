@@ -72,26 +72,27 @@ def _ptr(a):
     return a.ctypes.data_as(ctypes.c_void_p)
 
 
-def recorded_inputs(n: int = 4000):
+def recorded_inputs(n: int = 4000, inject=None):
     """The step benchmark's synthetic drive: braking with slip and a steady lateral load, noisy,
-    wheel speeds at 100 Hz and steering at 50 Hz held between samples."""
+    wheel speeds at 100 Hz and steering at 50 Hz held between samples (``inject``: see synthetic.drive)."""
     v = load_vehicle()
     runs = list(drive(v, n, lambda k: -6.0 if k > n * 0.4 else 0.3, lambda k: 2.0,
                       lambda k: -0.06 if k > n * 0.4 else 0.0, noise=0.02, wheel_period=10, steer_period=20,
-                      torque_fn=torques_split(n * 0.4)))
+                      torque_fn=torques_split(n * 0.4), inject=inject))
     ts = np.array([r[0] for r in runs], dtype=np.int64)
     us = np.ascontiguousarray([r[1] for r in runs], dtype=np.float64)
     uts = np.ascontiguousarray([r[2] for r in runs], dtype=np.int64)
     return v, ts, us, uts
 
 
-def run(n: int = 4000, repeats: int = 5) -> dict:
-    """Returns {"available": False, "reason"} without a compiler; else the match and the timings."""
+def run(n: int = 4000, repeats: int = 5, inject=None) -> dict:
+    """Returns {"available": False, "reason"} without a compiler; else the match and the timings
+    (``inject`` alters the recorded inputs: the tests drive a slide through it)."""
     if compiler() is None:
         return {"available": False, "reason": "no C compiler (cc, gcc or clang) on PATH: native reference skipped"}
     from .bench_step import _loop
 
-    v, ts, us, uts = recorded_inputs(n)
+    v, ts, us, uts = recorded_inputs(n, inject)
     timeouts = np.full(N_INPUTS, 100_000_000, np.int64)
     with tempfile.TemporaryDirectory() as tmp:
         lib = ctypes.CDLL(str(build(Path(tmp))))

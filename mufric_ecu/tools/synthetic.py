@@ -65,6 +65,16 @@ def torques_split(k0, shares=(0.3, 0.2, 0.3, 0.2), total_nm=-2400.0):
     return lambda k: tq if k > k0 else zero
 
 
+def slide_yaw(k0, k1, r_slide_radps, k_spin=None, r_spin_radps=0.0):
+    """An ``inject`` for ``drive``: from cycle k0 to k1 the yaw rate reads ``r_slide_radps`` whatever a_y is, so
+    that a_y - v_x r (the side-slip rate) is large: the body slides; from ``k_spin`` (to k1) it reads
+    ``r_spin_radps``, a spin."""
+    def inject(k, u, ut):
+        if k0 <= k < k1:
+            u[IN_YAW_RATE] = r_spin_radps if k_spin is not None and k >= k_spin else r_slide_radps
+    return inject
+
+
 def braking_check(decel=6.0, slip=-0.05, n=3000, start=1000, noise=0.02):
     """Per-wheel utilised friction after a braking run, and its truth a_x / g; with the load-transfer
     model off (equal utilisation at every wheel is then exact)."""

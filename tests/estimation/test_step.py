@@ -12,11 +12,12 @@ from mufric_ecu.config.inputs import IN_AY, IN_AZ, IN_STEER_DEG, IN_TQ_FL, IN_W_
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.estimation.estimator import Estimator
-from mufric_ecu.estimation.layout import (D_VX, O_FX, O_FZ, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD, W_FL,
+from mufric_ecu.estimation.layout import (D_PHI, D_VX, D_VY, F_BODY_SLIDING, O_FX, O_FZ, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD, W_FL,
                                           W_RL)
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.reference.estimator import ReferenceEstimator
 from mufric_ecu.tools.synthetic import drive as synthetic_drive
+from mufric_ecu.tools.synthetic import slide_yaw
 
 G = 9.80665
 VEH = load_vehicle("bmw_320i")
@@ -114,6 +115,48 @@ def test_step_matches_reference_with_torque_inputs_locked_wheel_and_gaps():
     runs = drive(3000, lambda k: -5.0 if k > 500 else 0.0, lambda k: 1.0, lambda k: -0.05 if k > 500 else 0.0,
                  noise=0.02, jitter_ns=200_000, inject=inject, torque_fn=fn)
     assert_matches_reference(estimator(), runs)
+
+
+def test_step_matches_reference_through_a_slide_its_window_and_a_spin():
+    # slide from cycle 1000 (a_y 2, v_x r 6 m/s^2), past its 2 s window at 3000, a spin (0.8 rad/s) from 3800
+    runs = drive(4600, lambda k: 0.0, lambda k: 2.0, lambda k: 0.3 if k > 500 else 0.0, noise=0.02,
+                 jitter_ns=200_000, inject=slide_yaw(1000, 4300, 0.4, k_spin=3800, r_spin_radps=0.8))
+    assert_matches_reference(estimator(), runs)
+
+
+def _slide_run(inject, n=4000):
+    """Spinning wheels (+30 % slip) and a_y 2 m/s^2 at 20 m/s; the yaw rate as ``inject`` sets it."""
+    est = estimator()
+    rows = []
+    for t, u, ut in drive(n, lambda k: 0.0, lambda k: 2.0, lambda k: 0.3 if k > 200 else 0.0, inject=inject):
+        f = est.step(t, u, ut)
+        rows.append((f, est.diag[D_VY], est.diag[D_PHI], est.out[:4, O_STATUS].copy(), est.out[:4, O_LO].copy()))
+    return rows
+
+
+def test_in_a_slide_v_y_integrates_and_friction_stays_observable_for_the_window():
+    """The yaw rate reads 0.3 rad/s while a_y = 2 m/s^2 at 20 m/s: the side-slip rate a_y - v_x r = -4 m/s^2.
+    Within the 2 s slide window v_y follows its integral (the single-track model would hold it near 0), the
+    roll estimate is not pulled toward asin(-4 / g) (the gentle-driving reference a_y = v_x r is wrong there),
+    and the past-peak wheels stay observed; after the window nothing is."""
+    rows = _slide_run(slide_yaw(1000, 4000, 0.3))
+    assert all(r[0] & F_BODY_SLIDING for r in rows[1010:4000])
+    vy0 = rows[1000][1]
+    assert rows[2000][1] - vy0 == pytest.approx(-4.0, rel=0.1)
+    assert abs(rows[2000][2] - rows[1000][2]) < 0.01
+    # (the yaw rate's step at 1000 differentiates into a yaw-acceleration spike: a friction drop, held)
+    within = [r[3] for r in rows[1500:2900]]
+    assert np.mean([np.all(s == ST_VALID) for s in within]) > 0.9
+    assert all(np.all(r[4] > 0.1) for r in rows[1500:2900])
+    after = rows[3100:4000]
+    assert all(np.all(r[3] == ST_NOT_OBSERVABLE) and np.all(r[4] == 0.0) for r in after)
+
+
+def test_a_spin_is_not_observable_at_once():
+    """The same slide at 0.8 rad/s: the corner-mass split of (9) would credit each tire with m_i r^2 x_i
+    (up to 0.09 of its load): no wheel is observed, no lower bound."""
+    rows = _slide_run(slide_yaw(1000, 4000, 0.8), n=1600)
+    assert all(np.all(r[3] == ST_NOT_OBSERVABLE) and np.all(r[4] == 0.0) for r in rows[1010:1600])
 
 
 def test_torque_inputs_give_each_wheel_its_own_force_on_split_friction():

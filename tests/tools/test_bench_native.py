@@ -4,6 +4,7 @@ computes: every output of every step within 1e-9 over a noisy braking run with h
 import pytest
 
 from mufric_ecu.tools import bench_native
+from mufric_ecu.tools.synthetic import slide_yaw
 
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
@@ -11,6 +12,13 @@ def test_c_port_matches_the_jitted_step():
     r = bench_native.run(n=1500, repeats=1)
     assert r["available"] and r["match_1e9"], r["max_rel_diff"]
     assert r["c_step_us_mean"] > 0 and r["jit_step_in_njit_loop_us_mean"] > 0
+
+
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
+def test_c_port_matches_the_jitted_step_through_a_slide_and_a_spin():
+    # a slide from cycle 400 (a_y 2 m/s^2, yaw rate 0.4 rad/s at 20 m/s), past its window, a spin from 2600
+    r = bench_native.run(n=3000, repeats=1, inject=slide_yaw(400, 2900, 0.4, k_spin=2600, r_spin_radps=0.8))
+    assert r["available"] and r["match_1e9"], r["max_rel_diff"]
 
 
 def test_header_names_every_index_the_c_code_uses():
