@@ -14,12 +14,13 @@ from ..errors import BusError
 
 
 def play(trace: Trace, bus_spec: str, loop: int = 1, fd: bool = True, stop=None, bus=None, speed: float = 1.0,
-         ids=None, **options) -> dict:
+         ids=None, ready=None, **options) -> dict:
     """Returns counters: sent, dropped, late_max_us. ``stop``: a callable polled between frames;
-    ``ids``: send only frames with these IDs (default: all)."""
+    ``ids``: send only frames with these IDs (default: all); ``ready``: called once the frames are
+    prepared, just before the first is due (building 72 000 messages takes a second or more)."""
     spec = parse_bus_spec(bus_spec)
     if spec.interface == "socketcan" and bus is None and not options:
-        return play_raw(trace, spec.channel, loop=loop, stop=stop, speed=speed, ids=ids)
+        return play_raw(trace, spec.channel, loop=loop, stop=stop, speed=speed, ids=ids, ready=ready)
     import can
 
     own = bus is None
@@ -42,6 +43,8 @@ def play(trace: Trace, bus_spec: str, loop: int = 1, fd: bool = True, stop=None,
     n = len(msgs)
     sent = dropped = 0
     late_max = 0
+    if ready is not None:
+        ready()
     try:
         for _ in range(loop):
             t0 = time.monotonic_ns()
@@ -64,7 +67,7 @@ def play(trace: Trace, bus_spec: str, loop: int = 1, fd: bool = True, stop=None,
     return {"sent": sent, "dropped": dropped, "late_max_us": late_max / 1e3}
 
 
-def play_raw(trace: Trace, channel: str, loop: int = 1, stop=None, speed: float = 1.0, ids=None) -> dict:
+def play_raw(trace: Trace, channel: str, loop: int = 1, stop=None, speed: float = 1.0, ids=None, ready=None) -> dict:
     """``play`` on a raw SocketCAN socket (no python-can: starts at once, sends with less overhead)."""
     from ..canio.rawsock import open_raw, send_row
 
@@ -74,6 +77,8 @@ def play_raw(trace: Trace, channel: str, loop: int = 1, stop=None, speed: float 
     t_rel = [(int(trace.frames.t_ns[i]) - int(trace.frames.t_ns[0])) for i in keep]
     sent = dropped = down = 0
     late_max = 0
+    if ready is not None:
+        ready()
     try:
         for _ in range(loop):
             t0 = time.monotonic_ns()

@@ -70,7 +70,9 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
     listener = can.Bus(interface="virtual", channel=channel)
     svc.start()
     done = threading.Event()
-    th = threading.Thread(target=play, args=(trace, f"virtual:{channel}"), kwargs={"stop": done.is_set}, daemon=True)
+    ready = threading.Event()
+    th = threading.Thread(target=play, args=(trace, f"virtual:{channel}"), kwargs={"stop": done.is_set,
+                                                                                  "ready": ready.set}, daemon=True)
     # the longest silence of the IMU message as the service received it (a loaded machine can stall the
     # player thread past the message's 10 ms timeout: the service then rightly goes INVALID, and the run
     # is no longer the trace's timing)
@@ -90,6 +92,7 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
             on_cycle(k, t, cy)
 
     th.start()
+    assert ready.wait(60)  # the player builds its messages first
     svc.run(duration_s=duration_s, on_cycle=watch)
     done.set()
     th.join(2)

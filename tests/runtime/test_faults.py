@@ -167,8 +167,11 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
     listener = can.Bus(interface="virtual", channel=chan)
     svc.start()
     done = threading.Event()
-    th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"), kwargs={"stop": done.is_set}, daemon=True)
+    ready = threading.Event()
+    th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"), kwargs={"stop": done.is_set,
+                                                                               "ready": ready.set}, daemon=True)
     th.start()
+    assert ready.wait(60)
     svc.run(duration_s=1.3)
     done.set()
     th.join(2)

@@ -266,10 +266,14 @@ def test_tire_modules_on_their_own_bus_reach_the_cycle_live():
     done = threading.Event()
     tire_ids = set(svc.cycle.tire.ids)
     veh_ids = {0x100, 0x101}
-    players = [threading.Thread(target=play, args=(trace, spec), kwargs={"stop": done.is_set, "ids": ids},
-                                daemon=True) for spec, ids in (("virtual:tire-veh", veh_ids), ("virtual:tire-mod", tire_ids))]
+    ready = [threading.Event(), threading.Event()]
+    players = [threading.Thread(target=play, args=(trace, spec), kwargs={"stop": done.is_set, "ids": ids,
+                                                                         "ready": ev.set}, daemon=True)
+               for spec, ids, ev in (("virtual:tire-veh", veh_ids, ready[0]), ("virtual:tire-mod", tire_ids, ready[1]))]
     for th in players:
         th.start()
+    for ev in ready:  # the players build their messages first (a second or more on a slow machine)
+        assert ev.wait(60)
     svc.run(duration_s=2.0)
     done.set()
     for th in players:
