@@ -18,9 +18,11 @@ from ..canio.candump import read_candump
 from ..config.yamlio import load_yaml
 from ..dbc import codec
 from ..errors import ConfigError, TraceError
-from ..estimation.layout import O_FX
+from ..estimation.layout import O_FX, P_CALPHA, P_CKAPPA, P_EPS_MIN
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS
+from ..kernels.brush import brush_invert
 from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, TF_CONFLICT, TF_ESTIMATE, TF_NARROWED
+from ..kernels.slip import slip_lin_util
 from ..runtime.offline import replay_offline
 from ..sim.truth import WHEELS, load_truth, truth_path
 from .decode import decode_outputs
@@ -102,6 +104,22 @@ def channel_metrics(t, est, lo, hi, status, truth, util=None, peak=None, t_settl
     return m
 
 
+def oracle_excited_share(util, peak, kappa, alpha, t, c_kappa, c_alpha, eps_min):
+    """(share, median excitation) over the excited samples (as channel_metrics counts them) of the brush
+    excitation that the truth's own utilisation and slips give through the estimator's nominal stiffness,
+    without its slip dead bands: an oracle with perfect sensors and the nominal tire. Where it stays far
+    below eps_min the tire's force-slip curve shows too little saturation for the slip-based estimate
+    (kernels/brush.py) to bound the friction from above. (None, None) without an excited sample."""
+    exc = (util >= EXCITED_UTIL * peak) & (t >= t[0] + 0.5)
+    if not exc.any():
+        return None, None
+    eps = np.empty(int(exc.sum()))
+    for n, k in enumerate(np.flatnonzero(exc)):
+        lin, _ = slip_lin_util(float(kappa[k]), float(alpha[k]), c_kappa, c_alpha, 0.0, 0.0)
+        eps[n] = brush_invert(float(util[k]), lin)[0]
+    return float(np.mean(eps >= eps_min)), float(np.median(eps))
+
+
 def _truth_at(truth, t_out):
     tt = truth["t"]
     idx = np.clip(np.round((t_out - tt[0]) * 1000.0).astype(np.int64), 0, tt.size - 1)
@@ -162,6 +180,9 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         util = tru[f"mu_util_{w}"][idx]
         peak = np.maximum(tru[f"mu_peak_x_{w}"][idx], tru[f"mu_peak_y_{w}"][idx])
         m = channel_metrics(t_w, est, lo, hi, st, mu_t, util, peak)
+        p = cycle.est.params.p
+        m["excited_oracle_share"], m["excited_oracle_excitation_median"] = oracle_excited_share(
+            util, peak, tru[f"slip_{w}"][idx], tru[f"alpha_{w}"][idx], t_w, p[P_CKAPPA], p[P_CALPHA], p[P_EPS_MIN])
         # the 6-DoF method's own output: the RLS friction in use against the truth's utilisation, moving
         u_hat = np.hypot(vw[:, cols[f"MuUtilX_{W[i]}"]], vw[:, cols[f"MuUtilY_{W[i]}"]])
         mov = np.isfinite(u_hat) & (tru["vx"][idx] > 3.0) & (t_w >= t_w[0] + SETTLE_S)
@@ -281,8 +302,9 @@ def write_report(report, out_dir, plots=True):
     series = report.pop("_series", None)
     (out / "report.json").write_text(json.dumps(report, indent=1, default=float))
     lines = [f"# {report.get('scenario') or report['trace']}", "",
-             "| channel | VALID | RMSE | p95 err | coverage | width | false low | false high | force err | util p95 err |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| channel | VALID | RMSE | p95 err | coverage | width | false low | false high | force err | util p95 err "
+             "| excited | VALID when excited | oracle excitation >= eps_min |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def f(v, fmt="{:.3f}"):
         return "-" if v is None else fmt.format(v)
@@ -290,7 +312,9 @@ def write_report(report, out_dir, plots=True):
     for name, m in list(report["wheels"].items()) + ([("road", report["road"])] if "road" in report else []):
         lines.append(f"| {name} | {f(m['share_valid'], '{:.0%}')} | {f(m.get('rmse'))} | {f(m.get('p95_abs_err'))} | "
                      f"{f(m.get('coverage'), '{:.0%}')} | {f(m.get('mean_bound_width'))} | {m['false_low_events']} | "
-                     f"{m['false_high_events']}{_longest_txt(m)} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} | {f(m.get('util_p95_abs_err'))} |")
+                     f"{m['false_high_events']}{_longest_txt(m)} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} | {f(m.get('util_p95_abs_err'))} | "
+                     f"{f(m.get('excited_s'), '{:.2f} s')} | {f(m.get('share_valid_when_excited'), '{:.0%}')} | "
+                     f"{f(m.get('excited_oracle_share'), '{:.0%}')} |")
     if report.get("targets"):
         lines += ["", "| target | value | bound | pass |", "|---|---|---|---|"]
         lines += [f"| {t['name']} | {f(t['value'])} | {t['target']} | {'yes' if t['pass'] else '**NO**'} |"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
-from mufric_ecu.tools.evaluate import _events, channel_metrics, check_targets
+from mufric_ecu.tools.evaluate import _events, channel_metrics, check_targets, oracle_excited_share
 
 
 def test_event_counting():
@@ -32,6 +32,22 @@ def test_channel_metrics_known_answers():
     assert m["false_high_longest_s"] == pytest.approx(0.3, abs=1e-9)  # 30 samples of 0.01 s
     assert m["coverage"] == pytest.approx((340 - 30) / 340)
     assert m["mean_bound_width"] == pytest.approx(0.2)
+
+
+def test_oracle_excitation_of_a_brush_tire_at_known_sliding_shares():
+    """A brush tire on 0.4 (c_alpha 15 /rad per unit load, pure side slip) at sliding share s = 0.4 for 1 s,
+    then 0.8 for 1 s: both excited (utilisation 78 % and 99 % of the peak), only the second at eps_min
+    0.55; the first 0.5 s are left out as in channel_metrics, and a 0.2 share (49 %) is not excited."""
+    mu, c = 0.4, 15.0
+    t = np.arange(2500) * 1e-3
+    s = np.where(t < 0.5, 0.8, np.where(t < 1.5, 0.4, np.where(t < 2.5, 0.8, 0.2)))
+    s[2400:] = 0.2
+    alpha = np.arctan(3.0 * mu * s / c)
+    util = mu * (1.0 - (1.0 - s) ** 3)
+    share, med = oracle_excited_share(util, np.full(t.size, mu), np.zeros(t.size), alpha, t, 20.0, c, 0.55)
+    assert share == pytest.approx(900 / 1900, abs=1e-3)  # 0.8 on [1.5, 2.4), 0.4 on [0.5, 1.5)
+    assert med == pytest.approx(0.4, abs=1e-6)
+    assert oracle_excited_share(util * 0.5, np.full(t.size, mu), np.zeros(t.size), alpha, t, 20.0, c, 0.55) == (None, None)
 
 
 def test_targets_expand_wheels_and_flag_misses():
