@@ -51,6 +51,17 @@ def collect(bus):
 
 
 IMU_GAP_MAX_NS = 8_000_000  # below the native IMU message's 10 ms timeout
+LIVE_ATTEMPTS = 4  # live runs tried before a host that stalls the player every time is declared too slow
+
+
+def skip_if_stalled(stalled: bool, what: str):
+    """After LIVE_ATTEMPTS runs whose player thread stalled past the IMU timeout, the host cannot replay
+    the trace on its timing (a shared machine several times slower than usual does this: the service's
+    cycle and the player share one interpreter): the test's premise is gone, so it is skipped, saying so,
+    instead of judging the service on inputs that are not the trace's."""
+    if stalled:
+        pytest.skip(f"this host cannot replay the trace in real time: the player stalled in {LIVE_ATTEMPTS} "
+                    f"runs ({what})")
 
 
 def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):

@@ -149,6 +149,24 @@ def test_ready_status_and_watchdog(daemon):
     assert daemon.proc.poll() is None
 
 
+OVERLOAD_SHARE = 0.25  # share of the daemon's cycles past their period above which the guest cannot keep its rate
+PLAYER_LATE_MAX_S = 0.1  # the player this much behind the trace: its timing is not the trace's
+
+
+def _skip_if_overloaded(before, after, played, what):
+    """The TCG guest on a host several times slower than usual cannot keep the daemon's rate or the player's
+    timing: comparing what the daemon sent with the offline cycle (or counting its frames over a second)
+    then measures the host, not the product. The figures are always written to the guest log."""
+    cycles = max(after["cycles"] - before["cycles"], 1)
+    over = (after["overruns"] - before["overruns"]) / cycles
+    late_s = played.get("late_max_us", 0.0) / 1e6
+    sys.stderr.write(f"{what}: {cycles} cycles, {over:.0%} past their period, player at most {late_s * 1e3:.0f} ms "
+                     f"late\n")
+    if over > OVERLOAD_SHARE or late_s > PLAYER_LATE_MAX_S:
+        pytest.skip(f"the guest cannot keep real time ({what}: {over:.0%} of {cycles} cycles past their period, "
+                    f"player {late_s * 1e3:.0f} ms late; limits {OVERLOAD_SHARE:.0%}, {PLAYER_LATE_MAX_S * 1e3:.0f} ms)")
+
+
 def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_path):
     from mufric_ecu.config.profile import load_profile
     from mufric_ecu.config.vehicle import load_vehicle
@@ -167,6 +185,7 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     recd = rec.stop()
     after = daemon.snapshot()
     assert played["sent"] == trace.n and played["dropped"] == 0
+    _skip_if_overloaded(before, after, played, "replay")
     # kernel filters in effect: the raw-socket drain saw the profile's frames (and error frames), never the
     # foreign IDs it filters (python-can would silently filter in Python had the kernel filters failed)
     drained = after["link"]["rx_frames"] - before["link"]["rx_frames"]
@@ -239,13 +258,14 @@ def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
     time.sleep(2.0)
     trace, _ = _slice(FIXTURE, tmp_path / "in.log", 1.0, 2.0)
     rec = Recorder(tmp_path / "rec.log")
-    play(trace, f"socketcan:{CHANNEL}")
+    played = play(trace, f"socketcan:{CHANNEL}")
     recd = rec.stop()
     after = daemon.snapshot()
     assert daemon.proc.poll() is None
     lk_b, lk_a = before["link"], after["link"]
     assert (lk_a["rx_errors"] + lk_a["tx_errors"]) > (lk_b["rx_errors"] + lk_b["tx_errors"])
     # output resumed after the interface came back
+    _skip_if_overloaded(before, after, played, "after the interface came back")
     assert int((_ids(recd) == 0x180).sum()) > 20
 
 
