@@ -21,7 +21,7 @@ from mufric_ecu.vm import harness
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS_ENV = "MUFRIC_VM_RESULTS"
 OUT_ENV = "MUFRIC_VM_OUT"
-VM_TIMEOUT_S = 900
+VM_TIMEOUT_S = 1800  # the guest ran 783 s of 900 on this machine, which varies 2-6x in speed
 _vm = {}
 
 

@@ -29,6 +29,10 @@ ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.vcan
 
 RATE = 100 if harness.in_guest() else 1000
+# the guest's daemon runs at 100 Hz: the traces played at a tenth of their speed give it the cycles per
+# trace second of a 1 kHz gateway, and the guest's Python player 400 frames/s instead of 4000 (at full speed
+# it fell 1.0-3.5 s behind a 3 s slice in every CI run: the comparison below was then skipped)
+SPEED = RATE / 1000
 CHANNEL = "vcan0"
 FIXTURE = ROOT / "fixtures" / "sim" / "sixdof_40kmh_braking.log.gz"
 FORD = ROOT / "fixtures" / "real" / "ford_fusion_2017_50kmh.candump.gz"
@@ -149,22 +153,38 @@ def test_ready_status_and_watchdog(daemon):
     assert daemon.proc.poll() is None
 
 
-OVERLOAD_SHARE = 0.25  # share of the daemon's cycles past their period above which the guest cannot keep its rate
+OVERLOAD_SHARE = 0.25  # share of the daemon's cycles missing or past their period: the guest cannot keep its rate
 PLAYER_LATE_MAX_S = 0.1  # the player this much behind the trace: its timing is not the trace's
 
 
-def _skip_if_overloaded(before, after, played, what):
+def _output_rate_hz(recd) -> float:
+    """Friction frames per second the recorder saw while the inputs came (input-synchronised: one cycle per
+    input sample, RATE when the daemon keeps up; a starved daemon runs fewer, longer cycles that its overrun
+    counter does not see, because each starts at once on the queued input)."""
+    rid = _ids(recd)
+    t = recd.frames.t_ns[: recd.n]
+    t_in = t[np.isin(rid, PROFILE_IDS)]
+    if t_in.size < 2:
+        return 0.0
+    t_mu = t[rid == 0x180]
+    n = int(((t_mu >= t_in[0]) & (t_mu <= t_in[-1])).sum())
+    return n / ((t_in[-1] - t_in[0]) / 1e9)
+
+
+def _skip_if_overloaded(before, after, played, recd, what):
     """The TCG guest on a host several times slower than usual cannot keep the daemon's rate or the player's
-    timing: comparing what the daemon sent with the offline cycle (or counting its frames over a second)
-    then measures the host, not the product. The figures are always written to the guest log."""
+    timing: comparing what the daemon sent with the offline cycle then measures the host, not the product.
+    The figures are always written to the guest log."""
     cycles = max(after["cycles"] - before["cycles"], 1)
     over = (after["overruns"] - before["overruns"]) / cycles
     late_s = played.get("late_max_us", 0.0) / 1e6
-    sys.stderr.write(f"{what}: {cycles} cycles, {over:.0%} past their period, player at most {late_s * 1e3:.0f} ms "
-                     f"late\n")
-    if over > OVERLOAD_SHARE or late_s > PLAYER_LATE_MAX_S:
+    rate = _output_rate_hz(recd)
+    sys.stderr.write(f"{what}: {cycles} cycles, {over:.0%} past their period, output {rate:.0f} Hz while the "
+                     f"inputs came (rate {RATE} Hz), player at most {late_s * 1e3:.0f} ms late\n")
+    if over > OVERLOAD_SHARE or rate < (1 - OVERLOAD_SHARE) * RATE or late_s > PLAYER_LATE_MAX_S:
         pytest.skip(f"the guest cannot keep real time ({what}: {over:.0%} of {cycles} cycles past their period, "
-                    f"player {late_s * 1e3:.0f} ms late; limits {OVERLOAD_SHARE:.0%}, {PLAYER_LATE_MAX_S * 1e3:.0f} ms)")
+                    f"output {rate:.0f} Hz of {RATE}, player {late_s * 1e3:.0f} ms late; limits {OVERLOAD_SHARE:.0%}, "
+                    f"{PLAYER_LATE_MAX_S * 1e3:.0f} ms)")
 
 
 def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_path):
@@ -181,11 +201,11 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     n_foreign = int(np.isin(ids, FOREIGN_IDS).sum())
     before = daemon.snapshot()
     rec = Recorder(tmp_path / "rec.log")
-    played = play(trace, f"socketcan:{CHANNEL}")
+    played = play(trace, f"socketcan:{CHANNEL}", speed=SPEED)
     recd = rec.stop()
     after = daemon.snapshot()
     assert played["sent"] == trace.n and played["dropped"] == 0
-    _skip_if_overloaded(before, after, played, "replay")
+    _skip_if_overloaded(before, after, played, recd, "replay")
     # kernel filters in effect: the raw-socket drain saw the profile's frames (and error frames), never the
     # foreign IDs it filters (python-can would silently filter in Python had the kernel filters failed)
     drained = after["link"]["rx_frames"] - before["link"]["rx_frames"]
@@ -256,17 +276,27 @@ def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
     time.sleep(3.0)
     subprocess.run(["ip", "link", "set", CHANNEL, "up"], check=True)
     time.sleep(2.0)
-    trace, _ = _slice(FIXTURE, tmp_path / "in.log", 1.0, 2.0)
+    trace, _ = _slice(FIXTURE, tmp_path / "in.log", 1.0, 1.5)
     rec = Recorder(tmp_path / "rec.log")
-    played = play(trace, f"socketcan:{CHANNEL}")
+    played = play(trace, f"socketcan:{CHANNEL}", speed=SPEED)
     recd = rec.stop()
     after = daemon.snapshot()
     assert daemon.proc.poll() is None
     lk_b, lk_a = before["link"], after["link"]
     assert (lk_a["rx_errors"] + lk_a["tx_errors"]) > (lk_b["rx_errors"] + lk_b["tx_errors"])
-    # output resumed after the interface came back
-    _skip_if_overloaded(before, after, played, "after the interface came back")
-    assert int((_ids(recd) == 0x180).sum()) > 20
+    # output resumed after the interface came back: friction frames with intact E2E on the bus. How many
+    # depends on the guest's speed (a CI run recorded 17 in a second, a quiet host 200): reported, not judged
+    from mufric_ecu.dbc import codec
+    from mufric_ecu.tools.decode import decode_outputs
+
+    rate = _output_rate_hz(recd)
+    n_mu = int((_ids(recd) == 0x180).sum())
+    sys.stderr.write(f"after the interface came back: {n_mu} friction frames recorded, output {rate:.0f} Hz while "
+                     f"the inputs came (rate {RATE} Hz), player at most {played['late_max_us'] / 1e3:.0f} ms late\n")
+    assert n_mu >= 5
+    outs = decode_outputs(recd)
+    assert int(outs.cstate[:-1, codec.MS_CRC_ERR].sum()) == 0
+    assert int((outs.ids == 0x180).sum()) == n_mu  # every one decoded
 
 
 def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
