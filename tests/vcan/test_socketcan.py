@@ -157,11 +157,10 @@ OVERLOAD_SHARE = 0.25  # share of the daemon's cycles missing or past their peri
 PLAYER_LATE_MAX_S = 0.1  # the player this much behind the trace: its timing is not the trace's
 
 
-def _output_rate_hz(recd) -> float:
+def _output_rate_hz(recd, rid) -> float:
     """Friction frames per second the recorder saw while the inputs came (input-synchronised: one cycle per
     input sample, RATE when the daemon keeps up; a starved daemon runs fewer, longer cycles that its overrun
-    counter does not see, because each starts at once on the queued input)."""
-    rid = _ids(recd)
+    counter does not see, because each starts at once on the queued input). ``rid``: ``_ids(recd)``."""
     t = recd.frames.t_ns[: recd.n]
     t_in = t[np.isin(rid, PROFILE_IDS)]
     if t_in.size < 2:
@@ -171,14 +170,14 @@ def _output_rate_hz(recd) -> float:
     return n / ((t_in[-1] - t_in[0]) / 1e9)
 
 
-def _skip_if_overloaded(before, after, played, recd, what):
+def _skip_if_overloaded(before, after, played, recd, rid, what):
     """The TCG guest on a host several times slower than usual cannot keep the daemon's rate or the player's
     timing: comparing what the daemon sent with the offline cycle then measures the host, not the product.
     The figures are always written to the guest log."""
     cycles = max(after["cycles"] - before["cycles"], 1)
     over = (after["overruns"] - before["overruns"]) / cycles
     late_s = played.get("late_max_us", 0.0) / 1e6
-    rate = _output_rate_hz(recd)
+    rate = _output_rate_hz(recd, rid)
     sys.stderr.write(f"{what}: {cycles} cycles, {over:.0%} past their period, output {rate:.0f} Hz while the "
                      f"inputs came (rate {RATE} Hz), player at most {late_s * 1e3:.0f} ms late\n")
     if over > OVERLOAD_SHARE or rate < (1 - OVERLOAD_SHARE) * RATE or late_s > PLAYER_LATE_MAX_S:
@@ -205,7 +204,8 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     recd = rec.stop()
     after = daemon.snapshot()
     assert played["sent"] == trace.n and played["dropped"] == 0
-    _skip_if_overloaded(before, after, played, recd, "replay")
+    rid = _ids(recd)
+    _skip_if_overloaded(before, after, played, recd, rid, "replay")
     # kernel filters in effect: the raw-socket drain saw the profile's frames (and error frames), never the
     # foreign IDs it filters (python-can would silently filter in Python had the kernel filters failed)
     drained = after["link"]["rx_frames"] - before["link"]["rx_frames"]
@@ -222,7 +222,6 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     sent = after["frames_out"] - before["frames_out"]
     assert sent >= 2 * cycles and sent <= 2 * cycles + cycles // (RATE // 10) + 2, (sent, cycles)
     assert after["link"]["tx_full"] == before["link"]["tx_full"]
-    rid = _ids(recd)
     mu_rows = recd.frames.rows[: recd.n][rid == 0x180]
     # the TCG guest's throughput varies with the host's load (in this window one CI run recorded 47 friction
     # frames, a quiet host 302): enough rows for the braking comparison below is what matters, every one counted
@@ -289,8 +288,9 @@ def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
     from mufric_ecu.dbc import codec
     from mufric_ecu.tools.decode import decode_outputs
 
-    rate = _output_rate_hz(recd)
-    n_mu = int((_ids(recd) == 0x180).sum())
+    rid = _ids(recd)
+    rate = _output_rate_hz(recd, rid)
+    n_mu = int((rid == 0x180).sum())
     sys.stderr.write(f"after the interface came back: {n_mu} friction frames recorded, output {rate:.0f} Hz while "
                      f"the inputs came (rate {RATE} Hz), player at most {played['late_max_us'] / 1e3:.0f} ms late\n")
     assert n_mu >= 5
