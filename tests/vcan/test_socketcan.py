@@ -31,7 +31,9 @@ pytestmark = pytest.mark.vcan
 RATE = 100 if harness.in_guest() else 1000
 # the guest's daemon runs at 100 Hz: the traces played at a tenth of their speed give it the cycles per
 # trace second of a 1 kHz gateway, and the guest's Python player 400 frames/s instead of 4000 (at full speed
-# it fell 1.0-3.5 s behind a 3 s slice in every CI run: the comparison below was then skipped)
+# it fell 1.0-3.5 s behind a 3 s slice in every CI run: the comparison below was then skipped; the latency
+# tests' attached daemon answered 83 of 2443 trigger frames at full speed in a passing run, and a count of
+# 17 failed their n > 20 check in a CI run)
 SPEED = RATE / 1000
 CHANNEL = "vcan0"
 FIXTURE = ROOT / "fixtures" / "sim" / "sixdof_40kmh_braking.log.gz"
@@ -299,17 +301,27 @@ def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
     assert int((outs.ids == 0x180).sum()) == n_mu  # every one decoded
 
 
+def _fmt(x):
+    return "none" if x is None else f"{x:.2f}"
+
+
 def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
     out = Path(os.environ.get("MUFRIC_VM_OUT") or ROOT / "build" / "vcan")  # the host reads the figures there
     out.mkdir(parents=True, exist_ok=True)
     js = out / f"latency-{name}.json"
     cmd = [sys.executable, "-m", "mufric_ecu.cli.main", "latency", str(trace), "--bus", f"socketcan:{CHANNEL}",
            "--profile", profile, "--vehicle", vehicle, "--rate", str(RATE), "--trigger", hex(trigger),
-           "--json", str(js), "--workdir", str(tmp_path / "work")] + (["--attach"] if attach else [])
+           "--speed", str(SPEED), "--json", str(js), "--workdir", str(tmp_path / "work")]
+    cmd += ["--attach"] if attach else []
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     rep = json.loads(js.read_text())
-    assert rep["latency_us"]["n"] > 20 and rep["floor_us"]["n"] > 20
+    lat, fl = rep["latency_us"], rep["floor_us"]
+    sys.stderr.write(f"latency {name} at speed {SPEED:g}: {rep['answered']} of {rep['triggers']} trigger frames "
+                     f"answered, p50 {lat['p50']} us, floor p50 {fl['p50']} us ({rep['floor_answered']} answered), "
+                     f"ratio p50 {_fmt(rep['ratio']['p50'])}, p99 {_fmt(rep['ratio']['p99'])}; player at most "
+                     f"{rep['played']['late_max_us'] / 1e3:.0f} ms late\n")
+    assert lat["n"] > 20 and fl["n"] > 20
     assert rep["ratio"]["p50"] > 0
     return rep
 
