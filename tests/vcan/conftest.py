@@ -21,7 +21,9 @@ from mufric_ecu.vm import harness
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS_ENV = "MUFRIC_VM_RESULTS"
 OUT_ENV = "MUFRIC_VM_OUT"
-VM_TIMEOUT_S = 1800  # the guest ran 783 s of 900 on this machine, which varies 2-6x in speed
+# the guest ran 743-1034 s here and 1731 s once on a loaded host (CI allows 90 min in all; the host tests
+# took 8-10 min of it in the rehearsals)
+VM_TIMEOUT_S = 3000
 _vm = {}
 
 
@@ -104,11 +106,14 @@ def pytest_runtest_protocol(item, nextitem):
         return True
     if not _vm:
         _vm.update(_run_vm(item.session))
-    phases = _vm["results"].get(item.nodeid)
-    if not phases:
+    phases = list(_vm["results"].get(item.nodeid, []))
+    if not any(ph["when"] == "call" or ph["outcome"] != "passed" for ph in phases):
+        # never started, or started and never finished (the guest timed out or died inside it)
         tail = "\n".join(_vm["log"].splitlines()[-60:]) or _vm["serial"][-3000:]
-        phases = [{"outcome": "failed", "when": "call", "duration": 0.0,
-                   "longrepr": f"no result from the guest for {item.nodeid} ({_vm['summary']}); guest log tail:\n{tail}"}]
+        what = "no call result" if phases else "no result"
+        phases.append({"outcome": "failed", "when": "call", "duration": 0.0,
+                       "longrepr": f"{what} from the guest for {item.nodeid} ({_vm['summary']}); guest log "
+                                   f"tail:\n{tail}"})
     _report(item, phases)
     return True
 
