@@ -8,9 +8,12 @@ def test_live_loop_process_reports_cycle_distribution_counters_and_its_own_memor
     from mufric_ecu.tools.bench_system import live_loop_process
 
     r = live_loop_process(seconds=1.0)
-    assert r["cycles"] > 500  # a loaded machine may overrun, never stop
+    # a loaded machine overruns, and every 1 ms period of the second is either a cycle or a counted overrun
+    # (exactly 1000 measured idle, 722 + 278, and with three busy loops on two cores, 377 + 623)
+    assert abs(r["cycles"] + r["overruns"] - 1000) <= 2
+    assert r["cycles"] >= 100  # it never stops (a CI run on a loaded host: 414)
     c = r["cycle_us"]
     assert 0 < c["p50"] <= c["p99"] <= c["p999"] <= c["max"]
-    assert r["frames_in"] > 500 and r["frames_out"] >= 2 * (r["cycles"] - 1)
+    assert r["frames_in"] > 100 and r["frames_out"] >= 2 * (r["cycles"] - 1)
     assert 50 < r["rss_mb_warm"] <= r["rss_mb_after"] + 1
     assert r["pid"] != os.getpid()  # measured in a process of its own, not pytest's
