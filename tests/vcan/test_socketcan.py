@@ -313,7 +313,9 @@ def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
            "--profile", profile, "--vehicle", vehicle, "--rate", str(RATE), "--trigger", hex(trigger),
            "--speed", str(SPEED), "--json", str(js), "--workdir", str(tmp_path / "work")]
     cmd += ["--attach"] if attach else []
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    # two phases of the slice at a tenth of its speed plus a daemon start-up: the Ford test took 289-489 s in
+    # the guest this session
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
     assert r.returncode == 0, r.stderr[-3000:]
     rep = json.loads(js.read_text())
     lat, fl = rep["latency_us"], rep["floor_us"]
