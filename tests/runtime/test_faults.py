@@ -178,7 +178,10 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
     table = collect(listener)
     listener.shutdown()
     s = svc.summary()
-    assert s["cycles"] > 1000 and calls["reopen"] >= 2  # start-up open + at least one reopen
+    # the loop kept its schedule through both faults (every 1 ms period a cycle or a counted overrun) and ran
+    # past the injected full-queue window; a loaded host runs fewer cycles (a CI rehearsal: 866 in 1.3 s)
+    assert abs(s["cycles"] + s["overruns"] - 1300) <= 3 and calls["send"] >= 650
+    assert calls["reopen"] >= 2  # start-up open + at least one reopen
     assert s["link"]["tx_full"] >= 50
     cols = {n: i for i, n in enumerate(table.columns)}
     h = table.values[table.ids == 0x1F0][:, cols["ActiveFaults"]].astype(np.int64)
