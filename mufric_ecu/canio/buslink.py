@@ -18,7 +18,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import BusError, ConfigError
-from .rawsock import ANC_SIZE, SO_RXQ_OVFL, SO_TIMESTAMPNS, ancillary
 from .frames import (
     CAN_EFF_MASK,
     CAN_SFF_MASK,
@@ -29,6 +28,7 @@ from .frames import (
     FrameBuffer,
     frame_fields,
 )
+from .rawsock import ANC_SIZE, SO_RXQ_OVFL, SO_TIMESTAMPNS, ancillary
 
 log = logging.getLogger(__name__)
 

@@ -1,6 +1,6 @@
 """Worst-case CAN frame durations and bus load (bit stuffing included).
 
-Classic CAN (../shared/notes/field-facts.md, after Davis et al.): a frame of ``s``
+Classic CAN (docs/references.md, after Davis et al.): a frame of ``s``
 data bytes takes ``g + 8s + 13 + floor((g + 8s - 1) / 4)`` bit times, with g = 34
 (11-bit ID) or 54 (29-bit ID); this includes the 3-bit inter-frame space.
 

@@ -82,7 +82,7 @@ def recv_into(s: socket.socket, view, row) -> int:
     -1 on a timeout/would-block, -2 on an error. Classic frames get their flag byte cleared."""
     try:
         nbytes, anc, _f, _a = s.recvmsg_into([view], ANC_SIZE)
-    except (BlockingIOError, InterruptedError, socket.timeout):
+    except (TimeoutError, BlockingIOError, InterruptedError):
         return -1
     except OSError:
         return -2

@@ -19,7 +19,7 @@ from ..runtime.service import Service
 from ..tools.decode import decode_outputs
 from ..tools.player import play
 
-DEMO_TRACE = "real/ford_fusion_2017_50kmh.candump.gz"
+DEMO_TRACE = "real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz"
 DEMO_PROFILE = "ford_fusion_2017"
 STATUS = {0: "VALID", 1: "NOT_OBSERVABLE", 2: "DEGRADED", 3: "INVALID"}
 

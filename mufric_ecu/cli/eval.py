@@ -5,7 +5,6 @@ from pathlib import Path
 
 from .common import err, write_json
 
-
 ABLATION_NAMES = ("no-load-transfer", "no-torque-share")  # tools/evaluate.py ABLATIONS (not imported here: numba)
 
 
@@ -42,8 +41,15 @@ def run(args):
     from ..config.vehicle import load_vehicle
     from ..resources import data_dir
     from ..sim.fixtures import ALL_FIXTURES, fixture_trace
-    from ..tools.evaluate import (ABLATIONS, check_targets, compare_known, evaluate, load_known_misses, load_targets,
-                                  write_report)
+    from ..tools.evaluate import (
+        ABLATIONS,
+        check_targets,
+        compare_known,
+        evaluate,
+        load_known_misses,
+        load_targets,
+        write_report,
+    )
 
     vehicle = load_vehicle(args.vehicle)
     profile = load_profile(args.profile, vehicle)

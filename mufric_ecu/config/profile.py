@@ -19,7 +19,16 @@ from pathlib import Path
 import numpy as np
 
 from ..dbc.database import get_message, get_signal, load_dbc
-from ..dbc.layout import E2E_FORD_SUM, Layout, MessageEntry, SignalEntry, build_layout, counter_signal, e2e_of, occupied_bits
+from ..dbc.layout import (
+    E2E_FORD_SUM,
+    Layout,
+    MessageEntry,
+    SignalEntry,
+    build_layout,
+    counter_signal,
+    e2e_of,
+    occupied_bits,
+)
 from ..errors import ConfigError, DbcError
 from ..resources import resolve
 from .inputs import INPUT_INDEX, INPUTS, N_INPUTS
@@ -257,7 +266,7 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
         if sign not in (1, -1):
             _fail(e, "sign", "sign must be 1 or -1")
         bits = occupied_bits(sig)
-        for other, (oname, obits) in used_bits.get(msg.name, {}).items():
+        for _other, (oname, obits) in used_bits.get(msg.name, {}).items():
             if bits & obits:
                 _fail(e, "signal", f"inputs {oname!r} and {idef.name!r} map to overlapping bits of {msg.name}")
         used_bits.setdefault(msg.name, {})[idef.name] = (idef.name, bits)

@@ -85,7 +85,7 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> Vehicle:
         raise ConfigError(f"{d.where('sprung_mass_kg')}: sprung + unsprung masses exceed mass_kg")
     from ..estimation.config import load_estimator_config, rigid_eta  # the estimator validates its own table
 
-    corner_kg = [s + u for s, u in zip(v.sprung_corner_kg, v.unsprung_mass_kg)]
+    corner_kg = [s + u for s, u in zip(v.sprung_corner_kg, v.unsprung_mass_kg, strict=False)]
     eta = rigid_eta(v.mass_kg, v.cg_height_m, v.wheelbase_m, 0.5 * (v.track_front_m + v.track_rear_m), corner_kg)
     est = load_estimator_config(d.get("estimator"), d, path, eta)
     v = replace(v, estimator=est)

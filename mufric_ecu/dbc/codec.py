@@ -1,7 +1,7 @@
 """njit decode/encode over the layout tables (see ``layout.py``) and the frame buffer (``canio/frames.py``).
 
 Decoding checks each frame as a production parser does (length, E2E CRC, alive
-counter with the +1/-1 debounce, see ../shared/notes/field-facts.md) and writes the
+counter with the +1/-1 debounce, see docs/references.md) and writes the
 values of accepted frames into preallocated arrays: the latest value per slot
 (``decode_frames``, the hot path; a value's age is its message's last receive
 time) or one row per frame (``decode_rows``, for tools). A value whose raw pattern

@@ -1,6 +1,6 @@
 """AUTOSAR E2E profile 5 (CAN FD): CRC-16/CCITT-FALSE, table-driven, njit.
 
-Profile 5 parameters (AUTOSAR PRS E2E, profile 5; see ../shared/notes/field-facts.md):
+Profile 5 parameters (AUTOSAR PRS E2E, profile 5; see docs/references.md):
 polynomial 0x1021, initial value 0xFFFF, no reflection, no final XOR, computed over
 the payload after the two CRC bytes (offset 0), then over the 16-bit data ID, low
 byte first. The CRC is stored little-endian in bytes 0-1, the 8-bit counter in byte 2.

@@ -162,7 +162,7 @@ def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig
         w = section.where(k) if hasattr(section, "where") and k in section else where
         vals[k] = _num(section, k, lo, hi, w) if k in section else default
     per = {}
-    for (k, (lo, hi)), default in zip(PER_CORNER.items(), eta_default):
+    for (k, (lo, hi)), default in zip(PER_CORNER.items(), eta_default, strict=False):
         if k not in section:
             per[k] = tuple(float(x) for x in default)
             continue

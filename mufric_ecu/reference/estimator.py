@@ -7,8 +7,17 @@ import math
 
 import numpy as np
 
-from ..config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_TQ_FL, IN_W_FL,
-                             IN_YAW_RATE)
+from ..config.inputs import (
+    IN_AX,
+    IN_AY,
+    IN_AZ,
+    IN_PITCH_RATE,
+    IN_ROLL_RATE,
+    IN_STEER_DEG,
+    IN_TQ_FL,
+    IN_W_FL,
+    IN_YAW_RATE,
+)
 from ..estimation import layout as L
 from . import kernels as K
 
@@ -75,7 +84,7 @@ class ReferenceEstimator:
         # conditioning
         names = ("ax", "ay", "az", "p", "q", "r")
         slots = (IN_AX, IN_AY, IN_AZ, IN_ROLL_RATE, IN_PITCH_RATE, IN_YAW_RATE)
-        filt = {n: self.lpf[c].step(u[s] if ok[n] else math.nan) for c, (n, s) in enumerate(zip(names, slots))}
+        filt = {n: self.lpf[c].step(u[s] if ok[n] else math.nan) for c, (n, s) in enumerate(zip(names, slots, strict=False))}
         w = [filt[n] - self.bias[n] if ok[n] else 0.0 for n in ("p", "q", "r")]
         wd = []
         for c, n in enumerate(("p", "q", "r")):

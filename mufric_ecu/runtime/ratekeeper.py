@@ -1,7 +1,7 @@
 """Fixed-rate scheduling on an absolute monotonic schedule, with timing statistics.
 
 Sleep until shortly before the deadline, then spin (bounded) to it: plain sleeps overshoot by the
-timer slack (50 us by default, ../shared/notes/field-facts.md). An overrun is counted and the
+timer slack (50 us by default, docs/references.md). An overrun is counted and the
 schedule skips ahead to the next future deadline: never a burst of catch-up cycles.
 """
 

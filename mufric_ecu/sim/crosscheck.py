@@ -14,6 +14,7 @@ Their wheel "LF" is at y = -T_f/2 in ISO axes (its speed is v_x + T_f r / 2): it
 """
 
 import math
+
 import numpy as np
 
 from ..config.vehicle import load_vehicle

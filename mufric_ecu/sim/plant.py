@@ -26,9 +26,42 @@ import numpy as np
 
 from ..config.units import G0
 from ..jit import njit
-from .params import (P_BRAKE_FRONT, P_CDA, P_CSF, P_CSR, P_DRIVE_FRONT, P_FRR, P_HS, P_IMU_X, P_IMU_Y, P_IMU_Z,
-                     P_IW, P_IXX, P_IYY, P_IZZ, P_KAF, P_KAR, P_KSF, P_KSR, P_KT, P_LF, P_LR, P_M, P_MAX_STEER, P_MS,
-                     P_MU0, P_R, P_ABS_SELECT_LOW, P_SLIP_LIMIT, P_STEER_RATIO, P_TF, P_TIRE, P_TIRE_MODEL, P_TR, RHO_AIR)
+from .params import (
+    P_ABS_SELECT_LOW,
+    P_BRAKE_FRONT,
+    P_CDA,
+    P_CSF,
+    P_CSR,
+    P_DRIVE_FRONT,
+    P_FRR,
+    P_HS,
+    P_IMU_X,
+    P_IMU_Y,
+    P_IMU_Z,
+    P_IW,
+    P_IXX,
+    P_IYY,
+    P_IZZ,
+    P_KAF,
+    P_KAR,
+    P_KSF,
+    P_KSR,
+    P_KT,
+    P_LF,
+    P_LR,
+    P_M,
+    P_MAX_STEER,
+    P_MS,
+    P_MU0,
+    P_R,
+    P_SLIP_LIMIT,
+    P_STEER_RATIO,
+    P_TF,
+    P_TIRE,
+    P_TIRE_MODEL,
+    P_TR,
+    RHO_AIR,
+)
 from .tire import tire_forces
 
 # state vector

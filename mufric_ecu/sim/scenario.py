@@ -260,7 +260,7 @@ def load_scenarios(name_or_path) -> list[Scenario]:
     runs = []
     for i, combo in enumerate(itertools.product(*(grid[k] for k in keys))):
         di = copy.deepcopy(d)
-        for k, v in zip(keys, combo):
+        for k, v in zip(keys, combo, strict=False):
             _set_path(di, k, v, grid.where(k))
         di["name"] = f"{base_name}_{i:03d}"
         di.lines.setdefault("name", None)

@@ -23,8 +23,29 @@ import json
 import numpy as np
 
 from ..errors import TraceError
-from .plant import (TR_ALPHA, TR_AX, TR_AY, TR_DELTA, TR_FX, TR_FY, TR_FZ, TR_MUROAD, TR_MUUTIL, TR_MUX, TR_MUY,
-                    TR_PHI, TR_PSI, TR_PX, TR_PY, TR_R, TR_SLIP, TR_THETA, TR_TORQUE, TR_VX, TR_VY)
+from .plant import (
+    TR_ALPHA,
+    TR_AX,
+    TR_AY,
+    TR_DELTA,
+    TR_FX,
+    TR_FY,
+    TR_FZ,
+    TR_MUROAD,
+    TR_MUUTIL,
+    TR_MUX,
+    TR_MUY,
+    TR_PHI,
+    TR_PSI,
+    TR_PX,
+    TR_PY,
+    TR_R,
+    TR_SLIP,
+    TR_THETA,
+    TR_TORQUE,
+    TR_VX,
+    TR_VY,
+)
 
 WHEELS = ("fl", "fr", "rl", "rr")
 PER_WHEEL = {"mu_peak_x": TR_MUX, "mu_peak_y": TR_MUY, "fx": TR_FX, "fy": TR_FY, "fz": TR_FZ, "slip": TR_SLIP,

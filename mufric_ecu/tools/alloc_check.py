@@ -1,4 +1,4 @@
-"""Allocation check of the estimator step, in its two parts (../shared/notes/field-facts.md):
+"""Allocation check of the estimator step, in its two parts (docs/references.md):
 
 1. inside the step: the step driven ``n`` times from an njit loop makes no NRT allocation;
 2. at the Python boundary: each call boxes one NRT meminfo per array argument and frees every

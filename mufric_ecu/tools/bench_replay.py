@@ -8,14 +8,13 @@ import numpy as np
 from ..canio.candump import read_candump
 from ..config.profile import load_profile
 from ..config.vehicle import load_vehicle
-from ..resources import data_dir
 from ..runtime.cycle import Cycle
 from ..runtime.offline import replay_offline
 from . import regress
 
 
 def run() -> dict:
-    logs = regress.logs() or [data_dir("fixtures") / "real" / "ford_fusion_2017_50kmh.candump.gz"]
+    logs = regress.logs()
     v = load_vehicle("ford_fusion_2017")
     per_log = {}
     total_trace = total_wall = 0.0
@@ -33,7 +32,7 @@ def run() -> dict:
 
         res = replay_offline(trace, cycle, None, on_cycle=tick)
         a = np.array(times[1:], dtype=np.float64) / 1e3
-        per_log[log.name] = {"trace_s": res.trace_s, "wall_s": res.wall_s, "x_realtime": res.trace_s / res.wall_s,
+        per_log[regress.log_name(log) + ".candump"] = {"trace_s": res.trace_s, "wall_s": res.wall_s, "x_realtime": res.trace_s / res.wall_s,
                              "cycles": res.cycles, "frames_in": res.frames_in,
                              "cycle_us": {"p50": float(np.median(a)), "p99": float(np.percentile(a, 99)),
                                           "p999": float(np.percentile(a, 99.9)), "max": float(a.max())}}

@@ -95,7 +95,7 @@ def health_lines(table: Table) -> list:
     """Human lines about frames that were not decoded (to stderr)."""
     s = codec.stats_of(table.cstate)
     out = [f"{table.values.shape[0]} frames decoded of {int(s[codec.ST_FRAMES])} read"]
-    for name, row in zip(table.message_names, table.cstate[:-1]):
+    for name, row in zip(table.message_names, table.cstate[:-1], strict=False):
         bad = {k: int(row[c]) for k, c in (("crc", codec.MS_CRC_ERR), ("counter", codec.MS_CNT_ERR),
                                              ("length", codec.MS_LEN_ERR), ("rejected", codec.MS_REJECTED)) if row[c]}
         if bad:

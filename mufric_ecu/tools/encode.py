@@ -60,7 +60,7 @@ def encode_csv(csv_path, profile: Profile, out_path, channel: str = "can0") -> i
                 sec, _, frac = row[0].partition(".")
                 t_ns = int(sec) * 1_000_000_000 + (int(frac.ljust(9, "0")[:9]) if frac else 0)
                 filled = []
-                for slot, cell in zip(cols, row[2:]):
+                for slot, cell in zip(cols, row[2:], strict=False):
                     if cell.strip():
                         values[slot] = float(cell)
                         filled.append(slot)

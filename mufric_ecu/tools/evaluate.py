@@ -334,7 +334,7 @@ def _plots(s, out, title):
     except ImportError:
         return
     fig, axes = plt.subplots(5 if "road" in s else 4, 1, figsize=(9, 11), sharex=True)
-    for ax, (w, d) in zip(axes, s["wheels"].items()):
+    for ax, (w, d) in zip(axes, s["wheels"].items(), strict=False):
         ax.fill_between(s["t"], d["lo"], d["hi"], color="tab:blue", alpha=0.2, label="bounds")
         ax.plot(s["t"], d["est"], color="tab:blue", lw=1, label="estimate")
         ax.plot(s["t"], d["truth"], color="k", lw=1.2, label="truth mu_peak_x")

@@ -107,7 +107,7 @@ class _Notify:
         while not self._stop:
             try:
                 m = self.sock.recv(4096).decode(errors="replace")
-            except (socket.timeout, OSError):
+            except (TimeoutError, OSError):
                 continue
             self.messages.append(m)
             if "READY=1" in m:

@@ -24,6 +24,7 @@ from ..canio.candump import read_candump
 from ..config.profile import load_profile
 from ..config.vehicle import load_vehicle
 from ..dbc.database import native_dbc
+from ..resources import data_dir
 from ..runtime.cycle import Cycle
 from ..runtime.offline import replay_offline
 from .decode import decode_outputs, format_t, write_csv
@@ -31,11 +32,21 @@ from .decode import decode_outputs, format_t, write_csv
 PROFILE = VEHICLE = "ford_fusion_2017"
 REPO = Path(__file__).resolve().parents[2]
 REF_DIR = REPO / "fixtures" / "replay" / "ford_fusion_2017"
-SHARED_LOGS = REPO.parent / "shared" / "real" / "ford_fusion_2017"
+LOGS_DIR = data_dir("fixtures") / "real" / "ford_fusion_2017"
 
 
-def logs(shared_dir=SHARED_LOGS) -> list:
-    return sorted(Path(shared_dir).glob("*.candump"))
+def logs(logs_dir=LOGS_DIR) -> list:
+    """The Ford logs of a folder (``.candump`` or ``.candump.gz``), sorted by name."""
+    d = Path(logs_dir)
+    return sorted(list(d.glob("*.candump")) + list(d.glob("*.candump.gz")))
+
+
+def log_name(log) -> str:
+    """A log's name without ``.gz`` and ``.candump``: the key of its reference."""
+    name = Path(log).name
+    for suffix in (".gz", ".candump"):
+        name = name.removesuffix(suffix)
+    return name
 
 
 def replay(log, out_log=None):
@@ -46,7 +57,7 @@ def replay(log, out_log=None):
 
 
 def outputs_table(log, tmp_dir):
-    out = Path(tmp_dir) / (Path(log).stem + ".out.log")
+    out = Path(tmp_dir) / (log_name(log) + ".out.log")
     res, _ = replay(log, out)
     return res, decode_outputs(read_candump(out))
 
@@ -56,7 +67,7 @@ def resolution() -> dict:
 
 
 def ref_path(log) -> Path:
-    return REF_DIR / (Path(log).stem + ".outputs.csv.gz")
+    return REF_DIR / (log_name(log) + ".outputs.csv.gz")
 
 
 def write_reference(table, path):
@@ -86,7 +97,7 @@ def compare(table, ref_file) -> list:
         if row[1] != f"0x{int(table.ids[i]):X}" or row[0] != format_t(table.t_ns[i]):
             problems.append(f"{ref_file.name}: frame {i}: id {row[1]} vs 0x{int(table.ids[i]):X}")
             break
-        for name, cell, v in zip(table.columns, row[2:], table.values[i]):
+        for name, cell, v in zip(table.columns, row[2:], table.values[i], strict=False):
             if cell == "":
                 if not np.isnan(v):
                     problems.append(f"{ref_file.name}: frame {i} {name}: reference empty, now {v}")
@@ -102,13 +113,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m mufric_ecu.tools.regress", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--update", action="store_true", help="regenerate the committed references")
-    ap.add_argument("--shared", default=str(SHARED_LOGS), help="folder of the Ford logs")
+    ap.add_argument("--logs", default=str(LOGS_DIR), help="folder of the Ford logs (default: the bundled ones)")
     args = ap.parse_args(argv)
     import tempfile
 
-    found = logs(args.shared)
+    found = logs(args.logs)
     if not found:
-        print(f"no logs under {args.shared}", file=sys.stderr)
+        print(f"no logs under {args.logs}", file=sys.stderr)
         return 1
     bad = 0
     with tempfile.TemporaryDirectory() as tmp:

@@ -9,8 +9,19 @@ import math
 
 import numpy as np
 
-from ..config.inputs import (IN_AX, IN_AY, IN_AZ, IN_PITCH_RATE, IN_ROLL_RATE, IN_STEER_DEG, IN_STEER_RATE, IN_TQ_FL,
-                             IN_W_FL, IN_YAW_RATE, N_INPUTS)
+from ..config.inputs import (
+    IN_AX,
+    IN_AY,
+    IN_AZ,
+    IN_PITCH_RATE,
+    IN_ROLL_RATE,
+    IN_STEER_DEG,
+    IN_STEER_RATE,
+    IN_TQ_FL,
+    IN_W_FL,
+    IN_YAW_RATE,
+    N_INPUTS,
+)
 from ..config.units import G0
 
 MS = 1_000_000

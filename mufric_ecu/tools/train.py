@@ -191,7 +191,7 @@ def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=pri
     theta, best_epoch, epochs = train_lm(*norm["train"], *norm["validation"], seed=seed)
     t_train = time.monotonic() - t1
     stats = {}
-    for k, (Xn, yn) in norm.items():
+    for k, (Xn, _yn) in norm.items():
         pred = (forward_jac(theta, Xn, want_jac=False)[0] + 1) / 2 * (y_range[1] - y_range[0]) + y_range[0]
         y = sets[k][1]
         stats[k] = {"R": float(np.corrcoef(pred, y)[0, 1]) if y.size > 1 else None,

@@ -1,7 +1,7 @@
 """Boot a qemu guest with Debian's kernel and run one job script in it, against real SocketCAN.
 
 The guest: Debian's ``linux-image-amd64`` kernel under qemu with TCG (KVM was seen to hang here,
-``../shared/notes/platform.md``), a tiny initramfs (busybox + the virtio/9p modules), the host's ``/``
+``docs/references.md``), a tiny initramfs (busybox + the virtio/9p modules), the host's ``/``
 mounted read-only over 9p and chrooted into, tmpfs on /run (TMPDIR and HOME live there; /tmp stays the
 host's, read-only, so that a checkout or virtualenv under /tmp is visible) and /dev/shm, ``can``, ``can_raw``,
 ``vcan`` loaded, ``vcan0`` (CAN FD, MTU 72) and ``vcan1`` (classic CAN only, MTU 16) up. A second, writable 9p export is mounted

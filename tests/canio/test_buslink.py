@@ -90,7 +90,7 @@ def test_raw_drain_overflow_leaves_rest_for_next_cycle():
 def test_raw_send_never_blocks_counts_full_queue():
     link, peer = _raw_link()
     buf = FrameBuffer(64)
-    for i in range(64):
+    for _i in range(64):
         buf.append(0, 0x180, bytes(32), fd=True)
     sent_total = 0
     for _ in range(200):  # nobody reads the peer: its receive queue fills up

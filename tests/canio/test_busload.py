@@ -4,7 +4,7 @@ from mufric_ecu.canio.busload import classic_frame_bits, fd_frame_time_s
 
 
 def test_classic_worst_case_matches_published_formula():
-    # ../shared/notes/field-facts.md: 8-byte 11-bit frame 135 bits worst case; 29-bit 160
+    # docs/references.md: 8-byte 11-bit frame 135 bits worst case; 29-bit 160
     assert classic_frame_bits(8) == 135
     assert classic_frame_bits(8, extended=True) == 54 + 64 + 13 + (54 + 64 - 1) // 4
     assert classic_frame_bits(0) == 34 + 13 + 33 // 4

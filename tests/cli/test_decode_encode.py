@@ -47,10 +47,10 @@ def test_decode_each_ford_log_matches_cantools_exactly(ford_logs, tmp_path):
         assert header[:2] == ["t", "id"]
         expected = expected_from_cantools(log, profile)
         assert len(rows) == len(expected) > 1000
-        for row, (t_ns, ident, vals) in zip(rows, expected):
+        for row, (t_ns, ident, vals) in zip(rows, expected, strict=False):
             assert row[0] == f"{t_ns // 10**9}.{(t_ns % 10**9) // 1000:06d}"
             assert row[1] == f"0x{ident:X}"
-            cells = dict(zip(header[2:], row[2:]))
+            cells = dict(zip(header[2:], row[2:], strict=False))
             for name, cell in cells.items():
                 if name in vals:
                     assert float(cell) == vals[name], (log.name, name, cell, vals[name])
@@ -69,7 +69,7 @@ def test_decode_encode_decode_round_trip(ford_logs, tmp_path):
     ha, ra = read_csv(a)
     hb, rb = read_csv(b)
     assert ha == hb and len(ra) == len(rb)
-    for x, y in zip(ra, rb):
+    for x, y in zip(ra, rb, strict=False):
         assert x[:2] == y[:2]
         assert [float(c) if c else None for c in x[2:]] == [float(c) if c else None for c in y[2:]]
 
@@ -132,7 +132,7 @@ def test_decode_outputs_columns_are_dbc_signal_names(tmp_path):
     header, rows = read_csv(out)
     assert "MuEst_FL" in header and "Status_RR" in header and "MuRoad" in header and "CRC" not in header
     assert len(rows) == 1
-    cells = dict(zip(header, rows[0]))
+    cells = dict(zip(header, rows[0], strict=False))
     assert cells["id"] == "0x180" and float(cells["MuEst_FL"]) == pytest.approx(0.85)
     assert cells["Status_RR"] == "1.0" and cells["MuRoad"] == ""
 

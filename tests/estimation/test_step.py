@@ -12,8 +12,23 @@ from mufric_ecu.config.inputs import IN_AY, IN_AZ, IN_STEER_DEG, IN_TQ_FL, IN_W_
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.estimation.estimator import Estimator
-from mufric_ecu.estimation.layout import (D_PHI, D_VX, D_VY, F_BODY_SLIDING, O_FX, O_FZ, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, ROAD, W_FL,
-                                          W_RL)
+from mufric_ecu.estimation.layout import (
+    D_PHI,
+    D_VX,
+    D_VY,
+    F_BODY_SLIDING,
+    O_FX,
+    O_FZ,
+    O_HI,
+    O_LO,
+    O_MU,
+    O_STATUS,
+    O_UX,
+    O_UY,
+    ROAD,
+    W_FL,
+    W_RL,
+)
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.reference.estimator import ReferenceEstimator
 from mufric_ecu.tools.synthetic import drive as synthetic_drive
@@ -205,7 +220,7 @@ def test_wheel_torques_of_the_wrong_sign_are_refused_and_reported():
     flipped = [(t, np.where(np.arange(N_INPUTS) >= IN_TQ_FL, -u, u), ut) for t, u, ut in runs]
     est, load_share = estimator(), estimator(torque_share=0.0)
     faults = []
-    for (t, u, ut), (_, uf, _) in zip(runs, flipped):
+    for (t, u, ut), (_, uf, _) in zip(runs, flipped, strict=False):
         load_share.step(t, u, ut)
         faults.append(est.step(t, uf, ut))
     assert all(f & F_TORQUE_IMPLAUSIBLE for f in faults[700:])  # braking: clearly opposed
@@ -400,10 +415,10 @@ def test_no_inf_ever_and_valid_outputs_are_ordered(frames, dt_jitter):
 
 
 def test_estimator_config_errors(tmp_path):
+    import re
+
     from mufric_ecu.errors import ConfigError
     from mufric_ecu.resources import data_dir
-
-    import re
 
     base = re.sub(r"  arx:\n(    .*\n)+", "", (data_dir("vehicles") / "bmw_320i.yaml").read_text())  # its own ARX
     assert "arx:" not in base

@@ -95,7 +95,7 @@ def test_on_the_cornering_fixture_the_source_caps_and_answers_only_where_the_veh
              cy.tire.mu_t.copy() if cy.tire_on else None)))
         rec[on] = rows
     narrowed = estimated = 0
-    for (a, use, mu_t), (b, _, _) in zip(rec[True], rec[False]):
+    for (a, use, mu_t), (b, _, _) in zip(rec[True], rec[False], strict=False):
         e = use == TF_ESTIMATE
         estimated += int(e.sum())
         assert np.all(b[e, 3] == ST_NOT_OBSERVABLE) and np.all(a[e, 3] == ST_VALID)

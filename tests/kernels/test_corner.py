@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 from mufric_ecu.kernels.body import gravity_remove, lever_arm_remove
-from mufric_ecu.kernels.corner import (corner_accel, effective_planar, load_transfer, steer_rotate, torque_share,
-                                      wheel_torque_force)
+from mufric_ecu.kernels.corner import (
+    corner_accel,
+    effective_planar,
+    load_transfer,
+    steer_rotate,
+    torque_share,
+    wheel_torque_force,
+)
 from mufric_ecu.kernels.slip import slip_compute
 from mufric_ecu.reference import kernels as R
 
@@ -132,7 +138,7 @@ def test_torque_share_keeps_the_total_and_takes_the_differences_from_the_torques
     fz = [4800.0, 4700.0, 3100.0, 3200.0]
     f = [-3000.0, -700.0, -1500.0, -600.0]  # split friction: the left wheels give more
     c = sum(f) / sum(fz)
-    ax6 = [c * z / mi for z, mi in zip(fz, m)]  # the 6-DoF share of the same total: by load
+    ax6 = [c * z / mi for z, mi in zip(fz, m, strict=False)]  # the 6-DoF share of the same total: by load
     a, n = _share(ax6, m, fz, f, [1, 1, 1, 1])
     assert n == 4
     assert a * np.array(m) == pytest.approx(f)  # every wheel its own force
@@ -160,7 +166,7 @@ def test_torque_share_tolerates_a_wheel_torque_gain_error():
     m = [420.0, 410.0, 380.0, 390.0]
     fz = [4800.0, 4700.0, 3100.0, 3200.0]
     c = -0.5
-    ax6 = [c * z / mi for z, mi in zip(fz, m)]
+    ax6 = [c * z / mi for z, mi in zip(fz, m, strict=False)]
     f = [c * z for z in fz]
     f[1] *= 1.1
     a, n = _share(ax6, m, fz, f, [1, 1, 1, 1], tol=0.1)
@@ -169,7 +175,7 @@ def test_torque_share_tolerates_a_wheel_torque_gain_error():
     assert not np.allclose(a0, ax6)  # without the tolerance the error reads as a difference
     f = [-3000.0, -700.0, -1500.0, -600.0]
     k = sum(f) / sum(fz)
-    ax6 = [k * z / mi for z, mi in zip(fz, m)]
+    ax6 = [k * z / mi for z, mi in zip(fz, m, strict=False)]
     a, _ = _share(ax6, m, fz, f, [1, 1, 1, 1], tol=0.05)
     F = a * np.array(m)
     assert F.sum() == pytest.approx(sum(f))
@@ -184,7 +190,7 @@ def test_torque_share_refuses_torques_that_disagree_with_the_6dof_total():
     fz = [4800.0, 4700.0, 3100.0, 3200.0]
     f = [-3000.0, -700.0, -1500.0, -600.0]
     k = sum(f) / sum(fz)
-    ax6 = [k * z / mi for z, mi in zip(fz, m)]
+    ax6 = [k * z / mi for z, mi in zip(fz, m, strict=False)]
     assert _share(ax6, m, fz, f, [1, 1, 1, 1])[1] == 4
     for bad in ([-v for v in f], [3.0 * v for v in f]):
         a, n = _share(ax6, m, fz, bad, [1, 1, 1, 1])

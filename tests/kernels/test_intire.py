@@ -167,7 +167,7 @@ def test_blocks_reassemble_into_revolutions_and_gaps_discard_them():
     blks = blocks(revs, seq0=65530)  # the sequence number wraps inside the run
     got = assemble_all(blks)
     assert len(got) == 4  # the last revolution closes only with the next start
-    for (gr, gy), (a_r, a_y) in zip(got, revs):
+    for (gr, gy), (a_r, a_y) in zip(got, revs, strict=False):
         n = len(a_r) // 14 * 14
         assert np.array_equal(gr, a_r[:n]) and np.array_equal(gy, a_y[:n])
     # a lost block in revolution 1 and two blocks swapped in revolution 3: both discarded, the rest kept

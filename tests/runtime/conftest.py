@@ -22,7 +22,7 @@ def write_native_trace(path, seconds=1.5, decel=6.0, seed=0, noise=0.01, torque_
     vals = np.full(lay.n_slots, np.nan)
     n = int(seconds * 1000)
     with CandumpWriter(path, "vcan0") as w:
-        for k, (t, u, ut) in enumerate(drive(v, n, lambda k: -decel if k > n // 3 else 0.0,
+        for _k, (t, u, _ut) in enumerate(drive(v, n, lambda k: -decel if k > n // 3 else 0.0,
                                              slip_fn=lambda k: -0.08 if k > n // 3 else 0.0, noise=noise, seed=seed,
                                              torque_fn=torque_fn)):
             vals[:16] = u
@@ -71,11 +71,10 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
 
     import can
 
+    from mufric_ecu.dbc import codec
     from mufric_ecu.runtime.config import ServiceConfig
     from mufric_ecu.runtime.service import Service
     from mufric_ecu.tools.player import play
-
-    from mufric_ecu.dbc import codec
 
     svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile="native", vehicle="bmw_320i"), notifier)
     listener = can.Bus(interface="virtual", channel=channel)

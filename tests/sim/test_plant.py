@@ -10,10 +10,10 @@ from mufric_ecu.config.inputs import IN_AX, IN_AY, IN_AZ, IN_W_FL, IN_YAW_RATE
 from mufric_ecu.config.units import G0
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.sim.params import P_IW, P_LF, P_LR, P_M, P_R, P_TIRE, plant_params, static_loads
-from mufric_ecu.sim.tire import T_PKY1
-from mufric_ecu.sim.plant import (TR_AX, TR_AY, TR_FZ, TR_MUUTIL, TR_MUX, TR_MUY, TR_R, TR_VX, TR_VY)
+from mufric_ecu.sim.plant import TR_AX, TR_AY, TR_FZ, TR_MUUTIL, TR_MUX, TR_MUY, TR_R, TR_VX, TR_VY
 from mufric_ecu.sim.run import simulate
 from mufric_ecu.sim.scenario import list_scenarios, load_scenarios
+from mufric_ecu.sim.tire import T_PKY1
 
 IDEAL = {"drag_area_m2": 0.0, "rolling_resistance": 0.0}
 

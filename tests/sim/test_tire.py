@@ -5,8 +5,18 @@ import math
 import numpy as np
 import pytest
 
-from mufric_ecu.sim.tire import (BMW_320I_TIRE, TIRE_DUGOFF, TIRE_MF, T_PDX1, T_PKX1, T_PKY1, dugoff_forces,
-                                 mf_forces, tire_forces, tire_vector)
+from mufric_ecu.sim.tire import (
+    BMW_320I_TIRE,
+    T_PDX1,
+    T_PKX1,
+    T_PKY1,
+    TIRE_DUGOFF,
+    TIRE_MF,
+    dugoff_forces,
+    mf_forces,
+    tire_forces,
+    tire_vector,
+)
 
 vm = pytest.importorskip("vehiclemodels")
 

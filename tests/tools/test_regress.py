@@ -1,6 +1,8 @@
 """Real-car replay: the four Ford Fusion logs through the service, as process-replay regression tests
 against committed references, with plausibility checks for a dry public road."""
 
+import gzip
+
 import numpy as np
 import pytest
 
@@ -24,7 +26,7 @@ def test_outputs_match_the_committed_references(replays, ford_logs):
 
 
 def test_dry_road_plausibility(replays):
-    for name, (res, table) in replays.items():
+    for name, (_res, table) in replays.items():
         cols = {n: i for i, n in enumerate(table.columns)}
         wheel = table.values[table.ids == 0x180]
         for w in ("FL", "FR", "RL", "RR"):
@@ -62,14 +64,14 @@ def test_faults_only_those_the_data_contain(ford_logs):
 
 
 def test_regress_command_reports_ok(ford_logs, capsys):
-    assert regress.main(["--shared", str(ford_logs[0].parent)]) == 0
+    assert regress.main(["--logs", str(ford_logs[0].parent)]) == 0
     out = capsys.readouterr().out
     assert out.count(", OK") == len(ford_logs)
 
 
 @pytest.mark.parametrize("damage", ["cut_mid_line", "binary_garbage", "time_backwards", "unknown_id_flood"])
 def test_damaged_real_log_is_handled(ford_logs, tmp_path, damage):
-    text = ford_logs[0].read_text()
+    text = gzip.decompress(ford_logs[0].read_bytes()).decode("ascii")
     lines = text.splitlines()
     if damage == "cut_mid_line":
         body = text[: len(text) // 2 + 17]  # ends inside a line

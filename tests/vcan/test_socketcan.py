@@ -37,7 +37,7 @@ RATE = 100 if harness.in_guest() else 1000
 SPEED = RATE / 1000
 CHANNEL = "vcan0"
 FIXTURE = ROOT / "fixtures" / "sim" / "sixdof_40kmh_braking.log.gz"
-FORD = ROOT / "fixtures" / "real" / "ford_fusion_2017_50kmh.candump.gz"
+FORD = ROOT / "fixtures" / "real" / "ford_fusion_2017" / "acc_on_going_at_50km_per_hour.candump.gz"
 PROFILE_IDS = (0x100, 0x101)
 FOREIGN_IDS = (0x123, 0x7E0)
 
@@ -89,7 +89,7 @@ class Daemon:
         while not self._stop:
             try:
                 self.messages.append(self.sock.recv(4096).decode())
-            except (socket.timeout, OSError):
+            except (TimeoutError, OSError):
                 continue
 
     def wait_ready(self, timeout_s=400):

@@ -1,4 +1,4 @@
-# 2017 Ford Fusion powertrain CAN (real logs in ../shared/real/ford_fusion_2017/).
+# 2017 Ford Fusion powertrain CAN (real logs in fixtures/real/ford_fusion_2017/).
 # 0x91/0x92/0x217 from opendbc's ford_lincoln_base_pt.dbc; 0x76 from ford_fusion_2018_pt.dbc
 # (the older file decodes 0x91/0x92 differently, so the base file is listed first and wins).
 # Signs checked on the logs: lateral acceleration correlates positively with speed x yaw rate,

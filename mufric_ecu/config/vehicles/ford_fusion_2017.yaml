@@ -1,4 +1,4 @@
-# 2017 Ford Fusion (front-wheel drive sedan), the car of the shared CAN logs (../shared/real/ford_fusion_2017/).
+# 2017 Ford Fusion (front-wheel drive sedan), the car of the shared CAN logs (fixtures/real/ford_fusion_2017/).
 # Sources per value in the comments. "Assumed" marks values no public specification gives; they are
 # the best available for this car, not measured on it.
 name: ford_fusion_2017
