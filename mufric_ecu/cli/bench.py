@@ -6,7 +6,11 @@ import numba
 import numpy as np
 
 from .. import __version__
-from ..tools import bench_codec, bench_replay, bench_sim, bench_step, bench_system
+from ..benchmarks import codec as bench_codec
+from ..benchmarks import replay as bench_replay
+from ..benchmarks import sim as bench_sim
+from ..benchmarks import step as bench_step
+from ..benchmarks import system as bench_system
 from .common import write_json
 
 SECTIONS = ("codec", "step", "native", "replay", "system", "sim", "intire")
@@ -31,7 +35,7 @@ def add_parser(sub):
                     "lateness, deadline misses, RSS after). Section "
                     "'sim': the simulator's plant loop in multiples of real time on one core over the verification "
                     "scenarios (median of 3 runs each), and end to end with sensors, trace encoding and truth file. "
-                    "Section 'native': the estimator step against its C port (mufric_ecu/native/step_ref.c) compiled "
+                    "Section 'native': the estimator step against its C port (mufric_ecu/benchmarks/step_ref.c) compiled "
                     "with the system compiler at -O2, outputs checked to 1e-9, both driven by a compiled loop "
                     "(skipped with a message without a compiler). Section 'intire': the in-tire accelerometer kernel, one revolution per call at 32, 96 and "
                     "130 km/h, next to its NumPy reference.")
@@ -72,7 +76,7 @@ def run(args):
             raise ConfigError(f"--sections: unknown section {s!r} (known: {', '.join(SECTIONS)})")
     old = None
     if args.compare:
-        from ..tools.bench_compare import load_report
+        from ..benchmarks.compare import load_report
 
         old = load_report(args.compare)  # fail before the long run, not after it
     report = {"machine": machine_info()}
@@ -157,7 +161,7 @@ def run(args):
                   f"(per-scenario median {sm['plant_x_realtime_median']:.0f}x); end to end with trace and truth "
                   f"{sm['end_to_end_x_realtime']:.0f}x ({sm['end_to_end_scenario']})")
     if "native" in wanted:
-        from ..tools import bench_native
+        from ..benchmarks import native as bench_native
 
         nt = bench_native.run()
         report["native"] = nt
@@ -172,7 +176,9 @@ def run(args):
                       f"{nt['jit_step_in_njit_loop_us_mean']:.2f} us per step ({nt['jit_vs_c']:.1f}x); outputs "
                       f"{'match' if nt['match_1e9'] else 'DIFFER'} (largest relative difference {nt['max_rel_diff']:.1e})")
     if "intire" in wanted:
-        from ..tools import bench_intire  # imported here: the system section's RSS is the service's, not the bench's
+        from ..benchmarks import (
+            intire as bench_intire,  # imported here: the system section's RSS is the service's, not the bench's
+        )
 
         it = bench_intire.run()
         report["intire"] = it
@@ -183,7 +189,7 @@ def run(args):
                 print(f"  {k:>7} ({r['samples_per_rev']:4d} samples)  p50 {c['p50']:6.1f}  p99 {c['p99']:6.1f}  "
                       f"max {c['max']:7.1f}   reference p50 {r['reference_us_p50']:7.1f}")
     if old is not None:
-        from ..tools.bench_compare import compare
+        from ..benchmarks.compare import compare
 
         cmp = compare(report, old)
         report["compare"] = {"against": args.compare, **cmp}

@@ -2,7 +2,7 @@
 
 
 from ..dbc.database import load_dbc
-from ..tools.busload import report
+from ..offline.busload_report import report
 from .common import write_json
 
 

@@ -1,7 +1,7 @@
 """``mufric-ecu decode``: a candump trace through a signal profile (or the output DBC) to CSV."""
 
 from ..canio.candump import read_candump
-from ..tools.decode import decode_inputs, decode_outputs, health_lines, write_csv
+from ..offline.decode import decode_inputs, decode_outputs, health_lines, write_csv
 from .common import add_profile_args, err, output_stream, profile_from_args
 
 

@@ -13,11 +13,11 @@ import numpy as np
 
 from ..canio.candump import read_candump
 from ..canio.frames import FrameBuffer
+from ..canio.player import play
+from ..offline.decode import decode_outputs
 from ..resources import data_dir
 from ..runtime.config import ServiceConfig
 from ..runtime.service import Service
-from ..tools.decode import decode_outputs
-from ..tools.player import play
 
 DEMO_TRACE = "real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz"
 DEMO_PROFILE = "ford_fusion_2017"

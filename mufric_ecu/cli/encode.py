@@ -1,6 +1,6 @@
 """``mufric-ecu encode``: a CSV of logical signals to a candump trace through the codec."""
 
-from ..tools.encode import encode_csv
+from ..offline.encode import encode_csv
 from .common import add_profile_args, err, profile_from_args
 
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from .common import err, write_json
 
-ABLATION_NAMES = ("no-load-transfer", "no-torque-share")  # tools/evaluate.py ABLATIONS (not imported here: numba)
+ABLATION_NAMES = ("no-load-transfer", "no-torque-share")  # offline/evaluate.py ABLATIONS (not imported here: numba)
 
 
 def add_parser(sub):
@@ -39,9 +39,7 @@ def add_parser(sub):
 def run(args):
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
-    from ..resources import data_dir
-    from ..sim.fixtures import ALL_FIXTURES, fixture_trace
-    from ..tools.evaluate import (
+    from ..offline.evaluate import (
         ABLATIONS,
         check_targets,
         compare_known,
@@ -50,6 +48,8 @@ def run(args):
         load_targets,
         write_report,
     )
+    from ..resources import data_dir
+    from ..sim.fixtures import ALL_FIXTURES, fixture_trace
 
     vehicle = load_vehicle(args.vehicle)
     profile = load_profile(args.profile, vehicle)

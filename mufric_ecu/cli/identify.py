@@ -25,7 +25,7 @@ def add_parser(sub):
 
 def run(args):
     from ..config.vehicle import load_vehicle
-    from ..tools.identify import identify, yaml_fragment
+    from ..offline.identify import identify, yaml_fragment
 
     r = identify(load_vehicle(args.vehicle), args.fit, args.validate)
     for w, c in r["corners"].items():

@@ -30,7 +30,7 @@ def add_parser(sub):
 
 
 def run(args):
-    from ..tools.latency import histogram_png, measure
+    from ..benchmarks.latency import histogram_png, measure
 
     res = measure(args.trace, bus=args.bus, attach=args.attach, profile=args.profile, vehicle=args.vehicle,
                   rate_hz=args.rate, speed=args.speed, trigger=args.trigger, workdir=args.workdir,

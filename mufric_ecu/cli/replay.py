@@ -3,10 +3,10 @@
 import sys
 
 from ..canio.candump import read_candump
+from ..canio.player import play
 from ..config.rates import RATES
 from ..runtime.cycle import Cycle
 from ..runtime.offline import replay_offline
-from ..tools.player import play
 from .common import add_profile_args, err, load_configured, profile_from_args
 
 

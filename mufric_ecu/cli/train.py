@@ -28,7 +28,7 @@ def add_parser(sub):
 
 def run(args):
     from ..config.vehicle import load_vehicle
-    from ..tools.train import train
+    from ..offline.train import train
 
     vehicle = load_vehicle(args.vehicle)
 

@@ -67,7 +67,7 @@ N_H = 20
 
 @dataclass(frozen=True)
 class TireSourceConfig:
-    """The kernel's nominal parameters: tools/intire_eval.py measures what they give on the simulator's
+    """The kernel's nominal parameters: offline/intire_eval.py measures what they give on the simulator's
     sensor (whose carcass is not the kernel's)."""
 
     fs_hz: float = 14000.0  # dbc/mufric_tire.dbc

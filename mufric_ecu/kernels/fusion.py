@@ -126,7 +126,7 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol
     the estimate with it (TF_NARROWED). Where the vehicle sensors see too little excitation
     (NOT_OBSERVABLE) and the value is at most ``valid_age_s`` old, it is the estimate, VALID, with bounds
     mu_t -+ ``tol`` inside the vehicle's (TF_ESTIMATE): the source's friction (the kernel's sliding share
-    with the vehicle's utilisation, tools/intire_eval.py part 3) read 0.00-0.08 high and never low on the
+    with the vehicle's utilisation, offline/intire_eval.py part 3) read 0.00-0.08 high and never low on the
     simulator's flexible-carcass tire. It never overrides a VALID vehicle estimate nor raises one: a value
     ``max_age_s`` old is stale after a friction drop (an ice patch), the dangerous direction; as a cap, high
     or stale only means less narrowing. A cap below the vehicle's lower bound (the utilisation it measures)

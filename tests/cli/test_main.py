@@ -75,7 +75,7 @@ def test_bench_json_has_the_stable_keys(capsys):
 
 
 def test_bench_io_paths_runs_both_paths():
-    from mufric_ecu.tools.bench_system import io_paths, rss_mb
+    from mufric_ecu.benchmarks.system import io_paths, rss_mb
 
     r = io_paths(200)
     assert r["project"]["n"] == 100 and r["baseline"]["n"] == 100 and r["vs_baseline"] > 0

@@ -1,4 +1,4 @@
-"""Zero allocation in steady state, both parts, each with a positive control (tools/alloc_check.py)."""
+"""Zero allocation in steady state, both parts, each with a positive control (benchmarks/alloc_check.py)."""
 
 import json
 import subprocess
@@ -9,7 +9,7 @@ import pytest
 
 @pytest.fixture(scope="module")
 def alloc():
-    r = subprocess.run([sys.executable, "-m", "mufric_ecu.tools.alloc_check"], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "mufric_ecu.benchmarks.alloc_check"], capture_output=True, text=True,
                        timeout=600)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout.strip().splitlines()[-1])

@@ -31,8 +31,8 @@ from mufric_ecu.estimation.layout import (
 )
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.reference.estimator import ReferenceEstimator
-from mufric_ecu.tools.synthetic import drive as synthetic_drive
-from mufric_ecu.tools.synthetic import slide_yaw
+from mufric_ecu.sim.synthetic import drive as synthetic_drive
+from mufric_ecu.sim.synthetic import slide_yaw
 
 G = 9.80665
 VEH = load_vehicle("bmw_320i")

@@ -23,8 +23,16 @@ from mufric_ecu.kernels.intire import (
     N_MOM,
     trail_ratio_invert,
 )
+from mufric_ecu.offline.intire_eval import (  # nominal, not the model's
+    C_BEND,
+    ETA,
+    N_FIT,
+    R0,
+    U_MIN,
+    X_MIN,
+    IntireKernel,
+)
 from mufric_ecu.sim.tiresensor import TireSensorModel, revolution
-from mufric_ecu.tools.intire_eval import C_BEND, ETA, N_FIT, R0, U_MIN, X_MIN, IntireKernel  # nominal, not the model's
 
 MODEL = TireSensorModel()
 

@@ -8,7 +8,7 @@ from mufric_ecu.canio.frames import FRAME_BYTES
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.dbc import codec
-from mufric_ecu.tools.synthetic import drive
+from mufric_ecu.sim.synthetic import drive
 
 
 def write_native_trace(path, seconds=1.5, decel=6.0, seed=0, noise=0.01, torque_fn=None):
@@ -35,10 +35,10 @@ def write_native_trace(path, seconds=1.5, decel=6.0, seed=0, noise=0.01, torque_
 
 
 def collect(bus):
-    """The product's output frames a listener received, decoded (tools/decode.py)."""
+    """The product's output frames a listener received, decoded (offline/decode.py)."""
     from mufric_ecu.canio.candump import Trace
     from mufric_ecu.canio.frames import FrameBuffer
-    from mufric_ecu.tools.decode import decode_outputs
+    from mufric_ecu.offline.decode import decode_outputs
 
     msgs = []
     while (m := bus.recv(0)) is not None:
@@ -71,10 +71,10 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
 
     import can
 
+    from mufric_ecu.canio.player import play
     from mufric_ecu.dbc import codec
     from mufric_ecu.runtime.config import ServiceConfig
     from mufric_ecu.runtime.service import Service
-    from mufric_ecu.tools.player import play
 
     svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile="native", vehicle="bmw_320i"), notifier)
     listener = can.Bus(interface="virtual", channel=channel)

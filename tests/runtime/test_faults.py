@@ -155,9 +155,9 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
 
     import can
 
+    from mufric_ecu.canio.player import play
     from mufric_ecu.runtime.config import ServiceConfig
     from mufric_ecu.runtime.service import Service
-    from mufric_ecu.tools.player import play
 
     from .conftest import collect
 
@@ -240,7 +240,7 @@ def test_wheel_torques_of_the_wrong_sign_are_reported_and_not_used(tmp_path):
     FAULT_TORQUE_IMPLAUSIBLE in the health frame while braking and keeps estimating (friction frames not
     INVALID); with the right sign the fault never shows."""
     from mufric_ecu.runtime.service import FAULT_TORQUE_IMPLAUSIBLE
-    from mufric_ecu.tools.synthetic import torques_split
+    from mufric_ecu.sim.synthetic import torques_split
 
     def run(sign, name):
         fn = torques_split(530, total_nm=sign * -1500.0)  # 4 m/s^2 x 1520 kg x 0.3 m ~ 1800 N m

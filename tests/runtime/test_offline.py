@@ -11,9 +11,9 @@ from mufric_ecu.dbc import codec
 from mufric_ecu.errors import ConfigError
 from mufric_ecu.estimation.layout import O_HI, O_STATUS
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.offline.decode import decode_outputs
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.offline import replay_offline
-from mufric_ecu.tools.decode import decode_outputs
 
 
 def run(trace_path, profile="native", out=None):

@@ -252,11 +252,11 @@ def test_tire_modules_on_their_own_bus_reach_the_cycle_live():
     revolutions are assembled and processed live, none discarded (estimation/tiresource.py)."""
     import threading
 
+    from mufric_ecu.canio.player import play
     from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_REVS
     from mufric_ecu.runtime.config import ServiceConfig
     from mufric_ecu.runtime.service import Service
     from mufric_ecu.sim.fixtures import fixture_trace
-    from mufric_ecu.tools.player import play
 
     trace = read_candump(fixture_trace("tire_cornering_mu03"))
     svc = Service(ServiceConfig(bus="virtual:tire-veh", profile="native", vehicle="bmw_320i", tire_sensor=True,

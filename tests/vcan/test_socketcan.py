@@ -130,7 +130,7 @@ class Recorder:
     def __init__(self, path):
         self.path = path
         ready = Path(str(path) + ".ready")
-        self.proc = subprocess.Popen([sys.executable, "-m", "mufric_ecu.tools.recorder", CHANNEL, str(path),
+        self.proc = subprocess.Popen([sys.executable, "-m", "mufric_ecu.canio.recorder", CHANNEL, str(path),
                                       "--ready", str(ready)])
         t0 = time.monotonic()
         while not ready.exists():
@@ -189,12 +189,12 @@ def _skip_if_overloaded(before, after, played, recd, rid, what):
 
 
 def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_path):
+    from mufric_ecu.canio.player import play
     from mufric_ecu.config.profile import load_profile
     from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.offline.decode import decode_outputs
     from mufric_ecu.runtime.cycle import Cycle
     from mufric_ecu.runtime.offline import replay_offline
-    from mufric_ecu.tools.decode import decode_outputs
-    from mufric_ecu.tools.player import play
 
     trace, n_err = _slice(FIXTURE, tmp_path / "in.log", 8.5, 11.5, foreign=True, errors=5)
     ids = _ids(trace)
@@ -270,7 +270,7 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
 
 
 def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
-    from mufric_ecu.tools.player import play
+    from mufric_ecu.canio.player import play
 
     before = daemon.snapshot()
     subprocess.run(["ip", "link", "set", CHANNEL, "down"], check=True)
@@ -288,7 +288,7 @@ def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
     # output resumed after the interface came back: friction frames with intact E2E on the bus. How many
     # depends on the guest's speed (a CI run recorded 17 in a second, a quiet host 200): reported, not judged
     from mufric_ecu.dbc import codec
-    from mufric_ecu.tools.decode import decode_outputs
+    from mufric_ecu.offline.decode import decode_outputs
 
     rid = _ids(recd)
     rate = _output_rate_hz(recd, rid)

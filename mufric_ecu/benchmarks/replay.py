@@ -8,9 +8,9 @@ import numpy as np
 from ..canio.candump import read_candump
 from ..config.profile import load_profile
 from ..config.vehicle import load_vehicle
+from ..offline import regress
 from ..runtime.cycle import Cycle
 from ..runtime.offline import replay_offline
-from . import regress
 
 
 def run() -> dict:

@@ -1,6 +1,6 @@
 """The in-tire accelerometer method against the paper's experiments, on simulated sensor signals.
 
-    python -m mufric_ecu.tools.intire_eval [--revs N]
+    python -m mufric_ecu.offline.intire_eval [--revs N]
 
 1. Slow lane change (Hong Sec. 3.2, Table 4/5): steering wheel +-5 deg sine at 32-96 km/h on asphalt
    (mu 1.0) and ice (mu 0.1), the full-vehicle simulator's front-left wheel state (F_z, slip angle, speed)
@@ -104,7 +104,7 @@ def run_states(t, fz, alpha, v, mu_peak, model, mode, rng, t_from=1.5, fused=Fal
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m mufric_ecu.tools.intire_eval", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m mufric_ecu.offline.intire_eval", description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--parts", default="1,2,3", help="which cases: 1 lane change, 2 toe angle, 3 steady slip")
     args = ap.parse_args(argv)

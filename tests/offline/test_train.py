@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mufric_ecu.estimation.model import load_model
-from mufric_ecu.tools.train import _init, forward_jac, train_lm
+from mufric_ecu.offline.train import _init, forward_jac, train_lm
 
 
 def test_jacobian_matches_finite_differences():
@@ -35,7 +35,7 @@ def test_levenberg_marquardt_fits_a_smooth_function_and_stops_early():
 def test_trained_model_round_trips_through_the_estimators_loader(tmp_path):
     from mufric_ecu.estimation.model import write_model
     from mufric_ecu.kernels.mlp import mlp_forward
-    from mufric_ecu.tools.train import _unpack
+    from mufric_ecu.offline.train import _unpack
 
     rng = np.random.default_rng(2)
     theta = _init(rng)
@@ -51,10 +51,10 @@ def test_trained_model_round_trips_through_the_estimators_loader(tmp_path):
 
 def test_features_come_from_the_estimators_step(tmp_path):
     from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.offline.train import features_of_run
     from mufric_ecu.sim.plant import TR_MUX
     from mufric_ecu.sim.run import simulate
     from mufric_ecu.sim.scenario import load_scenarios
-    from mufric_ecu.tools.train import features_of_run
 
     p = tmp_path / "s.yaml"
     p.write_text("duration_s: 2\ninitial: {speed_kmh: 60}\nroad: {mu: 0.5}\n"
@@ -86,7 +86,7 @@ def _run(tmp_path, text):
 
 
 def test_only_excited_samples_are_kept(tmp_path):
-    from mufric_ecu.tools.train import features_of_run
+    from mufric_ecu.offline.train import features_of_run
 
     cruise = _run(tmp_path, "duration_s: 2\ninitial: {speed_kmh: 60}\nroad: {mu: 0.5}\n"
                             "driver: {speed_kmh: [[0, 60], [2, 60]]}\n")
@@ -103,7 +103,7 @@ def test_only_excited_samples_are_kept(tmp_path):
 def test_a_grid_without_excitation_is_refused(tmp_path, monkeypatch):
     from mufric_ecu.config.vehicle import load_vehicle
     from mufric_ecu.errors import ConfigError
-    from mufric_ecu.tools import train as tr
+    from mufric_ecu.offline import train as tr
 
     p = tmp_path / "cruise.yaml"
     p.write_text("duration_s: 1.5\ninitial: {speed_kmh: 60}\nroad: {mu: 0.5}\n")
@@ -117,7 +117,7 @@ def test_shipped_model_is_trained_for_the_shipped_vehicle_and_reads_the_road(tmp
     values; braking, not Song's constant torques): within 0.1 of the road's friction where it is used."""
     from mufric_ecu.config.vehicle import load_vehicle
     from mufric_ecu.kernels.mlp import mlp_forward
-    from mufric_ecu.tools.train import features_of_run
+    from mufric_ecu.offline.train import features_of_run
 
     v = load_vehicle()
     m = load_model(v.estimator.model_path)

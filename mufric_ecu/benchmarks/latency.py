@@ -28,8 +28,8 @@ import numpy as np
 
 from ..canio.candump import read_candump
 from ..canio.frames import FRAME_BYTES, frame_fields, write_frame
+from ..canio.player import play
 from ..errors import BusError, MufricError
-from .player import play
 
 OUT_ID = 0x180  # MUFRIC_MU_WHEEL
 
@@ -121,7 +121,7 @@ class _Notify:
 
 def _recorder(channel, path, workdir):
     ready = Path(workdir) / f"{Path(path).name}.ready"
-    p = subprocess.Popen([sys.executable, "-m", "mufric_ecu.tools.recorder", channel, str(path), "--ready", str(ready)],
+    p = subprocess.Popen([sys.executable, "-m", "mufric_ecu.canio.recorder", channel, str(path), "--ready", str(ready)],
                          stderr=subprocess.PIPE)
     t0 = time.monotonic()
     while not ready.exists():
@@ -205,7 +205,7 @@ def measure(trace_path, bus: str = "socketcan:vcan0", attach: bool = False, prof
     def start_floor():
         # a separate process, as the daemon is: a thread would share this process's GIL with the player
         ready = workdir / "responder.ready"
-        p = subprocess.Popen([sys.executable, "-m", "mufric_ecu.tools.latency", "--responder", channel,
+        p = subprocess.Popen([sys.executable, "-m", "mufric_ecu.benchmarks.latency", "--responder", channel,
                               "--trigger", hex(trigger), "--ready", str(ready)])
         t0 = time.monotonic()
         while not ready.exists() and p.poll() is None and time.monotonic() - t0 < 120:

@@ -3,8 +3,8 @@ computes: every output of every step within 1e-9 over a noisy braking run with h
 
 import pytest
 
-from mufric_ecu.tools import bench_native
-from mufric_ecu.tools.synthetic import slide_yaw
+from mufric_ecu.benchmarks import native as bench_native
+from mufric_ecu.sim.synthetic import slide_yaw
 
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
-from mufric_ecu.tools.evaluate import _events, channel_metrics, check_targets, oracle_excited_share
+from mufric_ecu.offline.evaluate import _events, channel_metrics, check_targets, oracle_excited_share
 
 
 def test_event_counting():
@@ -114,8 +114,8 @@ def test_ablation_no_torque_share_shows_what_the_wheel_torques_contribute(tmp_pa
     own; without them (9)/(13) share each axle's force by load, and the 0.2 side is credited with the mean."""
     from mufric_ecu.cli.eval import ABLATION_NAMES
     from mufric_ecu.cli.main import main
+    from mufric_ecu.offline.evaluate import ABLATIONS
     from mufric_ecu.sim.fixtures import fixture_trace
-    from mufric_ecu.tools.evaluate import ABLATIONS
 
     assert set(ABLATION_NAMES) == set(ABLATIONS)
     trace = str(fixture_trace("split_mu_braking"))

@@ -12,8 +12,8 @@ from ..estimation.estimator import Estimator
 from ..estimation.step import estimator_step
 from ..jit import njit
 from ..reference.estimator import ReferenceEstimator
-from .bench_codec import _stats_us
-from .synthetic import drive, torques_split
+from ..sim.synthetic import drive, torques_split
+from .codec import _stats_us
 
 
 @njit

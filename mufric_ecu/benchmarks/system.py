@@ -51,7 +51,7 @@ def rss_mb() -> float:
 
 
 def allocations() -> dict:
-    r = subprocess.run([sys.executable, "-m", "mufric_ecu.tools.alloc_check"], capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "mufric_ecu.benchmarks.alloc_check"], capture_output=True, text=True)
     d = json.loads(r.stdout.strip().splitlines()[-1])
     return {"in_step": d["in_step_allocations"], "boxing_unfreed": d["boxing_unfreed"],
             "py_blocks_growth": d["py_blocks_growth"]}
@@ -70,7 +70,7 @@ def io_paths(n_cycles: int = 3000) -> dict:
     from ..dbc.database import native_dbc
     from ..dbc.layout import e2e_of
     from ..runtime.cycle import Cycle
-    from .bench_codec import _stats_us, input_cycles
+    from .codec import _stats_us, input_cycles
 
     profile, cycles = input_cycles(256)
     msgs = [[can.Message(arbitration_id=frame_fields(b.rows[i])[0], data=frame_fields(b.rows[i])[1], is_fd=True,
@@ -138,10 +138,10 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
     import threading
 
     from ..canio.candump import read_candump
+    from ..canio.player import play
     from ..runtime.config import ServiceConfig
     from ..runtime.service import Service
     from ..sim.fixtures import fixture_trace
-    from .player import play
 
     trace = read_candump(fixture_trace(fixture))
     from ..runtime.config import RealtimeConfig
@@ -170,7 +170,7 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
 def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0) -> dict:
     """:func:`live_loop` in a fresh process (the service and its player thread, nothing of the bench), so
     that its RSS figures are the running service's."""
-    cmd = [sys.executable, "-m", "mufric_ecu.tools.bench_system", "--live-seconds", str(seconds),
+    cmd = [sys.executable, "-m", "mufric_ecu.benchmarks.system", "--live-seconds", str(seconds),
            "--fifo", str(fifo_priority)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds * 3 + 300)
     if r.returncode != 0:

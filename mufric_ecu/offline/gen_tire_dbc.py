@@ -1,6 +1,6 @@
 """Writes dbc/mufric_tire.dbc, the in-tire accelerometer modules' message set (Hong et al.'s sensor):
 
-    python -m mufric_ecu.tools.gen_tire_dbc [-o PATH]
+    python -m mufric_ecu.offline.gen_tire_dbc [-o PATH]
 
 One CAN FD message per wheel (0x300 + wheel), 64 bytes every 1 ms on a dedicated interface at 1 Mbit/s
 arbitration and 8 Mbit/s data phase: CRC (E2E profile 5 over bytes 2..63 with a data ID per wheel), an
@@ -61,7 +61,7 @@ def dbc_text() -> str:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python -m mufric_ecu.tools.gen_tire_dbc", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m mufric_ecu.offline.gen_tire_dbc", description=__doc__.split("\n\n")[0])
     ap.add_argument("-o", default=str(Path(__file__).resolve().parents[2] / "dbc" / "mufric_tire.dbc"))
     args = ap.parse_args(argv)
     Path(args.o).write_text(dbc_text())

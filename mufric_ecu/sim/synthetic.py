@@ -1,7 +1,7 @@
 """Synthetic, kinematically consistent input sequences with known accelerations (no simulator):
 the estimator's tests, benchmark and a quick convergence check use them.
 
-``python -m mufric_ecu.tools.synthetic`` runs a braking manoeuvre and prints the per-wheel RLS
+``python -m mufric_ecu.sim.synthetic`` runs a braking manoeuvre and prints the per-wheel RLS
 utilised friction against the truth a_x / g.
 """
 

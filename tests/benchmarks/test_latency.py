@@ -2,9 +2,9 @@
 
 import numpy as np
 
+from mufric_ecu.benchmarks.latency import pair_latencies, stats_us, trigger_of
 from mufric_ecu.canio.candump import CandumpWriter, read_candump
 from mufric_ecu.cli.main import main
-from mufric_ecu.tools.latency import pair_latencies, stats_us, trigger_of
 
 MS = 1_000_000
 
@@ -59,7 +59,7 @@ def test_cli_defaults_match_the_configuration_modules():
 
 
 def test_floor_replies_pair_with_the_trigger_they_echo(tmp_path):
-    from mufric_ecu.tools.latency import pair_echoes
+    from mufric_ecu.benchmarks.latency import pair_echoes
 
     p = tmp_path / "floor.log"
     with CandumpWriter(p, "vcan0") as w:

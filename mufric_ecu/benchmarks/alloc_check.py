@@ -6,7 +6,7 @@
 
 Each part has a positive control that does allocate, so that a broken counter cannot pass.
 NRT statistics exist only when NUMBA_NRT_STATS=1 is set before numba is imported: run this
-module as its own process (``python -m mufric_ecu.tools.alloc_check``), which sets it.
+module as its own process (``python -m mufric_ecu.benchmarks.alloc_check``), which sets it.
 """
 
 import json

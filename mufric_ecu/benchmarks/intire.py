@@ -7,9 +7,9 @@ import time
 import numpy as np
 
 from ..kernels.intire import MODE_PROFILE
+from ..offline.intire_eval import C_BEND, ETA, N_FIT, R0, U_MIN, X_MIN, IntireKernel
 from ..reference.intire import IntireReference
 from ..sim.tiresensor import TireSensorModel, revolution
-from .intire_eval import C_BEND, ETA, N_FIT, R0, U_MIN, X_MIN, IntireKernel
 
 
 def run(calls: int = 2000) -> dict:

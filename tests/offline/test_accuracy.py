@@ -7,9 +7,9 @@ import pytest
 
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.offline.evaluate import check_targets, compare_known, evaluate, load_known_misses, load_targets
 from mufric_ecu.resources import data_dir
 from mufric_ecu.sim.fixtures import ALL_FIXTURES, fixture_trace
-from mufric_ecu.tools.evaluate import check_targets, compare_known, evaluate, load_known_misses, load_targets
 
 
 @pytest.fixture(scope="module")

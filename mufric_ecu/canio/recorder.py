@@ -4,7 +4,7 @@ Numba- and python-can-free (raw socket, canio/rawsock.py) so that it starts at o
 emulated test VM. Runs until ``--duration`` elapses or SIGTERM/SIGINT; ``--ready FILE`` is created
 once the socket is bound (so a caller knows nothing sent afterwards is missed).
 
-    python -m mufric_ecu.tools.recorder vcan0 out.log [--duration 10] [--ready FILE]
+    python -m mufric_ecu.canio.recorder vcan0 out.log [--duration 10] [--ready FILE]
 """
 
 import argparse

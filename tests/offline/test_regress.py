@@ -9,8 +9,8 @@ import pytest
 from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.estimation.layout import F_AZ_MISSING, F_PITCH_MISSING, F_STEER_MISSING
 from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.offline import regress
 from mufric_ecu.runtime.offline import replay_offline
-from mufric_ecu.tools import regress
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from mufric_ecu.tools.identify import arx_of, arx_sim, fit_corner
+from mufric_ecu.offline.identify import arx_of, arx_sim, fit_corner
 
 
 def test_arx_of_has_the_gain_and_is_stable():

@@ -8,7 +8,7 @@ reference is empty; same frames in the same order.
 
 A deliberate change regenerates the references with one command, and the diff is reviewed like code:
 
-    python -m mufric_ecu.tools.regress --update
+    python -m mufric_ecu.offline.regress --update
 """
 
 import argparse
@@ -110,7 +110,7 @@ def compare(table, ref_file) -> list:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mufric_ecu.tools.regress", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m mufric_ecu.offline.regress", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--update", action="store_true", help="regenerate the committed references")
     ap.add_argument("--logs", default=str(LOGS_DIR), help="folder of the Ford logs (default: the bundled ones)")

@@ -4,15 +4,15 @@ from pathlib import Path
 
 import cantools
 
+from mufric_ecu.offline import gen_tire_dbc
+from mufric_ecu.offline.busload_report import report
 from mufric_ecu.sim.tiresensor import TireSensorModel
-from mufric_ecu.tools import gen_tire_dbc
-from mufric_ecu.tools.busload import report
 
 DBC = Path(__file__).resolve().parents[2] / "dbc" / "mufric_tire.dbc"
 
 
 def test_committed_dbc_is_the_generators():
-    assert DBC.read_text() == gen_tire_dbc.dbc_text()  # regenerate: python -m mufric_ecu.tools.gen_tire_dbc
+    assert DBC.read_text() == gen_tire_dbc.dbc_text()  # regenerate: python -m mufric_ecu.offline.gen_tire_dbc
 
 
 def test_blocks_carry_the_sensor_models_rate_and_fit_the_bus():

@@ -5,7 +5,7 @@ import os
 
 
 def test_live_loop_process_reports_cycle_distribution_counters_and_its_own_memory():
-    from mufric_ecu.tools.bench_system import live_loop_process
+    from mufric_ecu.benchmarks.system import live_loop_process
 
     r = live_loop_process(seconds=1.0)
     # a loaded machine overruns, and every 1 ms period of the second is either a cycle or a counted overrun

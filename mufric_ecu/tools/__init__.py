@@ -1,1 +1,0 @@
-"""Offline tools behind the CLI: decode/encode tables, benchmarks, replay."""
