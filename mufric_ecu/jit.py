@@ -37,7 +37,7 @@ def cache_dir() -> Path:
 
 
 CACHE_DIR = cache_dir()
-numba.config.CACHE_DIR = str(CACHE_DIR)
+numba.config.CACHE_DIR = str(CACHE_DIR)  # type: ignore[attr-defined]  # numba.config sets its names at run time
 
 
 def njit(fn=None, **overrides):

@@ -2,6 +2,7 @@
 the njit codec (one call from Python each) next to cantools on the same frames, same run."""
 
 import time
+from typing import Any
 
 import numpy as np
 from cantools.autosar.end_to_end import apply_profile5_crc, check_profile5_crc
@@ -108,12 +109,12 @@ def run(n: int = 20000, seed: int = 0) -> dict:
     for f in (ours_decode, cantools_decode, ours_encode, cantools_encode):
         f()  # warm-up (JIT compile, caches)
     rejected_before = int(cstate[:-1, codec.MS_REJECTED].sum())
-    res = {}
+    res: dict[str, Any] = {}
     # interleave in blocks so that machine noise hits every variant alike
     names = {"decode_ours": ours_decode, "decode_cantools": cantools_decode,
              "decode_cantools_e2e": cantools_decode_e2e, "encode_ours": ours_encode,
              "encode_cantools": cantools_encode, "encode_cantools_e2e": cantools_encode_e2e}
-    samples = {kk: [] for kk in names}
+    samples: dict[str, list[np.ndarray]] = {kk: [] for kk in names}
     block = max(n // 20, 1)
     for _ in range(20):
         for kk, f in names.items():

@@ -36,7 +36,8 @@ def load_report(path) -> dict:
 def compare(new: dict, old: dict) -> dict:
     a = {k: v for k, v in _leaves(old) if k.rsplit(".", 1)[-1] in FIGURES and not k.startswith("machine")}
     b = {k: v for k, v in _leaves(new) if k.rsplit(".", 1)[-1] in FIGURES and not k.startswith("machine")}
-    rows = {k: {"old": a[k], "new": b[k], "ratio": (b[k] / a[k]) if a[k] else None} for k in sorted(a.keys() & b.keys())}
+    rows = {k: {"old": a[k], "new": b[k], "ratio": (b[k] / a[k]) if a[k] else None}
+            for k in sorted(a.keys() & b.keys())}
     same = (old.get("machine", {}).get("cpu"), old.get("machine", {}).get("cores")) == \
         (new.get("machine", {}).get("cpu"), new.get("machine", {}).get("cores"))
     return {"same_machine": same, "figures": rows, "only_old": sorted(a.keys() - b.keys()),

@@ -2,10 +2,10 @@
 
 For each friction frame (0x180) the latency is the time since the newest input frame of the trigger ID
 before it (by default the trace's most frequent ID: the IMU message), kernel time stamps on both sides;
-each trigger frame counts once (a later output that saw no newer input is not a new answer). The floor is the same measurement against a
-minimal responder (raw socket; drains, answers the newest trigger frame with a reply echoing its first 8
-bytes, as fast as Python can; replies are matched to their trigger by those bytes), in the same run on the
-same machine: the daemon's latency is reported as a ratio to it. Output period jitter is the spread
+each trigger frame counts once (a later output that saw no newer input is not a new answer). The floor is the
+same measurement against a minimal responder (raw socket; drains, answers the newest trigger frame with a reply
+echoing its first 8 bytes, as fast as Python can; replies are matched to their trigger by those bytes), in the
+same run on the same machine: the daemon's latency is reported as a ratio to it. Output period jitter is the spread
 of the intervals between consecutive friction frames around the daemon's cycle period.
 
 Numba-free: the daemon is a separate process (``mufric-ecu run``), so are the recorder and the responder;
@@ -51,14 +51,15 @@ def pair_latencies(rec, trigger: int, out_id: int = OUT_ID):
     """(latencies ns, output intervals ns, trigger count) from a recording: for each output frame, the time
     since the newest trigger frame before it (the input it is the answer to), counted once per trigger frame
     (a later output that saw no newer input is not a new answer)."""
-    t_in, t_out = [], []
+    in_ns: list[int] = []
+    out_ns: list[int] = []
     for i in range(rec.n):
         ident = frame_fields(rec.frames.rows[i])[0]
         if ident == trigger:
-            t_in.append(int(rec.frames.t_ns[i]))
+            in_ns.append(int(rec.frames.t_ns[i]))
         elif ident == out_id:
-            t_out.append(int(rec.frames.t_ns[i]))
-    t_in, t_out = np.array(t_in, np.int64), np.array(t_out, np.int64)
+            out_ns.append(int(rec.frames.t_ns[i]))
+    t_in, t_out = np.array(in_ns, np.int64), np.array(out_ns, np.int64)
     if not t_in.size or not t_out.size:
         return np.zeros(0, np.int64), np.diff(t_out), int(t_in.size)
     j = np.searchsorted(t_in, t_out, side="left") - 1  # newest trigger strictly before each output
@@ -126,6 +127,7 @@ def _recorder(channel, path, workdir):
     t0 = time.monotonic()
     while not ready.exists():
         if p.poll() is not None or time.monotonic() - t0 > 120:
+            assert p.stderr is not None  # stderr=PIPE
             raise BusError(f"recorder on {channel} did not start: {p.stderr.read().decode(errors='replace')}")
         time.sleep(0.05)
     return p
@@ -153,7 +155,7 @@ def responder(channel: str, trigger: int, reply_id: int = OUT_ID, stop=None, rea
     row = np.zeros(FRAME_BYTES, np.uint8)
     out = np.zeros(FRAME_BYTES, np.uint8)
     write_frame(out, reply_id, bytes(32), fd=True, brs=True)
-    view = memoryview(row)
+    view = row.data  # a memoryview of the row
     n = 0
     while not (stop is not None and stop()):
         if recv_into(s, view, row) < 0:

@@ -22,17 +22,18 @@ def run() -> dict:
         trace = read_candump(log)
         cycle = Cycle(load_profile("ford_fusion_2017", v), v)
         cycle.warmup()
-        times = []
+        times: list[int] = []
         last = [time.perf_counter_ns()]
 
-        def tick(k, t, c):
+        def tick(k, t, c, times=times, last=last):
             now = time.perf_counter_ns()
             times.append(now - last[0])
             last[0] = now
 
         res = replay_offline(trace, cycle, None, on_cycle=tick)
         a = np.array(times[1:], dtype=np.float64) / 1e3
-        per_log[regress.log_name(log) + ".candump"] = {"trace_s": res.trace_s, "wall_s": res.wall_s, "x_realtime": res.trace_s / res.wall_s,
+        per_log[regress.log_name(log) + ".candump"] = {"trace_s": res.trace_s, "wall_s": res.wall_s,
+                             "x_realtime": res.trace_s / res.wall_s,
                              "cycles": res.cycles, "frames_in": res.frames_in,
                              "cycle_us": {"p50": float(np.median(a)), "p99": float(np.percentile(a, 99)),
                                           "p999": float(np.percentile(a, 99.9)), "max": float(a.max())}}

@@ -88,7 +88,7 @@ def io_paths(n_cycles: int = 3000) -> dict:
         link = BusLink(f"virtual:{chan}", frame_ids=profile.frame_ids).open()
         times = np.empty(n_cycles, dtype=np.int64)
         ids = {m.name: m.frame_id for m in profile.messages}
-        by_msg = {fid: [] for fid in ids.values()}
+        by_msg: dict[int, list[tuple[int, str, float]]] = {fid: [] for fid in ids.values()}
         for slot, im in enumerate(profile.inputs):
             if im is not None:
                 by_msg[ids[im.message]].append((slot, im.signal, im.k))

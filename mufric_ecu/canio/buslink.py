@@ -14,6 +14,7 @@ import logging
 import socket
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,6 +30,9 @@ from .frames import (
     frame_fields,
 )
 from .rawsock import ANC_SIZE, SO_RXQ_OVFL, SO_TIMESTAMPNS, ancillary
+
+if TYPE_CHECKING:
+    import can
 
 log = logging.getLogger(__name__)
 
@@ -65,6 +69,15 @@ class LinkCounters:
     # the last frame received; the process was too slow to drain it (rx_overflow: our buffer was full)
     __slots__ = ("rx_frames", "rx_bad_size", "rx_overflow", "rx_kernel_dropped", "rx_errors", "tx_frames",
                  "tx_full", "tx_errors", "down")
+    rx_frames: int
+    rx_bad_size: int
+    rx_overflow: int
+    rx_kernel_dropped: int
+    rx_errors: int
+    tx_frames: int
+    tx_full: int
+    tx_errors: int
+    down: int
 
     def __init__(self):
         for k in self.__slots__:
@@ -85,8 +98,8 @@ class BusLink:
         self.rx = rx if rx is not None else FrameBuffer(capacity)
         capacity = self.rx.capacity
         self.counters = LinkCounters()
-        self.bus = None
-        self._sock = None
+        self.bus: can.BusABC | None = None
+        self._sock: socket.socket | None = None
         # One memoryview per row, made once: recvmsg_into then writes into the buffer in place.
         self._views = [memoryview(self.rx.rows[i]) for i in range(capacity)]
 
@@ -186,6 +199,7 @@ class BusLink:
 
         rx = self.rx
         c = self.counters
+        assert self.bus is not None
         while rx.n < rx.capacity:
             try:
                 msg = self.bus.recv(0)
@@ -236,6 +250,7 @@ class BusLink:
         ident, data, fd, brs, ext, rtr, err = frame_fields(row)
         msg = can.Message(arbitration_id=ident, data=data, is_fd=fd, bitrate_switch=brs, is_extended_id=ext,
                           is_remote_frame=rtr, is_error_frame=err)
+        assert self.bus is not None
         try:
             self.bus.send(msg, timeout=0)
         except can.CanOperationError:

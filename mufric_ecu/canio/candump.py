@@ -115,7 +115,7 @@ def read_candump(path, strict: bool = False, capacity: int | None = None) -> Tra
         raise TraceError(f"{path}: truncated or corrupt gzip file ({exc})") from exc
     buf = FrameBuffer(capacity or max(len(lines), 1))
     trace = Trace(buf, [], [])
-    chan_index = {}
+    chan_index: dict[str, int] = {}
     last_t = None
     for lineno, line in enumerate(lines, 1):
         line = line.strip()

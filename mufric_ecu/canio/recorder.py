@@ -30,7 +30,7 @@ def record(channel: str, out_path, duration_s: float | None = None, stop=None, r
         s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
     s.settimeout(0.1)
     row = np.zeros(FRAME_BYTES, np.uint8)
-    view = memoryview(row)
+    view = row.data  # a memoryview of the row
     n = errors = 0
     end = time.monotonic() + duration_s if duration_s else None
     if ready:

@@ -27,18 +27,18 @@ def add_parser(sub):
                     "Section 'step': the estimator step called from Python (dispatch included), from an njit "
                     "loop (pure compute) and the readable NumPy reference step, on the same synthetic inputs. "
                     "Section 'replay': offline replay of the Ford Fusion logs through the service cycle "
-                    "(throughput in multiples of real time, per-cycle time including the Python loop). Section 'system': "
-                    "start-up to the first output frame (cold and warm numba cache), resident memory, the "
-                    "allocation check, and the project's I/O path against the baseline a user would write first "
-                    "(python-can recv per frame + cantools + the same step + cantools encode + send), and the service's "
-                    "own loop for --live-seconds on the virtual bus with a fixture played in (cycle time, wake-up "
-                    "lateness, deadline misses, RSS after). Section "
-                    "'sim': the simulator's plant loop in multiples of real time on one core over the verification "
+                    "(throughput in multiples of real time, per-cycle time including the Python loop). "
+                    "Section 'system': start-up to the first output frame (cold and warm numba cache), resident "
+                    "memory, the allocation check, and the project's I/O path against the baseline a user would "
+                    "write first (python-can recv per frame + cantools + the same step + cantools encode + send), "
+                    "and the service's own loop for --live-seconds on the virtual bus with a fixture played in "
+                    "(cycle time, wake-up lateness, deadline misses, RSS after). Section 'sim': the simulator's "
+                    "plant loop in multiples of real time on one core over the verification "
                     "scenarios (median of 3 runs each), and end to end with sensors, trace encoding and truth file. "
-                    "Section 'native': the estimator step against its C port (mufric_ecu/benchmarks/step_ref.c) compiled "
-                    "with the system compiler at -O2, outputs checked to 1e-9, both driven by a compiled loop "
-                    "(skipped with a message without a compiler). Section 'intire': the in-tire accelerometer kernel, one revolution per call at 32, 96 and "
-                    "130 km/h, next to its NumPy reference.")
+                    "Section 'native': the estimator step against its C port (mufric_ecu/benchmarks/step_ref.c) "
+                    "compiled with the system compiler at -O2, outputs checked to 1e-9, both driven by a compiled "
+                    "loop (skipped with a message without a compiler). Section 'intire': the in-tire accelerometer "
+                    "kernel, one revolution per call at 32, 96 and 130 km/h, next to its NumPy reference.")
     p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
@@ -171,10 +171,11 @@ def run(args):
             if not nt["available"]:
                 print(f"native reference: {nt['reason']}")
             else:
-                print(f"estimator step against its C port ({nt['compiler']} -O2, {nt['steps']} steps x {nt['repeats']}, "
-                      f"both driven by a compiled loop): C {nt['c_step_us_mean']:.2f} us, jitted "
+                print(f"estimator step against its C port ({nt['compiler']} -O2, {nt['steps']} steps x "
+                      f"{nt['repeats']}, both driven by a compiled loop): C {nt['c_step_us_mean']:.2f} us, jitted "
                       f"{nt['jit_step_in_njit_loop_us_mean']:.2f} us per step ({nt['jit_vs_c']:.1f}x); outputs "
-                      f"{'match' if nt['match_1e9'] else 'DIFFER'} (largest relative difference {nt['max_rel_diff']:.1e})")
+                      f"{'match' if nt['match_1e9'] else 'DIFFER'} "
+                      f"(largest relative difference {nt['max_rel_diff']:.1e})")
     if "intire" in wanted:
         from ..benchmarks import (
             intire as bench_intire,  # imported here: the system section's RSS is the service's, not the bench's

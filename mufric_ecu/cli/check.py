@@ -17,7 +17,8 @@ def add_parser(sub):
 def run(args):
     cfg, vehicle, profile = load_configured(args.config)
     build_params(vehicle, profile.slot_timeout_ns(), cfg.cycle_hz)  # model file and tunables
-    absent = [m for m, i in zip(("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"), profile.inputs[:6], strict=False)
+    absent = [m for m, i in zip(("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"), profile.inputs[:6],
+                                strict=False)
               if i is None]
     tire = ""
     if cfg.tire_sensor:

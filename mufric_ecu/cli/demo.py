@@ -88,7 +88,7 @@ def _print_table(table, svc):
     for w in ("FL", "FR", "RL", "RR"):
         st = v[:, cols[f"Status_{w}"]]
         shares = ", ".join(f"{STATUS[int(s)]} {100 * np.mean(st == s):.0f}%" for s in np.unique(st[~np.isnan(st)]))
-        def med(name):
+        def med(name, w=w):
             x = v[:, cols[f"{name}_{w}"]]
             x = x[np.isfinite(x)]
             return "  n/a" if x.size == 0 else f"{np.median(x):.2f}"

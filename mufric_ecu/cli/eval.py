@@ -2,6 +2,7 @@
 
 import sys
 from pathlib import Path
+from typing import Any
 
 from .common import err, write_json
 
@@ -55,6 +56,7 @@ def run(args):
     profile = load_profile(args.profile, vehicle)
     targets = load_targets(data_dir("fixtures") / "targets.yaml")
     known = load_known_misses(data_dir("fixtures") / "known_misses.yaml")
+    over: dict[str, float] | None  # None: no overrides
     over = dict(ABLATIONS.get(args.ablation) or {}) if args.ablation else {}
     try:
         over.update(parse_overrides(args.set))
@@ -71,7 +73,8 @@ def run(args):
         return 2
     failed = 0
     index = {}
-    totals = {"false_high_events": 0, "false_low_events": 0, "coverage": [], "n_valid": 0, "n_covered": 0.0}
+    totals: dict[str, Any] = {"false_high_events": 0, "false_low_events": 0, "coverage": [], "n_valid": 0,
+                              "n_covered": 0.0}
     for i, (name, trace, truth) in enumerate(jobs):
         if sys.stderr.isatty():
             print(f"\r  eval [{'#' * int(30 * i / len(jobs)):<30}] {name:<28}", end="", file=sys.stderr, flush=True)
@@ -106,7 +109,8 @@ def run(args):
     pc = (f", truth inside the bounds on {100 * totals['pooled_coverage']:.2f} % of {totals['n_valid']} VALID wheel "
           f"samples" if totals["n_valid"] else "")
     err(f"total over {len(jobs)} trace(s), all wheels: {totals['false_high_events']} false-high and "
-        f"{totals['false_low_events']} false-low events, mean coverage {mc}{pc}" + (f" (overrides {over})" if over else ""))
+        f"{totals['false_low_events']} false-low events, mean coverage {mc}{pc}"
+        + (f" (overrides {over})" if over else ""))
     if len(jobs) > 1:
         write_json(str(Path(args.report) / "index.json"), {"traces": index, "totals": totals, "overrides": over or {}})
     return 1 if failed else 0

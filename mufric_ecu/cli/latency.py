@@ -26,7 +26,34 @@ def add_parser(sub):
     p.add_argument("--json", metavar="PATH", help="write the report as JSON ('-' for stdout)")
     p.add_argument("--png", metavar="PATH", help="latency histogram (default: next to --json, else none)")
     p.add_argument("--workdir", help="keep recordings and logs here (default: a temporary directory)")
+    p.add_argument("--max-ratio-p50", type=float, metavar="R",
+                   help="budget: exit 1 when the median latency exceeds R times the floor's median")
+    p.add_argument("--max-ratio-p99", type=float, metavar="R",
+                   help="budget: exit 1 when the 99th percentile exceeds R times the floor's")
+    p.add_argument("--max-us-p99", type=float, metavar="US",
+                   help="budget in microseconds for the 99th percentile (direct runs on real CAN, not in an emulator)")
+    p.add_argument("--min-answered", type=int, default=20, metavar="N",
+                   help="fail when fewer than N trigger frames were answered (default 20: too few for percentiles)")
     p.set_defaults(run=run)
+
+
+def over_budget(report, max_ratio_p50=None, max_ratio_p99=None, max_us_p99=None, min_answered=20) -> list:
+    """The budget's violations in ``report`` (measure()'s result) as one line each; empty: within budget.
+    A figure a budget needs but the run could not measure (no answers, no floor) is a violation too."""
+    lat, fl, r = report["latency_us"], report["floor_us"], report["ratio"]
+    out = []
+    if lat["n"] < min_answered:
+        out.append(f"{lat['n']} latency samples, fewer than {min_answered}")
+    if (max_ratio_p50 is not None or max_ratio_p99 is not None) and fl["n"] < min_answered:
+        out.append(f"{fl['n']} floor samples, fewer than {min_answered}: no ratio to judge")
+    for q, limit in (("p50", max_ratio_p50), ("p99", max_ratio_p99)):
+        if limit is not None and (r[q] is None or r[q] > limit):
+            got = "not measured" if r[q] is None else f"{r[q]:.2f}x"
+            out.append(f"latency {q} {got} the floor, budget {limit:g}x")
+    if max_us_p99 is not None and (lat["p99"] is None or lat["p99"] > max_us_p99):
+        got = "not measured" if lat["p99"] is None else f"{lat['p99']:.0f} us"
+        out.append(f"latency p99 {got}, budget {max_us_p99:g} us")
+    return out
 
 
 def run(args):
@@ -47,6 +74,11 @@ def run(args):
         err(f"no trigger frame was answered ({report['triggers']} sent)")
     if fl["n"]:
         err(f"floor   p50 {fl['p50']:.0f} us, p99 {fl['p99']:.0f}; ratio p50 {r['p50']:.1f}x, p99 {r['p99']:.1f}x")
+    bad = over_budget(report, args.max_ratio_p50, args.max_ratio_p99, args.max_us_p99, args.min_answered)
+    report["budget"] = {"max_ratio_p50": args.max_ratio_p50, "max_ratio_p99": args.max_ratio_p99,
+                        "max_us_p99": args.max_us_p99, "min_answered": args.min_answered, "violations": bad}
     if args.json:
         write_json(args.json, report)
-    return 0 if lat["n"] else 1
+    for line in bad:
+        err(f"over budget: {line}")
+    return 1 if bad else 0

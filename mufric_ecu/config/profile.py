@@ -211,7 +211,7 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
                 get_signal(msg, str(cnt))
             except DbcError as exc:
                 _fail(md, "counter", str(exc))
-        defaults = md.get("defaults") or {}
+        defaults = md.get("defaults") or LineDict()
         if not isinstance(defaults, dict):
             _fail(md, "defaults", "'defaults' must map signal names to values")
         for sname, val in defaults.items():
@@ -238,7 +238,8 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
     for k in ins:
         if k not in known:
             _fail(ins, k, f"unknown logical input {k!r} (known: {', '.join(sorted(known))})")
-    maps, used_bits = [], {}
+    maps: list[InputMap | None] = []
+    used_bits: dict[str, dict[str, tuple[str, set]]] = {}
     for idef in INPUTS:
         if idef.name not in ins:
             _fail(d, "inputs", f"input {idef.name!r} is not mapped: map it or declare it 'absent'")

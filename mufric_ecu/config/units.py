@@ -1,6 +1,7 @@
 """Unit conversion of decoded DBC values to the logical inputs' units: value = dbc_value * k + c."""
 
 import math
+from collections.abc import Callable
 
 from ..errors import ConfigError
 
@@ -15,7 +16,7 @@ _ALIASES = {
 }
 
 # per conversion family: unit -> k (or a callable of the rolling radius)
-_FACTORS = {
+_FACTORS: dict[str, dict[str, float | Callable[[float], float]]] = {
     "accel": {"m/s^2": 1.0, "g": G0},
     "rate": {"rad/s": 1.0, "deg/s": math.pi / 180.0},
     "wheel": {"rad/s": 1.0, "deg/s": math.pi / 180.0, "rpm": 2.0 * math.pi / 60.0,

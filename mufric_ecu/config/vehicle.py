@@ -5,7 +5,7 @@ Geometry and masses shared by estimator and simulator. Shipped files live in
 """
 
 import hashlib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError
@@ -34,8 +34,10 @@ class Vehicle:
     rolling_radius_m: float
     steering_ratio: float
     imu_position_m: tuple  # x, y, z from the centre of mass, ISO 8855
-    estimator: object = None  # EstimatorConfig (estimation/config.py); None until loaded
-    plant: dict = None  # plant-only parameters for the simulator; the estimator ignores them
+    # Sections owned by other layers, kept as read (LineDicts, with line numbers for errors): the estimator
+    # validates ``estimator:`` (estimation/config.py: estimator_config), the simulator ``plant:`` (sim/params.py)
+    estimator: dict | None = None
+    plant: dict | None = None
     source: str = ""
     sha256: str = ""
 
@@ -76,20 +78,11 @@ def load_vehicle(name_or_path: str | Path = DEFAULT_VEHICLE) -> Vehicle:
         rolling_radius_m=number(d, "rolling_radius_m", 0.1, 2),
         steering_ratio=number(d, "steering_ratio", 1, 40),
         imu_position_m=tuple(float(x) for x in imu),
-        estimator=None,
-        plant=d.get("plant") or {},  # LineDict: sim/params.py validates it with line numbers
+        estimator=d.get("estimator"),
+        plant=d.get("plant") or {},
         source=str(path),
         sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
     )
     if v.sprung_mass_kg + sum(v.unsprung_mass_kg) > v.mass_kg * 1.05 or v.sprung_mass_kg >= v.mass_kg:
         raise ConfigError(f"{d.where('sprung_mass_kg')}: sprung + unsprung masses exceed mass_kg")
-    from ..estimation.config import load_estimator_config, rigid_eta  # the estimator validates its own table
-
-    corner_kg = [s + u for s, u in zip(v.sprung_corner_kg, v.unsprung_mass_kg, strict=False)]
-    eta = rigid_eta(v.mass_kg, v.cg_height_m, v.wheelbase_m, 0.5 * (v.track_front_m + v.track_rear_m), corner_kg)
-    est = load_estimator_config(d.get("estimator"), d, path, eta)
-    v = replace(v, estimator=est)
-    from ..sim.params import plant_params  # the simulator's section: validated here too, so errors show at load
-
-    plant_params(v)
     return v

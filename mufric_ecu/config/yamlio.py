@@ -11,6 +11,7 @@ class LineDict(dict):
     """A mapping from YAML with ``lines[key]`` = 1-based line of the key."""
 
     lines: dict
+    line: int | None  # of the mapping itself (set by the loader; absent on a LineDict made in code)
     source: str = "?"
 
     def where(self, key=None) -> str:

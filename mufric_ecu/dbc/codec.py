@@ -168,7 +168,7 @@ def f64_from_bits(u):
     if e == 0:
         v = math.ldexp(float(m), -1074)
     else:
-        v = math.ldexp(float(m | (U64_ONE << np.uint64(52))), e - 1075)
+        v = math.ldexp(float(m | (U64_ONE << np.uint64(52))), e - 1075)  # type: ignore[arg-type]  # np.int64 exponent
     return -v if sign else v
 
 
@@ -184,7 +184,7 @@ def f32_from_bits(u):
     if e == 0:
         v = math.ldexp(float(m), -149)
     else:
-        v = math.ldexp(float(m | (U64_ONE << np.uint64(23))), e - 150)
+        v = math.ldexp(float(m | (U64_ONE << np.uint64(23))), e - 150)  # type: ignore[arg-type]  # np.int64 exponent
     return -v if sign else v
 
 
@@ -251,7 +251,7 @@ def raw_to_value(raw, length, fw, signed, nna, na0, na1, mode, scale, offset, k,
     if mode != INTCONV_NONE:
         # integer scale: exact integer product (and sum), one rounding to float, as cantools
         si = np.int64(scale)
-        if abs(r) <= INT_SCALE_LIMIT // max(abs(si), 1):
+        if abs(r) <= INT_SCALE_LIMIT // max(abs(si), 1):  # type: ignore[operator]  # max of np.int64 and int
             if mode == INTCONV_EXACT:
                 return True, _convert(float(r * si + np.int64(offset)), k, c)
             return True, _convert(float(r * si) + offset, k, c)

@@ -118,7 +118,8 @@ def occupied_bits(signal) -> set:
 
 def _check_signal(sig, msg, source):
     if sig.multiplexer_ids or sig.is_multiplexer:
-        raise DbcError(f"{source}: signal {msg.name}.{sig.name} is multiplexed; the codec does not support multiplexing")
+        raise DbcError(f"{source}: signal {msg.name}.{sig.name} is multiplexed; "
+                       "the codec does not support multiplexing")
     if sig.length > 64 or sig.length < 1:
         raise DbcError(f"{source}: signal {msg.name}.{sig.name} has length {sig.length}")
     if sig.is_float and sig.length not in (32, 64):
@@ -154,7 +155,8 @@ def _raw_range(sig):
 
 def build_layout(entries: list) -> Layout:
     """Flatten message entries (each with its signals) into the codec's tables."""
-    sig_rows, sigf_rows, msg_rows, sig_names, msg_names = [], [], [], [], []
+    sig_rows: list[list[int]] = []
+    sigf_rows, msg_rows, sig_names, msg_names = [], [], [], []
     slot_of = {}
     for m_row, e in enumerate(entries):
         msg = e.message
@@ -189,7 +191,8 @@ def build_layout(entries: list) -> Layout:
             sig_rows.append([m_row, bit_position(sig), sig.length, int(sig.byte_order == "big_endian"),
                              int(sig.is_signed), sig.length if sig.is_float else 0, se.slot,
                              len(na), na[0] if na else 0, na[1] if len(na) > 1 else 0, int(_integer_conversion(sig))])
-            sigf_rows.append([float(sig.scale), float(sig.offset), float(se.k), float(se.c), pmin, pmax, float(lo), float(hi)])
+            sigf_rows.append([float(sig.scale), float(sig.offset), float(se.k), float(se.c), pmin, pmax,
+                              float(lo), float(hi)])
             sig_names.append(f"{msg.name}.{sig.name}")
             if se.slot >= 0:
                 slot_of[f"{msg.name}.{sig.name}"] = se.slot

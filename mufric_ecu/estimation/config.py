@@ -40,8 +40,9 @@ SCALARS = {
     "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),
     "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the brush inversion"),
     "alpha_dead_rad": (0.02, 0.0, 0.2, "PROVISIONAL: slip-angle uncertainty (single-track v_y, steering offset)"),
-    "eps_min": (0.55, 0.0, 1.0, "calibrated: brush excitation (share of sliding slip) below which friction is not observable "
-                "(0.6 before the torque share: split_mu_braking FL, ABS on 0.9, VALID 48 % of its excited time, 0.55: 99 %)"),
+    "eps_min": (0.55, 0.0, 1.0, "calibrated: brush excitation (share of sliding slip) below which friction is not "
+                "observable (0.6 before the torque share: split_mu_braking FL, ABS on 0.9, VALID 48 % of its excited "
+                "time, 0.55: 99 %)"),
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
     "mu_max": (1.3, 0.5, 3.0, "upper bound reported when nothing narrows it (dry asphalt peak about 1.2)"),
     "util_margin": (0.05, 0.0, 0.5, "calibrated: utilised friction minus this is the lower bound (noise)"),
@@ -50,12 +51,13 @@ SCALARS = {
     "hi_slip_rel_margin": (0.5, 0.0, 0.9, "calibrated: relative uncertainty of slip x stiffness for the upper bound"),
     "slide_peak_ratio": (1.45, 1.0, 3.0, "calibrated: peak / sliding friction at most (MF: 1.39 locked on 1.0)"),
     "sigma_past_peak": (0.2, 0.01, 1.0, "combined slip beyond which a tire is past its force peak (sliding)"),
-    "sideslip_rate_max_mps2": (3.0, 0.5, 20.0, "|a_y - v_x r| (side-slip rate) above this: the car slides, the single-track "
-                               "v_y and the attitude reference fail (slide_window_s; normal driving stays below "
-                               "1.9 on the verification fixtures, slides reach 6-15)"),
-    "slide_yaw_rate_max_radps": (0.5, 0.0, 5.0, "in a slide friction stays observable below this yaw rate: the corner-mass "
-                                 "split of (9) credits each tire with m_i r^2 x_i the body's rotation needs, at "
-                                 "0.5 rad/s at most 0.04 of its load (util_margin 0.05); 0 stops it in every slide"),
+    "sideslip_rate_max_mps2": (3.0, 0.5, 20.0, "|a_y - v_x r| (side-slip rate) above this: the car slides, the "
+                               "single-track v_y and the attitude reference fail (slide_window_s; normal driving "
+                               "stays below 1.9 on the verification fixtures, slides reach 6-15)"),
+    "slide_yaw_rate_max_radps": (0.5, 0.0, 5.0, "in a slide friction stays observable below this yaw rate: the "
+                                 "corner-mass split of (9) credits each tire with m_i r^2 x_i the body's rotation "
+                                 "needs, at 0.5 rad/s at most 0.04 of its load (util_margin 0.05); 0 stops it in "
+                                 "every slide"),
     "slide_window_s": (2.0, 0.0, 30.0, "in a slide v_y integrates a_y - v_x r: observable for this long (an a_y error "
                        "of 0.2 m/s^2 is 0.4 m/s of v_y, 0.02 rad of slip angle at 20 m/s, alpha_dead_rad)"),
     "tau_sideslip_s": (1.0, 0.01, 100.0, "side-slip rate monitor: peak hold decaying with this time constant"),
@@ -64,11 +66,12 @@ SCALARS = {
                          "moves it by at most 0.002 at 1 kHz"),
     "tau_util_fast_s": (0.1, 0.005, 1.0, "fast utilisation RLS time constant: friction drops reach the bounds"),
     "tau_util_drop_s": (0.005, 0.001, 1.0, "friction-drop detector: low-pass of the instantaneous utilisation"),
-    "util_drop_delta": (0.15, 0.01, 1.0, "friction-drop detector: the fast utilisation restarts from the instantaneous one "
-                        "when that falls this far below it"),
-    "drop_hold_s": (0.05, 0.0, 2.0, "after a friction drop on an excited wheel no wheel is observed until the rear axle "
-                    "has crossed it (wheelbase / v_x) plus this: the 6-DoF method shares the body's deceleration by "
-                    "load, so the front read the rears' grip (mu_step_braking: 0.4 on 0.3 for 0.12 s)"),
+    "util_drop_delta": (0.15, 0.01, 1.0, "friction-drop detector: the fast utilisation restarts from the "
+                        "instantaneous one when that falls this far below it"),
+    "drop_hold_s": (0.05, 0.0, 2.0, "after a friction drop on an excited wheel no wheel is observed until the rear "
+                    "axle has crossed it (wheelbase / v_x) plus this: the 6-DoF method shares the body's "
+                    "deceleration by load, so the front read the rears' grip (mu_step_braking: 0.4 on 0.3 for "
+                    "0.12 s)"),
     "excite_dwell_s": (0.02, 0.0, 2.0, "VALID only once the brush excitation has stood at eps_min this long: the fast "
                        "utilisation window (tau_util_fast_s) then holds no friction from before a friction step"),
     "split_slip_ratio": (1.3, 1.0, 100.0, "split friction across an axle: a wheel whose linear-model utilisation "
@@ -77,9 +80,9 @@ SCALARS = {
                          "bound, not observed"),
     "split_lin_margin": (0.1, 0.0, 10.0, "see split_slip_ratio (0.1: a slip difference of 0.005 at the nominal "
                          "stiffness 20)"),
-    "torque_share": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the 6-DoF force is shared between the wheels by "
-                     "the differences of their own forces (T - J dw/dt) / R, not by load as (9)/(13) do (split "
-                     "friction: the low side was credited with the axle's mean); 0: by load"),
+    "torque_share": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the 6-DoF force is shared between the "
+                     "wheels by the differences of their own forces (T - J dw/dt) / R, not by load as (9)/(13) do "
+                     "(split friction: the low side was credited with the axle's mean); 0: by load"),
     "wheel_inertia_kgm2": (1.7, 0.0, 100.0, "spin inertia J of a wheel with its brake disc and drive shaft, for "
                            "(T - J dw/dt) / R (CommonRoad BMW 320i I_y_w)"),
     "torque_lock_ratio": (0.5, 0.0, 1.0, "a wheel turning slower than this share of v_x is locked: its brake torque is "
@@ -177,7 +180,7 @@ def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig
     else:
         if not isinstance(arx_d, dict) or set(arx_d) != set(CORNERS):
             raise ConfigError(f"{where}: estimator.arx must map fl, fr, rl, rr to [a1, a2, b0, b1, b2]")
-        arx = []
+        rows = []
         for c in CORNERS:
             co = arx_d[c]
             if not (isinstance(co, list) and len(co) == 5 and all(isinstance(x, (int, float)) for x in co)):
@@ -186,8 +189,8 @@ def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig
             # stability of 1 + a1 z^-1 + a2 z^-2 (Jury): |a2| < 1 and |a1| < 1 + a2
             if not (abs(a2) < 1.0 and abs(a1) < 1.0 + a2):
                 raise ConfigError(f"{where}: estimator.arx.{c} denominator is not stable (a1={a1}, a2={a2})")
-            arx.append(tuple(float(x) for x in co))
-        arx = tuple(arx)
+            rows.append(tuple(float(x) for x in co))
+        arx = tuple(rows)
         provisional = bool(section.get("arx_provisional", False))
     model_file = str(section.get("model_file", ""))
     model_path = ""
@@ -198,3 +201,12 @@ def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig
         packaged = data_dir("models") / model_file
         model_path = str(cand if cand.is_file() else packaged)
     return EstimatorConfig(vals, per["eta_x"], per["eta_y"], arx, provisional, model_file, model_path)
+
+
+def estimator_config(vehicle) -> EstimatorConfig:
+    """The vehicle file's ``estimator:`` section, validated (config/vehicle.py keeps it as read: each layer
+    validates its own section); the η defaults are the rigid-body values of the vehicle's geometry."""
+    corner_kg = [s + u for s, u in zip(vehicle.sprung_corner_kg, vehicle.unsprung_mass_kg, strict=True)]
+    track = 0.5 * (vehicle.track_front_m + vehicle.track_rear_m)
+    eta = rigid_eta(vehicle.mass_kg, vehicle.cg_height_m, vehicle.wheelbase_m, track, corner_kg)
+    return load_estimator_config(vehicle.estimator, None, vehicle.source, eta)

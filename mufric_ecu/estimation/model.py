@@ -55,7 +55,8 @@ def load_model(path) -> MlpModel:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ModelError(f"{path}: cannot read model file: {exc}") from None
     if not isinstance(d, dict) or d.get("format") != FORMAT:
-        raise ModelError(f"{path}: not a {FORMAT} model file (format={d.get('format') if isinstance(d, dict) else None!r})")
+        raise ModelError(f"{path}: not a {FORMAT} model file "
+                         f"(format={d.get('format') if isinstance(d, dict) else None!r})")
     if d.get("format_version") != FORMAT_VERSION:
         raise ModelError(f"{path}: format_version {d.get('format_version')!r} not supported (need {FORMAT_VERSION})")
     if tuple(d.get("layers", ())) != LAYERS:

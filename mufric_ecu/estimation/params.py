@@ -8,6 +8,7 @@ from ..config.inputs import INPUT_LIMITS, N_INPUTS
 from ..config.rates import RATES
 from ..config.units import G0
 from ..errors import ModelError
+from .config import estimator_config
 from .discretize import ARX_FS_HZ, arx2_resample, butter2_lowpass
 from .layout import (
     N_LPF,
@@ -108,19 +109,26 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_CAR, "c_alpha_rear_n_per_rad"), (P_CKAPPA, "c_kappa"), (P_CALPHA, "c_alpha"),
            (P_STANDSTILL, "standstill_speed_mps"), (P_EPS_MIN, "eps_min"), (P_MU_LIN_MIN, "mu_lin_min"),
            (P_MU_MAX, "mu_max"), (P_HI_SLIP_REL, "hi_slip_rel_margin"), (P_HI_UTIL, "hi_util_margin"),
-           (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_EXC_DWELL, "excite_dwell_s"), (P_NN_MARGIN, "nn_input_margin"),
-           (P_SPLIT_RATIO, "split_slip_ratio"), (P_SPLIT_LIN, "split_lin_margin"), (P_XFACTOR_STATIC, "x_factor_static"), (P_A_TOL, "vx_accel_tol_mps2"), (P_DROP_DELTA, "util_drop_delta"), (P_DROP_HOLD, "drop_hold_s"), (P_TQ_SHARE, "torque_share"), (P_J_WHEEL, "wheel_inertia_kgm2"), (P_TQ_LOCK, "torque_lock_ratio"), (P_TQ_TOL, "torque_rel_tol"), (P_TQ_SUM_TOL, "torque_sum_tol"), (P_WIDEN, "widen_per_s"),
+           (P_UTIL_MARGIN, "util_margin"), (P_HOLD, "hold_s"), (P_EXC_DWELL, "excite_dwell_s"),
+           (P_NN_MARGIN, "nn_input_margin"),
+           (P_SPLIT_RATIO, "split_slip_ratio"), (P_SPLIT_LIN, "split_lin_margin"),
+           (P_XFACTOR_STATIC, "x_factor_static"),
+           (P_A_TOL, "vx_accel_tol_mps2"), (P_DROP_DELTA, "util_drop_delta"), (P_DROP_HOLD, "drop_hold_s"),
+           (P_TQ_SHARE, "torque_share"), (P_J_WHEEL, "wheel_inertia_kgm2"), (P_TQ_LOCK, "torque_lock_ratio"),
+           (P_TQ_TOL, "torque_rel_tol"), (P_TQ_SUM_TOL, "torque_sum_tol"), (P_WIDEN, "widen_per_s"),
            (P_CORIOLIS, "coriolis_paper"), (P_LOAD_TRANSFER, "load_transfer"), (P_KAPPA_DEAD, "kappa_dead"),
-           (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"), (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"),
+           (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"),
+           (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"),
            (P_SLIDE_R_MAX, "slide_yaw_rate_max_radps"), (P_SLIDE_WINDOW, "slide_window_s"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
-          (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"), (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"))
+          (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
+          (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"))
 
 
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None) -> Params:
     """All parameter arrays of the step. ``timeout_ns`` per logical input (profile.slot_timeout_ns());
     ``overrides`` maps estimator tunables to values (tests, ablations)."""
-    e = vehicle.estimator
+    e = estimator_config(vehicle)
     vals = dict(e.values)
     vals.update(overrides or {})
     dt = 1.0 / cycle_hz

@@ -305,8 +305,10 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
         faults |= F_PITCH_MISSING
     if not ok_st:
         faults |= F_STEER_MISSING
-    ok_w = (_valid(u, u_t_ns, timeout_ns, limit, IN_W_FL, t_ns), _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 1, t_ns),
-            _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 2, t_ns), _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 3, t_ns))
+    ok_w = (_valid(u, u_t_ns, timeout_ns, limit, IN_W_FL, t_ns),
+            _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 1, t_ns),
+            _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 2, t_ns),
+            _valid(u, u_t_ns, timeout_ns, limit, IN_W_FL + 3, t_ns))
     n_w = 0
     for i in range(4):
         if ok_w[i]:

@@ -12,22 +12,22 @@ from ..jit import njit
 
 
 @njit
-def brush_invert(u, l):
-    """(s, mu) from the utilised friction ``u`` = |F| / F_z and the linear-model utilisation ``l``.
+def brush_invert(u, lin):
+    """(s, mu) from the utilised friction ``u`` = |F| / F_z and the linear-model utilisation ``lin``.
 
-    rho = u / l = 1 - s + s^2 / 3 on [1/3, 1] gives s = (3 - sqrt(12 rho - 3)) / 2 and mu = l / (3 s);
+    rho = u / lin = 1 - s + s^2 / 3 on [1/3, 1] gives s = (3 - sqrt(12 rho - 3)) / 2 and mu = lin / (3 s);
     rho <= 1/3 is full sliding (mu = u, s = 1); rho >= 1 the linear range, where mu is not observable
     (returns (0, NaN)). Non-finite or non-positive inputs return (0, NaN).
     """
-    if not (math.isfinite(u) and math.isfinite(l)) or not (l > 0.0) or u < 0.0:
+    if not (math.isfinite(u) and math.isfinite(lin)) or not (lin > 0.0) or u < 0.0:
         return 0.0, math.nan
-    rho = u / l
+    rho = u / lin
     if rho >= 1.0:
         return 0.0, math.nan
     if rho <= 1.0 / 3.0:
         return 1.0, u
     s = 0.5 * (3.0 - math.sqrt(12.0 * rho - 3.0))
-    return s, l / (3.0 * s)
+    return s, lin / (3.0 * s)
 
 
 @njit

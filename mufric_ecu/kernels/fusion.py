@@ -10,7 +10,8 @@ lowered by ``hi_slip_rel`` (slip and stiffness uncertainty); in the linear range
 slipping past ``sigma_peak`` is beyond its force peak: its peak may be up to ``slide_ratio`` times the
 sliding friction it uses. Song's network (when trained) is blended into the estimate. An observed
 estimate is held for ``hold_s`` (never above what the tire shows now), its upper bound est + hi_util
-widening at ``widen_per_s``; the lower bound never rests on a held value. Calibration of the tunables: README, "Calibration".
+widening at ``widen_per_s``; the lower bound never rests on a held value. Calibration of the tunables:
+README, "Calibration".
 """
 
 import math
@@ -22,11 +23,11 @@ ST_VALID, ST_NOT_OBSERVABLE, ST_DEGRADED, ST_INVALID = 0, 1, 2, 3
 
 
 @njit
-def fusion_wheel(u, eps, mu_a, l, sigma, mu_nn, w_nn, gate, degraded, held_mu, held_age_s, eps_min, mu_lin_min,
+def fusion_wheel(u, eps, mu_a, lin, sigma, mu_nn, w_nn, gate, degraded, held_mu, held_age_s, eps_min, mu_lin_min,
                  mu_max, util_margin, hi_util, hi_slip_rel, slide_ratio, sigma_peak, hold_s, widen_per_s):
     """(mu, lo, hi, status, held_mu, observed_now) for one wheel.
 
-    ``eps``, ``mu_a``: brush_invert(u, l); ``l``, ``sigma``: slip_lin_util of the wheel's slips;
+    ``eps``, ``mu_a``: brush_invert(u, lin); ``lin``, ``sigma``: slip_lin_util of the wheel's slips;
     ``gate``: the wheel's inputs are valid and the car moves forward above v_min;
     ``degraded``: an optional input of this wheel's methods is missing.
     """
@@ -34,8 +35,8 @@ def fusion_wheel(u, eps, mu_a, l, sigma, mu_nn, w_nn, gate, degraded, held_mu, h
         return math.nan, math.nan, math.nan, ST_INVALID, held_mu, False
     lo = min(max(u - util_margin, 0.0), mu_max)
     hi = mu_max
-    if gate and l >= mu_lin_min:
-        _, mu_h = brush_invert(u + hi_util, l * (1.0 - hi_slip_rel))
+    if gate and lin >= mu_lin_min:
+        _, mu_h = brush_invert(u + hi_util, lin * (1.0 - hi_slip_rel))
         if math.isfinite(mu_h):
             hi = mu_h
         if sigma > sigma_peak:

@@ -20,10 +20,12 @@ M_z, two modes (``mode``):
   zero, and the orientation error outside the patch nearly so.
 
 Friction from the brush model with parabolic pressure (kernels/brush.py symbols, x = |theta sigma|):
-the trail ratio t / a = (1 - x)^3 / (3 (1 - x + x^2 / 3)) fixes x, then mu = |F_y| / (3 F_z x (1 - x + x^2 / 3)).
+the trail ratio t / a = (1 - x)^3 / (3 (1 - x + x^2 / 3)) fixes x, then
+mu = |F_y| / (3 F_z x (1 - x + x^2 / 3)).
 A trail ratio at or above 1/3 is the linear range, too little slip for friction: NOT_OBSERVABLE (the
 paper's straight driving on the toe angle), and so, in the profile mode, is x below ``x_min`` (mu =
-u / (3 x ...) grows without bound as x -> 0, and a trail biased high reads as high grip); at or below 0, full sliding: mu = |F_y| / F_z.
+u / (3 x ...) grows without bound as x -> 0, and a trail biased high reads as high grip); at or below 0,
+full sliding: mu = |F_y| / F_z.
 ``intire_assemble`` collects a revolution from the modules' 14-sample blocks (dbc/mufric_tire.dbc):
 a missing, repeated or reordered block, a failed CRC or counter, or a non-finite sample discards the
 revolution it falls in.
@@ -75,7 +77,8 @@ def intire_revolution(a_r, a_y, n, fs, fz, r0, c_bend, eta, mode, n_fit, u_min, 
 
     Buffers (preallocated): buf_y / buf_g (n_fit, MAXP) the stored (fitted) deflection profiles and their
     regressors for alpha, buf_len (n_fit,) their lengths; buf_mom (n_fit, N_MOM) per revolution y'_T, y_T, a
-    for the profile mode and the revolution's own alpha; ring[R_COUNT], ring[R_NEXT]. Writes out[IO_*]; returns the status.
+    for the profile mode and the revolution's own alpha; ring[R_COUNT], ring[R_NEXT]. Writes out[IO_*]; returns the
+    status.
     """
     for c in range(N_IO):
         out[c] = math.nan

@@ -30,7 +30,7 @@ def encode_csv(csv_path, profile: Profile, out_path, channel: str = "can0") -> i
     values[N_INPUTS:N_INPUTS + len(profile.default_values())] = profile.default_values()
     cstate = codec.new_codec_state(layout.msg_i.shape[0])
     frame = np.zeros(FRAME_BYTES, dtype=np.uint8)
-    slot_msgs = {}
+    slot_msgs: dict[int, set[int]] = {}
     for s in range(layout.sig_i.shape[0]):
         slot = int(layout.sig_i[s, S_SLOT])
         if 0 <= slot < N_INPUTS:
@@ -76,7 +76,8 @@ def encode_csv(csv_path, profile: Profile, out_path, channel: str = "can0") -> i
             else:
                 targets = sorted({m for slot in filled for m in slot_msgs.get(slot, ())})
             for m in targets:
-                codec.encode_message(m, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, cstate)
+                codec.encode_message(m, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0,
+                                     cstate)
                 ident_, data, fd, brs, ext, rtr, err = frame_fields(frame)
                 out.write(t_ns, ident_, data, fd, brs, ext)
         return out.count

@@ -11,6 +11,7 @@ offending samples. Targets (``fixtures/targets.yaml``) are checked where given.
 import json
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -60,8 +61,9 @@ def channel_metrics(t, est, lo, hi, status, truth, util=None, peak=None, t_settl
     """Metrics of one estimate channel (a wheel or the road) against its truth, all arrays per cycle."""
     valid = status == ST_VALID
     err = est - truth
-    m = {"share_valid": float(valid.mean()), "share_degraded": float((status == ST_DEGRADED).mean()),
-         "share_not_observable": float((status == ST_NOT_OBSERVABLE).mean()), "n_valid": int(valid.sum())}
+    m: dict[str, float | None] = {
+        "share_valid": float(valid.mean()), "share_degraded": float((status == ST_DEGRADED).mean()),
+        "share_not_observable": float((status == ST_NOT_OBSERVABLE).mean()), "n_valid": int(valid.sum())}
     if valid.any():
         e = np.abs(err[valid])
         m.update(rmse=float(np.sqrt(np.mean(e ** 2))), p95_abs_err=float(np.percentile(e, 95)),
@@ -129,7 +131,7 @@ def _truth_at(truth, t_out):
 def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, overrides=None, tire="auto") -> dict:
     """Offline cycle over the trace, scored against the truth. ``tire``: the in-tire source on, off, or
     ``auto`` (on where the truth's meta says the run had the modules)."""
-    from ..estimation.tiresource import TireSourceConfig
+    from ..estimation.tiresource import TireSource, TireSourceConfig
     from ..runtime.cycle import Cycle
 
     trace_path = Path(trace_path)
@@ -160,15 +162,17 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
     vw = outs.values[mw]
     idx = _truth_at(tru, t_w)
     series = {"t": t_w, "wheels": {}, "truth": {k: tru[k][idx] for k in ("vx", "ax", "ay")}}
-    report = {"trace": str(trace_path), "truth": str(tp), "scenario": meta.get("scenario"), "cycles": res.cycles,
-              "x_realtime": res.trace_s / max(res.wall_s, 1e-9), "wheels": {}, "overrides": overrides or {},
-              "tire_source": tire_on}
+    report: dict[str, Any] = {"trace": str(trace_path), "truth": str(tp), "scenario": meta.get("scenario"),
+                              "cycles": res.cycles, "x_realtime": res.trace_s / max(res.wall_s, 1e-9),
+                              "wheels": {}, "overrides": overrides or {}, "tire_source": tire_on}
     if tire_on:
         tu = np.array(tire_use)
-        ts = cycle.tire.ts
+        tire_src = cycle.tire
+        assert isinstance(tire_src, TireSource)  # tire_on: the cycle was built with the source
+        ts = tire_src.ts
         report["tire"] = {"revolutions": int(ts[TS_REVS]), "revolutions_ok": int(ts[TS_OK]),
                           "revolutions_discarded": int(ts[TS_DISCARDED]),
-                          "frames_rejected": int(cycle.tire.cstate[:-1, codec.MS_REJECTED].sum()),
+                          "frames_rejected": int(tire_src.cstate[:-1, codec.MS_REJECTED].sum()),
                           "share_narrowed": {w: float(np.mean(tu[:, i] == TF_NARROWED)) for i, w in enumerate(WHEELS)},
                           "share_conflict": {w: float(np.mean(tu[:, i] == TF_CONFLICT)) for i, w in enumerate(WHEELS)},
                           "share_estimate": {w: float(np.mean(tu[:, i] == TF_ESTIMATE)) for i, w in enumerate(WHEELS)}}
@@ -302,8 +306,8 @@ def write_report(report, out_dir, plots=True):
     series = report.pop("_series", None)
     (out / "report.json").write_text(json.dumps(report, indent=1, default=float))
     lines = [f"# {report.get('scenario') or report['trace']}", "",
-             "| channel | VALID | RMSE | p95 err | coverage | width | false low | false high | force err | util p95 err "
-             "| excited | VALID when excited | oracle excitation >= eps_min |",
+             "| channel | VALID | RMSE | p95 err | coverage | width | false low | false high | force err "
+             "| util p95 err | excited | VALID when excited | oracle excitation >= eps_min |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def f(v, fmt="{:.3f}"):
@@ -312,7 +316,8 @@ def write_report(report, out_dir, plots=True):
     for name, m in list(report["wheels"].items()) + ([("road", report["road"])] if "road" in report else []):
         lines.append(f"| {name} | {f(m['share_valid'], '{:.0%}')} | {f(m.get('rmse'))} | {f(m.get('p95_abs_err'))} | "
                      f"{f(m.get('coverage'), '{:.0%}')} | {f(m.get('mean_bound_width'))} | {m['false_low_events']} | "
-                     f"{m['false_high_events']}{_longest_txt(m)} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} | {f(m.get('util_p95_abs_err'))} | "
+                     f"{m['false_high_events']}{_longest_txt(m)} | {f(m.get('force_rel_l2_braking'), '{:.1%}')} | "
+                     f"{f(m.get('util_p95_abs_err'))} | "
                      f"{f(m.get('excited_s'), '{:.2f} s')} | {f(m.get('share_valid_when_excited'), '{:.0%}')} | "
                      f"{f(m.get('excited_oracle_share'), '{:.0%}')} |")
     if report.get("targets"):

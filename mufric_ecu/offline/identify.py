@@ -22,6 +22,7 @@ import numpy as np
 from ..config.inputs import N_INPUTS
 from ..config.units import G0
 from ..config.vehicle import CORNERS
+from ..estimation.config import estimator_config
 from ..estimation.discretize import ARX_FS_HZ, arx2_from_second_order
 from ..estimation.estimator import Estimator
 from ..estimation.layout import D_AX, D_AY, SF_SCRATCH
@@ -101,7 +102,7 @@ def identify(vehicle, fit="sixdof_40kmh_braking", validate="sixdof_60kmh_braking
     lateral = bool(np.max(np.abs(ay[k0:])) >= LATERAL_MPS2)
     out = {"fit": fit, "validate": validate, "eta_y_fitted": lateral, "corners": {}}
     for i, w in enumerate(WHEELS):
-        th, rms, inf = fit_corner(az[k0:, i], ax[k0:], ay[k0:], y[k0:, i], lateral, vehicle.estimator.eta_y[i])
+        th, rms, inf = fit_corner(az[k0:, i], ax[k0:], ay[k0:], y[k0:, i], lateral, estimator_config(vehicle).eta_y[i])
         th = [float(v) for v in th]
         out["corners"][w] = {"fn_hz": th[0], "zeta": th[1], "gain": th[2], "eta_x": th[3], "eta_y": th[4],
                              "arx": [float(v) for v in arx_of(*th[:3])], "fit_rms": rms, "fit_inf": inf}

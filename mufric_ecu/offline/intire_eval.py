@@ -61,7 +61,8 @@ class IntireKernel:
         return st, float(out[IO_MU])
 
 
-def wheel_states_lane_change(speed_kmh, mu, duration_s=12.0):
+def wheel_states_lane_change(speed_kmh, mu, duration_s=12.0) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                       np.ndarray, np.ndarray]:
     """(t, fz, alpha, v) of the front-left wheel in a +-5 deg steering-wheel sine at constant speed."""
     import tempfile
     from pathlib import Path
@@ -112,9 +113,11 @@ def main(argv=None):
     model = TireSensorModel()
     rng = np.random.default_rng(args.seed)
     if 1 in parts:
-        print("1. slow lane change (steering wheel +-5 deg, 0.25 Hz), front left: mean / sigma of mu over OK revolutions")
+        print("1. slow lane change (steering wheel +-5 deg, 0.25 Hz), front left: "
+              "mean / sigma of mu over OK revolutions")
         print("   (share OK in brackets)")
-        print(f"   {'km/h':>5} {'mode':>8} {'asphalt 1.0':>22} {'ice 0.1':>22}  separated (no overlap of mean +- 2 sigma)")
+        print(f"   {'km/h':>5} {'mode':>8} {'asphalt 1.0':>22} {'ice 0.1':>22}  "
+              "separated (no overlap of mean +- 2 sigma)")
         for kmh in (32, 48, 64, 80, 96):
             states = {mu: wheel_states_lane_change(kmh, mu) for mu in (1.0, 0.1)}
             for name, mode in MODES.items():
@@ -154,7 +157,8 @@ def main(argv=None):
                     st, est = run_states(t, np.full(n, fz), np.full(n, math.radians(a)), np.full(n, 16.7),
                                          np.full(n, mu), model, MODE_PROFILE, rng, t_from=0.0, fused=fused)
                     ok = st == IT_OK
-                    row.append(f"{np.mean(est[ok] - mu):+7.3f} ({ok.mean():3.0%})" if ok.any() else f"{'n/o':>7} ({0:3.0%})")
+                    row.append(f"{np.mean(est[ok] - mu):+7.3f} ({ok.mean():3.0%})" if ok.any()
+                               else f"{'n/o':>7} ({0:3.0%})")
                 print(f"   {mu:>11} " + " ".join(f"{c:>14}" for c in row))
     return 0
 

@@ -57,7 +57,8 @@ class ReferenceEstimator:
         self.steer_off = 0.0
         self.t_prev = 0
         self.steps = 0
-        self.nn = (params.nn, *[int(v) for v in params.nn_shape])
+        n_in, h1, h2 = (int(v) for v in params.nn_shape)
+        self.nn = (params.nn, n_in, h1, h2)
 
     def valid(self, u, u_t, k, t):
         to = self.P.timeout_ns[k]
@@ -84,7 +85,8 @@ class ReferenceEstimator:
         # conditioning
         names = ("ax", "ay", "az", "p", "q", "r")
         slots = (IN_AX, IN_AY, IN_AZ, IN_ROLL_RATE, IN_PITCH_RATE, IN_YAW_RATE)
-        filt = {n: self.lpf[c].step(u[s] if ok[n] else math.nan) for c, (n, s) in enumerate(zip(names, slots, strict=False))}
+        filt = {n: self.lpf[c].step(u[s] if ok[n] else math.nan)
+                for c, (n, s) in enumerate(zip(names, slots, strict=False))}
         w = [filt[n] - self.bias[n] if ok[n] else 0.0 for n in ("p", "q", "r")]
         wd = []
         for c, n in enumerate(("p", "q", "r")):
@@ -183,8 +185,8 @@ class ReferenceEstimator:
             f_tq[i] = self.tq_lpf[i].step(f_in[i])
         tq_on = [p[L.P_TQ_SHARE] != 0 and core and self.vx > p[L.P_VMIN] and math.isfinite(f_in[i]) and planar[i][4]
                  for i in range(4)]
-        ax_new, n_tq, tq_unc = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], f_tq,
-                                      tq_on, p[L.P_TQ_TOL], p[L.P_TQ_SUM_TOL], p[L.P_TQ_SUM_FLOOR])
+        ax_new, n_tq, tq_unc = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar],
+                                              f_tq, tq_on, p[L.P_TQ_TOL], p[L.P_TQ_SUM_TOL], p[L.P_TQ_SUM_FLOOR])
         faults |= L.F_TORQUE_IMPLAUSIBLE if n_tq < 0 else 0
         for i in range(4):
             planar[i][1] = ax_new[i]
@@ -200,7 +202,8 @@ class ReferenceEstimator:
                     self.theta_fast[i], self.Pcov_fast[i], phi_reg, (axw, ayw), p[L.P_LAMBDA_FAST], p[L.P_PMAX],
                     p[L.P_PHI_MIN])
                 self.theta_fast[i], self.vf[i], self.falling[i], restart = K.rls_drop_reset(
-                    self.theta_fast[i], self.vf[i], self.falling[i], phi_reg, (axw, ayw), p[L.P_KVF], p[L.P_DROP_DELTA], p[L.P_PHI_MIN])
+                    self.theta_fast[i], self.vf[i], self.falling[i], phi_reg, (axw, ayw), p[L.P_KVF], p[L.P_DROP_DELTA],
+                    p[L.P_PHI_MIN])
                 if restart:
                     self.lin_lp[i] = (math.nan, math.nan)
                 self.ge[i] = K.ge_step(self.ge[i], phi_reg, (axw, ayw), (p[L.P_GE_X], p[L.P_GE_Y]), p[L.P_PHI_MIN])
@@ -238,9 +241,9 @@ class ReferenceEstimator:
         if p[L.P_W_NN] > 0 and gate and not sliding and n_w == 4 and ok["st"]:
             x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], steer_deg]
             mu_nn = K.mlp_forward(*self.nn, x, p[L.P_NN_MARGIN])
-        c = {"eps_min": p[L.P_EPS_MIN], "lin_min": p[L.P_MU_LIN_MIN], "mu_max": p[L.P_MU_MAX],
-             "util": p[L.P_UTIL_MARGIN], "hi_util": p[L.P_HI_UTIL], "hi_slip": p[L.P_HI_SLIP_REL],
-             "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
+        fc = {"eps_min": p[L.P_EPS_MIN], "lin_min": p[L.P_MU_LIN_MIN], "mu_max": p[L.P_MU_MAX],
+              "util": p[L.P_UTIL_MARGIN], "hi_util": p[L.P_HI_UTIL], "hi_slip": p[L.P_HI_SLIP_REL],
+              "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
         degraded_all = not (ok["az"] and ok["p"] and ok["q"])
         crossing = self.drop_s < p[L.P_L] / max(self.vx, p[L.P_VMIN]) + p[L.P_DROP_HOLD]  # a friction drop
         for i in range(4):
@@ -258,13 +261,14 @@ class ReferenceEstimator:
             # split friction across the axle: this wheel slips far more than its partner
             # with the torque share the axle's wheels carry their own forces: no split guard
             split = not (n_tq > 0 and tq_on[i] and tq_on[i ^ 1]) and K.split_axle(
-                lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN], p[L.P_UTIL_MARGIN])
+                lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
+                p[L.P_UTIL_MARGIN])
             split = split or crossing  # every wheel while a friction drop crosses the wheelbase
             if split:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
                 u_fused[i], 0.0 if split else eps, o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
-                degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, c)
+                degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)
             if split:
                 lo = 0.0
             if tq_unc[i] > 0 and planar[i][3] > 0:  # the torques' error on the shared force (step.py)

@@ -16,7 +16,10 @@ class Biquad:
 
     def __init__(self, coef):
         self.b0, self.b1, self.b2, self.a1, self.a2 = (float(c) for c in coef)
-        self.x1 = self.x2 = self.y1 = self.y2 = None
+        self.x1: float | None = None  # the history, None until the first sample
+        self.x2: float | None = None
+        self.y1: float | None = None
+        self.y2: float | None = None
         self.y = math.nan
 
     def step(self, x):
@@ -24,6 +27,7 @@ class Biquad:
             return self.y
         if self.x1 is None:  # start at rest at the first sample (unity DC gain)
             self.x1 = self.x2 = self.y1 = self.y2 = x
+        assert self.x2 is not None and self.y1 is not None and self.y2 is not None  # set together with x1
         y = (self.b0 * x + self.b1 * self.x1 + self.b2 * self.x2 - self.a1 * self.y1 - self.a2 * self.y2)
         self.x2, self.x1 = self.x1, x
         self.y2, self.y1 = self.y1, y
@@ -205,18 +209,18 @@ def linear_utilisation(kappa, alpha, c_kappa, c_alpha, kappa_dead, alpha_dead):
     return math.hypot(c_kappa * kappa, c_alpha * math.tan(alpha)) / onek, math.hypot(kappa, math.tan(alpha)) / onek
 
 
-def brush_invert(u, l):
-    """Brush model, parabolic pressure: u / l = 1 - s + s^2 / 3 with s = l / (3 mu); returns (s, mu)."""
-    if not (math.isfinite(u) and math.isfinite(l)) or not l > 0.0 or u < 0.0:
+def brush_invert(u, lin):
+    """Brush model, parabolic pressure: u / lin = 1 - s + s^2 / 3 with s = lin / (3 mu); returns (s, mu)."""
+    if not (math.isfinite(u) and math.isfinite(lin)) or not lin > 0.0 or u < 0.0:
         return 0.0, math.nan
-    rho = u / l
+    rho = u / lin
     if rho >= 1.0:
         return 0.0, math.nan  # linear range: friction not observable
     if rho <= 1.0 / 3.0:
         return 1.0, u  # sliding
     # smaller root of s^2 / 3 - s + (1 - rho) = 0
     s = (3.0 - math.sqrt(9.0 - 12.0 * (1.0 - rho))) / 2.0
-    return s, l / (3.0 * s)
+    return s, lin / (3.0 * s)
 
 
 def mlp_forward(model_flat, n, h1, h2, x, x_margin=math.inf):
@@ -224,14 +228,22 @@ def mlp_forward(model_flat, n, h1, h2, x, x_margin=math.inf):
     input outside the training range widened by ``x_margin`` of its half-range."""
     f = np.asarray(model_flat, dtype=float)
     o = 0
-    W1 = f[o:o + h1 * n].reshape(h1, n); o += h1 * n
-    b1 = f[o:o + h1]; o += h1
-    W2 = f[o:o + h2 * h1].reshape(h2, h1); o += h2 * h1
-    b2 = f[o:o + h2]; o += h2
-    W3 = f[o:o + h2].reshape(1, h2); o += h2
-    b3 = f[o:o + 1]; o += 1
-    xmin = f[o:o + n]; o += n
-    xmax = f[o:o + n]; o += n
+    W1 = f[o:o + h1 * n].reshape(h1, n)
+    o += h1 * n
+    b1 = f[o:o + h1]
+    o += h1
+    W2 = f[o:o + h2 * h1].reshape(h2, h1)
+    o += h2 * h1
+    b2 = f[o:o + h2]
+    o += h2
+    W3 = f[o:o + h2].reshape(1, h2)
+    o += h2
+    b3 = f[o:o + 1]
+    o += 1
+    xmin = f[o:o + n]
+    o += n
+    xmax = f[o:o + n]
+    o += n
     ymin, ymax = f[o], f[o + 1]
     x = np.asarray(x, dtype=float)
     if not np.all(np.isfinite(x)):

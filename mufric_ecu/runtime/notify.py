@@ -10,8 +10,8 @@ class Notifier:
     def __init__(self, env=None):
         env = os.environ if env is None else env
         addr = env.get("NOTIFY_SOCKET", "")
-        self.sock = None
-        self.addr = None
+        self.sock: socket.socket | None = None
+        self.addr: str | None = None  # set together with sock
         if addr:
             if addr.startswith("@"):
                 addr = "\0" + addr[1:]  # abstract namespace
@@ -32,6 +32,7 @@ class Notifier:
     def send(self, text: str) -> bool:
         if self.sock is None:
             return False
+        assert self.addr is not None
         try:
             self.sock.sendto(text.encode(), self.addr)
             self.sent += 1

@@ -51,7 +51,7 @@ def replay_offline(trace: Trace, cycle: Cycle, out_path=None, output_divisor: in
     wall0 = time.perf_counter()
     i = 0
     k = 0
-    status_fl = {}
+    status_fl: dict[int, int] = {}
     try:
         while True:
             t_k = t0 + (k + 1) * period

@@ -44,7 +44,8 @@ class TimingStats:
         return np.concatenate([arr[self.capacity - (k - end):], arr[:end]])
 
     def summary(self, since: int = 0) -> dict:
-        out = {"cycles": self.n, "deadline_misses": self.deadline_misses, "overruns": self.overruns}
+        out: dict[str, int | dict[str, float]] = {"cycles": self.n, "deadline_misses": self.deadline_misses,
+                                                  "overruns": self.overruns}
         for name in ("compute_ns", "jitter_ns", "latency_ns"):
             a = self.window(getattr(self, name), since)
             if a.size:
@@ -60,7 +61,7 @@ class RateKeeper:
         self.period_ns = int(round(1e9 / rate_hz))
         self.clock = clock
         self.sleep = sleep
-        self.next_ns = None
+        self.next_ns: int | None = None  # set by start()
         self.overruns = 0
 
     def start(self, now_ns=None):
@@ -70,6 +71,7 @@ class RateKeeper:
     def wait(self) -> int:
         """Block until the next deadline; returns how late we woke (ns, >= 0)."""
         deadline = self.next_ns
+        assert deadline is not None  # start() first
         now = self.clock()
         remaining = deadline - now
         if remaining > SPIN_NS:
@@ -89,6 +91,7 @@ class RateKeeper:
         and at the latest at the fallback deadline (last start + 1.5 periods) when no input comes.
         Returns (how late past the fallback deadline, whether input triggered it); the schedule is
         re-anchored to each start."""
+        assert self.next_ns is not None  # start() first
         last = self.next_ns - self.period_ns  # the previous cycle's nominal start
         earliest = last + self.period_ns // 2
         fallback = last + self.period_ns + self.period_ns // 2
@@ -107,6 +110,7 @@ class RateKeeper:
         return late, got
 
     def _advance(self, now):
+        assert self.next_ns is not None
         self.next_ns += self.period_ns
         if now >= self.next_ns:  # overran: skip the missed cycles, do not burst
             missed = (now - self.next_ns) // self.period_ns + 1

@@ -22,7 +22,7 @@ from ..canio.buslink import BusLink
 from ..config.profile import load_profile
 from ..config.vehicle import load_vehicle
 from ..errors import BusError, ConfigError
-from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS, TireSourceConfig
+from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS, TireSource, TireSourceConfig
 from .config import ServiceConfig
 from .cycle import Cycle
 from .notify import Notifier
@@ -73,7 +73,7 @@ class Service:
         self.stop_requested = False
         self.faults_active = 0
         self.counters = {"cycles": 0, "frames_in": 0, "frames_out": 0, "clock_jumps": 0, "reopens": 0}
-        self._last_codec = None
+        self._last_codec: tuple[int, ...] | None = None
         self._want_stats = False
         self._clock_jumped = False
         self._period_miss_ratio = 0.0
@@ -268,7 +268,8 @@ class Service:
         f = self.cycle.faults
         faults = 0
         faults |= FAULT_INPUT_MISSING if f & F_CORE_MISSING else 0
-        faults |= FAULT_OPTIONAL_MISSING if f & (F_AZ_MISSING | F_ROLL_MISSING | F_PITCH_MISSING | F_STEER_MISSING) else 0
+        faults |= (FAULT_OPTIONAL_MISSING if f & (F_AZ_MISSING | F_ROLL_MISSING | F_PITCH_MISSING | F_STEER_MISSING)
+                   else 0)
         faults |= FAULT_WHEEL_MISSING if f & F_WHEEL_MISSING else 0
         faults |= FAULT_TORQUE_IMPLAUSIBLE if f & F_TORQUE_IMPLAUSIBLE else 0
         faults |= FAULT_CRC if crc > prev[0] else 0
@@ -325,7 +326,9 @@ class Service:
         if self.tire_link is not None:
             d["tire_link"] = self.tire_link.counters.as_dict()
         if self.cfg.tire_sensor:
-            ts = self.cycle.tire.ts
+            tire = self.cycle.tire
+            assert isinstance(tire, TireSource)  # the cycle has a source whenever the service configured one
+            ts = tire.ts
             d["tire"] = {"revolutions": int(ts[TS_REVS]), "revolutions_ok": int(ts[TS_OK]),
                          "revolutions_discarded": int(ts[TS_DISCARDED])}
         return d

@@ -106,7 +106,7 @@ def compare_all() -> dict:
                       {"vx": ours[:, 0], "yaw_rate": ours[:, 1], "ay": ours[:, 2], "wheel_speeds": ours[:, 3:7]})
     span = {q: float(max(np.max(r[q]) for r, _ in runs.values()) - min(np.min(r[q]) for r, _ in runs.values()))
             for q in BOUNDS}
-    res = {}
+    res: dict[str, dict[str, dict[str, float]]] = {}
     for case, (ref, got) in runs.items():
         res[case] = {}
         for q in BOUNDS:

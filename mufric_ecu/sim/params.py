@@ -41,7 +41,8 @@ DRIVETRAINS = {"fwd": (1.0, 0.0), "rwd": (0.0, 1.0), "awd": (0.5, 0.5)}  # (fron
 
 (P_M, P_MS, P_MU0, P_MU1, P_MU2, P_MU3, P_LF, P_LR, P_TF, P_TR, P_HS, P_R, P_IXX, P_IYY, P_IZZ,
  P_KSF, P_KSR, P_CSF, P_CSR, P_KAF, P_KAR, P_KT, P_IW, P_BRAKE_FRONT, P_DRIVE_FRONT, P_CDA, P_FRR,
- P_MAX_STEER, P_SLIP_LIMIT, P_STEER_RATIO, P_TIRE_MODEL, P_IMU_X, P_IMU_Y, P_IMU_Z, P_ABS_SELECT_LOW, P_TIRE) = range(36)
+ P_MAX_STEER, P_SLIP_LIMIT, P_STEER_RATIO, P_TIRE_MODEL, P_IMU_X, P_IMU_Y, P_IMU_Z, P_ABS_SELECT_LOW,
+ P_TIRE) = range(36)
 N_PLANT = P_TIRE + len(TIRE_COEFFS)
 RHO_AIR = 1.2  # kg/m^3 at 20 degC, sea level
 
@@ -50,7 +51,7 @@ def _tire(plant: LineDict):
     t = plant.get("tire") or LineDict()
     if not isinstance(t, dict):
         raise ConfigError(f"{plant.where('tire')}: 'tire' must be a mapping")
-    if not hasattr(t, "where"):
+    if not isinstance(t, LineDict):
         t = LineDict(t)
         t.lines, t.source = {}, getattr(plant, "source", "?")
     check_keys(t, set(TIRE_COEFFS) | {"model"}, what="plant.tire")

@@ -76,7 +76,8 @@ N_STATE = 34
 
 # truth columns per sample (per-wheel blocks of 4: fl, fr, rl, rr)
 (TR_VX, TR_VY, TR_R, TR_AX, TR_AY, TR_PX, TR_PY, TR_PSI, TR_S, TR_PHI, TR_THETA, TR_DELTA) = range(12)
-TR_MUX, TR_MUY, TR_FX, TR_FY, TR_FZ, TR_SLIP, TR_ALPHA, TR_MUUTIL, TR_TORQUE, TR_MUROAD = (12 + 4 * i for i in range(10))
+TR_MUX, TR_MUY, TR_FX, TR_FY, TR_FZ, TR_SLIP, TR_ALPHA, TR_MUUTIL, TR_TORQUE, TR_MUROAD = (
+    12 + 4 * i for i in range(10))
 N_TRUTH = 52
 
 V_EPS = 0.5  # m/s: slip denominators never below this (standstill: slips -> 0 instead of 0/0)

@@ -11,13 +11,14 @@ from ..canio.candump import CandumpWriter
 from ..canio.frames import FRAME_BYTES
 from ..config.inputs import N_INPUTS
 from ..config.profile import load_profile
-from ..config.vehicle import load_vehicle
+from ..config.vehicle import Vehicle, load_vehicle
 from ..dbc import codec
 from ..errors import ConfigError
 from . import SIM_VERSION
 from .driver import driver_inputs
 from .params import plant_params, static_loads
 from .plant import N_TRUTH, ROAD_DISTANCE, ROAD_TIME, initial_state, sim_run
+from .scenario import Scenario
 from .sensors import apply_sensors
 from .tireframes import TIRE_CHANNEL, TireFrames
 from .truth import save_truth, truth_arrays, truth_path
@@ -29,8 +30,8 @@ MS_NS = 1_000_000
 
 @dataclass
 class SimResult:
-    scenario: object
-    vehicle: object
+    scenario: Scenario
+    vehicle: Vehicle
     truth: np.ndarray  # n x N_TRUTH (plant.TR_*)
     true_inputs: np.ndarray  # n x 16 logical inputs as the plant has them
     inputs: np.ndarray  # n x 16 as the sensors report them
@@ -53,7 +54,7 @@ def road_tables(sc):
     return (ROAD_DISTANCE if sc.road_along == "distance" else ROAD_TIME), xs, ys
 
 
-_warmed = []
+_warmed: list[bool] = []
 
 
 def _warm_up(p, steer, speed, drive, brake, sc, basis, rx, ry, path_x, path_y):

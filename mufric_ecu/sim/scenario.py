@@ -40,6 +40,7 @@ import copy
 import itertools
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +108,8 @@ def breakpoints(d: LineDict, key, lo, hi) -> Breakpoints:
         return Breakpoints((0.0,), (float(v),))
     if not isinstance(v, list) or not v:
         raise ConfigError(f"{where}: {key!r} must be a number or a list of [x, value] pairs")
-    xs, ys = [], []
+    xs: list[float] = []
+    ys: list[float] = []
     for pair in v:
         if (not isinstance(pair, list) or len(pair) != 2
                 or any(isinstance(e, bool) or not isinstance(e, (int, float)) for e in pair)):
@@ -171,7 +173,7 @@ def _mapping(d, key):
 
 def _driver(d: LineDict) -> dict:
     check_keys(d, _DRIVER, what="driver")
-    out = {}
+    out: dict[str, Any] = {}
     for key, lo, hi in (("speed_kmh", 0.0, 300.0), ("torque_per_wheel_nm", 0.0, 5000.0),
                         ("drive_torque_nm", 0.0, 20000.0), ("brake_torque_nm", 0.0, 40000.0),
                         ("steer_wheel_deg", -1080.0, 1080.0)):
@@ -250,7 +252,7 @@ def load_scenarios(name_or_path) -> list[Scenario]:
     grid = d.pop("grid", None)
     if grid is None:
         return [scenario_from_dict(d, stem)]
-    if not isinstance(grid, dict) or not grid:
+    if not isinstance(grid, LineDict) or not grid:
         raise ConfigError(f"{path}: 'grid' must map dotted keys to lists of values")
     keys = list(grid)
     for k in keys:

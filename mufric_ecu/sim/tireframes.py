@@ -51,7 +51,7 @@ class TireFrames:
         self.cst = codec.new_codec_state(4)
         self.vals = np.zeros(self.layout.n_slots)
         self.frame = np.zeros((1, FRAME_BYTES), np.uint8)
-        self.queues = [deque() for _ in range(4)]
+        self.queues: list[deque[tuple[int, bool, np.ndarray, np.ndarray]]] = [deque() for _ in range(4)]
         self.seq = [0] * 4
         self.rng = np.random.default_rng(seed + 104729)
 

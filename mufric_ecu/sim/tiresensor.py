@@ -73,7 +73,7 @@ def tread_forces(m: TireSensorModel, fz: float, tan_alpha: float, mu: float, n: 
 
 
 def revolution(m: TireSensorModel, fz: float, alpha_rad: float, mu: float, v_mps: float, rng,
-               comp_sign: float = 1.0):
+               comp_sign: float = 1.0) -> tuple[np.ndarray, np.ndarray, dict]:
     """(a_r, a_y, info) of one revolution sampled at fs, starting half a revolution before the patch centre.
     ``info``: fy_n, mz_nm, a_m, n_patch (samples in the patch)."""
     r0 = m.r0_m

@@ -2,8 +2,9 @@
 
 This docstring is the format's one description. Arrays sampled at 1 kHz on the trace's own clock:
 
-- ``t``: seconds (float64; everything else float32), same origin as the trace's timestamps (sample k is the plant state at ``t[k]``; the frames
-  stamped in the millisecond that starts at ``t[k]`` carry the sensor values of sample k).
+- ``t``: seconds (float64; everything else float32), same origin as the trace's timestamps (sample k is the
+  plant state at ``t[k]``; the frames stamped in the millisecond that starts at ``t[k]`` carry the sensor
+  values of sample k).
 - per wheel w in fl, fr, rl, rr:
   ``mu_peak_x_w``, ``mu_peak_y_w``: peak longitudinal / lateral friction coefficient the tire can deliver on
   that surface at its current normal load (Magic Formula: the friction-scaled curve's D / F_z). ``mu_peak_x_w``

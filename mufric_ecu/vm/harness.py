@@ -4,8 +4,8 @@ The guest: Debian's ``linux-image-amd64`` kernel under qemu with TCG (KVM was se
 ``docs/references.md``), a tiny initramfs (busybox + the virtio/9p modules), the host's ``/``
 mounted read-only over 9p and chrooted into, tmpfs on /run (TMPDIR and HOME live there; /tmp stays the
 host's, read-only, so that a checkout or virtualenv under /tmp is visible) and /dev/shm, ``can``, ``can_raw``,
-``vcan`` loaded, ``vcan0`` (CAN FD, MTU 72) and ``vcan1`` (classic CAN only, MTU 16) up. A second, writable 9p export is mounted
-at the same path as on the host (the job's working directory), so the job reads its inputs and
+``vcan`` loaded, ``vcan0`` (CAN FD, MTU 72) and ``vcan1`` (classic CAN only, MTU 16) up. A second, writable 9p
+export is mounted at the same path as on the host (the job's working directory), so the job reads its inputs and
 writes its results and logs there; the host reads them after the guest powers off. qemu's own exit
 status does not carry the guest's: the job's exit code is written to ``rc`` in that directory.
 
@@ -138,8 +138,12 @@ class VmResult:
 
 
 def build_initrd(ver: str, path: Path):
-    busybox = Path("/bin/busybox") if Path("/bin/busybox").is_file() else Path(shutil.which("busybox"))
-    entries = [(d, 0o755, None) for d in ("bin", "dev", "proc", "sys", "mod", "newroot")]
+    found = "/bin/busybox" if Path("/bin/busybox").is_file() else shutil.which("busybox")
+    if found is None:
+        raise FileNotFoundError("busybox not found (/bin/busybox or PATH): install busybox-static")
+    busybox = Path(found)
+    entries: list[tuple[str, int, bytes | None]] = [
+        (d, 0o755, None) for d in ("bin", "dev", "proc", "sys", "mod", "newroot")]
     entries.append(("bin/busybox", 0o755, busybox.read_bytes()))
     for m in VIRTIO_9P:
         f = _module_file(ver, m)

@@ -73,3 +73,27 @@ def test_floor_replies_pair_with_the_trigger_they_echo(tmp_path):
     lat, n = pair_echoes(rec, 0x100)
     assert n == 5 and lat.tolist() == [1_500_000] * 5
     assert pair_latencies(rec, 0x100)[0].tolist() != lat.tolist()
+
+
+def _report(lat_p50, lat_p99, fl_p50, fl_p99, n=100, n_floor=100):
+    # the shape of measure()'s report
+    lat = {"p50": lat_p50, "p99": lat_p99, "p999": lat_p99, "max": lat_p99, "n": n}
+    fl = {"p50": fl_p50, "p99": fl_p99, "p999": fl_p99, "max": fl_p99, "n": n_floor}
+    ratio = {q: (lat[q] / fl[q] if lat[q] is not None and fl[q] else None) for q in ("p50", "p99")}
+    return {"latency_us": lat, "floor_us": fl, "ratio": ratio}
+
+
+def test_latency_budget_judges_ratios_and_microseconds():
+    from mufric_ecu.cli.latency import over_budget
+
+    ok = _report(500.0, 900.0, 250.0, 600.0)  # ratios 2.0 and 1.5
+    assert over_budget(ok, max_ratio_p50=2.5, max_ratio_p99=2.0, max_us_p99=1000.0) == []
+    assert over_budget(ok, max_ratio_p50=1.9) == ["latency p50 2.00x the floor, budget 1.9x"]
+    assert over_budget(ok, max_ratio_p99=1.4) == ["latency p99 1.50x the floor, budget 1.4x"]
+    assert over_budget(ok, max_us_p99=800.0) == ["latency p99 900 us, budget 800 us"]
+    # too few answers, or no floor, never passes a budget that needs them
+    few = _report(500.0, 900.0, 250.0, 600.0, n=5)
+    assert over_budget(few) == ["5 latency samples, fewer than 20"]
+    no_floor = _report(500.0, 900.0, None, None, n_floor=0)
+    bad = over_budget(no_floor, max_ratio_p50=10.0)
+    assert len(bad) == 2 and "no ratio to judge" in bad[0] and "not measured" in bad[1]

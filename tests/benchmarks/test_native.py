@@ -26,5 +26,6 @@ def test_header_names_every_index_the_c_code_uses():
 
     h = bench_native.layout_header()
     defined = set(re.findall(r"#define (\w+)", h))
-    used = set(re.findall(r"\b((?:P|O|SF|SI|PF|PI|X|CH|D|F|TI|N|S|IN|ST)_[A-Z0-9_]+)\b", bench_native.SOURCE.read_text()))
+    used = set(re.findall(r"\b((?:P|O|SF|SI|PF|PI|X|CH|D|F|TI|N|S|IN|ST)_[A-Z0-9_]+)\b",
+                          bench_native.SOURCE.read_text()))
     assert used - defined == set()

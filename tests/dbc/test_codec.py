@@ -25,7 +25,8 @@ from mufric_ecu.dbc.layout import (
 )
 from mufric_ecu.errors import DbcError
 
-DBCS = [("mufric.dbc", True), ("abs.dbc", True), ("ford_lincoln_base_pt.dbc", False), ("ford_fusion_2018_pt.dbc", False)]
+DBCS = [("mufric.dbc", True), ("abs.dbc", True), ("ford_lincoln_base_pt.dbc", False),
+        ("ford_fusion_2018_pt.dbc", False)]
 
 
 def plain_messages(db):
@@ -178,7 +179,8 @@ def test_generated_signals_encode_as_cantools(ms, data):
             return  # beyond float64's exact integers the physical value cannot name one raw value
     values = np.array([value])
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, codec.new_codec_state(1))
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0,
+                         codec.new_codec_state(1))
     ours = bytes(frame[8:8 + msg.length])
     ref = msg.encode({"S": value}, scaling=True, padding=False, strict=False)
     assert ours == bytes(ref), (value, ours.hex(), bytes(ref).hex())
@@ -327,7 +329,8 @@ def test_nan_friction_encodes_to_non_positive_value():
     layout = whole_messages_layout([msg])
     values = np.full(layout.n_slots, np.nan)
     frame = np.zeros(FRAME_BYTES, np.uint8)
-    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, codec.new_codec_state(1))
+    codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0,
+                         codec.new_codec_state(1))
     dec = msg.decode(bytes(frame[8:40]), decode_choices=False)
     for w in ("FL", "FR", "RL", "RR"):
         for name in ("MuEst", "MuLo", "MuHi", "MuUtilX", "MuUtilY"):

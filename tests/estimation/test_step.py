@@ -418,6 +418,7 @@ def test_estimator_config_errors(tmp_path):
     import re
 
     from mufric_ecu.errors import ConfigError
+    from mufric_ecu.estimation.config import estimator_config
     from mufric_ecu.resources import data_dir
 
     base = re.sub(r"  arx:\n(    .*\n)+", "", (data_dir("vehicles") / "bmw_320i.yaml").read_text())  # its own ARX
@@ -428,8 +429,9 @@ def test_estimator_config_errors(tmp_path):
                           "rr: [0, 0, 1, 0, 0]}\n", "not stable")):
         p = tmp_path / "v.yaml"
         p.write_text(base + extra)
+        v = load_vehicle(p)  # the vehicle layer keeps the section as read; the estimator validates it
         with pytest.raises(ConfigError, match=match):
-            load_vehicle(p)
+            estimator_config(v)
     p = tmp_path / "v.yaml"
     p.write_text(base.replace("model_file: song_mlp_bmw_320i.json", "model_file: missing_model.json"))
     from mufric_ecu.errors import ModelError

@@ -90,7 +90,7 @@ def test_on_the_cornering_fixture_the_source_caps_and_answers_only_where_the_veh
     for on in (True, False):
         c = Cycle(load_profile("native", v), v, tire=TireSourceConfig() if on else None)
         rows = []
-        replay_offline(trace, c, None, on_cycle=lambda k, t, cy: rows.append(
+        replay_offline(trace, c, None, on_cycle=lambda k, t, cy, rows=rows: rows.append(
             (cy.est.out[:4, [O_MU, O_LO, O_HI, O_STATUS]].copy(), cy.tire.use[:4].copy() if cy.tire_on else None,
              cy.tire.mu_t.copy() if cy.tire_on else None)))
         rec[on] = rows
@@ -143,7 +143,8 @@ def test_garbage_on_the_tire_ids_never_crashes_nor_reaches_the_outputs():
     for on in (True, False):
         c = Cycle(load_profile("native", v), v, tire=TireSourceConfig() if on else None)
         rec = []
-        replay_offline(mixed, c, None, on_cycle=lambda k, t, cy: rec.append(cy.est.out[:5, [O_MU, O_LO, O_HI, O_STATUS]].copy()))
+        replay_offline(mixed, c, None, on_cycle=lambda k, t, cy, rec=rec: rec.append(
+            cy.est.out[:5, [O_MU, O_LO, O_HI, O_STATUS]].copy()))
         outs[on] = np.array(rec)
         if on:
             assert c.tire.ts[TS_OK] == 0

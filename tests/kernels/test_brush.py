@@ -19,21 +19,21 @@ def test_inversion_recovers_friction_from_the_textbook_force(mu, alpha_deg):
     ta = math.tan(math.radians(alpha_deg))
     fy, _ = brush_lateral(mu, FZ, CPY_A2, A, ta)
     u = abs(fy) / FZ
-    l = 2.0 * CPY_A2 * ta / FZ  # the linear force C_alpha tan(alpha) per unit load
-    s, mu_hat = brush_invert(u, l)
+    lin = 2.0 * CPY_A2 * ta / FZ  # the linear force C_alpha tan(alpha) per unit load
+    s, mu_hat = brush_invert(u, lin)
     theta_sigma = 2.0 * CPY_A2 / (3.0 * mu * FZ) * ta
     if theta_sigma >= 1.0:  # sliding: the force is mu F_z and the inversion says so
         assert s == 1.0 and mu_hat == pytest.approx(mu, rel=1e-12)
     else:
         assert s == pytest.approx(theta_sigma, rel=1e-9) and mu_hat == pytest.approx(mu, rel=1e-9)
-    assert brush_invert(u, l) == pytest.approx(R.brush_invert(u, l), rel=1e-12)
+    assert brush_invert(u, lin) == pytest.approx(R.brush_invert(u, lin), rel=1e-12)
 
 
 def test_linear_range_and_bad_input_are_not_observable():
     assert brush_invert(0.2, 0.2)[0] == 0.0 and math.isnan(brush_invert(0.2, 0.2)[1])  # u = l: no saturation seen
     assert math.isnan(brush_invert(0.3, 0.25)[1])  # more utilisation than the linear model: noise, not friction
-    for u, l in [(math.nan, 1.0), (0.5, math.nan), (0.5, 0.0), (-0.1, 1.0), (math.inf, 1.0), (0.5, -math.inf)]:
-        s, mu = brush_invert(u, l)
+    for u, lin in [(math.nan, 1.0), (0.5, math.nan), (0.5, 0.0), (-0.1, 1.0), (math.inf, 1.0), (0.5, -math.inf)]:
+        s, mu = brush_invert(u, lin)
         assert s == 0.0 and math.isnan(mu)
 
 

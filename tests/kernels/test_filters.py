@@ -84,7 +84,7 @@ def test_sample_diff_on_held_jittered_samples_no_spikes():
     # a 100 Hz ramp of slope 2/s, held at 1 kHz, with +-2 ms jitter on the sample times
     t_s, x_s = [], []
     t = 0
-    for k in range(200):
+    for _k in range(200):
         t += 10_000_000 + int(rng.integers(-2_000_000, 2_000_000))
         t_s.append(t)
         x_s.append(2.0 * t * 1e-9)

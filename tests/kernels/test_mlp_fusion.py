@@ -110,14 +110,14 @@ def test_fusion_wheel_not_observable_in_the_linear_range_with_wide_bounds():
 def test_fusion_wheel_valid_near_the_limit_and_bounds_bracket_the_brush_friction():
     # a brush tire on mu = 0.5 at s = 0.8 of its sliding slip: l = 3 mu s, u = l (1 - s + s^2 / 3)
     mu_true, s = 0.5, 0.8
-    l = 3 * mu_true * s
-    u = l * (1 - s + s * s / 3)
-    mu, lo, hi, st, held, obs = wheel(u, l)
+    lin = 3 * mu_true * s
+    u = lin * (1 - s + s * s / 3)
+    mu, lo, hi, st, held, obs = wheel(u, lin)
     assert st == ST_VALID and obs and held == mu
     assert mu == pytest.approx(mu_true, rel=1e-9)
     assert lo == pytest.approx(u - 0.05) and lo < mu_true < hi
     # the upper bound is the inversion with pessimistic inputs; here those reach the linear range: mu_max
-    assert math.isnan(brush_invert(u + 0.2, l * 0.5)[1]) and hi == 1.3
+    assert math.isnan(brush_invert(u + 0.2, lin * 0.5)[1]) and hi == 1.3
     # a tire sliding well beyond its sliding slip gives a narrow upper bound: mu = 0.3, l = 3
     mu3, lo3, hi3, st3, *_ = wheel(0.3, 3.0, sigma=0.15)
     assert mu3 == pytest.approx(0.3) and hi3 == pytest.approx(brush_invert(0.5, 1.5)[1]) and hi3 < 0.6

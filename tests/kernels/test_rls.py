@@ -31,7 +31,7 @@ def test_rls_forgetting_tracks_a_step():
     assert th[0, 0] == pytest.approx(0.8, abs=1e-3)
     # with lambda = 0.995 the memory is ~200 samples: 90 % of the step within ~500 samples
     th2 = np.array([[0.2, 0.0, th[0, 2]]])
-    for k in range(500):
+    for _k in range(500):
         rls_update(th2, 0, G, 0.8 * G, 0.0, 0.995, 1.0, 2.0)
     assert th2[0, 0] > 0.2 + 0.9 * 0.6
 

@@ -47,7 +47,8 @@ def test_oracle_excitation_of_a_brush_tire_at_known_sliding_shares():
     share, med = oracle_excited_share(util, np.full(t.size, mu), np.zeros(t.size), alpha, t, 20.0, c, 0.55)
     assert share == pytest.approx(900 / 1900, abs=1e-3)  # 0.8 on [1.5, 2.4), 0.4 on [0.5, 1.5)
     assert med == pytest.approx(0.4, abs=1e-6)
-    assert oracle_excited_share(util * 0.5, np.full(t.size, mu), np.zeros(t.size), alpha, t, 20.0, c, 0.55) == (None, None)
+    assert oracle_excited_share(util * 0.5, np.full(t.size, mu), np.zeros(t.size), alpha, t, 20.0, c,
+                                0.55) == (None, None)
 
 
 def test_targets_expand_wheels_and_flag_misses():
@@ -120,7 +121,8 @@ def test_ablation_no_torque_share_shows_what_the_wheel_torques_contribute(tmp_pa
     assert set(ABLATION_NAMES) == set(ABLATIONS)
     trace = str(fixture_trace("split_mu_braking"))
     assert main(["eval", trace, "--no-plots", "--report", str(tmp_path / "a")]) in (0, 1)
-    assert main(["eval", trace, "--no-plots", "--ablation", "no-torque-share", "--report", str(tmp_path / "b")]) in (0, 1)
+    assert main(["eval", trace, "--no-plots", "--ablation", "no-torque-share",
+                 "--report", str(tmp_path / "b")]) in (0, 1)
     a, b = (json.loads((tmp_path / d / "report.json").read_text())["wheels"] for d in "ab")
     for w in ("fr", "rr"):  # the low side
         assert a[w]["force_rel_l2_braking"] < 0.3 < b[w]["force_rel_l2_braking"]

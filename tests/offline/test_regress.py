@@ -53,7 +53,8 @@ def test_faults_only_those_the_data_contain(ford_logs):
         seen = []
         v = load_vehicle("ford_fusion_2017")
         c = Cycle(load_profile("ford_fusion_2017", v), v)
-        replay_offline(read_candump(log), c, None, on_cycle=lambda k, t, cy: seen.append(cy.faults) if k > 300 else 0)
+        replay_offline(read_candump(log), c, None,
+                       on_cycle=lambda k, t, cy, seen=seen: seen.append(cy.faults) if k > 300 else 0)
         f = np.array(seen)
         assert np.all(f & F_PITCH_MISSING)
         missing = (f & (F_CORE_MISSING | F_AZ_MISSING | F_STEER_MISSING)) != 0

@@ -4,6 +4,7 @@ estimator loads, and features taken from the estimator's own step."""
 import numpy as np
 import pytest
 
+from mufric_ecu.estimation.config import estimator_config
 from mufric_ecu.estimation.model import load_model
 from mufric_ecu.offline.train import _init, forward_jac, train_lm
 
@@ -120,7 +121,7 @@ def test_shipped_model_is_trained_for_the_shipped_vehicle_and_reads_the_road(tmp
     from mufric_ecu.offline.train import features_of_run
 
     v = load_vehicle()
-    m = load_model(v.estimator.model_path)
+    m = load_model(estimator_config(v).model_path)
     assert m.trained and m.meta["vehicle"] == v.name and m.meta["vehicle_sha256"] == v.sha256
     assert min(s["R"] for s in m.meta["stats"].values()) > 0.99
     for mu in (0.45, 0.75):

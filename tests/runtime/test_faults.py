@@ -246,7 +246,8 @@ def test_wheel_torques_of_the_wrong_sign_are_reported_and_not_used(tmp_path):
         fn = torques_split(530, total_nm=sign * -1500.0)  # 4 m/s^2 x 1520 kg x 0.3 m ~ 1800 N m
         trace = read_candump(write_native_trace(tmp_path / f"{name}.log", seconds=1.6, decel=4.0, seed=6,
                                                 torque_fn=fn))
-        for attempt in range(LIVE_ATTEMPTS):  # a run whose player stalled past the IMU timeout is not the trace's timing
+        # a run whose player stalled past the IMU timeout is not the trace's timing
+        for attempt in range(LIVE_ATTEMPTS):
             svc, table = run_live(trace, f"{name}-{attempt}", 1.6)
             if not svc.imu_gaps:
                 break

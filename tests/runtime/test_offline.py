@@ -76,7 +76,7 @@ def test_ford_log_replays_without_false_low(ford_logs):
     for log in ford_logs[:2]:
         lows = []
 
-        def check(k, t, cy):
+        def check(k, t, cy, lows=lows):
             o = cy.est.out
             for w in range(4):
                 if o[w, O_STATUS] in (ST_VALID, ST_DEGRADED) and o[w, O_HI] < 0.7:

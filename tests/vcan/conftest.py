@@ -3,7 +3,8 @@
 Where the host kernel has CAN (a real gateway), or inside the guest, they run directly. Elsewhere the
 first vcan test of the session boots the qemu guest (mufric_ecu/vm/harness.py) once, runs every
 selected vcan test in it, and each test reports the guest's outcome (with the guest's failure text).
-When neither host CAN nor qemu is available the tests are skipped with a message that says so.
+When neither host CAN nor qemu is available the tests are skipped with a message that says so, unless
+``MUFRIC_REQUIRE_VCAN=1`` (set by ``.ci/run``): then the stage never skips, and "not available" fails.
 """
 
 import json
@@ -19,6 +20,7 @@ import pytest
 from mufric_ecu.vm import harness
 
 ROOT = Path(__file__).resolve().parents[2]
+REQUIRE_ENV = "MUFRIC_REQUIRE_VCAN"
 RESULTS_ENV = "MUFRIC_VM_RESULTS"
 OUT_ENV = "MUFRIC_VM_OUT"
 # the guest ran 743-1034 s here and 1731 s once on a loaded host (CI allows 90 min in all; the host tests
@@ -62,7 +64,8 @@ def _run_vm(session) -> dict:
     _populate_numba_cache(cache, out)
     prep_s = time.monotonic() - t0
     node_ids = " ".join(f"'{i.nodeid}'" for i in items)
-    job = (f"export {RESULTS_ENV}={out}/results.jsonl {OUT_ENV}={out}/artefacts MPLCONFIGDIR={out}/mpl\n"
+    require = f" {REQUIRE_ENV}=1" if os.environ.get(REQUIRE_ENV) == "1" else ""
+    job = (f"export {RESULTS_ENV}={out}/results.jsonl {OUT_ENV}={out}/artefacts MPLCONFIGDIR={out}/mpl{require}\n"
            f"mkdir -p {out}/artefacts\n"
            f"{sys.executable} -m pytest -p no:cacheprovider -q --no-header -rA --durations=0 {node_ids}\n")
     res = harness.run(job, out, timeout_s=VM_TIMEOUT_S, cwd=ROOT, numba_cache=cache)
@@ -100,9 +103,13 @@ def pytest_runtest_protocol(item, nextitem):
     if mode == "direct":
         return None
     if mode == "unavailable":
-        _report(item, [{"outcome": "skipped", "when": "setup", "duration": 0.0,
-                        "longrepr": [str(item.fspath), 0, f"SocketCAN stage not run: no CAN in this kernel and "
-                                                           f"no VM: {why}"]}])
+        text = f"SocketCAN stage not run: no CAN in this kernel and no VM: {why}"
+        if os.environ.get(REQUIRE_ENV) == "1":
+            _report(item, [{"outcome": "failed", "when": "setup", "duration": 0.0,
+                            "longrepr": f"{text} ({REQUIRE_ENV}=1: the stage must run)"}])
+        else:
+            _report(item, [{"outcome": "skipped", "when": "setup", "duration": 0.0,
+                            "longrepr": [str(item.fspath), 0, text]}])
         return True
     if not _vm:
         _vm.update(_run_vm(item.session))

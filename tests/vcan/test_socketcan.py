@@ -156,7 +156,6 @@ def test_ready_status_and_watchdog(daemon):
 
 
 OVERLOAD_SHARE = 0.25  # share of the daemon's cycles missing or past their period: the guest cannot keep its rate
-PLAYER_LATE_MAX_S = 0.1  # the player this much behind the trace: its timing is not the trace's
 
 
 def _output_rate_hz(recd, rid) -> float:
@@ -173,8 +172,11 @@ def _output_rate_hz(recd, rid) -> float:
 
 
 def _skip_if_overloaded(before, after, played, recd, rid, what):
-    """The TCG guest on a host several times slower than usual cannot keep the daemon's rate or the player's
-    timing: comparing what the daemon sent with the offline cycle then measures the host, not the product.
+    """The TCG guest on a host several times slower than usual cannot keep the daemon's rate: its cycles then
+    run late and see inputs past their timeout, which the offline cycle over the same inputs does not, so the
+    comparison would measure the host, not the product. Called after the checks that do not depend on timing.
+    A late player is no reason: the comparison replays the inputs the recorder captured. With
+    MUFRIC_REQUIRE_VCAN=1 (CI) an overloaded daemon fails with its figures instead of skipping.
     The figures are always written to the guest log."""
     cycles = max(after["cycles"] - before["cycles"], 1)
     over = (after["overruns"] - before["overruns"]) / cycles
@@ -182,10 +184,12 @@ def _skip_if_overloaded(before, after, played, recd, rid, what):
     rate = _output_rate_hz(recd, rid)
     sys.stderr.write(f"{what}: {cycles} cycles, {over:.0%} past their period, output {rate:.0f} Hz while the "
                      f"inputs came (rate {RATE} Hz), player at most {late_s * 1e3:.0f} ms late\n")
-    if over > OVERLOAD_SHARE or rate < (1 - OVERLOAD_SHARE) * RATE or late_s > PLAYER_LATE_MAX_S:
-        pytest.skip(f"the guest cannot keep real time ({what}: {over:.0%} of {cycles} cycles past their period, "
-                    f"output {rate:.0f} Hz of {RATE}, player {late_s * 1e3:.0f} ms late; limits {OVERLOAD_SHARE:.0%}, "
-                    f"{PLAYER_LATE_MAX_S * 1e3:.0f} ms)")
+    if over > OVERLOAD_SHARE or rate < (1 - OVERLOAD_SHARE) * RATE:
+        text = (f"the guest cannot keep real time ({what}: {over:.0%} of {cycles} cycles past their period, "
+                f"output {rate:.0f} Hz of {RATE}, player {late_s * 1e3:.0f} ms late; limit {OVERLOAD_SHARE:.0%})")
+        if os.environ.get("MUFRIC_REQUIRE_VCAN") == "1":
+            pytest.fail(text)
+        pytest.skip(text)
 
 
 def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_path):
@@ -207,7 +211,6 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     after = daemon.snapshot()
     assert played["sent"] == trace.n and played["dropped"] == 0
     rid = _ids(recd)
-    _skip_if_overloaded(before, after, played, recd, rid, "replay")
     # kernel filters in effect: the raw-socket drain saw the profile's frames (and error frames), never the
     # foreign IDs it filters (python-can would silently filter in Python had the kernel filters failed)
     drained = after["link"]["rx_frames"] - before["link"]["rx_frames"]
@@ -236,6 +239,7 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
 
     assert int(outs.cstate[:-1, codec.MS_CRC_ERR].sum()) == 0 and int(outs.cstate[:-1, codec.MS_CNT_ERR].sum()) == 0
     assert len(outs.t_ns) == int(np.isin(rid, (0x180, 0x181, 0x1F0)).sum())
+    _skip_if_overloaded(before, after, played, recd, rid, "replay")
     # the same inputs, as the daemon received them, through the offline cycle at the same rate
     inputs = tmp_path / "daemon_inputs.log"
     with CandumpWriter(inputs, CHANNEL) as w:
@@ -305,24 +309,35 @@ def _fmt(x):
     return "none" if x is None else f"{x:.2f}"
 
 
+# The latency budget, as ratios to the floor measured in the same run (absolute figures in an emulated guest say
+# nothing about a gateway). Measured in the guest (CI-class 2-core host, TCG): the fixture slice p50 1.92x,
+# p99 1.45x; the Ford slice p50 1.68x, p99 1.72x. The budget leaves twice that: a cycle that stopped
+# answering on its input (a held or timer-only step, a lost frame) shows as many periods, far beyond it.
+MAX_RATIO_P50 = 4.0
+MAX_RATIO_P99 = 4.0
+
+
 def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
     out = Path(os.environ.get("MUFRIC_VM_OUT") or ROOT / "build" / "vcan")  # the host reads the figures there
     out.mkdir(parents=True, exist_ok=True)
     js = out / f"latency-{name}.json"
     cmd = [sys.executable, "-m", "mufric_ecu.cli.main", "latency", str(trace), "--bus", f"socketcan:{CHANNEL}",
            "--profile", profile, "--vehicle", vehicle, "--rate", str(RATE), "--trigger", hex(trigger),
-           "--speed", str(SPEED), "--json", str(js), "--workdir", str(tmp_path / "work")]
+           "--speed", str(SPEED), "--json", str(js), "--workdir", str(tmp_path / "work"),
+           "--max-ratio-p50", str(MAX_RATIO_P50), "--max-ratio-p99", str(MAX_RATIO_P99)]
     cmd += ["--attach"] if attach else []
     # two phases of the slice at a tenth of its speed plus a daemon start-up: the Ford test took 289-489 s in
     # the guest this session
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
-    assert r.returncode == 0, r.stderr[-3000:]
+    assert js.is_file(), r.stderr[-3000:]
     rep = json.loads(js.read_text())
     lat, fl = rep["latency_us"], rep["floor_us"]
     sys.stderr.write(f"latency {name} at speed {SPEED:g}: {rep['answered']} of {rep['triggers']} trigger frames "
                      f"answered, p50 {lat['p50']} us, floor p50 {fl['p50']} us ({rep['floor_answered']} answered), "
                      f"ratio p50 {_fmt(rep['ratio']['p50'])}, p99 {_fmt(rep['ratio']['p99'])}; player at most "
                      f"{rep['played']['late_max_us'] / 1e3:.0f} ms late\n")
+    assert rep["budget"]["violations"] == [], rep["budget"]
+    assert r.returncode == 0, r.stderr[-3000:]
     assert lat["n"] > 20 and fl["n"] > 20
     assert rep["ratio"]["p50"] > 0
     return rep
