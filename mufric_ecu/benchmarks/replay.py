@@ -1,5 +1,9 @@
-"""Offline replay throughput on real traffic: the Ford Fusion logs (or the bundled one) through the
-service's cycle on a simulated clock, no output file, in multiples of real time."""
+"""Offline replay throughput on real traffic: the bundled Ford Fusion logs through the service's cycle on a
+simulated clock, no output file, in multiples of real time.
+
+The figure is the block path's (``replay_offline`` without a callback: blocks of cycles in one njit call each,
+as ``replay --offline`` and ``eval`` run). The per-call path (one Python -> njit call per cycle, as the live
+service calls it) is timed beside it on the same log, which also gives per-cycle percentiles."""
 
 import time
 
@@ -17,9 +21,11 @@ def run() -> dict:
     logs = regress.logs()
     v = load_vehicle("ford_fusion_2017")
     per_log = {}
-    total_trace = total_wall = 0.0
+    total_trace = total_wall = total_wall_calls = 0.0
     for log in logs:
         trace = read_candump(log)
+        replay_offline(trace, Cycle(load_profile("ford_fusion_2017", v), v), None)  # warm-up: compiles the block
+        res = replay_offline(trace, Cycle(load_profile("ford_fusion_2017", v), v), None)
         cycle = Cycle(load_profile("ford_fusion_2017", v), v)
         cycle.warmup()
         times: list[int] = []
@@ -30,13 +36,16 @@ def run() -> dict:
             times.append(now - last[0])
             last[0] = now
 
-        res = replay_offline(trace, cycle, None, on_cycle=tick)
+        calls = replay_offline(trace, cycle, None, on_cycle=tick)
         a = np.array(times[1:], dtype=np.float64) / 1e3
-        per_log[regress.log_name(log) + ".candump"] = {"trace_s": res.trace_s, "wall_s": res.wall_s,
-                             "x_realtime": res.trace_s / res.wall_s,
-                             "cycles": res.cycles, "frames_in": res.frames_in,
-                             "cycle_us": {"p50": float(np.median(a)), "p99": float(np.percentile(a, 99)),
-                                          "p999": float(np.percentile(a, 99.9)), "max": float(a.max())}}
+        per_log[regress.log_name(log) + ".candump"] = {
+            "trace_s": res.trace_s, "wall_s": res.wall_s, "x_realtime": res.trace_s / res.wall_s,
+            "cycles": res.cycles, "frames_in": res.frames_in, "us_per_cycle": res.wall_s / res.cycles * 1e6,
+            "per_call": {"wall_s": calls.wall_s, "x_realtime": calls.trace_s / calls.wall_s,
+                         "cycle_us": {"p50": float(np.median(a)), "p99": float(np.percentile(a, 99)),
+                                      "p999": float(np.percentile(a, 99.9)), "max": float(a.max())}}}
         total_trace += res.trace_s
         total_wall += res.wall_s
-    return {"logs": per_log, "replay_x_realtime": total_trace / total_wall}
+        total_wall_calls += calls.wall_s
+    return {"logs": per_log, "replay_x_realtime": total_trace / total_wall,
+            "per_call_x_realtime": total_trace / total_wall_calls}

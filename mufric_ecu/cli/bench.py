@@ -111,10 +111,12 @@ def run(args):
         if args.json != "-":
             print("offline replay of real traffic (Ford Fusion logs, 1 kHz cycle on 100/50 Hz inputs):")
             for name, r in rp["logs"].items():
-                c = r["cycle_us"]
-                print(f"  {name[:44]:<44} {r['x_realtime']:6.0f}x real time, cycle p50 {c['p50']:.1f} us "
+                c = r["per_call"]["cycle_us"]
+                print(f"  {name[:44]:<44} {r['x_realtime']:6.0f}x real time ({r['us_per_cycle']:.1f} us a cycle); "
+                      f"one call a cycle {r['per_call']['x_realtime']:.0f}x, p50 {c['p50']:.1f} us "
                       f"p99 {c['p99']:.1f} us")
-            print(f"  all logs: {rp['replay_x_realtime']:.0f}x real time")
+            print(f"  all logs: {rp['replay_x_realtime']:.0f}x real time (one call a cycle: "
+                  f"{rp['per_call_x_realtime']:.0f}x)")
     if "system" in wanted:
         io = bench_system.io_paths()
         report["io_paths"] = io

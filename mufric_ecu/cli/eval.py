@@ -72,7 +72,7 @@ def run(args):
         err("mufric-ecu eval: error: give TRACE or --fixtures")
         return 2
     failed = 0
-    index = {}
+    index: dict[str, dict[str, Any]] = {}
     totals: dict[str, Any] = {"false_high_events": 0, "false_low_events": 0, "coverage": [], "n_valid": 0,
                               "n_covered": 0.0}
     for i, (name, trace, truth) in enumerate(jobs):
@@ -84,7 +84,8 @@ def run(args):
         failed += bool(bad)
         out = Path(args.report) / name if len(jobs) > 1 else Path(args.report)
         write_report(rep, out, plots=not args.no_plots)
-        new, _ = compare_known(rep["targets"], known.get(name, {}))
+        new, _, worse = compare_known(rep["targets"], known.get(name, {}), rep)
+        new = new + [f"{w} (known miss, worse)" for w in worse]
         index[name] = {"report": str(out / "report.json"), "targets": len(rep["targets"]), "missed": len(bad),
                        "new_misses": new}
         for m in rep["wheels"].values():

@@ -10,6 +10,7 @@ offending samples. Targets (``fixtures/targets.yaml``) are checked where given.
 
 import json
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -142,18 +143,24 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
     trace = read_candump(trace_path)
     tire_on = tire == "on" or (tire == "auto" and bool(meta.get("tire_sensor")))
     cycle = Cycle(profile, vehicle, cycle_hz, overrides=overrides, tire=TireSourceConfig() if tire_on else None)
-    fx_hat = []
     tire_use = []
+    if tire_on:  # the in-tire source's per-cycle use is read between cycles
+        fx_rows = []
 
-    def on_cycle(k, t_k, c):
-        fx_hat.append((t_k, c.est.out[:4, O_FX].copy()))
-        if tire_on:
+        def on_cycle(k, t_k, c):
+            fx_rows.append(c.est.out[:4, O_FX].copy())
             tire_use.append(c.tire.use.copy())
 
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "out.log"
-        res = replay_offline(trace, cycle, out, on_cycle=on_cycle)
-        outs = decode_outputs(read_candump(out))
+        with tempfile.TemporaryDirectory() as tmp:
+            out = Path(tmp) / "out.log"
+            res = replay_offline(trace, cycle, out, on_cycle=on_cycle)
+            outs = decode_outputs(read_candump(out))
+        fx_cycles = np.array(fx_rows)
+    else:  # one njit call per block of cycles, the output frames decoded from memory
+        res = replay_offline(trace, cycle, capture_cols=(O_FX,))
+        assert res.outputs is not None and res.captured is not None
+        outs = decode_outputs(res.outputs)
+        fx_cycles = res.captured[:, :4, 0]
     cols = {c: i for i, c in enumerate(outs.columns)}
     W = [w.upper() for w in WHEELS]
     mw = outs.ids == 0x180
@@ -197,9 +204,12 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         series["wheels"][w] = {"est": est, "lo": lo, "hi": hi, "status": st, "truth": mu_t, "util": util}
         report["wheels"][w] = m
     # the 6-DoF paper's tire-force error over the braking window (a_x < -2 m/s^2 above 1 m/s)
-    if fx_hat:
-        tk = np.array([a for a, _ in fx_hat]) / 1e9
-        fxh = np.array([b for _, b in fx_hat])
+    if fx_cycles.shape[0]:
+        # cycle k runs at t_first + (k + 1) period (runtime/offline.py)
+        period = 1_000_000_000 // cycle.cycle_hz
+        t_first = int(trace.frames.t_ns[: trace.n].min())
+        tk = (t_first + (np.arange(fx_cycles.shape[0], dtype=np.int64) + 1) * period) / 1e9
+        fxh = fx_cycles
         j = _truth_at(tru, tk)
         brake = (tru["ax"][j] < -2.0) & (tru["vx"][j] > 1.0)
         if brake.sum() > 10:
@@ -247,23 +257,75 @@ def load_targets(path) -> dict:
     return out
 
 
-def load_known_misses(path) -> dict:
-    """fixtures/known_misses.yaml: {fixture: {metric path: why}}, the targets missed today."""
+@dataclass(frozen=True)
+class KnownMiss:
+    """One entry of fixtures/known_misses.yaml: why the target is missed, and how badly it may be missed."""
+
+    why: str
+    bound: float | None  # the worst value accepted (direction: the target's); None: the metric has no value
+    longest_s: float | None = None  # false_high_events: the longest event accepted
+
+
+def load_known_misses(path) -> dict[str, dict[str, KnownMiss]]:
+    """fixtures/known_misses.yaml: {fixture: {metric path: KnownMiss}}, the targets missed today."""
     d = load_yaml(Path(path))
     out = {}
     for scen, items in d.items():
         if not isinstance(items, dict) or not all(isinstance(k, str) for k in items):
-            raise ConfigError(f"{d.where(scen)}: known misses of {scen!r} must map metric paths to reasons")
-        out[scen] = {k: str(v) for k, v in items.items()}
+            raise ConfigError(f"{d.where(scen)}: known misses of {scen!r} must map metric paths to entries")
+        entries = {}
+        for k, v in items.items():
+            where = items.where(k) if hasattr(items, "where") else d.where(scen)
+            if not isinstance(v, dict) or "why" not in v or "bound" not in v or set(v) - {"why", "bound", "longest_s"}:
+                raise ConfigError(f"{where}: known miss {scen}.{k} needs 'why' and 'bound' (and optionally "
+                                  f"'longest_s'), got {v!r}")
+            for key in ("bound", "longest_s"):
+                x = v.get(key)
+                if x is not None and (isinstance(x, bool) or not isinstance(x, (int, float))):
+                    raise ConfigError(f"{where}: {scen}.{k}: {key} must be a number or null, got {x!r}")
+            if "longest_s" in v and not k.endswith("false_high_events"):
+                raise ConfigError(f"{where}: {scen}.{k}: longest_s applies to false_high_events only")
+            lg = v.get("longest_s")
+            entries[k] = KnownMiss(str(v["why"]), None if v["bound"] is None else float(v["bound"]),
+                                   None if lg is None else float(lg))
+        out[scen] = entries
     return out
 
 
-def compare_known(targets_result, known_for_fixture) -> tuple:
-    """(new, fixed) metric names of one fixture's check_targets result against its known misses: missed
-    and not listed (a regression), listed and met (an improvement to record)."""
+def _beyond_bound(r, km: KnownMiss, report) -> str | None:
+    """Why the missed target ``r`` (a check_targets row) is worse than its known miss ``km``; None: within."""
+    v = r["value"]
+    if km.bound is None:
+        if v is not None:
+            return f"has a value ({v}) where the known miss has none: re-measure its entry"
+    elif v is None:
+        return "has no value (the known miss bounds one)"
+    elif "max" in r["target"] and v > km.bound + TARGET_TOL:
+        return f"{v} beyond its bound {km.bound} (at most)"
+    elif "min" in r["target"] and v < km.bound - TARGET_TOL:
+        return f"{v} beyond its bound {km.bound} (at least)"
+    if km.longest_s is not None:
+        path = r["name"].removesuffix("_events") + "_longest_s"
+        lg = _lookup(report, path) if report is not None else None
+        if lg is None or lg > km.longest_s + 1e-9:
+            return f"longest event {lg} s beyond its bound {km.longest_s} s"
+    return None
+
+
+def compare_known(targets_result, known_for_fixture, report=None) -> tuple[list, list, list]:
+    """(new, fixed, worse) of one fixture's check_targets result against its known misses: missed and not
+    listed (a regression), listed and met (an improvement to record), listed and missed beyond the entry's
+    bound ("name: why" lines; ``report`` supplies the longest events)."""
     new = [r["name"] for r in targets_result if not r["pass"] and r["name"] not in known_for_fixture]
     fixed = [r["name"] for r in targets_result if r["pass"] and r["name"] in known_for_fixture]
-    return new, fixed
+    worse = []
+    for r in targets_result:
+        km = known_for_fixture.get(r["name"])
+        if km is not None and not r["pass"]:
+            why = _beyond_bound(r, km, report)
+            if why:
+                worse.append(f"{r['name']}: {why}")
+    return new, fixed, worse
 
 
 VALID_STATISTICS = ("rmse", "p95_abs_err", "coverage", "mean_bound_width")

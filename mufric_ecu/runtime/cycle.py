@@ -190,6 +190,55 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
     return faults
 
 
+@njit
+def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_divisor, uptime_slot, state_slot,
+                trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf, pi, sf, si, est_out, diag, o_sig_i,
+                o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames, t_sig_i, t_sig_f, t_msg_i, tf, ti, tire_on,
+                cap_cols, out_rows, out_t, cyc_end, cyc_faults, cyc_status, cyc_cap):
+    """Offline replay of cycles ``k`` .. ``k_stop - 1`` (or until the trace's ``n`` frames are consumed) in one
+    call, the per-cycle work of runtime/offline.py without the interpreter between cycles: cycle k runs at
+    t0 + (k + 1) period on the frames received up to it, exactly as ``cycle_run`` one call at a time.
+
+    Writes per cycle (index c = cycle - first): ``cyc_end[c]`` the trace index after its last input frame,
+    ``cyc_faults[c]``, ``cyc_status[c]`` the FL status, ``cyc_cap[c]`` est_out[:, cap_cols]; the output frames
+    of the sending cycles into ``out_rows``/``out_t`` (their count is returned with the state to resume from).
+    Returns (next frame index, next cycle, output frames written)."""
+    n_o = 0
+    c = 0
+    while k < k_stop:
+        t_k = t0 + (k + 1) * period
+        j = i
+        while j < n and t_rx[j] <= t_k:
+            j += 1
+        with_health = (k % health_every) == 0
+        send = (k % output_divisor) == 0
+        if with_health:
+            o_values[uptime_slot] = (t_k - t0) * 1e-9
+            o_values[state_slot] = 1.0
+        n_out = N_FRICTION_MSGS + (1 if with_health else 0)
+        faults = cycle_run(rows[i:j], t_rx[i:j], j - i, t_k, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg,
+                           u_t_ns, pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate,
+                           omap, o_frames, n_out, False, tire_on, t_sig_i, t_sig_f, t_msg_i, tf, ti)
+        if send:
+            for q in range(n_out):
+                out_rows[n_o] = o_frames[q]
+                out_t[n_o] = t_k
+                n_o += 1
+        cyc_end[c] = j
+        cyc_faults[c] = faults
+        st = est_out[0, O_STATUS]
+        cyc_status[c] = np.int64(st) if st == st else ST_INVALID
+        for q in range(cap_cols.shape[0]):
+            for w in range(est_out.shape[0]):
+                cyc_cap[c, w, q] = est_out[w, cap_cols[q]]
+        c += 1
+        i = j
+        k += 1
+        if i >= n:
+            break
+    return i, k, n_o
+
+
 class Cycle:
     def __init__(self, profile, vehicle, cycle_hz: int = 1000, overrides=None, step_on: str = "auto",
                  tire: TireSourceConfig | None = None):
@@ -223,6 +272,21 @@ class Cycle:
                                 self.o_values, self.o_cstate, self.omap, self.o_frames,
                                 self.n_out(with_health), invalid, self.tire_on, *self.tire.arrays())
         return self.faults
+
+    def run_block(self, rows, t_rx, n, i, k, t0, k_stop, health_every, output_divisor, cap_cols, out_rows, out_t,
+                  cyc_end, cyc_faults, cyc_status, cyc_cap) -> tuple:
+        """Cycles ``k`` .. ``k_stop - 1`` of an offline replay in one njit call (``cycle_block``)."""
+        e = self.est
+        P, S = e.params, e.state
+        period = 1_000_000_000 // self.cycle_hz
+        i, k, n_o = cycle_block(rows, t_rx, n, i, k, np.int64(t0), np.int64(period), k_stop, health_every,
+                                output_divisor, self.health_slots["Uptime"], self.health_slots["ServiceState"],
+                                self.trigger, self.layout.sig_i, self.layout.sig_f, self.layout.msg_i, self.u,
+                                self.cstate, self.slot_msg, self.u_t_ns, P.f, P.i, S.f, S.i, e.out, e.diag,
+                                self.olayout.sig_i, self.olayout.sig_f, self.olayout.msg_i, self.o_values,
+                                self.o_cstate, self.omap, self.o_frames, *self.tire.arrays(), self.tire_on,
+                                cap_cols, out_rows, out_t, cyc_end, cyc_faults, cyc_status, cyc_cap)
+        return int(i), int(k), int(n_o)
 
     def _trigger(self, step_on: str) -> int:
         """The sample mode's message row (see cycle_run), or -1 for the timer mode. ``auto``: sample

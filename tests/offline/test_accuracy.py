@@ -1,7 +1,8 @@
 """Issue 5's accuracy gate: every committed fixture against fixtures/targets.yaml, through the same
 evaluate() as `mufric-ecu eval --fixtures`. The misses of today are listed, with why, in
-fixtures/known_misses.yaml: a miss not listed is a regression, a listed target that is met must be
-deleted from the list (so the list is the truth about the estimator, and targets.yaml is never loosened)."""
+fixtures/known_misses.yaml with their bounds: a miss not listed is a regression, a listed miss beyond its
+bound is one too, a listed target that is met must be deleted from the list (so the list is the truth about
+the estimator, and targets.yaml is never loosened)."""
 
 import pytest
 
@@ -17,23 +18,30 @@ def results():
     v = load_vehicle()
     p = load_profile("native", v)
     targets = load_targets(data_dir("fixtures") / "targets.yaml")
-    return {n: check_targets(evaluate(fixture_trace(n), p, v), targets) for n in ALL_FIXTURES}
+    out = {}
+    for n in ALL_FIXTURES:
+        rep = evaluate(fixture_trace(n), p, v)
+        out[n] = (check_targets(rep, targets), rep)
+    return out
 
 
 def test_every_fixture_meets_its_targets_but_the_listed_misses(results):
     known = load_known_misses(data_dir("fixtures") / "known_misses.yaml")
     assert set(known) <= set(ALL_FIXTURES), "known_misses.yaml names a fixture that does not exist"
-    new, fixed = [], []
-    for name, res in results.items():
+    new, fixed, worse = [], [], []
+    for name, (res, rep) in results.items():
         assert res, f"{name}: no targets checked"
         names = {r["name"] for r in res}
         listed = known.get(name, {})
         assert set(listed) <= names, f"{name}: known_misses.yaml lists targets that do not exist: {set(listed) - names}"
         value = {r["name"]: (r["value"], r["target"]) for r in res}
-        n, f = compare_known(res, listed)
+        n, f, w = compare_known(res, listed, rep)
         new += [f"{name}: {m} = {value[m][0]} (target {value[m][1]})" for m in n]
         fixed += [f"{name}: {m} = {value[m][0]}" for m in f]
+        worse += [f"{name}: {m}" for m in w]
+    assert known, "no known misses loaded"
     assert not new, "targets newly missed (regressions):\n" + "\n".join(new)
+    assert not worse, "known misses beyond their bounds (regressions):\n" + "\n".join(worse)
     assert not fixed, "targets now met: delete them from fixtures/known_misses.yaml:\n" + "\n".join(fixed)
 
 
@@ -44,3 +52,35 @@ def test_the_known_misses_file_is_checked(tmp_path):
     p.write_text("song_t3_7: [wheels.fl.coverage]\n")
     with pytest.raises(ConfigError, match="must map metric paths"):
         load_known_misses(p)
+    p.write_text("song_t3_7:\n  wheels.fl.false_high_events: detection lag\n")  # a reason without a bound
+    with pytest.raises(ConfigError, match="needs 'why' and 'bound'"):
+        load_known_misses(p)
+    p.write_text("song_t3_7:\n  wheels.fl.coverage: {why: x, bound: 0.5, longest_s: 1}\n")
+    with pytest.raises(ConfigError, match="false_high_events only"):
+        load_known_misses(p)
+
+
+def test_a_known_miss_that_gets_worse_fails(results):
+    """song_t3_7 FL is listed for one 6 ms false-high event: 40 events lasting 2 s are a regression, as is a
+    longer single event; the measured run itself is within its bound."""
+    known = load_known_misses(data_dir("fixtures") / "known_misses.yaml")
+    res, rep = results["song_t3_7"]
+    listed = known["song_t3_7"]
+    name = "wheels.fl.false_high_events"
+    assert name in listed
+    assert compare_known(res, listed, rep)[2] == []
+    inflated = [dict(r, value=40, **{"pass": False}) if r["name"] == name else r for r in res]
+    rep40 = dict(rep, wheels=dict(rep["wheels"], fl=dict(rep["wheels"]["fl"], false_high_events=40,
+                                                          false_high_longest_s=2.0)))
+    worse = compare_known(inflated, listed, rep40)[2]
+    assert len(worse) == 1 and worse[0].startswith(name) and "40" in worse[0]
+    one_long = [dict(r, value=1, **{"pass": False}) if r["name"] == name else r for r in res]
+    rep_long = dict(rep, wheels=dict(rep["wheels"], fl=dict(rep["wheels"]["fl"], false_high_longest_s=2.0)))
+    worse = compare_known(one_long, listed, rep_long)[2]
+    assert len(worse) == 1 and "longest event 2.0 s" in worse[0]
+    # a miss with no value today (iso3888_mu04: no excited sample) that gains one must be re-measured
+    res_i, rep_i = results["iso3888_mu04"]
+    gained = [dict(r, value=0.1, **{"pass": False}) if r["name"] == "wheels.fl.share_valid_when_excited" else r
+              for r in res_i]
+    worse = compare_known(gained, known["iso3888_mu04"], rep_i)[2]
+    assert len(worse) == 1 and "re-measure" in worse[0]

@@ -125,3 +125,35 @@ def test_sample_mode_only_where_the_imu_comes_at_the_cycle_rate():
     assert Cycle(load_profile("ford_fusion_2017", fv), fv).trigger == -1  # 50-100 Hz messages: held, timer mode
     with pytest.raises(ConfigError, match="step_on"):
         Cycle(load_profile("native", v), v, step_on="imu")
+
+
+@pytest.mark.parametrize("trace, profile, vehicle, tire", [
+    ("fixtures/real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz", "ford_fusion_2017",
+     "ford_fusion_2017", False),  # 100/50 Hz inputs held by a 1 kHz cycle, a capture gap, faults
+    ("fixtures/sim/split_mu_braking.log.gz", "native", "bmw_320i", False),  # 1 kHz inputs, torques, ABS
+    ("fixtures/sim/tire_cornering_mu03.log.gz", "native", "bmw_320i", True),  # the in-tire source's frames
+])
+def test_block_replay_sends_the_frames_of_one_call_per_cycle(trace, profile, vehicle, tire, tmp_path):
+    """The block path (cycles in njit, no callback) and one Python call per cycle: the same log byte for
+    byte, the same per-cycle outputs, counts and faults."""
+    from pathlib import Path
+
+    from mufric_ecu.estimation.layout import O_FX, O_MU
+    from mufric_ecu.estimation.tiresource import TireSourceConfig
+
+    path = Path(__file__).resolve().parents[2] / trace
+    v = load_vehicle(vehicle)
+    tr = read_candump(path)
+    cfg = TireSourceConfig() if tire else None
+    per_call = []
+    a = replay_offline(tr, Cycle(load_profile(profile, v), v, tire=cfg), tmp_path / "a.log",
+                       on_cycle=lambda k, t, c: per_call.append(c.est.out[:, [O_MU, O_FX]].copy()))
+    cb = Cycle(load_profile(profile, v), v, tire=cfg)
+    b = replay_offline(tr, cb, tmp_path / "b.log", capture_cols=(O_MU, O_FX))
+    assert a.cycles == b.cycles > 5000
+    assert (a.frames_in, a.frames_out, a.faults_seen, a.status_counts) == \
+        (b.frames_in, b.frames_out, b.faults_seen, b.status_counts)
+    assert (tmp_path / "a.log").read_bytes() == (tmp_path / "b.log").read_bytes()
+    assert np.array_equal(np.array(per_call), b.captured, equal_nan=True)
+    assert np.isfinite(b.captured[:, :4, 1]).mean() > 0.5  # forces were computed: not only NaN compared
+    assert b.outputs is not None and b.outputs.n == b.frames_out

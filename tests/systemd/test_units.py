@@ -1,8 +1,9 @@
-"""The systemd unit: `systemd-analyze verify` and the security exposure quoted in the README."""
+"""The systemd unit: `systemd-analyze verify` and the security exposure quoted in docs/runtime.md."""
 
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -14,7 +15,8 @@ UNIT = ROOT / "systemd" / "mufric-ecu.service"
 def unit_against_installed_script(tmp_path):
     """The unit with ExecStart/ExecStartPre pointing at the console script this install provides
     (verify checks that the executable exists)."""
-    exe = shutil.which("mufric-ecu")
+    beside = Path(sys.executable).parent / "mufric-ecu"  # the running (virtual) environment's own script first
+    exe = str(beside) if beside.is_file() else shutil.which("mufric-ecu")
     assert exe, "the mufric-ecu console script is not installed"
     p = tmp_path / "mufric-ecu.service"
     p.write_text(UNIT.read_text().replace("/usr/local/bin/mufric-ecu", exe))
@@ -36,8 +38,8 @@ def test_security_exposure_matches_readme(tmp_path):
     assert m, r.stdout[-500:] + r.stderr
     exposure = float(m.group(1))
     assert exposure <= 3.0
-    readme = (ROOT / "README.md").read_text()
-    assert f"exposure {exposure}" in readme, f"README must quote the measured exposure {exposure}"
+    readme = (ROOT / "docs" / "runtime.md").read_text()
+    assert f"exposure {exposure}" in readme, f"docs/runtime.md must quote the measured exposure {exposure}"
 
 
 def test_unit_keeps_what_the_jit_and_sched_fifo_need():
