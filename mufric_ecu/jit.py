@@ -4,7 +4,8 @@
 of the function's own source file only: it does not notice changes in other files, so a kernel
 that calls another (or reads a layout constant from another module) can load stale machine code
 after an edit or an upgrade. The cache therefore lives in a directory named after a hash of all
-of this package's sources: ``$NUMBA_CACHE_DIR/<hash>`` when the variable is set (the systemd unit
+of this package's sources and of the product's own DBCs (``mufric*.dbc``: the message layouts and the
+value tables that ``constants.py`` mirrors): ``$NUMBA_CACHE_DIR/<hash>`` when the variable is set (the systemd unit
 sets it), else ``~/.cache/mufric-ecu/numba/<hash>``.
 
 ``error_model="numpy"`` makes a division by zero return inf/nan instead of raising: kernels guard
@@ -14,6 +15,7 @@ kernels match their NumPy references where the algebra is the same.
 
 import hashlib
 import os
+from importlib import resources
 from pathlib import Path
 
 import numba
@@ -21,12 +23,24 @@ import numba
 JIT_OPTIONS = dict(cache=True, nogil=True, error_model="numpy", fastmath=False, boundscheck=False)
 
 
-def _source_hash() -> str:
+def _dbc_dir() -> Path | None:
+    try:
+        return Path(str(resources.files("mufric_ecu.data.dbc")))
+    except ModuleNotFoundError:  # a source tree without the data mapping: the sources alone
+        return None
+
+
+def _source_hash(root: Path | None = None, dbc_dir: Path | None = None) -> str:
     h = hashlib.sha256()
-    root = Path(__file__).resolve().parent
+    root = root or Path(__file__).resolve().parent
     for p in sorted(root.rglob("*.py")):
         h.update(str(p.relative_to(root)).encode())
         h.update(p.read_bytes())
+    dbc_dir = dbc_dir or _dbc_dir()
+    if dbc_dir is not None:
+        for p in sorted(dbc_dir.glob("mufric*.dbc")):
+            h.update(p.name.encode())
+            h.update(p.read_bytes())
     return h.hexdigest()[:16]
 
 

@@ -1,6 +1,6 @@
 """The latency check: a trace replayed onto SocketCAN, the daemon's answers recorded with kernel time stamps.
 
-For each friction frame (0x180) the latency is the time since the newest input frame of the trigger ID
+For each friction frame (MUFRIC_MU_WHEEL) the latency is the time since the newest input frame of the trigger ID
 before it (by default the trace's most frequent ID: the IMU message), kernel time stamps on both sides;
 each trigger frame counts once (a later output that saw no newer input is not a new answer). The floor is the
 same measurement against a minimal responder (raw socket; drains, answers the newest trigger frame with a reply
@@ -29,9 +29,10 @@ import numpy as np
 from ..canio.candump import read_candump
 from ..canio.frames import FRAME_BYTES, frame_fields, write_frame
 from ..canio.player import play
+from ..constants import ID_MU_WHEEL
 from ..errors import BusError, MufricError
 
-OUT_ID = 0x180  # MUFRIC_MU_WHEEL
+OUT_ID = ID_MU_WHEEL
 
 
 def stats_us(a_ns) -> dict:

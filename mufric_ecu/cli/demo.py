@@ -14,6 +14,7 @@ import numpy as np
 from ..canio.candump import read_candump
 from ..canio.frames import FrameBuffer
 from ..canio.player import play
+from ..constants import ID_MU_WHEEL, OUTPUT_IDS, STATUS_NAMES
 from ..offline.decode import decode_outputs
 from ..resources import data_dir
 from ..runtime.config import ServiceConfig
@@ -21,7 +22,7 @@ from ..runtime.service import Service
 
 DEMO_TRACE = "real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz"
 DEMO_PROFILE = "ford_fusion_2017"
-STATUS = {0: "VALID", 1: "NOT_OBSERVABLE", 2: "DEGRADED", 3: "INVALID"}
+STATUS = STATUS_NAMES
 
 
 def add_parser(sub):
@@ -68,7 +69,7 @@ def _collect(bus):
         m = bus.recv(0)
         if m is None:
             break
-        if m.arbitration_id in (0x180, 0x181, 0x1F0):
+        if m.arbitration_id in OUTPUT_IDS:
             msgs.append(m)
     buf = FrameBuffer(max(len(msgs), 1))
     for m in msgs:
@@ -80,7 +81,7 @@ def _collect(bus):
 
 def _print_table(table, svc):
     cols = {n: i for i, n in enumerate(table.columns)}
-    wheel_rows = table.ids == 0x180
+    wheel_rows = table.ids == ID_MU_WHEEL
     v = table.values[wheel_rows]
     print(f"\n{int(wheel_rows.sum())} friction frames received (E2E and counters checked)")
     print("medians over the frames that carry a value:")

@@ -35,12 +35,6 @@ from .e2e import e2e_p5_check, e2e_p5_protect
 from .layout import (
     E2E_FORD_SUM,
     E2E_P5,
-    F_C,
-    F_K,
-    F_OFFSET,
-    F_RAW_HI,
-    F_RAW_LO,
-    F_SCALE,
     INTCONV_EXACT,
     INTCONV_NONE,
     M_CNT_SIG,
@@ -55,16 +49,22 @@ from .layout import (
     M_SIG0,
     MF_EXT,
     MF_FD,
-    S_BE,
-    S_FLOAT,
-    S_INTCONV,
-    S_LEN,
-    S_NA0,
-    S_NA1,
-    S_NNA,
-    S_POS,
-    S_SIGNED,
-    S_SLOT,
+    SIG_BE,
+    SIG_C,
+    SIG_FLOAT,
+    SIG_INTCONV,
+    SIG_K,
+    SIG_LEN,
+    SIG_NA0,
+    SIG_NA1,
+    SIG_NNA,
+    SIG_OFFSET,
+    SIG_POS,
+    SIG_RAW_HI,
+    SIG_RAW_LO,
+    SIG_SCALE,
+    SIG_SIGNED,
+    SIG_SLOT,
 )
 
 # codec state, message rows: receive side, then the transmit counter
@@ -72,7 +72,7 @@ from .layout import (
  MS_SAMPLE_T_NS) = range(10)
 CODEC_STATE_COLS = 10
 # codec state, last row: frames seen, frames not decoded by cause, encoder events
-ST_FRAMES, ST_UNKNOWN_ID, ST_ERROR_FRAMES, ST_RTR, ST_NA_VALUES, ST_ENC_NAN, ST_ENC_CLAMPED = range(7)
+CS_FRAMES, CS_UNKNOWN_ID, CS_ERROR_FRAMES, CS_RTR, CS_NA_VALUES, CS_ENC_NAN, CS_ENC_CLAMPED = range(7)
 
 # Production rule (opendbc): a message is rejected while its counter has failed this often
 # (+1 per bad counter, -1 per good one).
@@ -269,10 +269,10 @@ def _convert(v, k, c):
 @njit(inline="always")
 def signal_decode(buf, base, s, sig_i, sig_f):
     """(ok, value) of signal row ``s`` in the frame at ``buf[base:]`` (inlined: see raw_to_value)."""
-    raw = bits_extract(buf, base, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE])
-    return raw_to_value(raw, sig_i[s, S_LEN], sig_i[s, S_FLOAT], sig_i[s, S_SIGNED], sig_i[s, S_NNA],
-                        sig_i[s, S_NA0], sig_i[s, S_NA1], sig_i[s, S_INTCONV], sig_f[s, F_SCALE],
-                        sig_f[s, F_OFFSET], sig_f[s, F_K], sig_f[s, F_C])
+    raw = bits_extract(buf, base, sig_i[s, SIG_POS], sig_i[s, SIG_LEN], sig_i[s, SIG_BE])
+    return raw_to_value(raw, sig_i[s, SIG_LEN], sig_i[s, SIG_FLOAT], sig_i[s, SIG_SIGNED], sig_i[s, SIG_NNA],
+                        sig_i[s, SIG_NA0], sig_i[s, SIG_NA1], sig_i[s, SIG_INTCONV], sig_f[s, SIG_SCALE],
+                        sig_f[s, SIG_OFFSET], sig_f[s, SIG_K], sig_f[s, SIG_C])
 
 
 @njit
@@ -300,17 +300,17 @@ def frame_message(cid, msg_i):
 def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
     """Validate the frame at ``buf[base:]``; message row if accepted, else -1 (with the cause counted)."""
     top = cstate.shape[0] - 1  # the global counters row
-    cstate[top, ST_FRAMES] += 1
+    cstate[top, CS_FRAMES] += 1
     cid = frame_id_word(buf, base)
     if cid & CAN_ERR_FLAG:
-        cstate[top, ST_ERROR_FRAMES] += 1
+        cstate[top, CS_ERROR_FRAMES] += 1
         return -1
     if cid & CAN_RTR_FLAG:
-        cstate[top, ST_RTR] += 1
+        cstate[top, CS_RTR] += 1
         return -1
     m = frame_message(cid, msg_i)
     if m < 0:
-        cstate[top, ST_UNKNOWN_ID] += 1
+        cstate[top, CS_UNKNOWN_ID] += 1
         return -1
     length = msg_i[m, M_LEN]
     if np.int64(buf[base + OFF_LEN]) < length:
@@ -324,7 +324,7 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
         return -1
     if kind == E2E_FORD_SUM:
         cs = msg_i[m, M_CS_SIG]
-        stored = np.int64(bits_extract(buf, base, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
+        stored = np.int64(bits_extract(buf, base, sig_i[cs, SIG_POS], sig_i[cs, SIG_LEN], sig_i[cs, SIG_BE]))
         if stored != ford_sum_checksum(buf, base, m, sig_i, msg_i):
             cstate[m, MS_CRC_ERR] += 1
             cstate[m, MS_REJECTED] += 1
@@ -332,10 +332,10 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
     cs = msg_i[m, M_CNT_SIG]
     periods = np.int64(0)  # frames since the last one by the counter; 0: unknown
     if cs >= 0:
-        cnt = np.int64(bits_extract(buf, base, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE]))
+        cnt = np.int64(bits_extract(buf, base, sig_i[cs, SIG_POS], sig_i[cs, SIG_LEN], sig_i[cs, SIG_BE]))
         last = cstate[m, MS_LAST_CNT]
         if last >= 0:
-            modulus = np.int64(1) << sig_i[cs, S_LEN]
+            modulus = np.int64(1) << sig_i[cs, SIG_LEN]
             periods = (cnt - last) % modulus
             if (last + 1) % modulus != cnt:
                 cstate[m, MS_CNT_ERR] += 1
@@ -387,7 +387,7 @@ def ford_sum_checksum(buf, base, m, sig_i, msg_i):
     for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
         if s == cs:
             continue
-        raw = np.int64(bits_extract(buf, base, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE]) & _mask(16))
+        raw = np.int64(bits_extract(buf, base, sig_i[s, SIG_POS], sig_i[s, SIG_LEN], sig_i[s, SIG_BE]) & _mask(16))
         total += (raw & 0xFF) + (raw >> 8)
     return (0xFF - total) & 0xFF
 
@@ -415,13 +415,13 @@ def decode_frame(buf, base, t_ns, sig_i, sig_f, msg_i, values, cstate):
         return m
     top = cstate.shape[0] - 1
     for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
-        slot = sig_i[s, S_SLOT]
+        slot = sig_i[s, SIG_SLOT]
         if slot < 0:
             continue
         ok, v = signal_decode(buf, base, s, sig_i, sig_f)
         values[slot] = v
         if not ok:
-            cstate[top, ST_NA_VALUES] += 1
+            cstate[top, CS_NA_VALUES] += 1
     return m
 
 
@@ -443,14 +443,14 @@ def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, cstate):
         if m < 0:
             continue
         for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
-            slot = sig_i[s, S_SLOT]
+            slot = sig_i[s, SIG_SLOT]
             if slot < 0:
                 continue
             ok, v = signal_decode(buf, base, s, sig_i, sig_f)
             if ok:
                 rows[i, slot] = v
             else:
-                cstate[top, ST_NA_VALUES] += 1
+                cstate[top, CS_NA_VALUES] += 1
 
 
 @njit
@@ -490,9 +490,9 @@ def value_to_raw(v, length, fw, signed, nna, na0, scale, offset, k, c, lo, hi):
 @njit(inline="always")
 def signal_raw(v, s, sig_i, sig_f):
     """value_to_raw for signal row ``s`` (inlined: see raw_to_value)."""
-    return value_to_raw(v, sig_i[s, S_LEN], sig_i[s, S_FLOAT], sig_i[s, S_SIGNED], sig_i[s, S_NNA],
-                        sig_i[s, S_NA0], sig_f[s, F_SCALE], sig_f[s, F_OFFSET], sig_f[s, F_K], sig_f[s, F_C],
-                        sig_f[s, F_RAW_LO], sig_f[s, F_RAW_HI])
+    return value_to_raw(v, sig_i[s, SIG_LEN], sig_i[s, SIG_FLOAT], sig_i[s, SIG_SIGNED], sig_i[s, SIG_NNA],
+                        sig_i[s, SIG_NA0], sig_f[s, SIG_SCALE], sig_f[s, SIG_OFFSET], sig_f[s, SIG_K], sig_f[s, SIG_C],
+                        sig_f[s, SIG_RAW_LO], sig_f[s, SIG_RAW_HI])
 
 
 @njit
@@ -527,24 +527,24 @@ def message_encode(m, values, sig_i, sig_f, msg_i, buf, base, width, cstate):
     cs = msg_i[m, M_CNT_SIG]
     for s in range(msg_i[m, M_SIG0], msg_i[m, M_SIG0] + msg_i[m, M_NSIG]):
         if s == cs:
-            raw = np.uint64(cstate[m, MS_TX_CNT]) & _mask(sig_i[s, S_LEN])
+            raw = np.uint64(cstate[m, MS_TX_CNT]) & _mask(sig_i[s, SIG_LEN])
         else:
-            slot = sig_i[s, S_SLOT]
+            slot = sig_i[s, SIG_SLOT]
             if slot < 0:
                 continue
             raw, event = signal_raw(values[slot], s, sig_i, sig_f)
             if event == ENC_NAN:
-                cstate[top, ST_ENC_NAN] += 1
+                cstate[top, CS_ENC_NAN] += 1
             elif event == ENC_CLAMPED:
-                cstate[top, ST_ENC_CLAMPED] += 1
-        bits_insert(buf, base, sig_i[s, S_POS], sig_i[s, S_LEN], sig_i[s, S_BE], raw)
+                cstate[top, CS_ENC_CLAMPED] += 1
+        bits_insert(buf, base, sig_i[s, SIG_POS], sig_i[s, SIG_LEN], sig_i[s, SIG_BE], raw)
     if cs >= 0:
-        cstate[m, MS_TX_CNT] = (cstate[m, MS_TX_CNT] + 1) % (np.int64(1) << sig_i[cs, S_LEN])
+        cstate[m, MS_TX_CNT] = (cstate[m, MS_TX_CNT] + 1) % (np.int64(1) << sig_i[cs, SIG_LEN])
     if msg_i[m, M_E2E] == E2E_P5:
         e2e_p5_protect(buf, base + OFF_DATA, length, msg_i[m, M_DATAID])
     elif msg_i[m, M_E2E] == E2E_FORD_SUM:
         cs = msg_i[m, M_CS_SIG]
-        bits_insert(buf, base, sig_i[cs, S_POS], sig_i[cs, S_LEN], sig_i[cs, S_BE],
+        bits_insert(buf, base, sig_i[cs, SIG_POS], sig_i[cs, SIG_LEN], sig_i[cs, SIG_BE],
                     np.uint64(ford_sum_checksum(buf, base, m, sig_i, msg_i)))
 
 

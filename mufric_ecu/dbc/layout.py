@@ -25,10 +25,10 @@ import numpy as np
 from ..errors import DbcError
 
 # sig_i columns
-S_MSG, S_POS, S_LEN, S_BE, S_SIGNED, S_FLOAT, S_SLOT, S_NNA, S_NA0, S_NA1, S_INTCONV = range(11)
+SIG_MSG, SIG_POS, SIG_LEN, SIG_BE, SIG_SIGNED, SIG_FLOAT, SIG_SLOT, SIG_NNA, SIG_NA0, SIG_NA1, SIG_INTCONV = range(11)
 SIG_I_COLS = 11
 # sig_f columns
-F_SCALE, F_OFFSET, F_K, F_C, F_MIN, F_MAX, F_RAW_LO, F_RAW_HI = range(8)
+SIG_SCALE, SIG_OFFSET, SIG_K, SIG_C, SIG_MIN, SIG_MAX, SIG_RAW_LO, SIG_RAW_HI = range(8)
 SIG_F_COLS = 8
 # msg_i columns
 M_ID, M_LEN, M_FLAGS, M_E2E, M_DATAID, M_CNT_SIG, M_TIMEOUT_NS, M_SIG0, M_NSIG, M_CS_SIG, M_PERIOD_NS = range(11)
@@ -205,7 +205,7 @@ def build_layout(entries: list) -> Layout:
         msg_rows.append([msg.frame_id, msg.length, flags, e.e2e_profile, e.data_id, cnt_row, e.timeout_ns,
                          first, len(sig_rows) - first, cs_row, e.period_ns])
         msg_names.append(msg.name)
-    n_slots = max([r[S_SLOT] for r in sig_rows] + [-1]) + 1
+    n_slots = max([r[SIG_SLOT] for r in sig_rows] + [-1]) + 1
     return Layout(
         sig_i=np.array(sig_rows, dtype=np.int64).reshape(-1, SIG_I_COLS),
         sig_f=np.array(sigf_rows, dtype=np.float64).reshape(-1, SIG_F_COLS),

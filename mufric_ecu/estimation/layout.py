@@ -51,17 +51,6 @@ N_OUT = 15
 (D_VX, D_VY, D_PHI, D_THETA, D_AX, D_AY, D_AZ, D_VREF, D_SLIPPING, D_FAULTS) = range(10)
 N_DIAG = 10
 
-# fault bits returned by the step (and kept in diag[D_FAULTS])
-F_CORE_MISSING = 1  # ax, ay or yaw rate missing or stale
-F_AZ_MISSING = 2
-F_ROLL_MISSING = 4
-F_PITCH_MISSING = 8
-F_STEER_MISSING = 16
-F_WHEEL_MISSING = 32
-F_STANDSTILL = 64
-F_REVERSING = 128
-F_BODY_SLIDING = 256  # side-slip rate |a_y - v_x r| beyond sideslip_rate_max: the car slides or spins
-F_TORQUE_IMPLAUSIBLE = 512  # wheel torques present but their total disagrees with the 6-DoF force: not used
 
 
 # --- flat buffers ---------------------------------------------------------------------------------

@@ -32,6 +32,21 @@ from ..config.inputs import (
     IN_YAW_RATE,
     N_INPUTS,
 )
+from ..constants import (
+    F_AZ_MISSING,
+    F_BODY_SLIDING,
+    F_CORE_MISSING,
+    F_PITCH_MISSING,
+    F_REVERSING,
+    F_ROLL_MISSING,
+    F_STANDSTILL,
+    F_STEER_MISSING,
+    F_TORQUE_IMPLAUSIBLE,
+    F_WHEEL_MISSING,
+    ST_DEGRADED,
+    ST_INVALID,
+    ST_VALID,
+)
 from ..jit import njit
 from ..kernels.arx import arx_step
 from ..kernels.body import attitude_update, bias_update, gravity_remove, lever_arm_remove
@@ -45,7 +60,7 @@ from ..kernels.corner import (
     wheel_torque_force,
 )
 from ..kernels.filters import biquad_step, sample_diff
-from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_VALID, fusion_road, fusion_wheel, split_axle
+from ..kernels.fusion import fusion_road, fusion_wheel, split_axle
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
@@ -67,16 +82,6 @@ from .layout import (
     D_VREF,
     D_VX,
     D_VY,
-    F_AZ_MISSING,
-    F_BODY_SLIDING,
-    F_CORE_MISSING,
-    F_PITCH_MISSING,
-    F_REVERSING,
-    F_ROLL_MISSING,
-    F_STANDSTILL,
-    F_STEER_MISSING,
-    F_TORQUE_IMPLAUSIBLE,
-    F_WHEEL_MISSING,
     N_LPF,
     N_OUT,
     N_P,
@@ -241,7 +246,7 @@ S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU = 106, 110, 114, 118, 122, 126  # pe
 
 @njit
 def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
-    """Advance the estimator one cycle. Returns the fault bits (layout.F_*).
+    """Advance the estimator one cycle. Returns the fault bits (constants.F_*).
 
     u (N_INPUTS,): latest decoded inputs (NaN: not available); u_t_ns: each one's sample time;
     pf, pi: flat parameters (layout.Params.f, .i); sf, si: flat state (layout.State.f, .i);

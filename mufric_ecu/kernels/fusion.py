@@ -16,10 +16,9 @@ README, "Calibration".
 
 import math
 
+from ..constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from ..jit import njit
 from .brush import brush_invert
-
-ST_VALID, ST_NOT_OBSERVABLE, ST_DEGRADED, ST_INVALID = 0, 1, 2, 3
 
 
 @njit

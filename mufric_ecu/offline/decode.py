@@ -94,14 +94,14 @@ def write_csv(table: Table, fh):
 def health_lines(table: Table) -> list:
     """Human lines about frames that were not decoded (to stderr)."""
     s = codec.stats_of(table.cstate)
-    out = [f"{table.values.shape[0]} frames decoded of {int(s[codec.ST_FRAMES])} read"]
+    out = [f"{table.values.shape[0]} frames decoded of {int(s[codec.CS_FRAMES])} read"]
     for name, row in zip(table.message_names, table.cstate[:-1], strict=False):
         bad = {k: int(row[c]) for k, c in (("crc", codec.MS_CRC_ERR), ("counter", codec.MS_CNT_ERR),
                                              ("length", codec.MS_LEN_ERR), ("rejected", codec.MS_REJECTED)) if row[c]}
         if bad:
             out.append(f"{name}: " + ", ".join(f"{k} {v}" for k, v in bad.items()))
-    if s[codec.ST_NA_VALUES]:
-        out.append(f"{int(s[codec.ST_NA_VALUES])} values marked not available by the DBC")
-    if s[codec.ST_ERROR_FRAMES]:
-        out.append(f"{int(s[codec.ST_ERROR_FRAMES])} error frames ignored")
+    if s[codec.CS_NA_VALUES]:
+        out.append(f"{int(s[codec.CS_NA_VALUES])} values marked not available by the DBC")
+    if s[codec.CS_ERROR_FRAMES]:
+        out.append(f"{int(s[codec.CS_ERROR_FRAMES])} error frames ignored")
     return out

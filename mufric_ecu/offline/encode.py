@@ -18,7 +18,7 @@ from ..canio.frames import FRAME_BYTES, frame_fields
 from ..config.inputs import INPUT_INDEX, N_INPUTS
 from ..config.profile import Profile
 from ..dbc import codec
-from ..dbc.layout import S_MSG, S_SLOT
+from ..dbc.layout import SIG_MSG, SIG_SLOT
 from ..errors import TraceError
 
 
@@ -32,9 +32,9 @@ def encode_csv(csv_path, profile: Profile, out_path, channel: str = "can0") -> i
     frame = np.zeros(FRAME_BYTES, dtype=np.uint8)
     slot_msgs: dict[int, set[int]] = {}
     for s in range(layout.sig_i.shape[0]):
-        slot = int(layout.sig_i[s, S_SLOT])
+        slot = int(layout.sig_i[s, SIG_SLOT])
         if 0 <= slot < N_INPUTS:
-            slot_msgs.setdefault(slot, set()).add(int(layout.sig_i[s, S_MSG]))
+            slot_msgs.setdefault(slot, set()).add(int(layout.sig_i[s, SIG_MSG]))
     try:
         fh = open(csv_path, newline="", encoding="utf-8")
     except OSError as exc:

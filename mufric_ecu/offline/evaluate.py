@@ -18,12 +18,13 @@ import numpy as np
 
 from ..canio.candump import read_candump
 from ..config.yamlio import load_yaml
+from ..constants import ID_MU_ROAD, ID_MU_WHEEL, ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from ..dbc import codec
 from ..errors import ConfigError, TraceError
 from ..estimation.layout import O_FX, P_CALPHA, P_CKAPPA, P_EPS_MIN
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS
 from ..kernels.brush import brush_invert
-from ..kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, TF_CONFLICT, TF_ESTIMATE, TF_NARROWED
+from ..kernels.fusion import TF_CONFLICT, TF_ESTIMATE, TF_NARROWED
 from ..kernels.slip import slip_lin_util
 from ..runtime.offline import replay_offline
 from ..sim.truth import WHEELS, load_truth, truth_path
@@ -163,8 +164,8 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         fx_cycles = res.captured[:, :4, 0]
     cols = {c: i for i, c in enumerate(outs.columns)}
     W = [w.upper() for w in WHEELS]
-    mw = outs.ids == 0x180
-    mr = outs.ids == 0x181
+    mw = outs.ids == ID_MU_WHEEL
+    mr = outs.ids == ID_MU_ROAD
     t_w = outs.t_ns[mw] / 1e9
     vw = outs.values[mw]
     idx = _truth_at(tru, t_w)
@@ -186,7 +187,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
     for i, w in enumerate(WHEELS):
         est, lo, hi = (vw[:, cols[f"{n}_{W[i]}"]] for n in ("MuEst", "MuLo", "MuHi"))
         st = vw[:, cols[f"Status_{W[i]}"]]
-        st = np.where(np.isfinite(st), st, 3).astype(np.int64)
+        st = np.where(np.isfinite(st), st, ST_INVALID).astype(np.int64)
         mu_t = tru[f"mu_peak_x_{w}"][idx].astype(np.float64)
         util = tru[f"mu_util_{w}"][idx]
         peak = np.maximum(tru[f"mu_peak_x_{w}"][idx], tru[f"mu_peak_y_{w}"][idx])
@@ -226,7 +227,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         jr = _truth_at(tru, t_r)
         mu_road = np.mean([tru[f"mu_peak_x_{w}"][jr] for w in WHEELS], axis=0).astype(np.float64)
         st = vr[:, cols["MuRoadStatus"]]
-        st = np.where(np.isfinite(st), st, 3).astype(np.int64)
+        st = np.where(np.isfinite(st), st, ST_INVALID).astype(np.int64)
         report["road"] = channel_metrics(t_r, vr[:, cols["MuRoad"]], vr[:, cols["MuRoadLo"]], vr[:, cols["MuRoadHi"]],
                                          st, mu_road)
         series["road"] = {"t": t_r, "est": vr[:, cols["MuRoad"]], "lo": vr[:, cols["MuRoadLo"]],

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from .. import constants as C
 from ..config.inputs import (
     IN_AX,
     IN_AY,
@@ -79,9 +80,9 @@ class ReferenceEstimator:
                                                         ("r", IN_YAW_RATE), ("st", IN_STEER_DEG))}
         ok_w = [self.valid(u, u_t, IN_W_FL + i, t) for i in range(4)]
         core = ok["ax"] and ok["ay"] and ok["r"]
-        faults = ((0 if core else L.F_CORE_MISSING) | (0 if ok["az"] else L.F_AZ_MISSING)
-                  | (0 if ok["p"] else L.F_ROLL_MISSING) | (0 if ok["q"] else L.F_PITCH_MISSING)
-                  | (0 if ok["st"] else L.F_STEER_MISSING) | (0 if all(ok_w) else L.F_WHEEL_MISSING))
+        faults = ((0 if core else C.F_CORE_MISSING) | (0 if ok["az"] else C.F_AZ_MISSING)
+                  | (0 if ok["p"] else C.F_ROLL_MISSING) | (0 if ok["q"] else C.F_PITCH_MISSING)
+                  | (0 if ok["st"] else C.F_STEER_MISSING) | (0 if all(ok_w) else C.F_WHEEL_MISSING))
         # conditioning
         names = ("ax", "ay", "az", "p", "q", "r")
         slots = (IN_AX, IN_AY, IN_AZ, IN_ROLL_RATE, IN_PITCH_RATE, IN_YAW_RATE)
@@ -127,12 +128,12 @@ class ReferenceEstimator:
             self.vref_prev = vref
         standing = math.isfinite(vref) and abs(vref) < p[L.P_STANDSTILL] and not slipping  # locked wheels
         moving = self.vx > p[L.P_VMIN] and not slipping
-        faults |= (L.F_STANDSTILL if standing else 0) | (L.F_REVERSING if self.vx < -p[L.P_VMIN] else 0)
+        faults |= (C.F_STANDSTILL if standing else 0) | (C.F_REVERSING if self.vx < -p[L.P_VMIN] else 0)
         if core:  # side-slip rate a_y - v_x r, peak-held with a slow decay
             e = abs(ay_o - self.vx * r)
             self.sideslip = e if e > self.sideslip else self.sideslip + p[L.P_KSIDESLIP] * (e - self.sideslip)
         sliding = core and self.sideslip > p[L.P_SIDESLIP_MAX]
-        faults |= L.F_BODY_SLIDING if sliding else 0
+        faults |= C.F_BODY_SLIDING if sliding else 0
         self.slide_s = self.slide_s + dt if sliding else 0.0
         # a spin: beyond the slide window or the yaw rate at which the corner split still holds
         spinning = sliding and not (abs(r) < p[L.P_SLIDE_R_MAX] and self.slide_s <= p[L.P_SLIDE_WINDOW])
@@ -187,7 +188,7 @@ class ReferenceEstimator:
                  for i in range(4)]
         ax_new, n_tq, tq_unc = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar],
                                               f_tq, tq_on, p[L.P_TQ_TOL], p[L.P_TQ_SUM_TOL], p[L.P_TQ_SUM_FLOOR])
-        faults |= L.F_TORQUE_IMPLAUSIBLE if n_tq < 0 else 0
+        faults |= C.F_TORQUE_IMPLAUSIBLE if n_tq < 0 else 0
         for i in range(4):
             planar[i][1] = ax_new[i]
         for i in range(4):

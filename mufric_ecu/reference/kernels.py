@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 
+from ..constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+
 # --- filters ---------------------------------------------------------------------------------------
 
 class Biquad:
@@ -297,7 +299,7 @@ def wheel_vx(omega, R, xc, yc, vy, r, delta):
 
 # --- fusion ------------------------------------------------------------------------------------------
 
-VALID, NOT_OBSERVABLE, DEGRADED, INVALID = 0, 1, 2, 3
+VALID, NOT_OBSERVABLE, DEGRADED, INVALID = ST_VALID, ST_NOT_OBSERVABLE, ST_DEGRADED, ST_INVALID
 
 
 def fusion_wheel(u, eps, mu_a, lin, sigma, mu_nn, w_nn, gate, degraded, held_mu, held_age_s, c):

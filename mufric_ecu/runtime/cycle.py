@@ -10,13 +10,14 @@ import numpy as np
 
 from ..canio.frames import FRAME_BYTES
 from ..config.inputs import IN_AX, N_INPUTS
+from ..constants import ST_INVALID, SVC_RUNNING
 from ..dbc import codec
 from ..dbc.database import native_dbc
 from ..dbc.layout import (
     M_PERIOD_NS,
     M_TIMEOUT_NS,
-    S_MSG,
-    S_SLOT,
+    SIG_MSG,
+    SIG_SLOT,
     MessageEntry,
     SignalEntry,
     build_layout,
@@ -36,7 +37,6 @@ from ..estimation.tiresource import (
     tire_views,
 )
 from ..jit import njit
-from ..kernels.fusion import ST_INVALID
 from .config import STEP_ON
 
 OUTPUT_MESSAGES = ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD", "MUFRIC_HEALTH")
@@ -87,9 +87,9 @@ def slot_messages(sig_i, n_inputs, out):
     for k in range(n_inputs):
         out[k] = -1
     for s in range(sig_i.shape[0]):
-        slot = sig_i[s, S_SLOT]
+        slot = sig_i[s, SIG_SLOT]
         if 0 <= slot < n_inputs:
-            out[slot] = sig_i[s, S_MSG]
+            out[slot] = sig_i[s, SIG_MSG]
 
 
 @njit
@@ -214,7 +214,7 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
         send = (k % output_divisor) == 0
         if with_health:
             o_values[uptime_slot] = (t_k - t0) * 1e-9
-            o_values[state_slot] = 1.0
+            o_values[state_slot] = SVC_RUNNING
         n_out = N_FRICTION_MSGS + (1 if with_health else 0)
         faults = cycle_run(rows[i:j], t_rx[i:j], j - i, t_k, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg,
                            u_t_ns, pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate,

@@ -15,8 +15,8 @@ import numpy as np
 
 from ..canio.candump import CandumpWriter, Trace
 from ..config.rates import RATES
+from ..constants import ST_INVALID, SVC_RUNNING
 from ..estimation.layout import O_HI, O_LO, O_MU, O_STATUS
-from ..kernels.fusion import ST_INVALID
 from .cycle import Cycle
 
 BLOCK_CYCLES = 8192  # cycles per njit call of the block path (its buffers: 3 output frames per cycle)
@@ -75,7 +75,7 @@ def replay_offline(trace: Trace, cycle: Cycle, out_path=None, output_divisor: in
             with_health = (k % health_every) == 0
             send = (k % output_divisor) == 0
             if with_health:
-                cycle.set_health(Uptime=(t_k - t0) * 1e-9, ServiceState=1)
+                cycle.set_health(Uptime=(t_k - t0) * 1e-9, ServiceState=SVC_RUNNING)
             cycle.run(rows[i:j], t_rx[i:j], j - i, t_k, with_health=with_health)
             res.faults_seen |= cycle.faults
             if writer is not None:

@@ -21,6 +21,22 @@ from .. import __version__
 from ..canio.buslink import BusLink
 from ..config.profile import load_profile
 from ..config.vehicle import load_vehicle
+from ..constants import (
+    FAULT_BUS_DOWN,
+    FAULT_CLOCK_JUMP,
+    FAULT_COUNTER,
+    FAULT_CRC,
+    FAULT_ERROR_FRAMES,
+    FAULT_INPUT_MISSING,
+    FAULT_OPTIONAL_MISSING,
+    FAULT_OVERRUN,
+    FAULT_TORQUE_IMPLAUSIBLE,
+    FAULT_TX_FULL,
+    FAULT_WHEEL_MISSING,
+    SVC_DEGRADED,
+    SVC_RUNNING,
+    SVC_STOPPING,
+)
 from ..errors import BusError, ConfigError
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS, TireSource, TireSourceConfig
 from .config import ServiceConfig
@@ -30,18 +46,6 @@ from .ratekeeper import RateKeeper, TimingStats
 
 log = logging.getLogger(__name__)
 
-# fault codes of the health frame's ActiveFaults bit field (documented in README, "Fault codes")
-FAULT_INPUT_MISSING = 1 << 0  # a required input missing or stale
-FAULT_OPTIONAL_MISSING = 1 << 1  # an optional input missing or stale
-FAULT_WHEEL_MISSING = 1 << 2
-FAULT_CRC = 1 << 3  # E2E CRC failures in the last health period
-FAULT_COUNTER = 1 << 4  # alive-counter failures in the last health period
-FAULT_BUS_DOWN = 1 << 5  # receive/send errors on the bus, interface down
-FAULT_TX_FULL = 1 << 6  # transmit queue full
-FAULT_OVERRUN = 1 << 7  # deadline misses in the last health period
-FAULT_CLOCK_JUMP = 1 << 8
-FAULT_ERROR_FRAMES = 1 << 9
-FAULT_TORQUE_IMPLAUSIBLE = 1 << 10  # wheel torques disagree with the 6-DoF force (sign, scale): not used
 CLOCK_JUMP_NS = 50_000_000
 
 
@@ -242,8 +246,7 @@ class Service:
     def _fill_health(self, uptime_ns, since):
         import numpy as np
 
-        from ..dbc import codec
-        from ..estimation.layout import (
+        from ..constants import (
             F_AZ_MISSING,
             F_CORE_MISSING,
             F_PITCH_MISSING,
@@ -252,6 +255,7 @@ class Service:
             F_TORQUE_IMPLAUSIBLE,
             F_WHEEL_MISSING,
         )
+        from ..dbc import codec
 
         st = self.stats
         comp = st.window(st.compute_ns, since)
@@ -260,7 +264,7 @@ class Service:
         cs = self.cycle.cstate
         crc = int(cs[:-1, codec.MS_CRC_ERR].sum())
         cnt = int(cs[:-1, codec.MS_CNT_ERR].sum())
-        errf = int(cs[-1, codec.ST_ERROR_FRAMES])
+        errf = int(cs[-1, codec.CS_ERROR_FRAMES])
         prev = self._last_codec or (crc, cnt, errf, 0, 0, 0)
         lc = self.link.counters
         tl = self.tire_link.counters if self.tire_link is not None else None
@@ -293,7 +297,7 @@ class Service:
             WakeJitterMax=float(jit.max()) / 1e3 if jit.size else 0.0,
             LatencyMax=float(np.max(lat)) / 1e3 if lat.size else 0.0,
             DeadlineMisses=st.deadline_misses, ActiveFaults=faults,
-            ServiceState=2 if faults else 1)
+            ServiceState=SVC_DEGRADED if faults else SVC_RUNNING)
         self.notifier.status(f"cycles={self.counters['cycles']} misses={st.deadline_misses} faults=0x{faults:x}")
 
     def shutdown(self):
@@ -301,7 +305,7 @@ class Service:
         self.notifier.stopping()
         try:
             c = self.cycle
-            c.set_health(ServiceState=3)
+            c.set_health(ServiceState=SVC_STOPPING)
             c.run(self.link.rx.rows, self.link.rx.t_ns, 0, time.time_ns(), with_health=True, invalid=True)
             self.link.send_rows(c.o_frames, c.n_out(True))
         finally:

@@ -305,7 +305,7 @@ def test_error_rtr_and_unknown_frames_counted_not_decoded():
     acc, values, cst = run_decode(layout, buf)
     stats = codec.stats_of(cst)
     assert acc == 0
-    assert stats[codec.ST_RTR] == 1 and stats[codec.ST_ERROR_FRAMES] == 1 and stats[codec.ST_UNKNOWN_ID] == 2
+    assert stats[codec.CS_RTR] == 1 and stats[codec.CS_ERROR_FRAMES] == 1 and stats[codec.CS_UNKNOWN_ID] == 2
     assert np.isnan(values).all()
 
 
@@ -320,7 +320,7 @@ def test_not_available_raw_is_not_stored():
     assert msg.decode(data, decode_choices=False, scaling=False)["Ax"] == -32768
     acc, out, cst = run_decode(layout, buf)
     assert acc == 1 and np.isnan(out[layout.slot_of["MUFRIC_IN.Ax"]])
-    assert codec.stats_of(cst)[codec.ST_NA_VALUES] == 1
+    assert codec.stats_of(cst)[codec.CS_NA_VALUES] == 1
 
 
 def test_nan_friction_encodes_to_non_positive_value():
@@ -347,7 +347,7 @@ def test_encode_clamps_out_of_range():
     frame = np.zeros(FRAME_BYTES, np.uint8)
     codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0, cst)
     assert msg.decode(bytes(frame[8:40]), decode_choices=False)["MuEst_FL"] == pytest.approx(2.54)
-    assert codec.stats_of(cst)[codec.ST_ENC_CLAMPED] == 1
+    assert codec.stats_of(cst)[codec.CS_ENC_CLAMPED] == 1
 
 
 def test_multiplexed_signal_is_refused():

@@ -11,12 +11,12 @@ from hypothesis import strategies as st
 from mufric_ecu.config.inputs import IN_AY, IN_AZ, IN_STEER_DEG, IN_TQ_FL, IN_W_FL, IN_YAW_RATE, N_INPUTS
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.constants import F_BODY_SLIDING, ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.estimation.estimator import Estimator
 from mufric_ecu.estimation.layout import (
     D_PHI,
     D_VX,
     D_VY,
-    F_BODY_SLIDING,
     O_FX,
     O_FZ,
     O_HI,
@@ -29,7 +29,6 @@ from mufric_ecu.estimation.layout import (
     W_FL,
     W_RL,
 )
-from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.reference.estimator import ReferenceEstimator
 from mufric_ecu.sim.synthetic import drive as synthetic_drive
 from mufric_ecu.sim.synthetic import slide_yaw
@@ -212,7 +211,7 @@ def test_wheel_torques_of_the_wrong_sign_are_refused_and_reported():
     """A profile mapping brake torque with the wrong sign: the torques' total opposes the 6-DoF braking force,
     so they are not used (fault F_TORQUE_IMPLAUSIBLE), the corners keep the load share and the axle's split
     guard; with the right sign no fault."""
-    from mufric_ecu.estimation.layout import F_TORQUE_IMPLAUSIBLE
+    from mufric_ecu.constants import F_TORQUE_IMPLAUSIBLE
 
     fn, _ = _split_torques(5.0, (0.4, 0.2, 0.25, 0.15))
     runs = list(drive(2500, lambda k: -5.0 if k > 500 else 0.0, slip_fn=lambda k: -0.05 if k > 500 else 0.0,
@@ -295,7 +294,8 @@ def test_standstill_and_moving_off_again():
 def test_locked_wheels_are_not_standstill():
     """Wheels locked at 7 m/s^2 from 20 m/s read 0 while the car slides on: no standstill fault, and no
     standstill learning (it pulled the pitch toward a_x / g: 0.2 rad in sixdof_40kmh_braking)."""
-    from mufric_ecu.estimation.layout import D_THETA, F_STANDSTILL
+    from mufric_ecu.constants import F_STANDSTILL
+    from mufric_ecu.estimation.layout import D_THETA
 
     est = estimator()
     faults = []

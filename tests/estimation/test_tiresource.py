@@ -8,10 +8,11 @@ from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.canio.frames import FrameBuffer
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.constants import ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.dbc import codec
 from mufric_ecu.estimation.layout import O_HI, O_LO, O_MU, O_STATUS
 from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS, TireSourceConfig
-from mufric_ecu.kernels.fusion import ST_NOT_OBSERVABLE, ST_VALID, TF_ESTIMATE, TF_NARROWED
+from mufric_ecu.kernels.fusion import TF_ESTIMATE, TF_NARROWED
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.offline import replay_offline
 from mufric_ecu.sim.fixtures import fixture_trace
@@ -51,7 +52,7 @@ def test_frames_assemble_into_revolutions_and_are_not_unknown_to_the_vehicle_cod
     # 2 pi x 0.3443 m / 15 m/s = 144 ms a revolution (2014 samples, 143 whole blocks): 6 complete per wheel
     # in 1 s (the first start opens the first)
     assert c.tire.ts[TS_REVS] == 24 and c.tire.ts[TS_DISCARDED] == 0
-    assert codec.stats_of(c.cstate)[codec.ST_UNKNOWN_ID] == 0
+    assert codec.stats_of(c.cstate)[codec.CS_UNKNOWN_ID] == 0
     assert int(c.tire.cstate[:-1, codec.MS_REJECTED].sum()) == 0
 
 

@@ -5,17 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from mufric_ecu.kernels.fusion import (
-    ST_DEGRADED,
-    ST_INVALID,
-    ST_NOT_OBSERVABLE,
-    ST_VALID,
-    TF_CONFLICT,
-    TF_ESTIMATE,
-    TF_NARROWED,
-    TF_UNUSED,
-    fusion_tire,
-)
+from mufric_ecu.constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.kernels.fusion import TF_CONFLICT, TF_ESTIMATE, TF_NARROWED, TF_UNUSED, fusion_tire
 from mufric_ecu.reference import kernels as R
 
 MU_MAX, TOL, AGE, VALID_AGE = 1.3, 0.15, 0.5, 0.25

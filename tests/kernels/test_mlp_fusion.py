@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from mufric_ecu.constants import ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.estimation.model import LAYERS, load_model, write_model
 from mufric_ecu.kernels.brush import brush_invert
-from mufric_ecu.kernels.fusion import ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID, fusion_road, fusion_wheel
+from mufric_ecu.kernels.fusion import fusion_road, fusion_wheel
 from mufric_ecu.kernels.mlp import mlp_forward, mlp_size
 from mufric_ecu.reference import kernels as R
 from mufric_ecu.resources import data_dir

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.constants import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.offline.evaluate import _events, channel_metrics, check_targets, oracle_excited_share
 
 

@@ -7,8 +7,14 @@ import numpy as np
 import pytest
 
 from mufric_ecu.canio.candump import read_candump
-from mufric_ecu.estimation.layout import F_AZ_MISSING, F_PITCH_MISSING, F_STEER_MISSING
-from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.constants import (
+    F_AZ_MISSING,
+    F_PITCH_MISSING,
+    F_STEER_MISSING,
+    ST_DEGRADED,
+    ST_NOT_OBSERVABLE,
+    ST_VALID,
+)
 from mufric_ecu.offline import regress
 from mufric_ecu.runtime.offline import replay_offline
 
@@ -46,7 +52,7 @@ def test_faults_only_those_the_data_contain(ford_logs):
     and missing inputs only across the 50 km/h log's 0.7 s gap in the capture."""
     from mufric_ecu.config.profile import load_profile
     from mufric_ecu.config.vehicle import load_vehicle
-    from mufric_ecu.estimation.layout import F_CORE_MISSING
+    from mufric_ecu.constants import F_CORE_MISSING
     from mufric_ecu.runtime.cycle import Cycle
 
     for log in ford_logs:

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from mufric_ecu.canio.candump import read_candump
-from mufric_ecu.kernels.fusion import ST_INVALID
-from mufric_ecu.runtime.service import FAULT_COUNTER, FAULT_CRC, FAULT_INPUT_MISSING
+from mufric_ecu.constants import FAULT_COUNTER, FAULT_CRC, FAULT_INPUT_MISSING, ST_INVALID
 
 from .conftest import LIVE_ATTEMPTS, run_live, skip_if_stalled, write_native_trace
 
@@ -126,7 +125,7 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
     a while: the loop keeps running, reopens the bus, reports BUS_DOWN / TX_FULL, and recovers."""
 
     from mufric_ecu.canio.buslink import BusLink
-    from mufric_ecu.runtime.service import FAULT_BUS_DOWN, FAULT_TX_FULL
+    from mufric_ecu.constants import FAULT_BUS_DOWN, FAULT_TX_FULL
 
     calls = {"drain": 0, "send": 0, "reopen": 0}
 
@@ -198,7 +197,7 @@ def test_wall_clock_jump_is_reported_once_and_estimates_recover(tmp_path, monkey
     the friction frames are valid again at the end."""
     import time
 
-    from mufric_ecu.runtime.service import FAULT_CLOCK_JUMP
+    from mufric_ecu.constants import FAULT_CLOCK_JUMP
 
     real_ns, real_s = time.time_ns, time.time
     step = [0]
@@ -239,7 +238,7 @@ def test_wheel_torques_of_the_wrong_sign_are_reported_and_not_used(tmp_path):
     """A profile whose torque signal has the wrong sign (brake torque positive): the service reports
     FAULT_TORQUE_IMPLAUSIBLE in the health frame while braking and keeps estimating (friction frames not
     INVALID); with the right sign the fault never shows."""
-    from mufric_ecu.runtime.service import FAULT_TORQUE_IMPLAUSIBLE
+    from mufric_ecu.constants import FAULT_TORQUE_IMPLAUSIBLE
     from mufric_ecu.sim.synthetic import torques_split
 
     def run(sign, name):

@@ -7,10 +7,10 @@ from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.cli.main import main
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.dbc import codec
 from mufric_ecu.errors import ConfigError
 from mufric_ecu.estimation.layout import O_HI, O_STATUS
-from mufric_ecu.kernels.fusion import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.offline.decode import decode_outputs
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.offline import replay_offline
@@ -30,7 +30,7 @@ def test_every_cycle_sends_valid_frames_and_braking_becomes_valid(native_trace, 
     table = decode_outputs(tr)
     st = codec.stats_of(table.cstate)
     # every output frame passes its own E2E CRC and counter checks
-    assert int(table.cstate[:-1, codec.MS_REJECTED].sum()) == 0 and int(st[codec.ST_UNKNOWN_ID]) == 1500
+    assert int(table.cstate[:-1, codec.MS_REJECTED].sum()) == 0 and int(st[codec.CS_UNKNOWN_ID]) == 1500
     n_wheel = int((table.ids == 0x180).sum())
     assert n_wheel == res.cycles
     cols = {n: i for i, n in enumerate(table.columns)}
@@ -93,7 +93,7 @@ def _by_frame_count(trace, step_on):
     c = Cycle(load_profile("native", v), v, step_on=step_on)
     store = {}
     replay_offline(trace, c, None, on_cycle=lambda k, t, cy: store.setdefault(
-        int(cy.cstate[-1, codec.ST_FRAMES]), cy.est.out[:4, :7].copy()))
+        int(cy.cstate[-1, codec.CS_FRAMES]), cy.est.out[:4, :7].copy()))
     return store
 
 

@@ -11,15 +11,14 @@ import pytest
 from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.constants import FAULT_INPUT_MISSING, ST_INVALID, ST_VALID
 from mufric_ecu.dbc import codec
 from mufric_ecu.errors import ConfigError
-from mufric_ecu.kernels.fusion import ST_INVALID, ST_VALID
 from mufric_ecu.runtime.config import load_service_config
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.notify import Notifier
 from mufric_ecu.runtime.offline import replay_offline
 from mufric_ecu.runtime.ratekeeper import RateKeeper
-from mufric_ecu.runtime.service import FAULT_INPUT_MISSING
 
 from .conftest import IMU_GAP_MAX_NS, LIVE_ATTEMPTS, run_live, skip_if_stalled
 
@@ -225,7 +224,7 @@ def test_live_and_offline_agree_cycle_by_cycle(native_trace):
 
     def recorder(store):
         def rec(k, t, cy):
-            store.setdefault(int(cy.cstate[-1, codec.ST_FRAMES]), cy.est.out[:4, cols].copy())
+            store.setdefault(int(cy.cstate[-1, codec.CS_FRAMES]), cy.est.out[:4, cols].copy())
         return rec
 
     trace = read_candump(native_trace)
@@ -281,7 +280,7 @@ def test_tire_modules_on_their_own_bus_reach_the_cycle_live():
     ts = svc.cycle.tire.ts
     # 50 km/h: a revolution every ~0.155 s per wheel, so ~45 in 2 s over four wheels (fewer under load)
     assert ts[TS_REVS] >= 30 and ts[TS_DISCARDED] == 0
-    assert codec.stats_of(svc.cycle.cstate)[codec.ST_UNKNOWN_ID] == 0
+    assert codec.stats_of(svc.cycle.cstate)[codec.CS_UNKNOWN_ID] == 0
     assert svc.summary()["tire"]["revolutions"] == ts[TS_REVS]
 
 
