@@ -139,12 +139,12 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
 
     from ..canio.candump import read_candump
     from ..canio.player import play
-    from ..runtime.config import ServiceConfig
     from ..runtime.service import Service
+    from ..runtime.service_config import ServiceConfig
     from ..sim.fixtures import fixture_trace
 
     trace = read_candump(fixture_trace(fixture))
-    from ..runtime.config import RealtimeConfig
+    from ..runtime.service_config import RealtimeConfig
 
     rt = RealtimeConfig(sched_fifo_priority=fifo_priority, required=True) if fifo_priority > 0 else RealtimeConfig()
     svc = Service(ServiceConfig(bus="virtual:mufric-bench-live", profile="native", vehicle="bmw_320i",

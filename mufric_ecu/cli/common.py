@@ -51,7 +51,7 @@ def load_configured(config_path):
     """(service configuration, vehicle, profile) of a configuration file (None: built-in defaults)."""
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
-    from ..runtime.config import load_service_config
+    from ..runtime.service_config import load_service_config
 
     cfg = load_service_config(config_path)
     vehicle = load_vehicle(cfg.vehicle)

@@ -17,8 +17,8 @@ from ..canio.player import play
 from ..constants import ID_MU_WHEEL, OUTPUT_IDS, STATUS_NAMES
 from ..offline.decode import decode_outputs
 from ..resources import data_dir
-from ..runtime.config import ServiceConfig
 from ..runtime.service import Service
+from ..runtime.service_config import ServiceConfig
 
 DEMO_TRACE = "real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz"
 DEMO_PROFILE = "ford_fusion_2017"

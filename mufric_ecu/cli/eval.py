@@ -119,7 +119,7 @@ def run(args):
 
 def parse_overrides(items) -> dict:
     """``KEY=VALUE`` strings -> estimator overrides, checked against the tunables' table and ranges."""
-    from ..estimation.config import SCALARS
+    from ..estimation.tunables import SCALARS
 
     out = {}
     for it in items:

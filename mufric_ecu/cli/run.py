@@ -4,8 +4,8 @@ import json
 import logging
 import sys
 
-from ..runtime.config import load_service_config
 from ..runtime.service import Service
+from ..runtime.service_config import load_service_config
 
 
 def add_parser(sub):

@@ -35,7 +35,7 @@ class Vehicle:
     steering_ratio: float
     imu_position_m: tuple  # x, y, z from the centre of mass, ISO 8855
     # Sections owned by other layers, kept as read (LineDicts, with line numbers for errors): the estimator
-    # validates ``estimator:`` (estimation/config.py: estimator_config), the simulator ``plant:`` (sim/params.py)
+    # validates ``estimator:`` (estimation/tunables.py: estimator_config), the simulator ``plant:`` (sim/params.py)
     estimator: dict | None = None
     plant: dict | None = None
     source: str = ""

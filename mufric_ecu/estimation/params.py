@@ -8,7 +8,6 @@ from ..config.inputs import INPUT_LIMITS, N_INPUTS
 from ..config.rates import RATES
 from ..config.units import G0
 from ..errors import ModelError
-from .config import estimator_config
 from .discretize import ARX_FS_HZ, arx2_resample, butter2_lowpass
 from .layout import (
     N_LPF,
@@ -96,13 +95,14 @@ from .layout import (
     new_params,
 )
 from .model import load_model
+from .tunables import estimator_config
 
 log = logging.getLogger(__name__)
 
 W_NN_TRAINED = 0.5  # share of the network in the fused estimate when a trained model is loaded
 
 
-# estimator tunables (estimation/config.py) copied as they are, and time constants turned into gains
+# estimator tunables (estimation/tunables.py) copied as they are, and time constants turned into gains
 # (lambda and the GE gains are per 1 kHz sample: build_params converts them for the cycle rate)
 _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_VMIN, "v_min_mps"), (P_SLIP_TOL, "slip_tol"),

@@ -37,7 +37,7 @@ from ..estimation.tiresource import (
     tire_views,
 )
 from ..jit import njit
-from .config import STEP_ON
+from .service_config import STEP_ON
 
 OUTPUT_MESSAGES = ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD", "MUFRIC_HEALTH")
 N_FRICTION_MSGS = 2  # MU_WHEEL and MU_ROAD: every output cycle; HEALTH at its own rate

@@ -39,10 +39,10 @@ from ..constants import (
 )
 from ..errors import BusError, ConfigError
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS, TireSource, TireSourceConfig
-from .config import ServiceConfig
 from .cycle import Cycle
 from .notify import Notifier
 from .ratekeeper import RateKeeper, TimingStats
+from .service_config import ServiceConfig
 
 log = logging.getLogger(__name__)
 

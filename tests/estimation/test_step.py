@@ -101,7 +101,7 @@ def test_step_matches_reference_with_network_weight_and_ablations():
 def _split_torques(decel, shares, slip=-0.05, k0=500, noise=0.0, seed=1):
     """Wheel torques that make wheel i carry shares[i] of the braking force m a (from cycle k0), with the
     spin term J w' of wheels decelerating at (1 + slip) a: T = R F + J w'."""
-    from mufric_ecu.estimation.config import SCALARS
+    from mufric_ecu.estimation.tunables import SCALARS
 
     rng = np.random.default_rng(seed)
     R, J, m = VEH.rolling_radius_m, SCALARS["wheel_inertia_kgm2"][0], VEH.mass_kg
@@ -418,7 +418,7 @@ def test_estimator_config_errors(tmp_path):
     import re
 
     from mufric_ecu.errors import ConfigError
-    from mufric_ecu.estimation.config import estimator_config
+    from mufric_ecu.estimation.tunables import estimator_config
     from mufric_ecu.resources import data_dir
 
     base = re.sub(r"  arx:\n(    .*\n)+", "", (data_dir("vehicles") / "bmw_320i.yaml").read_text())  # its own ARX

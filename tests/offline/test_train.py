@@ -4,8 +4,8 @@ estimator loads, and features taken from the estimator's own step."""
 import numpy as np
 import pytest
 
-from mufric_ecu.estimation.config import estimator_config
 from mufric_ecu.estimation.model import load_model
+from mufric_ecu.estimation.tunables import estimator_config
 from mufric_ecu.offline.train import _init, forward_jac, train_lm
 
 

@@ -73,8 +73,8 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
 
     from mufric_ecu.canio.player import play
     from mufric_ecu.dbc import codec
-    from mufric_ecu.runtime.config import ServiceConfig
     from mufric_ecu.runtime.service import Service
+    from mufric_ecu.runtime.service_config import ServiceConfig
 
     svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile="native", vehicle="bmw_320i"), notifier)
     listener = can.Bus(interface="virtual", channel=channel)

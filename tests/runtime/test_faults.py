@@ -155,8 +155,8 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
     import can
 
     from mufric_ecu.canio.player import play
-    from mufric_ecu.runtime.config import ServiceConfig
     from mufric_ecu.runtime.service import Service
+    from mufric_ecu.runtime.service_config import ServiceConfig
 
     from .conftest import collect
 

@@ -14,11 +14,11 @@ from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.constants import FAULT_INPUT_MISSING, ST_INVALID, ST_VALID
 from mufric_ecu.dbc import codec
 from mufric_ecu.errors import ConfigError
-from mufric_ecu.runtime.config import load_service_config
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.notify import Notifier
 from mufric_ecu.runtime.offline import replay_offline
 from mufric_ecu.runtime.ratekeeper import RateKeeper
+from mufric_ecu.runtime.service_config import load_service_config
 
 from .conftest import IMU_GAP_MAX_NS, LIVE_ATTEMPTS, run_live, skip_if_stalled
 
@@ -253,8 +253,8 @@ def test_tire_modules_on_their_own_bus_reach_the_cycle_live():
 
     from mufric_ecu.canio.player import play
     from mufric_ecu.estimation.tiresource import TS_DISCARDED, TS_REVS
-    from mufric_ecu.runtime.config import ServiceConfig
     from mufric_ecu.runtime.service import Service
+    from mufric_ecu.runtime.service_config import ServiceConfig
     from mufric_ecu.sim.fixtures import fixture_trace
 
     trace = read_candump(fixture_trace("tire_cornering_mu03"))
