@@ -7,7 +7,7 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "mufric_ecu"
 # Lowest first. A module may import from its own layer and from any layer before it.
 LAYERS = (
-    ("__init__", "errors", "jit"),
+    ("__init__", "constants", "errors", "jit"),
     ("resources", "models"),
     ("kernels",),
     ("canio",),
