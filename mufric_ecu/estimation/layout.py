@@ -40,7 +40,6 @@ N_RATES = 3  # differentiated gyro channels p, q, r
  X_SLIDE_S) = range(15)
 N_X = 15
 TI_T_PREV, TI_STEPS = range(2)
-N_SCRATCH = 130
 NN_IN = 12
 
 # --- outputs (out[wheel or ROAD, O_*]) --------------------------------------------------------------
@@ -70,12 +69,54 @@ def _offsets(fields):
     return out, o
 
 
-PF_FIELDS = (("p", (N_P,)), ("lpf", (N_LPF, 5)), ("dlpf", (N_RATES, 5)), ("arx", (4, 5)), ("limit", (N_INPUTS,)))
+def _check_names(namespace, offsets, base=0):
+    """The unpacked constants below must be the generated offsets: a reordered or missing name fails at import,
+    not as garbage in the step."""
+    for name, (off, _) in offsets.items():
+        if namespace.get(name) != base + off:
+            raise AssertionError(f"estimation/layout.py: {name} is {namespace.get(name)}, its layout says {base + off}")
+
+
+# --- the step's scratch (state.scratch): per-cycle vectors between kernels, by name and length -----------
+SCRATCH_FIELDS = (
+    ("S_IN6", (N_LPF,)), ("S_OUT6", (N_LPF,)),  # the IMU channels into and out of their low-pass
+    ("S_D3", (N_RATES,)), ("S_DF3", (N_RATES,)),  # gyro rates to differentiate, filtered angular accelerations
+    ("S_AZE", (4,)), ("S_AZT", (4,)),  # per corner: (10)'s effective normal acceleration, (12)'s output
+    ("S_AXC", (4,)), ("S_AYC", (4,)),  # per corner: (2)-(3)'s planar accelerations
+    ("S_NNX", (NN_IN,)), ("S_NNW", (32,)),  # the network's input vector and workspace (also v_x candidates)
+    ("S_LIN", (4,)), ("S_SIG", (4,)), ("S_U", (4,)),  # per wheel: linear-model utilisation, combined slip, fused
+    ("S_AXW", (4,)), ("S_AYW", (4,)), ("S_FZI", (4,)), ("S_LOADED", (4,)),  # (9)/(13)-(14) wheel frame, F_z
+    ("S_WIN", (4,)), ("S_FTQIN", (4,)), ("S_FTQ", (4,)), ("S_TQON", (4,)),  # wheel speeds, torque forces raw/filtered
+    ("S_TQC", (4,)), ("S_TQU", (4,)),  # torque_share's shared forces and their uncertainty (N)
+)
+SCRATCH_OFF, N_SCRATCH = _offsets(SCRATCH_FIELDS)
+(S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW, S_LIN, S_SIG, S_U, S_AXW, S_AYW, S_FZI,
+ S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU) = (SCRATCH_OFF[n][0] for n, _ in SCRATCH_FIELDS)
+_check_names(globals(), SCRATCH_OFF)
+
+# --- the step's values between its stages (state.v): one float each, flags as 1.0 / 0.0 ------------------
+VALUE_FIELDS = tuple((name, (1,)) for name in (
+    "V_DT",  # this cycle's dt (s): the measured sample spacing where plausible, else the nominal
+    "V_FAULTS",  # the fault bits so far (constants.F_*)
+    "V_OK_AX", "V_OK_AY", "V_OK_AZ", "V_OK_P", "V_OK_Q", "V_OK_R", "V_OK_ST",  # input validity (stage 1)
+    "V_OK_W0", "V_OK_W1", "V_OK_W2", "V_OK_W3", "V_NW", "V_CORE",  # wheel speeds valid, their count; ax, ay, r
+    "V_PR", "V_QR", "V_RR", "V_PD", "V_QD", "V_RD",  # bias-free rates, angular accelerations (stage 2)
+    "V_FX", "V_FY", "V_AXK", "V_AYK", "V_AZK",  # filtered specific force; body accelerations (stage 3)
+    "V_DELTA", "V_STEER_DEG", "V_VX", "V_VY", "V_VREF", "V_SLIPPING", "V_SLIDING", "V_SPINNING",  # stage 4
+    "V_PHI", "V_THETA", "V_AX_OBS", "V_AY_OBS", "V_GATE_CAR", "V_NTQ", "V_MU_NN",  # stages 4-6
+))
+N_V = len(VALUE_FIELDS)
+
+SH_LPF_C, SH_DLPF_C, SH_ARX_C = (N_LPF, 5), (N_RATES, 5), (4, 5)  # biquad and ARX coefficient tables
+SH_LPF_Z, SH_DLPF_Z, SH_ARX_Z = (N_LPF, 3), (N_RATES, 3), (4, 4)  # their states
+SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3)
+PF_FIELDS = (("p", (N_P,)), ("lpf", SH_LPF_C), ("dlpf", SH_DLPF_C), ("arx", SH_ARX_C), ("limit", (N_INPUTS,)))
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)))
-SF_FIELDS = (("x", (N_X,)), ("lpf", (N_LPF, 3)), ("dlpf", (N_RATES, 3)), ("d_last", (N_RATES,)),
-             ("d_raw", (N_RATES,)), ("arx", (4, 4)), ("rls", (4, 3)), ("rls_fast", (4, 3)), ("u_vf", (4, 3)),
-             ("ge", (4, 2)), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", (4, 2)),
-             ("exc_s", (4,)), ("w_last", (4,)), ("w_draw", (4,)), ("tq_lpf", (4, 3)), ("scratch", (N_SCRATCH,)))
+SF_FIELDS = (("x", (N_X,)), ("lpf", SH_LPF_Z), ("dlpf", SH_DLPF_Z), ("d_last", (N_RATES,)),
+             ("d_raw", (N_RATES,)), ("arx", SH_ARX_Z), ("rls", SH_RLS), ("rls_fast", SH_RLS), ("u_vf", SH_UVF),
+             ("ge", SH_GE), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", SH_LINLP),
+             ("exc_s", (4,)), ("w_last", (4,)), ("w_draw", (4,)), ("tq_lpf", SH_TQ_Z), ("scratch", (N_SCRATCH,)),
+             ("v", (N_V,)))
 SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)), ("w_last_t", (4,)))
 PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
 PI_OFF, N_PI = _offsets(PI_FIELDS)
@@ -86,9 +127,16 @@ PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "d
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape"))
 (SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_UVF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC,
- SF_WLAST, SF_WDRAW, SF_TQLPF, SF_SCRATCH) = (
+ SF_WLAST, SF_WDRAW, SF_TQLPF, SF_SCRATCH, SF_V) = (
     SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "u_vf", "ge", "held",
-                           "hi_lp", "lin_lp", "exc_s", "w_last", "w_draw", "tq_lpf", "scratch"))
+                           "hi_lp", "lin_lp", "exc_s", "w_last", "w_draw", "tq_lpf", "scratch", "v"))
+# the values as offsets into the flat float state (the stages read them as sf[V_*])
+V_OFF, _ = _offsets(VALUE_FIELDS)
+(V_DT, V_FAULTS, V_OK_AX, V_OK_AY, V_OK_AZ, V_OK_P, V_OK_Q, V_OK_R, V_OK_ST, V_OK_W0, V_OK_W1, V_OK_W2, V_OK_W3, V_NW,
+ V_CORE, V_PR, V_QR, V_RR, V_PD, V_QD, V_RD, V_FX, V_FY, V_AXK, V_AYK, V_AZK, V_DELTA, V_STEER_DEG, V_VX, V_VY, V_VREF,
+ V_SLIPPING, V_SLIDING, V_SPINNING, V_PHI, V_THETA, V_AX_OBS, V_AY_OBS, V_GATE_CAR, V_NTQ, V_MU_NN) = (
+    SF_V + V_OFF[n][0] for n, _ in VALUE_FIELDS)
+_check_names(globals(), V_OFF, SF_V)
 SI_DLAST_T, SI_HELD_T, SI_TI, SI_WLAST_T = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti", "w_last_t"))
 
 
@@ -131,6 +179,7 @@ class State(NamedTuple):
     w_draw: np.ndarray  # float64[4] held raw wheel angular acceleration
     tq_lpf: np.ndarray  # float64[4, 3] low-pass of the torque forces (T - J dw/dt) / R
     scratch: np.ndarray  # float64[N_SCRATCH]
+    v: np.ndarray  # float64[N_V] the values between the step's stages (V_* - SF_V)
     d_last_t: np.ndarray  # int64[N_RATES] time of the last gyro sample
     held_t: np.ndarray  # int64[4] when the held estimate was observed
     ti: np.ndarray  # int64[2]

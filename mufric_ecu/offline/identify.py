@@ -24,9 +24,8 @@ from ..config.units import G0
 from ..config.vehicle import CORNERS
 from ..estimation.discretize import ARX_FS_HZ, arx2_from_second_order
 from ..estimation.estimator import Estimator
-from ..estimation.layout import D_AX, D_AY, SF_SCRATCH
+from ..estimation.layout import D_AX, D_AY, S_AZE, SF_SCRATCH
 from ..estimation.params import P_ETAX, P_ETAY, P_MC
-from ..estimation.step import S_AZE
 from ..estimation.tunables import estimator_config
 from ..sim.run import MS_NS, T0_NS, simulate
 from ..sim.scenario import load_scenarios

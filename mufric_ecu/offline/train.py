@@ -25,10 +25,9 @@ import numpy as np
 from ..config.inputs import N_INPUTS
 from ..errors import ConfigError
 from ..estimation.estimator import Estimator
-from ..estimation.layout import O_EXC, SF_SCRATCH
+from ..estimation.layout import O_EXC, S_NNX, SF_SCRATCH
 from ..estimation.model import INPUTS, LAYERS, write_model
 from ..estimation.params import P_EPS_MIN, P_W_NN
-from ..estimation.step import S_NNX
 from ..sim import SIM_VERSION
 from ..sim.run import MS_NS, T0_NS, simulate
 from ..sim.scenario import load_scenarios
