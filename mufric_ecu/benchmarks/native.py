@@ -7,7 +7,9 @@ The C code reads every index from a ``layout.h`` generated here from the Python 
 change cannot leave it silently reading the wrong slot (the 1e-9 check would fail anyway).
 """
 
+import ast
 import ctypes
+import hashlib
 import os
 import shutil
 import subprocess
@@ -27,8 +29,51 @@ from ..estimation.estimator import Estimator
 from ..sim.synthetic import drive, torques_split
 
 SOURCE = Path(__file__).resolve().parent / "step_ref.c"
+# The port records the hash of the Python sources it ports (their syntax trees, docstrings and comments aside,
+# so a reworded comment does not make it stale). A step changed without its port is reported "stale": its
+# timing is then no figure of the current step, and the comparison is not a check.
+PORTED = ("estimation/step.py", "estimation/layout.py", "constants.py", "config/inputs.py", "kernels/*.py")
+STAMP = "ported-source-hash:"
 PREFIXES = ("P_", "O_", "SF_", "SI_", "PF_", "PI_", "X_", "CH_", "D_", "F_", "TI_", "N_", "S_", "IN_", "ST_",
             "STEER_LEARN_", "ATT_")
+
+
+def _without_docstrings(tree):
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if isinstance(body, list) and body and isinstance(body[0], ast.Expr) \
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str):
+            node.body = body[1:] or [ast.Pass()]  # type: ignore[attr-defined]
+    return tree
+
+
+def source_hash(root: Path | None = None) -> str:
+    """The hash of what the C port ports: the syntax trees of PORTED, in a fixed order."""
+    root = root or Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for pattern in PORTED:
+        for p in sorted(root.glob(pattern)):
+            h.update(str(p.relative_to(root)).encode())
+            h.update(ast.dump(_without_docstrings(ast.parse(p.read_text()))).encode())
+    return h.hexdigest()[:16]
+
+
+def recorded_hash(source: Path = SOURCE) -> str | None:
+    """The hash the port says it matches (its STAMP line), or None."""
+    for line in source.read_text().splitlines()[:20]:
+        if STAMP in line:
+            return line.split(STAMP, 1)[1].split()[0]
+    return None
+
+
+def stamp(source: Path = SOURCE) -> str:
+    """Record the current source hash in the port (after porting a change of the step)."""
+    h = source_hash()
+    lines = source.read_text().splitlines(keepends=True)
+    lines = [ln for ln in lines if STAMP not in ln]
+    lines.insert(0, f"/* {STAMP} {h} (python -m mufric_ecu.benchmarks.native --stamp) */\n")
+    source.write_text("".join(lines))
+    return h
 
 
 def layout_header() -> str:
@@ -92,6 +137,9 @@ def run(n: int = 4000, repeats: int = 5, inject=None) -> dict:
         return {"available": False, "reason": "no C compiler (cc, gcc or clang) on PATH: native reference skipped"}
     from .step import _loop
 
+    now, ported = source_hash(), recorded_hash()
+    stale = now != ported
+
     v, ts, us, uts = recorded_inputs(n, inject)
     timeouts = np.full(N_INPUTS, 100_000_000, np.int64)
     with tempfile.TemporaryDirectory() as tmp:
@@ -138,4 +186,25 @@ def run(n: int = 4000, repeats: int = 5, inject=None) -> dict:
     j_us = float(np.median(jit_loop_us))
     return {"available": True, "compiler": compiler(), "steps": n, "repeats": repeats, "max_rel_diff": max_rel,
             "match_1e9": max_rel <= 1e-9, "c_step_us_mean": c_us, "c_step_us_p50": float(np.median(c_med)),
-            "jit_step_in_njit_loop_us_mean": j_us, "jit_vs_c": j_us / c_us}
+            "jit_step_in_njit_loop_us_mean": j_us, "jit_vs_c": j_us / c_us, "stale": stale,
+            "source_hash": now, "ported_hash": ported}
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m mufric_ecu.benchmarks.native",
+                                 description="The estimator step's C port: its recorded source hash.")
+    ap.add_argument("--stamp", action="store_true", help="record the current step's source hash in the port "
+                                                         "(after porting a change; the benchmark then compares)")
+    args = ap.parse_args(argv)
+    if args.stamp:
+        print(f"{SOURCE}: stamped {stamp()}")
+        return 0
+    now, ported = source_hash(), recorded_hash()
+    print(f"step sources {now}, port {ported}: {'current' if now == ported else 'STALE'}")
+    return 0 if now == ported else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

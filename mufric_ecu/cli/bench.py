@@ -167,11 +167,16 @@ def run(args):
 
         nt = bench_native.run()
         report["native"] = nt
-        if nt["available"]:
+        if nt["available"] and not nt["stale"]:  # a stale port times another step: no ratio of this one
             report["ratios"] = {**report.get("ratios", {}), "vs_c_reference": nt["jit_vs_c"]}
         if args.json != "-":
             if not nt["available"]:
                 print(f"native reference: {nt['reason']}")
+            elif nt["stale"]:
+                print(f"estimator step against its C port: STALE (the step's sources hash {nt['source_hash']}, the "
+                      f"port was written for {nt['ported_hash']}): C {nt['c_step_us_mean']:.2f} us, jitted "
+                      f"{nt['jit_step_in_njit_loop_us_mean']:.2f} us per step, not compared; port the change and "
+                      f"run python -m mufric_ecu.benchmarks.native --stamp")
             else:
                 print(f"estimator step against its C port ({nt['compiler']} -O2, {nt['steps']} steps x "
                       f"{nt['repeats']}, both driven by a compiled loop): C {nt['c_step_us_mean']:.2f} us, jitted "
