@@ -64,9 +64,10 @@ def skip_if_stalled(stalled: bool, what: str):
                     f"runs ({what})")
 
 
-def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
+def run_live(trace, channel, duration_s, notifier=None, on_cycle=None, record_inputs=None):
     """The service in this (main) thread on virtual:<channel>, the trace played onto the same bus by a
-    thread on its original timing, a listener collecting the output frames. Returns (service, outputs)."""
+    thread on its original timing, a listener collecting the output frames. Returns (service, outputs).
+    ``record_inputs``: a list that receives (rows, receive times) of the frames each cycle decoded."""
     import threading
 
     import can
@@ -77,6 +78,15 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None):
     from mufric_ecu.runtime.service_config import ServiceConfig
 
     svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile="native", vehicle="bmw_320i"), notifier)
+    if record_inputs is not None:
+        run_cycle = svc.cycle.run
+
+        def recording_run(frames, t_rx, n, t_ns, **kw):
+            if n:
+                record_inputs.append((frames[:n].copy(), t_rx[:n].copy()))
+            return run_cycle(frames, t_rx, n, t_ns, **kw)
+
+        svc.cycle.run = recording_run
     listener = can.Bus(interface="virtual", channel=channel)
     svc.start()
     done = threading.Event()

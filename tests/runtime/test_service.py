@@ -211,12 +211,18 @@ def test_check_command(tmp_path, capsys):
 
 
 def test_live_and_offline_agree_cycle_by_cycle(native_trace):
-    """The same noisy trace live (virtual bus, real time) and offline: cycles are paired by the number of
-    input frames decoded so far; the friction signals agree within one DBC resolution unit (0.01) on at
-    least 99 % of the pairs. The estimator steps once per IMU sample at the sample's time (cycle_run's
-    sample mode, codec.sample_clock_update), so frames that the live loop receives two in one cycle or
-    with scheduler jitter give the same step sequence as the replay. (Before the sample mode: 27-79 %
-    agreement with this noise.)"""
+    """A noisy trace played live (virtual bus, real time), and the inputs exactly as the live service
+    received them (frames and receive times) replayed offline: cycles are paired by the number of input
+    frames decoded so far, and every pair agrees (friction signals at the bus's 0.01 resolution, statuses
+    equal). The estimator steps once per IMU sample at the sample's time (cycle_run's sample mode), so
+    frames the live loop receives two in one cycle give the step sequence of the replay.
+
+    What the pairs are not compared against is the trace's own timing: the sample clock
+    (codec.sample_clock_update) estimates sample times from the receive times, and the live receive times
+    carry the scheduler's jitter, so the sample times - and with them dt and every filter - differ from a
+    replay of the trace by that jitter. Measured in six runs on a loaded 2-core host: against the trace's
+    timing 20 of 1370 and 133 of 1444 pairs beyond 0.01 in the two runs whose IMU frames arrived up to
+    6-7 ms apart, none in the four with gaps up to 4.6 ms; against the received inputs none in any run."""
     from mufric_ecu.dbc import codec
     from mufric_ecu.estimation.layout import O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY
 
@@ -227,23 +233,32 @@ def test_live_and_offline_agree_cycle_by_cycle(native_trace):
             store.setdefault(int(cy.cstate[-1, codec.CS_FRAMES]), cy.est.out[:4, cols].copy())
         return rec
 
+    from mufric_ecu.canio.candump import Trace
+    from mufric_ecu.canio.frames import FrameBuffer
+
     trace = read_candump(native_trace)
-    for attempt in range(LIVE_ATTEMPTS):  # as in live_run: only a run with the trace's timing compares
-        live, off = {}, {}
-        svc, _ = run_live(trace, f"agree-test-{attempt}", 1.7, on_cycle=recorder(live))
+    for attempt in range(LIVE_ATTEMPTS):  # as in live_run: a run whose IMU stalled past its timeout steps on
+        live, off, received = {}, {}, []  # timeouts, which a replay whose cycles fall elsewhere need not see
+        svc, _ = run_live(trace, f"agree-test-{attempt}", 1.7, on_cycle=recorder(live), record_inputs=received)
         if svc.max_imu_gap_ns <= IMU_GAP_MAX_NS:
             break
     skip_if_stalled(svc.max_imu_gap_ns > IMU_GAP_MAX_NS, f"last: {svc.max_imu_gap_ns / 1e6:.1f} ms")
+    rows = np.concatenate([r for r, _ in received])
+    fb = FrameBuffer(rows.shape[0])
+    fb.rows[:] = rows
+    fb.t_ns[:] = np.concatenate([t for _, t in received])
+    fb.n = rows.shape[0]
     v = load_vehicle()
-    replay_offline(trace, Cycle(load_profile("native", v), v), None, on_cycle=recorder(off))
+    replay_offline(Trace(fb, [], []), Cycle(load_profile("native", v), v), None, on_cycle=recorder(off))
     common = sorted(set(live) & set(off))
     assert len(common) > 700  # frames that arrive two in a cycle share one count: fewer pairs under load
-    agree = 0
+    differ = []
     for n in common:
         a, b = np.round(live[n], 2), np.round(off[n], 2)  # as encoded: 0.01 resolution
         same = (np.isnan(a) & np.isnan(b)) | (np.abs(a - b) <= 0.0100001)
-        agree += bool(same.all())
-    assert agree / len(common) >= 0.99, agree / len(common)
+        if not same.all():
+            differ.append(n)
+    assert differ == [], f"{len(differ)} of {len(common)} pairs differ, first at frame count {differ[:5]}"
 
 
 def test_tire_modules_on_their_own_bus_reach_the_cycle_live():
