@@ -54,3 +54,17 @@ def test_numba_cache_key_covers_the_product_dbc(tmp_path):
     (dbc / "mufric.dbc").write_text((dbc / "mufric.dbc").read_text().replace('0 "VALID"', '0 "OK"'))
     assert jit._source_hash(src, dbc) != a
     assert jit.CACHE_DIR.name == jit._source_hash()
+
+
+def test_numba_cache_key_covers_every_package_source(tmp_path):
+    """numba's own cache notices only a function's own file: the cache directory is named after all sources,
+    so an edit of a layout constant that a kernel in another module reads moves to a fresh cache."""
+    src = Path(jit.__file__).resolve().parent
+    root = tmp_path / "mufric_ecu"
+    shutil.copytree(src, root, ignore=shutil.ignore_patterns("__pycache__", "data"))
+    dbc = jit._dbc_dir()
+    a = jit._source_hash(root, dbc)
+    assert a == jit._source_hash(src, dbc)
+    layout = root / "estimation" / "layout.py"
+    layout.write_text(layout.read_text().replace("NN_IN = 12", "NN_IN = 12  # edited"))
+    assert jit._source_hash(root, dbc) != a
