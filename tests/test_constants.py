@@ -61,7 +61,7 @@ def test_numba_cache_key_covers_every_package_source(tmp_path):
     so an edit of a layout constant that a kernel in another module reads moves to a fresh cache."""
     src = Path(jit.__file__).resolve().parent
     root = tmp_path / "mufric_ecu"
-    shutil.copytree(src, root, ignore=shutil.ignore_patterns("__pycache__", "data"))
+    shutil.copytree(src, root, ignore=shutil.ignore_patterns("__pycache__"))
     dbc = jit._dbc_dir()
     a = jit._source_hash(root, dbc)
     assert a == jit._source_hash(src, dbc)
