@@ -10,7 +10,21 @@ import numpy as np
 
 from ..canio.frames import FRAME_BYTES
 from ..config.inputs import IN_AX, N_INPUTS
-from ..constants import ST_INVALID, SVC_RUNNING
+from ..constants import (
+    F_AZ_MISSING,
+    F_CORE_MISSING,
+    F_PITCH_MISSING,
+    F_ROLL_MISSING,
+    F_STEER_MISSING,
+    F_TORQUE_IMPLAUSIBLE,
+    F_WHEEL_MISSING,
+    FAULT_INPUT_MISSING,
+    FAULT_OPTIONAL_MISSING,
+    FAULT_TORQUE_IMPLAUSIBLE,
+    FAULT_WHEEL_MISSING,
+    ST_INVALID,
+    SVC_RUNNING,
+)
 from ..dbc import codec
 from ..dbc.database import native_dbc
 from ..dbc.layout import (
@@ -26,7 +40,20 @@ from ..dbc.layout import (
 )
 from ..errors import ConfigError
 from ..estimation.estimator import Estimator
-from ..estimation.layout import D_FAULTS, O_CONF, O_EXC, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY, P_MU_MAX, ROAD
+from ..estimation.layout import (
+    D_FAULTS,
+    D_FAULTS_SINCE,
+    O_CONF,
+    O_EXC,
+    O_HI,
+    O_LO,
+    O_MU,
+    O_STATUS,
+    O_UX,
+    O_UY,
+    P_MU_MAX,
+    ROAD,
+)
 from ..estimation.step import estimator_step
 from ..estimation.tiresource import (
     NoTireSource,
@@ -46,8 +73,8 @@ WHEELS = ("FL", "FR", "RL", "RR")
 _WHEEL_COLS = {"MuEst": O_MU, "MuLo": O_LO, "MuHi": O_HI, "MuUtilX": O_UX, "MuUtilY": O_UY, "Excitation": O_EXC,
                "Status": O_STATUS}
 _ROAD_COLS = {"MuRoad": O_MU, "MuRoadLo": O_LO, "MuRoadHi": O_HI, "MuRoadConf": O_CONF, "MuRoadStatus": O_STATUS}
-# omap kinds
-K_PLAIN, K_ZERO_IF_NAN, K_STATUS = 0, 1, 2
+# omap kinds (K_FAULTS: the health frame's ActiveFaults, which the cycle ORs with the estimator's faults)
+K_PLAIN, K_ZERO_IF_NAN, K_STATUS, K_FAULTS = 0, 1, 2, 3
 
 
 def output_layout():
@@ -75,6 +102,8 @@ def output_layout():
                 omap.append((slot, ROAD, col, kind))
             elif name == "MUFRIC_HEALTH" and s.name != "CRC":
                 health_slots[s.name] = slot
+                if s.name == "ActiveFaults":
+                    omap.append((slot, 0, 0, K_FAULTS))
             slot += 1
         prof, did = e2e_of(msg)
         entries.append(MessageEntry(msg, tuple(sigs), counter_signal(msg), prof, did))
@@ -99,13 +128,35 @@ def _input_times(cstate, slot_msg, u_t_ns):
         u_t_ns[k] = cstate[m, codec.MS_SAMPLE_T_NS] if m >= 0 else 0
 
 
+@njit(inline="always")
+def _step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag):
+    """One estimator step; its faults also join those since the last health frame."""
+    faults = estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
+    diag[D_FAULTS_SINCE] = np.int64(diag[D_FAULTS_SINCE]) | faults
+
+
+@njit
+def health_faults(est_faults):
+    """The health frame's ActiveFaults bits (constants.FAULT_*) that the estimator's fault bits mean."""
+    f = 0
+    if est_faults & F_CORE_MISSING:
+        f |= FAULT_INPUT_MISSING
+    if est_faults & (F_AZ_MISSING | F_ROLL_MISSING | F_PITCH_MISSING | F_STEER_MISSING):
+        f |= FAULT_OPTIONAL_MISSING
+    if est_faults & F_WHEEL_MISSING:
+        f |= FAULT_WHEEL_MISSING
+    if est_faults & F_TORQUE_IMPLAUSIBLE:
+        f |= FAULT_TORQUE_IMPLAUSIBLE
+    return f
+
+
 @njit
 def _frame_step(buf, base, t, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf, pi, sf, si, est_out, diag):
     """Decode one vehicle frame; in the sample mode, step on it if it is the IMU's. True if stepped."""
     m = codec.decode_frame(buf, base, t, sig_i, sig_f, msg_i, u, cstate)
     if trig >= 0 and m == trig:
         _input_times(cstate, slot_msg, u_t_ns)
-        estimator_step(cstate[trig, codec.MS_SAMPLE_T_NS], u, u_t_ns, pf, pi, sf, si, est_out, diag)
+        _step(cstate[trig, codec.MS_SAMPLE_T_NS], u, u_t_ns, pf, pi, sf, si, est_out, diag)
         return True
     return False
 
@@ -168,15 +219,22 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
                                    pf, pi, sf, si, est_out, diag)
     if trig < 0 or (not stepped and cstate[trig, codec.MS_LAST_T_NS] < t_ns - msg_i[trig, M_TIMEOUT_NS]):
         _input_times(cstate, slot_msg, u_t_ns)
-        estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
+        _step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
         stepped = True
     faults = np.int64(diag[D_FAULTS])
     if tire_on and stepped:
         # on the step's fresh outputs only: a cycle that re-sends must not fuse the fused outputs again
         _tire_after_step(t_ns, est_out, tf, ti)
+    health = n_out > N_FRICTION_MSGS
     for j in range(omap.shape[0]):
-        v = est_out[omap[j, 1], omap[j, 2]]
         kind = omap[j, 3]
+        if kind == K_FAULTS:
+            # every estimator fault since the last health frame, with what the service set (link, timing):
+            # a fault shorter than the health period does not vanish between two frames
+            if health:
+                o_values[omap[j, 0]] = np.int64(o_values[omap[j, 0]]) | health_faults(np.int64(diag[D_FAULTS_SINCE]))
+            continue
+        v = est_out[omap[j, 1], omap[j, 2]]
         if invalid:
             v = math.nan
         if kind == K_STATUS:
@@ -187,6 +245,11 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
                 v = 0.0
         o_values[omap[j, 0]] = v
     codec.encode_frames(0, n_out, o_values, o_sig_i, o_sig_f, o_msg_i, o_frames, o_cstate)
+    if health:
+        diag[D_FAULTS_SINCE] = 0.0
+        for j in range(omap.shape[0]):
+            if omap[j, 3] == K_FAULTS:
+                o_values[omap[j, 0]] = 0.0  # the service sets its part again for the next frame
     return faults
 
 
@@ -312,10 +375,10 @@ class Cycle:
         frames = np.zeros((1, FRAME_BYTES), np.uint8)
         t = np.zeros(1, np.int64)
         saved = (self.u.copy(), self.u_t_ns.copy(), self.cstate.copy(), self.o_cstate.copy(),
-                 self.est.state.f.copy(), self.est.state.i.copy())
+                 self.est.state.f.copy(), self.est.state.i.copy(), self.est.diag.copy())
         self.run(frames, t, 0, 0, with_health=True)
         self.u[:], self.u_t_ns[:], self.cstate[:], self.o_cstate[:] = saved[:4]
-        self.est.state.f[:], self.est.state.i[:] = saved[4:]
+        self.est.state.f[:], self.est.state.i[:], self.est.diag[:] = saved[4:]
 
     def input_ids(self) -> list:
         return self.profile.frame_ids

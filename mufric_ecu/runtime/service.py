@@ -27,12 +27,8 @@ from ..constants import (
     FAULT_COUNTER,
     FAULT_CRC,
     FAULT_ERROR_FRAMES,
-    FAULT_INPUT_MISSING,
-    FAULT_OPTIONAL_MISSING,
     FAULT_OVERRUN,
-    FAULT_TORQUE_IMPLAUSIBLE,
     FAULT_TX_FULL,
-    FAULT_WHEEL_MISSING,
     SVC_DEGRADED,
     SVC_RUNNING,
     SVC_STOPPING,
@@ -246,16 +242,9 @@ class Service:
     def _fill_health(self, uptime_ns, since):
         import numpy as np
 
-        from ..constants import (
-            F_AZ_MISSING,
-            F_CORE_MISSING,
-            F_PITCH_MISSING,
-            F_ROLL_MISSING,
-            F_STEER_MISSING,
-            F_TORQUE_IMPLAUSIBLE,
-            F_WHEEL_MISSING,
-        )
         from ..dbc import codec
+        from ..estimation.layout import D_FAULTS_SINCE
+        from .cycle import health_faults
 
         st = self.stats
         comp = st.window(st.compute_ns, since)
@@ -269,13 +258,8 @@ class Service:
         lc = self.link.counters
         tl = self.tire_link.counters if self.tire_link is not None else None
         bus_err = lc.rx_errors + lc.tx_errors + (tl.rx_errors if tl is not None else 0)
-        f = self.cycle.faults
-        faults = 0
-        faults |= FAULT_INPUT_MISSING if f & F_CORE_MISSING else 0
-        faults |= (FAULT_OPTIONAL_MISSING if f & (F_AZ_MISSING | F_ROLL_MISSING | F_PITCH_MISSING | F_STEER_MISSING)
-                   else 0)
-        faults |= FAULT_WHEEL_MISSING if f & F_WHEEL_MISSING else 0
-        faults |= FAULT_TORQUE_IMPLAUSIBLE if f & F_TORQUE_IMPLAUSIBLE else 0
+        # the estimator's faults since the last health frame (the cycle adds this cycle's when it encodes)
+        faults = int(health_faults(np.int64(self.cycle.est.diag[D_FAULTS_SINCE])))
         faults |= FAULT_CRC if crc > prev[0] else 0
         faults |= FAULT_COUNTER if cnt > prev[1] else 0
         faults |= FAULT_ERROR_FRAMES if errf > prev[2] else 0

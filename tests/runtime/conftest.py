@@ -124,3 +124,45 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None, record_in
 @pytest.fixture(scope="session")
 def native_trace(tmp_path_factory):
     return write_native_trace(tmp_path_factory.mktemp("traces") / "braking_native.log")
+
+
+# what explains a status: an INVALID wheel or road value needs one of these in the next health frame's
+# ActiveFaults, a DEGRADED one an optional input missing (or anything that makes INVALID)
+def _explains():
+    from mufric_ecu.constants import (
+        FAULT_BUS_DOWN,
+        FAULT_CLOCK_JUMP,
+        FAULT_COUNTER,
+        FAULT_CRC,
+        FAULT_INPUT_MISSING,
+        FAULT_OPTIONAL_MISSING,
+        FAULT_WHEEL_MISSING,
+    )
+
+    invalid = FAULT_INPUT_MISSING | FAULT_WHEEL_MISSING | FAULT_CRC | FAULT_COUNTER | FAULT_BUS_DOWN | FAULT_CLOCK_JUMP
+    return invalid, invalid | FAULT_OPTIONAL_MISSING
+
+
+def unexplained_statuses(table) -> tuple:
+    """(INVALID/DEGRADED wheel and road samples in ``table`` (decoded output frames), how many of them the
+    next health frame's ActiveFaults does not explain). Samples after the last health frame are not judged."""
+    from mufric_ecu.constants import ID_HEALTH, ID_MU_ROAD, ID_MU_WHEEL, ST_DEGRADED, ST_INVALID
+
+    why_invalid, why_degraded = _explains()
+    cols = {n: i for i, n in enumerate(table.columns)}
+    h = table.ids == ID_HEALTH
+    t_h, faults = table.t_ns[h], table.values[h][:, cols["ActiveFaults"]].astype(np.int64)
+    judged = bad = 0
+    for ident, names in ((ID_MU_WHEEL, [f"Status_{w}" for w in ("FL", "FR", "RL", "RR")]),
+                         (ID_MU_ROAD, ["MuRoadStatus"])):
+        m = table.ids == ident
+        j = np.searchsorted(t_h, table.t_ns[m], side="left")  # the health frame of the same cycle or the next
+        ok = j < t_h.size
+        f = np.where(ok, faults[np.minimum(j, t_h.size - 1)], 0)
+        for name in names:
+            st = table.values[m][:, cols[name]]
+            inv = ok & (st == ST_INVALID)
+            deg = ok & (st == ST_DEGRADED)
+            judged += int(inv.sum() + deg.sum())
+            bad += int(np.sum(inv & ((f & why_invalid) == 0)) + np.sum(deg & ((f & why_degraded) == 0)))
+    return judged, bad

@@ -108,6 +108,14 @@ def test_faults_go_invalid_and_recover(faulty_run):
     assert np.all(np.isnan(est[st == ST_INVALID]))
 
 
+def test_every_invalid_value_of_the_fault_run_is_explained_by_a_fault_bit(faulty_run):
+    from .conftest import unexplained_statuses
+
+    _, table, _ = faulty_run
+    judged, bad = unexplained_statuses(table)
+    assert judged > 50 and bad == 0, (judged, bad)
+
+
 def test_health_frame_reports_the_faults(faulty_run):
     svc, table, _ = faulty_run
     cols = {n: i for i, n in enumerate(table.columns)}

@@ -11,7 +11,7 @@ import pytest
 from mufric_ecu.canio.candump import read_candump
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
-from mufric_ecu.constants import FAULT_INPUT_MISSING, ST_INVALID, ST_VALID
+from mufric_ecu.constants import FAULT_INPUT_MISSING, FAULT_OPTIONAL_MISSING, FAULT_WHEEL_MISSING, ST_INVALID, ST_VALID
 from mufric_ecu.dbc import codec
 from mufric_ecu.errors import ConfigError
 from mufric_ecu.runtime.cycle import Cycle
@@ -105,7 +105,11 @@ def test_health_frames_carry_version_hash_and_faults(live_run):
     h = live.values[live.ids == 0x1F0]
     assert len(h) >= 15
     assert h[-2, cols["ConfigHash"]] == svc.hash and h[-2, cols["SwVersionMinor"]] == 1
-    assert int(h[0, cols["ActiveFaults"]]) & FAULT_INPUT_MISSING  # before the first input frame
+    # while the trace plays (its first second) every input is there: no input fault, and the warm-up's own
+    # step (no inputs at all) does not leak into the first frame; after the trace ends the inputs go missing
+    faults = h[:, cols["ActiveFaults"]].astype(np.int64)
+    assert not np.any(faults[:10] & (FAULT_INPUT_MISSING | FAULT_OPTIONAL_MISSING | FAULT_WHEEL_MISSING)), faults
+    assert int(faults[-1]) & FAULT_INPUT_MISSING  # 0.2 s after the trace's last frame
     assert h[-1, cols["ServiceState"]] == 3  # STOPPING
 
 
