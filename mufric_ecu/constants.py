@@ -36,11 +36,13 @@ FAULT_OVERRUN = 1 << 7  # deadline misses in the last health period
 FAULT_CLOCK_JUMP = 1 << 8
 FAULT_ERROR_FRAMES = 1 << 9
 FAULT_TORQUE_IMPLAUSIBLE = 1 << 10  # wheel torques disagree with the 6-DoF force (sign, scale): not used
+FAULT_RATE_MISMATCH = 1 << 11  # an input message does not come at its profile's declared rate: its inputs unused
 FAULT_NAMES = {FAULT_INPUT_MISSING: "input missing", FAULT_OPTIONAL_MISSING: "optional input missing",
                FAULT_WHEEL_MISSING: "wheel speed missing", FAULT_CRC: "E2E CRC errors",
                FAULT_COUNTER: "alive-counter errors", FAULT_BUS_DOWN: "bus down", FAULT_TX_FULL: "transmit queue full",
                FAULT_OVERRUN: "deadline misses", FAULT_CLOCK_JUMP: "clock jump", FAULT_ERROR_FRAMES: "error frames",
-               FAULT_TORQUE_IMPLAUSIBLE: "wheel torques implausible"}
+               FAULT_TORQUE_IMPLAUSIBLE: "wheel torques implausible",
+               FAULT_RATE_MISMATCH: "input rate not the profile's"}
 
 # --- the estimator's fault bits (returned by the step, kept in diag[D_FAULTS]) --------------------------
 F_CORE_MISSING = 1  # ax, ay or yaw rate missing or stale

@@ -47,6 +47,7 @@ from .layout import (
     M_NSIG,
     M_PERIOD_NS,
     M_SIG0,
+    M_TIMEOUT_NS,
     MF_EXT,
     MF_FD,
     SIG_BE,
@@ -69,8 +70,8 @@ from .layout import (
 
 # codec state, message rows: receive side, then the transmit counter
 (MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED, MS_TX_CNT,
- MS_SAMPLE_T_NS) = range(10)
-CODEC_STATE_COLS = 10
+ MS_SAMPLE_T_NS, MS_PERIOD_AVG_NS, MS_RATE_N, MS_RATE_BAD) = range(13)
+CODEC_STATE_COLS = 13
 # codec state, last row: frames seen, frames not decoded by cause, encoder events
 CS_FRAMES, CS_UNKNOWN_ID, CS_ERROR_FRAMES, CS_RTR, CS_NA_VALUES, CS_ENC_NAN, CS_ENC_CLAMPED = range(7)
 
@@ -82,6 +83,16 @@ NEVER = np.iinfo(np.int64).min
 # Sample clock: the receive-time error's share taken per frame, and the error (in periods) that restarts it
 SAMPLE_CLOCK_SHIFT = 5  # 1/32: bus jitter of sigma gives sample-time steps of ~sigma/23
 SAMPLE_CLOCK_RESTART = 4
+# Declared vs measured rate: the receive interval's running mean (1/32 per frame, each interval clamped to
+# RATE_CLAMP periods so that one gap moves it by at most 2/32 of a period; gaps beyond RATE_GAP timeouts are
+# silences, reported as timeouts, not as a rate) is judged after RATE_MIN_N intervals: beyond RATE_TOL times
+# the declared period either way, the message's rate is not the profile's, and the time constants derived
+# from the declared rate would be wrong (a 100 Hz message read as 1 kHz: dt ten times too short).
+RATE_SHIFT = 5
+RATE_CLAMP = 3
+RATE_GAP = 4
+RATE_MIN_N = 32
+RATE_TOL_NUM, RATE_TOL_DEN = 3, 2  # 1.5
 
 
 def new_codec_state(n_messages: int) -> np.ndarray:
@@ -346,6 +357,7 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
         if cstate[m, MS_CNT_FAIL] >= MAX_BAD_COUNTER:
             cstate[m, MS_REJECTED] += 1
             return -1
+    rate_update(cstate, m, t_ns, msg_i[m, M_PERIOD_NS], msg_i[m, M_TIMEOUT_NS])
     cstate[m, MS_LAST_T_NS] = t_ns
     cstate[m, MS_RX] += 1
     sample_clock_update(cstate, m, t_ns, periods, msg_i[m, M_PERIOD_NS])
@@ -376,6 +388,32 @@ def sample_clock_update(cstate, m, t_ns, periods, period_ns):
         cstate[m, MS_SAMPLE_T_NS] = t_ns
     else:
         cstate[m, MS_SAMPLE_T_NS] = pred + (err >> SAMPLE_CLOCK_SHIFT)
+
+
+@njit(inline="always")
+def rate_update(cstate, m, t_ns, period_ns, timeout_ns):
+    """The accepted frame's receive interval into its message's rate estimate (MS_PERIOD_AVG_NS) and verdict
+    (MS_RATE_BAD: 1 while the measured period is off the declared one by more than RATE_TOL either way)."""
+    last = cstate[m, MS_LAST_T_NS]
+    if period_ns <= 0 or last == NEVER:
+        return
+    d = t_ns - last
+    if d < 0 or (timeout_ns > 0 and d > RATE_GAP * timeout_ns):
+        return
+    d = min(d, RATE_CLAMP * period_ns)
+    n = cstate[m, MS_RATE_N]
+    if n == 0:
+        avg = d
+    else:
+        avg = cstate[m, MS_PERIOD_AVG_NS]
+        avg += (d - avg) // (1 << RATE_SHIFT)
+    cstate[m, MS_PERIOD_AVG_NS] = avg
+    if n < RATE_MIN_N:
+        cstate[m, MS_RATE_N] = n + 1
+        return
+    slow = avg * RATE_TOL_DEN > RATE_TOL_NUM * period_ns
+    fast = avg * RATE_TOL_NUM < RATE_TOL_DEN * period_ns
+    cstate[m, MS_RATE_BAD] = 1 if (slow or fast) else 0
 
 
 @njit

@@ -20,6 +20,7 @@ from ..constants import (
     F_WHEEL_MISSING,
     FAULT_INPUT_MISSING,
     FAULT_OPTIONAL_MISSING,
+    FAULT_RATE_MISMATCH,
     FAULT_TORQUE_IMPLAUSIBLE,
     FAULT_WHEEL_MISSING,
     ST_INVALID,
@@ -123,9 +124,12 @@ def slot_messages(sig_i, n_inputs, out):
 
 @njit
 def _input_times(cstate, slot_msg, u_t_ns):
+    """Each input's sample time: its message's; 0 (never: the input is missing) where the profile has no
+    message for it or the message does not come at its declared rate (its values would be filtered with
+    time constants of another rate)."""
     for k in range(u_t_ns.shape[0]):
         m = slot_msg[k]
-        u_t_ns[k] = cstate[m, codec.MS_SAMPLE_T_NS] if m >= 0 else 0
+        u_t_ns[k] = cstate[m, codec.MS_SAMPLE_T_NS] if m >= 0 and cstate[m, codec.MS_RATE_BAD] == 0 else 0
 
 
 @njit(inline="always")
@@ -232,7 +236,11 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
             # every estimator fault since the last health frame, with what the service set (link, timing):
             # a fault shorter than the health period does not vanish between two frames
             if health:
-                o_values[omap[j, 0]] = np.int64(o_values[omap[j, 0]]) | health_faults(np.int64(diag[D_FAULTS_SINCE]))
+                f = health_faults(np.int64(diag[D_FAULTS_SINCE]))
+                for m in range(cstate.shape[0] - 1):
+                    if cstate[m, codec.MS_RATE_BAD] != 0:
+                        f |= FAULT_RATE_MISMATCH
+                o_values[omap[j, 0]] = np.int64(o_values[omap[j, 0]]) | f
             continue
         v = est_out[omap[j, 1], omap[j, 2]]
         if invalid:

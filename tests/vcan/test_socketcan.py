@@ -63,6 +63,19 @@ def _slice(src, dst, t_from, t_to, foreign=False, errors=0):
     return read_candump(dst), n_err
 
 
+def profile_at_speed(name: str, directory: Path) -> str:
+    """The shipped profile with every declared rate times SPEED: the rates the player sends at (a profile
+    that declared 1 kHz for inputs played at 100 Hz would rightly refuse them as another rate's)."""
+    import re
+
+    from mufric_ecu.resources import data_dir
+
+    text = (data_dir("profiles") / f"{name}.yaml").read_text()
+    path = directory / f"{name}_x{SPEED:g}.yaml"
+    path.write_text(re.sub(r"rate_hz: (\d+)", lambda m: f"rate_hz: {int(m.group(1)) * SPEED:g}", text))
+    return str(path)
+
+
 class Daemon:
     """``mufric-ecu run`` on vcan0 with a test-provided NOTIFY_SOCKET read continuously."""
 
@@ -78,7 +91,8 @@ class Daemon:
         self.stats = workdir / "stats.json"
         self.summary = workdir / "summary.json"
         cfg = workdir / "service.yaml"
-        cfg.write_text(f"bus: socketcan:{CHANNEL}\nprofile: native\nvehicle: bmw_320i\ncycle_hz: {RATE}\n"
+        self.profile = profile_at_speed("native", workdir)
+        cfg.write_text(f"bus: socketcan:{CHANNEL}\nprofile: {self.profile}\nvehicle: bmw_320i\ncycle_hz: {RATE}\n"
                        f"input_sync: true\nstats_path: {self.stats}\n")
         env = dict(os.environ, NOTIFY_SOCKET=self.notify_path, WATCHDOG_USEC="5000000")
         self.log = open(workdir / "daemon.log", "w")
@@ -247,7 +261,7 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
             w.write_row(int(recd.frames.t_ns[i]), recd.frames.rows[i])
     v = load_vehicle()
     off = tmp_path / "offline.log"
-    replay_offline(read_candump(inputs), Cycle(load_profile("native", v), v, RATE), off)
+    replay_offline(read_candump(inputs), Cycle(load_profile(daemon.profile, v), v, RATE), off)
     live = outs.values[outs.ids == 0x180]
     t_live = outs.t_ns[outs.ids == 0x180]
     offd = decode_outputs(read_candump(off))
@@ -310,11 +324,13 @@ def _fmt(x):
 
 
 # The latency budget, as ratios to the floor measured in the same run (absolute figures in an emulated guest say
-# nothing about a gateway). Measured in the guest (CI-class 2-core host, TCG): the fixture slice p50 1.92x,
-# p99 1.45x; the Ford slice p50 1.68x, p99 1.72x. The budget leaves twice that: a cycle that stopped
-# answering on its input (a held or timer-only step, a lost frame) shows as many periods, far beyond it.
+# nothing about a gateway). Measured in the guest (CI-class 2-core host, TCG), two runs: the fixture slice
+# (~2900 answers) p50 1.92x / 2.18x, p99 1.45x / 0.79x; the Ford slice (113 answers: its p99 is the second
+# largest) p50 1.68x / 2.50x, p99 1.72x / 4.14x. The budget: p50 within 4x (1.6 times the largest median
+# seen), p99 within 8x (twice the largest tail seen); a daemon that stopped answering on its input (a timer-only
+# step, lost frames) answers a period late or more, 10 ms at the guest's 100 Hz, beyond both.
 MAX_RATIO_P50 = 4.0
-MAX_RATIO_P99 = 4.0
+MAX_RATIO_P99 = 8.0
 
 
 def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
@@ -346,7 +362,7 @@ def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
 def test_latency_on_a_verification_fixture(daemon, tmp_path):
     # attached to the shared daemon (native profile, input-synchronised): one numba process fewer in the guest
     trace, _ = _slice(FIXTURE, tmp_path / "fixture3s.log", 8.5, 11.5)
-    rep = _latency(tmp_path / "fixture3s.log", "sixdof_40kmh_braking", "native", "bmw_320i", tmp_path, 0x100,
+    rep = _latency(tmp_path / "fixture3s.log", "sixdof_40kmh_braking", daemon.profile, "bmw_320i", tmp_path, 0x100,
                    attach=True)
     assert rep["played"]["dropped"] == 0
     assert daemon.proc.poll() is None
@@ -355,5 +371,6 @@ def test_latency_on_a_verification_fixture(daemon, tmp_path):
 def test_latency_on_a_real_ford_log_with_classic_frames(tmp_path):
     trace, _ = _slice(FORD, tmp_path / "ford.log", 5.0, 12.0)
     assert not any(frame_fields(trace.frames.rows[i])[2] for i in range(trace.n))  # classic CAN only
-    _latency(tmp_path / "ford.log", "ford_fusion_2017_50kmh", "ford_fusion_2017", "ford_fusion_2017", tmp_path,
+    _latency(tmp_path / "ford.log", "ford_fusion_2017_50kmh", profile_at_speed("ford_fusion_2017", tmp_path),
+             "ford_fusion_2017", tmp_path,
              0x91)

@@ -1,0 +1,123 @@
+"""Declared against measured rates: inputs that do not come at their profile's rate are not used (their
+time constants would be another rate's) and the health frame says why; real traffic at its declared rates,
+gaps and jitter included, raises no such fault."""
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mufric_ecu.canio.candump import read_candump
+from mufric_ecu.cli.main import main
+from mufric_ecu.config.profile import load_profile
+from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.constants import FAULT_RATE_MISMATCH, ID_HEALTH, ID_MU_ROAD, ID_MU_WHEEL, ST_DEGRADED, ST_VALID
+from mufric_ecu.dbc import codec
+from mufric_ecu.offline.decode import decode_outputs
+from mufric_ecu.runtime.cycle import Cycle
+from mufric_ecu.runtime.offline import replay_offline
+
+from .conftest import unexplained_statuses
+
+ROOT = Path(__file__).resolve().parents[2]
+DRIVE = ROOT / "fixtures" / "sim" / "split_mu_braking.log.gz"  # 1 kHz native inputs: braking, ABS, torques
+
+
+def _every(src, k, tmp_path):
+    """The drive's inputs at 1/k of their rate: every k-th frame of each message, re-encoded with
+    consecutive alive counters and CRCs (what a sender at that rate transmits)."""
+    full, part, out = tmp_path / "full.csv", tmp_path / f"every{k}.csv", tmp_path / f"every{k}.log"
+    assert main(["decode", str(src), "--profile", "native", "-o", str(full)]) == 0
+    rows = list(csv.reader(full.open()))
+    seen: dict[str, int] = {}
+    kept = [rows[0]]
+    for r in rows[1:]:
+        seen[r[1]] = seen.get(r[1], 0) + 1
+        if (seen[r[1]] - 1) % k == 0:
+            kept.append(r)
+    with part.open("w", newline="") as fh:
+        csv.writer(fh).writerows(kept)
+    assert main(["encode", str(part), "--profile", "native", "-o", str(out)]) == 0
+    return out
+
+
+def _run(trace_path, profile="native", vehicle="bmw_320i"):
+    v = load_vehicle(vehicle)
+    c = Cycle(load_profile(profile, v), v)
+    res = replay_offline(read_candump(trace_path), c)
+    assert res.outputs is not None
+    return decode_outputs(res.outputs), c
+
+
+def _usable(table):
+    cols = {n: i for i, n in enumerate(table.columns)}
+    wheel = table.values[table.ids == ID_MU_WHEEL][:, [cols[f"Status_{w}"] for w in ("FL", "FR", "RL", "RR")]]
+    road = table.values[table.ids == ID_MU_ROAD][:, cols["MuRoadStatus"]]
+    return int(np.isin(wheel, (ST_VALID, ST_DEGRADED)).sum() + np.isin(road, (ST_VALID, ST_DEGRADED)).sum())
+
+
+def _rate_faults(table):
+    cols = {n: i for i, n in enumerate(table.columns)}
+    af = table.values[table.ids == ID_HEALTH][:, cols["ActiveFaults"]].astype(np.int64)
+    return (af & FAULT_RATE_MISMATCH) != 0
+
+
+@pytest.mark.parametrize("k", [2, 5, 10])
+def test_inputs_slower_than_declared_are_not_used_and_reported(k, tmp_path):
+    """The native profile declares 1 kHz; the same drive at 500, 200 and 100 Hz (before this check, 200 Hz
+    read VALID with 2145 false-low samples on RL): no VALID or DEGRADED value, the rate fault in the health
+    frames from the verdict on (32 intervals), every INVALID value explained."""
+    table, c = _run(_every(DRIVE, k, tmp_path))
+    assert _usable(table) == 0
+    rf = _rate_faults(table)
+    assert rf.size > 50 and rf[10:].all()  # from the second health frame after 32 intervals at 100 Hz on
+    assert np.all(c.cstate[:-1, codec.MS_RATE_BAD] == 1)
+    judged, bad = unexplained_statuses(table)
+    assert judged > 1000 and bad == 0
+
+
+def test_the_same_drive_at_its_declared_rate_has_no_rate_fault():
+    table, c = _run(DRIVE)
+    assert _usable(table) > 1000  # it is estimated
+    assert not _rate_faults(table).any()
+    assert np.all(c.cstate[:-1, codec.MS_RATE_BAD] == 0)
+
+
+def test_the_ford_logs_have_no_rate_fault():
+    """100 Hz IMU and wheel speeds, 50 Hz steering as declared, a 0.7 s capture gap in the 50 km/h log."""
+    logs = sorted((ROOT / "fixtures" / "real" / "ford_fusion_2017").glob("*.candump.gz"))
+    assert len(logs) == 4
+    for log in logs:
+        table, c = _run(log, "ford_fusion_2017", "ford_fusion_2017")
+        assert not _rate_faults(table).any(), log.name
+        assert np.all(c.cstate[:-1, codec.MS_RX] > 100), log.name  # every message was judged
+
+
+def _stream(intervals_ns, period_ns, timeout_ns):
+    cs = codec.new_codec_state(1)
+    t = 1_000_000_000
+    verdicts = []
+    for d in intervals_ns:
+        t += int(d)
+        codec.rate_update(cs, 0, t, period_ns, timeout_ns)
+        cs[0, codec.MS_LAST_T_NS] = t
+        verdicts.append(int(cs[0, codec.MS_RATE_BAD]))
+    return np.array(verdicts), cs
+
+
+def test_rate_verdict_kernel():
+    P, TO = 10_000_000, 100_000_000  # 100 Hz declared, timeout 10 periods
+    ok, _ = _stream([P] * 200, P, TO)
+    assert not ok.any()
+    slow, cs = _stream([10 * P] * 200, P, 10 * TO)  # 10 Hz: each interval counts as RATE_CLAMP periods
+    assert not slow[: codec.RATE_MIN_N].any() and slow[codec.RATE_MIN_N + 1:].all()
+    assert cs[0, codec.MS_PERIOD_AVG_NS] == codec.RATE_CLAMP * P
+    fast, _ = _stream([P // 2] * 200, P, TO)
+    assert fast[codec.RATE_MIN_N + 1:].all()
+    bunched, _ = _stream([0, 2 * P] * 100, P, TO)  # frames received two at a time: the rate is right
+    assert not bunched.any()
+    gap, _ = _stream([P] * 100 + [70 * P] + [P] * 100, P, TO)  # a 0.7 s capture gap: a timeout, not a rate
+    assert not gap.any()
+    jitter, _ = _stream(P + np.random.default_rng(0).integers(-P // 2, P // 2, 400), P, TO)
+    assert not jitter.any()
