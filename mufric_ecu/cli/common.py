@@ -47,13 +47,14 @@ def write_json(path, obj):
         fh.write("\n")
 
 
-def load_configured(config_path):
-    """(service configuration, vehicle, profile) of a configuration file (None: built-in defaults)."""
+def load_configured(config_path, profile=None, vehicle=None):
+    """(service configuration, vehicle, profile) of a configuration file (None: built-in defaults);
+    ``profile``/``vehicle`` override the file's."""
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
     from ..runtime.service_config import load_service_config
 
-    cfg = load_service_config(config_path)
+    cfg = load_service_config(config_path, profile=profile, vehicle=vehicle)
     vehicle = load_vehicle(cfg.vehicle)
     return cfg, vehicle, load_profile(cfg.profile, vehicle)
 
