@@ -70,8 +70,8 @@ from .layout import (
 
 # codec state, message rows: receive side, then the transmit counter
 (MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED, MS_TX_CNT,
- MS_SAMPLE_T_NS, MS_PERIOD_AVG_NS, MS_RATE_N, MS_RATE_BAD) = range(13)
-CODEC_STATE_COLS = 13
+ MS_SAMPLE_T_NS, MS_PERIOD_AVG_NS, MS_RATE_N, MS_RATE_BAD, MS_RATE_T0) = range(14)
+CODEC_STATE_COLS = 14
 # codec state, last row: frames seen, frames not decoded by cause, encoder events
 CS_FRAMES, CS_UNKNOWN_ID, CS_ERROR_FRAMES, CS_RTR, CS_NA_VALUES, CS_ENC_NAN, CS_ENC_CLAMPED = range(7)
 
@@ -83,15 +83,16 @@ NEVER = np.iinfo(np.int64).min
 # Sample clock: the receive-time error's share taken per frame, and the error (in periods) that restarts it
 SAMPLE_CLOCK_SHIFT = 5  # 1/32: bus jitter of sigma gives sample-time steps of ~sigma/23
 SAMPLE_CLOCK_RESTART = 4
-# Declared vs measured rate: the receive interval's running mean (1/32 per frame, each interval clamped to
-# RATE_CLAMP periods so that one gap moves it by at most 2/32 of a period; gaps beyond RATE_GAP timeouts are
-# silences, reported as timeouts, not as a rate) is judged after RATE_MIN_N intervals: beyond RATE_TOL times
-# the declared period either way, the message's rate is not the profile's, and the time constants derived
-# from the declared rate would be wrong (a 100 Hz message read as 1 kHz: dt ten times too short).
-RATE_SHIFT = 5
-RATE_CLAMP = 3
-RATE_GAP = 4
+# Declared vs measured rate: frames counted over windows of RATE_MIN_N declared periods, at least
+# RATE_WINDOW_MIN_NS (so that 10 ms timestamps, which bunch ten 1 kHz frames on one stamp, err by at most a
+# tenth); the window's mean period judged against the declared one: beyond RATE_TOL either way the message's
+# rate is not the profile's, and time constants derived from the declared rate would be wrong (a 100 Hz
+# message read as 1 kHz: dt ten times too short). An interval beyond RATE_GAP timeouts is a silence (its
+# inputs time out, reported as missing), not a rate: the window restarts after it (a message ten times slower
+# than declared comes at about one timeout: it is judged; a 0.7 s capture gap is not).
+RATE_GAP = 2
 RATE_MIN_N = 32
+RATE_WINDOW_MIN_NS = 100_000_000
 RATE_TOL_NUM, RATE_TOL_DEN = 3, 2  # 1.5
 
 
@@ -394,26 +395,25 @@ def sample_clock_update(cstate, m, t_ns, periods, period_ns):
 def rate_update(cstate, m, t_ns, period_ns, timeout_ns):
     """The accepted frame's receive interval into its message's rate estimate (MS_PERIOD_AVG_NS) and verdict
     (MS_RATE_BAD: 1 while the measured period is off the declared one by more than RATE_TOL either way)."""
+    if period_ns <= 0:
+        return
     last = cstate[m, MS_LAST_T_NS]
-    if period_ns <= 0 or last == NEVER:
+    if last == NEVER or t_ns < last or (timeout_ns > 0 and t_ns - last > RATE_GAP * timeout_ns):
+        cstate[m, MS_RATE_T0] = t_ns  # the first frame, or after a silence: a new window
+        cstate[m, MS_RATE_N] = 0
         return
-    d = t_ns - last
-    if d < 0 or (timeout_ns > 0 and d > RATE_GAP * timeout_ns):
+    n = cstate[m, MS_RATE_N] + 1
+    span = t_ns - cstate[m, MS_RATE_T0]
+    if span < max(RATE_MIN_N * period_ns, RATE_WINDOW_MIN_NS):
+        cstate[m, MS_RATE_N] = n
         return
-    d = min(d, RATE_CLAMP * period_ns)
-    n = cstate[m, MS_RATE_N]
-    if n == 0:
-        avg = d
-    else:
-        avg = cstate[m, MS_PERIOD_AVG_NS]
-        avg += (d - avg) // (1 << RATE_SHIFT)
+    avg = span // n
     cstate[m, MS_PERIOD_AVG_NS] = avg
-    if n < RATE_MIN_N:
-        cstate[m, MS_RATE_N] = n + 1
-        return
     slow = avg * RATE_TOL_DEN > RATE_TOL_NUM * period_ns
     fast = avg * RATE_TOL_NUM < RATE_TOL_DEN * period_ns
     cstate[m, MS_RATE_BAD] = 1 if (slow or fast) else 0
+    cstate[m, MS_RATE_T0] = t_ns
+    cstate[m, MS_RATE_N] = 0
 
 
 @njit

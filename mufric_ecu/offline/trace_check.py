@@ -80,6 +80,6 @@ def check_trace(trace: Trace, profile) -> tuple[list[MessageCheck], int, float]:
             counter_errors=int(cs[codec.MS_CNT_ERR]),
             checksum="checked" if layout.msg_i[m, M_E2E] != E2E_NONE else "none",
             checksum_errors=int(cs[codec.MS_CRC_ERR]), rejected=int(cs[codec.MS_REJECTED]),
-            rate_ok=cs[codec.MS_RATE_BAD] == 0, judged=cs[codec.MS_RATE_N] >= codec.RATE_MIN_N))
+            rate_ok=cs[codec.MS_RATE_BAD] == 0, judged=cs[codec.MS_PERIOD_AVG_NS] > 0))
     duration = float((t[-1] - t[0]) / 1e9) if n > 1 else 0.0
     return out, timestamp_resolution_ns(t) if n else 0, duration

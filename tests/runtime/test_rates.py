@@ -110,14 +110,19 @@ def test_rate_verdict_kernel():
     P, TO = 10_000_000, 100_000_000  # 100 Hz declared, timeout 10 periods
     ok, _ = _stream([P] * 200, P, TO)
     assert not ok.any()
-    slow, cs = _stream([10 * P] * 200, P, 10 * TO)  # 10 Hz: each interval counts as RATE_CLAMP periods
-    assert not slow[: codec.RATE_MIN_N].any() and slow[codec.RATE_MIN_N + 1:].all()
-    assert cs[0, codec.MS_PERIOD_AVG_NS] == codec.RATE_CLAMP * P
-    fast, _ = _stream([P // 2] * 200, P, TO)
-    assert fast[codec.RATE_MIN_N + 1:].all()
+    # judged once a window of 32 declared periods (320 ms here) has passed
+    slow, cs = _stream([10 * P] * 200, P, 10 * TO)  # 10 Hz
+    assert not slow[:3].any() and slow[4:].all()
+    assert cs[0, codec.MS_PERIOD_AVG_NS] == 10 * P
+    fast, _ = _stream([P // 2] * 200, P, TO)  # 200 Hz
+    assert not fast[:63].any() and fast[64:].all()
     bunched, _ = _stream([0, 2 * P] * 100, P, TO)  # frames received two at a time: the rate is right
     assert not bunched.any()
     gap, _ = _stream([P] * 100 + [70 * P] + [P] * 100, P, TO)  # a 0.7 s capture gap: a timeout, not a rate
     assert not gap.any()
     jitter, _ = _stream(P + np.random.default_rng(0).integers(-P // 2, P // 2, 400), P, TO)
     assert not jitter.any()
+    # 1 kHz with 10 ms timestamps (a logger with two decimals): ten frames on one stamp, then a 10 ms step
+    P1, TO1 = 1_000_000, 10_000_000
+    coarse, cs = _stream(([0] * 9 + [10 * P1]) * 100, P1, TO1)
+    assert not coarse.any() and abs(cs[0, codec.MS_PERIOD_AVG_NS] - P1) <= P1 // 10

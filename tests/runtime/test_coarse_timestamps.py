@@ -1,0 +1,83 @@
+"""Loggers that write fewer decimals: the same trace with its timestamps rounded to 1 ms gives the same statuses
+on at least 99 % of wheel-cycles and VALID estimates within 0.05 (the tolerance stated before measuring), on
+every simulated fixture and Ford log; rounded to 10 ms, on the Ford logs (their 100 Hz / 50 Hz messages).
+
+Not yet met, and so not asserted here: 1 kHz traces with 10 ms timestamps (ten frames on one stamp). The
+sample clock restarts on the quantisation (its restart threshold is 4 periods) and its 1/32 correction of the
+sawtooth error moves dt by up to a third of a period: 77-99 % same statuses on the fixtures, VALID values
+up to 0.23 apart."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mufric_ecu.canio.candump import Trace, read_candump
+from mufric_ecu.canio.frames import FrameBuffer
+from mufric_ecu.config.profile import load_profile
+from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.constants import ID_MU_WHEEL, ST_VALID
+from mufric_ecu.estimation.tiresource import TireSourceConfig
+from mufric_ecu.offline.decode import decode_outputs
+from mufric_ecu.runtime.cycle import Cycle
+from mufric_ecu.runtime.offline import replay_offline
+from mufric_ecu.sim.fixtures import ALL_FIXTURES, fixture_trace
+from mufric_ecu.sim.truth import load_truth, truth_path
+
+ROOT = Path(__file__).resolve().parents[2]
+FORD = sorted((ROOT / "fixtures" / "real" / "ford_fusion_2017").glob("*.candump.gz"))
+W = ("FL", "FR", "RL", "RR")
+TOL = 0.05
+
+
+def _rounded(tr, r):
+    fb = FrameBuffer(tr.n)
+    fb.rows[:] = tr.frames.rows[: tr.n]
+    fb.t_ns[:] = (tr.frames.t_ns[: tr.n] // r) * r
+    fb.n = tr.n
+    return Trace(fb, [], [])
+
+
+def _wheels(tr, profile, vehicle, tire):
+    v = load_vehicle(vehicle)
+    res = replay_offline(tr, Cycle(load_profile(profile, v), v, tire=TireSourceConfig() if tire else None))
+    t = decode_outputs(res.outputs)
+    cols = {n: i for i, n in enumerate(t.columns)}
+    rows = t.values[t.ids == ID_MU_WHEEL]
+    return rows[:, [cols[f"Status_{w}"] for w in W]], rows[:, [cols[f"MuEst_{w}"] for w in W]]
+
+
+def _jobs():
+    jobs = [(p, "ford_fusion_2017", "ford_fusion_2017", False, (1_000_000, 10_000_000)) for p in FORD]
+    for n in ALL_FIXTURES:
+        _, meta = load_truth(truth_path(fixture_trace(n)))
+        jobs.append((fixture_trace(n), "native", "bmw_320i", bool(meta.get("tire_sensor")), (1_000_000,)))
+    return jobs
+
+
+@pytest.fixture(scope="module")
+def compared():
+    assert len(FORD) == 4
+    out = []
+    for path, profile, vehicle, tire, roundings in _jobs():
+        tr = read_candump(path)
+        s0, e0 = _wheels(tr, profile, vehicle, tire)
+        for r in roundings:
+            s1, e1 = _wheels(_rounded(tr, r), profile, vehicle, tire)
+            k = min(len(s0), len(s1))
+            out.append((f"{Path(path).name} at {r // 1_000_000} ms", s0[:k], e0[:k], s1[:k], e1[:k]))
+    return out
+
+
+def test_statuses_agree_on_99_percent_of_wheel_cycles(compared):
+    for name, s0, _, s1, _ in compared:
+        assert np.mean(s0 == s1) >= 0.99, (name, float(np.mean(s0 == s1)))
+
+
+def test_valid_estimates_agree_within_the_stated_tolerance(compared):
+    n = 0
+    for name, s0, e0, s1, e1 in compared:
+        both = (s0 == ST_VALID) & (s1 == ST_VALID) & np.isfinite(e0) & np.isfinite(e1)
+        n += int(both.sum())
+        assert not np.any(np.abs(e0[both] - e1[both]) > TOL + 1e-9), name
+    assert n > 100_000  # the fixtures' VALID estimates: the set is not empty
