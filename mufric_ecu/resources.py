@@ -11,8 +11,8 @@ from .errors import ConfigError, DbcError
 
 
 def data_dir(kind: str) -> Path:
-    """Directory of a packaged data kind: 'dbc', 'fixtures', 'profiles', 'vehicles', 'models', 'scenarios'."""
-    if kind in ("dbc", "fixtures"):
+    """Directory of a packaged data kind: 'dbc', 'fixtures', 'vss', 'profiles', 'vehicles', 'models', 'scenarios'."""
+    if kind in ("dbc", "fixtures", "vss"):
         root = resources.files(f"mufric_ecu.data.{kind}")
     elif kind in ("profiles", "vehicles"):
         root = resources.files("mufric_ecu.config") / kind

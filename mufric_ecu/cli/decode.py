@@ -17,16 +17,27 @@ def add_parser(sub):
     p.add_argument("trace", help="candump -L file (.gz allowed)")
     add_profile_args(p)
     p.add_argument("--outputs", action="store_true", help="decode the product's output frames (dbc/mufric.dbc)")
+    p.add_argument("--vss", action="store_true",
+                   help="with --outputs: JSON lines of COVESA VSS paths and values (vss/mufric.vspec), one per "
+                        "friction frame, instead of CSV - what a VSS data broker feeder consumes")
     p.add_argument("-o", "--output", default="-", help="CSV file to write ('-' for stdout, the default)")
     p.add_argument("--strict", action="store_true", help="fail on the first malformed trace line")
     p.set_defaults(run=run)
 
 
 def run(args):
+    if args.vss and not args.outputs:
+        err("mufric-ecu decode: error: --vss maps the product's output frames: give --outputs too")
+        return 2
     trace = read_candump(args.trace, strict=args.strict)
     table = decode_outputs(trace) if args.outputs else decode_inputs(trace, profile_from_args(args))
     with output_stream(args.output) as fh:
-        write_csv(table, fh)
+        if args.vss:
+            from ..offline.vss import write_jsonl
+
+            write_jsonl(table, fh)
+        else:
+            write_csv(table, fh)
     err(f"{args.trace}: {trace.summary()}")
     for line in trace.errors[:5]:
         err(f"  skipped {line}")

@@ -1,0 +1,2 @@
+relation:
+  definition: Relation between two physical quantities
