@@ -20,7 +20,8 @@ def test_wheel_install_finds_packaged_files(tmp_path):
                    "mufric_ecu/config/profiles/ford_fusion_2017.yaml", "mufric_ecu/config/vehicles/bmw_320i.yaml",
                    "mufric_ecu/data/fixtures/real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz",
                    "mufric_ecu/data/fixtures/real/ford_fusion_2017/LICENSE", "mufric_ecu/benchmarks/step_ref.c",
-                   "mufric_ecu/vm/harness.py", "mufric_ecu/data/dbc/mufric_tire.dbc", "mufric_ecu/data/vss/mufric.vspec"):
+                   "mufric_ecu/vm/harness.py", "mufric_ecu/data/dbc/mufric_tire.dbc",
+                   "mufric_ecu/data/vss/mufric.vspec"):
         assert needed in names, needed
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=True)
