@@ -19,6 +19,7 @@ LAYERS = (
     ("sim",),
     ("offline",),
     ("benchmarks",),
+    ("monitor",),
     ("vm",),
     ("cli",),
 )

@@ -24,6 +24,7 @@ COMMANDS = {
     "check": "check",
     "sim": "sim",
     "latency": "latency",
+    "monitor": "monitor",
     "eval": "eval",
     "train": "train",
     "identify": "identify",

@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from .. import __version__
 from ..canio.frames import FRAME_BYTES
 from ..config.inputs import IN_AX, N_INPUTS
 from ..constants import (
@@ -325,8 +326,10 @@ class Cycle:
         self.trigger = self._trigger(step_on)
         self.est = Estimator(vehicle, timeout_ns=profile.slot_timeout_ns(), cycle_hz=cycle_hz, overrides=overrides)
         self.olayout, self.omap, self.health_slots = output_layout()
+        major, minor, patch = (int(x) for x in (__version__.split(".") + ["0", "0"])[:3])
         self.o_values = np.zeros(max(self.olayout.n_slots, 1))
         self.o_cstate = codec.new_codec_state(self.olayout.msg_i.shape[0])
+        self.set_health(SwVersionMajor=major, SwVersionMinor=minor, SwVersionPatch=patch)  # offline too
         self.o_frames = np.zeros((len(OUTPUT_MESSAGES), FRAME_BYTES), np.uint8)
         self.faults = 0
         # the in-tire source (its frames on the same drain); without one, placeholders of the right types
