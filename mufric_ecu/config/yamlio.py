@@ -49,7 +49,10 @@ def load_yaml(path: Path) -> LineDict:
         raise ConfigError(f"{path}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read: {exc}") from None
-    loader = _Loader(text)
+    try:
+        loader = _Loader(text)  # the reader refuses control characters already here
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: invalid YAML: {str(exc).splitlines()[0]}") from None
     loader.name = str(path)
     try:
         data = loader.get_single_data()
@@ -58,7 +61,7 @@ def load_yaml(path: Path) -> LineDict:
         line = f":{mark.line + 1}" if mark else ""
         raise ConfigError(f"{path}{line}: invalid YAML: {exc.problem or exc.context}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: invalid YAML: {exc}") from None
+        raise ConfigError(f"{path}: invalid YAML: {str(exc).splitlines()[0]}") from None
     finally:
         loader.dispose()
     if not isinstance(data, LineDict):

@@ -46,6 +46,11 @@ def _arr(d, key, shape, path):
     return a
 
 
+def _listed(v) -> tuple | None:
+    """A list field as a tuple; None for anything else (null, a number, text: no match, a clear error)."""
+    return tuple(v) if isinstance(v, list) else None
+
+
 def load_model(path) -> MlpModel:
     path = Path(path)
     try:
@@ -59,11 +64,11 @@ def load_model(path) -> MlpModel:
                          f"(format={d.get('format') if isinstance(d, dict) else None!r})")
     if d.get("format_version") != FORMAT_VERSION:
         raise ModelError(f"{path}: format_version {d.get('format_version')!r} not supported (need {FORMAT_VERSION})")
-    if tuple(d.get("layers", ())) != LAYERS:
+    if _listed(d.get("layers")) != LAYERS:
         raise ModelError(f"{path}: layers {d.get('layers')!r} do not match the estimator's {list(LAYERS)}")
-    if tuple(d.get("activations", ())) != ACTIVATIONS:
+    if _listed(d.get("activations")) != ACTIVATIONS:
         raise ModelError(f"{path}: activations {d.get('activations')!r}, expected {list(ACTIVATIONS)}")
-    if tuple(d.get("inputs", ())) != INPUTS:
+    if _listed(d.get("inputs")) != INPUTS:
         raise ModelError(f"{path}: input order {d.get('inputs')!r} does not match the estimator's {list(INPUTS)}")
     n, h1, h2, _ = LAYERS
     w1 = _arr(d, "W1", (h1, n), path)
