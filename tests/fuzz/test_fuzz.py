@@ -128,7 +128,7 @@ def test_candump_reader_is_lenient_or_names_the_line(tmp_path_factory, lines, st
         _one_line_error(exc)
         assert re.search(r":\d+:", str(exc)), str(exc)  # file:line
         return
-    assert tr.n + tr.skipped <= len(lines) + 1
+    assert tr.n + tr.skipped <= tr.lines  # every line read is a frame or a counted skip, none twice
     assert np.all(tr.frames.t_ns[: tr.n] >= 0) or tr.n == 0
 
 
