@@ -22,7 +22,6 @@ from ..runtime.service_config import ServiceConfig
 
 DEMO_TRACE = "real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz"
 DEMO_PROFILE = "ford_fusion_2017"
-STATUS = STATUS_NAMES
 
 
 def add_parser(sub):
@@ -88,7 +87,8 @@ def _print_table(table, svc):
     print(f"{'wheel':<6}{'status (share of frames)':<44}{'MuEst':>7}{'MuLo':>7}{'MuHi':>7}{'MuUtilX':>9}")
     for w in ("FL", "FR", "RL", "RR"):
         st = v[:, cols[f"Status_{w}"]]
-        shares = ", ".join(f"{STATUS[int(s)]} {100 * np.mean(st == s):.0f}%" for s in np.unique(st[~np.isnan(st)]))
+        shares = ", ".join(f"{STATUS_NAMES[int(s)]} {100 * np.mean(st == s):.0f}%"
+                           for s in np.unique(st[~np.isnan(st)]))
         def med(name, w=w):
             x = v[:, cols[f"{name}_{w}"]]
             x = x[np.isfinite(x)]

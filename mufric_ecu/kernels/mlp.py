@@ -14,6 +14,23 @@ def mlp_size(n_in: int, h1: int, h2: int) -> int:
     return h1 * n_in + h1 + h2 * h1 + h2 + h2 + 1 + 2 * n_in + 2
 
 
+def mlp_unpack(flat, n_in: int, h1: int, h2: int) -> tuple:
+    """(W1, b1, W2, b2, W3, b3) as views of the flat layout's leading weights (training and tools; the
+    normalisation ranges follow them)."""
+    i = 0
+    w1 = flat[i:i + h1 * n_in].reshape(h1, n_in)
+    i += h1 * n_in
+    b1 = flat[i:i + h1]
+    i += h1
+    w2 = flat[i:i + h2 * h1].reshape(h2, h1)
+    i += h2 * h1
+    b2 = flat[i:i + h2]
+    i += h2
+    w3 = flat[i:i + h2].reshape(1, h2)
+    i += h2
+    return w1, b1, w2, b2, w3, flat[i:i + 1]
+
+
 @njit
 def mlp_forward(nn, n_in, h1, h2, x, x_margin, scratch):
     """Network output for input ``x`` (n_in,), de-normalised; ``scratch`` holds n_in + h1 + h2 floats.

@@ -28,6 +28,7 @@ from ..estimation.estimator import Estimator
 from ..estimation.layout import O_EXC, S_NNX, SF_SCRATCH
 from ..estimation.model import INPUTS, LAYERS, write_model
 from ..estimation.params import P_EPS_MIN, P_W_NN
+from ..kernels.mlp import mlp_unpack
 from ..sim import SIM_VERSION
 from ..sim.run import MS_NS, T0_NS, simulate
 from ..sim.scenario import load_scenarios
@@ -84,18 +85,7 @@ def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None, ex
 # --- the network (numpy; the same arithmetic as kernels/mlp.py) ------------------------------------
 def _unpack(theta):
     n, h1, h2, _ = LAYERS
-    i = 0
-    w1 = theta[i:i + h1 * n].reshape(h1, n)
-    i += h1 * n
-    b1 = theta[i:i + h1]
-    i += h1
-    w2 = theta[i:i + h2 * h1].reshape(h2, h1)
-    i += h2 * h1
-    b2 = theta[i:i + h2]
-    i += h2
-    w3 = theta[i:i + h2].reshape(1, h2)
-    i += h2
-    return w1, b1, w2, b2, w3, theta[i:i + 1]
+    return mlp_unpack(theta, n, h1, h2)
 
 
 def forward_jac(theta, Xn, want_jac=True):

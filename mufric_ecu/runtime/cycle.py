@@ -247,7 +247,7 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
         if invalid:
             v = math.nan
         if kind == K_STATUS:
-            if not (v >= 0.0 and v <= 3.0):
+            if not (v >= 0.0 and v <= ST_INVALID):  # the highest status code
                 v = float(ST_INVALID)
         elif kind == K_ZERO_IF_NAN:
             if not math.isfinite(v):
