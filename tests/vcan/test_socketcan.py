@@ -324,12 +324,13 @@ def _fmt(x):
 
 
 # The latency budget, as ratios to the floor measured in the same run (absolute figures in an emulated guest say
-# nothing about a gateway). Measured in the guest (CI-class 2-core host, TCG), two runs: the fixture slice
-# (~2900 answers) p50 1.92x / 2.18x, p99 1.45x / 0.79x; the Ford slice (113 answers: its p99 is the second
-# largest) p50 1.68x / 2.50x, p99 1.72x / 4.14x. The budget: p50 within 4x (1.6 times the largest median
-# seen), p99 within 8x (twice the largest tail seen); a daemon that stopped answering on its input (a timer-only
-# step, lost frames) answers a period late or more, 10 ms at the guest's 100 Hz, beyond both.
-MAX_RATIO_P50 = 4.0
+# nothing about a gateway). Measured in the guest (CI-class 2-core host, TCG), three runs: the fixture slice
+# (~2900 answers) p50 1.92x / 2.18x / 3.58x, p99 1.45x / 0.79x / 1.24x; the Ford slice (113 answers: its p99
+# is the second largest) p50 1.68x / 2.50x / 1.33x, p99 1.72x / 4.14x / 0.96x. The floor's own median moved
+# between 1.0 and 2.8 ms across the runs, which moves the ratios. The budget: p50 within 6x and p99 within 8x
+# (about 1.7 and 1.9 times the largest seen); a daemon that stopped answering on its input (a timer-only step,
+# lost frames) answers a 10 ms period late or more at the guest's 100 Hz.
+MAX_RATIO_P50 = 6.0
 MAX_RATIO_P99 = 8.0
 
 
