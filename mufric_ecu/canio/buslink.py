@@ -108,6 +108,16 @@ class BusLink:
         return self._sock is not None
 
     def open(self):
+        if self.spec.interface == "seqpacket":  # the raw path's stand-in on hosts without CAN (seqpacket.py)
+            from . import seqpacket
+
+            sock = seqpacket.connect(self.spec.channel)
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+            except OSError as exc:
+                log.debug("bus %s: no receive time stamps: %s", self.spec, exc)
+            self._sock = sock
+            return self
         import can  # imported here so that tools which never open a bus stay light
 
         filters = kernel_filters(self.frame_ids) if self.frame_ids else None
@@ -116,8 +126,9 @@ class BusLink:
                                can_filters=filters, receive_own_messages=False, **self.options)
         except Exception as exc:  # python-can raises interface-specific types
             raise BusError(f"bus {self.spec}: cannot open: {exc}") from exc
-        sock = getattr(self.bus, "socket", None)
-        if self.spec.interface == "socketcan" and isinstance(sock, socket.socket):
+        raw = getattr(self.bus, "socket", None)
+        if self.spec.interface == "socketcan" and isinstance(raw, socket.socket):
+            sock = raw
             sock.setblocking(False)
             sock.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
             try:
@@ -128,6 +139,8 @@ class BusLink:
         return self
 
     def close(self):
+        if self.bus is None and self._sock is not None:  # a seqpacket stand-in: the socket is ours
+            self._sock.close()
         if self.bus is not None:
             try:
                 self.bus.shutdown()
@@ -147,7 +160,7 @@ class BusLink:
 
     def kernel_filter_count(self) -> int:
         """Number of CAN_RAW_FILTER entries the kernel holds for our socket (-1 if not raw)."""
-        if self._sock is None:
+        if self._sock is None or self.spec.interface != "socketcan":
             return -1
         raw = self._sock.getsockopt(SOL_CAN_RAW, CAN_RAW_FILTER, 8 * 512)
         return len(raw) // 8
