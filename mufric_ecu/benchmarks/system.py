@@ -58,13 +58,16 @@ def allocations() -> dict:
 
 
 def io_paths(n_cycles: int = 3000) -> dict:
-    """Per-cycle time of the two paths, each draining the 2 native input frames of a cycle from a
-    virtual bus and sending the 2 friction frames back."""
+    """Per-cycle time of the paths, each draining the 2 native input frames of a cycle and sending the 2
+    friction frames back: the project's on python-can's virtual bus ("project"), the project's raw SocketCAN
+    path over its AF_UNIX SOCK_SEQPACKET stand-in ("project_raw": recvmsg_into into the frame buffer, the path
+    a gateway runs), and the python-can + cantools baseline on the virtual bus."""
     import can
     from cantools.autosar.end_to_end import apply_profile5_crc
 
     from ..canio.buslink import BusLink
     from ..canio.frames import frame_fields
+    from ..canio.seqpacket import Peer
     from ..config.vehicle import load_vehicle
     from ..dbc.codec import MS_SAMPLE_T_NS
     from ..dbc.database import native_dbc
@@ -79,13 +82,20 @@ def io_paths(n_cycles: int = 3000) -> dict:
     db = native_dbc()
     out_msgs = [db.get_message_by_name(n) for n in ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD")]
     res = {}
-    for name in ("project", "baseline"):
-        chan = f"bench-{name}"
+    records = [[bytes(b.rows[i]) for i in range(b.n)] for b in cycles]
+    for name in ("project", "project_raw", "baseline"):
+        chan = f"bench-{name}-{time.monotonic_ns()}"
         sender = can.Bus(interface="virtual", channel=chan)
         sink = can.Bus(interface="virtual", channel=chan)
         cyc = Cycle(profile, v)
         cyc.warmup()
-        link = BusLink(f"virtual:{chan}", frame_ids=profile.frame_ids).open()
+        peer = None
+        if name == "project_raw":
+            peer = Peer(chan)
+            link = BusLink(f"seqpacket:{chan}").open()
+            peer.accept(10)
+        else:
+            link = BusLink(f"virtual:{chan}", frame_ids=profile.frame_ids).open()
         times = np.empty(n_cycles, dtype=np.int64)
         ids = {m.name: m.frame_id for m in profile.messages}
         by_msg: dict[int, list[tuple[int, str, float]]] = {fid: [] for fid in ids.values()}
@@ -95,11 +105,15 @@ def io_paths(n_cycles: int = 3000) -> dict:
         msg_row = {fid: cyc.layout.message_row(fid) for fid in ids.values()}
         t_ns = 10**12
         for k in range(n_cycles):
-            for m in msgs[k % 256]:
-                sender.send(m)
+            if peer is not None:
+                for rec in records[k % 256]:
+                    peer.send(rec)
+            else:
+                for m in msgs[k % 256]:
+                    sender.send(m)
             t_ns += 1_000_000
             t0 = time.perf_counter_ns()
-            if name == "project":
+            if name in ("project", "project_raw"):
                 n = link.drain()
                 cyc.run(link.rx.rows, link.rx.t_ns, n, t_ns)
                 link.send_rows(cyc.o_frames, 2)
@@ -116,13 +130,18 @@ def io_paths(n_cycles: int = 3000) -> dict:
                     link.bus.send(can.Message(arbitration_id=om.frame_id, is_fd=True, is_extended_id=False,
                                               data=apply_profile5_crc(data, e2e_of(om)[1])))
             times[k] = time.perf_counter_ns() - t0
+            if peer is not None:
+                peer.recv_all()
             while sink.recv(0) is not None:
                 pass
         link.close()
+        if peer is not None:
+            peer.close()
         sender.shutdown()
         sink.shutdown()
         res[name] = _stats_us(times[100:])
     res["vs_baseline"] = res["baseline"]["p50"] / res["project"]["p50"]
+    res["raw_vs_baseline"] = res["baseline"]["p50"] / res["project_raw"]["p50"]
     return res
 
 

@@ -120,7 +120,8 @@ def run(args):
     if "system" in wanted:
         io = bench_system.io_paths()
         report["io_paths"] = io
-        report["ratios"] = {**report.get("ratios", {}), "vs_baseline": io["vs_baseline"]}
+        report["ratios"] = {**report.get("ratios", {}), "vs_baseline": io["vs_baseline"],
+                            "raw_vs_baseline": io["raw_vs_baseline"]}
         if "step" in report:
             report["ratios"]["vs_reference_step"] = report["step"]["ratio_vs_reference"]
         report["startup_s"] = bench_system.startup_s()
@@ -139,10 +140,13 @@ def run(args):
             report["live_loop_fifo"] = live_f
             lives.append(live_f)
         if args.json != "-":
-            p, b = io["project"], io["baseline"]
-            print("I/O path per cycle (virtual bus, 2 frames in, 2 out), us:")
-            print(f"  project   p50 {p['p50']:7.1f}  p99 {p['p99']:7.1f}")
-            print(f"  baseline  p50 {b['p50']:7.1f}  p99 {b['p99']:7.1f}   ({io['vs_baseline']:.1f}x)")
+            p, r, b = io["project"], io["project_raw"], io["baseline"]
+            print("I/O path per cycle (2 frames in, 2 out), us:")
+            print(f"  project, raw path (seqpacket stand-in)  p50 {r['p50']:7.1f}  p99 {r['p99']:7.1f}   "
+                  f"({io['raw_vs_baseline']:.1f}x the baseline)")
+            print(f"  project, virtual bus                    p50 {p['p50']:7.1f}  p99 {p['p99']:7.1f}   "
+                  f"({io['vs_baseline']:.1f}x)")
+            print(f"  baseline python-can + cantools, virtual  p50 {b['p50']:7.1f}  p99 {b['p99']:7.1f}")
             st = report["startup_s"]
             print(f"start-up to first output frame: cold {st['cold']:.1f} s, warm {st['warm']:.1f} s")
             print(f"allocations: {report['allocations']}; service process RSS after warm-up "

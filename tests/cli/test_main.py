@@ -74,11 +74,12 @@ def test_bench_json_has_the_stable_keys(capsys):
     assert main(["bench", "--sections", "nope"]) == 2
 
 
-def test_bench_io_paths_runs_both_paths():
+def test_bench_io_paths_runs_the_three_paths():
     from mufric_ecu.benchmarks.system import io_paths, rss_mb
 
     r = io_paths(200)
-    assert r["project"]["n"] == 100 and r["baseline"]["n"] == 100 and r["vs_baseline"] > 0
+    assert r["project"]["n"] == r["project_raw"]["n"] == r["baseline"]["n"] == 100
+    assert r["vs_baseline"] > 0 and r["raw_vs_baseline"] > 0
     assert rss_mb() > 10
 
 
