@@ -14,6 +14,7 @@ import os
 import re
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -178,28 +179,24 @@ def _mutated_yaml(base: str, data) -> str:
     return "\n".join(lines) + "\n"
 
 
-@FUZZ
-@given(st.data())
-def test_profile_loader_rejects_with_a_clear_error(tmp_path_factory, data):
-    base = (data_dir("profiles") / "native.yaml").read_text()
-    p = tmp_path_factory.mktemp("fz") / "p.yaml"
-    p.write_text(_mutated_yaml(base, data))
-    try:
-        prof = load_profile(p, V)
-        prof.layout()
-    except MufricError as exc:
-        _one_line_error(exc)
+def _load_profile(p):
+    load_profile(p, V).layout()
 
 
+def _load_vehicle(p):
+    estimator_config(load_vehicle(p))
+
+
+@pytest.mark.parametrize("kind, name, load", [("profiles", "native", _load_profile),
+                                              ("vehicles", "bmw_320i", _load_vehicle)])
 @FUZZ
-@given(st.data())
-def test_vehicle_loader_rejects_with_a_clear_error(tmp_path_factory, data):
-    base = (data_dir("vehicles") / "bmw_320i.yaml").read_text()
-    p = tmp_path_factory.mktemp("fz") / "v.yaml"
+@given(data=st.data())
+def test_profile_and_vehicle_loaders_reject_with_a_clear_error(tmp_path_factory, kind, name, load, data):
+    base = (data_dir(kind) / f"{name}.yaml").read_text()
+    p = tmp_path_factory.mktemp("fz") / f"{name}.yaml"
     p.write_text(_mutated_yaml(base, data))
     try:
-        v = load_vehicle(p)
-        estimator_config(v)
+        load(p)
     except MufricError as exc:
         _one_line_error(exc)
 
