@@ -2,8 +2,8 @@
 simulated clock, no output file, in multiples of real time.
 
 The figure is the block path's (``replay_offline`` without a callback: blocks of cycles in one njit call each,
-as ``replay --offline`` and ``eval`` run). The per-call path (one Python -> njit call per cycle, as the live
-service calls it) is timed beside it on the same log, which also gives per-cycle percentiles."""
+as ``replay --offline`` and ``eval`` run). The per-call path (a callback after every cycle: blocks of one cycle,
+one Python -> njit call each) is timed beside it on the same log, which also gives per-cycle percentiles."""
 
 import time
 
