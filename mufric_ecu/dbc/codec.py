@@ -89,7 +89,8 @@ SAMPLE_CLOCK_RESTART = 4
 # rate is not the profile's, and time constants derived from the declared rate would be wrong (a 100 Hz
 # message read as 1 kHz: dt ten times too short). An interval beyond RATE_GAP timeouts is a silence (its
 # inputs time out, reported as missing), not a rate: the window restarts after it (a message ten times slower
-# than declared comes at about one timeout: it is judged; a 0.7 s capture gap is not).
+# than declared comes at about one timeout: it is judged; a 0.7 s capture gap is not; two silences in a row
+# with no frame between are a rate far below the declared one: judged so at once).
 RATE_GAP = 2
 RATE_MIN_N = 32
 RATE_WINDOW_MIN_NS = 100_000_000
@@ -398,11 +399,19 @@ def rate_update(cstate, m, t_ns, period_ns, timeout_ns):
     if period_ns <= 0:
         return
     last = cstate[m, MS_LAST_T_NS]
-    if last == NEVER or t_ns < last or (timeout_ns > 0 and t_ns - last > RATE_GAP * timeout_ns):
-        cstate[m, MS_RATE_T0] = t_ns  # the first frame, or after a silence: a new window
+    if last == NEVER or t_ns < last:
+        cstate[m, MS_RATE_T0] = t_ns  # the first frame, or time went back: a new window
         cstate[m, MS_RATE_N] = 0
         return
-    n = cstate[m, MS_RATE_N] + 1
+    if timeout_ns > 0 and t_ns - last > RATE_GAP * timeout_ns:
+        # a silence: a new window; two in a row (no frame between) is no capture gap but a rate far below
+        # the declared one, which no window would ever close on
+        if cstate[m, MS_RATE_N] == -1 and cstate[m, MS_RATE_T0] == last:
+            cstate[m, MS_RATE_BAD] = 1
+        cstate[m, MS_RATE_T0] = t_ns
+        cstate[m, MS_RATE_N] = -1  # the window opened after a silence (not after a first frame)
+        return
+    n = max(cstate[m, MS_RATE_N], 0) + 1
     span = t_ns - cstate[m, MS_RATE_T0]
     if span < max(RATE_MIN_N * period_ns, RATE_WINDOW_MIN_NS):
         cstate[m, MS_RATE_N] = n

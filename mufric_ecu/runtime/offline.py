@@ -17,10 +17,12 @@ import numpy as np
 from ..canio.candump import CandumpWriter, Trace
 from ..canio.frames import FrameBuffer
 from ..config.rates import RATES
+from ..errors import TraceError
 from ..estimation.layout import O_HI, O_LO, O_MU, O_STATUS
 from .cycle import Cycle
 
 BLOCK_CYCLES = 8192  # cycles per njit call without a callback
+MAX_SILENCE_NS = 3_600_000_000_000  # a longer gap between two frames is refused (TraceError)
 
 
 @dataclass
@@ -52,6 +54,11 @@ def replay_offline(trace: Trace, cycle: Cycle, out_path=None, output_divisor: in
     period = 1_000_000_000 // cycle.cycle_hz
     health_every = max(cycle.cycle_hz // health_hz, 1)
     t0, t_end = int(t_rx[0]), int(t_rx[-1])
+    gap = int(np.diff(t_rx).max()) if n > 1 else 0
+    if gap > MAX_SILENCE_NS:  # one cycle per period through it: hours of memory and time for nothing
+        k = int(np.argmax(np.diff(t_rx)))
+        raise TraceError(f"trace has {gap / 3.6e12:.1f} h without a frame (between {t_rx[k] / 1e9:.6f} and "
+                         f"{t_rx[k + 1] / 1e9:.6f} s): a stray timestamp? cut the trace")
     cap = np.asarray(capture_cols, dtype=np.int64)
     n_cyc = (t_end - t0) // period + 2  # the last frame falls into the cycle at or after it
     out = FrameBuffer(3 * n_cyc)

@@ -103,4 +103,8 @@ def load_service_config(path=None, **overrides) -> ServiceConfig:
             raise ConfigError(f"{src or 'configuration'}: tire_bus is set but tire_sensor is false")
     if cfg.cycle_hz % cfg.health_hz:
         raise ConfigError(f"{src or 'configuration'}: health_hz {cfg.health_hz} must divide cycle_hz {cfg.cycle_hz}")
+    if (cfg.cycle_hz // cfg.health_hz) % cfg.output_divisor:
+        # a health frame is built on a cycle that sends: otherwise its faults would be cleared unsent
+        raise ConfigError(f"{src or 'configuration'}: output_divisor {cfg.output_divisor} must divide the cycles per "
+                          f"health frame ({cfg.cycle_hz // cfg.health_hz})")
     return cfg

@@ -1,5 +1,7 @@
 """Offline replay: the service cycle over traces on a simulated clock."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -9,7 +11,7 @@ from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.dbc import codec
-from mufric_ecu.errors import ConfigError
+from mufric_ecu.errors import ConfigError, TraceError
 from mufric_ecu.estimation.layout import O_HI, O_STATUS
 from mufric_ecu.offline.decode import decode_outputs
 from mufric_ecu.runtime.cycle import Cycle
@@ -157,3 +159,20 @@ def test_block_replay_sends_the_frames_of_one_call_per_cycle(trace, profile, veh
     assert np.array_equal(np.array(per_call), b.captured, equal_nan=True)
     assert np.isfinite(b.captured[:, :4, 1]).mean() > 0.5  # forces were computed: not only NaN compared
     assert b.outputs is not None and b.outputs.n == b.frames_out
+
+
+def test_a_stray_timestamp_hours_away_is_refused_with_a_clear_error(tmp_path):
+    """One line stamped years away from the others (a logger's clock before it synchronised) would make the
+    replay run a cycle per millisecond through years of silence (and allocate for them): refused, naming the
+    gap."""
+    src = Path(__file__).resolve().parents[2] / "fixtures" / "sim" / "steady_cruise.log.gz"
+    import gzip
+
+    lines = gzip.decompress(src.read_bytes()).decode("ascii").splitlines()
+    first = lines[0].split(")", 1)[1]
+    p = tmp_path / "stray.log"
+    p.write_text("\n".join(lines[:2000]) + "\n(100000000.000100)" + first + "\n")
+    v = load_vehicle()
+    with pytest.raises(TraceError, match="h without a frame"):
+        replay_offline(read_candump(p), Cycle(load_profile("native", v), v))
+    assert main(["replay", str(p), "--offline", "-o", str(tmp_path / "o.log")]) == 1

@@ -120,6 +120,12 @@ def test_rate_verdict_kernel():
     assert not bunched.any()
     gap, _ = _stream([P] * 100 + [70 * P] + [P] * 100, P, TO)  # a 0.7 s capture gap: a timeout, not a rate
     assert not gap.any()
+    late_start, _ = _stream([70 * P] + [P] * 100, P, TO)  # a silence right after the first frame: no rate either
+    assert not late_start.any()
+    # far slower than declared: every interval a silence, so no window ever closes; two silences in a row say so,
+    # and a window of the declared rate afterwards clears it
+    crawl, _ = _stream([P] * 50 + [30 * P] * 3 + [P] * 200, P, TO)
+    assert not crawl[:51].any() and crawl[51:53].all() and not crawl[-50:].any()
     jitter, _ = _stream(P + np.random.default_rng(0).integers(-P // 2, P // 2, 400), P, TO)
     assert not jitter.any()
     # 1 kHz with 10 ms timestamps (a logger with two decimals): ten frames on one stamp, then a 10 ms step

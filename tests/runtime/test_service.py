@@ -174,6 +174,7 @@ def test_input_synchronised_wait_starts_on_input_and_falls_back_to_the_timer():
     ("cycle_hz: 0\n", "out of range"),
     ("realtime: {cpu_affinity: [x]}\n", "cpu_affinity"),
     ("cycle_hz: 1000\nhealth_hz: 7\n", "must divide"),
+    ("cycle_hz: 1000\nhealth_hz: 10\noutput_divisor: 3\n", "output_divisor 3 must divide the cycles per health"),
     ("input_sync: yes please\n", "input_sync must be true or false"),
     ("step_on: imu\n", "step_on must be one of auto, timer"),
 ])
