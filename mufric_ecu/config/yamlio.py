@@ -31,6 +31,9 @@ def _construct_mapping(loader, node):
     out.source = loader.name
     for key_node, value_node in node.value:
         key = loader.construct_object(key_node, deep=True)
+        if isinstance(key, (dict, list)):  # YAML's "? " complex keys: no configuration key is one
+            raise ConfigError(f"{loader.name}:{key_node.start_mark.line + 1}: a key must be a name, not a "
+                              f"{'mapping' if isinstance(key, dict) else 'list'}")
         if key in out:
             raise ConfigError(f"{loader.name}:{key_node.start_mark.line + 1}: duplicate key {key!r}")
         out[key] = loader.construct_object(value_node, deep=True)

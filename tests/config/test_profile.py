@@ -125,3 +125,18 @@ def test_vehicle_errors(tmp_path):
     p = write(tmp_path, good.replace("cg_height_m: 0.57487", "cg_height_m: high"), "v.yaml")
     with pytest.raises(ConfigError, match="'cg_height_m' must be a number"):
         load_vehicle(p)
+
+
+@pytest.mark.parametrize("text, match", [("? {a: 1}\n: 2\n", "not a mapping"), ("? [1, 2]\n: 3\n", "not a list"),
+                                         ("name: x\x1f\n", "invalid YAML")])
+def test_yaml_that_no_configuration_can_be_is_a_configuration_error(tmp_path, text, match):
+    """Found by the fuzzer (tests/fuzz): a mapping or list as a key raised TypeError (unhashable), a control
+    character yaml's ReaderError; both are configuration errors naming the file."""
+    from mufric_ecu.config.yamlio import load_yaml
+    from mufric_ecu.errors import ConfigError
+
+    p = tmp_path / "c.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=match) as exc:
+        load_yaml(p)
+    assert str(p) in str(exc.value) and "\n" not in str(exc.value)
