@@ -22,6 +22,7 @@ from ..runtime.service_config import ServiceConfig
 
 DEMO_TRACE = "real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz"
 DEMO_PROFILE = "ford_fusion_2017"
+DEMO_VEHICLE = "ford_fusion_2017"  # the bundled log's own car
 
 
 def add_parser(sub):
@@ -31,7 +32,8 @@ def add_parser(sub):
                                    "per-wheel friction table and the loop's timing.")
     p.add_argument("--trace", help=f"candump trace (default: bundled {DEMO_TRACE})")
     p.add_argument("--profile", default=DEMO_PROFILE, help=f"signal profile (default: {DEMO_PROFILE})")
-    p.add_argument("--vehicle", default="bmw_320i", help="vehicle configuration (default: bmw_320i)")
+    p.add_argument("--vehicle", default=DEMO_VEHICLE, help=f"vehicle configuration (default: {DEMO_VEHICLE}, the car "
+                                                           f"of the bundled log)")
     p.add_argument("--seconds", type=float, help="replay at most this long (default: the whole trace)")
     p.set_defaults(run=run)
 

@@ -63,6 +63,7 @@ def test_demo_runs_the_service_and_prints_friction_and_timing(capsys):
     for w in ("FL", "FR", "RL", "RR"):
         assert re.search(rf"^{w} +NOT_OBSERVABLE", out, re.M)  # steady driving on a dry road
     assert "cycle compute: p50" in out
+    assert "vehicle ford_fusion_2017" in out  # the bundled log's own car, not the estimator's default
 
 
 def test_bench_json_has_the_stable_keys(capsys):
