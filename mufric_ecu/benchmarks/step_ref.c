@@ -1,4 +1,4 @@
-/* ported-source-hash: 3a85e6967ffa2d0a (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 4065fa8282ffb54b (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -538,12 +538,15 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             lin = sqrt(lx * lx + ly * ly) / onek;
             sig = sqrt(k2 * k2 + ta * ta) / onek;
         }
-        double kf = 1.0 - p[P_LAMBDA_FAST];
+        double lin_now = lin, kf = 1.0 - p[P_LAMBDA_FAST];
         double *ll = lin_lp + 2 * i;
         if (fin(lin) && fin(ll[0])) { ll[0] += kf * (lin - ll[0]); ll[1] += kf * (sig - ll[1]); }
         else { ll[0] = lin; ll[1] = sig; }
         lin = ll[0];
         sig = ll[1];
+        double *vf = u_vf + 3 * i, rs = p[P_STEADY_RATIO];  /* off the force curve's steady state */
+        sc[S_TRANS + i] = (lin_now * rs < lin || sqrt(vf[0] * vf[0] + vf[1] * vf[1]) > rs * u_f + p[P_UTIL_MARGIN])
+                          ? 1.0 : 0.0;
         double eps, mu_a;
         brush_invert(u_f, lin, &eps, &mu_a);
         if (!(lin >= p[P_MU_LIN_MIN])) { eps = 0.0; mu_a = NAN; }
@@ -585,8 +588,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         }
         int degraded = degraded_all || (i < 2 && !ok_st);
         double age = (double)(t_ns - held_t[i]) * 1e-9;
-        double eps = o[O_EXC];
-        exc_s[i] = eps >= p[P_EPS_MIN] ? exc_s[i] + p[P_DT] : 0.0;
+        double eps = o[O_EXC], lin = sc[S_LIN + i];
+        if (sc[S_TRANS + i] != 0.0) { eps = 0.0; lin = 0.0; }  /* the dwell neither counted nor restarted */
+        else exc_s[i] = eps >= p[P_EPS_MIN] ? exc_s[i] + p[P_DT] : 0.0;
         if (exc_s[i] < p[P_EXC_DWELL]) eps = 0.0;
         /* split friction across the axle: this wheel slips far more than its partner */
         int split = !(n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0) &&
@@ -596,7 +600,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (split) { eps = 0.0; held[i] = NAN; }  /* lower friction than its partner: no held value */
         double mu, lo, hi, held_mu;
         int st, observed;
-        fusion_wheel(sc[S_U + i], eps, o[O_MU_A], sc[S_LIN + i], sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
+        fusion_wheel(sc[S_U + i], eps, o[O_MU_A], lin, sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
                      degraded, held[i], age, p, &mu, &lo, &hi, &st, &held_mu, &observed);
         if (split) lo = 0.0;
         if (sc[S_TQU + i] > 0.0 && sc[S_FZI + i] > 0.0) lo = pmax(lo - sc[S_TQU + i] / sc[S_FZI + i], 0.0);

@@ -21,8 +21,9 @@ ROAD = 4
  P_KAPPA_DEAD, P_ALPHA_DEAD, P_KSTEER, P_DT_MIN, P_SLIDE_RATIO, P_SIGMA_PEAK, P_LAMBDA_FAST, P_KHI, P_SIDESLIP_MAX,
  P_KSIDESLIP, P_HI_RISE,
  P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
- P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW) = range(73)
-N_P_SCALARS = 73
+ P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW,
+ P_STEADY_RATIO) = range(74)
+N_P_SCALARS = 74
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -86,12 +87,13 @@ SCRATCH_FIELDS = (
     ("S_AXC", (4,)), ("S_AYC", (4,)),  # per corner: (2)-(3)'s planar accelerations
     ("S_NNX", (NN_IN,)), ("S_NNW", (32,)),  # the network's input vector and workspace (also v_x candidates)
     ("S_LIN", (4,)), ("S_SIG", (4,)), ("S_U", (4,)),  # per wheel: linear-model utilisation, combined slip, fused
+    ("S_TRANS", (4,)),  # per wheel: 1.0 off the force curve's steady state (stage_corner_friction)
     ("S_AXW", (4,)), ("S_AYW", (4,)), ("S_FZI", (4,)), ("S_LOADED", (4,)),  # (9)/(13)-(14) wheel frame, F_z
     ("S_WIN", (4,)), ("S_FTQIN", (4,)), ("S_FTQ", (4,)), ("S_TQON", (4,)),  # wheel speeds, torque forces raw/filtered
     ("S_TQC", (4,)), ("S_TQU", (4,)),  # torque_share's shared forces and their uncertainty (N)
 )
 SCRATCH_OFF, N_SCRATCH = _offsets(SCRATCH_FIELDS)
-(S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW, S_LIN, S_SIG, S_U, S_AXW, S_AYW, S_FZI,
+(S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW, S_LIN, S_SIG, S_U, S_TRANS, S_AXW, S_AYW, S_FZI,
  S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU) = (SCRATCH_OFF[n][0] for n, _ in SCRATCH_FIELDS)
 _check_names(globals(), SCRATCH_OFF)
 

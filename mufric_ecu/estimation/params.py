@@ -78,6 +78,7 @@ from .layout import (
     P_SPLIT_LIN,
     P_SPLIT_RATIO,
     P_STANDSTILL,
+    P_STEADY_RATIO,
     P_STEER_RATIO,
     P_TQ_LOCK,
     P_TQ_SHARE,
@@ -119,7 +120,8 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_CORIOLIS, "coriolis_paper"), (P_LOAD_TRANSFER, "load_transfer"), (P_KAPPA_DEAD, "kappa_dead"),
            (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"),
            (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"),
-           (P_SLIDE_R_MAX, "slide_yaw_rate_max_radps"), (P_SLIDE_WINDOW, "slide_window_s"))
+           (P_SLIDE_R_MAX, "slide_yaw_rate_max_radps"), (P_SLIDE_WINDOW, "slide_window_s"),
+           (P_STEADY_RATIO, "steady_ratio"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"))

@@ -433,6 +433,7 @@ def stage_corner_friction(u, pf, sf, out):
         u_f = min(mu_use, mu_resultant(rls_f[i, RLS_MUX], rls_f[i, RLS_MUY]))
         lin, sig = slip_lin_util(kappa, alpha, pf[p + L.P_CKAPPA], pf[p + L.P_CALPHA], pf[p + L.P_KAPPA_DEAD],
                                  pf[p + L.P_ALPHA_DEAD])
+        lin_now = lin
         # averaged over the fast RLS's window: the inversion compares utilisation and slip of one time span
         kf = 1.0 - pf[p + L.P_LAMBDA_FAST]
         if math.isfinite(lin) and math.isfinite(sf[ll + 2 * i]):
@@ -443,6 +444,9 @@ def stage_corner_friction(u, pf, sf, out):
             sf[ll + 2 * i + 1] = sig
         lin = sf[ll + 2 * i]
         sig = sf[ll + 2 * i + 1]
+        r = pf[p + L.P_STEADY_RATIO]
+        sf[sc + L.S_TRANS + i] = 1.0 if (lin_now * r < lin or mu_resultant(u_vf[i, 0], u_vf[i, 1]) >
+                                         r * u_f + pf[p + L.P_UTIL_MARGIN]) else 0.0
         eps, mu_a = brush_invert(u_f, lin)
         if not (lin >= pf[p + L.P_MU_LIN_MIN]):  # slips too small for the ratio to mean anything
             eps = 0.0
@@ -522,7 +526,19 @@ def stage_fusion(t_ns, pf, sf, si, out):
         # the excitation counts once it has stood at eps_min for the dwell: right after a friction step the
         # fast utilisation still holds the old road's friction, and its inversion reads high
         eps = out[i, L.O_EXC]
-        sf[exc_s + i] = sf[exc_s + i] + pf[p + L.P_DT] if eps >= pf[p + L.P_EPS_MIN] else 0.0
+        lin = sf[sc + L.S_LIN + i]
+        if sf[sc + L.S_TRANS + i] != 0.0:
+            # off the force curve's steady state: the slip falls under its average (a brake release: the averaged
+            # slip still reads saturated while the force is gone), or the force rises faster than the RLS follows
+            # (a steering reversal: the utilisation lags through zero while the slip angle has built up) - the
+            # inversion of the two would read a low friction; neither the estimate nor the bound is seen
+            # (the dwell is neither counted nor restarted: ABS dips the slip for a few tens of ms each cycle)
+            eps = 0.0
+            lin = 0.0
+        elif eps >= pf[p + L.P_EPS_MIN]:
+            sf[exc_s + i] += pf[p + L.P_DT]
+        else:
+            sf[exc_s + i] = 0.0
         if sf[exc_s + i] < pf[p + L.P_EXC_DWELL]:
             eps = 0.0
         # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
@@ -537,7 +553,7 @@ def stage_fusion(t_ns, pf, sf, si, out):
             eps = 0.0
             sf[held + i] = math.nan  # lower friction than its partner (or a drop crossing): what it showed is gone
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
-            sf[sc + L.S_U + i], eps, out[i, L.O_MU_A], sf[sc + L.S_LIN + i], sf[sc + L.S_SIG + i], mu_nn,
+            sf[sc + L.S_U + i], eps, out[i, L.O_MU_A], lin, sf[sc + L.S_SIG + i], mu_nn,
             pf[p + L.P_W_NN], gate_car, degraded, sf[held + i], age, pf[p + L.P_EPS_MIN], pf[p + L.P_MU_LIN_MIN],
             pf[p + L.P_MU_MAX], pf[p + L.P_UTIL_MARGIN], pf[p + L.P_HI_UTIL], pf[p + L.P_HI_SLIP_REL],
             pf[p + L.P_SLIDE_RATIO], pf[p + L.P_SIGMA_PEAK], pf[p + L.P_HOLD], pf[p + L.P_WIDEN])

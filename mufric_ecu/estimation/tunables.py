@@ -97,6 +97,12 @@ SCALARS = {
                        "in the profile would invert the wheels' differences (fault F_TORQUE_IMPLAUSIBLE)"),
     "nn_input_margin": (0.1, 0.0, 10.0, "Song's network answers only for inputs inside its training range widened by "
                         "this share of the half-range (normalised |x| <= 1 + margin): outside it extrapolates"),
+    "steady_ratio": (2.0, 1.0, 100.0, "a wheel is off its force curve's steady state, neither observed nor bounded "
+                     "by the inversion (the held value stays), while its slip (linear-model utilisation) is below its "
+                     "average over the utilisation window divided by this - a brake release: the averaged slip still "
+                     "reads saturated while the force is gone - or its utilisation (5 ms) above the window's times "
+                     "this plus util_margin - a steering reversal: the utilisation lags through zero while the slip "
+                     "angle has built up; either inversion reads a low friction (demo_drive)"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),
     "widen_per_s": (0.1, 0.0, 10.0, "bounds widen at this rate while an estimate is held"),
     "coriolis_paper": (0.0, 0.0, 1.0, "1: add (3)'s velocity x yaw-rate terms (for a derivative-of-velocity input)"),

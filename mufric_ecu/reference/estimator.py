@@ -165,6 +165,7 @@ class ReferenceEstimator:
         gate = core and self.vx > p[L.P_VMIN] and not spinning
         kappas = [math.nan] * 4
         u_fused, lin, sig = [math.nan] * 4, [math.nan] * 4, [math.nan] * 4
+        trans = [False] * 4
         self.drop_s += dt
         planar = []
         for i in range(4):
@@ -226,6 +227,11 @@ class ReferenceEstimator:
             else:
                 self.lin_lp[i] = (l_now, s_now)
             lin[i], sig[i] = self.lin_lp[i]
+            # off the force curve's steady state (step.py stage_corner_friction): the slip fell under its average
+            # by steady_ratio, or the utilisation (5 ms) rose above the window's by it
+            rs = p[L.P_STEADY_RATIO]
+            trans[i] = bool(l_now * rs < lin[i]
+                            or math.hypot(self.vf[i][0], self.vf[i][1]) > rs * u_f + p[L.P_UTIL_MARGIN])
             eps, mu_a = K.brush_invert(u_f, lin[i])
             if not lin[i] >= p[L.P_MU_LIN_MIN]:
                 eps, mu_a = 0.0, math.nan
@@ -257,8 +263,9 @@ class ReferenceEstimator:
                 self.exc_s[i] = 0.0
                 continue
             # the excitation counts once it has stood at eps_min for the dwell
-            self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
-            eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] else 0.0
+            if not trans[i]:  # off the steady state the dwell is neither counted nor restarted
+                self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
+            eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] and not trans[i] else 0.0
             # split friction across the axle: this wheel slips far more than its partner
             # with the torque share the axle's wheels carry their own forces: no split guard
             split = not (n_tq > 0 and tq_on[i] and tq_on[i ^ 1]) and K.split_axle(
@@ -268,7 +275,8 @@ class ReferenceEstimator:
             if split:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
-                u_fused[i], 0.0 if split else eps, o[L.O_MU_A], lin[i], sig[i], mu_nn, p[L.P_W_NN], gate,
+                u_fused[i], 0.0 if split else eps, o[L.O_MU_A], 0.0 if trans[i] else lin[i], sig[i], mu_nn,
+                p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)
             if split:
                 lo = 0.0

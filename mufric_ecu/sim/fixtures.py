@@ -28,7 +28,9 @@ VERIFICATION = ("song_t3_1", "song_t3_2", "song_t3_3", "song_t3_4", "song_t3_5",
                 "iso3888_mu04", "iso3888_mu08", "steady_cruise", "low_mu_acceleration")
 # with the in-tire accelerometer modules' frames (sensors: {tire: true}; issue 9)
 TIRE_FIXTURES = ("tire_cornering_mu03", "tire_cruise_mu09")
-ALL_FIXTURES = VERIFICATION + TIRE_FIXTURES
+# the demo's drive (mufric-ecu demo, part 1): dry cruise, lane change, ABS stops, a wet and an icy patch
+DEMO_FIXTURES = ("demo_drive",)
+ALL_FIXTURES = VERIFICATION + TIRE_FIXTURES + DEMO_FIXTURES
 
 
 def fixture_dir() -> Path:

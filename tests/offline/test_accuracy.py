@@ -84,3 +84,15 @@ def test_a_known_miss_that_gets_worse_fails(results):
               for r in res_i]
     worse = compare_known(gained, known["iso3888_mu04"], rep_i)[2]
     assert len(worse) == 1 and "re-measure" in worse[0]
+
+
+def test_the_steady_state_guard_keeps_a_steering_reversal_from_reading_low_grip(results):
+    """demo_drive's lane change: the RLS utilisation lags through zero while the rear slip angle has built up,
+    and the inversion of the two reads a low friction VALID, its upper bound under the truth (rr, 0.8 s).
+    The guard (steady_ratio) is what stops it: switched off (a ratio no transient reaches), the event is back."""
+    _, rep = results["demo_drive"]
+    on = [rep["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")]
+    assert on == [0, 0, 0, 0]
+    v = load_vehicle()
+    off = evaluate(fixture_trace("demo_drive"), load_profile("native", v), v, overrides={"steady_ratio": 100.0})
+    assert sum(off["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")) >= 1
