@@ -21,7 +21,8 @@ def test_wheel_install_finds_packaged_files(tmp_path):
                    "mufric_ecu/data/fixtures/real/ford_fusion_2017/acc_on_going_at_50km_per_hour.candump.gz",
                    "mufric_ecu/data/fixtures/real/ford_fusion_2017/LICENSE", "mufric_ecu/benchmarks/step_ref.c",
                    "mufric_ecu/vm/harness.py", "mufric_ecu/data/dbc/mufric_tire.dbc",
-                   "mufric_ecu/data/vss/mufric.vspec"):
+                   "mufric_ecu/data/vss/mufric.vspec", "mufric_ecu/data/fixtures/sim/demo_drive.log.gz",
+                   "mufric_ecu/data/fixtures/sim/demo_drive.truth.npz"):
         assert needed in names, needed
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=True)
@@ -34,10 +35,10 @@ def test_wheel_install_finds_packaged_files(tmp_path):
     subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-deps", "--force-reinstall", str(wheel)], check=True)
     # Run from an unrelated directory so that nothing resolves against the repository
     code = ("import mufric_ecu, sys; from mufric_ecu.cli.main import main; "
-            "print(mufric_ecu.__file__); sys.exit(main(['demo', '--seconds', '1']))")
+            "print(mufric_ecu.__file__); sys.exit(main(['demo', '--part', '1', '--seconds', '2', '--no-plot']))")
     r = subprocess.run([str(py), "-c", code], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert str(env_dir) in r.stdout.splitlines()[0]
-    assert "friction frames received" in r.stdout
+    assert "summary against the truth" in r.stdout  # the bundled drive and its truth were found
     r = subprocess.run([str(env_dir / "bin" / "mufric-ecu"), "busload"], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0 and "MUFRIC_IN" in r.stdout

@@ -53,8 +53,8 @@ def test_busload_at_2mbps_data_phase_is_over_budget(capsys):
     assert json.loads(capsys.readouterr().out)["scenarios"]["as_sent"]["load"] > 0.60
 
 
-def test_demo_runs_the_service_and_prints_friction_and_timing(capsys):
-    assert main(["demo", "--seconds", "1.5"]) == 0
+def test_demo_part2_runs_the_ford_log_and_says_why_it_is_not_observable(capsys):
+    assert main(["demo", "--part", "2", "--seconds", "1.5"]) == 0
     out = capsys.readouterr().out
     import re
 
@@ -64,6 +64,12 @@ def test_demo_runs_the_service_and_prints_friction_and_timing(capsys):
         assert re.search(rf"^{w} +NOT_OBSERVABLE", out, re.M)  # steady driving on a dry road
     assert "cycle compute: p50" in out
     assert "vehicle ford_fusion_2017" in out  # the bundled log's own car, not the estimator's default
+    assert "Why NOT_OBSERVABLE" in out
+
+
+def test_demo_refuses_a_trace_without_a_part(capsys):
+    assert main(["demo", "--trace", "x.log"]) == 2
+    assert "--trace needs --part" in capsys.readouterr().err
 
 
 def test_bench_json_has_the_stable_keys(capsys):
