@@ -4,7 +4,7 @@ import numpy as np
 
 from ..config.inputs import N_INPUTS
 from ..config.rates import RATES
-from .layout import P_P0, new_outputs, new_state
+from .layout import P_P0, new_outputs, new_state, params_over, state_over
 from .params import build_params
 from .step import estimator_step
 
@@ -17,8 +17,25 @@ class Estimator:
         self.out, self.diag = new_outputs()
 
     def reset(self):
-        self.state = new_state(self.params.p[P_P0])
-        self.out, self.diag = new_outputs()
+        """A fresh state and outputs, in the same buffers (they may live in the cycle's arena)."""
+        fresh = new_state(self.params.p[P_P0])
+        self.state.f[:] = fresh.f
+        self.state.i[:] = fresh.i
+        out, diag = new_outputs()
+        self.out[:] = out
+        self.diag[:] = diag
+
+    def rehome(self, pf, pi, sf, si, out, diag):
+        """Move parameters, state and outputs into the given buffers (the cycle's arena: runtime/arena.py),
+        which must have their shapes; the estimator reads and writes them from then on."""
+        for dst, src in ((pf, self.params.f), (pi, self.params.i), (sf, self.state.f), (si, self.state.i),
+                         (out, self.out), (diag, self.diag)):
+            if dst.shape != src.shape or dst.dtype != src.dtype:
+                raise ValueError(f"estimator buffer {src.dtype}{src.shape} cannot move to {dst.dtype}{dst.shape}")
+            dst[...] = src
+        self.params = params_over(pf, pi)
+        self.state = state_over(sf, si)
+        self.out, self.diag = out, diag
 
     def step(self, t_ns: int, u: np.ndarray, u_t_ns: np.ndarray) -> int:
         """One cycle; results in ``self.out`` (rows FL, FR, RL, RR, road) and ``self.diag``."""

@@ -189,28 +189,36 @@ class State(NamedTuple):
     w_last_t: np.ndarray  # int64[4] time of the last wheel-speed sample
 
 
-def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape) -> Params:
-    f = np.zeros(N_PF_FIXED + len(nn))
-    i = np.zeros(N_PI, dtype=np.int64)
+def params_over(f: np.ndarray, i: np.ndarray) -> Params:
+    """Params as views of the flat buffers ``f`` (N_PF_FIXED + the network's length) and ``i`` (N_PI)."""
     v = _views(f, PF_OFF, PF_FIELDS)
-    v["p"][:] = p
-    v["lpf"][:] = lpf
-    v["dlpf"][:] = dlpf
-    v["arx"][:] = arx
-    v["limit"][:] = limit
-    f[N_PF_FIXED:] = nn
     iv = _views(i, PI_OFF, PI_FIELDS)
-    iv["timeout_ns"][:] = timeout_ns
-    iv["nn_shape"][:] = nn_shape
     return Params(f, i, v["p"], v["lpf"], v["dlpf"], v["arx"], v["limit"], f[N_PF_FIXED:], iv["timeout_ns"],
                   iv["nn_shape"])
+
+
+def state_over(f: np.ndarray, i: np.ndarray) -> State:
+    """State as views of the flat buffers ``f`` (N_SF) and ``i`` (N_SI)."""
+    return State(f, i, **_views(f, SF_OFF, SF_FIELDS), **_views(i, SI_OFF, SI_FIELDS))
+
+
+def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape) -> Params:
+    P = params_over(np.zeros(N_PF_FIXED + len(nn)), np.zeros(N_PI, dtype=np.int64))
+    P.p[:] = p
+    P.lpf[:] = lpf
+    P.dlpf[:] = dlpf
+    P.arx[:] = arx
+    P.limit[:] = limit
+    P.nn[:] = nn
+    P.timeout_ns[:] = timeout_ns
+    P.nn_shape[:] = nn_shape
+    return P
 
 
 def new_state(p0: float) -> State:
     f = np.zeros(N_SF)
     i = np.zeros(N_SI, dtype=np.int64)
     v = _views(f, SF_OFF, SF_FIELDS)
-    iv = _views(i, SI_OFF, SI_FIELDS)
     v["lpf"][:] = np.nan  # biquad_step initialises each channel on its first finite sample
     v["dlpf"][:] = np.nan
     v["d_last"][:] = np.nan
@@ -223,7 +231,7 @@ def new_state(p0: float) -> State:
     v["x"][X_DROP_S] = 1e9  # no friction drop yet
     v["rls"][:, 2] = p0
     v["rls_fast"][:, 2] = p0
-    return State(f, i, **v, **iv)
+    return state_over(f, i)
 
 
 def new_outputs() -> tuple:

@@ -122,21 +122,15 @@ class TireSource:
                    (H_MOM, (4, nf, N_MOM)), (H_BLEN, (4, nf)), (H_RING, (4, 2)), (H_OUT, (4, N_IO)),
                    (H_MUT, (4,))]
         i_parts = [(H_CSTATE, cs.shape), (H_TMAP, (4, N_TM)), (H_TS, (N_TS,)), (H_USE, (N_TU,))]
-        self.tf = np.zeros(sum(int(np.prod(sh)) for _, sh in f_parts))
-        self.ti = np.zeros(N_H + sum(int(np.prod(sh)) for _, sh in i_parts), np.int64)
-        self.ti[H_NSLOTS], self.ti[H_NFIT], self.ti[H_NCS] = ns, nf, cs.shape[1]
-        views = {}
-        for buf, parts, o in ((self.tf, f_parts, 0), (self.ti, i_parts, N_H)):
+        self._parts = (f_parts, i_parts)
+        tf = np.zeros(sum(int(np.prod(sh)) for _, sh in f_parts))
+        ti = np.zeros(N_H + sum(int(np.prod(sh)) for _, sh in i_parts), np.int64)
+        ti[H_NSLOTS], ti[H_NFIT], ti[H_NCS] = ns, nf, cs.shape[1]
+        for parts, o in ((f_parts, 0), (i_parts, N_H)):
             for h, sh in parts:
-                self.ti[h] = o
-                n = int(np.prod(sh))
-                views[h] = buf[o:o + n].reshape(sh)
-                o += n
-        self.values, self.tp, self.asm, self.cur, self.rev, self.blk = (views[h] for h in (H_VALUES, H_TP, H_ASM, H_CUR,
-                                                                                         H_REV, H_BLK))
-        self.buf_y, self.buf_g, self.buf_mom, self.buf_len, self.ring, self.out, self.mu_t = (
-            views[h] for h in (H_BUFY, H_BUFG, H_MOM, H_BLEN, H_RING, H_OUT, H_MUT))
-        self.cstate, self.tmap, self.ts, self.use = (views[h] for h in (H_CSTATE, H_TMAP, H_TS, H_USE))
+                ti[h] = o
+                o += int(np.prod(sh))
+        self._bind(tf, ti)
         self.values[:] = np.nan
         self.out[:] = np.nan
         self.mu_t[:] = np.nan
@@ -146,6 +140,29 @@ class TireSource:
                  TP_VALID_AGE]] = (cfg.fs_hz, cfg.r0_m, cfg.c_bend, cfg.eta, cfg.mode, cfg.n_fit, cfg.u_min,
                                    cfg.x_min, cfg.tol, cfg.max_age_s, mu_max, cfg.valid_age_s)
         self.ts[4:8] = codec.NEVER
+
+    def _bind(self, tf, ti):
+        """The named arrays as views of the flat buffers ``tf``, ``ti`` (offsets in ti's header)."""
+        self.tf, self.ti = tf, ti
+        views = {}
+        f_parts, i_parts = self._parts
+        for buf, parts in ((tf, f_parts), (ti, i_parts)):
+            for h, sh in parts:
+                o = int(ti[h])
+                views[h] = buf[o:o + int(np.prod(sh))].reshape(sh)
+        self.values, self.tp, self.asm, self.cur, self.rev, self.blk = (views[h] for h in (H_VALUES, H_TP, H_ASM, H_CUR,
+                                                                                         H_REV, H_BLK))
+        self.buf_y, self.buf_g, self.buf_mom, self.buf_len, self.ring, self.out, self.mu_t = (
+            views[h] for h in (H_BUFY, H_BUFG, H_MOM, H_BLEN, H_RING, H_OUT, H_MUT))
+        self.cstate, self.tmap, self.ts, self.use = (views[h] for h in (H_CSTATE, H_TMAP, H_TS, H_USE))
+
+    def rehome(self, tf, ti):
+        """Move the source's buffers into ``tf``, ``ti`` (the cycle's arena), which must have their shapes."""
+        if tf.shape != self.tf.shape or ti.shape != self.ti.shape:
+            raise ValueError("tire source buffers cannot move to buffers of other shapes")
+        tf[:] = self.tf
+        ti[:] = self.ti
+        self._bind(tf, ti)
 
     def arrays(self):
         """The arrays the cycle takes for the source, in its order."""
@@ -186,6 +203,9 @@ class NoTireSource:
     def arrays(self):
         return np.zeros((1, 1), np.int64), np.zeros((1, 1)), np.zeros((1, 1), np.int64), np.zeros(1), \
             np.zeros(N_H, np.int64)
+
+    def rehome(self, tf, ti):
+        """Nothing to move: the placeholders are never read."""
 
 
 @njit

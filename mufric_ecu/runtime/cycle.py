@@ -66,6 +66,7 @@ from ..estimation.tiresource import (
     tire_views,
 )
 from ..jit import njit
+from . import arena as A
 from .service_config import STEP_ON
 
 OUTPUT_MESSAGES = ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD", "MUFRIC_HEALTH")
@@ -188,10 +189,25 @@ def _tire_after_step(t_ns, est_out, tf, ti):
 
 
 @njit
-def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
-              pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
-              n_out, invalid, tire_on, t_sig_i, t_sig_f, t_msg_i, tf, ti):
-    """One cycle. Returns the estimator's fault bits.
+def cycle_run(frames, t_rx, n, t_ns, af, ai):
+    """One cycle over the arena (runtime/arena.py; the controls say the trigger, how many output messages to
+    encode, whether INVALID, whether with the in-tire source): ``_cycle`` on its regions. Returns the
+    estimator's fault bits."""
+    return _cycle(frames, t_rx, n, t_ns, ai[A.C_TRIG], A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F),
+                  A.i2(ai, A.A_MSG_I), A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE), A.i1(ai, A.A_SLOT_MSG),
+                  A.i1(ai, A.A_U_T_NS), A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF),
+                  A.i1(ai, A.A_SI), A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_DIAG), A.i2(ai, A.A_O_SIG_I),
+                  A.f2(af, ai, A.A_O_SIG_F), A.i2(ai, A.A_O_MSG_I), A.f1(af, ai, A.A_O_VALUES),
+                  A.i2(ai, A.A_O_CSTATE), A.i2(ai, A.A_OMAP), A.b2(ai, A.A_O_FRAMES), ai[A.C_N_OUT],
+                  ai[A.C_INVALID] != 0, ai[A.C_TIRE_ON] != 0, A.i2(ai, A.A_T_SIG_I), A.f2(af, ai, A.A_T_SIG_F),
+                  A.i2(ai, A.A_T_MSG_I), A.f1(af, ai, A.A_TF), A.i1(ai, A.A_TI))
+
+
+@njit
+def _cycle(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
+           pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
+           n_out, invalid, tire_on, t_sig_i, t_sig_f, t_msg_i, tf, ti):
+    """One cycle on the arena's regions. Returns the estimator's fault bits.
 
     Decodes ``n`` frames into ``u`` (each input's time: its message's sample time, the receive
     time without the bus jitter, codec.sample_clock_update) and advances the estimator:
@@ -263,18 +279,29 @@ def cycle_run(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_
 
 
 @njit
-def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_divisor, uptime_slot, state_slot,
-                trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf, pi, sf, si, est_out, diag, o_sig_i,
-                o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames, t_sig_i, t_sig_f, t_msg_i, tf, ti, tire_on,
-                cap_cols, out_rows, out_t, cyc_end, cyc_faults, cyc_status, cyc_cap):
+def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_divisor, uptime_slot, state_slot, af,
+                ai, cap_cols, out_rows, out_t, cyc_end, cyc_faults, cyc_status, cyc_cap):
     """Offline replay of cycles ``k`` .. ``k_stop - 1`` (or until the trace's ``n`` frames are consumed) in one
     call, the per-cycle work of runtime/offline.py without the interpreter between cycles: cycle k runs at
-    t0 + (k + 1) period on the frames received up to it, exactly as ``cycle_run`` one call at a time.
+    t0 + (k + 1) period on the frames received up to it, exactly as ``cycle_run`` one call at a time (the
+    arena's regions are taken once for the block).
 
     Writes per cycle (index c = cycle - first): ``cyc_end[c]`` the trace index after its last input frame,
     ``cyc_faults[c]``, ``cyc_status[c]`` the FL status, ``cyc_cap[c]`` est_out[:, cap_cols]; the output frames
     of the sending cycles into ``out_rows``/``out_t`` (their count is returned with the state to resume from).
     Returns (next frame index, next cycle, output frames written)."""
+    trig = ai[A.C_TRIG]
+    tire_on = ai[A.C_TIRE_ON] != 0
+    sig_i, sig_f, msg_i = A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F), A.i2(ai, A.A_MSG_I)
+    u, cstate = A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE)
+    slot_msg, u_t_ns = A.i1(ai, A.A_SLOT_MSG), A.i1(ai, A.A_U_T_NS)
+    pf, pi, sf, si = A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF), A.i1(ai, A.A_SI)
+    est_out, diag = A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_DIAG)
+    o_sig_i, o_sig_f, o_msg_i = A.i2(ai, A.A_O_SIG_I), A.f2(af, ai, A.A_O_SIG_F), A.i2(ai, A.A_O_MSG_I)
+    o_values, o_cstate, omap, o_frames = (A.f1(af, ai, A.A_O_VALUES), A.i2(ai, A.A_O_CSTATE), A.i2(ai, A.A_OMAP),
+                                          A.b2(ai, A.A_O_FRAMES))
+    t_sig_i, t_sig_f, t_msg_i = A.i2(ai, A.A_T_SIG_I), A.f2(af, ai, A.A_T_SIG_F), A.i2(ai, A.A_T_MSG_I)
+    tf, ti = A.f1(af, ai, A.A_TF), A.i1(ai, A.A_TI)
     n_o = 0
     c = 0
     while k < k_stop:
@@ -288,9 +315,9 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
             o_values[uptime_slot] = (t_k - t0) * 1e-9
             o_values[state_slot] = SVC_RUNNING
         n_out = N_FRICTION_MSGS + (1 if with_health else 0)
-        faults = cycle_run(rows[i:j], t_rx[i:j], j - i, t_k, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg,
-                           u_t_ns, pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate,
-                           omap, o_frames, n_out, False, tire_on, t_sig_i, t_sig_f, t_msg_i, tf, ti)
+        faults = _cycle(rows[i:j], t_rx[i:j], j - i, t_k, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf,
+                        pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
+                        n_out, False, tire_on, t_sig_i, t_sig_f, t_msg_i, tf, ti)
         if send:
             for q in range(n_out):
                 out_rows[n_o] = o_frames[q]
@@ -312,54 +339,71 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
 
 
 class Cycle:
+    """Every array of the cycle, allocated once and then moved into one arena (runtime/arena.py): the
+    attributes below are views of it, so Python (service, replay, tests) reads what the kernels write."""
+
     def __init__(self, profile, vehicle, cycle_hz: int = 1000, overrides=None, step_on: str = "auto",
                  tire: TireSourceConfig | None = None):
         self.profile = profile
         self.vehicle = vehicle
         self.cycle_hz = cycle_hz
         self.layout = profile.layout()
-        self.u = np.full(N_INPUTS, np.nan)
-        self.u_t_ns = np.zeros(N_INPUTS, np.int64)
-        self.cstate = codec.new_codec_state(self.layout.msg_i.shape[0])
-        self.slot_msg = np.zeros(N_INPUTS, np.int64)
-        slot_messages(self.layout.sig_i, N_INPUTS, self.slot_msg)
-        self.trigger = self._trigger(step_on)
-        self.est = Estimator(vehicle, timeout_ns=profile.slot_timeout_ns(), cycle_hz=cycle_hz, overrides=overrides)
-        self.olayout, self.omap, self.health_slots = output_layout()
-        major, minor, patch = (int(x) for x in (__version__.split(".") + ["0", "0"])[:3])
-        self.o_values = np.zeros(max(self.olayout.n_slots, 1))
-        self.o_cstate = codec.new_codec_state(self.olayout.msg_i.shape[0])
-        self.set_health(SwVersionMajor=major, SwVersionMinor=minor, SwVersionPatch=patch)  # offline too
-        self.o_frames = np.zeros((len(OUTPUT_MESSAGES), FRAME_BYTES), np.uint8)
-        self.faults = 0
+        slot_msg = np.zeros(N_INPUTS, np.int64)
+        slot_messages(self.layout.sig_i, N_INPUTS, slot_msg)
+        self.slot_msg = slot_msg
+        trigger = self._trigger(step_on)
+        est = Estimator(vehicle, timeout_ns=profile.slot_timeout_ns(), cycle_hz=cycle_hz, overrides=overrides)
+        self.olayout, omap, self.health_slots = output_layout()
         # the in-tire source (its frames on the same drain); without one, placeholders of the right types
         self.tire_on = tire is not None
-        self.tire = TireSource(tire, mu_max=float(self.est.params.p[P_MU_MAX])) if tire is not None else NoTireSource()
+        self.tire = TireSource(tire, mu_max=float(est.params.p[P_MU_MAX])) if tire is not None else NoTireSource()
+        t_sig_i, t_sig_f, t_msg_i, tf, ti = self.tire.arrays()
+        self.arena = A.build({
+            "u": np.full(N_INPUTS, np.nan), "pf": est.params.f, "sf": est.state.f, "est_out": est.out,
+            "diag": est.diag, "sig_f": self.layout.sig_f, "o_sig_f": self.olayout.sig_f,
+            "o_values": np.zeros(max(self.olayout.n_slots, 1)), "t_sig_f": t_sig_f, "tf": tf,
+            "u_t_ns": np.zeros(N_INPUTS, np.int64), "pi": est.params.i, "si": est.state.i,
+            "cstate": codec.new_codec_state(self.layout.msg_i.shape[0]), "slot_msg": slot_msg,
+            "sig_i": self.layout.sig_i, "msg_i": self.layout.msg_i, "o_sig_i": self.olayout.sig_i,
+            "o_msg_i": self.olayout.msg_i, "o_cstate": codec.new_codec_state(self.olayout.msg_i.shape[0]),
+            "omap": omap, "o_frames": np.zeros((len(OUTPUT_MESSAGES), FRAME_BYTES), np.uint8),
+            "t_sig_i": t_sig_i, "t_msg_i": t_msg_i, "ti": ti})
+        v = self.arena.view
+        est.rehome(v("pf"), v("pi"), v("sf"), v("si"), v("est_out"), v("diag"))
+        self.tire.rehome(v("tf"), v("ti"))
+        self.est = est
+        self.u, self.u_t_ns, self.cstate, self.slot_msg = v("u"), v("u_t_ns"), v("cstate"), v("slot_msg")
+        self.o_values, self.o_cstate, self.o_frames, self.omap = v("o_values"), v("o_cstate"), v("o_frames"), v("omap")
+        self._af, self._ai = self.arena.af, self.arena.ai
+        self._ai[A.C_TRIG] = trigger
+        self._ai[A.C_TIRE_ON] = 1 if self.tire_on else 0
+        self._n_out = self._invalid = -1  # the controls as last written (-1: not yet)
+        major, minor, patch = (int(x) for x in (__version__.split(".") + ["0", "0"])[:3])
+        self.set_health(SwVersionMajor=major, SwVersionMinor=minor, SwVersionPatch=patch)  # offline too
+        self.faults = 0
+
+    @property
+    def trigger(self) -> int:
+        return int(self._ai[A.C_TRIG])
 
     def run(self, frames, t_rx, n, t_ns, with_health=False, invalid=False) -> int:
         """One cycle; the output frames are ``self.o_frames[:self.n_out(with_health)]``."""
-        e = self.est
-        P, S = e.params, e.state
-        self.faults = cycle_run(frames, t_rx, n, np.int64(t_ns), self.trigger, self.layout.sig_i, self.layout.sig_f,
-                                self.layout.msg_i, self.u, self.cstate, self.slot_msg, self.u_t_ns, P.f, P.i, S.f,
-                                S.i, e.out, e.diag, self.olayout.sig_i, self.olayout.sig_f, self.olayout.msg_i,
-                                self.o_values, self.o_cstate, self.omap, self.o_frames,
-                                self.n_out(with_health), invalid, self.tire_on, *self.tire.arrays())
+        n_out = N_FRICTION_MSGS + 1 if with_health else N_FRICTION_MSGS
+        if n_out != self._n_out:  # the controls change rarely: written only then
+            self._ai[A.C_N_OUT] = self._n_out = n_out
+        if invalid != self._invalid:
+            self._ai[A.C_INVALID] = self._invalid = int(invalid)
+        self.faults = cycle_run(frames, t_rx, n, t_ns, self._af, self._ai)
         return self.faults
 
     def run_block(self, rows, t_rx, n, i, k, t0, k_stop, health_every, output_divisor, cap_cols, out_rows, out_t,
                   cyc_end, cyc_faults, cyc_status, cyc_cap) -> tuple:
         """Cycles ``k`` .. ``k_stop - 1`` of an offline replay in one njit call (``cycle_block``)."""
-        e = self.est
-        P, S = e.params, e.state
         period = 1_000_000_000 // self.cycle_hz
         i, k, n_o = cycle_block(rows, t_rx, n, i, k, np.int64(t0), np.int64(period), k_stop, health_every,
                                 output_divisor, self.health_slots["Uptime"], self.health_slots["ServiceState"],
-                                self.trigger, self.layout.sig_i, self.layout.sig_f, self.layout.msg_i, self.u,
-                                self.cstate, self.slot_msg, self.u_t_ns, P.f, P.i, S.f, S.i, e.out, e.diag,
-                                self.olayout.sig_i, self.olayout.sig_f, self.olayout.msg_i, self.o_values,
-                                self.o_cstate, self.omap, self.o_frames, *self.tire.arrays(), self.tire_on,
-                                cap_cols, out_rows, out_t, cyc_end, cyc_faults, cyc_status, cyc_cap)
+                                self._af, self._ai, cap_cols, out_rows, out_t, cyc_end, cyc_faults, cyc_status,
+                                cyc_cap)
         return int(i), int(k), int(n_o)
 
     def _trigger(self, step_on: str) -> int:
@@ -385,11 +429,10 @@ class Cycle:
         """Compile (or load) the cycle on throw-away copies, then restore a fresh state."""
         frames = np.zeros((1, FRAME_BYTES), np.uint8)
         t = np.zeros(1, np.int64)
-        saved = (self.u.copy(), self.u_t_ns.copy(), self.cstate.copy(), self.o_cstate.copy(),
-                 self.est.state.f.copy(), self.est.state.i.copy(), self.est.diag.copy())
+        saved = (self._af.copy(), self._ai.copy())
         self.run(frames, t, 0, 0, with_health=True)
-        self.u[:], self.u_t_ns[:], self.cstate[:], self.o_cstate[:] = saved[:4]
-        self.est.state.f[:], self.est.state.i[:], self.est.diag[:] = saved[4:]
+        self._af[:], self._ai[:] = saved
+        self._n_out = self._invalid = -1
 
     def input_ids(self) -> list:
         return self.profile.frame_ids

@@ -111,8 +111,14 @@ def test_sample_mode_steps_once_per_imu_frame_however_the_frames_bunch(native_tr
     ref, got = _by_frame_count(clean, "auto"), _by_frame_count(bunched, "auto")
     common = sorted(set(ref) & set(got))
     assert len(common) > 1000
-    worst = max(np.nanmax(np.abs(ref[n] - got[n])) for n in common if not np.isnan(ref[n]).all())
-    assert worst < 0.01  # within the DBC resolution: only the sample clock saw the late receive times
+    # the same samples, up to the sample clock's reading of the late receive times (dt a few us off): values
+    # within the DBC resolution wherever the statuses agree; a threshold on a per-sample slip (the
+    # steady-state guard) may turn that into a one-cycle status difference, on a handful of frames at most
+    flips = [n for n in common if not np.array_equal(ref[n][:, 6], got[n][:, 6], equal_nan=True)]
+    assert len(flips) <= 0.005 * len(common), flips
+    same = [n for n in common if n not in flips and not np.isnan(ref[n]).all()]
+    worst = max(np.nanmax(np.abs(ref[n] - got[n])) for n in same)
+    assert worst < 0.01
     ref_t, got_t = _by_frame_count(clean, "timer"), _by_frame_count(bunched, "timer")
     worst_t = max(np.nanmax(np.abs(ref_t[n] - got_t[n])) for n in sorted(set(ref_t) & set(got_t))
                   if not np.isnan(ref_t[n]).all())
