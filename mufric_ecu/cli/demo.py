@@ -64,16 +64,23 @@ def run(args):
     for part in parts:
         try:
             if part == 1:
+                from ..offline.drive_summary import TRUTH_KEYS
                 from ..sim.fixtures import fixture_trace
                 from ..sim.truth import load_truth, truth_path
 
                 path = Path(args.trace) if args.trace else fixture_trace(DRIVE)
+                trace = read_candump(path)
                 tp = truth_path(path)
                 if not Path(tp).is_file():
                     err(f"mufric-ecu demo: error: {path}: no truth file {tp} (part 1 scores against the truth)")
                     return 1
                 truth, meta = load_truth(tp)
-                rc |= _part1(args, path, read_candump(path), truth, meta)
+                missing = [k for k in TRUTH_KEYS if k not in truth]
+                if missing:
+                    err(f"mufric-ecu demo: error: {tp}: the truth lacks {', '.join(missing)} (a simulator truth "
+                        f"file, mufric-ecu sim)")
+                    return 1
+                rc |= _part1(args, path, trace, truth, meta)
             else:
                 path = Path(args.trace) if args.trace else data_dir("fixtures") / FORD_TRACE
                 rc |= _part2(args, path, read_candump(path))
@@ -90,6 +97,8 @@ def _live(trace, profile, vehicle, seconds, view):
     import can
 
     from ..canio.player import play
+    from ..constants import OUTPUT_IDS
+    from ..errors import TraceError
     from ..monitor.model import MonitorModel
     from ..runtime.service import Service
     from ..runtime.service_config import ServiceConfig
@@ -97,46 +106,66 @@ def _live(trace, profile, vehicle, seconds, view):
     dur = (trace.frames.t_ns[trace.n - 1] - trace.frames.t_ns[0]) / 1e9 if trace.n > 1 else 0.0
     if seconds:
         dur = min(dur, seconds)
-    channel = f"mufric-demo-{os.getpid()}"
+    channel = f"mufric-demo-{os.getpid()}-{time.monotonic_ns()}"
     svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile=profile, vehicle=vehicle))
-    listener = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    print("warming up (numba cache; the first run compiles, about a minute) ...", flush=True)
-    svc.start()
+    # only the product's frames reach the viewer (python-can filters them before they are handed out)
+    listener = can.Bus(interface="virtual", channel=channel, receive_own_messages=False,
+                       can_filters=[{"can_id": i, "can_mask": 0x1FFFFFFF} for i in sorted(OUTPUT_IDS)])
     t_first = trace.frames.t_ns[0] / 1e9
     start: list[float] = []
+    ready = threading.Event()
     done = threading.Event()
     msgs: list = []
+    failed: list = []
     model = MonitorModel()
+
+    def on_ready():
+        start.append(time.time())
+        ready.set()
+
+    def replay():
+        try:
+            play(trace, f"virtual:{channel}", stop=done.is_set, ids=set(svc.profile.frame_ids), ready=on_ready)
+        except Exception as exc:  # reported by the main thread: the player's own traceback would be lost
+            failed.append(exc)
+            ready.set()
 
     def watch():
         next_draw = 0.0
-        while not done.is_set():
-            m = listener.recv(timeout=0.02)
-            if m is not None and not m.is_error_frame:
+        try:
+            while not done.is_set():
+                m = listener.recv(timeout=0.02)
+                if m is not None and not m.is_error_frame:
+                    msgs.append(m)
+                    model.add(int(m.timestamp * 1e9), m.arbitration_id, bytes(m.data), m.is_fd, m.is_extended_id)
+                now = time.time()
+                if start and now >= next_draw:
+                    view(model.snapshot(), now - start[0] + t_first, now - start[0])
+                    next_draw = now + 0.2
+            while (m := listener.recv(0)) is not None:
                 msgs.append(m)
-                model.add(int(m.timestamp * 1e9), m.arbitration_id, bytes(m.data), m.is_fd, m.is_extended_id)
-            now = time.time()
-            if start and now >= next_draw:
-                view(model.snapshot(), now - start[0] + t_first, now - start[0])
-                next_draw = now + 0.2
-        while (m := listener.recv(0)) is not None:
-            msgs.append(m)
+        except Exception as exc:
+            failed.append(exc)
 
-    player = threading.Thread(target=play, args=(trace, f"virtual:{channel}"),
-                              kwargs={"stop": done.is_set, "ids": set(svc.profile.frame_ids),
-                                      "ready": lambda: start.append(time.time())}, daemon=True)
+    player = threading.Thread(target=replay, daemon=True)
     viewer = threading.Thread(target=watch, daemon=True)
-    player.start()
-    viewer.start()
     try:
+        print("warming up (numba cache; the first run compiles, about a minute) ...", flush=True)
+        svc.start()
+        viewer.start()
+        player.start()
+        # the loop's duration counts from the first frame: building the player's messages takes a while
+        if not ready.wait(60.0) or failed:
+            raise TraceError(f"the player did not start: {failed[0] if failed else 'no frame after 60 s'}")
         svc.run(duration_s=dur + 0.2)
     finally:
         done.set()
-        player.join(2.0)
-        viewer.join(2.0)
+        player.join(5.0)
+        viewer.join(5.0)
         listener.shutdown()
-    offset = t_first - start[0] if start else 0.0
-    return svc, msgs, offset
+    if failed:
+        raise TraceError(f"the replay failed: {failed[0]}")
+    return svc, list(msgs), t_first - start[0]
 
 
 def _outputs(msgs):
@@ -243,9 +272,11 @@ def _print_summary(s):
         print(f"  {_patch(p['mu'])} patch (friction {p['mu']:.2f}): VALID {p['valid_wheel_s']:.1f} wheel-seconds")
     cov = "n/a" if s["coverage"] is None else f"{100 * s['coverage']:.1f} %"
     print(f"  coverage: truth inside the bounds on {cov} of {s['n_valid']} VALID wheel outputs")
-    print(f"  false high: {s['false_high']} (estimate or lower bound above the truth by more than 0.1; "
-          f"{s['false_high_at_steps']} more within 20 ms of a friction step)")
+    print(f"  false high: {s['false_high']} (estimate or lower bound above the truth by more than 0.1; not "
+          f"counted: {s['false_high_at_steps']} within 20 ms of a friction step)")
     print(f"  false low: {s['false_low']} (upper bound below the truth by more than 0.1)")
+    print(f"  low estimates: {s['valid_low_wheel_s']:.2f} wheel-seconds VALID more than 0.1 under the truth (the "
+          f"bounds above)")
     for d in s["drops"]:
         caught = "not caught" if d["caught_s"] is None else \
             f"caught in {d['caught_s']:.2f} s ({d['wheel']}, from the step under that wheel)"

@@ -10,10 +10,12 @@ an output frame's time onto the truth's clock. Per wheel, the truth is the tire'
   ``MARGIN``, counted as events (runs of samples) apart from the samples within ``STEP_GRACE_S`` after a
   friction step on that wheel (no causal estimator sees a step before the contact: counted separately);
 * false low: any output with bounds whose upper bound is below the truth by more than ``MARGIN``;
-* each friction drop caught: the time from the step (each wheel meets it at its own time) to the first
-  VALID estimate within ``MARGIN`` of the new friction, on the first wheel to report it; a wheel whose
-  estimate already read that close to the new friction just before the step (``PRE_S``: an estimate
-  still rising from a low start) did not catch anything and is left out;
+* low estimates: VALID estimates more than ``MARGIN`` under the truth (the bounds may still hold them);
+* each friction drop (the wheels' n-th downward steps are the road's n-th drop) caught: per wheel, the
+  time from its own step to its first VALID estimate within ``MARGIN`` of the new friction before its next
+  friction change; the drop's figure is the quickest wheel's. A wheel whose estimate already read that
+  close to the new friction just before the step (``PRE_S``: an estimate still rising from a low start,
+  counted under low estimates) caught nothing and is left out;
 * the cruise: outputs of steady driving (truth |a_x|, |a_y| under ``STEADY_MPS2``) with no tire working
   near its limit (truth utilisation under ``EXCITED`` of its peak) for ``cruise_after_s``, after the
   service's start-up (its first output that is not INVALID): the share reading NOT_OBSERVABLE.
@@ -28,6 +30,7 @@ MARGIN = 0.1
 STEP_GRACE_S = 0.02
 STEADY_MPS2 = 0.5
 STEP_MIN = 0.1  # a truth change larger than this between two samples is a friction step
+TRUTH_KEYS = ("t", "ax", "ay", *(f"{k}_{w}" for k in ("mu_peak_x", "mu_peak_y", "mu_util") for w in WHEELS))
 PRE_S = 0.05
 EXCITED = 0.5  # a tire using this share of its peak friction works near its limit: no cruise
 
@@ -74,7 +77,8 @@ def summarize(table, truth, offset_s: float, cruise_after_s: float = 2.0) -> dic
     patches = {mu: 0.0 for mu in levels}
     n_valid = n_cov = 0
     fh = fh_step = fl = 0
-    drops: dict[tuple, dict] = {}
+    drops: dict[int, dict] = {}
+    low_n = 0
     steady = (np.abs(s["ax"]) < STEADY_MPS2) & (np.abs(s["ay"]) < STEADY_MPS2) & ~s["excited"]
     started = np.any([s["wheels"][w]["status"] != ST_INVALID for w in WHEELS], axis=0)
     if started.any():
@@ -91,6 +95,7 @@ def summarize(table, truth, offset_s: float, cruise_after_s: float = 2.0) -> dic
         for lvl in levels:
             patches[lvl] += float(np.count_nonzero(valid & (np.abs(mu - lvl) < 1e-3))) * dt
         n_valid += int(valid.sum())
+        low_n += int(np.count_nonzero(valid & (est < mu - MARGIN)))
         n_cov += int(np.count_nonzero(valid & (lo <= mu + 1e-9) & (mu <= hi + 1e-9)))
         steps = np.flatnonzero(np.abs(np.diff(mu)) > STEP_MIN) + 1
         t_steps = t[steps]
@@ -103,17 +108,21 @@ def summarize(table, truth, offset_s: float, cruise_after_s: float = 2.0) -> dic
         fh_step += len(_runs(high & grace))
         bounded = (st != ST_INVALID) & np.isfinite(lo) & np.isfinite(hi)
         fl += len(_runs(bounded & (hi < mu - MARGIN)))
+        changes = np.flatnonzero(np.diff(mu) != 0) + 1  # the end of each level's run
+        ordinal = 0
         for k in steps:
             if mu[k] >= mu[k - 1]:
                 continue
-            key = (round(float(mu[k - 1]), 3), round(float(mu[k]), 3))
-            d_k = drops.setdefault(key, {"from": key[0], "to": key[1], "t_s": float(t[k]), "caught_s": None,
-                                         "wheel": None})
+            d_k = drops.setdefault(ordinal, {"from": round(float(mu[k - 1]), 3), "to": round(float(mu[k]), 3),
+                                             "t_s": float(t[k]), "caught_s": None, "wheel": None})
+            ordinal += 1
             d_k["t_s"] = min(d_k["t_s"], float(t[k]))  # where the first wheel meets it
             near_new = valid & (np.abs(est - mu[k]) <= MARGIN)
             if np.any(near_new[:k] & (t[:k] >= t[k] - PRE_S)):
                 continue
-            after = np.flatnonzero((np.arange(t.size) >= k) & near_new)
+            nxt = changes[changes > k]
+            end = int(nxt[0]) if nxt.size else t.size  # this patch only
+            after = k + np.flatnonzero(near_new[k:end])
             caught = float(t[after[0]] - t[k]) if after.size else None
             if caught is not None and (d_k["caught_s"] is None or caught < d_k["caught_s"]):
                 d_k["caught_s"] = caught
@@ -122,7 +131,7 @@ def summarize(table, truth, offset_s: float, cruise_after_s: float = 2.0) -> dic
         cruise_no += int(np.count_nonzero(cruise & (st == ST_NOT_OBSERVABLE)))
     return {"n_outputs": int(t.size), "duration_s": float(t[-1] - t[0]),
             "patches": [{"mu": lvl, "valid_wheel_s": patches[lvl]} for lvl in levels],
-            "n_valid": n_valid, "coverage": n_cov / n_valid if n_valid else None,
+            "n_valid": n_valid, "coverage": n_cov / n_valid if n_valid else None, "valid_low_wheel_s": low_n * dt,
             "false_high": fh, "false_high_at_steps": fh_step, "false_low": fl,
             "drops": sorted(drops.values(), key=lambda x: x["t_s"]),
             "cruise_s": float(cruise.sum()) * dt,

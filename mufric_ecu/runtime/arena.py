@@ -26,6 +26,10 @@ F_REGIONS = ("u", "pf", "sf", "est_out", "diag", "sig_f", "o_sig_f", "o_values",
 I_REGIONS = ("u_t_ns", "pi", "si", "cstate", "slot_msg", "sig_i", "msg_i", "o_sig_i", "o_msg_i", "o_cstate", "omap",
              "o_frames", "t_sig_i", "t_msg_i", "ti")
 BYTE_REGIONS = ("o_frames",)  # int64 words read as uint8
+# the regions with two dimensions (the kernels read them with f2 / i2 / b2), the others with one (f1 / i1):
+# build() refuses an array of the other kind, tests/runtime/test_arena.py holds cycle.py's accessors to it
+TWO_D = ("est_out", "sig_f", "o_sig_f", "t_sig_f", "cstate", "sig_i", "msg_i", "o_sig_i", "o_msg_i", "o_cstate", "omap",
+         "o_frames", "t_sig_i", "t_msg_i")
 
 # header: three words (offset, rows, cols) per region, float regions first; then the controls
 (A_U, A_PF, A_SF, A_EST_OUT, A_DIAG, A_SIG_F, A_O_SIG_F, A_O_VALUES, A_T_SIG_F, A_TF, A_U_T_NS, A_PI, A_SI, A_CSTATE,
@@ -82,10 +86,13 @@ def build(arrays: dict) -> Arena:
     for name in names:
         a = np.asarray(arrays[name])
         want = np.uint8 if name in BYTE_REGIONS else (np.float64 if name in F_REGIONS else np.int64)
-        if a.dtype != want or a.ndim not in (1, 2):
+        ndim = 2 if name in TWO_D else 1
+        if a.dtype != want or a.ndim != ndim:
             raise ValueError(f"arena region {name}: {a.dtype} with {a.ndim} dimensions, needs {np.dtype(want)} "
-                             f"with 1 or 2")
+                             f"with {ndim}")
         r, c = (a.shape[0], a.shape[1]) if a.ndim == 2 else (a.shape[0], 0)
+        if a.ndim == 2 and c == 0:
+            raise ValueError(f"arena region {name}: no columns")
         size = (r * c + 7) // 8 if name in BYTE_REGIONS else r * max(c, 1)
         if name in F_REGIONS:
             shapes[name] = (n_f, r, c)

@@ -113,10 +113,12 @@ class Service:
         if self.tire_link is not None:
             self.tire_link.open()
         self.setup_realtime()
-        signal.signal(signal.SIGTERM, self._on_term)
-        signal.signal(signal.SIGINT, self._on_term)
+        # the handlers before ours come back at shutdown: a process that runs more than one service (the demo)
+        # keeps its Ctrl-C
+        self._old_handlers = {signal.SIGTERM: signal.signal(signal.SIGTERM, self._on_term),
+                              signal.SIGINT: signal.signal(signal.SIGINT, self._on_term)}
         if hasattr(signal, "SIGUSR1"):
-            signal.signal(signal.SIGUSR1, self._on_usr1)
+            self._old_handlers[signal.SIGUSR1] = signal.signal(signal.SIGUSR1, self._on_usr1)
         gc.collect()
         gc.freeze()
         gc.disable()
@@ -297,6 +299,8 @@ class Service:
             if self.tire_link is not None:
                 self.tire_link.close()
             gc.enable()
+            for sig, handler in getattr(self, "_old_handlers", {}).items():
+                signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
 
     def write_stats(self, path=None):
         path = path or self.cfg.stats_path or f"/tmp/mufric-ecu-stats-{os.getpid()}.json"

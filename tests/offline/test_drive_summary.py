@@ -108,3 +108,28 @@ def test_the_offset_maps_receive_times_onto_the_truth_clock(tmp_path):
     assert summarize(_table(out, t0=1001.0), _truth(), 0.0)["n_outputs"] == 0  # no overlap: nothing scored
     plot(_table(out), _truth(), 0.0, tmp_path / "p.png", "test")
     assert (tmp_path / "p.png").stat().st_size > 10_000
+
+
+def test_two_drops_to_the_same_friction_are_two_drops_and_a_catch_counts_on_its_patch_only():
+    """0.9 -> 0.5 at 1.0 s, back to 0.9 at 2.0 s, 0.5 again at 3.0 s; the wheel answers 0.5 only on the
+    second wet patch, and reads 0.55 VALID on the dry stretch between (a low estimate, no catch)."""
+    tru = _truth()
+    mu = np.full(N, 0.9)
+    mu[1000:2000] = 0.5
+    mu[3000:] = 0.5
+    for w in W:
+        tru[f"mu_peak_x_{w}"] = mu
+        tru[f"mu_peak_y_{w}"] = mu
+    out = _quiet()
+    est = np.full(N, np.nan)
+    st = np.full(N, float(ST_NOT_OBSERVABLE))
+    est[2500:2600] = 0.55  # dry, VALID, low
+    st[2500:2600] = ST_VALID
+    est[3100:] = 0.5  # the second wet patch, caught 0.1 s in
+    st[3100:] = ST_VALID
+    out["fl"] = (est, est - 0.05, est + 0.3, st)
+    s = summarize(_table(out), tru, 0.0)
+    first, second = s["drops"]
+    assert first["caught_s"] is None  # the dry stretch's 0.55 is not a catch of the first wet patch
+    assert abs(second["caught_s"] - 0.1) < 0.002 and second["wheel"] == "FL"
+    assert abs(s["valid_low_wheel_s"] - 0.1) < 0.002
