@@ -1,4 +1,4 @@
-/* ported-source-hash: ce415b41d5fde106 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: b5c8a42760e7e3dd (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -75,6 +75,11 @@ static void arx_step(const double *coef, double *z, const double *u, double *out
 
 static int valid(const double *u, const int64_t *ut, const int64_t *to, const double *limit, int k, int64_t t) {
     return to[k] > 0 && fin(u[k]) && fabs(u[k]) <= limit[k] && (t - ut[k]) <= to[k];
+}
+
+/* a wheel's standstill value of a message that may slow down at standstill (step.py _still) */
+static int still(const double *u, const int64_t *ut, const int64_t *to, const double *p, int k, int64_t t) {
+    return to[k] > 0 && fin(u[k]) && fabs(u[k]) * p[P_R] <= p[P_STANDSTILL] && (t - ut[k]) <= to[k];
 }
 
 static void attitude_update(double *phi, double *theta, double p, double q, double fx, double fy, double vx,
@@ -321,7 +326,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     if (!ok_st) faults |= F_STEER_MISSING;
     int ok_w[4], n_w = 0;
     for (int i = 0; i < 4; i++) {
-        ok_w[i] = valid(u, u_t, timeout, limit, IN_W_FL + i, t_ns);
+        ok_w[i] = valid(u, u_t, timeout, limit, IN_W_FL + i, t_ns) ||
+                  still(u, u_t, pi + PI_STILL_TIMEOUT, p, IN_W_FL + i, t_ns);
         if (ok_w[i]) n_w++; else faults |= F_WHEEL_MISSING;
     }
 
@@ -375,6 +381,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     }
     for (int i = 0; i < 4; i++) sc[S_NNW + i] = cand[i];  /* the njit step keeps them there too */
     double ax_obs = core ? axk : 0.0, ay_obs = core ? ayk : 0.0;
+    if (n_w > 0 && x[X_INIT] != 0.0 && fabs(vx) < p[P_VMIN]) {  /* the wheel signal restarted at speed */
+        int jumped = 1;
+        for (int i = 0; i < 4; i++) if (fin(cand[i]) && cand[i] < RESTART_JUMP_MPS) jumped = 0;
+        if (jumped) x[X_INIT] = 0.0;
+    }
     if (x[X_INIT] == 0.0 && n_w > 0) {
         double s = 0.0;
         for (int i = 0; i < 4; i++) if (fin(cand[i])) s += cand[i];

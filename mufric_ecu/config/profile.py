@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..dbc.codec import RATE_GAP
 from ..dbc.database import get_message, get_signal, load_dbc
 from ..dbc.layout import (
     E2E_FORD_SUM,
@@ -39,7 +40,7 @@ from .yamlio import LineDict, check_keys, load_yaml, number
 
 DEFAULT_PROFILE = "native"
 _TOP_KEYS = {"name", "description", "dbc", "messages", "inputs", "timeout_periods"}
-_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "checksum", "defaults", "frame"}
+_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "checksum", "defaults", "frame", "standstill_rate_hz"}
 CHECKSUM_KINDS = {"ford_sum": E2E_FORD_SUM}
 _IN_KEYS = {"message", "signal", "unit", "sign"}
 
@@ -64,6 +65,16 @@ class MessageSpec:
     defaults: tuple  # ((signal, value), ...) used when encoding
     checksum: str | None = None  # signal of a non-AUTOSAR checksum (e2e == E2E_FORD_SUM)
     fd: bool | None = None  # frame format: None = the DBC's VFrameFormat
+    standstill_rate_hz: float = 0.0  # the rate it may slow to while the car stands (0: none)
+
+    @property
+    def still_period_ns(self) -> int:
+        return int(1e9 / self.standstill_rate_hz) if self.standstill_rate_hz else 0
+
+    @property
+    def still_timeout_ns(self) -> int:
+        """How long a standstill value of this message stays valid: its timeout at the standstill rate."""
+        return self.still_period_ns * self.timeout_ns // max(int(1e9 / self.rate_hz), 1)
 
 
 @dataclass(frozen=True)
@@ -92,6 +103,12 @@ class Profile:
         by_name = {m.name: m for m in self.messages}
         return np.array([by_name[i.message].timeout_ns if i else 0 for i in self.inputs], dtype=np.int64)
 
+    def slot_still_timeout_ns(self) -> np.ndarray:
+        """Per logical input: how long its standstill value stays valid where its message declares a
+        standstill rate (0 elsewhere)."""
+        by_name = {m.name: m for m in self.messages}
+        return np.array([by_name[i.message].still_timeout_ns if i else 0 for i in self.inputs], dtype=np.int64)
+
     def slot_period_ns(self) -> np.ndarray:
         by_name = {m.name: m for m in self.messages}
         return np.array([int(1e9 / by_name[i.message].rate_hz) if i else 0 for i in self.inputs], dtype=np.int64)
@@ -113,7 +130,7 @@ class Profile:
             checksum = get_signal(msg, spec.checksum) if spec.checksum else None
             _, data_id = e2e_of(msg)
             entries.append(MessageEntry(msg, tuple(sigs), counter, spec.e2e, data_id, spec.timeout_ns, self.source,
-                                        checksum, spec.fd, int(1e9 / spec.rate_hz)))
+                                        checksum, spec.fd, int(1e9 / spec.rate_hz), spec.still_period_ns))
         return build_layout(entries)
 
     def default_values(self) -> np.ndarray:
@@ -226,9 +243,16 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
             _fail(md, "frame", f"frame must be 'classic' or 'fd', got {frame!r}")
         if frame == "classic" and msg.length > 8:
             _fail(md, "frame", f"message {mname!r} is {msg.length} bytes: too long for a classic frame")
+        still = 0.0
+        if "standstill_rate_hz" in md:
+            still = number(md, "standstill_rate_hz", 0.01, 10000)
+            if still * RATE_GAP * periods >= rate:
+                _fail(md, "standstill_rate_hz", f"standstill_rate_hz {still:g} must be slower than the message's "
+                                                f"timeout allows ({rate / (RATE_GAP * periods):g} Hz: rate_hz / "
+                                                f"({RATE_GAP} x timeout_periods)), or it is no other rate")
         specs.append(MessageSpec(mname, msg.frame_id, float(rate), int(periods * 1e9 / rate), cnt, int(e2e),
                                  tuple((str(k), float(v)) for k, v in defaults.items()), cs_name,
-                                 None if frame is None else frame == "fd"))
+                                 None if frame is None else frame == "fd", float(still)))
         db_messages[mname] = msg
 
     ins = d["inputs"]
@@ -274,6 +298,12 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
         maps.append(InputMap(idef.name, msg.name, sig.name, float(k * sign), 0.0))
 
     used_msgs = {m.message for m in maps if m is not None}
+    for spec in specs:
+        # a standstill rate keeps standstill values valid: only wheel speeds have one (0 rad/s)
+        others = [m.name for m in maps if m is not None and m.message == spec.name and not m.name.startswith("w_")]
+        if spec.standstill_rate_hz and others:
+            _fail(msgs_d[spec.name], "standstill_rate_hz", f"message {spec.name!r} carries {', '.join(others)}: a "
+                                                           f"standstill rate applies to wheel-speed messages only")
     specs = [s for s in specs if s.name in used_msgs or s.defaults]
     return Profile(
         name=str(d["name"]),

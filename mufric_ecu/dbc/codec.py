@@ -47,6 +47,7 @@ from .layout import (
     M_NSIG,
     M_PERIOD_NS,
     M_SIG0,
+    M_STILL_PERIOD_NS,
     M_TIMEOUT_NS,
     MF_EXT,
     MF_FD,
@@ -359,7 +360,7 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
         if cstate[m, MS_CNT_FAIL] >= MAX_BAD_COUNTER:
             cstate[m, MS_REJECTED] += 1
             return -1
-    rate_update(cstate, m, t_ns, msg_i[m, M_PERIOD_NS], msg_i[m, M_TIMEOUT_NS])
+    rate_update(cstate, m, t_ns, msg_i[m, M_PERIOD_NS], msg_i[m, M_TIMEOUT_NS], msg_i[m, M_STILL_PERIOD_NS])
     cstate[m, MS_LAST_T_NS] = t_ns
     cstate[m, MS_RX] += 1
     sample_clock_update(cstate, m, t_ns, periods, msg_i[m, M_PERIOD_NS])
@@ -393,9 +394,11 @@ def sample_clock_update(cstate, m, t_ns, periods, period_ns):
 
 
 @njit(inline="always")
-def rate_update(cstate, m, t_ns, period_ns, timeout_ns):
+def rate_update(cstate, m, t_ns, period_ns, timeout_ns, still_period_ns):
     """The accepted frame's receive interval into its message's rate estimate (MS_PERIOD_AVG_NS) and verdict
-    (MS_RATE_BAD: 1 while the measured period is off the declared one by more than RATE_TOL either way)."""
+    (MS_RATE_BAD: 1 while the measured period is off the declared one by more than RATE_TOL either way).
+    ``still_period_ns`` > 0: the message may also come at that period (a wheel-speed message at standstill):
+    an interval within RATE_TOL of it is legal, a silence neither judged nor counted."""
     if period_ns <= 0:
         return
     last = cstate[m, MS_LAST_T_NS]
@@ -403,7 +406,14 @@ def rate_update(cstate, m, t_ns, period_ns, timeout_ns):
         cstate[m, MS_RATE_T0] = t_ns  # the first frame, or time went back: a new window
         cstate[m, MS_RATE_N] = 0
         return
-    if timeout_ns > 0 and t_ns - last > RATE_GAP * timeout_ns:
+    gap = t_ns - last
+    if still_period_ns > 0 and gap * RATE_TOL_NUM > still_period_ns * RATE_TOL_DEN and \
+            gap * RATE_TOL_DEN < still_period_ns * RATE_TOL_NUM:
+        cstate[m, MS_RATE_BAD] = 0  # its declared slow rate: a new window when it speeds up again
+        cstate[m, MS_RATE_T0] = t_ns
+        cstate[m, MS_RATE_N] = 0
+        return
+    if timeout_ns > 0 and gap > RATE_GAP * timeout_ns:
         # a silence: a new window; two in a row (no frame between) is no capture gap but a rate far below
         # the declared one, which no window would ever close on
         if cstate[m, MS_RATE_N] == -1 and cstate[m, MS_RATE_T0] == last:

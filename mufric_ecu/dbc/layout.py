@@ -31,8 +31,10 @@ SIG_I_COLS = 11
 SIG_SCALE, SIG_OFFSET, SIG_K, SIG_C, SIG_MIN, SIG_MAX, SIG_RAW_LO, SIG_RAW_HI = range(8)
 SIG_F_COLS = 8
 # msg_i columns
-M_ID, M_LEN, M_FLAGS, M_E2E, M_DATAID, M_CNT_SIG, M_TIMEOUT_NS, M_SIG0, M_NSIG, M_CS_SIG, M_PERIOD_NS = range(11)
-MSG_I_COLS = 11
+# M_STILL_PERIOD_NS: the period the message may slow to while the car stands (0: none)
+(M_ID, M_LEN, M_FLAGS, M_E2E, M_DATAID, M_CNT_SIG, M_TIMEOUT_NS, M_SIG0, M_NSIG, M_CS_SIG, M_PERIOD_NS,
+ M_STILL_PERIOD_NS) = range(12)
+MSG_I_COLS = 12
 # M_E2E kinds: protection checked on receive and filled on send
 E2E_NONE = 0
 E2E_FORD_SUM = 2  # Ford: checksum = 0xFF - sum over the other signals of (raw low byte + raw high byte)
@@ -70,6 +72,7 @@ class MessageEntry:
     checksum: object = None  # cantools Signal holding a non-AUTOSAR checksum (E2E_FORD_SUM)
     fd: bool | None = None  # frame format override (profile ``frame:``); None = the DBC's
     period_ns: int = 0  # nominal send period (profile rate); 0: no sample clock, sample time = receive time
+    still_period_ns: int = 0  # the period it may slow to while the car stands (profile standstill_rate_hz)
 
 
 @dataclass
@@ -203,7 +206,7 @@ def build_layout(entries: list) -> Layout:
         if e.e2e_profile == 5 and msg.length < 4:
             raise DbcError(f"{e.source}: message {msg.name}: E2E profile 5 needs at least 4 bytes")
         msg_rows.append([msg.frame_id, msg.length, flags, e.e2e_profile, e.data_id, cnt_row, e.timeout_ns,
-                         first, len(sig_rows) - first, cs_row, e.period_ns])
+                         first, len(sig_rows) - first, cs_row, e.period_ns, e.still_period_ns])
         msg_names.append(msg.name)
     n_slots = max([r[SIG_SLOT] for r in sig_rows] + [-1]) + 1
     return Layout(

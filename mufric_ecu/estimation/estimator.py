@@ -10,9 +10,10 @@ from .step import estimator_step
 
 
 class Estimator:
-    def __init__(self, vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None):
+    def __init__(self, vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None,
+                 still_timeout_ns=None):
         self.vehicle = vehicle
-        self.params = build_params(vehicle, timeout_ns, cycle_hz, overrides)
+        self.params = build_params(vehicle, timeout_ns, cycle_hz, overrides, still_timeout_ns)
         self.state = new_state(self.params.p[P_P0])
         self.out, self.diag = new_outputs()
 

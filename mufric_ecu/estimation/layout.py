@@ -114,7 +114,7 @@ SH_LPF_C, SH_DLPF_C, SH_ARX_C = (N_LPF, 5), (N_RATES, 5), (4, 5)  # biquad and A
 SH_LPF_Z, SH_DLPF_Z, SH_ARX_Z = (N_LPF, 3), (N_RATES, 3), (4, 4)  # their states
 SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3)
 PF_FIELDS = (("p", (N_P,)), ("lpf", SH_LPF_C), ("dlpf", SH_DLPF_C), ("arx", SH_ARX_C), ("limit", (N_INPUTS,)))
-PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)))
+PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)), ("still_timeout_ns", (N_INPUTS,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", SH_LPF_Z), ("dlpf", SH_DLPF_Z), ("d_last", (N_RATES,)),
              ("d_raw", (N_RATES,)), ("arx", SH_ARX_Z), ("rls", SH_RLS), ("rls_fast", SH_RLS), ("u_vf", SH_UVF),
              ("ge", SH_GE), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", SH_LINLP),
@@ -128,7 +128,7 @@ SI_OFF, N_SI = _offsets(SI_FIELDS)
 # offsets as plain constants for the njit step
 PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "dlpf", "arx", "limit"))
 PF_NN = N_PF_FIXED
-PI_TIMEOUT, PI_NN_SHAPE = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape"))
+PI_TIMEOUT, PI_NN_SHAPE, PI_STILL_TIMEOUT = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape", "still_timeout_ns"))
 (SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_UVF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC,
  SF_WLAST, SF_WDRAW, SF_TQLPF, SF_SCRATCH, SF_V) = (
     SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "u_vf", "ge", "held",
@@ -159,6 +159,7 @@ class Params(NamedTuple):
     nn: np.ndarray  # float64 flat network (kernels/mlp.py)
     timeout_ns: np.ndarray  # int64[N_INPUTS]; 0 where an input is absent
     nn_shape: np.ndarray  # int64[3]: n_in, h1, h2
+    still_timeout_ns: np.ndarray  # int64[N_INPUTS]: how long a standstill value stays valid (0: as any value)
 
 
 class State(NamedTuple):
@@ -194,7 +195,7 @@ def params_over(f: np.ndarray, i: np.ndarray) -> Params:
     v = _views(f, PF_OFF, PF_FIELDS)
     iv = _views(i, PI_OFF, PI_FIELDS)
     return Params(f, i, v["p"], v["lpf"], v["dlpf"], v["arx"], v["limit"], f[N_PF_FIXED:], iv["timeout_ns"],
-                  iv["nn_shape"])
+                  iv["nn_shape"], iv["still_timeout_ns"])
 
 
 def state_over(f: np.ndarray, i: np.ndarray) -> State:
@@ -202,7 +203,7 @@ def state_over(f: np.ndarray, i: np.ndarray) -> State:
     return State(f, i, **_views(f, SF_OFF, SF_FIELDS), **_views(i, SI_OFF, SI_FIELDS))
 
 
-def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape) -> Params:
+def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape, still_timeout_ns=None) -> Params:
     P = params_over(np.zeros(N_PF_FIXED + len(nn)), np.zeros(N_PI, dtype=np.int64))
     P.p[:] = p
     P.lpf[:] = lpf
@@ -212,6 +213,8 @@ def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape) -> Params:
     P.nn[:] = nn
     P.timeout_ns[:] = timeout_ns
     P.nn_shape[:] = nn_shape
+    if still_timeout_ns is not None:
+        P.still_timeout_ns[:] = still_timeout_ns
     return P
 
 

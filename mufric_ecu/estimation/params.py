@@ -127,9 +127,11 @@ _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"))
 
 
-def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None) -> Params:
+def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None,
+                 still_timeout_ns=None) -> Params:
     """All parameter arrays of the step. ``timeout_ns`` per logical input (profile.slot_timeout_ns());
-    ``overrides`` maps estimator tunables to values (tests, ablations)."""
+    ``still_timeout_ns`` how long a standstill value stays valid (profile.slot_still_timeout_ns(); 0: as any
+    value); ``overrides`` maps estimator tunables to values (tests, ablations)."""
     e = estimator_config(vehicle)
     vals = dict(e.values)
     vals.update(overrides or {})
@@ -185,8 +187,9 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
         timeout_ns = np.full(N_INPUTS, 10 * 1_000_000_000 // cycle_hz, dtype=np.int64)
     nn, shape, trained = _network(e, vehicle.name)
     p[P_W_NN] = W_NN_TRAINED if trained else 0.0
+    still = np.zeros(N_INPUTS, np.int64) if still_timeout_ns is None else np.asarray(still_timeout_ns, np.int64)
     return new_params(p, lpf, dlpf, arx, np.array(INPUT_LIMITS), nn, np.asarray(timeout_ns, dtype=np.int64),
-                      np.array(shape, np.int64))
+                      np.array(shape, np.int64), still)
 
 
 def _network(e, vehicle_name):

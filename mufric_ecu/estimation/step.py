@@ -50,6 +50,10 @@ STEER_LEARN_R = 0.05  # rad/s: ... below this yaw rate ...
 STEER_LEARN_AY = 1.0  # m/s^2: ... and this lateral acceleration
 ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (stage 4)
 ATT_AY_MAX = 4.0
+# m/s: a standing car whose every valid wheel reads at least this in one sample did not accelerate there (1 g
+# takes 0.3 s to it): the wheel signal restarted at speed (a spliced log, a gateway or ECU restart) and the
+# velocity observer starts again from the wheels, as at power-on, instead of reading the whole difference as slip
+RESTART_JUMP_MPS = 3.0
 
 
 @njit(inline="always")
@@ -75,6 +79,15 @@ def _valid(u, u_t_ns, timeout_ns, limit, k, t_ns):
 def _ok(u, u_t_ns, pf, pi, k, t_ns):
     n = inputs.N_INPUTS
     return _valid(u, u_t_ns, pi[L.PI_TIMEOUT:L.PI_TIMEOUT + n], pf[L.PF_LIMIT:L.PF_LIMIT + n], k, t_ns)
+
+
+@njit(inline="always")
+def _still(u, u_t_ns, pf, pi, k, t_ns):
+    """Wheel input k, older than its timeout, is a standstill value (|w| R at most the standstill speed) of a
+    message that may slow down while the car stands (profile standstill_rate_hz), within that rate's timeout."""
+    to = pi[L.PI_STILL_TIMEOUT + k]
+    return (to > 0 and math.isfinite(u[k]) and abs(u[k]) * pf[L.PF_P + L.P_R] <= pf[L.PF_P + L.P_STANDSTILL]
+            and (t_ns - u_t_ns[k]) <= to)
 
 
 @njit(inline="always")
@@ -111,7 +124,7 @@ def stage_validity(t_ns, u, u_t_ns, pf, pi, sf, si):
         faults |= C.F_STEER_MISSING
     n_w = 0
     for i in range(4):
-        ok = _ok(u, u_t_ns, pf, pi, inputs.IN_W_FL + i, t_ns)
+        ok = _ok(u, u_t_ns, pf, pi, inputs.IN_W_FL + i, t_ns) or _still(u, u_t_ns, pf, pi, inputs.IN_W_FL + i, t_ns)
         sf[L.V_OK_W0 + i] = _b(ok)
         if ok:
             n_w += 1
@@ -230,6 +243,13 @@ def stage_velocities(u, pf, sf):
             sf[cand + i] = math.nan
     ax_obs = axk if core else 0.0
     ay_obs = ayk if core else 0.0
+    if n_w > 0 and sf[x + L.X_INIT] != 0.0 and abs(vx) < pf[p + L.P_VMIN]:
+        jumped = True
+        for i in range(4):
+            if math.isfinite(sf[cand + i]) and sf[cand + i] < RESTART_JUMP_MPS:
+                jumped = False
+        if jumped:
+            sf[x + L.X_INIT] = 0.0
     if sf[x + L.X_INIT] == 0.0 and n_w > 0:
         s = 0.0
         for i in range(4):

@@ -65,6 +65,12 @@ class ReferenceEstimator:
         to = self.P.timeout_ns[k]
         return to > 0 and math.isfinite(u[k]) and abs(u[k]) <= self.P.limit[k] and (t - u_t[k]) <= to
 
+    def still(self, u, u_t, k, t):
+        """A wheel's standstill value of a message that may slow down at standstill (step.py _still)."""
+        to = self.P.still_timeout_ns[k]
+        return to > 0 and math.isfinite(u[k]) and abs(u[k]) * self.p[L.P_R] <= self.p[L.P_STANDSTILL] and \
+            (t - u_t[k]) <= to
+
     def step(self, t, u, u_t):
         p = self.p
         g = p[L.P_G]
@@ -78,7 +84,7 @@ class ReferenceEstimator:
         ok = {k: self.valid(u, u_t, i, t) for k, i in (("ax", IN_AX), ("ay", IN_AY), ("az", IN_AZ),
                                                         ("p", IN_ROLL_RATE), ("q", IN_PITCH_RATE),
                                                         ("r", IN_YAW_RATE), ("st", IN_STEER_DEG))}
-        ok_w = [self.valid(u, u_t, IN_W_FL + i, t) for i in range(4)]
+        ok_w = [self.valid(u, u_t, IN_W_FL + i, t) or self.still(u, u_t, IN_W_FL + i, t) for i in range(4)]
         core = ok["ax"] and ok["ay"] and ok["r"]
         faults = ((0 if core else C.F_CORE_MISSING) | (0 if ok["az"] else C.F_AZ_MISSING)
                   | (0 if ok["p"] else C.F_ROLL_MISSING) | (0 if ok["q"] else C.F_PITCH_MISSING)
@@ -113,6 +119,9 @@ class ReferenceEstimator:
         ax_o = a[0] if core else 0.0
         ay_o = a[1] if core else 0.0
         n_w = sum(ok_w)
+        if n_w > 0 and self.init and abs(self.vx) < p[L.P_VMIN] and all(
+                c >= 3.0 for c in cands if math.isfinite(c)):
+            self.init = False  # the wheel signal restarted at speed (step.py RESTART_JUMP_MPS, 3 m/s)
         if not self.init and n_w > 0:
             self.vx = sum(c for c in cands if math.isfinite(c)) / n_w
             self.vref_prev = self.vx

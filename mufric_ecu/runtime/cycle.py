@@ -352,7 +352,8 @@ class Cycle:
         slot_messages(self.layout.sig_i, N_INPUTS, slot_msg)
         self.slot_msg = slot_msg
         trigger = self._trigger(step_on)
-        est = Estimator(vehicle, timeout_ns=profile.slot_timeout_ns(), cycle_hz=cycle_hz, overrides=overrides)
+        est = Estimator(vehicle, timeout_ns=profile.slot_timeout_ns(), cycle_hz=cycle_hz, overrides=overrides,
+                        still_timeout_ns=profile.slot_still_timeout_ns())
         self.olayout, omap, self.health_slots = output_layout()
         # the in-tire source (its frames on the same drain); without one, placeholders of the right types
         self.tire_on = tire is not None

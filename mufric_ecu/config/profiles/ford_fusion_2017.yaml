@@ -17,7 +17,9 @@ messages:
   Yaw_Data_FD1: {rate_hz: 100, frame: classic, counter: VehRollYaw_No_Cnt, checksum: {signal: VehRollYawW_No_Cs, kind: ford_sum}}
   Accel_Data_FD1: {rate_hz: 100, frame: classic, counter: VehLatLongVert_No_Cnt,
                    checksum: {signal: VehLatLongVertA_No_Cs, kind: ford_sum}}
-  WheelSpeed: {rate_hz: 100, frame: classic, counter: none}                   # 0x217; no counter, no checksum
+  # 0x217; no counter, no checksum. At standstill this car sends it at 1 Hz (a further log of the same
+  # Fusion, issue 19): its zero speeds stay valid for timeout_periods of that rate
+  WheelSpeed: {rate_hz: 100, standstill_rate_hz: 1, frame: classic, counter: none}
   # 0x76: its 4-bit counter (15) and its checksum are constant in every log: neither is used.
   Steering_Wheel_Data_CG1: {rate_hz: 50, frame: classic, counter: none}
 inputs:
