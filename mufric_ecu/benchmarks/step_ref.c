@@ -1,4 +1,4 @@
-/* ported-source-hash: b5c8a42760e7e3dd (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: de7bb28325ce0afa (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -534,7 +534,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double mu_use = sqrt(mux * mux + muy * muy);
         double x_axle = i < 2 ? p[P_LF] : -p[P_LR];
         double kappa = NAN, alpha = NAN;
-        if (ok_w[i]) {
+        if (ok_w[i] && vx >= p[P_VMIN]) {  /* no slips below v_min */
             double vlat = vy + x_axle * rr, dn = pmax(fabs(vx), p[P_VMIN]);
             alpha = d_i - atan(vlat / dn);
             double V = sqrt(vx * vx + vlat * vlat), vw = pmax(V * cos(alpha), p[P_VMIN]);

@@ -443,7 +443,9 @@ def stage_corner_friction(u, pf, sf, out):
         mu_use = mu_resultant(mux, muy)  # (18)
         w_ok = sf[L.V_OK_W0 + i] != 0.0
         x_axle = pf[p + L.P_LF] if i < 2 else -pf[p + L.P_LR]
-        if w_ok:
+        if w_ok and vx >= pf[p + L.P_VMIN]:
+            # below v_min the slips are not computed: divided by v_min they read near -1 (full sliding) while
+            # the car pulls away, and their window average would carry that past the gate at v_min
             kappa, alpha = slip_compute(vx, vy, rr, u[inputs.IN_W_FL + i], pf[p + L.P_R], x_axle, d_i,
                                         pf[p + L.P_VMIN])  # (19)
         else:

@@ -220,7 +220,7 @@ class ReferenceEstimator:
                 self.ge[i] = K.ge_step(self.ge[i], phi_reg, (axw, ayw), (p[L.P_GE_X], p[L.P_GE_Y]), p[L.P_PHI_MIN])
             mux, muy = self.theta[i]
             mu_use = math.hypot(mux, muy)
-            if ok_w[i]:
+            if ok_w[i] and self.vx >= p[L.P_VMIN]:  # no slips below v_min (step.py)
                 kappa, alpha = K.slips(self.vx, self.vy, r, u[IN_W_FL + i], p[L.P_R],
                                        p[L.P_LF] if i < 2 else -p[L.P_LR], d_i, p[L.P_VMIN])
             else:

@@ -466,3 +466,24 @@ def test_vertical_offset_learned_in_steady_driving():
     for t, u, ut in drive(30000, lambda k: 0.0, noise=0.01, inject=offset):
         est.step(t, u, ut)
     assert est.state.x[X_BAZ] == pytest.approx(-0.07, abs=0.01)
+
+
+def test_no_slip_below_v_min_so_moving_off_starts_the_slip_average_clean():
+    """Pulling away at 2 m/s^2 with rolling wheels: below v_min the slips divided by v_min would read near -1
+    (full sliding), and their 0.1 s average carried that past the gate at v_min (every wheel VALID at the
+    utilisation it used: 0.1 on a 0.9 road in a simulated pull-away). The slips start at v_min instead."""
+    from mufric_ecu.estimation.layout import O_KAPPA, S_LIN, SF_SCRATCH
+
+    est = estimator()
+    seq = drive(3000, lambda k: 0.0 if k < 500 else 2.0, v0=0.0)
+    crossed = []
+    for t, u, ut in seq:
+        est.step(t, u, ut)
+        vx = est.diag[D_VX]
+        if vx < 1.9:
+            assert np.all(np.isnan(est.out[:4, O_KAPPA]))  # no slip computed below v_min
+        elif vx > 2.05 and not crossed:
+            crossed.append(est.state.f[SF_SCRATCH + S_LIN:SF_SCRATCH + S_LIN + 4].copy())
+        assert not np.any(est.out[:4, O_STATUS] == ST_VALID)
+    assert crossed, "the drive did not reach v_min"
+    assert np.all(np.abs(crossed[0]) < 0.1), crossed[0]
