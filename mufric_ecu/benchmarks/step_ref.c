@@ -1,4 +1,4 @@
-/* ported-source-hash: de7bb28325ce0afa (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 5de9c1676a979eb7 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -543,7 +543,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double u_f = pmin(mu_use, sqrt(rls_f[3 * i] * rls_f[3 * i] + rls_f[3 * i + 1] * rls_f[3 * i + 1]));
         double lin = NAN, sig = NAN;
         if (fin(kappa) && fin(alpha)) {
-            double k2 = copysign(pmax(fabs(kappa) - p[P_KAPPA_DEAD], 0.0), kappa);
+            double k_dead = pmax(p[P_KAPPA_DEAD], p[P_VX_ERR] / pmax(fabs(vx), p[P_VMIN]));  /* grows at low speed */
+            double k2 = copysign(pmax(fabs(kappa) - k_dead, 0.0), kappa);
             double a2 = copysign(pmax(fabs(alpha) - p[P_ALPHA_DEAD], 0.0), alpha);
             double onek = pmax(1.0 + k2, 0.05), ta = tan(a2), lx = p[P_CKAPPA] * k2, ly = p[P_CALPHA] * ta;
             lin = sqrt(lx * lx + ly * ly) / onek;

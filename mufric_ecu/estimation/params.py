@@ -87,6 +87,7 @@ from .layout import (
     P_TQ_TOL,
     P_UTIL_MARGIN,
     P_VMIN,
+    P_VX_ERR,
     P_W_NN,
     P_WIDEN,
     P_XC,
@@ -121,7 +122,7 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"),
            (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"),
            (P_SLIDE_R_MAX, "slide_yaw_rate_max_radps"), (P_SLIDE_WINDOW, "slide_window_s"),
-           (P_STEADY_RATIO, "steady_ratio"))
+           (P_STEADY_RATIO, "steady_ratio"), (P_VX_ERR, "vx_err_mps"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"))

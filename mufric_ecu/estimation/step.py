@@ -453,8 +453,9 @@ def stage_corner_friction(u, pf, sf, out):
             alpha = math.nan
         # the fusion's utilisation: the paper's RLS, or the fast one when it is lower (a friction drop)
         u_f = min(mu_use, mu_resultant(rls_f[i, RLS_MUX], rls_f[i, RLS_MUY]))
-        lin, sig = slip_lin_util(kappa, alpha, pf[p + L.P_CKAPPA], pf[p + L.P_CALPHA], pf[p + L.P_KAPPA_DEAD],
-                                 pf[p + L.P_ALPHA_DEAD])
+        # the slip ratio's uncertainty grows as the speed falls: the observer's absolute error over v_x
+        k_dead = max(pf[p + L.P_KAPPA_DEAD], pf[p + L.P_VX_ERR] / max(abs(vx), pf[p + L.P_VMIN]))
+        lin, sig = slip_lin_util(kappa, alpha, pf[p + L.P_CKAPPA], pf[p + L.P_CALPHA], k_dead, pf[p + L.P_ALPHA_DEAD])
         lin_now = lin
         # averaged over the fast RLS's window: the inversion compares utilisation and slip of one time span
         kf = 1.0 - pf[p + L.P_LAMBDA_FAST]

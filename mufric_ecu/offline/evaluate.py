@@ -21,7 +21,7 @@ from ..config.yamlio import load_yaml
 from ..constants import ID_MU_ROAD, ID_MU_WHEEL, ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from ..dbc import codec
 from ..errors import ConfigError, TraceError
-from ..estimation.layout import O_FX, P_CALPHA, P_CKAPPA, P_EPS_MIN
+from ..estimation.layout import O_FX, P_CALPHA, P_CKAPPA, P_EPS_MIN, P_VMIN
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS
 from ..kernels.brush import brush_invert
 from ..kernels.fusion import TF_CONFLICT, TF_ESTIMATE, TF_NARROWED
@@ -193,6 +193,10 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         peak = np.maximum(tru[f"mu_peak_x_{w}"][idx], tru[f"mu_peak_y_{w}"][idx])
         m = channel_metrics(t_w, est, lo, hi, st, mu_t, util, peak)
         p = cycle.est.params.p
+        # below v_min nothing slip-based is observable: no friction value may be claimed there
+        slow = tru["vx"][idx] < p[P_VMIN]
+        m["answered_below_v_min"] = int(np.count_nonzero(slow & ((st == ST_VALID) | (st == ST_DEGRADED))))
+        m["s_below_v_min"] = float(slow.sum()) / max(len(t_w) / max(t_w[-1] - t_w[0], 1e-9), 1.0)
         m["excited_oracle_share"], m["excited_oracle_excitation_median"] = oracle_excited_share(
             util, peak, tru[f"slip_{w}"][idx], tru[f"alpha_{w}"][idx], t_w, p[P_CKAPPA], p[P_CALPHA], p[P_EPS_MIN])
         # the 6-DoF method's own output: the RLS friction in use against the truth's utilisation, moving

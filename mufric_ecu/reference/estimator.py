@@ -227,8 +227,8 @@ class ReferenceEstimator:
                 kappa = alpha = math.nan
             u_f = min(mu_use, math.hypot(*self.theta_fast[i]))
             u_fused[i] = 0.0 if spinning else u_f  # a spin: no lower bound (the inversion below still runs)
-            l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], p[L.P_KAPPA_DEAD],
-                                                p[L.P_ALPHA_DEAD])
+            k_dead = max(p[L.P_KAPPA_DEAD], p[L.P_VX_ERR] / max(abs(self.vx), p[L.P_VMIN]))  # grows at low speed
+            l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], k_dead, p[L.P_ALPHA_DEAD])
             kf = 1.0 - p[L.P_LAMBDA_FAST]  # averaged over the fast RLS's window
             if math.isfinite(l_now) and math.isfinite(self.lin_lp[i][0]):
                 self.lin_lp[i] = (self.lin_lp[i][0] + kf * (l_now - self.lin_lp[i][0]),

@@ -30,7 +30,9 @@ VERIFICATION = ("song_t3_1", "song_t3_2", "song_t3_3", "song_t3_4", "song_t3_5",
 TIRE_FIXTURES = ("tire_cornering_mu03", "tire_cruise_mu09")
 # the demo's drive (mufric-ecu demo, part 1): dry cruise, lane change, ABS stops, a wet and an icy patch
 DEMO_FIXTURES = ("demo_drive",)
-ALL_FIXTURES = VERIFICATION + TIRE_FIXTURES + DEMO_FIXTURES
+# low speed: a rolling start, creeping with steering, stop and go (issue 19)
+LOW_SPEED_FIXTURES = ("creep_stop_go",)
+ALL_FIXTURES = VERIFICATION + TIRE_FIXTURES + DEMO_FIXTURES + LOW_SPEED_FIXTURES
 
 
 def fixture_dir() -> Path:

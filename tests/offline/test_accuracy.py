@@ -96,3 +96,16 @@ def test_the_steady_state_guard_keeps_a_steering_reversal_from_reading_low_grip(
     v = load_vehicle()
     off = evaluate(fixture_trace("demo_drive"), load_profile("native", v), v, overrides={"steady_ratio": 100.0})
     assert sum(off["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")) >= 1
+
+
+def test_the_slip_dead_band_grows_at_low_speed_so_pulling_away_reads_no_low_grip(results):
+    """creep_stop_go pulls away at about 1 m/s^2 while steering: the velocity observer lags the wheels by
+    about 0.02 m/s, 1 % slip at 2 m/s on an undriven wheel, which the inversion read as a tire sliding at
+    its tiny utilisation (VALID 0.0-0.1 on 0.9 for 2 s, three wheels). With the dead band at least
+    vx_err_mps / v_x nothing reads low; with it off (0) the false lows are back."""
+    _, rep = results["creep_stop_go"]
+    assert [rep["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")] == [0, 0, 0, 0]
+    assert all(rep["wheels"][w]["s_below_v_min"] > 3.0 for w in ("fl", "fr", "rl", "rr"))  # it does go slow
+    v = load_vehicle()
+    off = evaluate(fixture_trace("creep_stop_go"), load_profile("native", v), v, overrides={"vx_err_mps": 0.0})
+    assert sum(off["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")) >= 1
