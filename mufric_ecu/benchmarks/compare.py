@@ -33,8 +33,16 @@ def load_report(path) -> dict:
         raise ConfigError(f"{path}: not a bench JSON report: {exc}") from None
 
 
+# a report without a "virtual_bus" section measured the live loop and the I/O ratio on python-can's virtual bus
+# under these keys; they compare with the new report's virtual_bus figures, not with the raw path's
+OLD_VIRTUAL_KEYS = {"cycle_us.p50": "virtual_bus.cycle_us.p50", "ratios.vs_baseline": "virtual_bus.vs_baseline",
+                    "live_loop.cycle_us.p50": "virtual_bus.live_loop.cycle_us.p50"}
+
+
 def compare(new: dict, old: dict) -> dict:
     a = {k: v for k, v in _leaves(old) if k.rsplit(".", 1)[-1] in FIGURES and not k.startswith("machine")}
+    if "virtual_bus" not in old:
+        a = {OLD_VIRTUAL_KEYS.get(k, k): v for k, v in a.items()}
     b = {k: v for k, v in _leaves(new) if k.rsplit(".", 1)[-1] in FIGURES and not k.startswith("machine")}
     rows = {k: {"old": a[k], "new": b[k], "ratio": (b[k] / a[k]) if a[k] else None}
             for k in sorted(a.keys() & b.keys())}

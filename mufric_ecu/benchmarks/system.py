@@ -146,51 +146,90 @@ def io_paths(n_cycles: int = 3000) -> dict:
 
 
 def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate_hz: int = 1000,
-              fifo_priority: int = 0) -> dict:
-    """The service's own loop at ``rate_hz`` on python-can's virtual bus, a committed simulated fixture (native
-    profile, 1 kHz inputs) played into it by a thread, looped for as long as the run lasts: its cycle compute
-    time, wake-up lateness and deadline misses as the service records them, and the process's RSS afterwards.
-    The player shares the GIL with the loop, so this is a pessimistic figure for a gateway where the inputs
-    come from the kernel. ``fifo_priority`` > 0 runs the loop under SCHED_FIFO (the service's real-time
-    set-up, required: an error where the scheduler refuses it)."""
+              fifo_priority: int = 0, link: str = "seqpacket") -> dict:
+    """The service's own loop at ``rate_hz``, a committed simulated fixture (native profile, 1 kHz inputs)
+    played into it by a thread on its timing, looped for as long as the run lasts: its cycle compute time,
+    wake-up lateness and deadline misses as the service records them, and the process's RSS afterwards.
+
+    ``link``: ``seqpacket`` - the product's raw SocketCAN path (recvmsg_into into the frame buffer, sendmsg)
+    over its AF_UNIX SOCK_SEQPACKET stand-in (canio/seqpacket.py), the path a gateway runs; ``virtual`` -
+    python-can's in-process virtual bus, whose per-message Python objects the raw path never creates. The
+    player shares the GIL with the loop either way (on a gateway the kernel delivers the frames).
+    ``fifo_priority`` > 0 runs the loop under SCHED_FIFO (the service's real-time set-up, required: an error
+    where the scheduler refuses it)."""
     import math
     import threading
 
     from ..canio.candump import read_candump
-    from ..canio.player import play
     from ..runtime.service import Service
-    from ..runtime.service_config import ServiceConfig
+    from ..runtime.service_config import RealtimeConfig, ServiceConfig
     from ..sim.fixtures import fixture_trace
 
+    if link not in ("seqpacket", "virtual"):
+        raise ValueError(f"link must be seqpacket or virtual, got {link!r}")
     trace = read_candump(fixture_trace(fixture))
-    from ..runtime.service_config import RealtimeConfig
-
+    chan = f"mufric-bench-live-{os.getpid()}"
     rt = RealtimeConfig(sched_fifo_priority=fifo_priority, required=True) if fifo_priority > 0 else RealtimeConfig()
-    svc = Service(ServiceConfig(bus="virtual:mufric-bench-live", profile="native", vehicle="bmw_320i",
-                                cycle_hz=rate_hz, realtime=rt))
-    svc.start()
-    rss_warm = rss_mb()
+    svc = Service(ServiceConfig(bus=f"{link}:{chan}", profile="native", vehicle="bmw_320i", cycle_hz=rate_hz,
+                                realtime=rt))
     done = threading.Event()
     span_s = max(float(trace.frames.t_ns[trace.n - 1] - trace.frames.t_ns[0]) * 1e-9, 1e-3) if trace.n else 1.0
-    th = threading.Thread(target=play, args=(trace, "virtual:mufric-bench-live"),
-                          kwargs={"stop": done.is_set, "loop": math.ceil(seconds / span_s) + 1}, daemon=True)
+    loops = math.ceil(seconds / span_s) + 1
+    if link == "seqpacket":
+        from ..canio.seqpacket import Peer
+
+        peer = Peer(chan)
+        # the link connects after the warm-up, which compiles on a cold numba cache (a minute or more)
+        accepted = threading.Thread(target=peer.accept, args=(900.0,), daemon=True)
+        accepted.start()
+        svc.start()
+        accepted.join(60.0)
+        if peer.conn is None:
+            raise RuntimeError(f"seqpacket:{chan}: the service's link did not connect")
+        records = [bytes(trace.frames.rows[i]) for i in range(trace.n)]
+        t_rel = (trace.frames.t_ns[: trace.n] - trace.frames.t_ns[0]).tolist()
+
+        def feed():
+            for _ in range(loops):
+                t0 = time.monotonic_ns()
+                for rec, dt in zip(records, t_rel, strict=True):
+                    if done.is_set():
+                        return
+                    wait = t0 + dt - time.monotonic_ns()
+                    if wait > 100_000:
+                        time.sleep(wait / 1e9)
+                    peer.send(rec)
+                    if dt % 10_000_000 < 1_000_000:
+                        peer.recv_all()  # the outputs, read as a consumer would (the socket's buffer is finite)
+
+        th = threading.Thread(target=feed, daemon=True)
+    else:
+        from ..canio.player import play
+
+        peer = None
+        svc.start()
+        th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"),
+                              kwargs={"stop": done.is_set, "loop": loops}, daemon=True)
+    rss_warm = rss_mb()
     th.start()
     svc.run(duration_s=seconds)
     done.set()
     th.join(2.0)
+    if peer is not None:
+        peer.close()
     s = svc.summary()
-    return {"seconds": seconds, "rate_hz": rate_hz, "fixture": fixture, "sched_fifo_priority": fifo_priority,
-            "cycles": s["cycles"],
+    return {"seconds": seconds, "rate_hz": rate_hz, "fixture": fixture, "link": link,
+            "sched_fifo_priority": fifo_priority, "cycles": s["cycles"],
             "cycle_us": s.get("compute_us"), "wake_late_us": s.get("jitter_us"), "deadline_misses":
             s["deadline_misses"], "overruns": s["overruns"], "frames_in": s["frames_in"], "frames_out": s["frames_out"],
             "rss_mb_warm": rss_warm, "rss_mb_after": rss_mb(), "pid": os.getpid()}
 
 
-def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0) -> dict:
+def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0, link: str = "seqpacket") -> dict:
     """:func:`live_loop` in a fresh process (the service and its player thread, nothing of the bench), so
     that its RSS figures are the running service's."""
     cmd = [sys.executable, "-m", "mufric_ecu.benchmarks.system", "--live-seconds", str(seconds),
-           "--fifo", str(fifo_priority)]
+           "--fifo", str(fifo_priority), "--link", link]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds * 3 + 300)
     if r.returncode != 0:
         raise RuntimeError(f"live loop process failed: {r.stderr.strip()[-500:]}")
@@ -200,8 +239,10 @@ def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0) -> dict:
 if __name__ == "__main__":
     import argparse
 
-    ap = argparse.ArgumentParser(description="The service's live loop on the virtual bus (one JSON line).")
+    ap = argparse.ArgumentParser(description="The service's live loop (one JSON line).")
     ap.add_argument("--live-seconds", type=float, default=10.0)
     ap.add_argument("--fifo", type=int, default=0)
+    ap.add_argument("--link", choices=("seqpacket", "virtual"), default="seqpacket",
+                    help="the raw path's SOCK_SEQPACKET stand-in (default) or python-can's virtual bus")
     a = ap.parse_args()
-    sys.stdout.write(json.dumps(live_loop(a.live_seconds, fifo_priority=a.fifo)) + "\n")
+    sys.stdout.write(json.dumps(live_loop(a.live_seconds, fifo_priority=a.fifo, link=a.link)) + "\n")

@@ -120,23 +120,27 @@ def run(args):
     if "system" in wanted:
         io = bench_system.io_paths()
         report["io_paths"] = io
-        report["ratios"] = {**report.get("ratios", {}), "vs_baseline": io["vs_baseline"],
-                            "raw_vs_baseline": io["raw_vs_baseline"]}
+        # the headline figures are the product's own path (the raw SocketCAN path over its stand-in); python-can's
+        # virtual bus, which an earlier report measured under the same keys, moves under virtual_bus
+        report["ratios"] = {**report.get("ratios", {}), "vs_baseline": io["raw_vs_baseline"]}
         if "step" in report:
             report["ratios"]["vs_reference_step"] = report["step"]["ratio_vs_reference"]
         report["startup_s"] = bench_system.startup_s()
         report["allocations"] = bench_system.allocations()
         # the service's own process (the loop and its player thread): its RSS is the service's, not the bench's
-        live = bench_system.live_loop_process(args.live_seconds)
+        live = bench_system.live_loop_process(args.live_seconds, link="seqpacket")
+        live_v = bench_system.live_loop_process(args.live_seconds, link="virtual")
         report["live_loop"] = live
         report["cycle_us"] = live["cycle_us"]
+        report["virtual_bus"] = {"cycle_us": live_v["cycle_us"], "vs_baseline": io["vs_baseline"],
+                                 "live_loop": live_v}
         report["rss_mb"] = {"warm": live["rss_mb_warm"], "after_live": live["rss_mb_after"],
                             "bench_process": bench_system.rss_mb()}
         if args.live_seconds >= 600:  # the "after a 10-minute run"
             report["rss_mb"]["after_run"] = live["rss_mb_after"]
-        lives = [live]
+        lives = [live, live_v]
         if args.fifo:
-            live_f = bench_system.live_loop_process(args.live_seconds, fifo_priority=args.fifo)
+            live_f = bench_system.live_loop_process(args.live_seconds, fifo_priority=args.fifo, link="seqpacket")
             report["live_loop_fifo"] = live_f
             lives.append(live_f)
         if args.json != "-":
@@ -154,7 +158,8 @@ def run(args):
             for lv in lives:
                 c, lw = lv["cycle_us"], lv["wake_late_us"]
                 sched = f"SCHED_FIFO {lv['sched_fifo_priority']}" if lv["sched_fifo_priority"] else "default scheduler"
-                print(f"live loop {lv['seconds']:.0f} s at {lv['rate_hz']} Hz on the virtual bus ({lv['fixture']}, "
+                where = "the raw path's seqpacket stand-in" if lv["link"] == "seqpacket" else "python-can's virtual bus"
+                print(f"live loop {lv['seconds']:.0f} s at {lv['rate_hz']} Hz on {where} ({lv['fixture']}, "
                       f"{sched}): cycle p50 {c['p50']:.1f} us p99 {c['p99']:.1f} p99.9 {c['p999']:.1f} max "
                       f"{c['max']:.0f}; wake-up late p50 {lw['p50']:.1f} us p99 {lw['p99']:.1f} max {lw['max']:.0f}; "
                       f"{lv['deadline_misses']} deadline misses in {lv['cycles']} cycles; service RSS "

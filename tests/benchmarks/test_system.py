@@ -3,11 +3,17 @@ its own (so that the memory figures are the service's)."""
 
 import os
 
+import pytest
 
-def test_live_loop_process_reports_cycle_distribution_counters_and_its_own_memory():
+
+@pytest.mark.parametrize("link", ["seqpacket", "virtual"])
+def test_live_loop_process_reports_cycle_distribution_counters_and_its_own_memory(link):
+    """On the raw path's SOCK_SEQPACKET stand-in (the product's recvmsg_into / sendmsg path; bench's headline
+    cycle_us) and on python-can's virtual bus (bench's virtual_bus section)."""
     from mufric_ecu.benchmarks.system import live_loop_process
 
-    r = live_loop_process(seconds=1.0)
+    r = live_loop_process(seconds=1.0, link=link)
+    assert r["link"] == link
     # a loaded machine overruns, and every 1 ms period of the second is either a cycle or a counted overrun
     # (exactly 1000 measured idle, 722 + 278, and with three busy loops on two cores, 377 + 623)
     assert abs(r["cycles"] + r["overruns"] - 1000) <= 2

@@ -86,7 +86,7 @@ def test_bench_io_paths_runs_the_three_paths():
 
     r = io_paths(200)
     assert r["project"]["n"] == r["project_raw"]["n"] == r["baseline"]["n"] == 100
-    assert r["vs_baseline"] > 0 and r["raw_vs_baseline"] > 0
+    assert r["vs_baseline"] > 0 and r["raw_vs_baseline"] > 0  # bench: ratios.vs_baseline is the raw one
     assert rss_mb() > 10
 
 
@@ -104,3 +104,19 @@ def test_bench_compare_reports_new_over_old(tmp_path, capsys):
     assert "step.step_us.p99" not in c["figures"]  # only medians and named figures are compared
     assert "gone.p50" in c["only_old"]
     assert main(["bench", "--compare", str(tmp_path / "missing.json")]) == 2
+
+
+def test_bench_compare_maps_an_old_reports_virtual_bus_figures():
+    """A report from before the raw-path stand-in measured cycle_us and ratios.vs_baseline on python-can's
+    virtual bus: they compare with the new report's virtual_bus figures, not with the raw path's."""
+    from mufric_ecu.benchmarks.compare import compare
+
+    old = {"cycle_us": {"p50": 120.0}, "ratios": {"vs_baseline": 2.0}}
+    new = {"cycle_us": {"p50": 30.0}, "ratios": {"vs_baseline": 6.0},
+           "virtual_bus": {"cycle_us": {"p50": 100.0}, "vs_baseline": 2.2}}
+    f = compare(new, old)["figures"]
+    assert f["virtual_bus.cycle_us.p50"]["ratio"] == pytest.approx(100.0 / 120.0)
+    assert f["virtual_bus.vs_baseline"]["ratio"] == pytest.approx(1.1)
+    assert "cycle_us.p50" not in f and "ratios.vs_baseline" not in f
+    same = compare(new, new)["figures"]  # two new reports: key for key
+    assert same["cycle_us.p50"]["ratio"] == 1.0 and same["virtual_bus.cycle_us.p50"]["ratio"] == 1.0

@@ -94,13 +94,13 @@ def test_the_ford_logs_have_no_rate_fault():
         assert np.all(c.cstate[:-1, codec.MS_RX] > 100), log.name  # every message was judged
 
 
-def _stream(intervals_ns, period_ns, timeout_ns):
+def _stream(intervals_ns, period_ns, timeout_ns, still_period_ns=0):
     cs = codec.new_codec_state(1)
     t = 1_000_000_000
     verdicts = []
     for d in intervals_ns:
         t += int(d)
-        codec.rate_update(cs, 0, t, period_ns, timeout_ns)
+        codec.rate_update(cs, 0, t, period_ns, timeout_ns, still_period_ns)
         cs[0, codec.MS_LAST_T_NS] = t
         verdicts.append(int(cs[0, codec.MS_RATE_BAD]))
     return np.array(verdicts), cs
@@ -132,3 +132,13 @@ def test_rate_verdict_kernel():
     P1, TO1 = 1_000_000, 10_000_000
     coarse, cs = _stream(([0] * 9 + [10 * P1]) * 100, P1, TO1)
     assert not coarse.any() and abs(cs[0, codec.MS_PERIOD_AVG_NS] - P1) <= P1 // 10
+    # a declared standstill rate (1 Hz): 100 Hz, then 1 Hz for 10 s, then 100 Hz again - never a verdict;
+    # undeclared the 1 Hz stretch is a rate far below the declared one
+    S = 1_000_000_000
+    still, _ = _stream([P] * 100 + [S] * 10 + [P] * 100, P, TO, still_period_ns=S)
+    assert not still.any()
+    undeclared, _ = _stream([P] * 100 + [S] * 10 + [P] * 100, P, TO)
+    assert undeclared[101:110].all()
+    # the standstill rate is no blanket: an interval between the two rates is still a silence, and two judged
+    odd, _ = _stream([P] * 100 + [S // 4] * 3, P, TO, still_period_ns=S)
+    assert odd[-2:].all()
