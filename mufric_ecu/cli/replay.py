@@ -39,23 +39,28 @@ def run(args):
         r = play(trace, args.bus, loop=args.loop)
         err(f"{args.trace}: {r['sent']} frames sent, {r['dropped']} dropped, latest {r['late_max_us']:.0f} us late")
         return 0
+    rates = {}
     if args.config:
+        # the service's own cycle: its rate, step mode, in-tire source and output rates, as the daemon runs it
+        from ..estimation.tiresource import TireSourceConfig
+
         cfg, vehicle, profile = load_configured(args.config)
-        rate = cfg.cycle_hz
+        cycle = Cycle(profile, vehicle, cfg.cycle_hz, step_on=cfg.step_on,
+                      tire=TireSourceConfig() if cfg.tire_sensor else None)
+        rates = {"output_divisor": cfg.output_divisor, "health_hz": cfg.health_hz}
     else:
         profile = profile_from_args(args)
         from ..config.vehicle import load_vehicle
 
         vehicle = load_vehicle(args.vehicle)
-        rate = args.rate
-    cycle = Cycle(profile, vehicle, rate)
+        cycle = Cycle(profile, vehicle, args.rate)
 
     def progress(frac):
         if sys.stderr.isatty():
             bar = "#" * int(frac * 30)
             print(f"\r  replay [{bar:<30}] {100 * frac:5.1f} %", end="", file=sys.stderr, flush=True)
 
-    res = replay_offline(trace, cycle, args.output, progress=progress)
+    res = replay_offline(trace, cycle, args.output, progress=progress, **rates)
     if sys.stderr.isatty():
         print(file=sys.stderr)
     err(f"{args.trace}: {res.cycles} cycles, {res.frames_in} frames in, {res.frames_out} out, "

@@ -50,7 +50,8 @@ N_OUT = 15
 # diagnostics (diag[D_*])
 (D_VX, D_VY, D_PHI, D_THETA, D_AX, D_AY, D_AZ, D_VREF, D_SLIPPING, D_FAULTS) = range(10)
 D_FAULTS_SINCE = 10  # the OR of every step's fault bits since the last health frame (runtime/cycle.py keeps it)
-N_DIAG = 11
+D_SVC_SINCE = 11  # the health faults (constants.FAULT_*) the cycle saw since the last health frame (a rate mismatch)
+N_DIAG = 12
 
 
 

@@ -45,6 +45,7 @@ from ..estimation.estimator import Estimator
 from ..estimation.layout import (
     D_FAULTS,
     D_FAULTS_SINCE,
+    D_SVC_SINCE,
     O_CONF,
     O_EXC,
     O_HI,
@@ -243,6 +244,12 @@ def _cycle(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg
         _step(t_ns, u, u_t_ns, pf, pi, sf, si, est_out, diag)
         stepped = True
     faults = np.int64(diag[D_FAULTS])
+    # a message off its declared rate in any cycle since the last health frame is in that frame: a mismatch
+    # shorter than the health period does not vanish between two frames
+    for m in range(cstate.shape[0] - 1):
+        if cstate[m, codec.MS_RATE_BAD] != 0:
+            diag[D_SVC_SINCE] = np.int64(diag[D_SVC_SINCE]) | FAULT_RATE_MISMATCH
+            break
     if tire_on and stepped:
         # on the step's fresh outputs only: a cycle that re-sends must not fuse the fused outputs again
         _tire_after_step(t_ns, est_out, tf, ti)
@@ -253,10 +260,7 @@ def _cycle(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg
             # every estimator fault since the last health frame, with what the service set (link, timing):
             # a fault shorter than the health period does not vanish between two frames
             if health:
-                f = health_faults(np.int64(diag[D_FAULTS_SINCE]))
-                for m in range(cstate.shape[0] - 1):
-                    if cstate[m, codec.MS_RATE_BAD] != 0:
-                        f |= FAULT_RATE_MISMATCH
+                f = health_faults(np.int64(diag[D_FAULTS_SINCE])) | np.int64(diag[D_SVC_SINCE])
                 o_values[omap[j, 0]] = np.int64(o_values[omap[j, 0]]) | f
             continue
         v = est_out[omap[j, 1], omap[j, 2]]
@@ -272,6 +276,7 @@ def _cycle(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg
     codec.encode_frames(0, n_out, o_values, o_sig_i, o_sig_f, o_msg_i, o_frames, o_cstate)
     if health:
         diag[D_FAULTS_SINCE] = 0.0
+        diag[D_SVC_SINCE] = 0.0
         for j in range(omap.shape[0]):
             if omap[j, 3] == K_FAULTS:
                 o_values[omap[j, 0]] = 0.0  # the service sets its part again for the next frame

@@ -245,7 +245,7 @@ class Service:
         import numpy as np
 
         from ..dbc import codec
-        from ..estimation.layout import D_FAULTS_SINCE
+        from ..estimation.layout import D_FAULTS_SINCE, D_SVC_SINCE
         from .cycle import health_faults
 
         st = self.stats
@@ -262,6 +262,7 @@ class Service:
         bus_err = lc.rx_errors + lc.tx_errors + (tl.rx_errors if tl is not None else 0)
         # the estimator's faults since the last health frame (the cycle adds this cycle's when it encodes)
         faults = int(health_faults(np.int64(self.cycle.est.diag[D_FAULTS_SINCE])))
+        faults |= int(self.cycle.est.diag[D_SVC_SINCE])
         faults |= FAULT_CRC if crc > prev[0] else 0
         faults |= FAULT_COUNTER if cnt > prev[1] else 0
         faults |= FAULT_ERROR_FRAMES if errf > prev[2] else 0

@@ -66,6 +66,24 @@ def test_gap_in_inputs_turns_invalid_and_recovers(tmp_path, native_trace):
     assert np.all(statuses[720:760] != ST_INVALID)  # back within 50 cycles of the inputs' return
 
 
+def test_replay_cli_offline_with_a_config_runs_the_services_own_rates(native_trace, tmp_path, capsys):
+    """--config: the daemon's output divisor and health rate, not the defaults (friction frames every 10th
+    cycle, health at 5 Hz over the 1.5 s trace)."""
+    from mufric_ecu.constants import ID_HEALTH, ID_MU_WHEEL
+
+    cfg = tmp_path / "svc.yaml"
+    cfg.write_text("bus: virtual:x\nprofile: native\nvehicle: bmw_320i\noutput_divisor: 10\nhealth_hz: 5\n"
+                   "step_on: timer\n")
+    out = tmp_path / "o.log"
+    assert main(["replay", str(native_trace), "--offline", "--config", str(cfg), "-o", str(out)]) == 0
+    tr = read_candump(out)
+    ids = np.array([int.from_bytes(bytes(tr.frames.rows[i][:4]), "little") & 0x1FFFFFFF for i in range(tr.n)])
+    n_wheel, n_health = int(np.sum(ids == ID_MU_WHEEL)), int(np.sum(ids == ID_HEALTH))
+    cycles = int(capsys.readouterr().err.split(" cycles")[0].rsplit(" ", 1)[-1])
+    assert abs(n_wheel - cycles / 10) <= 2, (n_wheel, cycles)
+    assert abs(n_health - cycles / 200) <= 2, (n_health, cycles)
+
+
 def test_replay_cli_offline_and_errors(native_trace, tmp_path, capsys):
     out = tmp_path / "o.log"
     assert main(["replay", str(native_trace), "--offline", "-o", str(out)]) == 0

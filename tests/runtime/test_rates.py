@@ -142,3 +142,34 @@ def test_rate_verdict_kernel():
     # the standstill rate is no blanket: an interval between the two rates is still a silence, and two judged
     odd, _ = _stream([P] * 100 + [S // 4] * 3, P, TO, still_period_ns=S)
     assert odd[-2:].all()
+
+
+def test_a_rate_mismatch_between_two_health_frames_is_in_the_next_one():
+    """The verdict set for one cycle and cleared the next (a window judged off, the next one on): the health
+    frame 50 cycles later still carries FAULT_RATE_MISMATCH, and the one after it no longer does."""
+    from mufric_ecu.canio.candump import Trace
+    from mufric_ecu.canio.frames import FrameBuffer
+    from mufric_ecu.config.profile import load_profile
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.offline.decode import decode_outputs
+    from mufric_ecu.runtime.cycle import Cycle
+
+    v = load_vehicle()
+    c = Cycle(load_profile("native", v), v)
+    none = np.zeros((1, 72), np.uint8), np.zeros(1, np.int64)
+
+    def health_faults_now(k):
+        c.run(*none, 0, 10**12 + k * 1_000_000, with_health=True)
+        fb = FrameBuffer(1)
+        fb.append(10**12, ID_HEALTH, bytes(c.o_frames[2][8:8 + 64]), True, True)
+        t = decode_outputs(Trace(fb, [0], ["x"], lines=1))
+        return int(t.values[0, t.columns.index("ActiveFaults")])
+
+    health_faults_now(0)
+    for k in range(1, 100):
+        c.cstate[0, codec.MS_RATE_BAD] = 1 if k == 20 else 0
+        c.run(*none, 0, 10**12 + k * 1_000_000)
+    assert health_faults_now(100) & FAULT_RATE_MISMATCH
+    for k in range(101, 200):
+        c.run(*none, 0, 10**12 + k * 1_000_000)
+    assert not health_faults_now(200) & FAULT_RATE_MISMATCH
