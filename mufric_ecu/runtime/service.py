@@ -292,7 +292,8 @@ class Service:
         self.notifier.stopping()
         try:
             c = self.cycle
-            c.set_health(ServiceState=SVC_STOPPING)
+            # the service's faults as of its last health frame go out with the final one too
+            c.set_health(ServiceState=SVC_STOPPING, ActiveFaults=self.faults_active)
             c.run(self.link.rx.rows, self.link.rx.t_ns, 0, time.time_ns(), with_health=True, invalid=True)
             self.link.send_rows(c.o_frames, c.n_out(True))
         finally:

@@ -137,3 +137,21 @@ def test_sigusr1_writes_the_timing_histograms_of_the_cycles_so_far(tmp_path, res
         assert edges.size == counts.size + 1 and np.all(np.diff(edges) > 0)
         assert counts.sum() == cycles  # every cycle so far in the histogram, once
     assert doc["compute_ns_hist"]["edges_ns"][0] > 0  # compute times are real durations
+
+
+def test_the_final_health_frame_carries_the_services_faults(restore_signals):
+    """A service with a CRC fault active at shutdown: the STOPPING health frame says so (it carried only the
+    estimator's faults)."""
+    from mufric_ecu.constants import FAULT_CRC
+
+    chan = "stopping-faults"
+    svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native"))
+    listener = can.Bus(interface="virtual", channel=chan)
+    svc.start()
+    svc.faults_active = FAULT_CRC  # as _fill_health leaves it after a frame with a CRC error
+    svc.shutdown()
+    table = collect(listener)
+    listener.shutdown()
+    cols = {n: i for i, n in enumerate(table.columns)}
+    assert table.ids[-1] == ID_HEALTH and table.values[-1, cols["ServiceState"]] == SVC_STOPPING
+    assert int(table.values[-1, cols["ActiveFaults"]]) & FAULT_CRC
