@@ -270,6 +270,8 @@ def _print_summary(s):
     print(f"\nsummary against the truth ({s['duration_s']:.1f} s, {s['n_outputs']} friction frames):")
     for p in s["patches"]:
         print(f"  {_patch(p['mu'])} patch (friction {p['mu']:.2f}): VALID {p['valid_wheel_s']:.1f} wheel-seconds")
+    if s["abs_err_p50"] is not None:
+        print(f"  error of the VALID estimates: median {s['abs_err_p50']:.3f}, 95th percentile {s['abs_err_p95']:.3f}")
     cov = "n/a" if s["coverage"] is None else f"{100 * s['coverage']:.1f} %"
     print(f"  coverage: truth inside the bounds on {cov} of {s['n_valid']} VALID wheel outputs")
     print(f"  false high: {s['false_high']} (estimate or lower bound above the truth by more than 0.1; not "

@@ -5,6 +5,7 @@ an output frame's time onto the truth's clock. Per wheel, the truth is the tire'
 (``mu_peak_x_<wheel>``, what the road offers); a *patch* is one friction level of the drive. Reported:
 
 * per patch, the VALID time summed over the wheels on it (wheel-seconds);
+* error: the VALID estimates' absolute error against the truth (median and 95th percentile);
 * coverage: the share of VALID wheel outputs whose bounds hold the truth;
 * false high: a VALID or DEGRADED output whose estimate or lower bound is above the truth by more than
   ``MARGIN``, counted as events (runs of samples) apart from the samples within ``STEP_GRACE_S`` after a
@@ -79,6 +80,7 @@ def summarize(table, truth, offset_s: float, cruise_after_s: float = 2.0) -> dic
     fh = fh_step = fl = 0
     drops: dict[int, dict] = {}
     low_n = 0
+    errs = []
     steady = (np.abs(s["ax"]) < STEADY_MPS2) & (np.abs(s["ay"]) < STEADY_MPS2) & ~s["excited"]
     started = np.any([s["wheels"][w]["status"] != ST_INVALID for w in WHEELS], axis=0)
     if started.any():
@@ -96,6 +98,7 @@ def summarize(table, truth, offset_s: float, cruise_after_s: float = 2.0) -> dic
             patches[lvl] += float(np.count_nonzero(valid & (np.abs(mu - lvl) < 1e-3))) * dt
         n_valid += int(valid.sum())
         low_n += int(np.count_nonzero(valid & (est < mu - MARGIN)))
+        errs.append(np.abs(est[valid] - mu[valid]))
         n_cov += int(np.count_nonzero(valid & (lo <= mu + 1e-9) & (mu <= hi + 1e-9)))
         steps = np.flatnonzero(np.abs(np.diff(mu)) > STEP_MIN) + 1
         t_steps = t[steps]
@@ -131,7 +134,10 @@ def summarize(table, truth, offset_s: float, cruise_after_s: float = 2.0) -> dic
         cruise_no += int(np.count_nonzero(cruise & (st == ST_NOT_OBSERVABLE)))
     return {"n_outputs": int(t.size), "duration_s": float(t[-1] - t[0]),
             "patches": [{"mu": lvl, "valid_wheel_s": patches[lvl]} for lvl in levels],
-            "n_valid": n_valid, "coverage": n_cov / n_valid if n_valid else None, "valid_low_wheel_s": low_n * dt,
+            "n_valid": n_valid, "coverage": n_cov / n_valid if n_valid else None,
+            "abs_err_p50": float(np.median(np.concatenate(errs))) if n_valid else None,
+            "abs_err_p95": float(np.percentile(np.concatenate(errs), 95)) if n_valid else None,
+            "valid_low_wheel_s": low_n * dt,
             "false_high": fh, "false_high_at_steps": fh_step, "false_low": fl,
             "drops": sorted(drops.values(), key=lambda x: x["t_s"]),
             "cruise_s": float(cruise.sum()) * dt,

@@ -19,6 +19,7 @@ def test_demo_part1_tells_the_story_against_the_truth(tmp_path):
     n_valid = int(re.search(r"of (\d+) VALID wheel outputs", out).group(1))
     cov = float(re.search(r"coverage: truth inside the bounds on ([\d.]+) %", out).group(1))
     assert n_valid > 1000 and cov >= 95.0
+    assert re.search(r"error of the VALID estimates: median 0\.\d+, 95th percentile \d\.\d+", out), out
     assert re.search(r"^  false high: 0 ", out, re.M), out
     drops = re.findall(r"friction drop ([\d.]+) -> ([\d.]+) at [\d.]+ s: caught in ([\d.]+) s", out)
     assert {(a, b) for a, b, _ in drops} == {("0.90", "0.50"), ("0.50", "0.15")}, out

@@ -90,6 +90,7 @@ def test_false_low_counts_on_any_bounded_output_and_coverage_only_on_valid():
     s = summarize(_table(out), _truth(), 0.0)
     assert s["false_low"] == 1
     assert s["n_valid"] == 100 and abs(s["coverage"] - 0.5) < 1e-9
+    assert abs(s["abs_err_p50"] - 0.02) < 1e-9  # 0.88 against 0.9
     assert abs(next(p for p in s["patches"] if p["mu"] == 0.9)["valid_wheel_s"] - 0.1) < 0.002
 
 
