@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..canio.candump import read_candump
+from ..canio.canutils import Candump, canplay
 from ..canio.frames import FRAME_BYTES, frame_fields, write_frame
 from ..canio.player import play
 from ..constants import ID_MU_WHEEL
@@ -173,17 +174,27 @@ def responder(channel: str, trigger: int, reply_id: int = OUT_ID, stop=None, rea
     return n
 
 
-def _phase(trace, channel, trigger, workdir, name, speed, start_target):
-    """Record while ``trace`` plays; ``start_target()`` starts what answers and returns a stopper."""
+def _phase(trace, channel, trigger, workdir, name, speed, start_target, can_utils=False):
+    """Record while ``trace`` plays; ``start_target()`` starts what answers and returns a stopper.
+    ``can_utils``: canplayer plays and candump -L records (canio/canutils.py) instead of this package's
+    Python player and recorder."""
     rec_path = Path(workdir) / f"{name}.rec.log"
     stop_target = start_target()
-    rec = _recorder(channel, rec_path, workdir)
-    try:
-        played = play(trace, f"socketcan:{channel}", speed=speed)
-        time.sleep(0.5)
-    finally:
-        _stop(rec)
-        info = stop_target()
+    if can_utils:
+        dump = Candump(channel, rec_path)
+        try:
+            played = canplay(trace, channel)
+        finally:
+            dump.stop()
+            info = stop_target()
+    else:
+        rec = _recorder(channel, rec_path, workdir)
+        try:
+            played = play(trace, f"socketcan:{channel}", speed=speed)
+            time.sleep(0.5)
+        finally:
+            _stop(rec)
+            info = stop_target()
     recd = read_candump(rec_path)
     lat, periods, n_trig = pair_latencies(recd, trigger)
     if name == "floor":
@@ -194,10 +205,13 @@ def _phase(trace, channel, trigger, workdir, name, speed, start_target):
 
 def measure(trace_path, bus: str = "socketcan:vcan0", attach: bool = False, profile: str = "native",
             vehicle: str = "bmw_320i", rate_hz: int = 1000, speed: float = 1.0, trigger: int | None = None,
-            workdir=None, ready_timeout_s: float = 600.0, input_sync: bool = True, log=print) -> dict:
+            workdir=None, ready_timeout_s: float = 600.0, input_sync: bool = True, can_utils: bool = False,
+            log=print) -> dict:
     iface, _, channel = bus.partition(":")
     if iface != "socketcan":
         raise BusError(f"latency needs a SocketCAN interface (socketcan:CHANNEL), got {bus!r}")
+    if can_utils and speed != 1.0:
+        raise MufricError(f"canplayer plays a trace on its own timing only (--speed {speed:g} needs the Python player)")
     trace = read_candump(trace_path)
     if trace.n == 0:
         raise MufricError(f"{trace_path}: no frames")
@@ -216,7 +230,7 @@ def measure(trace_path, bus: str = "socketcan:vcan0", attach: bool = False, prof
         return lambda: _stop(p) or {}
 
     log(f"floor: minimal responder on {channel}, trigger 0x{trigger:X}")
-    floor = _phase(trace, channel, trigger, workdir, "floor", speed, start_floor)
+    floor = _phase(trace, channel, trigger, workdir, "floor", speed, start_floor, can_utils)
 
     def start_daemon():
         if attach:
@@ -247,13 +261,14 @@ def measure(trace_path, bus: str = "socketcan:vcan0", attach: bool = False, prof
 
         return stopper
 
-    daemon = _phase(trace, channel, trigger, workdir, "daemon", speed, start_daemon)
+    daemon = _phase(trace, channel, trigger, workdir, "daemon", speed, start_daemon, can_utils)
     lat, fl = stats_us(daemon["latency"]), stats_us(floor["latency"])
     period_ns = 1e9 / rate_hz
     jitter = np.abs(daemon["periods"] - period_ns) if daemon["periods"].size else np.zeros(0)
     ratio = {q: (lat[q] / fl[q] if lat[q] is not None and fl[q] else None) for q in ("p50", "p99")}
     return {"trace": str(trace_path), "bus": bus, "trigger_id": trigger, "rate_hz": rate_hz, "speed": speed,
-            "input_sync": input_sync, "latency_us": lat, "floor_us": fl, "ratio": ratio,
+            "input_sync": input_sync, "player": "canplayer" if can_utils else "python",
+            "latency_us": lat, "floor_us": fl, "ratio": ratio,
             "period_jitter_us": stats_us(jitter), "triggers": daemon["triggers"],
             "answered": int(daemon["latency"].size), "floor_answered": int(floor["latency"].size),
             "played": daemon["played"], "daemon": daemon["info"], "workdir": str(workdir),

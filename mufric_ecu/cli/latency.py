@@ -22,6 +22,9 @@ def add_parser(sub):
     p.add_argument("--rate", type=int, default=1000, help="the daemon's cycle rate, Hz (default 1000)")
     p.add_argument("--timer", action="store_true", help="run the daemon on its timer instead of input-synchronised")
     p.add_argument("--speed", type=float, default=1.0, help="replay speed factor (default 1: the trace's timing)")
+    p.add_argument("--can-utils", action="store_true",
+                   help="play with can-utils' canplayer and record with candump -L (compiled: they keep a 1 kHz "
+                        "trace's timing on a slow or emulated machine; the trace's own timing only)")
     p.add_argument("--trigger", type=lambda s: int(s, 0), help="trigger input frame ID (default: most frequent)")
     p.add_argument("--json", metavar="PATH", help="write the report as JSON ('-' for stdout)")
     p.add_argument("--png", metavar="PATH", help="latency histogram (default: next to --json, else none)")
@@ -61,7 +64,7 @@ def run(args):
 
     res = measure(args.trace, bus=args.bus, attach=args.attach, profile=args.profile, vehicle=args.vehicle,
                   rate_hz=args.rate, speed=args.speed, trigger=args.trigger, workdir=args.workdir,
-                  input_sync=not args.timer, log=err)
+                  input_sync=not args.timer, can_utils=args.can_utils, log=err)
     png = args.png or (str(args.json).rsplit(".", 1)[0] + ".png" if args.json and args.json != "-" else None)
     if png:
         res["histogram_png"] = png if histogram_png(res, png) else None

@@ -177,11 +177,14 @@ def run(job: str, out_dir, timeout_s: float = 600, mem_mb: int = 2048, smp: int 
     initrd = out / ".initrd.gz"
     initrd.write_bytes(cpio.build(entries))
     serial = out / "serial.log"
+    # passthrough gives the guest's files their owners, which only root may set; as a user, "none" creates them
+    # as the user (the guest's root writing results would otherwise fail with EPERM)
+    model = "passthrough" if os.geteuid() == 0 else "none"
     cmd = ["qemu-system-x86_64", "-accel", "tcg", "-cpu", "max", "-m", str(mem_mb), "-smp", str(smp),
            "-display", "none", "-serial", f"file:{serial}", "-monitor", "none", "-no-reboot", "-nic", "none",
            "-kernel", str(vmlinuz), "-initrd", str(initrd), "-append", "console=ttyS0 panic=-1 quiet",
-           "-virtfs", "local,path=/,mount_tag=hostroot,security_model=passthrough,readonly=on,multidevs=remap",
-           "-virtfs", f"local,path={out},mount_tag=hostout,security_model=passthrough"]
+           "-virtfs", f"local,path=/,mount_tag=hostroot,security_model={model},readonly=on,multidevs=remap",
+           "-virtfs", f"local,path={out},mount_tag=hostout,security_model={model}"]
     t0 = time.monotonic()
     try:
         subprocess.run(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,

@@ -1,6 +1,7 @@
 """Latency pairing on synthetic recordings with known answers, and the command's refusal of non-SocketCAN buses."""
 
 import numpy as np
+import pytest
 
 from mufric_ecu.benchmarks.latency import pair_latencies, stats_us, trigger_of
 from mufric_ecu.canio.candump import CandumpWriter, read_candump
@@ -97,3 +98,11 @@ def test_latency_budget_judges_ratios_and_microseconds():
     no_floor = _report(500.0, 900.0, None, None, n_floor=0)
     bad = over_budget(no_floor, max_ratio_p50=10.0)
     assert len(bad) == 2 and "no ratio to judge" in bad[0] and "not measured" in bad[1]
+
+
+def test_canplayer_keeps_the_traces_timing_only():
+    from mufric_ecu.benchmarks.latency import measure
+    from mufric_ecu.errors import MufricError
+
+    with pytest.raises(MufricError, match=r"canplayer plays a trace on its own timing only \(--speed 0.5"):
+        measure("unused.log", can_utils=True, speed=0.5)

@@ -71,6 +71,11 @@ def test_targets_expand_wheels_and_flag_misses():
         assert r["pass"] is ok, err
 
 
+def _exit_code_of(report) -> int:
+    """eval's exit code for one trace's report: 1 when a target was missed."""
+    return 1 if any(not t["pass"] for t in report["targets"]) else 0
+
+
 def test_eval_end_to_end_writes_report_summary_and_plots(tmp_path):
     from mufric_ecu.cli.main import main
 
@@ -79,8 +84,8 @@ def test_eval_end_to_end_writes_report_summary_and_plots(tmp_path):
                   "driver: {brake_torque_nm: [[1.0, 0], [1.2, 2500]], abs: true}\n")
     assert main(["sim", str(sc), "-o", str(tmp_path / "brake.log.gz")]) == 0
     code = main(["eval", str(tmp_path / "brake.log.gz"), "--report", str(tmp_path / "rep")])
-    assert code in (0, 1)  # 1: a target missed (this scenario has only the 'all' targets)
     rep = json.loads((tmp_path / "rep" / "report.json").read_text())
+    assert rep["targets"] and code == _exit_code_of(rep)  # this scenario has only the 'all' targets
     assert rep["scenario"] == "brake" and set(rep["wheels"]) == {"fl", "fr", "rl", "rr"}
     fl = rep["wheels"]["fl"]
     assert 0.0 <= fl["share_valid"] <= 1.0 and "force_rel_l2_braking" in fl
@@ -97,11 +102,13 @@ def test_eval_set_overrides_a_tunable_and_rejects_unknown_keys(tmp_path, capsys)
     from mufric_ecu.sim.fixtures import fixture_trace
 
     trace = str(fixture_trace("split_mu_braking"))
-    assert main(["eval", trace, "--no-plots", "--report", str(tmp_path / "a")]) in (0, 1)
-    assert main(["eval", trace, "--no-plots", "--set", "util_margin=0.4", "--report", str(tmp_path / "b")]) in (0, 1)
+    code_a = main(["eval", trace, "--no-plots", "--report", str(tmp_path / "a")])
+    code_b = main(["eval", trace, "--no-plots", "--set", "util_margin=0.4", "--report", str(tmp_path / "b")])
     err = capsys.readouterr().err
     assert "overrides {'util_margin': 0.4}" in err and "false-high" in err
     a, b = (json.loads((tmp_path / d / "report.json").read_text()) for d in "ab")
+    assert a["targets"] and code_a == _exit_code_of(a)
+    assert b["targets"] == [] and code_b == 0  # overridden tunables are not judged against the targets
     assert b["overrides"] == {"util_margin": 0.4}
     # a lower bound 0.35 further below the utilisation: wider bounds wherever a wheel is VALID
     assert b["wheels"]["fl"]["mean_bound_width"] > a["wheels"]["fl"]["mean_bound_width"] + 0.1
@@ -120,10 +127,11 @@ def test_ablation_no_torque_share_shows_what_the_wheel_torques_contribute(tmp_pa
 
     assert set(ABLATION_NAMES) == set(ABLATIONS)
     trace = str(fixture_trace("split_mu_braking"))
-    assert main(["eval", trace, "--no-plots", "--report", str(tmp_path / "a")]) in (0, 1)
-    assert main(["eval", trace, "--no-plots", "--ablation", "no-torque-share",
-                 "--report", str(tmp_path / "b")]) in (0, 1)
-    a, b = (json.loads((tmp_path / d / "report.json").read_text())["wheels"] for d in "ab")
+    code_a = main(["eval", trace, "--no-plots", "--report", str(tmp_path / "a")])
+    code_b = main(["eval", trace, "--no-plots", "--ablation", "no-torque-share", "--report", str(tmp_path / "b")])
+    ra, rb = (json.loads((tmp_path / d / "report.json").read_text()) for d in "ab")
+    assert code_a == _exit_code_of(ra) and rb["targets"] == [] and code_b == 0
+    a, b = ra["wheels"], rb["wheels"]
     for w in ("fr", "rr"):  # the low side
         assert a[w]["force_rel_l2_braking"] < 0.3 < b[w]["force_rel_l2_braking"]
         assert a[w]["util_p95_abs_err"] < b[w]["util_p95_abs_err"]

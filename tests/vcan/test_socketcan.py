@@ -8,6 +8,7 @@ gateway, so the daemon runs at 100 Hz there.
 
 import json
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -28,13 +29,15 @@ ROOT = Path(__file__).resolve().parents[2]
 
 pytestmark = pytest.mark.vcan
 
-RATE = 100 if harness.in_guest() else 1000
-# the guest's daemon runs at 100 Hz: the traces played at a tenth of their speed give it the cycles per
-# trace second of a 1 kHz gateway, and the guest's Python player 400 frames/s instead of 4000 (at full speed
-# it fell 1.0-3.5 s behind a 3 s slice in every CI run: the comparison below was then skipped; the latency
-# tests' attached daemon answered 83 of 2443 trigger frames at full speed in a passing run, and a count of
-# 17 failed their n > 20 check in a CI run)
-SPEED = RATE / 1000
+# The guest's sustained rate, measured with canplayer playing the 1 kHz fixture slice decimated to each rate at
+# real speed into a daemon at that rate (TCG on the 2-core host, one run each): 1000 Hz 1432 of 5372 cycles past
+# their period; 500 Hz 0 of 2302 (29 deadline misses), 250 Hz 0 of 1298, 200 Hz 0 of 1046. So 500 Hz there; the
+# native traces are re-encoded at the rate played and the profile declares it, so that the estimator steps on each
+# IMU sample (step_on auto) and the sample clock and timeouts see a gateway's timing. Directly on real CAN: 1 kHz.
+RATE = 500 if harness.in_guest() else 1000
+# the Ford profile's cycle decodes a busier bus: at 500 Hz in the guest its compute p50 was 2.5 ms, past the 2 ms
+# period (1134 of 1888 cycles overran); at 200 Hz it has twice that
+FORD_RATE = 200 if harness.in_guest() else 1000
 CHANNEL = "vcan0"
 FIXTURE = ROOT / "fixtures" / "sim" / "sixdof_40kmh_braking.log.gz"
 FORD = ROOT / "fixtures" / "real" / "ford_fusion_2017" / "acc_on_going_at_50km_per_hour.candump.gz"
@@ -63,17 +66,44 @@ def _slice(src, dst, t_from, t_to, foreign=False, errors=0):
     return read_candump(dst), n_err
 
 
-def profile_at_speed(name: str, directory: Path) -> str:
-    """The shipped profile with every declared rate times SPEED: the rates the player sends at (a profile
-    that declared 1 kHz for inputs played at 100 Hz would rightly refuse them as another rate's)."""
+def native_at_rate(directory: Path) -> str:
+    """The native profile with every message declared at RATE: the rate the re-encoded traces come at (a profile
+    declaring 1 kHz for inputs played at 500 Hz would rightly refuse them as another rate's)."""
     import re
 
     from mufric_ecu.resources import data_dir
 
-    text = (data_dir("profiles") / f"{name}.yaml").read_text()
-    path = directory / f"{name}_x{SPEED:g}.yaml"
-    path.write_text(re.sub(r"rate_hz: (\d+)", lambda m: f"rate_hz: {int(m.group(1)) * SPEED:g}", text))
+    text = (data_dir("profiles") / "native.yaml").read_text()
+    path = directory / f"native_{RATE}hz.yaml"
+    path.write_text(re.sub(r"rate_hz: \d+", f"rate_hz: {RATE}", text))
     return str(path)
+
+
+def at_rate(src: Path, dst: Path, profile: str) -> Path:
+    """``src`` (a native 1 kHz trace) with every 1000/RATE-th sample of each message, re-encoded (counters and
+    E2E CRCs consecutive again) with ``profile``; foreign and error frames are dropped."""
+    import io
+
+    from mufric_ecu.config.profile import load_profile
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.offline.decode import decode_inputs, write_csv
+    from mufric_ecu.offline.encode import encode_csv
+
+    prof = load_profile(profile, load_vehicle())
+    text = io.StringIO()
+    write_csv(decode_inputs(read_candump(src), prof), text)
+    lines = text.getvalue().splitlines()
+    seen: dict[str, int] = {}
+    keep = [lines[0]]
+    for ln in lines[1:]:
+        ident = ln.split(",", 2)[1]
+        seen[ident] = seen.get(ident, 0) + 1
+        if (seen[ident] - 1) % (1000 // RATE) == 0:
+            keep.append(ln)
+    csv_path = dst.with_suffix(".csv")
+    csv_path.write_text("\n".join(keep) + "\n")
+    encode_csv(csv_path, prof, dst, channel=CHANNEL)
+    return dst
 
 
 class Daemon:
@@ -91,7 +121,7 @@ class Daemon:
         self.stats = workdir / "stats.json"
         self.summary = workdir / "summary.json"
         cfg = workdir / "service.yaml"
-        self.profile = profile_at_speed("native", workdir)
+        self.profile = native_at_rate(workdir)
         cfg.write_text(f"bus: socketcan:{CHANNEL}\nprofile: {self.profile}\nvehicle: bmw_320i\ncycle_hz: {RATE}\n"
                        f"input_sync: true\nstats_path: {self.stats}\n")
         env = dict(os.environ, NOTIFY_SOCKET=self.notify_path, WATCHDOG_USEC="5000000")
@@ -140,24 +170,6 @@ def daemon(tmp_path_factory):
     d.stop()
 
 
-class Recorder:
-    def __init__(self, path):
-        self.path = path
-        ready = Path(str(path) + ".ready")
-        self.proc = subprocess.Popen([sys.executable, "-m", "mufric_ecu.canio.recorder", CHANNEL, str(path),
-                                      "--ready", str(ready)])
-        t0 = time.monotonic()
-        while not ready.exists():
-            assert self.proc.poll() is None and time.monotonic() - t0 < 60, "recorder did not start"
-            time.sleep(0.05)
-
-    def stop(self):
-        time.sleep(0.5)
-        self.proc.send_signal(signal.SIGTERM)
-        self.proc.wait(60)
-        return read_candump(self.path)
-
-
 def _ids(trace):
     return np.array([frame_fields(trace.frames.rows[i])[0] for i in range(trace.n)])
 
@@ -169,7 +181,11 @@ def test_ready_status_and_watchdog(daemon):
     assert daemon.proc.poll() is None
 
 
-OVERLOAD_SHARE = 0.25  # share of the daemon's cycles missing or past their period: the guest cannot keep its rate
+OVERLOAD_SHARE = 0.25  # share of the daemon's cycles past their period: the guest cannot keep its rate
+# A daemon that answers fewer than half its input samples with a cycle of their own is starved. Otherwise, in
+# sample mode, taking two samples in one cycle loses neither (both are stepped); the guest's 500 Hz daemon sent
+# 375-487 friction frames a second while the 500 Hz inputs came (three runs).
+MIN_OUTPUT_SHARE = 0.5
 
 
 def _output_rate_hz(recd, rid) -> float:
@@ -185,46 +201,105 @@ def _output_rate_hz(recd, rid) -> float:
     return n / ((t_in[-1] - t_in[0]) / 1e9)
 
 
-def _skip_if_overloaded(before, after, played, recd, rid, what):
+def player_late_ms(trace, recd, rid) -> float:
+    """How far the recorded input frames fell behind the played trace's schedule (anchored at the first), ms."""
+    t_played = trace.frames.t_ns[: trace.n][np.isin(_ids(trace), PROFILE_IDS)]
+    t_rec = recd.frames.t_ns[: recd.n][np.isin(rid, PROFILE_IDS)]
+    if t_played.size == 0 or t_rec.size != t_played.size:
+        return float("nan")
+    return float(np.max((t_rec - t_rec[0]) - (t_played - t_played[0]))) / 1e6
+
+
+def _fail_if_overloaded(before, after, trace, recd, rid, what):
     """The TCG guest on a host several times slower than usual cannot keep the daemon's rate: its cycles then
     run late and see inputs past their timeout, which the offline cycle over the same inputs does not, so the
-    comparison would measure the host, not the product. Called after the checks that do not depend on timing.
-    A late player is no reason: the comparison replays the inputs the recorder captured. With
-    MUFRIC_REQUIRE_VCAN=1 (CI) an overloaded daemon fails with its figures instead of skipping.
-    The figures are always written to the guest log."""
+    comparison would measure the host, not the product. Called after the checks that do not depend on timing;
+    a daemon that could not keep its rate fails here with its figures (never a skip). A late player is no
+    reason: the comparison replays the inputs the recorder captured. The figures are always written to the log."""
     cycles = max(after["cycles"] - before["cycles"], 1)
     over = (after["overruns"] - before["overruns"]) / cycles
-    late_s = played.get("late_max_us", 0.0) / 1e6
+    late_ms = player_late_ms(trace, recd, rid)
     rate = _output_rate_hz(recd, rid)
     sys.stderr.write(f"{what}: {cycles} cycles, {over:.0%} past their period, output {rate:.0f} Hz while the "
-                     f"inputs came (rate {RATE} Hz), player at most {late_s * 1e3:.0f} ms late\n")
-    if over > OVERLOAD_SHARE or rate < (1 - OVERLOAD_SHARE) * RATE:
-        text = (f"the guest cannot keep real time ({what}: {over:.0%} of {cycles} cycles past their period, "
-                f"output {rate:.0f} Hz of {RATE}, player {late_s * 1e3:.0f} ms late; limit {OVERLOAD_SHARE:.0%})")
-        if os.environ.get("MUFRIC_REQUIRE_VCAN") == "1":
-            pytest.fail(text)
-        pytest.skip(text)
+                     f"inputs came (rate {RATE} Hz), canplayer at most {late_ms:.1f} ms behind the trace\n")
+    assert over <= OVERLOAD_SHARE and rate >= MIN_OUTPUT_SHARE * RATE, (
+        f"the daemon did not keep its rate ({what}: {over:.0%} of {cycles} cycles past their period, limit "
+        f"{OVERLOAD_SHARE:.0%}; output {rate:.0f} Hz of {RATE}, limit {MIN_OUTPUT_SHARE:.0%}; canplayer "
+        f"{late_ms:.1f} ms behind)")
+
+
+def _lsb(columns) -> np.ndarray:
+    """One step of each output signal's encoding (the DBC's scale): the tolerance of a frame-by-frame match."""
+    from mufric_ecu.dbc.database import native_dbc
+
+    scale = {sg.name: float(sg.scale) for m in native_dbc().messages for sg in m.signals}
+    return np.array([scale[c] for c in columns])
+
+
+def match_live_to_offline(live_t, live_v, rx_t, off_n, off_v, lsb, window):
+    """Each live output frame (recorded at ``live_t``, values ``live_v``) against the offline cycles that had
+    decoded between ``n - window`` and ``n`` input frames, where ``n`` is the number of input frames recorded
+    before it (``rx_t``, sorted): the live cycle saw no more inputs than the bus had carried, and at most
+    ``window`` fewer. Matched: every signal equal (NaN to NaN), integer-coded ones exactly, scaled ones within
+    one step (a receive time rounded to candump's microsecond can move a value across a step boundary).
+    Returns (lag in input frames of each matched live frame, indices of the unmatched)."""
+    integer = lsb >= 1.0
+    lags, unmatched = [], []
+    for i in range(live_t.size):
+        n = int(np.searchsorted(rx_t, live_t[i], side="left"))
+        lo, hi = np.searchsorted(off_n, n - window, side="left"), np.searchsorted(off_n, n, side="right")
+        found = None
+        for j in range(hi - 1, lo - 1, -1):  # the most recent candidate first
+            a, b = live_v[i], off_v[j]
+            both_nan = np.isnan(a) & np.isnan(b)
+            d = np.abs(a - b)
+            ok = both_nan | np.where(integer, d == 0, d <= lsb * 1.0001)
+            if ok.all():
+                found = j
+                break
+        if found is None:
+            unmatched.append(i)
+        else:
+            lags.append(n - int(off_n[found]))
+    return np.array(lags, dtype=np.int64), unmatched
+
+
+# input frames a live frame may lag the bus by: at 500 Hz two frames a sample, so 24 frames are 12 samples
+# (24 ms); the largest lag seen in the guest's runs was 7 frames. A daemon later than this fails the match.
+MATCH_WINDOW = 24
+# Live frames that may equal no offline cycle: a cycle that starts on a sample's IMU frame before its torque
+# frame has arrived steps with the previous sample's torques, and the replay's cycle grid splits the two frames
+# of a sample elsewhere (the two runs before this budget: 0 of 1461 and 4 of 1134 live friction frames, each a
+# step or a few apart in the utilisation and excitation). More than 1 % is a failure.
+MAX_UNMATCHED_SHARE = 0.01
 
 
 def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_path):
-    from mufric_ecu.canio.player import play
+    from mufric_ecu.canio.canutils import Candump, canplay
     from mufric_ecu.config.profile import load_profile
     from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.dbc import codec
     from mufric_ecu.offline.decode import decode_outputs
     from mufric_ecu.runtime.cycle import Cycle
     from mufric_ecu.runtime.offline import replay_offline
 
-    trace, n_err = _slice(FIXTURE, tmp_path / "in.log", 8.5, 11.5, foreign=True, errors=5)
+    _slice(FIXTURE, tmp_path / "raw.log", 8.5, 11.5)
+    at_rate(tmp_path / "raw.log", tmp_path / "rate.log", daemon.profile)
+    trace, n_err = _slice(tmp_path / "rate.log", tmp_path / "in.log", 0.0, 1e9, foreign=True, errors=5)
     ids = _ids(trace)
     n_profile = int(np.isin(ids, PROFILE_IDS).sum())
     n_foreign = int(np.isin(ids, FOREIGN_IDS).sum())
     before = daemon.snapshot()
-    rec = Recorder(tmp_path / "rec.log")
-    played = play(trace, f"socketcan:{CHANNEL}", speed=SPEED)
-    recd = rec.stop()
+    dump = Candump(CHANNEL, tmp_path / "rec.log")
+    played = canplay(trace, CHANNEL)
+    recd = read_candump(dump.stop())
     after = daemon.snapshot()
-    assert played["sent"] == trace.n and played["dropped"] == 0
+    assert played["sent"] == trace.n
     rid = _ids(recd)
+    rec_in = np.isin(rid, PROFILE_IDS)
+    # the recorder saw every input frame played (candump's 8 MB socket buffer), so the inputs it recorded are
+    # the daemon's inputs
+    assert int(rec_in.sum()) == n_profile, (int(rec_in.sum()), n_profile)
     # kernel filters in effect: the raw-socket drain saw the profile's frames (and error frames), never the
     # foreign IDs it filters (python-can would silently filter in Python had the kernel filters failed)
     drained = after["link"]["rx_frames"] - before["link"]["rx_frames"]
@@ -242,69 +317,79 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     assert sent >= 2 * cycles and sent <= 2 * cycles + cycles // (RATE // 10) + 2, (sent, cycles)
     assert after["link"]["tx_full"] == before["link"]["tx_full"]
     mu_rows = recd.frames.rows[: recd.n][rid == 0x180]
-    # the TCG guest's throughput varies with the host's load (in this window one CI run recorded 47 friction
-    # frames, a quiet host 302): enough rows for the braking comparison below is what matters, every one counted
     sys.stderr.write(f"{mu_rows.shape[0]} friction frames recorded, {cycles} cycles between the snapshots\n")
-    assert mu_rows.shape[0] > 30, (mu_rows.shape[0], cycles)
+    assert mu_rows.shape[0] > RATE, (mu_rows.shape[0], cycles)  # the 3 s slice: more than a second's cycles
     steps = np.diff(mu_rows[:, 8 + 2].astype(np.int64)) % 256
     assert np.all(steps == 1), np.unique(steps)
     outs = decode_outputs(recd)
-    from mufric_ecu.dbc import codec
-
     assert int(outs.cstate[:-1, codec.MS_CRC_ERR].sum()) == 0 and int(outs.cstate[:-1, codec.MS_CNT_ERR].sum()) == 0
     assert len(outs.t_ns) == int(np.isin(rid, (0x180, 0x181, 0x1F0)).sum())
-    _skip_if_overloaded(before, after, played, recd, rid, "replay")
-    # the same inputs, as the daemon received them, through the offline cycle at the same rate
+    art = Path(os.environ.get("MUFRIC_VM_OUT") or ROOT / "build" / "vcan")  # the host reads them there
+    art.mkdir(parents=True, exist_ok=True)
+    shutil.copy(tmp_path / "rec.log", art / "replay-recording.log")
+    _fail_if_overloaded(before, after, trace, recd, rid, "replay")
+    # the same inputs, as the daemon received them (kernel time stamps), through the offline cycle at the same
+    # rate; every offline cycle's count of decoded inputs kept to pair the frames
     inputs = tmp_path / "daemon_inputs.log"
     with CandumpWriter(inputs, CHANNEL) as w:
-        for i in np.flatnonzero(np.isin(rid, PROFILE_IDS)):
+        for i in np.flatnonzero(rec_in):
             w.write_row(int(recd.frames.t_ns[i]), recd.frames.rows[i])
     v = load_vehicle()
     off = tmp_path / "offline.log"
-    replay_offline(read_candump(inputs), Cycle(load_profile(daemon.profile, v), v, RATE), off)
-    live = outs.values[outs.ids == 0x180]
-    t_live = outs.t_ns[outs.ids == 0x180]
+    n_in: list[int] = []
+    replay_offline(read_candump(inputs), Cycle(load_profile(daemon.profile, v), v, RATE), off,
+                   on_cycle=lambda k, t, cy: n_in.append(int(cy.cstate[-1, codec.CS_FRAMES])))
     offd = decode_outputs(read_candump(off))
-    offl, t_off = offd.values[offd.ids == 0x180], offd.t_ns[offd.ids == 0x180]
-    col = outs.columns.index("MuUtilX_FL")
-    live_b, off_b = live[:, col], offl[:, col]
-    # braking (from ~9.5 s of the run): the utilised friction the two see agrees
-    lb, ob = live_b[np.isfinite(live_b) & (live_b < -0.2)], off_b[np.isfinite(off_b) & (off_b < -0.2)]
-    sys.stderr.write(f"braking utilisation FL median: live {np.median(lb):.3f} ({lb.size} frames), offline "
-                     f"{np.median(ob):.3f} ({ob.size})\n")
-    assert lb.size > 10 and ob.size > 10
-    # compared at the same instants: each live frame against the offline frame of the nearest cycle (both on
-    # the recorder's clock). The slow guest sends fewer frames, unevenly over the stop (29 of a rehearsal's
-    # braking frames against 46 offline: the two medians differed by 0.07, the paired difference is the test)
-    j = np.clip(np.searchsorted(t_off, t_live), 1, t_off.size - 1)
-    j = np.where(np.abs(t_off[j - 1] - t_live) < np.abs(t_off[j] - t_live), j - 1, j)
-    near = np.abs(t_off[j] - t_live) < 2 * 1_000_000_000 // RATE
-    pair = near & np.isfinite(live_b) & np.isfinite(off_b[j]) & (live_b < -0.2)
-    d = live_b[pair] - off_b[j][pair]
-    sys.stderr.write(f"paired live - offline: median {np.median(d):+.3f} over {d.size} frames\n")
-    assert d.size > 10
-    assert abs(np.median(d)) <= 0.08
+    rx_t = recd.frames.t_ns[: recd.n][rec_in]
+    lsb = _lsb(outs.columns)
+    for oid in (0x180, 0x181):
+        cols = np.flatnonzero(~np.isnan(offd.values[offd.ids == oid]).all(axis=0))
+        off_v = offd.values[offd.ids == oid][:, cols]
+        assert off_v.shape[0] == len(n_in)  # one frame of each per offline cycle
+        # the frames of the cycles while the inputs came: before them the daemon idled on its timer with its inputs
+        # timed out, after them it times out again, neither of which the offline replay (from the first input
+        # to the last) has
+        live_v, live_t = outs.values[outs.ids == oid][:, cols], outs.t_ns[outs.ids == oid]
+        during = (live_t > rx_t[0]) & (live_t <= rx_t[-1])
+        live_v, live_t = live_v[during], live_t[during]
+        lags, bad = match_live_to_offline(live_t, live_v, rx_t, np.array(n_in), off_v, lsb[cols], MATCH_WINDOW)
+        names = [outs.columns[c] for c in cols]
+        sys.stderr.write(f"0x{oid:X}: {lags.size} of {live_t.size} live frames equal an offline cycle's in all "
+                         f"{len(names)} signals; lag in input frames p50 {np.median(lags) if lags.size else -1:.0f}, "
+                         f"max {lags.max() if lags.size else -1}; unmatched {len(bad)}\n")
+        assert live_t.size > RATE
+        if len(bad) > MAX_UNMATCHED_SHARE * live_t.size:
+            i = bad[0]
+            n = int(np.searchsorted(rx_t, live_t[i]))
+            j = int(np.clip(np.searchsorted(np.array(n_in), n, side="right") - 1, 0, len(n_in) - 1))
+            diff = {nm: (float(a), float(b)) for nm, a, b in zip(names, live_v[i], off_v[j], strict=True)
+                    if not (a == b or (a != a and b != b))}
+            raise AssertionError(f"0x{oid:X}: {len(bad)} of {live_t.size} live frames (more than "
+                                 f"{MAX_UNMATCHED_SHARE:.0%}) equal no offline cycle within "
+                                 f"{MATCH_WINDOW} input frames (unmatched {bad[:10]}...); the first ({i}, after {n} "
+                                 f"inputs) against the offline cycle after {n_in[j]}: (live, offline) {diff}")
     assert daemon.proc.poll() is None  # error frames did not hurt
 
 
 def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
-    from mufric_ecu.canio.player import play
+    from mufric_ecu.canio.canutils import Candump, canplay
 
     before = daemon.snapshot()
     subprocess.run(["ip", "link", "set", CHANNEL, "down"], check=True)
     time.sleep(3.0)
     subprocess.run(["ip", "link", "set", CHANNEL, "up"], check=True)
     time.sleep(2.0)
-    trace, _ = _slice(FIXTURE, tmp_path / "in.log", 1.0, 1.5)
-    rec = Recorder(tmp_path / "rec.log")
-    played = play(trace, f"socketcan:{CHANNEL}", speed=SPEED)
-    recd = rec.stop()
+    _slice(FIXTURE, tmp_path / "raw.log", 1.0, 1.5)
+    trace = read_candump(at_rate(tmp_path / "raw.log", tmp_path / "in.log", daemon.profile))
+    dump = Candump(CHANNEL, tmp_path / "rec.log")
+    canplay(trace, CHANNEL)
+    recd = read_candump(dump.stop())
     after = daemon.snapshot()
     assert daemon.proc.poll() is None
     lk_b, lk_a = before["link"], after["link"]
     assert (lk_a["rx_errors"] + lk_a["tx_errors"]) > (lk_b["rx_errors"] + lk_b["tx_errors"])
-    # output resumed after the interface came back: friction frames with intact E2E on the bus. How many
-    # depends on the guest's speed (a CI run recorded 17 in a second, a quiet host 200): reported, not judged
+    # output resumed after the interface came back: friction frames with intact E2E on the bus, one a cycle
+    # while the inputs came
     from mufric_ecu.dbc import codec
     from mufric_ecu.offline.decode import decode_outputs
 
@@ -312,8 +397,9 @@ def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
     rate = _output_rate_hz(recd, rid)
     n_mu = int((rid == 0x180).sum())
     sys.stderr.write(f"after the interface came back: {n_mu} friction frames recorded, output {rate:.0f} Hz while "
-                     f"the inputs came (rate {RATE} Hz), player at most {played['late_max_us'] / 1e3:.0f} ms late\n")
-    assert n_mu >= 5
+                     f"the inputs came (rate {RATE} Hz), canplayer at most {player_late_ms(trace, recd, rid):.1f} ms "
+                     f"behind the trace\n")
+    assert rate >= MIN_OUTPUT_SHARE * RATE, rate
     outs = decode_outputs(recd)
     assert int(outs.cstate[:-1, codec.MS_CRC_ERR].sum()) == 0
     assert int((outs.ids == 0x180).sum()) == n_mu  # every one decoded
@@ -334,25 +420,24 @@ MAX_RATIO_P50 = 6.0
 MAX_RATIO_P99 = 8.0
 
 
-def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
+def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False, rate=RATE):
     out = Path(os.environ.get("MUFRIC_VM_OUT") or ROOT / "build" / "vcan")  # the host reads the figures there
     out.mkdir(parents=True, exist_ok=True)
     js = out / f"latency-{name}.json"
     cmd = [sys.executable, "-m", "mufric_ecu.cli.main", "latency", str(trace), "--bus", f"socketcan:{CHANNEL}",
-           "--profile", profile, "--vehicle", vehicle, "--rate", str(RATE), "--trigger", hex(trigger),
-           "--speed", str(SPEED), "--json", str(js), "--workdir", str(tmp_path / "work"),
+           "--profile", profile, "--vehicle", vehicle, "--rate", str(rate), "--trigger", hex(trigger),
+           "--can-utils", "--json", str(js), "--workdir", str(out / f"work-{name}"),
            "--max-ratio-p50", str(MAX_RATIO_P50), "--max-ratio-p99", str(MAX_RATIO_P99)]
     cmd += ["--attach"] if attach else []
-    # two phases of the slice at a tenth of its speed plus a daemon start-up: the Ford test took 289-489 s in
-    # the guest this session
+    # two phases of the slice at real speed plus a daemon start-up (about a minute in the guest)
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
     assert js.is_file(), r.stderr[-3000:]
     rep = json.loads(js.read_text())
     lat, fl = rep["latency_us"], rep["floor_us"]
-    sys.stderr.write(f"latency {name} at speed {SPEED:g}: {rep['answered']} of {rep['triggers']} trigger frames "
-                     f"answered, p50 {lat['p50']} us, floor p50 {fl['p50']} us ({rep['floor_answered']} answered), "
-                     f"ratio p50 {_fmt(rep['ratio']['p50'])}, p99 {_fmt(rep['ratio']['p99'])}; player at most "
-                     f"{rep['played']['late_max_us'] / 1e3:.0f} ms late\n")
+    sys.stderr.write(f"latency {name} at {rate} Hz (canplayer): {rep['answered']} of {rep['triggers']} trigger "
+                     f"frames answered, p50 {lat['p50']} us, p99 {lat['p99']} us, floor p50 {fl['p50']} us, p99 "
+                     f"{fl['p99']} us ({rep['floor_answered']} answered), ratio p50 {_fmt(rep['ratio']['p50'])}, "
+                     f"p99 {_fmt(rep['ratio']['p99'])}\n")
     assert rep["budget"]["violations"] == [], rep["budget"]
     assert r.returncode == 0, r.stderr[-3000:]
     assert lat["n"] > 20 and fl["n"] > 20
@@ -362,7 +447,8 @@ def _latency(trace, name, profile, vehicle, tmp_path, trigger, attach=False):
 
 def test_latency_on_a_verification_fixture(daemon, tmp_path):
     # attached to the shared daemon (native profile, input-synchronised): one numba process fewer in the guest
-    trace, _ = _slice(FIXTURE, tmp_path / "fixture3s.log", 8.5, 11.5)
+    _slice(FIXTURE, tmp_path / "raw.log", 8.5, 11.5)
+    at_rate(tmp_path / "raw.log", tmp_path / "fixture3s.log", daemon.profile)
     rep = _latency(tmp_path / "fixture3s.log", "sixdof_40kmh_braking", daemon.profile, "bmw_320i", tmp_path, 0x100,
                    attach=True)
     assert rep["played"]["dropped"] == 0
@@ -370,8 +456,9 @@ def test_latency_on_a_verification_fixture(daemon, tmp_path):
 
 
 def test_latency_on_a_real_ford_log_with_classic_frames(tmp_path):
-    trace, _ = _slice(FORD, tmp_path / "ford.log", 5.0, 12.0)
+    # the whole log but its first half second, at real speed (about 1700 frames/s, 0x91 at 100 Hz) with the
+    # shipped profile: its declared rates are the log's
+    trace, _ = _slice(FORD, tmp_path / "ford.log", 0.5, 7.0)
     assert not any(frame_fields(trace.frames.rows[i])[2] for i in range(trace.n))  # classic CAN only
-    _latency(tmp_path / "ford.log", "ford_fusion_2017_50kmh", profile_at_speed("ford_fusion_2017", tmp_path),
-             "ford_fusion_2017", tmp_path,
-             0x91)
+    _latency(tmp_path / "ford.log", "ford_fusion_2017_50kmh", "ford_fusion_2017", "ford_fusion_2017", tmp_path,
+             0x91, rate=FORD_RATE)
