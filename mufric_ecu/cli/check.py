@@ -65,7 +65,8 @@ def _check_trace(path, profile) -> int:
         if c.matches and not c.judged:
             verdict = "yes (too few frames to judge the rate)"
         bad += not c.matches
-        print(f"{c.name[:28]:<28} 0x{c.frame_id:03X} {c.declared_hz:>8g}  {_fmt_hz(c.measured_hz):>9} "
+        declared = f">={c.declared_hz:g}" if c.on_change else f"{c.declared_hz:g}"  # on change: a heartbeat
+        print(f"{c.name[:28]:<28} 0x{c.frame_id:03X} {declared:>8}  {_fmt_hz(c.measured_hz):>9} "
               f"{_fmt_hz(c.mean_hz):>8} {c.frames:>7} {cnt:>12} {crc:>12} {c.longest_gap_s:>6.2f}  {verdict}")
     print("every message matches the profile" if not bad else
           f"{bad} message(s) do not match the profile: the service would not use their inputs")

@@ -40,7 +40,8 @@ from .yamlio import LineDict, check_keys, load_yaml, number
 
 DEFAULT_PROFILE = "native"
 _TOP_KEYS = {"name", "description", "dbc", "messages", "inputs", "timeout_periods"}
-_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "checksum", "defaults", "frame", "standstill_rate_hz"}
+_MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "checksum", "defaults", "frame", "standstill_rate_hz",
+             "on_change"}
 CHECKSUM_KINDS = {"ford_sum": E2E_FORD_SUM}
 _IN_KEYS = {"message", "signal", "unit", "sign"}
 
@@ -66,6 +67,7 @@ class MessageSpec:
     checksum: str | None = None  # signal of a non-AUTOSAR checksum (e2e == E2E_FORD_SUM)
     fd: bool | None = None  # frame format: None = the DBC's VFrameFormat
     standstill_rate_hz: float = 0.0  # the rate it may slow to while the car stands (0: none)
+    on_change: bool = False  # also sent whenever a value changes: rate_hz is its heartbeat, the slowest it comes
 
     @property
     def still_period_ns(self) -> int:
@@ -130,7 +132,8 @@ class Profile:
             checksum = get_signal(msg, spec.checksum) if spec.checksum else None
             _, data_id = e2e_of(msg)
             entries.append(MessageEntry(msg, tuple(sigs), counter, spec.e2e, data_id, spec.timeout_ns, self.source,
-                                        checksum, spec.fd, int(1e9 / spec.rate_hz), spec.still_period_ns))
+                                        checksum, spec.fd, int(1e9 / spec.rate_hz), spec.still_period_ns,
+                                        spec.on_change))
         return build_layout(entries)
 
     def default_values(self) -> np.ndarray:
@@ -250,9 +253,14 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
                 _fail(md, "standstill_rate_hz", f"standstill_rate_hz {still:g} must be slower than the message's "
                                                 f"timeout allows ({rate / (RATE_GAP * periods):g} Hz: rate_hz / "
                                                 f"({RATE_GAP} x timeout_periods)), or it is no other rate")
+        on_change = md.get("on_change", False)
+        if not isinstance(on_change, bool):
+            _fail(md, "on_change", f"on_change must be true or false, got {on_change!r}")
+        if on_change and still:
+            _fail(md, "on_change", "a message sent on change has a heartbeat (rate_hz), not a standstill rate")
         specs.append(MessageSpec(mname, msg.frame_id, float(rate), int(periods * 1e9 / rate), cnt, int(e2e),
                                  tuple((str(k), float(v)) for k, v in defaults.items()), cs_name,
-                                 None if frame is None else frame == "fd", float(still)))
+                                 None if frame is None else frame == "fd", float(still), on_change))
         db_messages[mname] = msg
 
     ins = d["inputs"]
@@ -304,6 +312,13 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
         if spec.standstill_rate_hz and others:
             _fail(msgs_d[spec.name], "standstill_rate_hz", f"message {spec.name!r} carries {', '.join(others)}: a "
                                                            f"standstill rate applies to wheel-speed messages only")
+        # on change: held values that are current until they change; the IMU and the wheel speeds are sampled
+        sampled = [m.name for m in maps if m is not None and m.message == spec.name and
+                   INPUTS[INPUT_INDEX[m.name]].kind in ("accel", "rate", "wheel")]
+        if spec.on_change and sampled:
+            _fail(msgs_d[spec.name], "on_change", f"message {spec.name!r} carries {', '.join(sampled)}: sampled "
+                                                  f"signals come periodically; on_change is for held ones (steering, "
+                                                  f"torques)")
     specs = [s for s in specs if s.name in used_msgs or s.defaults]
     return Profile(
         name=str(d["name"]),

@@ -51,6 +51,7 @@ from .layout import (
     M_TIMEOUT_NS,
     MF_EXT,
     MF_FD,
+    MF_ON_CHANGE,
     SIG_BE,
     SIG_C,
     SIG_FLOAT,
@@ -360,10 +361,12 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
         if cstate[m, MS_CNT_FAIL] >= MAX_BAD_COUNTER:
             cstate[m, MS_REJECTED] += 1
             return -1
-    rate_update(cstate, m, t_ns, msg_i[m, M_PERIOD_NS], msg_i[m, M_TIMEOUT_NS], msg_i[m, M_STILL_PERIOD_NS])
+    on_change = (msg_i[m, M_FLAGS] & MF_ON_CHANGE) != 0
+    rate_update(cstate, m, t_ns, msg_i[m, M_PERIOD_NS], msg_i[m, M_TIMEOUT_NS], msg_i[m, M_STILL_PERIOD_NS], on_change)
     cstate[m, MS_LAST_T_NS] = t_ns
     cstate[m, MS_RX] += 1
-    sample_clock_update(cstate, m, t_ns, periods, msg_i[m, M_PERIOD_NS])
+    # an on-change message's sends are no clock: its sample time is its receive time
+    sample_clock_update(cstate, m, t_ns, periods, 0 if on_change else msg_i[m, M_PERIOD_NS])
     return m
 
 
@@ -394,11 +397,12 @@ def sample_clock_update(cstate, m, t_ns, periods, period_ns):
 
 
 @njit(inline="always")
-def rate_update(cstate, m, t_ns, period_ns, timeout_ns, still_period_ns):
+def rate_update(cstate, m, t_ns, period_ns, timeout_ns, still_period_ns, on_change=False):
     """The accepted frame's receive interval into its message's rate estimate (MS_PERIOD_AVG_NS) and verdict
     (MS_RATE_BAD: 1 while the measured period is off the declared one by more than RATE_TOL either way).
     ``still_period_ns`` > 0: the message may also come at that period (a wheel-speed message at standstill):
-    an interval within RATE_TOL of it is legal, a silence neither judged nor counted."""
+    an interval within RATE_TOL of it is legal, a silence neither judged nor counted. ``on_change``: the
+    declared period is a heartbeat (sends on change come between): only slower than it is off."""
     if period_ns <= 0:
         return
     last = cstate[m, MS_LAST_T_NS]
@@ -429,7 +433,7 @@ def rate_update(cstate, m, t_ns, period_ns, timeout_ns, still_period_ns):
     avg = span // n
     cstate[m, MS_PERIOD_AVG_NS] = avg
     slow = avg * RATE_TOL_DEN > RATE_TOL_NUM * period_ns
-    fast = avg * RATE_TOL_NUM < RATE_TOL_DEN * period_ns
+    fast = not on_change and avg * RATE_TOL_NUM < RATE_TOL_DEN * period_ns
     cstate[m, MS_RATE_BAD] = 1 if (slow or fast) else 0
     cstate[m, MS_RATE_T0] = t_ns
     cstate[m, MS_RATE_N] = 0

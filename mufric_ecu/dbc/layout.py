@@ -44,6 +44,7 @@ E2E_P5 = 5  # AUTOSAR E2E profile 5
 MF_FD = 1
 MF_EXT = 2
 MF_BRS = 4
+MF_ON_CHANGE = 8  # also sent whenever a value changes: its rate is a heartbeat, the slowest it comes
 
 # Names of DBC value-table entries that mean "no valid value" (Ford: Faulty, NoDataExists,
 # Fault, Unknown; mufric: SNA). Not "invalid": a status enumeration's INVALID is a value.
@@ -73,6 +74,7 @@ class MessageEntry:
     fd: bool | None = None  # frame format override (profile ``frame:``); None = the DBC's
     period_ns: int = 0  # nominal send period (profile rate); 0: no sample clock, sample time = receive time
     still_period_ns: int = 0  # the period it may slow to while the car stands (profile standstill_rate_hz)
+    on_change: bool = False  # sent on change besides its heartbeat period_ns (profile on_change)
 
 
 @dataclass
@@ -200,7 +202,8 @@ def build_layout(entries: list) -> Layout:
             if se.slot >= 0:
                 slot_of[f"{msg.name}.{sig.name}"] = se.slot
         fd = msg.is_fd if e.fd is None else e.fd
-        flags = (MF_FD if fd else 0) | (MF_EXT if msg.is_extended_frame else 0) | (MF_BRS if fd else 0)
+        flags = ((MF_FD if fd else 0) | (MF_EXT if msg.is_extended_frame else 0) | (MF_BRS if fd else 0)
+                 | (MF_ON_CHANGE if e.on_change else 0))
         if e.e2e_profile not in (E2E_NONE, E2E_FORD_SUM, E2E_P5):
             raise DbcError(f"{e.source}: message {msg.name}: E2E kind {e.e2e_profile} is not supported")
         if e.e2e_profile == 5 and msg.length < 4:

@@ -34,6 +34,7 @@ class MessageCheck:
     rejected: int
     rate_ok: bool  # the codec's verdict: within RATE_TOL of the declared rate (or not enough frames to judge)
     judged: bool  # enough intervals for the verdict
+    on_change: bool = False  # the profile declares it sent on change: declared_hz is its heartbeat
 
     @property
     def matches(self) -> bool:
@@ -80,6 +81,6 @@ def check_trace(trace: Trace, profile) -> tuple[list[MessageCheck], int, float]:
             counter_errors=int(cs[codec.MS_CNT_ERR]),
             checksum="checked" if layout.msg_i[m, M_E2E] != E2E_NONE else "none",
             checksum_errors=int(cs[codec.MS_CRC_ERR]), rejected=int(cs[codec.MS_REJECTED]),
-            rate_ok=cs[codec.MS_RATE_BAD] == 0, judged=cs[codec.MS_PERIOD_AVG_NS] > 0))
+            rate_ok=cs[codec.MS_RATE_BAD] == 0, judged=cs[codec.MS_PERIOD_AVG_NS] > 0, on_change=spec.on_change))
     duration = float((t[-1] - t[0]) / 1e9) if n > 1 else 0.0
     return out, timestamp_resolution_ns(t) if n else 0, duration

@@ -68,6 +68,21 @@ def test_check_trace_reports_a_declared_rate_the_log_does_not_have(capsys):
     assert all(c.matches and c.judged for c in checks)
 
 
+def test_check_trace_shows_an_on_change_message_by_its_heartbeat(tmp_path, capsys):
+    """The 1 kHz torques against a 100 Hz heartbeat (on change): they match, shown as '>=100'; declared
+    periodic at 100 Hz they do not."""
+    from mufric_ecu.resources import data_dir
+
+    text = (data_dir("profiles") / "native.yaml").read_text()
+    drive = str(ROOT / "fixtures" / "sim" / "split_mu_braking.log.gz")
+    for extra, declared, verdict, code in (("on_change: true", ">=100", "yes", 0), ("", "100", "NO: rate", 1)):
+        prof = tmp_path / f"p{code}.yaml"
+        prof.write_text(text.replace("MUFRIC_TORQUE: {rate_hz: 1000}", f"MUFRIC_TORQUE: {{rate_hz: 100, {extra}}}"))
+        assert main(["check", "--profile", str(prof), "--trace", drive]) == code
+        row = _row(capsys.readouterr().out, "MUFRIC_TORQUE")
+        assert row[2] == declared and " ".join(row).endswith(verdict)
+
+
 @pytest.mark.parametrize("t, res", [([1_000_000_000, 1_010_000_000], 10_000_000),
                                      ([1_000_000_000, 1_001_000_000], 1_000_000),
                                      ([1_000_000_000, 1_000_000_001], 1)])

@@ -94,13 +94,13 @@ def test_the_ford_logs_have_no_rate_fault():
         assert np.all(c.cstate[:-1, codec.MS_RX] > 100), log.name  # every message was judged
 
 
-def _stream(intervals_ns, period_ns, timeout_ns, still_period_ns=0):
+def _stream(intervals_ns, period_ns, timeout_ns, still_period_ns=0, on_change=False):
     cs = codec.new_codec_state(1)
     t = 1_000_000_000
     verdicts = []
     for d in intervals_ns:
         t += int(d)
-        codec.rate_update(cs, 0, t, period_ns, timeout_ns, still_period_ns)
+        codec.rate_update(cs, 0, t, period_ns, timeout_ns, still_period_ns, on_change)
         cs[0, codec.MS_LAST_T_NS] = t
         verdicts.append(int(cs[0, codec.MS_RATE_BAD]))
     return np.array(verdicts), cs
@@ -142,6 +142,61 @@ def test_rate_verdict_kernel():
     # the standstill rate is no blanket: an interval between the two rates is still a silence, and two judged
     odd, _ = _stream([P] * 100 + [S // 4] * 3, P, TO, still_period_ns=S)
     assert odd[-2:].all()
+
+
+def test_an_on_change_message_is_judged_by_its_heartbeat_only():
+    P, TO = 10_000_000, 100_000_000  # a 100 Hz heartbeat, timeout 10 periods
+    # sent on change between heartbeats: up to ten times the heartbeat's rate is no mismatch ...
+    burst, _ = _stream([P // 10] * 1000 + [P] * 100 + [P // 3] * 300, P, TO, on_change=True)
+    assert not burst.any()
+    # ... which a periodic message at that rate would be
+    periodic, _ = _stream([P // 10] * 1000, P, TO)
+    assert periodic[-10:].all()
+    # slower than its heartbeat is off for it too
+    slow, _ = _stream([3 * P] * 200, P, 3 * TO, on_change=True)
+    assert slow[-10:].all()
+
+
+def _with_message(tmp_path, message, extra):
+    """The native profile with ``extra`` (YAML flow-mapping keys) added to ``message``'s entry."""
+    import re
+
+    from mufric_ecu.resources import data_dir
+
+    text = (data_dir("profiles") / "native.yaml").read_text()
+    text, n = re.subn(rf"(  {message}: {{)rate_hz: 1000}}", rf"\1{extra}}}", text)
+    assert n == 1
+    path = tmp_path / f"native_{message.lower()}.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def test_torques_sent_on_change_with_a_heartbeat_are_used_and_raise_no_rate_fault(tmp_path):
+    """The 1 kHz drive through a profile that declares the torque message on change with a 100 Hz heartbeat:
+    the torques at 1 kHz are legal there (as a periodic 100 Hz message they are a mismatch), their sample time is
+    their receive time (no sample clock on sends that are not periodic), and the drive is estimated."""
+    on_change = _with_message(tmp_path, "MUFRIC_TORQUE", "rate_hz: 100, on_change: true")
+    table, c = _run(DRIVE, on_change)
+    tq = [m.name for m in c.profile.messages].index("MUFRIC_TORQUE")
+    assert not _rate_faults(table).any() and c.cstate[tq, codec.MS_RATE_BAD] == 0
+    assert _usable(table) > 1000
+    assert c.cstate[tq, codec.MS_SAMPLE_T_NS] == c.cstate[tq, codec.MS_LAST_T_NS]
+    periodic = _with_message(tmp_path, "MUFRIC_TORQUE", "rate_hz: 100")
+    table, c = _run(DRIVE, periodic)
+    assert _rate_faults(table)[10:].all() and c.cstate[tq, codec.MS_RATE_BAD] == 1
+
+
+def test_on_change_is_refused_for_sampled_signals_and_with_a_standstill_rate(tmp_path):
+    from mufric_ecu.errors import ConfigError
+
+    v = load_vehicle()
+    with pytest.raises(ConfigError, match=r"MUFRIC_IN' carries ax, ay, .*w_rr: sampled signals come periodically"):
+        load_profile(_with_message(tmp_path, "MUFRIC_IN", "rate_hz: 1000, on_change: true"), v)
+    with pytest.raises(ConfigError, match=r"on_change must be true or false, got 'yes'"):
+        load_profile(_with_message(tmp_path, "MUFRIC_TORQUE", "rate_hz: 1000, on_change: 'yes'"), v)
+    with pytest.raises(ConfigError, match=r"a message sent on change has a heartbeat \(rate_hz\), not a standstill"):
+        load_profile(_with_message(tmp_path, "MUFRIC_TORQUE", "rate_hz: 1000, on_change: true, "
+                                                              "standstill_rate_hz: 1"), v)
 
 
 def test_a_rate_mismatch_between_two_health_frames_is_in_the_next_one():
