@@ -146,7 +146,7 @@ def io_paths(n_cycles: int = 3000) -> dict:
 
 
 def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate_hz: int = 1000,
-              fifo_priority: int = 0, link: str = "seqpacket") -> dict:
+              fifo_priority: int = 0, link: str = "seqpacket", sample_s: float = 0.0, progress=None) -> dict:
     """The service's own loop at ``rate_hz``, a committed simulated fixture (native profile, 1 kHz inputs)
     played into it by a thread on its timing, looped for as long as the run lasts: its cycle compute time,
     wake-up lateness and deadline misses as the service records them, and the process's RSS afterwards.
@@ -156,11 +156,14 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
     python-can's in-process virtual bus, whose per-message Python objects the raw path never creates. The
     player shares the GIL with the loop either way (on a gateway the kernel delivers the frames).
     ``fifo_priority`` > 0 runs the loop under SCHED_FIFO (the service's real-time set-up, required: an error
-    where the scheduler refuses it)."""
+    where the scheduler refuses it). ``sample_s`` > 0 (the soak): the loop runs in stretches of that length,
+    and after each the RSS, that stretch's cycle times and the counters so far are kept (``samples``) and
+    passed to ``progress(sample)``; the loop's schedule re-anchors at each stretch."""
     import math
     import threading
 
     from ..canio.candump import read_candump
+    from ..dbc import codec
     from ..runtime.service import Service
     from ..runtime.service_config import RealtimeConfig, ServiceConfig
     from ..sim.fixtures import fixture_trace
@@ -212,7 +215,29 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
                               kwargs={"stop": done.is_set, "loop": loops}, daemon=True)
     rss_warm = rss_mb()
     th.start()
-    svc.run(duration_s=seconds)
+    samples = []
+    if sample_s > 0:
+        ran = 0.0
+        while ran < seconds - 1e-9:
+            stretch = min(sample_s, seconds - ran)
+            n0 = svc.stats.n
+            svc.run(duration_s=stretch)
+            ran += stretch
+            c = svc.summary()
+            lk = c["link"]
+            cs = svc.cycle.cstate
+            stretch_us = svc.stats.summary(since=n0).get("compute_us")
+            sample = {"t_s": round(ran, 3), "rss_mb": rss_mb(), "cycle_us": stretch_us,
+                      "cycles": c["cycles"], "deadline_misses": c["deadline_misses"], "overruns": c["overruns"],
+                      "frames_in": c["frames_in"], "faults_active": int(svc.faults_active),
+                      "counter_errors": int(cs[:-1, codec.MS_CNT_ERR].sum()),
+                      "crc_errors": int(cs[:-1, codec.MS_CRC_ERR].sum()),
+                      "rx_kernel_dropped": lk["rx_kernel_dropped"], "tx_full": lk["tx_full"]}
+            samples.append(sample)
+            if progress is not None:
+                progress(sample)
+    else:
+        svc.run(duration_s=seconds)
     done.set()
     th.join(2.0)
     if peer is not None:
@@ -222,18 +247,38 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
             "sched_fifo_priority": fifo_priority, "cycles": s["cycles"],
             "cycle_us": s.get("compute_us"), "wake_late_us": s.get("jitter_us"), "deadline_misses":
             s["deadline_misses"], "overruns": s["overruns"], "frames_in": s["frames_in"], "frames_out": s["frames_out"],
-            "rss_mb_warm": rss_warm, "rss_mb_after": rss_mb(), "pid": os.getpid()}
+            "rss_mb_warm": rss_warm, "rss_mb_after": rss_mb(), "pid": os.getpid(), "loops": loops,
+            **({"samples": samples} if samples else {})}
 
 
-def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0, link: str = "seqpacket") -> dict:
+def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0, link: str = "seqpacket",
+                      sample_s: float = 0.0) -> dict:
     """:func:`live_loop` in a fresh process (the service and its player thread, nothing of the bench), so
-    that its RSS figures are the running service's."""
+    that its RSS figures are the running service's. With ``sample_s`` (the soak) the process's progress
+    lines, one a sample, go to this process's stderr as they come."""
     cmd = [sys.executable, "-m", "mufric_ecu.benchmarks.system", "--live-seconds", str(seconds),
-           "--fifo", str(fifo_priority), "--link", link]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=seconds * 3 + 300)
+           "--fifo", str(fifo_priority), "--link", link, "--sample-seconds", str(sample_s)]
+    r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=None if sample_s else subprocess.PIPE, text=True,
+                       timeout=seconds * 3 + 300)
     if r.returncode != 0:
-        raise RuntimeError(f"live loop process failed: {r.stderr.strip()[-500:]}")
+        raise RuntimeError(f"live loop process failed: {(r.stderr or '').strip()[-500:]}")
     return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def soak_summary(live: dict) -> dict:
+    """What a soak's samples say: RSS growth after the first sample, cycle time early against late, counters."""
+    sm = live["samples"]
+    first, last = sm[0], sm[-1]
+    return {"minutes": live["seconds"] / 60, "samples": len(sm), "rss_mb_first": first["rss_mb"],
+            "rss_mb_last": last["rss_mb"], "rss_mb_max": max(x["rss_mb"] for x in sm),
+            "rss_growth_mb": last["rss_mb"] - first["rss_mb"],
+            "cycle_p99_us_first": (first["cycle_us"] or {}).get("p99"),
+            "cycle_p99_us_last": (last["cycle_us"] or {}).get("p99"),
+            "cycle_p99_us_max": max((x["cycle_us"] or {}).get("p99", 0.0) for x in sm),
+            "deadline_misses": last["deadline_misses"], "overruns": last["overruns"], "cycles": last["cycles"],
+            "counter_errors": last["counter_errors"], "crc_errors": last["crc_errors"],
+            "rx_kernel_dropped": last["rx_kernel_dropped"], "tx_full": last["tx_full"],
+            "faults_active_seen": sorted({x["faults_active"] for x in sm}), "trace_loops_played": live["loops"]}
 
 
 if __name__ == "__main__":
@@ -244,5 +289,15 @@ if __name__ == "__main__":
     ap.add_argument("--fifo", type=int, default=0)
     ap.add_argument("--link", choices=("seqpacket", "virtual"), default="seqpacket",
                     help="the raw path's SOCK_SEQPACKET stand-in (default) or python-can's virtual bus")
+    ap.add_argument("--sample-seconds", type=float, default=0.0, help="the soak: sample every this many seconds")
     a = ap.parse_args()
-    sys.stdout.write(json.dumps(live_loop(a.live_seconds, fifo_priority=a.fifo, link=a.link)) + "\n")
+
+    def _progress(x):
+        c = x["cycle_us"] or {}
+        sys.stderr.write(f"  soak {x['t_s'] / 60:6.1f} min: RSS {x['rss_mb']:.1f} MB, cycle p50 "
+                         f"{c.get('p50', 0):.0f} us p99 {c.get('p99', 0):.0f} us, {x['deadline_misses']} deadline "
+                         f"misses, {x['counter_errors']} counter errors, faults 0x{x['faults_active']:X}\n")
+        sys.stderr.flush()
+
+    sys.stdout.write(json.dumps(live_loop(a.live_seconds, fifo_priority=a.fifo, link=a.link,
+                                          sample_s=a.sample_seconds, progress=_progress)) + "\n")

@@ -13,7 +13,8 @@ from ..benchmarks import step as bench_step
 from ..benchmarks import system as bench_system
 from .common import write_json
 
-SECTIONS = ("codec", "step", "native", "replay", "system", "sim", "intire")
+SECTIONS = ("codec", "step", "native", "replay", "system", "sim", "intire", "soak")
+DEFAULT_SECTIONS = SECTIONS[:-1]  # the soak runs for --soak-minutes: asked for by name
 
 
 def add_parser(sub):
@@ -39,7 +40,13 @@ def add_parser(sub):
                     "compiled with the system compiler at -O2, outputs checked to 1e-9, both driven by a compiled "
                     "loop (skipped with a message without a compiler). Section 'intire': the in-tire accelerometer "
                     "kernel, one revolution per call at 32, 96 and 130 km/h, next to its NumPy reference.")
-    p.add_argument("--sections", default=",".join(SECTIONS), help=f"comma-separated ({', '.join(SECTIONS)})")
+    p.add_argument("--sections", default=",".join(DEFAULT_SECTIONS),
+                   help=f"comma-separated ({', '.join(SECTIONS)}; default all but soak)")
+    p.add_argument("--soak-minutes", type=float, default=30.0,
+                   help="section 'soak': the service this long on the looping fixture over the raw path's stand-in, "
+                        "sampled every --soak-sample-seconds (RSS, cycle time, deadline misses, counter and CRC "
+                        "errors, kernel drops, active faults; default 30)")
+    p.add_argument("--soak-sample-seconds", type=float, default=30.0, help="the soak's sampling interval (default 30)")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
     p.add_argument("--live-seconds", type=float, default=10.0,
@@ -205,6 +212,22 @@ def run(args):
                 c = r["kernel_us"]
                 print(f"  {k:>7} ({r['samples_per_rev']:4d} samples)  p50 {c['p50']:6.1f}  p99 {c['p99']:6.1f}  "
                       f"max {c['max']:7.1f}   reference p50 {r['reference_us_p50']:7.1f}")
+    if "soak" in wanted:
+        if args.json != "-":
+            print(f"soak: the service {args.soak_minutes:g} min on the looping fixture (raw path's stand-in), a sample "
+                  f"every {args.soak_sample_seconds:g} s:", flush=True)
+        live = bench_system.live_loop_process(args.soak_minutes * 60, link="seqpacket",
+                                              sample_s=args.soak_sample_seconds)
+        sk = bench_system.soak_summary(live)
+        report["soak"] = {**sk, "live_loop": live}
+        if args.json != "-":
+            print(f"  RSS {sk['rss_mb_first']:.1f} -> {sk['rss_mb_last']:.1f} MB (max {sk['rss_mb_max']:.1f}); "
+                  f"cycle p99 {sk['cycle_p99_us_first']:.0f} us in the first sample, {sk['cycle_p99_us_last']:.0f} in "
+                  f"the last (max {sk['cycle_p99_us_max']:.0f}); {sk['deadline_misses']} deadline misses in "
+                  f"{sk['cycles']} cycles; "
+                  f"{sk['counter_errors']} counter errors ({sk['trace_loops_played']} loops of the trace, whose alive "
+                  f"counters jump where it restarts), {sk['crc_errors']} CRC errors, {sk['rx_kernel_dropped']} "
+                  f"kernel drops; active faults seen {[hex(f) for f in sk['faults_active_seen']]}")
     if old is not None:
         from ..benchmarks.compare import compare
 

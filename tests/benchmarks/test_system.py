@@ -23,3 +23,20 @@ def test_live_loop_process_reports_cycle_distribution_counters_and_its_own_memor
     assert r["frames_in"] > 100 and r["frames_out"] >= 2 * (r["cycles"] - 1)
     assert 50 < r["rss_mb_warm"] <= r["rss_mb_after"] + 1
     assert r["pid"] != os.getpid()  # measured in a process of its own, not pytest's
+
+
+def test_the_soak_samples_rss_cycle_times_and_counters_per_stretch():
+    """bench's soak section: the loop in stretches, one sample after each (here 3 of 1 s)."""
+    from mufric_ecu.benchmarks.system import live_loop_process, soak_summary
+
+    r = live_loop_process(seconds=3.0, sample_s=1.0)
+    sm = r["samples"]
+    assert [x["t_s"] for x in sm] == [1.0, 2.0, 3.0]
+    assert all(x["cycle_us"] and 0 < x["cycle_us"]["p50"] <= x["cycle_us"]["p99"] for x in sm)
+    cyc = [x["cycles"] for x in sm]
+    assert cyc[0] > 100 and cyc[0] < cyc[1] < cyc[2] == r["cycles"]  # counters so far, not per stretch
+    assert all(x["crc_errors"] == 0 and x["rx_kernel_dropped"] == 0 for x in sm)
+    s = soak_summary(r)
+    assert s["samples"] == 3 and s["cycles"] == r["cycles"] and s["minutes"] == 0.05
+    assert s["rss_growth_mb"] == sm[-1]["rss_mb"] - sm[0]["rss_mb"]
+    assert s["cycle_p99_us_max"] >= max(s["cycle_p99_us_first"], s["cycle_p99_us_last"])
