@@ -201,9 +201,12 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
                     wait = t0 + dt - time.monotonic_ns()
                     if wait > 100_000:
                         time.sleep(wait / 1e9)
-                    peer.send(rec)
-                    if dt % 10_000_000 < 1_000_000:
-                        peer.recv_all()  # the outputs, read as a consumer would (the socket's buffer is finite)
+                    try:
+                        peer.send(rec)
+                        if dt % 10_000_000 < 1_000_000:
+                            peer.recv_all()  # the outputs, read as a consumer would (the socket's buffer is finite)
+                    except OSError:
+                        return  # the service has shut down and closed its end
 
         th = threading.Thread(target=feed, daemon=True)
     else:
@@ -217,25 +220,30 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
     th.start()
     samples = []
     if sample_s > 0:
-        ran = 0.0
-        while ran < seconds - 1e-9:
-            stretch = min(sample_s, seconds - ran)
-            n0 = svc.stats.n
-            svc.run(duration_s=stretch)
-            ran += stretch
+        # sampled from the loop's own cycle callback (its run ends with the service's shutdown): a sample costs
+        # the cycle it is taken in a few milliseconds, one deadline miss a sample at most
+        mark = {"next": sample_s, "t0": time.monotonic()}
+        since = [0]  # the cycle index the stretch began at
+
+        def take(k, t_ns, cy):
+            ran = time.monotonic() - mark["t0"]
+            if ran < mark["next"]:
+                return
             c = svc.summary()
             lk = c["link"]
-            cs = svc.cycle.cstate
-            stretch_us = svc.stats.summary(since=n0).get("compute_us")
-            sample = {"t_s": round(ran, 3), "rss_mb": rss_mb(), "cycle_us": stretch_us,
-                      "cycles": c["cycles"], "deadline_misses": c["deadline_misses"], "overruns": c["overruns"],
+            sample = {"t_s": round(mark["next"], 3), "rss_mb": rss_mb(),
+                      "cycle_us": svc.stats.summary(since=since[0]).get("compute_us"),
+                      "cycles": c["cycles"], "deadline_misses": c["deadline_misses"], "overruns": svc.rate.overruns,
                       "frames_in": c["frames_in"], "faults_active": int(svc.faults_active),
-                      "counter_errors": int(cs[:-1, codec.MS_CNT_ERR].sum()),
-                      "crc_errors": int(cs[:-1, codec.MS_CRC_ERR].sum()),
+                      "counter_errors": int(cy.cstate[:-1, codec.MS_CNT_ERR].sum()),
+                      "crc_errors": int(cy.cstate[:-1, codec.MS_CRC_ERR].sum()),
                       "rx_kernel_dropped": lk["rx_kernel_dropped"], "tx_full": lk["tx_full"]}
             samples.append(sample)
+            since[0], mark["next"] = svc.stats.n, mark["next"] + sample_s
             if progress is not None:
                 progress(sample)
+
+        svc.run(duration_s=seconds + 0.5 * sample_s, on_cycle=take)  # the last sample falls inside the run
     else:
         svc.run(duration_s=seconds)
     done.set()

@@ -25,10 +25,11 @@ from pathlib import Path
 
 from . import cpio
 
-APT_PACKAGES = ("qemu-system-x86", "linux-image-amd64", "busybox-static")
+APT_PACKAGES = ("qemu-system-x86", "linux-image-amd64", "busybox-static", "iproute2")
 VIRTIO_9P = ("virtio_ring", "virtio", "virtio_pci_modern_dev", "virtio_pci_legacy_dev", "virtio_pci", "netfs",
              "fscache", "9pnet", "9pnet_virtio", "9p")
 GUEST_ENV = "MUFRIC_VM_GUEST"
+_SBIN_PATH = os.pathsep.join([os.environ.get("PATH", ""), "/usr/sbin", "/usr/bin", "/sbin", "/bin"])
 
 
 def host_has_can() -> bool:
@@ -59,7 +60,8 @@ def guest_kernel():
 
 def availability() -> tuple[bool, str]:
     """(usable, why not) for booting the guest here."""
-    missing = [b for b in ("qemu-system-x86_64",) if shutil.which(b) is None]
+    # ip: the guest runs the host's root, and makes its vcan interfaces with the host's ip (iproute2)
+    missing = [b for b in ("qemu-system-x86_64", "ip") if shutil.which(b, path=_SBIN_PATH) is None]
     if not Path("/bin/busybox").is_file() and shutil.which("busybox") is None:
         missing.append("busybox")
     if missing:

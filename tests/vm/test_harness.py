@@ -46,8 +46,8 @@ def test_busybox_cpio_reads_our_archive(tmp_path):
 
 
 def test_run_refuses_clearly_when_qemu_is_missing(monkeypatch, tmp_path):
-    monkeypatch.setattr(shutil, "which", lambda name: None)
+    monkeypatch.setattr(shutil, "which", lambda name, path=None: None)
     ok, why = harness.availability()
-    assert not ok and "qemu-system-x86_64" in why and "apt-get install" in why
+    assert not ok and "qemu-system-x86_64, ip" in why and "apt-get install" in why and "iproute2" in why
     with pytest.raises(RuntimeError, match="cannot boot the SocketCAN VM"):
         harness.run("true", tmp_path)
