@@ -270,9 +270,9 @@ def match_live_to_offline(live_t, live_v, rx_t, off_n, off_v, lsb, window):
 MATCH_WINDOW = 24
 # Live frames that may equal no offline cycle: a live cycle that drains one of a sample's two frames (IMU and
 # torques) without the other sends a state that the replay, whose cycle grid splits the samples elsewhere, need
-# not have. Every unmatched frame of a guest run's recording had an odd count of inputs before it (7 of 1196 and
-# 1 of 1196 frames of 0x180 and 0x181; 3 of 1133 and 0 in another run), each a step or a few apart in the
-# utilisation and excitation. More than 1.5 % is a failure.
+# not have (the suspected cause: in one guest run's recording 5 of the 7 unmatched frames of 0x180, of 1196,
+# and the one of 0x181 came with half a sample on the bus before them; another run had 4 of 1133 and 0). Each
+# was a step or a few apart in the utilisation and excitation. More than 1.5 % is a failure.
 MAX_UNMATCHED_SHARE = 0.015
 
 
