@@ -181,11 +181,11 @@ def _phase(trace, channel, trigger, workdir, name, speed, start_target, can_util
     rec_path = Path(workdir) / f"{name}.rec.log"
     stop_target = start_target()
     if can_utils:
-        dump = Candump(channel, rec_path)
         try:
-            played = canplay(trace, channel)
+            with Candump(channel, rec_path) as dump:
+                played = canplay(trace, channel)
+                dump.stop()
         finally:
-            dump.stop()
             info = stop_target()
     else:
         rec = _recorder(channel, rec_path, workdir)

@@ -12,6 +12,8 @@ import time
 
 import numpy as np
 
+from ..errors import MufricError
+
 _STARTUP = r"""
 import time, sys
 t0 = time.perf_counter()
@@ -205,7 +207,7 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
                         peer.send(rec)
                         if dt % 10_000_000 < 1_000_000:
                             peer.recv_all()  # the outputs, read as a consumer would (the socket's buffer is finite)
-                    except OSError:
+                    except (BrokenPipeError, ConnectionResetError):
                         return  # the service has shut down and closed its end
 
         th = threading.Thread(target=feed, daemon=True)
@@ -229,15 +231,16 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
             ran = time.monotonic() - mark["t0"]
             if ran < mark["next"]:
                 return
-            c = svc.summary()
-            lk = c["link"]
+            c = svc.counters  # not svc.summary(): its percentiles over the whole ring would cost deadlines
+            lk = svc.link.counters.as_dict()
             sample = {"t_s": round(mark["next"], 3), "rss_mb": rss_mb(),
                       "cycle_us": svc.stats.summary(since=since[0]).get("compute_us"),
-                      "cycles": c["cycles"], "deadline_misses": c["deadline_misses"], "overruns": svc.rate.overruns,
-                      "frames_in": c["frames_in"], "faults_active": int(svc.faults_active),
+                      "cycles": c["cycles"], "deadline_misses": svc.stats.deadline_misses,
+                      "overruns": svc.rate.overruns, "frames_in": c["frames_in"],
+                      "faults_active": int(svc.faults_active),
                       "counter_errors": int(cy.cstate[:-1, codec.MS_CNT_ERR].sum()),
                       "crc_errors": int(cy.cstate[:-1, codec.MS_CRC_ERR].sum()),
-                      "rx_kernel_dropped": lk["rx_kernel_dropped"], "tx_full": lk["tx_full"]}
+                      "tx_full": lk["tx_full"]}
             samples.append(sample)
             since[0], mark["next"] = svc.stats.n, mark["next"] + sample_s
             if progress is not None:
@@ -269,7 +272,7 @@ def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0, link: str =
     r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=None if sample_s else subprocess.PIPE, text=True,
                        timeout=seconds * 3 + 300)
     if r.returncode != 0:
-        raise RuntimeError(f"live loop process failed: {(r.stderr or '').strip()[-500:]}")
+        raise MufricError(f"live loop process failed (exit {r.returncode}): {(r.stderr or '').strip()[-500:]}")
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
@@ -277,15 +280,17 @@ def soak_summary(live: dict) -> dict:
     """What a soak's samples say: RSS growth after the first sample, cycle time early against late, counters."""
     sm = live["samples"]
     first, last = sm[0], sm[-1]
-    return {"minutes": live["seconds"] / 60, "samples": len(sm), "rss_mb_first": first["rss_mb"],
+    fed = [b["frames_in"] - a["frames_in"] for a, b in zip(sm, sm[1:], strict=False)]
+    return {"minutes": live["seconds"] / 60, "samples": len(sm),
+            "frames_in_min_per_stretch": min(fed) if fed else sm[0]["frames_in"],  # a feed that stopped shows
+            "rss_mb_first": first["rss_mb"],
             "rss_mb_last": last["rss_mb"], "rss_mb_max": max(x["rss_mb"] for x in sm),
             "rss_growth_mb": last["rss_mb"] - first["rss_mb"],
             "cycle_p99_us_first": (first["cycle_us"] or {}).get("p99"),
             "cycle_p99_us_last": (last["cycle_us"] or {}).get("p99"),
             "cycle_p99_us_max": max((x["cycle_us"] or {}).get("p99", 0.0) for x in sm),
             "deadline_misses": last["deadline_misses"], "overruns": last["overruns"], "cycles": last["cycles"],
-            "counter_errors": last["counter_errors"], "crc_errors": last["crc_errors"],
-            "rx_kernel_dropped": last["rx_kernel_dropped"], "tx_full": last["tx_full"],
+            "counter_errors": last["counter_errors"], "crc_errors": last["crc_errors"], "tx_full": last["tx_full"],
             "faults_active_seen": sorted({x["faults_active"] for x in sm}), "trace_loops_played": live["loops"]}
 
 

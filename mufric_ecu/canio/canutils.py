@@ -37,11 +37,13 @@ def canplay(trace: Trace, channel: str, timeout_s: float = 3600.0) -> dict:
         r = subprocess.run([exe, "-I", str(path)], capture_output=True, text=True, timeout=timeout_s)
     if r.returncode != 0:
         raise BusError(f"canplayer on {channel} failed (exit {r.returncode}): {r.stderr.strip()[-500:]}")
-    return {"sent": trace.n, "dropped": 0, "player": "canplayer"}
+    return {"sent": trace.n, "player": "canplayer"}  # canplayer exits non-zero on a frame it could not send
 
 
 class Candump:
-    """``candump -L`` on ``channel`` into ``path`` (kernel receive time stamps, microseconds) until stop()."""
+    """``candump -L`` on ``channel`` into ``path`` (kernel receive time stamps, microseconds) until stop();
+    also a context manager (stopped on leaving). The 8 MB socket buffer needs root (SO_RCVBUFFORCE); as a
+    user candump gets what net.core.rmem_max allows."""
 
     def __init__(self, channel: str, path):
         exe = _tool("candump")
@@ -57,8 +59,10 @@ class Candump:
             raise BusError(f"candump on {channel} exited: {self.proc.stderr.read().decode(errors='replace')}")
 
     def stop(self, settle_s: float = 0.5) -> Path:
+        """Stop recording; a candump that had exited by itself (an interface gone) is a BusError."""
         time.sleep(settle_s)  # the last answers of what was just played
-        if self.proc.poll() is None:
+        died = self.proc.poll()
+        if died is None:
             self.proc.send_signal(signal.SIGINT)
             try:
                 self.proc.wait(30)
@@ -66,4 +70,20 @@ class Candump:
                 self.proc.kill()
                 self.proc.wait()
         self._out.close()
+        assert self.proc.stderr is not None  # stderr=PIPE
+        err = self.proc.stderr.read().decode(errors="replace").strip()
+        self.proc.stderr.close()
+        if died is not None:
+            raise BusError(f"candump stopped recording before it was asked to (exit {died}): {err[-500:]}")
         return self.path
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self.proc.poll() is None or not self._out.closed:
+            try:
+                self.stop(settle_s=0.0)
+            except BusError:
+                if exc[0] is None:
+                    raise

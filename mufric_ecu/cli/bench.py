@@ -14,7 +14,7 @@ from ..benchmarks import system as bench_system
 from .common import write_json
 
 SECTIONS = ("codec", "step", "native", "replay", "system", "sim", "intire", "soak")
-DEFAULT_SECTIONS = SECTIONS[:-1]  # the soak runs for --soak-minutes: asked for by name
+DEFAULT_SECTIONS = tuple(s for s in SECTIONS if s != "soak")  # the soak runs for --soak-minutes: asked for by name
 
 
 def add_parser(sub):
@@ -45,7 +45,7 @@ def add_parser(sub):
     p.add_argument("--soak-minutes", type=float, default=30.0,
                    help="section 'soak': the service this long on the looping fixture over the raw path's stand-in, "
                         "sampled every --soak-sample-seconds (RSS, cycle time, deadline misses, counter and CRC "
-                        "errors, kernel drops, active faults; default 30)")
+                        "errors, input frames fed, active faults; default 30)")
     p.add_argument("--soak-sample-seconds", type=float, default=30.0, help="the soak's sampling interval (default 30)")
     p.add_argument("-n", "--iterations", type=int, default=20000, help="calls per variant (default 20000)")
     p.add_argument("--json", metavar="PATH", help="write the figures as JSON ('-' for stdout)")
@@ -213,6 +213,11 @@ def run(args):
                 print(f"  {k:>7} ({r['samples_per_rev']:4d} samples)  p50 {c['p50']:6.1f}  p99 {c['p99']:6.1f}  "
                       f"max {c['max']:7.1f}   reference p50 {r['reference_us_p50']:7.1f}")
     if "soak" in wanted:
+        if not (0 < args.soak_sample_seconds <= args.soak_minutes * 60):
+            from ..errors import ConfigError
+
+            raise ConfigError(f"--soak-sample-seconds must be above 0 and at most the soak's length "
+                              f"({args.soak_minutes * 60:g} s), got {args.soak_sample_seconds:g}")
         if args.json != "-":
             print(f"soak: the service {args.soak_minutes:g} min on the looping fixture (raw path's stand-in), a sample "
                   f"every {args.soak_sample_seconds:g} s:", flush=True)
@@ -226,8 +231,9 @@ def run(args):
                   f"the last (max {sk['cycle_p99_us_max']:.0f}); {sk['deadline_misses']} deadline misses in "
                   f"{sk['cycles']} cycles; "
                   f"{sk['counter_errors']} counter errors ({sk['trace_loops_played']} loops of the trace, whose alive "
-                  f"counters jump where it restarts), {sk['crc_errors']} CRC errors, {sk['rx_kernel_dropped']} "
-                  f"kernel drops; active faults seen {[hex(f) for f in sk['faults_active_seen']]}")
+                  f"counters jump where it restarts), {sk['crc_errors']} CRC errors; at least "
+                  f"{sk['frames_in_min_per_stretch']} input frames a stretch; active faults seen "
+                  f"{[hex(f) for f in sk['faults_active_seen']]}")
     if old is not None:
         from ..benchmarks.compare import compare
 

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from . import cpio
 
-APT_PACKAGES = ("qemu-system-x86", "linux-image-amd64", "busybox-static", "iproute2")
+APT_PACKAGES = ("qemu-system-x86", "linux-image-amd64", "busybox-static", "iproute2", "can-utils")
 VIRTIO_9P = ("virtio_ring", "virtio", "virtio_pci_modern_dev", "virtio_pci_legacy_dev", "virtio_pci", "netfs",
              "fscache", "9pnet", "9pnet_virtio", "9p")
 GUEST_ENV = "MUFRIC_VM_GUEST"
@@ -60,8 +60,10 @@ def guest_kernel():
 
 def availability() -> tuple[bool, str]:
     """(usable, why not) for booting the guest here."""
-    # ip: the guest runs the host's root, and makes its vcan interfaces with the host's ip (iproute2)
-    missing = [b for b in ("qemu-system-x86_64", "ip") if shutil.which(b, path=_SBIN_PATH) is None]
+    # the guest runs the host's root: it makes its vcan interfaces with the host's ip (iproute2) and plays and
+    # records with the host's can-utils
+    tools = ("qemu-system-x86_64", "ip", "canplayer", "candump")
+    missing = [b for b in tools if shutil.which(b, path=_SBIN_PATH) is None]
     if not Path("/bin/busybox").is_file() and shutil.which("busybox") is None:
         missing.append("busybox")
     if missing:
@@ -169,8 +171,7 @@ def run(job: str, out_dir, timeout_s: float = 600, mem_mb: int = 2048, smp: int 
         shutil.rmtree(out / "numba", ignore_errors=True)
         shutil.copytree(numba_cache, out / "numba")
     (out / "job.sh").write_text(job)
-    path = os.pathsep.join(dict.fromkeys([str(Path(sys.executable).parent), *os.environ.get("PATH", "").split(
-        os.pathsep), "/usr/sbin", "/usr/bin", "/sbin", "/bin"]))
+    path = os.pathsep.join(dict.fromkeys([str(Path(sys.executable).parent), *_SBIN_PATH.split(os.pathsep)]))
     (out / ".guest.sh").write_text(GUEST.format(out=shlex.quote(str(out)), env=GUEST_ENV, path=shlex.quote(path),
                                                 cwd=shlex.quote(str(Path(cwd or os.getcwd()).resolve()))))
     entries = build_initrd(ver, out)

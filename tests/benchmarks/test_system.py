@@ -35,8 +35,11 @@ def test_the_soak_samples_rss_cycle_times_and_counters_per_stretch():
     assert all(x["cycle_us"] and 0 < x["cycle_us"]["p50"] <= x["cycle_us"]["p99"] for x in sm)
     cyc = [x["cycles"] for x in sm]
     assert cyc[0] > 100 and cyc[0] < cyc[1] < cyc[2] <= r["cycles"]  # counters so far, not per stretch
-    assert all(x["crc_errors"] == 0 and x["rx_kernel_dropped"] == 0 for x in sm)
+    assert all(x["crc_errors"] == 0 for x in sm)
+    assert sm[0]["frames_in"] < sm[1]["frames_in"] < sm[2]["frames_in"]  # fed throughout
     s = soak_summary(r)
     assert s["samples"] == 3 and s["cycles"] == cyc[2] and s["minutes"] == 0.05
     assert s["rss_growth_mb"] == sm[-1]["rss_mb"] - sm[0]["rss_mb"]
     assert s["cycle_p99_us_max"] >= max(s["cycle_p99_us_first"], s["cycle_p99_us_last"])
+    fed = [b["frames_in"] - a["frames_in"] for a, b in zip(sm, sm[1:], strict=False)]
+    assert s["frames_in_min_per_stretch"] == min(fed) > 0

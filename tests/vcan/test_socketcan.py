@@ -3,7 +3,7 @@ E2E, agreement with the offline replay, error frames, interface down/up, latency
 
 One daemon serves the functional tests (the guest pays ~50 s per numba process). Judged by the daemon's
 own counters and by what a recorder captured, not by wall-clock: the guest is 20-50x slower than a car's
-gateway, so the daemon runs at 100 Hz there.
+gateway, so the daemon runs at 500 Hz there (RATE below), and can-utils play and record at real speed.
 """
 
 import json
@@ -80,8 +80,10 @@ def native_at_rate(directory: Path) -> str:
 
 
 def at_rate(src: Path, dst: Path, profile: str) -> Path:
-    """``src`` (a native 1 kHz trace) with every 1000/RATE-th sample of each message, re-encoded (counters and
-    E2E CRCs consecutive again) with ``profile``; foreign and error frames are dropped."""
+    """``src`` (a native 1 kHz trace) with the samples of every 1000/RATE-th millisecond, re-encoded (counters
+    and E2E CRCs consecutive again) with ``profile``; foreign and error frames are dropped. Kept on the time
+    grid, not by each message's own count: a sample's IMU and torque frames stay together (counted per message,
+    a slice that starts between the two pairs each IMU frame with the next millisecond's torques)."""
     import io
 
     from mufric_ecu.config.profile import load_profile
@@ -93,12 +95,11 @@ def at_rate(src: Path, dst: Path, profile: str) -> Path:
     text = io.StringIO()
     write_csv(decode_inputs(read_candump(src), prof), text)
     lines = text.getvalue().splitlines()
-    seen: dict[str, int] = {}
     keep = [lines[0]]
     for ln in lines[1:]:
-        ident = ln.split(",", 2)[1]
-        seen[ident] = seen.get(ident, 0) + 1
-        if (seen[ident] - 1) % (1000 // RATE) == 0:
+        sec, _, frac = ln.split(",", 1)[0].partition(".")
+        ms = (int(sec) * 1_000_000 + int(frac.ljust(6, "0"))) // 1000
+        if ms % (1000 // RATE) == 0:
             keep.append(ln)
     csv_path = dst.with_suffix(".csv")
     csv_path.write_text("\n".join(keep) + "\n")
@@ -281,6 +282,7 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     from mufric_ecu.config.profile import load_profile
     from mufric_ecu.config.vehicle import load_vehicle
     from mufric_ecu.dbc import codec
+    from mufric_ecu.dbc.database import native_dbc
     from mufric_ecu.offline.decode import decode_outputs
     from mufric_ecu.runtime.cycle import Cycle
     from mufric_ecu.runtime.offline import replay_offline
@@ -292,11 +294,10 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     n_profile = int(np.isin(ids, PROFILE_IDS).sum())
     n_foreign = int(np.isin(ids, FOREIGN_IDS).sum())
     before = daemon.snapshot()
-    dump = Candump(CHANNEL, tmp_path / "rec.log")
-    played = canplay(trace, CHANNEL)
-    recd = read_candump(dump.stop())
+    with Candump(CHANNEL, tmp_path / "rec.log") as dump:
+        canplay(trace, CHANNEL)
+        recd = read_candump(dump.stop())
     after = daemon.snapshot()
-    assert played["sent"] == trace.n
     rid = _ids(recd)
     rec_in = np.isin(rid, PROFILE_IDS)
     # the recorder saw every input frame played (candump's 8 MB socket buffer), so the inputs it recorded are
@@ -345,7 +346,8 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     rx_t = recd.frames.t_ns[: recd.n][rec_in]
     lsb = _lsb(outs.columns)
     for oid in (0x180, 0x181):
-        cols = np.flatnonzero(~np.isnan(offd.values[offd.ids == oid]).all(axis=0))
+        cols = np.array([outs.columns.index(sg.name) for sg in native_dbc().get_message_by_frame_id(oid).signals
+                         if sg.name in outs.columns])  # every signal of the message but its CRC and counter
         off_v = offd.values[offd.ids == oid][:, cols]
         assert off_v.shape[0] == len(n_in)  # one frame of each per offline cycle
         # the frames of the cycles while the inputs came: before them the daemon idled on its timer with its inputs
@@ -385,9 +387,9 @@ def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
     time.sleep(2.0)
     _slice(FIXTURE, tmp_path / "raw.log", 1.0, 1.5)
     trace = read_candump(at_rate(tmp_path / "raw.log", tmp_path / "in.log", daemon.profile))
-    dump = Candump(CHANNEL, tmp_path / "rec.log")
-    canplay(trace, CHANNEL)
-    recd = read_candump(dump.stop())
+    with Candump(CHANNEL, tmp_path / "rec.log") as dump:
+        canplay(trace, CHANNEL)
+        recd = read_candump(dump.stop())
     after = daemon.snapshot()
     assert daemon.proc.poll() is None
     lk_b, lk_a = before["link"], after["link"]
@@ -416,12 +418,13 @@ def _fmt(x):
 
 
 # The latency budget, as ratios to the floor measured in the same run (absolute figures in an emulated guest say
-# nothing about a gateway). Measured in the guest (CI-class 2-core host, TCG), three runs: the fixture slice
-# (~2900 answers) p50 1.92x / 2.18x / 3.58x, p99 1.45x / 0.79x / 1.24x; the Ford slice (113 answers: its p99
-# is the second largest) p50 1.68x / 2.50x / 1.33x, p99 1.72x / 4.14x / 0.96x. The floor's own median moved
-# between 1.0 and 2.8 ms across the runs, which moves the ratios. The budget: p50 within 6x and p99 within 8x
-# (about 1.7 and 1.9 times the largest seen); a daemon that stopped answering on its input (a timer-only step,
-# lost frames) answers a 10 ms period late or more at the guest's 100 Hz.
+# nothing about a gateway). Measured in the guest (CI-class 2-core host, TCG), canplayer at real speed, four
+# runs: the fixture slice at 500 Hz (1047-1182 answers) p50 0.75x / 0.54x / 1.51x / 1.49x, p99 0.43x / 0.37x /
+# 1.03x / 1.76x; the Ford log at 200 Hz (285-371 answers) p50 1.51x / 2.52x / 1.54x / 1.13x, p99 3.32x / 3.10x /
+# 3.19x / 1.95x (the emulated Python responder is no faster than the daemon there). The budget, set on the
+# earlier runs at a tenth of the speed (p99 up to 4.14x): p50 within 6x and p99 within 8x, 2.4 times the
+# largest p99 since; a daemon that stopped answering on its input (a timer-only step, lost frames) answers a
+# period late or more.
 MAX_RATIO_P50 = 6.0
 MAX_RATIO_P99 = 8.0
 
@@ -455,9 +458,8 @@ def test_latency_on_a_verification_fixture(daemon, tmp_path):
     # attached to the shared daemon (native profile, input-synchronised): one numba process fewer in the guest
     _slice(FIXTURE, tmp_path / "raw.log", 8.5, 11.5)
     at_rate(tmp_path / "raw.log", tmp_path / "fixture3s.log", daemon.profile)
-    rep = _latency(tmp_path / "fixture3s.log", "sixdof_40kmh_braking", daemon.profile, "bmw_320i", tmp_path, 0x100,
-                   attach=True)
-    assert rep["played"]["dropped"] == 0
+    _latency(tmp_path / "fixture3s.log", "sixdof_40kmh_braking", daemon.profile, "bmw_320i", tmp_path, 0x100,
+             attach=True)
     assert daemon.proc.poll() is None
 
 
