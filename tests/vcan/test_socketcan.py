@@ -271,9 +271,10 @@ def match_live_to_offline(live_t, live_v, rx_t, off_n, off_v, lsb, window):
 MATCH_WINDOW = 24
 # Live frames that may equal no offline cycle: a live cycle that drains one of a sample's two frames (IMU and
 # torques) without the other sends a state that the replay, whose cycle grid splits the samples elsewhere, need
-# not have (the suspected cause: in one guest run's recording 5 of the 7 unmatched frames of 0x180, of 1196,
-# and the one of 0x181 came with half a sample on the bus before them; another run had 4 of 1133 and 0). Each
-# was a step or a few apart in the utilisation and excitation. More than 1.5 % is a failure.
+# not have (the suspected cause; the IMU frame comes 0.1 ms before the torques). With the traces decimated on
+# the time grid: 2 of 1375 frames of 0x180 and 1 of 0x181 in a guest run; before, with each IMU frame paired
+# with the next millisecond's torques by a per-message decimation, 4 of 1133 to 12 of 1767 (0.7 %). Each was a
+# step or a few apart in the utilisation and excitation. More than 1.5 % is a failure.
 MAX_UNMATCHED_SHARE = 0.015
 
 
