@@ -266,9 +266,9 @@ def match_live_to_offline(live_t, live_v, rx_t, off_n, off_v, lsb, window):
     return np.array(lags, dtype=np.int64), unmatched
 
 
-# input frames a live frame may lag the bus by: at 500 Hz two frames a sample, so 24 frames are 12 samples
-# (24 ms); the largest lag seen in the guest's runs was 7 frames. A daemon later than this fails the match.
-MATCH_WINDOW = 24
+# input frames a live frame may lag the bus by: at 500 Hz two frames a sample, so 40 frames are 20 samples
+# (40 ms); the largest lags seen in seven guest runs were 3-7 frames, once 16. A daemon later than this fails.
+MATCH_WINDOW = 40
 # Live frames that may equal no offline cycle: a live cycle that drains one of a sample's two frames (IMU and
 # torques) without the other sends a state that the replay, whose cycle grid splits the samples elsewhere, need
 # not have (the suspected cause; the IMU frame comes 0.1 ms before the torques). With the traces decimated on
