@@ -272,9 +272,9 @@ MATCH_WINDOW = 40
 # Live frames that may equal no offline cycle: a live cycle that drains one of a sample's two frames (IMU and
 # torques) without the other sends a state that the replay, whose cycle grid splits the samples elsewhere, need
 # not have (the suspected cause; the IMU frame comes 0.1 ms before the torques). With the traces decimated on
-# the time grid: 2 of 1375 frames of 0x180 and 1 of 0x181 in a guest run; before, with each IMU frame paired
-# with the next millisecond's torques by a per-message decimation, 4 of 1133 to 12 of 1767 (0.7 %). Each was a
-# step or a few apart in the utilisation and excitation. More than 1.5 % is a failure.
+# the time grid: 2 of 1375, 0 of 1226 and 8 of 1243 frames of 0x180 in three guest runs; before, with each
+# IMU frame paired with the next millisecond's torques by a per-message decimation, 4 of 1133 to 12 of 1767
+# (0.7 %). Each was a step or a few apart in the utilisation and excitation. More than 1.5 % is a failure.
 MAX_UNMATCHED_SHARE = 0.015
 
 
