@@ -3,9 +3,8 @@ candump lines, the CSV reader of `encode`, and the profile, vehicle and model lo
 crashes; a rejection is the package's own error (MufricError) with a one-line message; nothing non-finite
 and no friction value without a status that carries one ever reaches the output frames.
 
-Examples per target: MUFRIC_FUZZ_EXAMPLES (default 200, CI). The opt-in run (docs/testing.md) sets it high:
-
-    MUFRIC_FUZZ_EXAMPLES=100000 pytest tests/fuzz -p no:cacheprovider
+Examples per target: MUFRIC_FUZZ_EXAMPLES (default 200, CI), or per target MUFRIC_FUZZ_<TARGET> (CODEC, CYCLE,
+CANDUMP, CSV, PROFILE, VEHICLE, MODEL). The opt-in run (`scripts/fuzz-long`, docs/testing.md) sets them high.
 """
 
 import json
@@ -32,13 +31,28 @@ from mufric_ecu.offline.encode import encode_csv
 from mufric_ecu.resources import data_dir
 
 N = int(os.environ.get("MUFRIC_FUZZ_EXAMPLES", "200"))
-FUZZ = settings(max_examples=N, deadline=None, derandomize=N <= 200, database=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
-                                       HealthCheck.data_too_large])
+
+
+def fuzz(target: str) -> settings:
+    """The settings of one target: its example count, derandomised at CI's count (the same examples each run)."""
+    n = int(os.environ.get(f"MUFRIC_FUZZ_{target.upper()}", N))
+    return settings(max_examples=n, deadline=None, derandomize=n <= 200, database=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture,
+                                           HealthCheck.data_too_large])
+
+
 V = load_vehicle()
 NATIVE = load_profile("native", V)
 FORD_V = load_vehicle("ford_fusion_2017")
 FORD = load_profile("ford_fusion_2017", FORD_V)
+LAYOUTS = (NATIVE.layout(), FORD.layout())
+
+
+@pytest.fixture(scope="module")
+def scratch(tmp_path_factory):
+    """One directory for a target's files: each example overwrites them (a directory per example is most of
+    the cost of the long run)."""
+    return tmp_path_factory.mktemp("fz")
 IDS = [ID_IN, ID_TORQUE, 0x091, 0x092, 0x217, 0x076, 0x123, 0x7FF]
 
 
@@ -63,12 +77,11 @@ def _rows(frames):
     return rows, t
 
 
-@FUZZ
+@fuzz("codec")
 @given(frames_st)
 def test_codec_decodes_any_frames_without_inf(frames):
     rows, t = _rows(frames)
-    for profile in (NATIVE, FORD):
-        lay = profile.layout()
+    for lay in LAYOUTS:
         out = np.empty((len(frames), max(lay.n_slots, 1)))
         row_msg = np.empty(len(frames), np.int64)
         cs = codec.new_codec_state(lay.msg_i.shape[0])
@@ -77,7 +90,7 @@ def test_codec_decodes_any_frames_without_inf(frames):
         assert (cs[:-1, codec.MS_RX] >= 0).all() and cs[-1, codec.CS_FRAMES] == len(frames)
 
 
-@FUZZ
+@fuzz("cycle")
 @given(frames_st, st.integers(0, 5))
 def test_the_cycle_never_sends_inf_or_a_value_without_its_status(frames, seed):
     from mufric_ecu.canio.candump import Trace
@@ -115,12 +128,12 @@ _TRACE, _TRACE_PATH = _valid_lines()
 _LINES = [f"(1487341883.{i:06d}) can0 091#7F247EDD7388F000" for i in range(40)]
 
 
-@FUZZ
+@fuzz("candump")
 @given(st.lists(st.one_of(st.sampled_from(_LINES), st.text(max_size=80),
                           st.builds(lambda a, b: a[: len(a) // 2] + b, st.sampled_from(_LINES), st.text(max_size=20))),
                 min_size=1, max_size=40), st.booleans())
-def test_candump_reader_is_lenient_or_names_the_line(tmp_path_factory, lines, strict):
-    p = tmp_path_factory.mktemp("fz") / "t.log"
+def test_candump_reader_is_lenient_or_names_the_line(scratch, lines, strict):
+    p = scratch / "t.log"
     p.write_text("\n".join(lines) + "\n", encoding="utf-8", errors="surrogateescape")
     try:
         tr = read_candump(p, strict=strict)
@@ -139,10 +152,11 @@ cell = st.one_of(st.sampled_from(["", "nan", "inf", "-inf", "1e400", "0x100", "0
                  st.text(max_size=8), st.floats(allow_nan=True, allow_infinity=True).map(repr))
 
 
-@FUZZ
+@fuzz("csv")
 @given(st.lists(st.lists(cell, min_size=0, max_size=16).map(",".join), max_size=8), st.booleans())
-def test_encode_csv_reader_rejects_with_a_clear_error(tmp_path_factory, rows, with_header):
-    d = tmp_path_factory.mktemp("fz")
+def test_encode_csv_reader_rejects_with_a_clear_error(scratch, rows, with_header):
+    d = scratch
+    (d / "out.log").unlink(missing_ok=True)  # what an earlier example wrote must not read as this one's
     p = d / "in.csv"
     p.write_text("\n".join(([_CSV_HEAD] if with_header else []) + [_CSV_ROW] + rows) + "\n")
     try:
@@ -187,29 +201,38 @@ def _load_vehicle(p):
     estimator_config(load_vehicle(p))
 
 
-@pytest.mark.parametrize("kind, name, load", [("profiles", "native", _load_profile),
-                                              ("vehicles", "bmw_320i", _load_vehicle)])
-@FUZZ
-@given(data=st.data())
-def test_profile_and_vehicle_loaders_reject_with_a_clear_error(tmp_path_factory, kind, name, load, data):
+def _loader_test(kind, name, load, target):
     base = (data_dir(kind) / f"{name}.yaml").read_text()
-    p = tmp_path_factory.mktemp("fz") / f"{name}.yaml"
-    p.write_text(_mutated_yaml(base, data))
-    try:
-        load(p)
-    except MufricError as exc:
-        _one_line_error(exc)
+
+    @fuzz(target)
+    @given(data=st.data())
+    def run(scratch, data):
+        p = scratch / f"{name}.yaml"
+        p.write_text(_mutated_yaml(base, data))
+        try:
+            load(p)
+        except MufricError as exc:
+            _one_line_error(exc)
+
+    return run
 
 
-@FUZZ
+test_profile_loader_rejects_with_a_clear_error = _loader_test("profiles", "native", _load_profile, "profile")
+test_vehicle_loader_rejects_with_a_clear_error = _loader_test("vehicles", "bmw_320i", _load_vehicle, "vehicle")
+
+
+_MODEL = (data_dir("models") / "song_mlp_bmw_320i.json").read_text()
+
+
+@fuzz("model")
 @given(st.data())
-def test_model_loader_rejects_with_a_clear_error(tmp_path_factory, data):
-    d = json.loads((data_dir("models") / "song_mlp_bmw_320i.json").read_text())
+def test_model_loader_rejects_with_a_clear_error(scratch, data):
+    d = json.loads(_MODEL)
     key = data.draw(st.sampled_from(sorted(d)))
     d[key] = data.draw(st.one_of(st.none(), st.integers(), st.floats(allow_nan=True, allow_infinity=True),
                                  st.text(max_size=5), st.lists(st.floats(allow_nan=True), max_size=3),
                                  st.just([[math.nan] * 3] * 2)))
-    p = tmp_path_factory.mktemp("fz") / "m.json"
+    p = scratch / "m.json"
     p.write_text(json.dumps(d) if data.draw(st.booleans()) else json.dumps(d)[: data.draw(st.integers(0, 200))])
     try:
         m = load_model(p)
