@@ -1,4 +1,4 @@
-/* ported-source-hash: 6a943dec8a945420 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: a689cbc97ffb7dbd (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -196,18 +196,19 @@ static void brush_invert(double u, double l, double *s_out, double *mu_out) {
 }
 
 static void fusion_wheel(double u, double eps, double mu_a, double l, double sigma, double mu_nn, double w_nn, int gate,
-                         int degraded, double held_mu, double held_age, const double *p, double *mu_o, double *lo_o,
-                         double *hi_o, int *st_o, double *held_o, int *obs_o) {
+                         int degraded, double held_mu, double held_age, const double *p, double util_margin,
+                         double hi_util, double *mu_o, double *lo_o, double *hi_o, int *st_o, double *held_o,
+                         int *obs_o) {
     double mu_max = p[P_MU_MAX];
     *obs_o = 0;
     if (!fin(u)) { *mu_o = NAN; *lo_o = NAN; *hi_o = NAN; *st_o = ST_INVALID; *held_o = held_mu; return; }
-    double lo = pmin(pmax(u - p[P_UTIL_MARGIN], 0.0), mu_max);
+    double lo = pmin(pmax(u - util_margin, 0.0), mu_max);
     double hi = mu_max;
     if (gate && l >= p[P_MU_LIN_MIN]) {
         double s_h, mu_h;
-        brush_invert(u + p[P_HI_UTIL], l * (1.0 - p[P_HI_SLIP_REL]), &s_h, &mu_h);
+        brush_invert(u + hi_util, l * (1.0 - p[P_HI_SLIP_REL]), &s_h, &mu_h);
         if (fin(mu_h)) hi = mu_h;
-        if (sigma > p[P_SIGMA_PEAK]) hi = pmax(hi, p[P_SLIDE_RATIO] * u + p[P_HI_UTIL]);
+        if (sigma > p[P_SIGMA_PEAK]) hi = pmax(hi, p[P_SLIDE_RATIO] * u + hi_util);
     }
     hi = pmin(pmax(hi, lo), mu_max);
     int ok_st = degraded ? ST_DEGRADED : ST_VALID;
@@ -220,7 +221,7 @@ static void fusion_wheel(double u, double eps, double mu_a, double l, double sig
     }
     if (gate && fin(held_mu) && held_age <= p[P_HOLD]) {
         double est = pmin(pmax(held_mu, lo), hi);
-        double h2 = pmin(est + p[P_HI_UTIL] + p[P_WIDEN] * held_age, hi);
+        double h2 = pmin(est + hi_util + p[P_WIDEN] * held_age, hi);
         *mu_o = est; *lo_o = lo; *hi_o = h2; *st_o = ok_st; *held_o = held_mu;
         return;
     }
@@ -424,11 +425,19 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     int spinning = sliding && !(fabs(rr) < p[P_SLIDE_R_MAX] && x[X_SLIDE_S] <= p[P_SLIDE_WINDOW]);
     int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding;
     double phi = x[X_PHI], theta = x[X_THETA];
-    attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
-                    core && (standing || (moving && gentle)));
+    /* start-up: an expanding-window average of the reference until slower than tau_att (step.py stage 4) */
+    if (core) x[X_T_RUN] += dt;
+    int correct = core && (standing || (moving && gentle)) && x[X_T_RUN] >= VDOT_SETTLE_S;
+    double k_att = p[P_KATT];
+    if (correct) {
+        x[X_ATT_T] += dt;
+        k_att = pmax(k_att, dt / x[X_ATT_T]);
+    }
+    attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, k_att, correct);
     x[X_PHI] = phi;
     x[X_THETA] = theta;
     if (standing && core) {
+        x[X_BIAS_T] += dt;
         double kb = p[P_KBIAS];
         if (ok_p) x[X_BP] = x[X_BP] + kb * (sc[S_OUT6 + CH_P] - 0.0 - x[X_BP]);
         if (ok_q) x[X_BQ] = x[X_BQ] + kb * (sc[S_OUT6 + CH_Q] - 0.0 - x[X_BQ]);
@@ -436,6 +445,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     }
     if (ok_az && core && (standing || (moving && gentle)))
         x[X_BAZ] = x[X_BAZ] + p[P_KBIAS] * (sc[S_OUT6 + CH_AZ] - g * cos(phi) * cos(theta) - x[X_BAZ]);
+    int aligned = x[X_ATT_T] >= p[P_ATT_ALIGN];
+    double b_unc = p[P_GYRO_BIAS] * exp(-x[X_BIAS_T] * p[P_KBIAS] / p[P_DT]);  /* not yet learned */
 
     /* 5. per corner */
     int lt = p[P_LOAD_TRANSFER] != 0.0;
@@ -543,9 +554,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double u_f = pmin(mu_use, sqrt(rls_f[3 * i] * rls_f[3 * i] + rls_f[3 * i + 1] * rls_f[3 * i + 1]));
         double lin = NAN, sig = NAN;
         if (fin(kappa) && fin(alpha)) {
-            double k_dead = pmax(p[P_KAPPA_DEAD], p[P_VX_ERR] / pmax(fabs(vx), p[P_VMIN]));  /* grows at low speed */
+            double vden = pmax(fabs(vx), p[P_VMIN]);
+            double k_dead = pmax(p[P_KAPPA_DEAD], p[P_VX_ERR] / vden);  /* grows at low speed */
+            double a_dead = p[P_ALPHA_DEAD] + b_unc * (fabs(x_axle) + p[P_L]) / vden;  /* unlearned yaw-rate bias */
             double k2 = copysign(pmax(fabs(kappa) - k_dead, 0.0), kappa);
-            double a2 = copysign(pmax(fabs(alpha) - p[P_ALPHA_DEAD], 0.0), alpha);
+            double a2 = copysign(pmax(fabs(alpha) - a_dead, 0.0), alpha);
             double onek = pmax(1.0 + k2, 0.05), ta = tan(a2), lx = p[P_CKAPPA] * k2, ly = p[P_CALPHA] * ta;
             lin = sqrt(lx * lx + ly * ly) / onek;
             sig = sqrt(k2 * k2 + ta * ta) / onek;
@@ -588,6 +601,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     /* 7. fusion */
     int crossing = x[X_DROP_S] < p[P_L] / pmax(vx, p[P_VMIN]) + p[P_DROP_HOLD];  /* a friction drop crosses */
     int degraded_all = !ok_az || !ok_p || !ok_q;
+    double e_att = b_unc * (p[P_DT] / p[P_KATT] + fabs(vx) / p[P_G]);  /* an unlearned bias's attitude error */
     for (int i = 0; i < 4; i++) {
         double *o = out + i * N_OUT;
         o[O_MU_NN] = mu_nn;
@@ -604,6 +618,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (sc[S_TRANS + i] != 0.0) { eps = 0.0; lin = 0.0; }  /* the dwell neither counted nor restarted */
         else exc_s[i] = eps >= p[P_EPS_MIN] ? exc_s[i] + p[P_DT] : 0.0;
         if (exc_s[i] < p[P_EXC_DWELL]) eps = 0.0;
+        if (!aligned) { eps = 0.0; lin = 0.0; }  /* the gravity in the accelerations not yet known */
         /* split friction across the axle: this wheel slips far more than its partner */
         int split = !(n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0) &&
                     split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
@@ -613,8 +628,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double mu, lo, hi, held_mu;
         int st, observed;
         fusion_wheel(sc[S_U + i], eps, o[O_MU_A], lin, sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
-                     degraded, held[i], age, p, &mu, &lo, &hi, &st, &held_mu, &observed);
-        if (split) lo = 0.0;
+                     degraded, held[i], age, p, p[P_UTIL_MARGIN] + e_att, p[P_HI_UTIL] + e_att, &mu, &lo, &hi, &st,
+                     &held_mu, &observed);
+        if (split || !aligned) lo = 0.0;
         if (sc[S_TQU + i] > 0.0 && sc[S_FZI + i] > 0.0) lo = pmax(lo - sc[S_TQU + i] / sc[S_FZI + i], 0.0);
         held[i] = held_mu;
         double h = hi_lp[i];

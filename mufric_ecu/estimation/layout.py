@@ -22,8 +22,8 @@ ROAD = 4
  P_KSIDESLIP, P_HI_RISE,
  P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
  P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW,
- P_STEADY_RATIO, P_VX_ERR) = range(75)
-N_P_SCALARS = 75
+ P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS) = range(77)
+N_P_SCALARS = 77
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -37,9 +37,11 @@ N_LPF = 6
 N_RATES = 3  # differentiated gyro channels p, q, r
 
 # --- scalar state (state.x) -----------------------------------------------------------------------
+# X_T_RUN: time with the core inputs since start; X_ATT_T: time the attitude was corrected (its alignment);
+# X_BIAS_T: standstill time the gyro biases were learned (s)
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S,
- X_SLIDE_S) = range(15)
-N_X = 15
+ X_SLIDE_S, X_T_RUN, X_ATT_T, X_BIAS_T) = range(18)
+N_X = 18
 TI_T_PREV, TI_STEPS = range(2)
 NN_IN = 12
 
@@ -108,6 +110,8 @@ VALUE_FIELDS = tuple((name, (1,)) for name in (
     "V_FX", "V_FY", "V_AXK", "V_AYK", "V_AZK",  # filtered specific force; body accelerations (stage 3)
     "V_DELTA", "V_STEER_DEG", "V_VX", "V_VY", "V_VREF", "V_SLIPPING", "V_SLIDING", "V_SPINNING",  # stage 4
     "V_PHI", "V_THETA", "V_AX_OBS", "V_AY_OBS", "V_GATE_CAR", "V_NTQ", "V_MU_NN",  # stages 4-6
+    "V_ALIGNED",  # the attitude has converged since start (stage 4): slip-based estimation may answer
+    "V_BIAS_UNC",  # rad/s: the gyro biases' uncertainty left while not learned at standstill (stage 4)
 ))
 N_V = len(VALUE_FIELDS)
 
@@ -138,7 +142,8 @@ PI_TIMEOUT, PI_NN_SHAPE, PI_STILL_TIMEOUT = (PI_OFF[k][0] for k in ("timeout_ns"
 V_OFF, _ = _offsets(VALUE_FIELDS)
 (V_DT, V_FAULTS, V_OK_AX, V_OK_AY, V_OK_AZ, V_OK_P, V_OK_Q, V_OK_R, V_OK_ST, V_OK_W0, V_OK_W1, V_OK_W2, V_OK_W3, V_NW,
  V_CORE, V_PR, V_QR, V_RR, V_PD, V_QD, V_RD, V_FX, V_FY, V_AXK, V_AYK, V_AZK, V_DELTA, V_STEER_DEG, V_VX, V_VY, V_VREF,
- V_SLIPPING, V_SLIDING, V_SPINNING, V_PHI, V_THETA, V_AX_OBS, V_AY_OBS, V_GATE_CAR, V_NTQ, V_MU_NN) = (
+ V_SLIPPING, V_SLIDING, V_SPINNING, V_PHI, V_THETA, V_AX_OBS, V_AY_OBS, V_GATE_CAR, V_NTQ, V_MU_NN, V_ALIGNED,
+ V_BIAS_UNC) = (
     SF_V + V_OFF[n][0] for n, _ in VALUE_FIELDS)
 _check_names(globals(), V_OFF, SF_V)
 SI_DLAST_T, SI_HELD_T, SI_TI, SI_WLAST_T = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti", "w_last_t"))

@@ -16,6 +16,7 @@ from .layout import (
     P_A_THR,
     P_A_TOL,
     P_ALPHA_DEAD,
+    P_ATT_ALIGN,
     P_CALPHA,
     P_CAR,
     P_CKAPPA,
@@ -33,6 +34,7 @@ from .layout import (
     P_G,
     P_GE_X,
     P_GE_Y,
+    P_GYRO_BIAS,
     P_H,
     P_HI_RISE,
     P_HI_SLIP_REL,
@@ -122,7 +124,8 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_ALPHA_DEAD, "alpha_dead_rad"), (P_SLIDE_RATIO, "slide_peak_ratio"), (P_SIGMA_PEAK, "sigma_past_peak"),
            (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"),
            (P_SLIDE_R_MAX, "slide_yaw_rate_max_radps"), (P_SLIDE_WINDOW, "slide_window_s"),
-           (P_STEADY_RATIO, "steady_ratio"), (P_VX_ERR, "vx_err_mps"))
+           (P_STEADY_RATIO, "steady_ratio"), (P_VX_ERR, "vx_err_mps"), (P_ATT_ALIGN, "att_align_s"),
+           (P_GYRO_BIAS, "gyro_bias_max_radps"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"))

@@ -54,6 +54,9 @@ ATT_AY_MAX = 4.0
 # takes 0.3 s to it): the wheel signal restarted at speed (a spliced log, a gateway or ECU restart) and the
 # velocity observer starts again from the wheels, as at power-on, instead of reading the whole difference as slip
 RESTART_JUMP_MPS = 3.0
+# s: the wheel-speed derivative's low-pass (0.1 s, params P_KVDOT) starts from 0: after three time constants 5 % of
+# the acceleration is left in it, and only then does it serve as the attitude's pitch reference (start-up)
+VDOT_SETTLE_S = 0.3
 
 
 @njit(inline="always")
@@ -299,13 +302,23 @@ def stage_velocities(u, pf, sf):
     # tire limit, so the slow correction runs in gentle driving only.
     # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either.
     gentle = abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
+    # Start-up (a restart may come at speed): the attitude starts from the gravity reference, not from zero. Its
+    # gain is that of the reference's running average (dt / t_corrected) until that is slower than tau_att: an
+    # expanding window; aligned (and slip-based estimation allowed) once att_align_s of it are in
+    if core:
+        sf[x + L.X_T_RUN] += dt
+    correct = core and (standing or (moving and gentle)) and sf[x + L.X_T_RUN] >= VDOT_SETTLE_S
+    k_att = pf[p + L.P_KATT]
+    if correct:
+        sf[x + L.X_ATT_T] += dt
+        k_att = max(k_att, dt / sf[x + L.X_ATT_T])
     phi, theta = attitude_update(sf[x + L.X_PHI], sf[x + L.X_THETA], sf[L.V_PR], sf[L.V_QR], fx, fy, vx,
-                                 sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT],
-                                 core and (standing or (moving and gentle)))
+                                 sf[x + L.X_VDOT], rr, g, dt, k_att, correct)
     sf[x + L.X_PHI] = phi
     sf[x + L.X_THETA] = theta
     out6 = sc + L.S_OUT6
     if standing and core:
+        sf[x + L.X_BIAS_T] += dt
         kb = pf[p + L.P_KBIAS]
         if sf[L.V_OK_P] != 0.0:
             sf[x + L.X_BP] = bias_update(sf[x + L.X_BP], sf[out6 + L.CH_P], 0.0, kb)
@@ -330,6 +343,9 @@ def stage_velocities(u, pf, sf):
     sf[L.V_AX_OBS] = ax_obs
     sf[L.V_AY_OBS] = ay_obs
     sf[L.V_GATE_CAR] = _b(core and vx > pf[p + L.P_VMIN] and not spinning)
+    sf[L.V_ALIGNED] = _b(sf[x + L.X_ATT_T] >= pf[p + L.P_ATT_ALIGN])
+    # what the standstill learning has not yet removed of a bias up to gyro_bias_max (tau_bias = dt / k_bias)
+    sf[L.V_BIAS_UNC] = pf[p + L.P_GYRO_BIAS] * math.exp(-sf[x + L.X_BIAS_T] * pf[p + L.P_KBIAS] / pf[p + L.P_DT])
     sf[L.V_FAULTS] = faults
 
 
@@ -454,8 +470,11 @@ def stage_corner_friction(u, pf, sf, out):
         # the fusion's utilisation: the paper's RLS, or the fast one when it is lower (a friction drop)
         u_f = min(mu_use, mu_resultant(rls_f[i, RLS_MUX], rls_f[i, RLS_MUY]))
         # the slip ratio's uncertainty grows as the speed falls: the observer's absolute error over v_x
-        k_dead = max(pf[p + L.P_KAPPA_DEAD], pf[p + L.P_VX_ERR] / max(abs(vx), pf[p + L.P_VMIN]))
-        lin, sig = slip_lin_util(kappa, alpha, pf[p + L.P_CKAPPA], pf[p + L.P_CALPHA], k_dead, pf[p + L.P_ALPHA_DEAD])
+        vden = max(abs(vx), pf[p + L.P_VMIN])
+        k_dead = max(pf[p + L.P_KAPPA_DEAD], pf[p + L.P_VX_ERR] / vden)
+        # an unlearned yaw-rate bias b moves the slip angle by (x_axle + v_y's share, at most L) b / v_x
+        a_dead = pf[p + L.P_ALPHA_DEAD] + sf[L.V_BIAS_UNC] * (abs(x_axle) + pf[p + L.P_L]) / vden
+        lin, sig = slip_lin_util(kappa, alpha, pf[p + L.P_CKAPPA], pf[p + L.P_CALPHA], k_dead, a_dead)
         lin_now = lin
         # averaged over the fast RLS's window: the inversion compares utilisation and slip of one time span
         kf = 1.0 - pf[p + L.P_LAMBDA_FAST]
@@ -532,6 +551,10 @@ def stage_fusion(t_ns, pf, sf, si, out):
     exc_s = L.SF_EXC
     held_t = L.SI_HELD_T
     degraded_all = sf[L.V_OK_AZ] == 0.0 or sf[L.V_OK_P] == 0.0 or sf[L.V_OK_Q] == 0.0
+    aligned = sf[L.V_ALIGNED] != 0.0
+    # an unlearned roll/pitch-rate bias b tilts the attitude by b tau_att against its correction, a yaw-rate bias
+    # the roll reference a_y = v_x r by v_x b / g: gravity leaks into the utilisation by as many units of g
+    e_att = sf[L.V_BIAS_UNC] * (pf[p + L.P_DT] / pf[p + L.P_KATT] + abs(vx) / pf[p + L.P_G])
     # a friction drop is crossing the wheelbase: the 6-DoF method shares the body's deceleration by load, so
     # the front that met it is credited with the rears' grip; no wheel is observed, held values are stale
     crossing = sf[x + L.X_DROP_S] < pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN]) + pf[p + L.P_DROP_HOLD]
@@ -564,6 +587,9 @@ def stage_fusion(t_ns, pf, sf, si, out):
             sf[exc_s + i] = 0.0
         if sf[exc_s + i] < pf[p + L.P_EXC_DWELL]:
             eps = 0.0
+        if not aligned:  # the gravity in the accelerations is not known yet: neither estimate nor bounds
+            eps = 0.0
+            lin = 0.0
         # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
         # that slips much more per utilisation than its partner is credited with more than it gives
         # (where the torques share the axle's force its wheels carry their own forces: no guard needed)
@@ -578,10 +604,10 @@ def stage_fusion(t_ns, pf, sf, si, out):
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
             sf[sc + L.S_U + i], eps, out[i, L.O_MU_A], lin, sf[sc + L.S_SIG + i], mu_nn,
             pf[p + L.P_W_NN], gate_car, degraded, sf[held + i], age, pf[p + L.P_EPS_MIN], pf[p + L.P_MU_LIN_MIN],
-            pf[p + L.P_MU_MAX], pf[p + L.P_UTIL_MARGIN], pf[p + L.P_HI_UTIL], pf[p + L.P_HI_SLIP_REL],
+            pf[p + L.P_MU_MAX], pf[p + L.P_UTIL_MARGIN] + e_att, pf[p + L.P_HI_UTIL] + e_att, pf[p + L.P_HI_SLIP_REL],
             pf[p + L.P_SLIDE_RATIO], pf[p + L.P_SIGMA_PEAK], pf[p + L.P_HOLD], pf[p + L.P_WIDEN])
-        if split:
-            lo = 0.0  # its utilisation is the axle's, not its own: no lower bound
+        if split or not aligned:
+            lo = 0.0  # its utilisation is the axle's, not its own (or the gravity in it unknown): no lower bound
         if sf[sc + L.S_TQU + i] > 0.0 and sf[sc + L.S_FZI + i] > 0.0:  # the torque signals' error on the shared force
             lo = max(lo - sf[sc + L.S_TQU + i] / sf[sc + L.S_FZI + i], 0.0)
         sf[held + i] = held_mu

@@ -35,6 +35,12 @@ SCALARS = {
     "c_kappa": (20.0, 1.0, 100.0, "nominal longitudinal slip stiffness per unit load, C_kappa/F_z"),
     "c_alpha": (15.0, 1.0, 100.0, "nominal cornering stiffness per unit load, C_alpha/F_z (1/rad)"),
     "tau_att_s": (2.0, 0.05, 100.0, "roll/pitch complementary filter: correction time constant"),
+    "att_align_s": (0.5, 0.0, 10.0, "start-up: roll/pitch are the average of the gravity reference over this much "
+                    "gentle driving or standstill (an expanding window, then tau_att_s); until then nothing "
+                    "slip-based is observable and there is no lower bound (docs/estimator.md, start-up)"),
+    "gyro_bias_max_radps": (0.0087, 0.0, 0.2, "the gyro biases before they are learned at standstill (0.5 deg/s, "
+                            "an automotive MEMS spec over temperature); what is left of it, exp(-t_still / "
+                            "tau_bias_s), widens the bounds by its attitude error and the slip angle's dead band"),
     "tau_steer_offset_s": (5.0, 0.1, 1000.0, "steering-wheel offset learning time constant (straight driving)"),
     "tau_bias_s": (5.0, 0.1, 1000.0, "bias learning time constant (standstill / steady driving)"),
     "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),

@@ -55,6 +55,7 @@ class ReferenceEstimator:
         self.vref_prev = 0.0
         self.vdot = 0.0
         self.init = False
+        self.t_run = self.att_t = self.bias_t = 0.0  # core time, attitude-correction time, standstill learning time
         self.steer_off = 0.0
         self.t_prev = 0
         self.steps = 0
@@ -151,8 +152,11 @@ class ReferenceEstimator:
         th = self.theta_pitch + (w[1] * cp - w[2] * sp) * dt
         # attitude references hold in gentle driving, not in a slide (a_y != v_x r)
         gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
-        if core and (standing or (moving and gentle)):
-            k = p[L.P_KATT]
+        # start-up: the reference's expanding-window average until slower than tau_att (step.py stage 4)
+        self.t_run += dt if core else 0.0
+        if core and (standing or (moving and gentle)) and self.t_run >= 0.3:  # step.py VDOT_SETTLE_S
+            self.att_t += dt
+            k = max(p[L.P_KATT], dt / self.att_t)
             s_phi = min(max((filt["ay"] - self.vx * r) / (g * max(math.cos(th), 0.5)), -0.5), 0.5)
             s_th = min(max((self.vdot - filt["ax"]) / g, -0.5), 0.5)
             phi += k * (math.asin(s_phi) - phi)
@@ -160,6 +164,7 @@ class ReferenceEstimator:
         self.phi = min(max(phi, -0.5), 0.5)
         self.theta_pitch = min(max(th, -0.5), 0.5)
         if standing and core:
+            self.bias_t += dt
             kb = p[L.P_KBIAS]
             for n in ("p", "q"):
                 if ok[n]:
@@ -168,6 +173,8 @@ class ReferenceEstimator:
         if ok["az"] and core and (standing or (moving and gentle)):  # vertical offset, also in gentle driving
             self.bias["az"] += p[L.P_KBIAS] * (filt["az"] - g * math.cos(self.phi) * math.cos(self.theta_pitch)
                                                - self.bias["az"])
+        aligned = self.att_t >= p[L.P_ATT_ALIGN]
+        b_unc = p[L.P_GYRO_BIAS] * math.exp(-self.bias_t * p[L.P_KBIAS] / p[L.P_DT])  # not yet learned
         # corners
         out = np.full((5, L.N_OUT), math.nan)
         dF = K.load_transfer(ax_o, ay_o, p[L.P_M], p[L.P_H], p[L.P_L], p[L.P_LW], p[L.P_LOAD_TRANSFER] != 0)
@@ -227,8 +234,10 @@ class ReferenceEstimator:
                 kappa = alpha = math.nan
             u_f = min(mu_use, math.hypot(*self.theta_fast[i]))
             u_fused[i] = 0.0 if spinning else u_f  # a spin: no lower bound (the inversion below still runs)
-            k_dead = max(p[L.P_KAPPA_DEAD], p[L.P_VX_ERR] / max(abs(self.vx), p[L.P_VMIN]))  # grows at low speed
-            l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], k_dead, p[L.P_ALPHA_DEAD])
+            vden = max(abs(self.vx), p[L.P_VMIN])
+            k_dead = max(p[L.P_KAPPA_DEAD], p[L.P_VX_ERR] / vden)  # grows at low speed
+            a_dead = p[L.P_ALPHA_DEAD] + b_unc * (abs(p[L.P_LF] if i < 2 else -p[L.P_LR]) + p[L.P_L]) / vden
+            l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], k_dead, a_dead)
             kf = 1.0 - p[L.P_LAMBDA_FAST]  # averaged over the fast RLS's window
             if math.isfinite(l_now) and math.isfinite(self.lin_lp[i][0]):
                 self.lin_lp[i] = (self.lin_lp[i][0] + kf * (l_now - self.lin_lp[i][0]),
@@ -257,8 +266,10 @@ class ReferenceEstimator:
         if p[L.P_W_NN] > 0 and gate and not sliding and n_w == 4 and ok["st"]:
             x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], steer_deg]
             mu_nn = K.mlp_forward(*self.nn, x, p[L.P_NN_MARGIN])
+        # an unlearned gyro bias's attitude error, in units of g (step.py stage_fusion)
+        e_att = b_unc * (p[L.P_DT] / p[L.P_KATT] + abs(self.vx) / p[L.P_G])
         fc = {"eps_min": p[L.P_EPS_MIN], "lin_min": p[L.P_MU_LIN_MIN], "mu_max": p[L.P_MU_MAX],
-              "util": p[L.P_UTIL_MARGIN], "hi_util": p[L.P_HI_UTIL], "hi_slip": p[L.P_HI_SLIP_REL],
+              "util": p[L.P_UTIL_MARGIN] + e_att, "hi_util": p[L.P_HI_UTIL] + e_att, "hi_slip": p[L.P_HI_SLIP_REL],
               "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
         degraded_all = not (ok["az"] and ok["p"] and ok["q"])
         crossing = self.drop_s < p[L.P_L] / max(self.vx, p[L.P_VMIN]) + p[L.P_DROP_HOLD]  # a friction drop
@@ -274,7 +285,7 @@ class ReferenceEstimator:
             # the excitation counts once it has stood at eps_min for the dwell
             if not trans[i]:  # off the steady state the dwell is neither counted nor restarted
                 self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
-            eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] and not trans[i] else 0.0
+            eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] and not trans[i] and aligned else 0.0
             # split friction across the axle: this wheel slips far more than its partner
             # with the torque share the axle's wheels carry their own forces: no split guard
             split = not (n_tq > 0 and tq_on[i] and tq_on[i ^ 1]) and K.split_axle(
@@ -284,10 +295,10 @@ class ReferenceEstimator:
             if split:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
-                u_fused[i], 0.0 if split else eps, o[L.O_MU_A], 0.0 if trans[i] else lin[i], sig[i], mu_nn,
-                p[L.P_W_NN], gate,
+                u_fused[i], 0.0 if split else eps, o[L.O_MU_A], 0.0 if trans[i] or not aligned else lin[i], sig[i],
+                mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)
-            if split:
+            if split or not aligned:
                 lo = 0.0
             if tq_unc[i] > 0 and planar[i][3] > 0:  # the torques' error on the shared force (step.py)
                 lo = max(lo - tq_unc[i] / planar[i][3], 0.0)

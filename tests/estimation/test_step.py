@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mufric_ecu.config.inputs import IN_AY, IN_AZ, IN_STEER_DEG, IN_TQ_FL, IN_W_FL, IN_YAW_RATE, N_INPUTS
+from mufric_ecu.config.inputs import IN_AX, IN_AY, IN_AZ, IN_STEER_DEG, IN_TQ_FL, IN_W_FL, IN_YAW_RATE, N_INPUTS
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.constants import F_BODY_SLIDING, ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
@@ -45,6 +45,12 @@ def drive(n, ax_fn, *args, **kw):
 def estimator(timeouts=None, **over):
     to = timeouts if timeouts is not None else np.full(N_INPUTS, 10 * MS, np.int64)
     return Estimator(VEH, timeout_ns=to, overrides=over)
+
+
+def started(**over):
+    """An estimator that needs no start-up alignment: these drives start level, at the attitude it starts from
+    (zero), and brake or slide within the alignment time (start-up has its own tests below)."""
+    return estimator(att_align_s=0.0, **over)
 
 
 def assert_matches_reference(est, runs):
@@ -140,7 +146,7 @@ def test_step_matches_reference_through_a_slide_its_window_and_a_spin():
 
 def _slide_run(inject, n=4000):
     """Spinning wheels (+30 % slip) and a_y 2 m/s^2 at 20 m/s; the yaw rate as ``inject`` sets it."""
-    est = estimator()
+    est = started()
     rows = []
     for t, u, ut in drive(n, lambda k: 0.0, lambda k: 2.0, lambda k: 0.3 if k > 200 else 0.0, inject=inject):
         f = est.step(t, u, ut)
@@ -161,7 +167,8 @@ def test_in_a_slide_v_y_integrates_and_friction_stays_observable_for_the_window(
     # (the yaw rate's step at 1000 differentiates into a yaw-acceleration spike: a friction drop, held)
     within = [r[3] for r in rows[1500:2900]]
     assert np.mean([np.all(s == ST_VALID) for s in within]) > 0.9
-    assert all(np.all(r[4] > 0.1) for r in rows[1500:2900])
+    # a lower bound, not a spin's 0 (u 0.2; the unlearned gyro bias's attitude error takes 0.035 more off it)
+    assert all(np.all(r[4] > 0.05) for r in rows[1500:2900])
     after = rows[3100:4000]
     assert all(np.all(r[3] == ST_NOT_OBSERVABLE) and np.all(r[4] == 0.0) for r in after)
 
@@ -314,7 +321,7 @@ def test_friction_drop_while_braking_stops_observing_until_the_rear_axle_has_cro
     from mufric_ecu.estimation.layout import P_DROP_HOLD, P_L, X_DROP_S
 
     def run(ax_after, slip_after):
-        est = estimator()
+        est = started()
         st, xs = [], []
         for t, u, ut in drive(3000, lambda k: 0.0 if k < 500 else (-8.0 if k < 2000 else ax_after),
                               slip_fn=lambda k: 0.0 if k < 500 else (-0.1 if k < 2000 else slip_after), noise=0.01):
@@ -345,14 +352,14 @@ def test_missing_and_stale_inputs():
         return inject
 
     # steering missing: front wheels DEGRADED while excited, rear stay VALID
-    est = estimator()
+    est = started()
     for t, u, ut in drive(2500, lambda k: -6.0 if k > 500 else 0.0, slip_fn=lambda k: -0.08 if k > 500 else 0.0,
                           inject=kill(IN_STEER_DEG, 0, 10**9)):
         est.step(t, u, ut)
     st_ = list(est.out[:4, O_STATUS])
     assert st_[0] == st_[1] == ST_DEGRADED and st_[2] == st_[3] == ST_VALID
     # core input (yaw rate) lost: every wheel INVALID with NaN values; back within a few cycles after recovery
-    est = estimator()
+    est = started()
     seen_invalid = False
     for k, (t, u, ut) in enumerate(drive(2000, lambda k: -6.0, slip_fn=lambda k: -0.08,
                                          inject=kill(IN_YAW_RATE, 1000, 1100))):
@@ -365,7 +372,7 @@ def test_missing_and_stale_inputs():
             assert ST_INVALID not in est.out[:4, O_STATUS]
     assert seen_invalid
     # a wheel speed going stale (its frames stop): that wheel INVALID after the timeout, others unaffected
-    est = estimator()
+    est = started()
 
     def freeze(k, u, ut):
         if k >= 1000:
@@ -487,3 +494,66 @@ def test_no_slip_below_v_min_so_moving_off_starts_the_slip_average_clean():
         assert not np.any(est.out[:4, O_STATUS] == ST_VALID)
     assert crossed, "the drive did not reach v_min"
     assert np.all(np.abs(crossed[0]) < 0.1), crossed[0]
+
+
+def _on_a_grade(theta0):
+    """A road pitched nose-down by theta0 (rad): gravity leaks into f_x (f_x = a_x - g sin theta) and f_z."""
+    def inject(k, u, ut):
+        u[IN_AX] -= G * math.sin(theta0)
+        u[IN_AZ] -= G * (1.0 - math.cos(theta0))
+    return inject
+
+
+def test_start_at_speed_on_a_grade_aligns_the_attitude_before_anything_slip_based_answers():
+    """A restart at 20 m/s on a 5 % grade (theta 0.05 rad: 0.49 m/s^2 of gravity in f_x, 0.05 of utilisation),
+    braking from 1.5 s. The attitude starts from the gravity reference (an expanding window), not from zero: aligned
+    within 0.005 rad once att_align_s of it are in (the fixed tau_att gain alone would have 0.011 of 0.05 by then).
+    Before, every wheel is NOT_OBSERVABLE with no lower bound and mu_max above: unknown, never low or high grip."""
+    from mufric_ecu.estimation.layout import P_ATT_ALIGN, P_MU_MAX, X_ATT_T, X_THETA
+
+    theta0 = 0.05
+    est = estimator()
+    align_s = est.params.p[P_ATT_ALIGN]
+    before, aligned_at, st = [], None, []
+    for k, (t, u, ut) in enumerate(drive(3000, lambda k: -6.0 if k >= 1500 else 0.0, noise=0.01,
+                                         slip_fn=lambda k: -0.08 if k >= 1500 else 0.0, inject=_on_a_grade(theta0))):
+        est.step(t, u, ut)
+        if est.state.x[X_ATT_T] < align_s:
+            before.append(est.out[:4, [O_STATUS, O_LO, O_HI]].copy())
+        elif aligned_at is None:
+            aligned_at = (k, est.state.x[X_THETA])
+        st.append(est.out[:4, O_STATUS].copy())
+    assert len(before) >= 700  # 0.3 s for the wheel derivative to settle, then att_align_s of the average
+    before = np.array(before)
+    assert np.all(before[:, :, 0] == ST_NOT_OBSERVABLE)
+    assert np.all(before[:, :, 1] == 0.0) and np.all(before[:, :, 2] == est.params.p[P_MU_MAX])
+    assert aligned_at is not None and aligned_at[0] < 1000
+    assert aligned_at[1] == pytest.approx(theta0, abs=0.005)
+    assert np.all(np.array(st[2200:]) == ST_VALID)  # aligned, the braking is estimated
+
+
+def test_an_unlearned_gyro_bias_widens_the_bounds_until_standstill_learns_it():
+    """A start while rolling has no standstill to learn the gyro biases: a bias b of up to gyro_bias_max tilts the
+    attitude by b tau_att (roll/pitch rate) and v_x b / g (yaw rate, through the roll reference a_y = v_x r), and the
+    lower bound sits that much lower than with a known bias; after 3 tau_bias standing, 5 % of it is left."""
+    from mufric_ecu.estimation.layout import P_DT, P_G, P_GYRO_BIAS, P_KATT, V_BIAS_UNC
+
+    def braking():
+        return drive(3000, lambda k: -6.0 if k >= 1000 else 0.0, slip_fn=lambda k: -0.08 if k >= 1000 else 0.0)
+
+    rolling, known = estimator(), estimator(gyro_bias_max_radps=0.0)
+    lo = []
+    for (t, u, ut) in braking():
+        rolling.step(t, u, ut)
+        known.step(t, u, ut)
+        if np.all(rolling.out[:4, O_STATUS] == ST_VALID) and np.all(known.out[:4, O_STATUS] == ST_VALID):
+            lo.append((known.out[:4, O_LO] - rolling.out[:4, O_LO]).copy())
+    assert len(lo) > 500
+    p = rolling.params.p
+    e_att = p[P_GYRO_BIAS] * (p[P_DT] / p[P_KATT] + rolling.diag[D_VX] / p[P_G])
+    assert e_att > 0.02
+    assert np.array(lo)[-100:] == pytest.approx(e_att, abs=0.002)
+    standing = estimator()
+    for (t, u, ut) in drive(15000, lambda k: 0.0, v0=0.0):  # 3 tau_bias (5 s) standing
+        standing.step(t, u, ut)
+    assert standing.state.f[V_BIAS_UNC] == pytest.approx(p[P_GYRO_BIAS] * math.exp(-3.0), rel=0.05)
