@@ -1,4 +1,4 @@
-/* ported-source-hash: a689cbc97ffb7dbd (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 00bcbff81eeb6fcd (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -97,6 +97,27 @@ static void attitude_update(double *phi, double *theta, double p, double q, doub
     }
     *phi = pmin(pmax(ph, -0.5), 0.5);
     *theta = pmin(pmax(th, -0.5), 0.5);
+}
+
+/* start-up: roll and pitch from the gravity over a window (step.py _align) */
+static void align(double *x, double *phi, double *theta, double fx, double fy, double vx, double r, double vref,
+                  double g, double dt, double window, int ok) {
+    if (window <= 0.0) { x[X_ALIGNED] = 1.0; return; }
+    if (!ok) { x[X_AL_N] = 0.0; return; }
+    if (x[X_AL_N] == 0.0) {
+        x[X_AL_T] = 0.0; x[X_AL_V0] = vref; x[X_AL_FX] = 0.0; x[X_AL_FY] = 0.0;
+    } else {
+        x[X_AL_T] += dt; x[X_AL_FX] += fx * dt; x[X_AL_FY] += (fy - vx * r) * dt;
+    }
+    x[X_AL_N] += 1.0;
+    double t_w = x[X_AL_T];
+    if (t_w < window) return;
+    x[X_ALIGNED] = 1.0;
+    double s_th = pmin(pmax(((vref - x[X_AL_V0]) - x[X_AL_FX]) / (t_w * g), -0.5), 0.5);
+    double th = pmin(pmax(asin(s_th), -0.5), 0.5);
+    double s_phi = pmin(pmax(x[X_AL_FY] / (t_w * g * cos(th)), -0.5), 0.5);
+    *phi = pmin(pmax(asin(s_phi), -0.5), 0.5);
+    *theta = th;
 }
 
 static double wheel_vx(double omega, double R, double xc, double yc, double vy, double r, double delta) {
@@ -425,15 +446,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     int spinning = sliding && !(fabs(rr) < p[P_SLIDE_R_MAX] && x[X_SLIDE_S] <= p[P_SLIDE_WINDOW]);
     int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding;
     double phi = x[X_PHI], theta = x[X_THETA];
-    /* start-up: an expanding-window average of the reference until slower than tau_att (step.py stage 4) */
-    if (core) x[X_T_RUN] += dt;
-    int correct = core && (standing || (moving && gentle)) && x[X_T_RUN] >= VDOT_SETTLE_S;
-    double k_att = p[P_KATT];
-    if (correct) {
-        x[X_ATT_T] += dt;
-        k_att = pmax(k_att, dt / x[X_ATT_T]);
-    }
-    attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, k_att, correct);
+    attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
+                    core && (standing || (moving && gentle)));
+    if (x[X_ALIGNED] == 0.0)
+        align(x, &phi, &theta, fx, fy, vx, rr, vref, g, dt, p[P_ATT_ALIGN],
+              core && fin(vref) && !slipping && !sliding && fabs(fx) < ATT_AX_MAX);
     x[X_PHI] = phi;
     x[X_THETA] = theta;
     if (standing && core) {
@@ -445,7 +462,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     }
     if (ok_az && core && (standing || (moving && gentle)))
         x[X_BAZ] = x[X_BAZ] + p[P_KBIAS] * (sc[S_OUT6 + CH_AZ] - g * cos(phi) * cos(theta) - x[X_BAZ]);
-    int aligned = x[X_ATT_T] >= p[P_ATT_ALIGN];
+    int aligned = x[X_ALIGNED] != 0.0;
     double b_unc = p[P_GYRO_BIAS] * exp(-x[X_BIAS_T] * p[P_KBIAS] / p[P_DT]);  /* not yet learned */
 
     /* 5. per corner */

@@ -37,11 +37,11 @@ N_LPF = 6
 N_RATES = 3  # differentiated gyro channels p, q, r
 
 # --- scalar state (state.x) -----------------------------------------------------------------------
-# X_T_RUN: time with the core inputs since start; X_ATT_T: time the attitude was corrected (its alignment);
-# X_BIAS_T: standstill time the gyro biases were learned (s)
+# start-up alignment (stage 4): X_ALIGNED 1 once done; its window's samples, length (s), first wheel speed (m/s) and
+# integrals of f_x and f_y - v_x r (m/s); X_BIAS_T: the standstill time the gyro biases were learned (s)
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S,
- X_SLIDE_S, X_T_RUN, X_ATT_T, X_BIAS_T) = range(18)
-N_X = 18
+ X_SLIDE_S, X_ALIGNED, X_AL_N, X_AL_T, X_AL_V0, X_AL_FX, X_AL_FY, X_BIAS_T) = range(22)
+N_X = 22
 TI_T_PREV, TI_STEPS = range(2)
 NN_IN = 12
 

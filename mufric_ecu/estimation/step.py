@@ -50,13 +50,11 @@ STEER_LEARN_R = 0.05  # rad/s: ... below this yaw rate ...
 STEER_LEARN_AY = 1.0  # m/s^2: ... and this lateral acceleration
 ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (stage 4)
 ATT_AY_MAX = 4.0
+ALIGN_MAX_RAD = 0.12  # rad: the start-up alignment refuses a steeper attitude (a 12 % grade with the body's pitch)
 # m/s: a standing car whose every valid wheel reads at least this in one sample did not accelerate there (1 g
 # takes 0.3 s to it): the wheel signal restarted at speed (a spliced log, a gateway or ECU restart) and the
 # velocity observer starts again from the wheels, as at power-on, instead of reading the whole difference as slip
 RESTART_JUMP_MPS = 3.0
-# s: the wheel-speed derivative's low-pass (0.1 s, params P_KVDOT) starts from 0: after three time constants 5 % of
-# the acceleration is left in it, and only then does it serve as the attitude's pitch reference (start-up)
-VDOT_SETTLE_S = 0.3
 
 
 @njit(inline="always")
@@ -209,6 +207,46 @@ def stage_body(pf, sf):
 
 
 @njit(inline="always")
+def _align(sf, x, phi, theta, fx, fy, vx, r, vref, g, dt, window_s, ok):
+    """Start-up (a restart may come at speed): roll and pitch from the gravity over a window of window_s in which
+    the wheels give the body's acceleration and v_x r its lateral one (not slipping, not sliding, |f_x| small):
+    pitch asin((dv/T - mean f_x) / g) with dv the wheels' speed change over the window (exact, no filter lag),
+    roll asin(mean(f_y - v_x r) / (g cos theta)). A window broken off starts again. Returns (phi, theta): the
+    window's attitude once it is complete (X_ALIGNED set), else the integrated ones unchanged. A window of 0: no
+    alignment (the attitude starts at zero, as the tests' level drives do)."""
+    if window_s <= 0.0:
+        sf[x + L.X_ALIGNED] = 1.0
+        return phi, theta
+    if not ok:
+        sf[x + L.X_AL_N] = 0.0
+        return phi, theta
+    if sf[x + L.X_AL_N] == 0.0:
+        sf[x + L.X_AL_T] = 0.0
+        sf[x + L.X_AL_V0] = vref
+        sf[x + L.X_AL_FX] = 0.0
+        sf[x + L.X_AL_FY] = 0.0
+    else:
+        sf[x + L.X_AL_T] += dt
+        sf[x + L.X_AL_FX] += fx * dt
+        sf[x + L.X_AL_FY] += (fy - vx * r) * dt
+    sf[x + L.X_AL_N] += 1.0
+    t_w = sf[x + L.X_AL_T]
+    if t_w < window_s:
+        return phi, theta
+    sf[x + L.X_AL_N] = 0.0  # complete: judged below, started again if refused
+    a_w = (vref - sf[x + L.X_AL_V0]) / t_w
+    s_th = (a_w - sf[x + L.X_AL_FX] / t_w) / g
+    s_phi = sf[x + L.X_AL_FY] / (t_w * g)
+    # the wheels gave the body's acceleration only if they did not spin up or lock: a wheel acceleration beyond the
+    # gentle range, or an attitude no road and suspension give (ALIGN_MAX_RAD), is slip, not gravity
+    if abs(a_w) >= ATT_AX_MAX or abs(s_th) > math.sin(ALIGN_MAX_RAD) or abs(s_phi) > math.sin(ALIGN_MAX_RAD):
+        return phi, theta
+    sf[x + L.X_ALIGNED] = 1.0
+    th = math.asin(s_th)
+    return math.asin(min(max(s_phi / math.cos(th), -1.0), 1.0)), th
+
+
+@njit(inline="always")
 def stage_velocities(u, pf, sf):
     """4. Steering offset, the velocity observer, the side-slip monitor, attitude and biases."""
     p = L.PF_P
@@ -302,18 +340,12 @@ def stage_velocities(u, pf, sf):
     # tire limit, so the slow correction runs in gentle driving only.
     # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either.
     gentle = abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
-    # Start-up (a restart may come at speed): the attitude starts from the gravity reference, not from zero. Its
-    # gain is that of the reference's running average (dt / t_corrected) until that is slower than tau_att: an
-    # expanding window; aligned (and slip-based estimation allowed) once att_align_s of it are in
-    if core:
-        sf[x + L.X_T_RUN] += dt
-    correct = core and (standing or (moving and gentle)) and sf[x + L.X_T_RUN] >= VDOT_SETTLE_S
-    k_att = pf[p + L.P_KATT]
-    if correct:
-        sf[x + L.X_ATT_T] += dt
-        k_att = max(k_att, dt / sf[x + L.X_ATT_T])
     phi, theta = attitude_update(sf[x + L.X_PHI], sf[x + L.X_THETA], sf[L.V_PR], sf[L.V_QR], fx, fy, vx,
-                                 sf[x + L.X_VDOT], rr, g, dt, k_att, correct)
+                                 sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT],
+                                 core and (standing or (moving and gentle)))
+    if sf[x + L.X_ALIGNED] == 0.0:
+        phi, theta = _align(sf, x, phi, theta, fx, fy, vx, rr, vref, g, dt, pf[p + L.P_ATT_ALIGN],
+                            core and math.isfinite(vref) and not slipping and not sliding and abs(fx) < ATT_AX_MAX)
     sf[x + L.X_PHI] = phi
     sf[x + L.X_THETA] = theta
     out6 = sc + L.S_OUT6
@@ -343,7 +375,7 @@ def stage_velocities(u, pf, sf):
     sf[L.V_AX_OBS] = ax_obs
     sf[L.V_AY_OBS] = ay_obs
     sf[L.V_GATE_CAR] = _b(core and vx > pf[p + L.P_VMIN] and not spinning)
-    sf[L.V_ALIGNED] = _b(sf[x + L.X_ATT_T] >= pf[p + L.P_ATT_ALIGN])
+    sf[L.V_ALIGNED] = sf[x + L.X_ALIGNED]
     # what the standstill learning has not yet removed of a bias up to gyro_bias_max (tau_bias = dt / k_bias)
     sf[L.V_BIAS_UNC] = pf[p + L.P_GYRO_BIAS] * math.exp(-sf[x + L.X_BIAS_T] * pf[p + L.P_KBIAS] / pf[p + L.P_DT])
     sf[L.V_FAULTS] = faults

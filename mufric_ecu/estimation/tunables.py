@@ -35,9 +35,9 @@ SCALARS = {
     "c_kappa": (20.0, 1.0, 100.0, "nominal longitudinal slip stiffness per unit load, C_kappa/F_z"),
     "c_alpha": (15.0, 1.0, 100.0, "nominal cornering stiffness per unit load, C_alpha/F_z (1/rad)"),
     "tau_att_s": (2.0, 0.05, 100.0, "roll/pitch complementary filter: correction time constant"),
-    "att_align_s": (0.5, 0.0, 10.0, "start-up: roll/pitch are the average of the gravity reference over this much "
-                    "gentle driving or standstill (an expanding window, then tau_att_s); until then nothing "
-                    "slip-based is observable and there is no lower bound (docs/estimator.md, start-up)"),
+    "att_align_s": (0.25, 0.0, 10.0, "start-up: roll/pitch from the gravity over a window this long in which the "
+                    "wheels give the acceleration (not slipping, not sliding, |f_x| < 1.5 m/s^2); until then nothing "
+                    "slip-based is observable and there is no lower bound; 0: no alignment (docs/estimator.md)"),
     "gyro_bias_max_radps": (0.0087, 0.0, 0.2, "the gyro biases before they are learned at standstill (0.5 deg/s, "
                             "an automotive MEMS spec over temperature); what is left of it, exp(-t_still / "
                             "tau_bias_s), widens the bounds by its attitude error and the slip angle's dead band"),

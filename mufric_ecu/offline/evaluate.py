@@ -143,6 +143,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
     tru, meta = load_truth(tp)
     trace = read_candump(trace_path)
     tire_on = tire == "on" or (tire == "auto" and bool(meta.get("tire_sensor")))
+    lead_s = float(meta.get("lead_in_s", 0.0))  # a simulated lead-in: the manoeuvre, and its settling, start after it
     cycle = Cycle(profile, vehicle, cycle_hz, overrides=overrides, tire=TireSourceConfig() if tire_on else None)
     tire_use = []
     if tire_on:  # the in-tire source's per-cycle use is read between cycles
@@ -191,7 +192,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         mu_t = tru[f"mu_peak_x_{w}"][idx].astype(np.float64)
         util = tru[f"mu_util_{w}"][idx]
         peak = np.maximum(tru[f"mu_peak_x_{w}"][idx], tru[f"mu_peak_y_{w}"][idx])
-        m = channel_metrics(t_w, est, lo, hi, st, mu_t, util, peak)
+        m = channel_metrics(t_w, est, lo, hi, st, mu_t, util, peak, t_settle=t_w[0] + lead_s + SETTLE_S)
         p = cycle.est.params.p
         # below v_min nothing slip-based is observable: no friction value may be claimed there
         slow = tru["vx"][idx] < p[P_VMIN]
@@ -201,7 +202,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
             util, peak, tru[f"slip_{w}"][idx], tru[f"alpha_{w}"][idx], t_w, p[P_CKAPPA], p[P_CALPHA], p[P_EPS_MIN])
         # the 6-DoF method's own output: the RLS friction in use against the truth's utilisation, moving
         u_hat = np.hypot(vw[:, cols[f"MuUtilX_{W[i]}"]], vw[:, cols[f"MuUtilY_{W[i]}"]])
-        mov = np.isfinite(u_hat) & (tru["vx"][idx] > 3.0) & (t_w >= t_w[0] + SETTLE_S)
+        mov = np.isfinite(u_hat) & (tru["vx"][idx] > 3.0) & (t_w >= t_w[0] + lead_s + SETTLE_S)
         if mov.sum() > 10:
             du = u_hat[mov] - util[mov]
             m["util_median_err"] = float(np.median(du))
@@ -233,7 +234,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         st = vr[:, cols["MuRoadStatus"]]
         st = np.where(np.isfinite(st), st, ST_INVALID).astype(np.int64)
         report["road"] = channel_metrics(t_r, vr[:, cols["MuRoad"]], vr[:, cols["MuRoadLo"]], vr[:, cols["MuRoadHi"]],
-                                         st, mu_road)
+                                         st, mu_road, t_settle=t_r[0] + lead_s + SETTLE_S)
         series["road"] = {"t": t_r, "est": vr[:, cols["MuRoad"]], "lo": vr[:, cols["MuRoadLo"]],
                           "hi": vr[:, cols["MuRoadHi"]], "truth": mu_road}
     report["_series"] = series

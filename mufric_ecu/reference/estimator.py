@@ -55,12 +55,35 @@ class ReferenceEstimator:
         self.vref_prev = 0.0
         self.vdot = 0.0
         self.init = False
-        self.t_run = self.att_t = self.bias_t = 0.0  # core time, attitude-correction time, standstill learning time
+        self.aligned = False
+        self.al = None  # the start-up window: [samples, length s, first wheel speed, int f_x dt, int (f_y - v_x r) dt]
+        self.bias_t = 0.0  # standstill time the gyro biases were learned
         self.steer_off = 0.0
         self.t_prev = 0
         self.steps = 0
         n_in, h1, h2 = (int(v) for v in params.nn_shape)
         self.nn = (params.nn, n_in, h1, h2)
+
+    def align(self, ok, fx, fy_ref, vref, g, dt):
+        window = self.P.p[L.P_ATT_ALIGN]
+        if window <= 0.0:
+            self.aligned = True
+            return
+        if not ok:
+            self.al = None
+            return
+        if self.al is None:
+            self.al = [1, 0.0, vref, 0.0, 0.0]
+        else:
+            n, t_w, v0, sx, sy = self.al
+            self.al = [n + 1, t_w + dt, v0, sx + fx * dt, sy + fy_ref * dt]
+        _, t_w, v0, sx, sy = self.al
+        if t_w < window:
+            return
+        self.aligned = True
+        th = min(max(math.asin(min(max(((vref - v0) - sx) / (t_w * g), -0.5), 0.5)), -0.5), 0.5)
+        self.theta_pitch = th
+        self.phi = min(max(math.asin(min(max(sy / (t_w * g * math.cos(th)), -0.5), 0.5)), -0.5), 0.5)
 
     def valid(self, u, u_t, k, t):
         to = self.P.timeout_ns[k]
@@ -152,17 +175,17 @@ class ReferenceEstimator:
         th = self.theta_pitch + (w[1] * cp - w[2] * sp) * dt
         # attitude references hold in gentle driving, not in a slide (a_y != v_x r)
         gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
-        # start-up: the reference's expanding-window average until slower than tau_att (step.py stage 4)
-        self.t_run += dt if core else 0.0
-        if core and (standing or (moving and gentle)) and self.t_run >= 0.3:  # step.py VDOT_SETTLE_S
-            self.att_t += dt
-            k = max(p[L.P_KATT], dt / self.att_t)
+        if core and (standing or (moving and gentle)):
+            k = p[L.P_KATT]
             s_phi = min(max((filt["ay"] - self.vx * r) / (g * max(math.cos(th), 0.5)), -0.5), 0.5)
             s_th = min(max((self.vdot - filt["ax"]) / g, -0.5), 0.5)
             phi += k * (math.asin(s_phi) - phi)
             th += k * (math.asin(s_th) - th)
         self.phi = min(max(phi, -0.5), 0.5)
         self.theta_pitch = min(max(th, -0.5), 0.5)
+        if not self.aligned:  # start-up: the attitude from the gravity over a window (step.py _align)
+            self.align(core and math.isfinite(vref) and not slipping and not sliding and abs(filt["ax"]) < 1.5,
+                       filt["ax"], filt["ay"] - self.vx * r, vref, g, dt)
         if standing and core:
             self.bias_t += dt
             kb = p[L.P_KBIAS]
@@ -173,7 +196,7 @@ class ReferenceEstimator:
         if ok["az"] and core and (standing or (moving and gentle)):  # vertical offset, also in gentle driving
             self.bias["az"] += p[L.P_KBIAS] * (filt["az"] - g * math.cos(self.phi) * math.cos(self.theta_pitch)
                                                - self.bias["az"])
-        aligned = self.att_t >= p[L.P_ATT_ALIGN]
+        aligned = self.aligned
         b_unc = p[L.P_GYRO_BIAS] * math.exp(-self.bias_t * p[L.P_KBIAS] / p[L.P_DT])  # not yet learned
         # corners
         out = np.full((5, L.N_OUT), math.nan)

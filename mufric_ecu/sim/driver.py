@@ -31,21 +31,24 @@ def iso3888_path(lead_in_m: float = 30.0, length_m: float = 2000.0):
 def driver_inputs(sc, p: np.ndarray):
     """(steer_rad, speed_ref_mps, drive_nm (n x 4), brake_nm (n x 4), path_x, path_y) of scenario ``sc``."""
     n = sc.n_samples
-    t = np.arange(n) * 1e-3
+    t = np.arange(n) * 1e-3 - sc.lead_in_s  # the scenario's time: negative in the lead-in
+    lead = t < 0.0
     sw = np.zeros(n)
     if sc.steer_wheel_deg is not None:
         sw = sc.steer_wheel_deg.sample(t)
         if sc.steer_ramp_s > 0:
-            sw *= np.minimum(t / sc.steer_ramp_s, 1.0)
+            sw *= np.clip(t / sc.steer_ramp_s, 0.0, 1.0)
     elif sc.steer_sine is not None:
         amp, f, t0, cycles = sc.steer_sine
         m = (t >= t0) & (t <= t0 + cycles / f)
         sw[m] = amp * np.sin(2 * math.pi * f * (t[m] - t0))
     steer = np.radians(sw) / p[P_STEER_RATIO]
+    steer[lead] = 0.0
     path_x, path_y = np.array([-1e6, 1e6]), np.array([0.0, 0.0])
     if sc.path is not None:
         steer[:] = np.nan
         path_x, path_y = iso3888_path()
+        path_x = path_x + lead_in_distance_m(sc)
     elif sc.steer_wheel_deg is None and sc.steer_sine is None:
         steer[:] = np.nan  # no steering given: the driver keeps the lane (y = 0) by pure pursuit
     brake_total = sc.brake_torque_nm.sample(t) if sc.brake_torque_nm is not None else np.zeros(n)
@@ -60,4 +63,12 @@ def driver_inputs(sc, p: np.ndarray):
         drive += tot[:, None] * 0.5 * np.array([f, f, 1 - f, 1 - f])
     bf = p[P_BRAKE_FRONT]
     brake = brake_total[:, None] * 0.5 * np.array([bf, bf, 1 - bf, 1 - bf])
+    drive[lead] = 0.0
+    brake[lead] = 0.0
+    speed[lead] = sc.speed0_kmh / 3.6  # the lead-in holds the initial speed
     return steer, speed, drive, brake, path_x, path_y
+
+
+def lead_in_distance_m(sc) -> float:
+    """How far the lead-in's speed-held cruise goes: distances of the road and the path count from its end."""
+    return sc.speed0_kmh / 3.6 * sc.lead_in_s

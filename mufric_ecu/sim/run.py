@@ -15,7 +15,7 @@ from ..config.vehicle import Vehicle, load_vehicle
 from ..dbc import codec
 from ..errors import ConfigError
 from . import SIM_VERSION
-from .driver import driver_inputs
+from .driver import driver_inputs, lead_in_distance_m
 from .params import plant_params, static_loads
 from .plant import N_TRUTH, ROAD_DISTANCE, ROAD_TIME, initial_state, sim_run
 from .scenario import Scenario
@@ -46,9 +46,11 @@ def road_tables(sc):
     k = max(len(b.x) for b in sc.road_mu)
     xs = np.zeros((4, k))
     ys = np.zeros((4, k))
+    # the scenario's times and distances count from the end of the lead-in
+    shift = lead_in_distance_m(sc) if sc.road_along == "distance" else sc.lead_in_s
     for i, b in enumerate(sc.road_mu):
         m = len(b.x)
-        xs[i, :m], ys[i, :m] = b.x, b.y
+        xs[i, :m], ys[i, :m] = np.asarray(b.x) + shift, b.y
         xs[i, m:] = b.x[-1] + np.arange(1, k - m + 1)  # padding keeps x increasing, value held
         ys[i, m:] = b.y[-1]
     return (ROAD_DISTANCE if sc.road_along == "distance" else ROAD_TIME), xs, ys
@@ -139,10 +141,12 @@ def write_outputs(res: SimResult, profile, out_path, channel: str = "vcan0", pro
             "scenario_sha256": hashlib.sha256(src.read_bytes()).hexdigest() if src else ""}
     if sc.tire_sensor:  # only then: the fixtures without the modules keep their meta
         meta["tire_sensor"] = True
+    if sc.lead_in_s:
+        meta["lead_in_s"] = sc.lead_in_s
     tp = truth_path(out_path)
     save_truth(tp, truth_arrays(res.truth, res.t_ns / 1e9), meta)
     return {"trace": str(out_path), "truth": tp, "frames": frames, "samples": res.truth.shape[0],
-            "x_realtime": sc.duration_s / max(res.plant_s, 1e-9), "meta": meta}
+            "x_realtime": res.truth.shape[0] / 1000 / max(res.plant_s, 1e-9), "meta": meta}
 
 
 def run_scenario(sc, out_path, vehicle=None, profile=None, channel="vcan0", progress=None) -> dict:

@@ -8,7 +8,9 @@ Format (every key but ``duration_s`` optional; see ``sim/scenarios/`` for the li
     vehicle: bmw_320i               # shipped name or path; --vehicle overrides
     profile: native                 # signal profile the trace is encoded with; --profile overrides
     seed: 1                         # sensor noise and frame jitter (the plant is deterministic)
-    initial: {speed_kmh: 77.1}
+    initial: {speed_kmh: 77.1, lead_in_s: 1}   # lead_in_s: cruise at the initial speed first (straight, speed
+                                    #   held, no torque profile): the service has run before the manoeuvre,
+                                    #   as on a car; every time and distance below counts from its end
     road:                           # peak longitudinal friction at nominal load (the truth label)
       along: time                   # or distance (m along the path; 0 = where the rear axle starts)
       mu: 0.8                       # a number, or breakpoints [[x, mu], ...] (linear between, held
@@ -93,10 +95,11 @@ class Scenario:
     source: str = ""
     tire_sensor: bool = False
     torque_gain: tuple = (1.0, 1.0, 1.0, 1.0)  # reported / true wheel torque, fl, fr, rl, rr
+    lead_in_s: float = 0.0  # cruise before the manoeuvre (the trace is this much longer)
 
     @property
     def n_samples(self) -> int:
-        return int(round(self.duration_s * 1000))
+        return int(round((self.lead_in_s + self.duration_s) * 1000))
 
 
 def breakpoints(d: LineDict, key, lo, hi) -> Breakpoints:
@@ -201,7 +204,7 @@ def _driver(d: LineDict) -> dict:
 def scenario_from_dict(d: LineDict, name: str) -> Scenario:
     check_keys(d, _TOP, required=("duration_s",), what="scenario")
     initial = _mapping(d, "initial")
-    check_keys(initial, {"speed_kmh"}, what="initial")
+    check_keys(initial, {"speed_kmh", "lead_in_s"}, what="initial")
     sensors = _mapping(d, "sensors")
     check_keys(sensors, {"noise", "tire", "torque_gain"}, what="sensors")
     along, mu = _road(_mapping(d, "road")) if "road" in d else ("time", (Breakpoints((0.0,), (1.0,)),) * 4)
@@ -215,7 +218,8 @@ def scenario_from_dict(d: LineDict, name: str) -> Scenario:
         profile=d.get("profile", "native"), seed=int(number(d, "seed", 0, 2**31, default=0, integer=True)),
         speed0_kmh=number(initial, "speed_kmh", 0, 300, default=0.0), road_along=along, road_mu=mu,
         steer_sine=drv.pop("steer_sine"), **drv, noise=_flag(sensors, "noise", True), source=d.source,
-        tire_sensor=_flag(sensors, "tire", False), torque_gain=_torque_gain(sensors))
+        tire_sensor=_flag(sensors, "tire", False), torque_gain=_torque_gain(sensors),
+        lead_in_s=number(initial, "lead_in_s", 0, 60, default=0.0))
 
 
 def _torque_gain(sensors) -> tuple:

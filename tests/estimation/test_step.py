@@ -506,10 +506,11 @@ def _on_a_grade(theta0):
 
 def test_start_at_speed_on_a_grade_aligns_the_attitude_before_anything_slip_based_answers():
     """A restart at 20 m/s on a 5 % grade (theta 0.05 rad: 0.49 m/s^2 of gravity in f_x, 0.05 of utilisation),
-    braking from 1.5 s. The attitude starts from the gravity reference (an expanding window), not from zero: aligned
-    within 0.005 rad once att_align_s of it are in (the fixed tau_att gain alone would have 0.011 of 0.05 by then).
-    Before, every wheel is NOT_OBSERVABLE with no lower bound and mu_max above: unknown, never low or high grip."""
-    from mufric_ecu.estimation.layout import P_ATT_ALIGN, P_MU_MAX, X_ATT_T, X_THETA
+    braking from 1.5 s. The attitude starts from the gravity over the first att_align_s (the wheels' speed change
+    against f_x), not from zero: within 0.005 rad then (the tau_att correction alone would have 0.006 of 0.05 by
+    then). Before, every wheel is NOT_OBSERVABLE with no lower bound and mu_max above: unknown, never low or high
+    grip."""
+    from mufric_ecu.estimation.layout import P_ATT_ALIGN, P_MU_MAX, X_ALIGNED, X_THETA
 
     theta0 = 0.05
     est = estimator()
@@ -518,16 +519,16 @@ def test_start_at_speed_on_a_grade_aligns_the_attitude_before_anything_slip_base
     for k, (t, u, ut) in enumerate(drive(3000, lambda k: -6.0 if k >= 1500 else 0.0, noise=0.01,
                                          slip_fn=lambda k: -0.08 if k >= 1500 else 0.0, inject=_on_a_grade(theta0))):
         est.step(t, u, ut)
-        if est.state.x[X_ATT_T] < align_s:
+        if est.state.x[X_ALIGNED] == 0.0:
             before.append(est.out[:4, [O_STATUS, O_LO, O_HI]].copy())
         elif aligned_at is None:
             aligned_at = (k, est.state.x[X_THETA])
         st.append(est.out[:4, O_STATUS].copy())
-    assert len(before) >= 700  # 0.3 s for the wheel derivative to settle, then att_align_s of the average
+    assert len(before) >= int(align_s * 1000)
     before = np.array(before)
     assert np.all(before[:, :, 0] == ST_NOT_OBSERVABLE)
     assert np.all(before[:, :, 1] == 0.0) and np.all(before[:, :, 2] == est.params.p[P_MU_MAX])
-    assert aligned_at is not None and aligned_at[0] < 1000
+    assert aligned_at is not None and aligned_at[0] <= int(align_s * 1000) + 1
     assert aligned_at[1] == pytest.approx(theta0, abs=0.005)
     assert np.all(np.array(st[2200:]) == ST_VALID)  # aligned, the braking is estimated
 

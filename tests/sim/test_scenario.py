@@ -1,5 +1,6 @@
 """Scenario YAML: the library loads; malformed files fail with file:line; grids expand."""
 
+import numpy as np
 import pytest
 
 from mufric_ecu.errors import ConfigError
@@ -78,3 +79,30 @@ def test_torque_gain_scales_the_reported_wheel_torques(tmp_path):
     tq_true = r.truth[:, TR_TORQUE:TR_TORQUE + 4]
     assert np.abs(tq_true[500:]).min() > 100.0  # braking
     assert r.inputs[:, IN_TQ_FL:IN_TQ_FL + 4] == pytest.approx(tq_true * np.array([0.8, 1.0, 1.0, 1.25]))
+
+
+def test_a_lead_in_cruises_first_and_shifts_the_manoeuvre_and_the_road(tmp_path):
+    """lead_in_s: the car cruises at its initial speed (speed held, straight, no torque) before the manoeuvre,
+    whose driver inputs are then those of the same scenario without it, shifted; a road along time or distance
+    counts from the lead-in's end."""
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.sim.driver import driver_inputs
+    from mufric_ecu.sim.params import plant_params
+    from mufric_ecu.sim.run import road_tables
+
+    body = ("duration_s: 2\nroad: {along: %s, mu: [[0, 0.8], [1, 0.8], [1, 0.2]]}\n"
+            "driver: {torque_per_wheel_nm: 150, steer_wheel_deg: 90, steer_ramp_s: 0.3, "
+            "brake_torque_nm: [[0.5, 0], [0.7, 3000]]}\n")
+    p = plant_params(load_vehicle())
+    for along in ("time", "distance"):
+        (plain,) = load_scenarios(_write(tmp_path, "initial: {speed_kmh: 72}\n" + body % along))
+        (led,) = load_scenarios(_write(tmp_path, "initial: {speed_kmh: 72, lead_in_s: 0.5}\n" + body % along))
+        assert led.n_samples == plain.n_samples + 500
+        a, b = driver_inputs(plain, p), driver_inputs(led, p)
+        steer, speed, drive, brake = b[:4]
+        assert np.all(steer[:500] == 0.0) and np.all(drive[:500] == 0.0) and np.all(brake[:500] == 0.0)
+        assert np.all(speed[:500] == pytest.approx(20.0))
+        for x, y in zip(a[:4], b[:4], strict=True):
+            np.testing.assert_allclose(y[500:], x, rtol=1e-9, atol=1e-12)  # t - lead_in rounds
+        shift = 0.5 if along == "time" else 20.0 * 0.5
+        np.testing.assert_allclose(road_tables(led)[1], road_tables(plain)[1] + shift)

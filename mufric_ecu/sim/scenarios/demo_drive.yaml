@@ -5,7 +5,7 @@ name: demo_drive
 description: dry cruise, lane change, ABS stops on dry and into a wet patch, pull-away onto ice
 duration_s: 17
 seed: 31
-initial: {speed_kmh: 80}
+initial: {speed_kmh: 80, lead_in_s: 1}
 road:
   along: distance
   mu: [[0, 0.9], [186, 0.9], [186, 0.5], [204, 0.5], [204, 0.15]]

@@ -4,6 +4,6 @@ name: iso3888_mu04
 description: ISO 3888-1 double lane change at 50 km/h, friction 0.4
 duration_s: 10
 seed: 24
-initial: {speed_kmh: 50}
+initial: {speed_kmh: 50, lead_in_s: 1}
 road: {mu: 0.4}
 driver: {speed_kmh: 50, path: iso3888_1}

@@ -4,7 +4,7 @@ name: sixdof_40kmh_braking
 description: 6-DoF paper run, 40 km/h then emergency braking, dry asphalt
 duration_s: 12.5
 seed: 40
-initial: {speed_kmh: 40}
+initial: {speed_kmh: 40, lead_in_s: 1}
 road: {mu: 1.0}
 driver:
   speed_kmh: 40

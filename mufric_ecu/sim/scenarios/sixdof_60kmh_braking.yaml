@@ -4,7 +4,7 @@ name: sixdof_60kmh_braking
 description: 6-DoF paper run, 60 km/h then emergency braking, dry asphalt
 duration_s: 12.5
 seed: 60
-initial: {speed_kmh: 60}
+initial: {speed_kmh: 60, lead_in_s: 1}
 road: {mu: 1.0}
 driver:
   speed_kmh: 60

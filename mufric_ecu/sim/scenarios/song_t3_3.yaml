@@ -6,6 +6,6 @@ name: song_t3_3
 description: Song 2017 Table 3 case 3 (87.1 km/h, 90 deg, 120 Nm/wheel, mu 0.4)
 duration_s: 10
 seed: 103
-initial: {speed_kmh: 87.1}
+initial: {speed_kmh: 87.1, lead_in_s: 1}
 road: {mu: 0.4}
 driver: {torque_per_wheel_nm: 120, steer_wheel_deg: 90, steer_ramp_s: 0.3, abs: false, tcs: false}

@@ -6,6 +6,6 @@ name: song_t3_4
 description: Song 2017 Table 3 case 4 (75.8 km/h, 90 deg, 100 Nm/wheel, mu 0.2)
 duration_s: 10
 seed: 104
-initial: {speed_kmh: 75.8}
+initial: {speed_kmh: 75.8, lead_in_s: 1}
 road: {mu: 0.2}
 driver: {torque_per_wheel_nm: 100, steer_wheel_deg: 90, steer_ramp_s: 0.3, abs: false, tcs: false}

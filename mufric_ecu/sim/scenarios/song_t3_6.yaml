@@ -6,6 +6,6 @@ name: song_t3_6
 description: Song 2017 Table 3 case 6 (60 km/h, 180 deg, 200 Nm/wheel, mu 0.2)
 duration_s: 10
 seed: 106
-initial: {speed_kmh: 60}
+initial: {speed_kmh: 60, lead_in_s: 1}
 road: {mu: 0.2}
 driver: {torque_per_wheel_nm: 200, steer_wheel_deg: 180, steer_ramp_s: 0.3, abs: false, tcs: false}

@@ -7,6 +7,6 @@ name: song_t3_7
 description: Song 2017 Table 3 case 7 (77.1 km/h, 90 deg, 150 Nm/wheel, mu 0.8 to 0.2)
 duration_s: 10
 seed: 107
-initial: {speed_kmh: 77.1}
+initial: {speed_kmh: 77.1, lead_in_s: 1}
 road: {along: time, mu: [[0, 0.8], [5, 0.8], [5, 0.2]]}
 driver: {torque_per_wheel_nm: 150, steer_wheel_deg: 90, steer_ramp_s: 0.3, abs: false, tcs: false}

@@ -5,7 +5,7 @@ name: tire_cruise_mu09
 description: 60 km/h straight on friction 0.9, in-tire sensors fitted (no excitation)
 duration_s: 8
 seed: 212
-initial: {speed_kmh: 60}
+initial: {speed_kmh: 60, lead_in_s: 1}
 road: {mu: 0.9}
 driver: {speed_kmh: 60}
 sensors: {noise: true, tire: true}
