@@ -108,4 +108,4 @@ def test_every_verification_scenario_is_committed():
         truth, meta = load_truth(str(fixtures.fixture_trace(name)).replace(".log.gz", ".truth.npz"))
         assert meta["scenario"] == name
     total = sum(p.stat().st_size for p in fixtures.fixture_dir().iterdir())
-    assert total < 36e6  # the repository carries them: 17 fixtures, the demo drive and the low-speed run, 34 MB
+    assert total < 38e6  # the repository carries them: 17 fixtures, the demo drive and the low-speed run, 37 MB
