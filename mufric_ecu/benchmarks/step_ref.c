@@ -1,4 +1,4 @@
-/* ported-source-hash: 00bcbff81eeb6fcd (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: f353cba1241de14c (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -392,7 +392,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     if (ok_st && core && x[X_VX] > STEER_LEARN_V && fabs(rr) < STEER_LEARN_R && fabs(ayk) < STEER_LEARN_AY) {
         double expected = (atan(p[P_L] * rr / x[X_VX]) * (180.0 / M_PI)) * p[P_STEER_RATIO];
         x[X_STEER_OFF] += p[P_KSTEER] * (u[IN_STEER_DEG] - expected - x[X_STEER_OFF]);
+        x[X_STEER_T] += dt;
     }
+    double steer_unc = p[P_STEER_UNC0] * exp(-x[X_STEER_T] * p[P_KSTEER] / p[P_DT]);  /* not yet learned */
     double steer_deg = u[IN_STEER_DEG] - x[X_STEER_OFF];
     double delta = ok_st ? steer_deg * (M_PI / 180.0) / p[P_STEER_RATIO] : 0.0;
     double vx = x[X_VX], vy = x[X_VY];
@@ -574,6 +576,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             double vden = pmax(fabs(vx), p[P_VMIN]);
             double k_dead = pmax(p[P_KAPPA_DEAD], p[P_VX_ERR] / vden);  /* grows at low speed */
             double a_dead = p[P_ALPHA_DEAD] + b_unc * (fabs(x_axle) + p[P_L]) / vden;  /* unlearned yaw-rate bias */
+            if (i < 2) a_dead += steer_unc;  /* a relative steering angle's offset not yet learned */
             double k2 = copysign(pmax(fabs(kappa) - k_dead, 0.0), kappa);
             double a2 = copysign(pmax(fabs(alpha) - a_dead, 0.0), alpha);
             double onek = pmax(1.0 + k2, 0.05), ta = tan(a2), lx = p[P_CKAPPA] * k2, ly = p[P_CALPHA] * ta;

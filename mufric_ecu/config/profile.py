@@ -4,7 +4,8 @@ A profile (YAML, shipped in ``config/profiles/`` or any path) names its DBC file
 the messages it reads with their expected rates, and for every logical input
 (``config/inputs.py``) a message and signal, or ``absent``. Units convert from the
 DBC signal's unit (or the profile's ``unit:`` override) to the input's unit;
-``sign: -1`` flips an axis. Message timeouts derive from the rate: a message is
+``sign: -1`` flips an axis; ``relative: true`` marks a steering-wheel angle that counts from its
+power-on position (its offset is learned). Message timeouts derive from the rate: a message is
 stale after ``timeout_periods`` missed periods.
 
 Loading validates everything a running service would otherwise trip over later:
@@ -43,7 +44,7 @@ _TOP_KEYS = {"name", "description", "dbc", "messages", "inputs", "timeout_period
 _MSG_KEYS = {"rate_hz", "timeout_periods", "counter", "e2e", "checksum", "defaults", "frame", "standstill_rate_hz",
              "on_change"}
 CHECKSUM_KINDS = {"ford_sum": E2E_FORD_SUM}
-_IN_KEYS = {"message", "signal", "unit", "sign"}
+_IN_KEYS = {"message", "signal", "unit", "sign", "relative"}
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,7 @@ class InputMap:
     signal: str
     k: float
     c: float
+    relative: bool = False  # a steering angle relative to power-on: its straight-ahead offset is learned
 
 
 @dataclass(frozen=True)
@@ -99,6 +101,11 @@ class Profile:
 
     def message(self, name):
         return self._db_messages[name]
+
+    @property
+    def steer_relative(self) -> bool:
+        """The steering-wheel angle counts from its power-on position (its offset is unknown until learned)."""
+        return any(m is not None and m.relative for m in self.inputs)
 
     def slot_timeout_ns(self) -> np.ndarray:
         """Per logical input: its message's timeout (0 where absent)."""
@@ -303,7 +310,12 @@ def load_profile(name_or_path: str | Path = DEFAULT_PROFILE, vehicle: Vehicle | 
             if bits & obits:
                 _fail(e, "signal", f"inputs {oname!r} and {idef.name!r} map to overlapping bits of {msg.name}")
         used_bits.setdefault(msg.name, {})[idef.name] = (idef.name, bits)
-        maps.append(InputMap(idef.name, msg.name, sig.name, float(k * sign), 0.0))
+        relative = e.get("relative", False)
+        if not isinstance(relative, bool):
+            _fail(e, "relative", "relative must be true or false")
+        if relative and idef.name != "steer_wheel_deg":
+            _fail(e, "relative", f"input {idef.name!r}: only the steering-wheel angle may be relative to power-on")
+        maps.append(InputMap(idef.name, msg.name, sig.name, float(k * sign), 0.0, relative))
 
     used_msgs = {m.message for m in maps if m is not None}
     for spec in specs:

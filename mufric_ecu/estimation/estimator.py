@@ -11,9 +11,9 @@ from .step import estimator_step
 
 class Estimator:
     def __init__(self, vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None,
-                 still_timeout_ns=None):
+                 still_timeout_ns=None, steer_relative: bool = False):
         self.vehicle = vehicle
-        self.params = build_params(vehicle, timeout_ns, cycle_hz, overrides, still_timeout_ns)
+        self.params = build_params(vehicle, timeout_ns, cycle_hz, overrides, still_timeout_ns, steer_relative)
         self.state = new_state(self.params.p[P_P0])
         self.out, self.diag = new_outputs()
 

@@ -22,8 +22,8 @@ ROAD = 4
  P_KSIDESLIP, P_HI_RISE,
  P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
  P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW,
- P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS) = range(77)
-N_P_SCALARS = 77
+ P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS, P_STEER_UNC0) = range(78)
+N_P_SCALARS = 78
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -38,10 +38,11 @@ N_RATES = 3  # differentiated gyro channels p, q, r
 
 # --- scalar state (state.x) -----------------------------------------------------------------------
 # start-up alignment (stage 4): X_ALIGNED 1 once done; its window's samples, length (s), first wheel speed (m/s) and
-# integrals of f_x and f_y - v_x r (m/s); X_BIAS_T: the standstill time the gyro biases were learned (s)
+# integrals of f_x and f_y - v_x r (m/s); X_BIAS_T: the standstill time the gyro biases were learned (s); X_STEER_T:
+# the time the steering offset was learned (s)
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S,
- X_SLIDE_S, X_ALIGNED, X_AL_N, X_AL_T, X_AL_V0, X_AL_FX, X_AL_FY, X_BIAS_T) = range(22)
-N_X = 22
+ X_SLIDE_S, X_ALIGNED, X_AL_N, X_AL_T, X_AL_V0, X_AL_FX, X_AL_FY, X_BIAS_T, X_STEER_T) = range(23)
+N_X = 23
 TI_T_PREV, TI_STEPS = range(2)
 NN_IN = 12
 
@@ -112,6 +113,7 @@ VALUE_FIELDS = tuple((name, (1,)) for name in (
     "V_PHI", "V_THETA", "V_AX_OBS", "V_AY_OBS", "V_GATE_CAR", "V_NTQ", "V_MU_NN",  # stages 4-6
     "V_ALIGNED",  # the attitude has converged since start (stage 4): slip-based estimation may answer
     "V_BIAS_UNC",  # rad/s: the gyro biases' uncertainty left while not learned at standstill (stage 4)
+    "V_STEER_UNC",  # rad: a relative steering angle's offset uncertainty left while not learned (stage 4)
 ))
 N_V = len(VALUE_FIELDS)
 
@@ -143,7 +145,7 @@ V_OFF, _ = _offsets(VALUE_FIELDS)
 (V_DT, V_FAULTS, V_OK_AX, V_OK_AY, V_OK_AZ, V_OK_P, V_OK_Q, V_OK_R, V_OK_ST, V_OK_W0, V_OK_W1, V_OK_W2, V_OK_W3, V_NW,
  V_CORE, V_PR, V_QR, V_RR, V_PD, V_QD, V_RD, V_FX, V_FY, V_AXK, V_AYK, V_AZK, V_DELTA, V_STEER_DEG, V_VX, V_VY, V_VREF,
  V_SLIPPING, V_SLIDING, V_SPINNING, V_PHI, V_THETA, V_AX_OBS, V_AY_OBS, V_GATE_CAR, V_NTQ, V_MU_NN, V_ALIGNED,
- V_BIAS_UNC) = (
+ V_BIAS_UNC, V_STEER_UNC) = (
     SF_V + V_OFF[n][0] for n, _ in VALUE_FIELDS)
 _check_names(globals(), V_OFF, SF_V)
 SI_DLAST_T, SI_HELD_T, SI_TI, SI_WLAST_T = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti", "w_last_t"))

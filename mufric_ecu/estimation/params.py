@@ -1,6 +1,7 @@
 """Vehicle configuration + signal profile + model file -> the estimator's parameter arrays."""
 
 import logging
+import math
 
 import numpy as np
 
@@ -82,6 +83,7 @@ from .layout import (
     P_STANDSTILL,
     P_STEADY_RATIO,
     P_STEER_RATIO,
+    P_STEER_UNC0,
     P_TQ_LOCK,
     P_TQ_SHARE,
     P_TQ_SUM_FLOOR,
@@ -132,10 +134,11 @@ _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"
 
 
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None,
-                 still_timeout_ns=None) -> Params:
+                 still_timeout_ns=None, steer_relative: bool = False) -> Params:
     """All parameter arrays of the step. ``timeout_ns`` per logical input (profile.slot_timeout_ns());
     ``still_timeout_ns`` how long a standstill value stays valid (profile.slot_still_timeout_ns(); 0: as any
-    value); ``overrides`` maps estimator tunables to values (tests, ablations)."""
+    value); ``steer_relative``: the steering angle counts from power-on (profile.steer_relative);
+    ``overrides`` maps estimator tunables to values (tests, ablations)."""
     e = estimator_config(vehicle)
     vals = dict(e.values)
     vals.update(overrides or {})
@@ -171,6 +174,8 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_FZ_MIN] = 50.0  # N: below this a wheel counts as unloaded
     p[P_TQ_SUM_FLOOR] = 0.2  # torque_sum_tol's floor, share of the load (the fixtures' mismatch: up to 0.12)
     p[P_KVDOT] = dt / 0.1  # wheel-speed derivative low-pass, 0.1 s
+    # a relative steering angle's offset before it is learned, as a road-wheel angle (rad)
+    p[P_STEER_UNC0] = math.radians(vals["steer_offset_max_deg"]) / vehicle.steering_ratio if steer_relative else 0.0
     ms = vehicle.sprung_corner_kg
     for i in range(4):
         p[P_MC + i] = ms[i] + vehicle.unsprung_mass_kg[i]

@@ -269,6 +269,9 @@ def stage_velocities(u, pf, sf):
             and abs(ayk) < STEER_LEARN_AY):
         expected = math.degrees(math.atan(pf[p + L.P_L] * rr / sf[x + L.X_VX])) * pf[p + L.P_STEER_RATIO]
         sf[x + L.X_STEER_OFF] += pf[p + L.P_KSTEER] * (u[inputs.IN_STEER_DEG] - expected - sf[x + L.X_STEER_OFF])
+        sf[x + L.X_STEER_T] += dt
+    # what the learning has not yet removed of a relative angle's power-on offset (tau_steer = dt / k_steer)
+    sf[L.V_STEER_UNC] = pf[p + L.P_STEER_UNC0] * math.exp(-sf[x + L.X_STEER_T] * pf[p + L.P_KSTEER] / pf[p + L.P_DT])
     steer_deg = u[inputs.IN_STEER_DEG] - sf[x + L.X_STEER_OFF]
     delta = steer_deg * (math.pi / 180.0) / pf[p + L.P_STEER_RATIO] if ok_st else 0.0
     vx = sf[x + L.X_VX]
@@ -506,6 +509,8 @@ def stage_corner_friction(u, pf, sf, out):
         k_dead = max(pf[p + L.P_KAPPA_DEAD], pf[p + L.P_VX_ERR] / vden)
         # an unlearned yaw-rate bias b moves the slip angle by (x_axle + v_y's share, at most L) b / v_x
         a_dead = pf[p + L.P_ALPHA_DEAD] + sf[L.V_BIAS_UNC] * (abs(x_axle) + pf[p + L.P_L]) / vden
+        if i < 2:  # and a relative steering angle not yet learned the front wheels' by its offset
+            a_dead += sf[L.V_STEER_UNC]
         lin, sig = slip_lin_util(kappa, alpha, pf[p + L.P_CKAPPA], pf[p + L.P_CALPHA], k_dead, a_dead)
         lin_now = lin
         # averaged over the fast RLS's window: the inversion compares utilisation and slip of one time span

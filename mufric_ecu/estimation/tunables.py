@@ -42,6 +42,10 @@ SCALARS = {
                             "an automotive MEMS spec over temperature); what is left of it, exp(-t_still / "
                             "tau_bias_s), widens the bounds by its attitude error and the slip angle's dead band"),
     "tau_steer_offset_s": (5.0, 0.1, 1000.0, "steering-wheel offset learning time constant (straight driving)"),
+    "steer_offset_max_deg": (540.0, 0.0, 1800.0, "how far a steering angle relative to power-on (a profile's "
+                             "relative: true) may be off before its offset is learned (540: 1.5 turns, half of "
+                             "lock to lock); what is left, exp(-t_learned / tau_steer_offset_s), is the front "
+                             "slip angles' uncertainty"),
     "tau_bias_s": (5.0, 0.1, 1000.0, "bias learning time constant (standstill / steady driving)"),
     "standstill_speed_mps": (0.1, 0.0, 2.0, "below this wheel speed the car counts as standing"),
     "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the brush inversion"),

@@ -58,6 +58,7 @@ class ReferenceEstimator:
         self.aligned = False
         self.al = None  # the start-up window: [samples, length s, first wheel speed, int f_x dt, int (f_y - v_x r) dt]
         self.bias_t = 0.0  # standstill time the gyro biases were learned
+        self.steer_t = 0.0  # time the steering offset was learned
         self.steer_off = 0.0
         self.t_prev = 0
         self.steps = 0
@@ -136,6 +137,8 @@ class ReferenceEstimator:
         if ok["st"] and core and self.vx > 5.0 and abs(r) < 0.05 and abs(a[1]) < 1.0:
             expected = math.degrees(math.atan(p[L.P_L] * r / self.vx)) * p[L.P_STEER_RATIO]
             self.steer_off += p[L.P_KSTEER] * (u[IN_STEER_DEG] - expected - self.steer_off)
+            self.steer_t += dt
+        steer_unc = p[L.P_STEER_UNC0] * math.exp(-self.steer_t * p[L.P_KSTEER] / p[L.P_DT])  # not yet learned
         steer_deg = u[IN_STEER_DEG] - self.steer_off
         delta = steer_deg * math.pi / 180.0 / p[L.P_STEER_RATIO] if ok["st"] else 0.0
         cands = [K.wheel_vx(u[IN_W_FL + i], p[L.P_R], p[L.P_XC + i], p[L.P_YC + i], self.vy, r,
@@ -260,6 +263,7 @@ class ReferenceEstimator:
             vden = max(abs(self.vx), p[L.P_VMIN])
             k_dead = max(p[L.P_KAPPA_DEAD], p[L.P_VX_ERR] / vden)  # grows at low speed
             a_dead = p[L.P_ALPHA_DEAD] + b_unc * (abs(p[L.P_LF] if i < 2 else -p[L.P_LR]) + p[L.P_L]) / vden
+            a_dead += steer_unc if i < 2 else 0.0
             l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], k_dead, a_dead)
             kf = 1.0 - p[L.P_LAMBDA_FAST]  # averaged over the fast RLS's window
             if math.isfinite(l_now) and math.isfinite(self.lin_lp[i][0]):

@@ -358,7 +358,7 @@ class Cycle:
         self.slot_msg = slot_msg
         trigger = self._trigger(step_on)
         est = Estimator(vehicle, timeout_ns=profile.slot_timeout_ns(), cycle_hz=cycle_hz, overrides=overrides,
-                        still_timeout_ns=profile.slot_still_timeout_ns())
+                        still_timeout_ns=profile.slot_still_timeout_ns(), steer_relative=profile.steer_relative)
         self.olayout, omap, self.health_slots = output_layout()
         # the in-tire source (its frames on the same drain); without one, placeholders of the right types
         self.tire_on = tire is not None

@@ -91,6 +91,10 @@ def test_base_fixture_is_valid(tmp_path):
     ("  az: absent", "  az: absent\n  wheel_z: absent", "unknown logical input 'wheel_z'", 11),
     ("{rate_hz: 100}\n  BREMSE_33", "{rate_hz: -5}\n  BREMSE_33", "out of range", 5),
     ("dbc: abs.dbc", "dbc: missing.dbc", "missing.dbc", 2),
+    ("ay: {message: MM5_10_TX1, signal: AY1}", "ay: {message: MM5_10_TX1, signal: AY1, relative: true}",
+     "only the steering-wheel angle may be relative", 9),
+    ("ay: {message: MM5_10_TX1, signal: AY1}", "ay: {message: MM5_10_TX1, signal: AY1, relative: 1}",
+     "relative must be true or false", 9),
 ])
 def test_profile_errors_name_file_line_and_key(tmp_path, old, new, match, line):
     assert old in BASE

@@ -87,11 +87,14 @@ def test_step_matches_reference_long_run_with_noise_jitter_nan_inf():
 
 
 def test_step_matches_reference_production_rates_and_absent_inputs():
-    ford = load_profile("ford_fusion_2017", VEH)  # 100 Hz IMU and wheels, 50 Hz steering, no pitch rate
+    # 100 Hz IMU and wheels, 50 Hz steering relative to power-on, no pitch rate
+    ford = load_profile("ford_fusion_2017", VEH)
+    assert ford.steer_relative
     present = ford.present
     runs = drive(4000, lambda k: -4.0 if k > 2000 else 0.0, lambda k: 1.5, lambda k: -0.05 if k > 2000 else 0.0,
                  noise=0.01, wheel_period=10, steer_period=20, present=present)
-    assert_matches_reference(Estimator(VEH, timeout_ns=ford.slot_timeout_ns()), runs)
+    assert_matches_reference(Estimator(VEH, timeout_ns=ford.slot_timeout_ns(), steer_relative=ford.steer_relative),
+                             runs)
 
 
 def test_step_matches_reference_with_network_weight_and_ablations():
@@ -558,3 +561,33 @@ def test_an_unlearned_gyro_bias_widens_the_bounds_until_standstill_learns_it():
     for (t, u, ut) in drive(15000, lambda k: 0.0, v0=0.0):  # 3 tau_bias (5 s) standing
         standing.step(t, u, ut)
     assert standing.state.f[V_BIAS_UNC] == pytest.approx(p[P_GYRO_BIAS] * math.exp(-3.0), rel=0.05)
+
+
+def test_a_relative_steering_angle_is_uncertain_on_the_front_slip_angles_until_its_offset_is_learned():
+    """A steering angle relative to power-on (the Ford profile's relative: true), 60 deg off: the front wheels'
+    slip angles read 60 / ratio = 0.07 rad too much. An absolute sensor with that error would have the fronts
+    far into their linear range (a friction reading from a slip that is not there); the relative one carries
+    its unlearned offset (steer_offset_max_deg, decaying as it is learned) in the slip angles' dead band, so the
+    fronts see no slip until straight driving has learned it, and the rears are unaffected."""
+    from mufric_ecu.estimation.layout import P_STEER_UNC0, S_LIN, SF_SCRATCH, V_STEER_UNC
+
+    def offset(k, u, ut):
+        u[IN_STEER_DEG] += 60.0
+
+    timeouts = np.full(N_INPUTS, 10 * MS, np.int64)
+    absolute, relative = Estimator(VEH, timeout_ns=timeouts), Estimator(VEH, timeout_ns=timeouts, steer_relative=True)
+    lin = SF_SCRATCH + S_LIN
+    first = None
+    for k, (t, u, ut) in enumerate(drive(30000, lambda k: 0.0, noise=0.01, inject=offset)):
+        absolute.step(t, u, ut)
+        relative.step(t, u, ut)
+        if k == 1000:
+            first = (absolute.state.f[lin:lin + 4].copy(), relative.state.f[lin:lin + 4].copy())
+    assert relative.params.p[P_STEER_UNC0] == pytest.approx(math.radians(540.0) / VEH.steering_ratio)
+    assert absolute.params.p[P_STEER_UNC0] == 0.0
+    a, r = first
+    assert np.all(a[:2] > 0.3) and np.all(r[:2] == 0.0)  # 1 s in: the fronts' 0.07 rad is inside the uncertainty
+    assert r[2:] == pytest.approx(a[2:], abs=1e-12)
+    # 30 s of straight driving: learned, 0.6 rad * exp(-6) = 0.0015 rad left
+    assert relative.state.f[V_STEER_UNC] == pytest.approx(relative.params.p[P_STEER_UNC0] * math.exp(-29.9 / 5.0),
+                                                          rel=0.05)

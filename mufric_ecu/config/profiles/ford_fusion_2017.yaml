@@ -34,7 +34,7 @@ inputs:
   w_rl: {message: WheelSpeed, signal: WhlRl_W_Meas}
   w_rr: {message: WheelSpeed, signal: WhlRr_W_Meas}
   # Relative to power-on: the calibrated signal (SteWhlRelCalib_An_Sns) is stuck in these logs.
-  steer_wheel_deg: {message: Steering_Wheel_Data_CG1, signal: SteWhlRelInit_An_Sns}
+  steer_wheel_deg: {message: Steering_Wheel_Data_CG1, signal: SteWhlRelInit_An_Sns, relative: true}
   steer_wheel_rate_degps: absent
   torque_fl: absent
   torque_fr: absent
