@@ -17,16 +17,17 @@ from typing import Any
 import numpy as np
 
 from ..canio.candump import read_candump
+from ..config.vehicle import load_vehicle
 from ..config.yamlio import load_yaml
 from ..constants import ID_MU_ROAD, ID_MU_WHEEL, ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from ..dbc import codec
 from ..errors import ConfigError, TraceError
-from ..estimation.layout import O_FX, P_CALPHA, P_CKAPPA, P_EPS_MIN, P_VMIN
+from ..estimation.layout import O_FX, P_EPS_MIN, P_VMIN
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS
-from ..kernels.brush import brush_invert
 from ..kernels.fusion import TF_CONFLICT, TF_ESTIMATE, TF_NARROWED
-from ..kernels.slip import slip_lin_util
 from ..runtime.offline import replay_offline
+from ..sim.params import P_TIRE, plant_params
+from ..sim.tire import TIRE_COEFFS
 from ..sim.truth import WHEELS, load_truth, truth_path
 from .decode import decode_outputs
 
@@ -108,20 +109,48 @@ def channel_metrics(t, est, lo, hi, status, truth, util=None, peak=None, t_settl
     return m
 
 
-def oracle_excited_share(util, peak, kappa, alpha, t, c_kappa, c_alpha, eps_min):
-    """(share, median excitation) over the excited samples (as channel_metrics counts them) of the brush
-    excitation that the truth's own utilisation and slips give through the estimator's nominal stiffness,
-    without its slip dead bands: an oracle with perfect sensors and the nominal tire. Where it stays far
-    below eps_min the tire's force-slip curve shows too little saturation for the slip-based estimate
-    (kernels/brush.py) to bound the friction from above. (None, None) without an excited sample."""
+def true_excitation(fx, fy, fz, kappa, alpha, k_x, k_y):
+    """The excitation the plant's own tire shows: how far its true force falls below its true linear tire
+    (slip stiffness k_x, cornering stiffness k_y per unit load, the slopes at zero slip), r = |F| / |F_lin|,
+    on the brush model's scale (kernels/brush.py: r = 1 - e + e^2 / 3 for the sliding share e), so that it
+    compares with eps_min. Nothing of the estimator's nominal tire goes in. NaN where there is no slip."""
+    lin = fz * np.hypot(k_x * kappa, k_y * alpha)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(lin > 0.0, np.hypot(fx, fy) / lin, np.nan)
+    # r from 1 (linear) down to 1/3 (full sliding): e = (3 - sqrt(12 r - 3)) / 2; below 1/3 the tire is past it
+    return np.where(np.isfinite(r), np.clip((3.0 - np.sqrt(np.clip(12.0 * r - 3.0, 0.0, None))) / 2.0, 0.0, 1.0),
+                    np.nan)
+
+
+def oracle_excited_share(util, peak, fx, fy, fz, kappa, alpha, t, k_x, k_y, eps_min):
+    """(share, median excitation) over the excited samples (as channel_metrics counts them) of the plant's true
+    excitation (true_excitation): an oracle with perfect sensors and the true tire. Where it stays far below
+    eps_min the tire's force-slip curve shows too little saturation for any slip-based estimate that inverts a
+    brush-like curve to bound the friction from above. (None, None) without an excited sample."""
     exc = (util >= EXCITED_UTIL * peak) & (t >= t[0] + 0.5)
     if not exc.any():
         return None, None
-    eps = np.empty(int(exc.sum()))
-    for n, k in enumerate(np.flatnonzero(exc)):
-        lin, _ = slip_lin_util(float(kappa[k]), float(alpha[k]), c_kappa, c_alpha, 0.0, 0.0)
-        eps[n] = brush_invert(float(util[k]), lin)[0]
+    eps = true_excitation(fx[exc], fy[exc], fz[exc], kappa[exc], alpha[exc], k_x, k_y)
+    eps = np.where(np.isfinite(eps), eps, 0.0)
     return float(np.mean(eps >= eps_min)), float(np.median(eps))
+
+
+def plant_stiffness(vehicle) -> tuple[float, float]:
+    """The simulated plant's slip and cornering stiffness per unit load (its tire's p_kx1, |p_ky1|): the true
+    linear tire of the oracle. The truth files come from the vehicle's own plant."""
+    pp = plant_params(vehicle)
+    return float(pp[P_TIRE + TIRE_COEFFS.index("p_kx1")]), abs(float(pp[P_TIRE + TIRE_COEFFS.index("p_ky1")]))
+
+
+def _plant_vehicle(meta, vehicle):
+    """The vehicle whose plant wrote the truth (its meta names it), else the one the estimator runs."""
+    name = meta.get("vehicle")
+    if name and name != vehicle.name:
+        try:
+            return load_vehicle(name)
+        except ConfigError:
+            return vehicle
+    return vehicle
 
 
 def _truth_at(truth, t_out):
@@ -144,6 +173,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
     trace = read_candump(trace_path)
     tire_on = tire == "on" or (tire == "auto" and bool(meta.get("tire_sensor")))
     lead_s = float(meta.get("lead_in_s", 0.0))  # a simulated lead-in: the manoeuvre, and its settling, start after it
+    k_x, k_y = plant_stiffness(_plant_vehicle(meta, vehicle))
     cycle = Cycle(profile, vehicle, cycle_hz, overrides=overrides, tire=TireSourceConfig() if tire_on else None)
     tire_use = []
     if tire_on:  # the in-tire source's per-cycle use is read between cycles
@@ -199,7 +229,8 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         m["answered_below_v_min"] = int(np.count_nonzero(slow & ((st == ST_VALID) | (st == ST_DEGRADED))))
         m["s_below_v_min"] = float(slow.sum()) / max(len(t_w) / max(t_w[-1] - t_w[0], 1e-9), 1.0)
         m["excited_oracle_share"], m["excited_oracle_excitation_median"] = oracle_excited_share(
-            util, peak, tru[f"slip_{w}"][idx], tru[f"alpha_{w}"][idx], t_w, p[P_CKAPPA], p[P_CALPHA], p[P_EPS_MIN])
+            util, peak, tru[f"fx_{w}"][idx], tru[f"fy_{w}"][idx], tru[f"fz_{w}"][idx], tru[f"slip_{w}"][idx],
+            tru[f"alpha_{w}"][idx], t_w, k_x, k_y, p[P_EPS_MIN])
         # the 6-DoF method's own output: the RLS friction in use against the truth's utilisation, moving
         u_hat = np.hypot(vw[:, cols[f"MuUtilX_{W[i]}"]], vw[:, cols[f"MuUtilY_{W[i]}"]])
         mov = np.isfinite(u_hat) & (tru["vx"][idx] > 3.0) & (t_w >= t_w[0] + lead_s + SETTLE_S)

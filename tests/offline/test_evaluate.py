@@ -35,21 +35,33 @@ def test_channel_metrics_known_answers():
 
 
 def test_oracle_excitation_of_a_brush_tire_at_known_sliding_shares():
-    """A brush tire on 0.4 (c_alpha 15 /rad per unit load, pure side slip) at sliding share s = 0.4 for 1 s,
-    then 0.8 for 1 s: both excited (utilisation 78 % and 99 % of the peak), only the second at eps_min
-    0.55; the first 0.5 s are left out as in channel_metrics, and a 0.2 share (49 %) is not excited."""
-    mu, c = 0.4, 15.0
+    """A brush tire on 0.4 (its cornering stiffness 15 /rad per unit load, pure side slip) at sliding share
+    s = 0.4 for 1 s, then 0.8 for 1 s: both excited (utilisation 78 % and 99 % of the peak), only the second at
+    eps_min 0.55; the first 0.5 s are left out as in channel_metrics, and a 0.2 share (49 %) is not excited.
+    The oracle reads the excitation from the true force against the true linear tire: given another tire's
+    stiffness (the estimator's nominal one, say) it reads another excitation."""
+    from mufric_ecu.offline.evaluate import true_excitation
+
+    mu, c, fz = 0.4, 15.0, 4000.0
     t = np.arange(2500) * 1e-3
     s = np.where(t < 0.5, 0.8, np.where(t < 1.5, 0.4, np.where(t < 2.5, 0.8, 0.2)))
     s[2400:] = 0.2
-    alpha = np.arctan(3.0 * mu * s / c)
+    alpha = 3.0 * mu * s / c
     util = mu * (1.0 - (1.0 - s) ** 3)
-    share, med = oracle_excited_share(util, np.full(t.size, mu), np.zeros(t.size), alpha, t, 20.0, c, 0.55)
+    zero = np.zeros(t.size)
+    fy = util * fz
+
+    def oracle(u, k_y):
+        return oracle_excited_share(u, np.full(t.size, mu), zero, u * fz, np.full(t.size, fz), zero, alpha, t, 20.0,
+                                    k_y, 0.55)
+
+    np.testing.assert_allclose(true_excitation(zero, fy, np.full(t.size, fz), zero, alpha, 20.0, c), s, atol=1e-9)
+    share, med = oracle(util, c)
     assert share == pytest.approx(900 / 1900, abs=1e-3)  # 0.8 on [1.5, 2.4), 0.4 on [0.5, 1.5)
     assert med == pytest.approx(0.4, abs=1e-6)
-    assert oracle_excited_share(util * 0.5, np.full(t.size, mu), np.zeros(t.size), alpha, t, 20.0, c,
-                                0.55) == (None, None)
-
+    assert oracle(util * 0.5, c) == (None, None)
+    stiffer = oracle(util, 1.5 * c)  # a linear tire 50 % stiffer sees the same force as more saturated
+    assert stiffer[1] > 0.5 and stiffer[0] > share
 
 def test_targets_expand_wheels_and_flag_misses():
     rep = {"scenario": "x", "wheels": {w: {"coverage": 0.95} for w in ("fl", "fr", "rl", "rr")},
