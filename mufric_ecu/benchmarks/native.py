@@ -35,7 +35,7 @@ SOURCE = Path(__file__).resolve().parent / "step_ref.c"
 PORTED = ("estimation/step.py", "estimation/layout.py", "constants.py", "config/inputs.py", "kernels/*.py")
 STAMP = "ported-source-hash:"
 PREFIXES = ("P_", "O_", "SF_", "SI_", "PF_", "PI_", "X_", "CH_", "D_", "F_", "TI_", "N_", "S_", "IN_", "ST_",
-            "STEER_LEARN_", "ATT_", "RESTART_")
+            "STEER_LEARN_", "ATT_", "RESTART_", "ALIGN_", "STEER_KIN_")
 
 
 def _without_docstrings(tree):
@@ -130,7 +130,7 @@ def recorded_inputs(n: int = 4000, inject=None):
     return v, ts, us, uts
 
 
-def run(n: int = 4000, repeats: int = 5, inject=None) -> dict:
+def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = False) -> dict:
     """Returns {"available": False, "reason"} without a compiler; else the match and the timings
     (``inject`` alters the recorded inputs: the tests drive a slide through it)."""
     if compiler() is None:
@@ -148,7 +148,7 @@ def run(n: int = 4000, repeats: int = 5, inject=None) -> dict:
     lib.mufric_run.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 10
 
     def fresh():
-        e = Estimator(v, timeout_ns=timeouts)
+        e = Estimator(v, timeout_ns=timeouts, steer_relative=steer_relative)
         return e, e.params.f.copy(), e.params.i.copy(), e.state.f.copy(), e.state.i.copy()
 
     # match: the jitted step and the C step from the same fresh state over the same inputs

@@ -1,4 +1,4 @@
-/* ported-source-hash: f353cba1241de14c (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: ac0dba1282ab02ba (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -112,11 +112,13 @@ static void align(double *x, double *phi, double *theta, double fx, double fy, d
     x[X_AL_N] += 1.0;
     double t_w = x[X_AL_T];
     if (t_w < window) return;
+    x[X_AL_N] = 0.0;  /* complete: judged here, started again if refused */
+    double a_w = (vref - x[X_AL_V0]) / t_w;
+    double s_th = (a_w - x[X_AL_FX] / t_w) / g, s_phi = x[X_AL_FY] / (t_w * g);
+    if (fabs(a_w) >= ATT_AX_MAX || fabs(s_th) > sin(ALIGN_MAX_RAD) || fabs(s_phi) > sin(ALIGN_MAX_RAD)) return;
     x[X_ALIGNED] = 1.0;
-    double s_th = pmin(pmax(((vref - x[X_AL_V0]) - x[X_AL_FX]) / (t_w * g), -0.5), 0.5);
-    double th = pmin(pmax(asin(s_th), -0.5), 0.5);
-    double s_phi = pmin(pmax(x[X_AL_FY] / (t_w * g * cos(th)), -0.5), 0.5);
-    *phi = pmin(pmax(asin(s_phi), -0.5), 0.5);
+    double th = asin(s_th);
+    *phi = asin(pmin(pmax(s_phi / cos(th), -1.0), 1.0));
     *theta = th;
 }
 
@@ -395,9 +397,16 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         x[X_STEER_T] += dt;
     }
     double steer_unc = p[P_STEER_UNC0] * exp(-x[X_STEER_T] * p[P_KSTEER] / p[P_DT]);  /* not yet learned */
+    if (ok_st && steer_unc > p[P_ALPHA_DEAD]) { ok_st = 0; faults |= F_STEER_UNLEARNED; }  /* not used until */
     double steer_deg = u[IN_STEER_DEG] - x[X_STEER_OFF];
-    double delta = ok_st ? steer_deg * (M_PI / 180.0) / p[P_STEER_RATIO] : 0.0;
     double vx = x[X_VX], vy = x[X_VY];
+    double delta;
+    if (ok_st) {
+        delta = steer_deg * (M_PI / 180.0) / p[P_STEER_RATIO];
+    } else {  /* the kinematic single track's angle, uncertain by the understeer */
+        delta = core ? atan(p[P_L] * rr / pmax(vx, p[P_VMIN])) : 0.0;
+        steer_unc = core ? STEER_KIN_ERR * fabs(ayk) : 0.0;
+    }
     double cand[4];
     for (int i = 0; i < 4; i++) {
         if (ok_w[i]) cand[i] = wheel_vx(u[IN_W_FL + i], p[P_R], p[P_XC + i], p[P_YC + i], vy, rr, i < 2 ? delta : 0.0);
@@ -450,9 +459,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     double phi = x[X_PHI], theta = x[X_THETA];
     attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
                     core && (standing || (moving && gentle)));
-    if (x[X_ALIGNED] == 0.0)
-        align(x, &phi, &theta, fx, fy, vx, rr, vref, g, dt, p[P_ATT_ALIGN],
-              core && fin(vref) && !slipping && !sliding && fabs(fx) < ATT_AX_MAX);
+    if (x[X_ALIGNED] == 0.0) {
+        double v4 = 0.25 * (cand[0] + cand[1] + cand[2] + cand[3]);  /* the four wheels' mean */
+        align(x, &phi, &theta, fx, fy, vx, rr, v4, g, dt, p[P_ATT_ALIGN],
+              core && n_w == 4 && fin(v4) && !slipping && !sliding && fabs(fx) < ATT_AX_MAX);
+    }
     x[X_PHI] = phi;
     x[X_THETA] = theta;
     if (standing && core) {
@@ -662,6 +673,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (fin(mu)) hi = pmax(hi, mu);
         if (observed) held_t[i] = t_ns;
         o[O_MU] = mu; o[O_LO] = lo; o[O_HI] = hi; o[O_STATUS] = st;
+        if (!aligned) { o[O_UX] = NAN; o[O_UY] = NAN; }  /* an unknown share of gravity in the utilisation */
     }
     fusion_road(out, p[P_MU_MAX]);
     out[ROAD * N_OUT + O_MU_NN] = mu_nn;

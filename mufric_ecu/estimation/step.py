@@ -51,6 +51,9 @@ STEER_LEARN_AY = 1.0  # m/s^2: ... and this lateral acceleration
 ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (stage 4)
 ATT_AY_MAX = 4.0
 ALIGN_MAX_RAD = 0.12  # rad: the start-up alignment refuses a steeper attitude (a 12 % grade with the body's pitch)
+# rad per m/s^2: the kinematic steering angle atan(L r / v_x) against the real one, the understeer gradient's
+# share (4 deg/g, the top of the passenger-car range)
+STEER_KIN_ERR = 0.007
 # m/s: a standing car whose every valid wheel reads at least this in one sample did not accelerate there (1 g
 # takes 0.3 s to it): the wheel signal restarted at speed (a spliced log, a gateway or ECU restart) and the
 # velocity observer starts again from the wheels, as at power-on, instead of reading the whole difference as slip
@@ -209,8 +212,9 @@ def stage_body(pf, sf):
 @njit(inline="always")
 def _align(sf, x, phi, theta, fx, fy, vx, r, vref, g, dt, window_s, ok):
     """Start-up (a restart may come at speed): roll and pitch from the gravity over a window of window_s in which
-    the wheels give the body's acceleration and v_x r its lateral one (not slipping, not sliding, |f_x| small):
-    pitch asin((dv/T - mean f_x) / g) with dv the wheels' speed change over the window (exact, no filter lag),
+    the wheels give the body's acceleration and v_x r its lateral one (all four valid, not slipping, not sliding,
+    |f_x| small): pitch asin((dv/T - mean f_x) / g) with dv the wheels' (``vref``: their mean) speed change over
+    the window (exact, no filter lag),
     roll asin(mean(f_y - v_x r) / (g cos theta)). A window broken off starts again. Returns (phi, theta): the
     window's attitude once it is complete (X_ALIGNED set), else the integrated ones unchanged. A window of 0: no
     alignment (the attitude starts at zero, as the tests' level drives do)."""
@@ -270,11 +274,23 @@ def stage_velocities(u, pf, sf):
         expected = math.degrees(math.atan(pf[p + L.P_L] * rr / sf[x + L.X_VX])) * pf[p + L.P_STEER_RATIO]
         sf[x + L.X_STEER_OFF] += pf[p + L.P_KSTEER] * (u[inputs.IN_STEER_DEG] - expected - sf[x + L.X_STEER_OFF])
         sf[x + L.X_STEER_T] += dt
-    # what the learning has not yet removed of a relative angle's power-on offset (tau_steer = dt / k_steer)
-    sf[L.V_STEER_UNC] = pf[p + L.P_STEER_UNC0] * math.exp(-sf[x + L.X_STEER_T] * pf[p + L.P_KSTEER] / pf[p + L.P_DT])
+    # what the learning has not yet removed of a relative angle's power-on offset (tau_steer = dt / k_steer): beyond
+    # the slip angle's own dead band the angle is not used (a 360 deg offset read the fronts' cos(delta) as slip)
+    steer_unc = pf[p + L.P_STEER_UNC0] * math.exp(-sf[x + L.X_STEER_T] * pf[p + L.P_KSTEER] / pf[p + L.P_DT])
+    if ok_st and steer_unc > pf[p + L.P_ALPHA_DEAD]:
+        ok_st = False
+        sf[L.V_OK_ST] = 0.0
+        faults |= C.F_STEER_UNLEARNED
     steer_deg = u[inputs.IN_STEER_DEG] - sf[x + L.X_STEER_OFF]
-    delta = steer_deg * (math.pi / 180.0) / pf[p + L.P_STEER_RATIO] if ok_st else 0.0
     vx = sf[x + L.X_VX]
+    if ok_st:
+        delta = steer_deg * (math.pi / 180.0) / pf[p + L.P_STEER_RATIO]
+    else:
+        # no usable steering angle: the kinematic single track's, from the yaw rate; it differs from the real one
+        # by the axles' slip-angle difference, at most STEER_KIN_ERR per m/s^2 of a_y (the fronts' dead band)
+        delta = math.atan(pf[p + L.P_L] * rr / max(vx, pf[p + L.P_VMIN])) if core else 0.0
+        steer_unc = STEER_KIN_ERR * abs(ayk) if core else 0.0
+    sf[L.V_STEER_UNC] = steer_unc
     vy = sf[x + L.X_VY]
     cand = sc + L.S_NNW  # temporary: per-wheel v_x candidates
     n_w = np.int64(sf[L.V_NW])
@@ -347,8 +363,15 @@ def stage_velocities(u, pf, sf):
                                  sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT],
                                  core and (standing or (moving and gentle)))
     if sf[x + L.X_ALIGNED] == 0.0:
-        phi, theta = _align(sf, x, phi, theta, fx, fy, vx, rr, vref, g, dt, pf[p + L.P_ATT_ALIGN],
-                            core and math.isfinite(vref) and not slipping and not sliding and abs(fx) < ATT_AX_MAX)
+        # the window's speed: the mean of all four wheels (the observer's reference switches between the fastest,
+        # the mean and the slowest wheel with the sign of a_x, which carries the unknown gravity here)
+        v4 = 0.0
+        for i in range(4):
+            v4 += sf[cand + i]
+        v4 *= 0.25
+        phi, theta = _align(sf, x, phi, theta, fx, fy, vx, rr, v4, g, dt, pf[p + L.P_ATT_ALIGN],
+                            core and n_w == 4 and math.isfinite(v4) and not slipping and not sliding
+                            and abs(fx) < ATT_AX_MAX)
     sf[x + L.X_PHI] = phi
     sf[x + L.X_THETA] = theta
     out6 = sc + L.S_OUT6
@@ -667,6 +690,9 @@ def stage_fusion(t_ns, pf, sf, si, out):
         out[i, L.O_LO] = lo
         out[i, L.O_HI] = hi
         out[i, L.O_STATUS] = st
+        if not aligned:  # the utilisation holds an unknown share of gravity: not published (nor used downstream)
+            out[i, L.O_UX] = math.nan
+            out[i, L.O_UY] = math.nan
     for c in range(L.N_OUT):
         out[L.ROAD, c] = math.nan
     road_fuse(out, pf[p + L.P_MU_MAX])

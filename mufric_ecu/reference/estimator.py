@@ -81,10 +81,17 @@ class ReferenceEstimator:
         _, t_w, v0, sx, sy = self.al
         if t_w < window:
             return
+        self.al = None  # complete: judged here, started again if refused
+        a_w = (vref - v0) / t_w
+        s_th = (a_w - sx / t_w) / g
+        s_phi = sy / (t_w * g)
+        lim = math.sin(0.12)  # step.py ALIGN_MAX_RAD; a wheel acceleration of ATT_AX_MAX is slip
+        if abs(a_w) >= 1.5 or abs(s_th) > lim or abs(s_phi) > lim:
+            return
         self.aligned = True
-        th = min(max(math.asin(min(max(((vref - v0) - sx) / (t_w * g), -0.5), 0.5)), -0.5), 0.5)
+        th = math.asin(s_th)
         self.theta_pitch = th
-        self.phi = min(max(math.asin(min(max(sy / (t_w * g * math.cos(th)), -0.5), 0.5)), -0.5), 0.5)
+        self.phi = math.asin(min(max(s_phi / math.cos(th), -1.0), 1.0))
 
     def valid(self, u, u_t, k, t):
         to = self.P.timeout_ns[k]
@@ -139,8 +146,15 @@ class ReferenceEstimator:
             self.steer_off += p[L.P_KSTEER] * (u[IN_STEER_DEG] - expected - self.steer_off)
             self.steer_t += dt
         steer_unc = p[L.P_STEER_UNC0] * math.exp(-self.steer_t * p[L.P_KSTEER] / p[L.P_DT])  # not yet learned
+        if ok["st"] and steer_unc > p[L.P_ALPHA_DEAD]:  # not used until learned (step.py stage 4)
+            ok["st"] = False
+            faults |= C.F_STEER_UNLEARNED
         steer_deg = u[IN_STEER_DEG] - self.steer_off
-        delta = steer_deg * math.pi / 180.0 / p[L.P_STEER_RATIO] if ok["st"] else 0.0
+        if ok["st"]:
+            delta = steer_deg * math.pi / 180.0 / p[L.P_STEER_RATIO]
+        else:  # the kinematic single track's angle, uncertain by the understeer (step.py STEER_KIN_ERR)
+            delta = math.atan(p[L.P_L] * r / max(self.vx, p[L.P_VMIN])) if core else 0.0
+            steer_unc = 0.007 * abs(a[1]) if core else 0.0
         cands = [K.wheel_vx(u[IN_W_FL + i], p[L.P_R], p[L.P_XC + i], p[L.P_YC + i], self.vy, r,
                             delta if i < 2 else 0.0) if ok_w[i] else math.nan for i in range(4)]
         ax_o = a[0] if core else 0.0
@@ -187,8 +201,9 @@ class ReferenceEstimator:
         self.phi = min(max(phi, -0.5), 0.5)
         self.theta_pitch = min(max(th, -0.5), 0.5)
         if not self.aligned:  # start-up: the attitude from the gravity over a window (step.py _align)
-            self.align(core and math.isfinite(vref) and not slipping and not sliding and abs(filt["ax"]) < 1.5,
-                       filt["ax"], filt["ay"] - self.vx * r, vref, g, dt)
+            v4 = sum(cands) / 4.0  # NaN unless all four are valid
+            self.align(core and n_w == 4 and math.isfinite(v4) and not slipping and not sliding
+                       and abs(filt["ax"]) < 1.5, filt["ax"], filt["ay"] - self.vx * r, v4, g, dt)
         if standing and core:
             self.bias_t += dt
             kb = p[L.P_KBIAS]
@@ -340,6 +355,8 @@ class ReferenceEstimator:
             if observed:
                 self.held_t[i] = t
             o[L.O_MU], o[L.O_LO], o[L.O_HI], o[L.O_STATUS] = mu, lo, hi, st
+            if not aligned:  # an unknown share of gravity in the utilisation (step.py stage_fusion)
+                o[L.O_UX] = o[L.O_UY] = math.nan
         mu_r, lo_r, hi_r, conf, st_r = K.fusion_road(out[:4, L.O_MU], out[:4, L.O_LO], out[:4, L.O_HI],
                                                      out[:4, L.O_STATUS], p[L.P_MU_MAX])
         road = out[L.ROAD]

@@ -17,11 +17,13 @@ from ..constants import (
     F_PITCH_MISSING,
     F_ROLL_MISSING,
     F_STEER_MISSING,
+    F_STEER_UNLEARNED,
     F_TORQUE_IMPLAUSIBLE,
     F_WHEEL_MISSING,
     FAULT_INPUT_MISSING,
     FAULT_OPTIONAL_MISSING,
     FAULT_RATE_MISMATCH,
+    FAULT_STEER_OFFSET,
     FAULT_TORQUE_IMPLAUSIBLE,
     FAULT_WHEEL_MISSING,
     ST_INVALID,
@@ -154,6 +156,8 @@ def health_faults(est_faults):
         f |= FAULT_WHEEL_MISSING
     if est_faults & F_TORQUE_IMPLAUSIBLE:
         f |= FAULT_TORQUE_IMPLAUSIBLE
+    if est_faults & F_STEER_UNLEARNED:
+        f |= FAULT_STEER_OFFSET
     return f
 
 

@@ -51,7 +51,7 @@ def road_tables(sc):
     for i, b in enumerate(sc.road_mu):
         m = len(b.x)
         xs[i, :m], ys[i, :m] = np.asarray(b.x) + shift, b.y
-        xs[i, m:] = b.x[-1] + np.arange(1, k - m + 1)  # padding keeps x increasing, value held
+        xs[i, m:] = xs[i, m - 1] + np.arange(1, k - m + 1)  # padding keeps x increasing, value held
         ys[i, m:] = b.y[-1]
     return (ROAD_DISTANCE if sc.road_along == "distance" else ROAD_TIME), xs, ys
 

@@ -24,6 +24,26 @@ def test_c_port_matches_the_jitted_step_through_a_slide_and_a_spin():
     assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
 
 
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
+def test_c_port_matches_the_jitted_step_at_start_up():
+    # a 0.15 rad grade (the alignment's windows refused) until cycle 1200, then 0.03; a relative steering angle
+    # 360 deg off (not used until learned); the wheel signal restarting at speed inside a window at 1500
+    import math
+
+    from mufric_ecu.config.inputs import IN_AX, IN_AZ, IN_STEER_DEG, IN_W_FL
+
+    def inject(k, u, ut):
+        th = 0.15 if k < 1200 else 0.03
+        u[IN_AX] -= 9.80665 * math.sin(th)
+        u[IN_AZ] -= 9.80665 * (1.0 - math.cos(th))
+        u[IN_STEER_DEG] += 360.0
+        if 1500 <= k < 1560:
+            u[IN_W_FL:IN_W_FL + 4] = 0.0
+
+    r = bench_native.run(n=2500, repeats=1, inject=inject, steer_relative=True)
+    assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
+
+
 def test_header_names_every_index_the_c_code_uses():
     import re
 

@@ -563,31 +563,98 @@ def test_an_unlearned_gyro_bias_widens_the_bounds_until_standstill_learns_it():
     assert standing.state.f[V_BIAS_UNC] == pytest.approx(p[P_GYRO_BIAS] * math.exp(-3.0), rel=0.05)
 
 
-def test_a_relative_steering_angle_is_uncertain_on_the_front_slip_angles_until_its_offset_is_learned():
-    """A steering angle relative to power-on (the Ford profile's relative: true), 60 deg off: the front wheels'
-    slip angles read 60 / ratio = 0.07 rad too much. An absolute sensor with that error would have the fronts
-    far into their linear range (a friction reading from a slip that is not there); the relative one carries
-    its unlearned offset (steer_offset_max_deg, decaying as it is learned) in the slip angles' dead band, so the
-    fronts see no slip until straight driving has learned it, and the rears are unaffected."""
-    from mufric_ecu.estimation.layout import P_STEER_UNC0, S_LIN, SF_SCRATCH, V_STEER_UNC
+def test_a_relative_steering_angle_is_not_used_until_its_offset_is_learned():
+    """A steering angle relative to power-on (the Ford profile's relative: true) 360 deg off: used as it is, the
+    fronts' cos(delta) read as slip on every wheel (cruising, all four VALID at 0.06 in a review's run). Until
+    straight driving has learned the offset to within the slip angle's dead band, the angle is not used (the
+    kinematic single track's from the yaw rate instead), F_STEER_UNLEARNED says so, and no wheel answers; then it
+    is used again."""
+    from mufric_ecu.constants import F_STEER_UNLEARNED
+    from mufric_ecu.estimation.layout import P_ALPHA_DEAD, P_STEER_UNC0, X_STEER_OFF
 
     def offset(k, u, ut):
-        u[IN_STEER_DEG] += 60.0
+        u[IN_STEER_DEG] += 360.0
 
-    timeouts = np.full(N_INPUTS, 10 * MS, np.int64)
-    absolute, relative = Estimator(VEH, timeout_ns=timeouts), Estimator(VEH, timeout_ns=timeouts, steer_relative=True)
-    lin = SF_SCRATCH + S_LIN
-    first = None
-    for k, (t, u, ut) in enumerate(drive(30000, lambda k: 0.0, noise=0.01, inject=offset)):
-        absolute.step(t, u, ut)
-        relative.step(t, u, ut)
-        if k == 1000:
-            first = (absolute.state.f[lin:lin + 4].copy(), relative.state.f[lin:lin + 4].copy())
-    assert relative.params.p[P_STEER_UNC0] == pytest.approx(math.radians(540.0) / VEH.steering_ratio)
+    est = Estimator(VEH, timeout_ns=np.full(N_INPUTS, 10 * MS, np.int64), steer_relative=True)
+    p = est.params.p
+    assert p[P_STEER_UNC0] == pytest.approx(math.radians(540.0) / VEH.steering_ratio)
+    # learned once 540 deg's share exp(-t / 5 s) is within alpha_dead: 17 s of straight driving
+    t_learn = 5.0 * math.log(p[P_STEER_UNC0] / p[P_ALPHA_DEAD])
+    flags, answered = [], 0
+    for t, u, ut in drive(25000, lambda k: 0.0, noise=0.01, inject=offset):
+        f = est.step(t, u, ut)
+        flags.append(bool(f & F_STEER_UNLEARNED))
+        answered += int(np.isin(est.out[:4, O_STATUS], (ST_VALID, ST_DEGRADED)).sum())
+    flags = np.array(flags)
+    assert 16.0 < t_learn < 18.0
+    assert flags[: int(t_learn * 1000) - 200].all() and not flags[int(t_learn * 1000) + 200:].any()
+    assert answered == 0
+    assert est.state.x[X_STEER_OFF] == pytest.approx(360.0, abs=3.0)  # within the dead band's 17 deg
+    absolute = Estimator(VEH, timeout_ns=np.full(N_INPUTS, 10 * MS, np.int64))
     assert absolute.params.p[P_STEER_UNC0] == 0.0
-    a, r = first
-    assert np.all(a[:2] > 0.3) and np.all(r[:2] == 0.0)  # 1 s in: the fronts' 0.07 rad is inside the uncertainty
-    assert r[2:] == pytest.approx(a[2:], abs=1e-12)
-    # 30 s of straight driving: learned, 0.6 rad * exp(-6) = 0.0015 rad left
-    assert relative.state.f[V_STEER_UNC] == pytest.approx(relative.params.p[P_STEER_UNC0] * math.exp(-29.9 / 5.0),
-                                                          rel=0.05)
+    for t, u, ut in drive(100, lambda k: 0.0, inject=offset):
+        assert not absolute.step(t, u, ut) & F_STEER_UNLEARNED
+
+
+def test_an_attitude_steeper_than_any_road_is_refused_at_start_up():
+    """A start on a 0.15 rad slope reads as an attitude no road gives with its body pitch (ALIGN_MAX_RAD 0.12): the
+    window is refused again and again, and nothing answers: wheels that spin up read the same way (the wheels'
+    acceleration against f_x)."""
+    from mufric_ecu.estimation.layout import X_ALIGNED
+
+    est = estimator()
+    for t, u, ut in drive(3000, lambda k: -6.0 if k >= 1500 else 0.0, noise=0.01,
+                          slip_fn=lambda k: -0.08 if k >= 1500 else 0.0, inject=_on_a_grade(0.15)):
+        est.step(t, u, ut)
+        assert est.state.x[X_ALIGNED] == 0.0
+        assert np.all(est.out[:4, O_STATUS] == ST_NOT_OBSERVABLE) and np.all(est.out[:4, O_LO] == 0.0)
+        assert np.all(np.isnan(est.out[:4, O_UX]))  # the utilisation holds an unknown share of gravity
+
+
+def test_start_on_a_banked_road_aligns_the_roll():
+    """A 0.04 rad bank (f_y = a_y + g sin(phi)): the window's mean of f_y - v_x r gives the roll."""
+    from mufric_ecu.estimation.layout import X_ALIGNED, X_PHI
+
+    phi0 = 0.04
+
+    def bank(k, u, ut):
+        u[IN_AY] += G * math.sin(phi0)
+        u[IN_AZ] -= G * (1.0 - math.cos(phi0))
+
+    est = estimator()
+    for t, u, ut in drive(400, lambda k: 0.0, lambda k: 1.0, noise=0.01, inject=bank):
+        est.step(t, u, ut)
+    assert est.state.x[X_ALIGNED] == 1.0
+    assert est.state.x[X_PHI] == pytest.approx(phi0, abs=0.005)
+
+
+def test_the_attitude_error_of_an_unlearned_pitch_rate_bias_is_within_its_bound():
+    """A pitch-rate bias of 0.008 rad/s (under gyro_bias_max_radps) and no standstill to learn it: the pitch settles
+    b tau_att off (0.016 rad, 0.16 m/s^2 of gravity in f_x), within the gyro_bias_max tau_att the bounds carry."""
+    from mufric_ecu.config.inputs import IN_PITCH_RATE
+    from mufric_ecu.estimation.layout import P_DT, P_GYRO_BIAS, P_KATT, X_THETA
+
+    def bias(k, u, ut):
+        u[IN_PITCH_RATE] += 0.008
+
+    est = estimator()
+    for t, u, ut in drive(15000, lambda k: 0.0, noise=0.01, inject=bias):
+        est.step(t, u, ut)
+    p = est.params.p
+    err = abs(est.state.x[X_THETA])
+    assert 0.5 * 0.008 * p[P_DT] / p[P_KATT] < err <= p[P_GYRO_BIAS] * p[P_DT] / p[P_KATT]
+
+
+def test_step_matches_reference_at_start_up_refused_windows_relative_steering_and_a_restart():
+    """The start-up paths against the readable reference: a steep grade's refused windows, then a flatter one;
+    a relative steering angle 360 deg off; the wheel signal restarting at speed inside a window."""
+    def inject(k, u, ut):
+        _on_a_grade(0.15 if k < 1500 else 0.03)(k, u, ut)
+        u[IN_STEER_DEG] += 360.0
+        if 2000 <= k < 2100:
+            u[IN_W_FL:IN_W_FL + 4] = 0.0
+
+    runs = drive(4000, lambda k: -3.0 if k > 3000 else 0.0, lambda k: 1.0, lambda k: -0.05 if k > 3000 else 0.0,
+                 noise=0.02, jitter_ns=200_000, inject=inject)
+    assert_matches_reference(Estimator(VEH, timeout_ns=np.full(N_INPUTS, 10 * MS, np.int64), steer_relative=True),
+                             runs)

@@ -136,11 +136,12 @@ def _explains():
         FAULT_CRC,
         FAULT_INPUT_MISSING,
         FAULT_OPTIONAL_MISSING,
+        FAULT_STEER_OFFSET,
         FAULT_WHEEL_MISSING,
     )
 
     invalid = FAULT_INPUT_MISSING | FAULT_WHEEL_MISSING | FAULT_CRC | FAULT_COUNTER | FAULT_BUS_DOWN | FAULT_CLOCK_JUMP
-    return invalid, invalid | FAULT_OPTIONAL_MISSING
+    return invalid, invalid | FAULT_OPTIONAL_MISSING | FAULT_STEER_OFFSET
 
 
 def unexplained_statuses(table) -> tuple:

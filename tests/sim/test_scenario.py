@@ -106,3 +106,17 @@ def test_a_lead_in_cruises_first_and_shifts_the_manoeuvre_and_the_road(tmp_path)
             np.testing.assert_allclose(y[500:], x, rtol=1e-9, atol=1e-12)  # t - lead_in rounds
         shift = 0.5 if along == "time" else 20.0 * 0.5
         np.testing.assert_allclose(road_tables(led)[1], road_tables(plain)[1] + shift)
+
+
+def test_a_lead_in_shifts_per_wheel_roads_of_different_lengths_alike(tmp_path):
+    """Per-wheel tables of different lengths are padded to one length: the padding follows the shifted table
+    (an unshifted pad once read the left wheels 0.2 at 25 m of a road that is 0.9 there)."""
+    from mufric_ecu.sim.run import road_tables
+
+    text = ("initial: {speed_kmh: 72, lead_in_s: 1}\nduration_s: 2\n"
+            "road: {along: distance, left: [[0, 0.9], [30, 0.9], [30, 0.2], [60, 0.2]], right: 0.5}\n")
+    (sc,) = load_scenarios(_write(tmp_path, text))
+    _, xs, ys = road_tables(sc)
+    assert np.all(np.diff(xs, axis=1) > 0)  # every wheel's x still increasing
+    for i in range(4):
+        assert np.interp(25.0, xs[i], ys[i]) == pytest.approx(0.9 if i in (0, 2) else 0.5)
