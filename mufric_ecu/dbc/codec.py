@@ -71,9 +71,11 @@ from .layout import (
 )
 
 # codec state, message rows: receive side, then the transmit counter
+# (MS_RES_NS: the shortest non-zero receive interval seen, the receive times' resolution: a trace with 10 ms
+# timestamps stamps ten 1 kHz frames alike)
 (MS_LAST_T_NS, MS_RX, MS_LAST_CNT, MS_CNT_FAIL, MS_CNT_ERR, MS_CRC_ERR, MS_LEN_ERR, MS_REJECTED, MS_TX_CNT,
- MS_SAMPLE_T_NS, MS_PERIOD_AVG_NS, MS_RATE_N, MS_RATE_BAD, MS_RATE_T0) = range(14)
-CODEC_STATE_COLS = 14
+ MS_SAMPLE_T_NS, MS_PERIOD_AVG_NS, MS_RATE_N, MS_RATE_BAD, MS_RATE_T0, MS_RES_NS) = range(15)
+CODEC_STATE_COLS = 15
 # codec state, last row: frames seen, frames not decoded by cause, encoder events
 CS_FRAMES, CS_UNKNOWN_ID, CS_ERROR_FRAMES, CS_RTR, CS_NA_VALUES, CS_ENC_NAN, CS_ENC_CLAMPED = range(7)
 
@@ -363,6 +365,9 @@ def frame_accept(buf, base, t_ns, sig_i, sig_f, msg_i, cstate):
             return -1
     on_change = (msg_i[m, M_FLAGS] & MF_ON_CHANGE) != 0
     rate_update(cstate, m, t_ns, msg_i[m, M_PERIOD_NS], msg_i[m, M_TIMEOUT_NS], msg_i[m, M_STILL_PERIOD_NS], on_change)
+    last_t = cstate[m, MS_LAST_T_NS]
+    if last_t != NEVER and t_ns > last_t and (cstate[m, MS_RES_NS] == 0 or t_ns - last_t < cstate[m, MS_RES_NS]):
+        cstate[m, MS_RES_NS] = t_ns - last_t
     cstate[m, MS_LAST_T_NS] = t_ns
     cstate[m, MS_RX] += 1
     # an on-change message's sends are no clock: its sample time is its receive time
@@ -381,6 +386,9 @@ def sample_clock_update(cstate, m, t_ns, periods, period_ns):
     1/32 of the receive-time error so that it follows the sender's clock drift and the mean
     latency. It restarts at the receive time on the first frame, with no period configured, and
     when the error reaches SAMPLE_CLOCK_RESTART periods (a gap, a stalled sender, a clock jump).
+    Receive times coarser than the period (at least two: 10 ms timestamps on a 1 kHz message, a sawtooth error
+    of up to ten periods) count in their resolution instead: the restart at SAMPLE_CLOCK_RESTART resolutions, the
+    correction period / resolution times smaller (the sawtooth would otherwise move dt by a third of a period).
     """
     ts = cstate[m, MS_SAMPLE_T_NS]
     if period_ns <= 0 or ts == NEVER:
@@ -390,10 +398,12 @@ def sample_clock_update(cstate, m, t_ns, periods, period_ns):
         periods = max((t_ns - ts + period_ns // 2) // period_ns, np.int64(1))
     pred = ts + periods * period_ns
     err = t_ns - pred
-    if abs(err) >= SAMPLE_CLOCK_RESTART * period_ns:
+    res = cstate[m, MS_RES_NS]
+    q = res if res >= 2 * period_ns else period_ns  # coarse only when clearly so (not a jittered interval)
+    if abs(err) >= SAMPLE_CLOCK_RESTART * q:
         cstate[m, MS_SAMPLE_T_NS] = t_ns
     else:
-        cstate[m, MS_SAMPLE_T_NS] = pred + (err >> SAMPLE_CLOCK_SHIFT)
+        cstate[m, MS_SAMPLE_T_NS] = pred + ((err * period_ns // q) >> SAMPLE_CLOCK_SHIFT)
 
 
 @njit(inline="always")

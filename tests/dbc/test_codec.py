@@ -441,3 +441,18 @@ def test_sample_clock_without_counter_rounds_the_interval_and_without_period_is_
     assert ts[4] - ts[3] == 1_000_000 + (4_300_000 - ts[3] - 1_000_000) // 32
     _, plain = clocked_in(period_ns=0, counter=False)
     assert list(sample_times(plain, buf, t_rx)) == list(t_rx)
+
+
+def test_sample_clock_counts_in_a_coarse_resolution_of_the_receive_times():
+    """A 1 kHz message logged with 10 ms timestamps (ten frames on one stamp): the sample clock neither restarts
+    on the sawtooth (up to nine periods of error) nor follows it: its intervals stay within 5 % of the period.
+    Counting in periods, it restarted within every stamp (intervals of -4 to +1 periods)."""
+    msg, layout = clocked_in()
+    n = 600
+    buf = encoded_frames(msg, layout, n)
+    t_exact = np.arange(n, dtype=np.int64) * 1_000_000 + 37_000
+    t_rx = (t_exact // 10_000_000) * 10_000_000
+    ts = sample_times(layout, buf, t_rx)
+    d = np.diff(ts[20:])
+    assert np.all(np.abs(d - 1_000_000) <= 50_000), (d.min(), d.max())
+    assert np.all(np.abs(ts[20:] - t_exact[20:]) < 10_000_000)  # within the resolution of the exact times

@@ -50,8 +50,8 @@ LAYOUTS = (NATIVE.layout(), FORD.layout())
 
 @pytest.fixture(scope="module")
 def scratch(tmp_path_factory):
-    """One directory for a target's files: each example overwrites them (a directory per example is most of
-    the cost of the long run)."""
+    """One directory for the module's file targets (each writes its own file names): each example overwrites its
+    files (a directory per example was most of the cost of the long run)."""
     return tmp_path_factory.mktemp("fz")
 IDS = [ID_IN, ID_TORQUE, 0x091, 0x092, 0x217, 0x076, 0x123, 0x7FF]
 

@@ -90,7 +90,7 @@ def test_the_steady_state_guard_keeps_a_steering_reversal_from_reading_low_grip(
     """demo_drive's lane change: the RLS utilisation lags through zero while the rear slip angle has built up,
     and the inversion of the two reads a low friction VALID, its upper bound under the truth (rr, 0.8 s).
     The guard (steady_ratio) is what stops it: switched off (a ratio no transient reaches), the event is back.
-    (Also without the unlearned gyro bias's widening: the drive never stands still, and its 0.036 on the upper
+    (Also without the unlearned gyro bias's widening: the drive never stands still, and its 0.035 on the upper
     bound happens to lift this one event's bound to within the margin; the inversion still reads low.)"""
     _, rep = results["demo_drive"]
     on = [rep["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")]

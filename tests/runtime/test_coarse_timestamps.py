@@ -1,11 +1,8 @@
-"""Loggers that write fewer decimals: the same trace with its timestamps rounded to 1 ms gives the same statuses
-on at least 99 % of wheel-cycles and VALID estimates within 0.05 (the tolerance stated before measuring), on
-every simulated fixture and Ford log; rounded to 10 ms, on the Ford logs (their 100 Hz / 50 Hz messages).
-
-Not yet met, and so not asserted here: 1 kHz traces with 10 ms timestamps (ten frames on one stamp). The
-sample clock restarts on the quantisation (its restart threshold is 4 periods) and its 1/32 correction of the
-sawtooth error moves dt by up to a third of a period: 77-99 % same statuses on the fixtures, VALID values
-up to 0.23 apart."""
+"""Loggers that write fewer decimals: the same trace with its timestamps rounded to 1 ms or to 10 ms gives the
+same statuses on at least 99 % of wheel-cycles and VALID estimates within 0.05 (the tolerance stated before
+measuring), on every simulated fixture and Ford log. On the 1 kHz fixtures 10 ms stamps put ten frames on one
+stamp: the sample clock counts in the receive times' resolution there (dbc/codec.py sample_clock_update; before,
+its restarts on the sawtooth gave 77-99 % same statuses and VALID values up to 0.23 apart)."""
 
 from pathlib import Path
 
@@ -51,7 +48,7 @@ def _jobs():
     jobs = [(p, "ford_fusion_2017", "ford_fusion_2017", False, (1_000_000, 10_000_000)) for p in FORD]
     for n in ALL_FIXTURES:
         _, meta = load_truth(truth_path(fixture_trace(n)))
-        jobs.append((fixture_trace(n), "native", "bmw_320i", bool(meta.get("tire_sensor")), (1_000_000,)))
+        jobs.append((fixture_trace(n), "native", "bmw_320i", bool(meta.get("tire_sensor")), (1_000_000, 10_000_000)))
     return jobs
 
 
