@@ -17,8 +17,12 @@ import hashlib
 import os
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numba
+from numba.core import cgutils, types
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 JIT_OPTIONS = dict(cache=True, nogil=True, error_model="numpy", fastmath=False, boundscheck=False)
 
@@ -60,3 +64,74 @@ def njit(fn=None, **overrides):
     if fn is None:
         return lambda f: numba.njit(**options)(f)
     return numba.njit(**options)(fn)
+
+
+# Views without per-call cost. Inside the step a view made by slicing increments and decrements its buffer's
+# reference count (an atomic operation each), and a reshape calls into numba's C runtime (~20-30 ns); the cycle
+# makes dozens of each. These three build the array structure in place instead. They are only used on buffers
+# that the caller holds for the whole call, and their results never leave it.
+@intrinsic
+def _borrowed(typingctx, a):
+    """``a`` without its reference count: the views taken of it inside the call cost no atomic operations."""
+    if not isinstance(a, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        src = make_array(sig.args[0])(context, builder, args[0])
+        dst = make_array(sig.return_type)(context, builder)
+        populate_array(dst, data=src.data, shape=src.shape, strides=src.strides, itemsize=src.itemsize,
+                       meminfo=None, parent=None)
+        return dst._getvalue()
+
+    return a(a), codegen
+
+
+@intrinsic
+def _view2d(typingctx, a, off, rows, cols):
+    """``a[off:off + rows * cols].reshape((rows, cols))`` of a contiguous 1-D ``a``, without the reshape's call."""
+    if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == "C"):
+        return None
+    ret = a.copy(ndim=2, layout="C")
+
+    def codegen(context, builder, sig, args):
+        src = make_array(sig.args[0])(context, builder, args[0])
+        dst = make_array(sig.return_type)(context, builder)
+        o, r, c = (context.cast(builder, v, t, types.intp) for v, t in zip(args[1:], sig.args[1:], strict=True))
+        shape = cgutils.pack_array(builder, [r, c])
+        strides = cgutils.pack_array(builder, [builder.mul(c, src.itemsize), src.itemsize])
+        populate_array(dst, data=builder.gep(src.data, [o]), shape=shape, strides=strides, itemsize=src.itemsize,
+                       meminfo=src.meminfo, parent=src.parent)
+        res = dst._getvalue()
+        context.nrt.incref(builder, sig.return_type, res)  # a new reference, as a slice is
+        return res
+
+    return ret(a, off, rows, cols), codegen
+
+
+@intrinsic
+def _flat(typingctx, a):
+    """The 1-D view of a C-contiguous ``a`` (``a.reshape(a.size)`` without the reshape's call)."""
+    if not (isinstance(a, types.Array) and a.layout == "C"):
+        return None
+    ret = a.copy(ndim=1, layout="C")
+
+    def codegen(context, builder, sig, args):
+        src = make_array(sig.args[0])(context, builder, args[0])
+        dst = make_array(sig.return_type)(context, builder)
+        n = context.get_constant(types.intp, 1)
+        for d in cgutils.unpack_tuple(builder, src.shape, sig.args[0].ndim):
+            n = builder.mul(n, d)
+        populate_array(dst, data=src.data, shape=cgutils.pack_array(builder, [n]),
+                       strides=cgutils.pack_array(builder, [src.itemsize]), itemsize=src.itemsize,
+                       meminfo=src.meminfo, parent=src.parent)
+        res = dst._getvalue()
+        context.nrt.incref(builder, sig.return_type, res)
+        return res
+
+    return ret(a), codegen
+
+
+# called from njit code only (numba supplies the typing context): typed for the checker as what they are there
+borrowed: Any = _borrowed
+view2d: Any = _view2d
+flat: Any = _flat

@@ -1,4 +1,4 @@
-/* ported-source-hash: ac0dba1282ab02ba (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: cd5736a15c4e45ea (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.

@@ -30,7 +30,7 @@ from ..canio.frames import (
     OFF_FLAGS,
     OFF_LEN,
 )
-from ..jit import njit
+from ..jit import flat, njit
 from .e2e import e2e_p5_check, e2e_p5_protect
 from .layout import (
     E2E_FORD_SUM,
@@ -469,7 +469,7 @@ def decode_frames(frames, t_ns, n, sig_i, sig_f, msg_i, values, cstate):
 
     Returns the number of frames accepted.
     """
-    buf = frames.reshape(frames.size)  # flat view: rows are addressed by offset, no per-frame view objects
+    buf = flat(frames)  # flat view: rows are addressed by offset, no per-frame view objects
     width = frames.shape[1]
     accepted = 0
     for i in range(n):
@@ -503,7 +503,7 @@ def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, cstate):
     ``row_msg[i]`` is the accepted message row of frame i, or -1.
     """
     top = cstate.shape[0] - 1
-    buf = frames.reshape(frames.size)
+    buf = flat(frames)
     width = frames.shape[1]
     for i in range(n):
         base = i * width
@@ -570,7 +570,7 @@ def signal_raw(v, s, sig_i, sig_f):
 def encode_message(m, values, sig_i, sig_f, msg_i, frames, i, cstate):
     """Fill row ``i`` of ``frames`` (a frame buffer) with message row ``m``: signals from ``values``
     by slot, the alive counter from ``cstate[m, MS_TX_CNT]`` (then advanced), E2E CRC last."""
-    buf = frames.reshape(frames.size)
+    buf = flat(frames)
     width = frames.shape[1]
     base = i * width
     message_encode(m, values, sig_i, sig_f, msg_i, buf, base, width, cstate)
@@ -622,7 +622,7 @@ def message_encode(m, values, sig_i, sig_f, msg_i, buf, base, width, cstate):
 @njit
 def encode_frames(first, n, values, sig_i, sig_f, msg_i, frames, cstate):
     """Encode message rows ``first .. first + n - 1`` into ``frames[:n]``."""
-    buf = frames.reshape(frames.size)
+    buf = flat(frames)
     width = frames.shape[1]
     for i in range(n):
         message_encode(first + i, values, sig_i, sig_f, msg_i, buf, i * width, width, cstate)

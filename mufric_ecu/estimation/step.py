@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import constants as C
 from ..config import inputs
-from ..jit import njit
+from ..jit import borrowed, njit, view2d
 from ..kernels.arx import arx_step
 from ..kernels.body import attitude_update, bias_update, gravity_remove, lever_arm_remove
 from ..kernels.brush import brush_invert
@@ -62,8 +62,8 @@ RESTART_JUMP_MPS = 3.0
 
 @njit(inline="always")
 def _v2(buf, off, shape):
-    """The 2-D table of ``shape`` at ``buf[off:]`` (shapes from layout.py, never written here)."""
-    return buf[off:off + shape[0] * shape[1]].reshape(shape)
+    """The 2-D table of ``shape`` at ``buf[off:]`` (shapes from layout.py)."""
+    return view2d(buf, off, shape[0], shape[1])
 
 
 @njit(inline="always")
@@ -72,17 +72,11 @@ def _b(x):
 
 
 @njit(inline="always")
-def _valid(u, u_t_ns, timeout_ns, limit, k, t_ns):
-    """Input k is usable: its profile has it, its value is finite, plausible (|u| <= limit) and
-    younger than its timeout."""
-    to = timeout_ns[k]
-    return to > 0 and math.isfinite(u[k]) and abs(u[k]) <= limit[k] and (t_ns - u_t_ns[k]) <= to
-
-
-@njit(inline="always")
 def _ok(u, u_t_ns, pf, pi, k, t_ns):
-    n = inputs.N_INPUTS
-    return _valid(u, u_t_ns, pi[L.PI_TIMEOUT:L.PI_TIMEOUT + n], pf[L.PF_LIMIT:L.PF_LIMIT + n], k, t_ns)
+    """Input k is usable: its profile has it, its value is finite, plausible (|u| <= its limit) and younger than
+    its timeout (read by flat index: a slice here would be a view with reference counting, per input and cycle)."""
+    to = pi[L.PI_TIMEOUT + k]
+    return to > 0 and math.isfinite(u[k]) and abs(u[k]) <= pf[L.PF_LIMIT + k] and (t_ns - u_t_ns[k]) <= to
 
 
 @njit(inline="always")
@@ -708,6 +702,9 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     pf, pi: flat parameters (layout.Params.f, .i); sf, si: flat state (layout.State.f, .i);
     out (5, N_OUT), diag (N_DIAG,): written.
     """
+    # the caller holds every buffer for the call: their views inside need no reference counting
+    u, u_t_ns, pf, pi, sf, si = borrowed(u), borrowed(u_t_ns), borrowed(pf), borrowed(pi), borrowed(sf), borrowed(si)
+    out, diag = borrowed(out), borrowed(diag)
     stage_validity(t_ns, u, u_t_ns, pf, pi, sf, si)
     stage_conditioning(u, u_t_ns, pf, sf, si)
     stage_body(pf, sf)

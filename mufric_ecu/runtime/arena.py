@@ -20,7 +20,7 @@ int64 ``ai``: ``u_t_ns`` (N_INPUTS; ns), ``pi``, ``si``, ``cstate`` (messages + 
 
 import numpy as np
 
-from ..jit import njit
+from ..jit import njit, view2d
 
 F_REGIONS = ("u", "pf", "sf", "est_out", "diag", "sig_f", "o_sig_f", "o_values", "t_sig_f", "tf")
 I_REGIONS = ("u_t_ns", "pi", "si", "cstate", "slot_msg", "sig_i", "msg_i", "o_sig_i", "o_msg_i", "o_cstate", "omap",
@@ -117,7 +117,7 @@ def f1(af, ai, h):
 @njit(inline="always")
 def f2(af, ai, h):
     o = ai[h]
-    return af[o:o + ai[h + 1] * ai[h + 2]].reshape((ai[h + 1], ai[h + 2]))
+    return view2d(af, o, ai[h + 1], ai[h + 2])
 
 
 @njit(inline="always")
@@ -129,11 +129,11 @@ def i1(ai, h):
 @njit(inline="always")
 def i2(ai, h):
     o = ai[h]
-    return ai[o:o + ai[h + 1] * ai[h + 2]].reshape((ai[h + 1], ai[h + 2]))
+    return view2d(ai, o, ai[h + 1], ai[h + 2])
 
 
 @njit(inline="always")
 def b2(ai, h):
     o = ai[h]
     n = ai[h + 1] * ai[h + 2]
-    return ai[o:o + (n + 7) // 8].view(np.uint8)[:n].reshape((ai[h + 1], ai[h + 2]))
+    return view2d(ai[o:o + (n + 7) // 8].view(np.uint8), 0, ai[h + 1], ai[h + 2])

@@ -68,7 +68,7 @@ from ..estimation.tiresource import (
     tire_update,
     tire_views,
 )
-from ..jit import njit
+from ..jit import borrowed, flat, njit
 from . import arena as A
 from .service_config import STEP_ON
 
@@ -198,6 +198,8 @@ def cycle_run(frames, t_rx, n, t_ns, af, ai):
     """One cycle over the arena (runtime/arena.py; the controls say the trigger, how many output messages to
     encode, whether INVALID, whether with the in-tire source): ``_cycle`` on its regions. Returns the
     estimator's fault bits."""
+    # the caller holds the arena and the frame buffer for the call: the regions' views need no reference counting
+    frames, t_rx, af, ai = borrowed(frames), borrowed(t_rx), borrowed(af), borrowed(ai)
     return _cycle(frames, t_rx, n, t_ns, ai[A.C_TRIG], A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F),
                   A.i2(ai, A.A_MSG_I), A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE), A.i1(ai, A.A_SLOT_MSG),
                   A.i1(ai, A.A_U_T_NS), A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF),
@@ -233,7 +235,7 @@ def _cycle(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg
     messages into ``o_frames``. With ``invalid`` the friction outputs are sent as INVALID / not
     available (start-up, shutdown, faults).
     """
-    buf = frames.reshape(frames.size)
+    buf = flat(frames)
     width = frames.shape[1]
     stepped = False
     if tire_on:
@@ -299,6 +301,7 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
     ``cyc_faults[c]``, ``cyc_status[c]`` the FL status, ``cyc_cap[c]`` est_out[:, cap_cols]; the output frames
     of the sending cycles into ``out_rows``/``out_t`` (their count is returned with the state to resume from).
     Returns (next frame index, next cycle, output frames written)."""
+    rows, t_rx, af, ai = borrowed(rows), borrowed(t_rx), borrowed(af), borrowed(ai)  # held by the caller
     trig = ai[A.C_TRIG]
     tire_on = ai[A.C_TIRE_ON] != 0
     sig_i, sig_f, msg_i = A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F), A.i2(ai, A.A_MSG_I)
