@@ -5,7 +5,6 @@ frame + cantools decode + the same jitted step + cantools encode + send) next to
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -151,15 +150,13 @@ def io_paths(n_cycles: int = 3000) -> dict:
 def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate_hz: int = 1000,
               fifo_priority: int = 0, link: str = "seqpacket", sample_s: float = 0.0, progress=None) -> dict:
     """The service's own loop at ``rate_hz``, a committed simulated fixture (native profile, 1 kHz inputs)
-    played into it on its timing, looped for as long as the run lasts: its cycle compute time, wake-up lateness
-    and deadline misses as the service records them, and the process's RSS afterwards.
+    played into it by a thread on its timing, looped for as long as the run lasts: its cycle compute time,
+    wake-up lateness and deadline misses as the service records them, and the process's RSS afterwards.
 
     ``link``: ``seqpacket`` - the product's raw SocketCAN path (recvmsg_into into the frame buffer, sendmsg)
     over its AF_UNIX SOCK_SEQPACKET stand-in (canio/seqpacket.py), the path a gateway runs; ``virtual`` -
-    python-can's in-process virtual bus, whose per-message Python objects the raw path never creates. On the
-    stand-in the player is a process of its own, as the kernel's delivery is on a gateway (a player thread
-    beside the loop made the loop wait for the interpreter lock it held); on the virtual bus, which exists only
-    inside one process, a thread that shares the lock.
+    python-can's in-process virtual bus, whose per-message Python objects the raw path never creates. The
+    player shares the GIL with the loop either way (on a gateway the kernel delivers the frames).
     ``fifo_priority`` > 0 runs the loop under SCHED_FIFO (the service's real-time set-up, required: an error
     where the scheduler refuses it). ``sample_s`` > 0 (the soak): the loop runs in stretches of that length,
     and after each the RSS, that stretch's cycle times and the counters so far are kept (``samples``) and
@@ -213,7 +210,7 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
                     except (BrokenPipeError, ConnectionResetError):
                         return  # the service has shut down and closed its end
 
-        th = None
+        th = threading.Thread(target=feed, daemon=True)
     else:
         from ..canio.player import play
 
@@ -222,16 +219,7 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
         th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"),
                               kwargs={"stop": done.is_set, "loop": loops}, daemon=True)
     rss_warm = rss_mb()
-    feeder = 0
-    if th is None:
-        feeder = os.fork()  # the service's process has no threads running here: the child only feeds
-        if feeder == 0:
-            try:
-                feed()
-            finally:
-                os._exit(0)
-    else:
-        th.start()
+    th.start()
     samples = []
     if sample_s > 0:
         # sampled from the loop's own cycle callback (its run ends with the service's shutdown): a sample costs
@@ -262,11 +250,7 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
     else:
         svc.run(duration_s=seconds)
     done.set()
-    if th is not None:
-        th.join(2.0)
-    if feeder:
-        os.kill(feeder, signal.SIGKILL)  # SIGKILL: the child inherited the service's SIGTERM handler
-        os.waitpid(feeder, 0)
+    th.join(2.0)
     if peer is not None:
         peer.close()
     s = svc.summary()

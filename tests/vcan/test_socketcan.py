@@ -248,15 +248,18 @@ def match_live_to_offline(live_t, live_v, rx_t, off_n, off_v, lsb, window):
     fewer at most (receive times a few microseconds apart on the two sockets, a full receive buffer). The window
     follows the daemon's cycles, however long a slow host makes them. Matched: every signal equal (NaN to NaN),
     integer-coded ones exactly, scaled ones within one step (a receive time rounded to candump's microsecond can
-    move a value across a step boundary). Returns (lag in input frames of each matched live frame behind the
+    move a value across a step boundary). Each match is no earlier an offline cycle than the previous one's.
+    Returns (lag in input frames of each matched live frame behind the
     bus at its previous frame, indices of the unmatched)."""
     integer = lsb >= 1.0
     lags, unmatched = [], []
     n_at = np.searchsorted(rx_t, live_t, side="left")
+    last = 0  # the offline cycle the previous matched live frame equalled: the live state only moves forward
     for i in range(live_t.size):
         n = int(n_at[i])
         n_prev = int(n_at[i - 1]) if i else n
         lo, hi = np.searchsorted(off_n, n_prev - window, side="left"), np.searchsorted(off_n, n, side="right")
+        lo = max(lo, last)
         found = None
         for j in range(hi - 1, lo - 1, -1):  # the most recent candidate first
             a, b = live_v[i], off_v[j]
@@ -269,6 +272,7 @@ def match_live_to_offline(live_t, live_v, rx_t, off_n, off_v, lsb, window):
         if found is None:
             unmatched.append(i)
         else:
+            last = found
             lags.append(n_prev - int(off_n[found]))
     return np.array(lags, dtype=np.int64), unmatched
 
@@ -330,7 +334,7 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     assert after["link"]["tx_full"] == before["link"]["tx_full"]
     mu_rows = recd.frames.rows[: recd.n][rid == 0x180]
     sys.stderr.write(f"{mu_rows.shape[0]} friction frames recorded, {cycles} cycles between the snapshots\n")
-    assert mu_rows.shape[0] > RATE, (mu_rows.shape[0], cycles)  # the 3 s slice: more than a second's cycles
+    assert mu_rows.shape[0] >= MIN_COMPARED, (mu_rows.shape[0], cycles)
     steps = np.diff(mu_rows[:, 8 + 2].astype(np.int64)) % 256
     assert np.all(steps == 1), np.unique(steps)
     outs = decode_outputs(recd)
@@ -417,6 +421,7 @@ def test_interface_down_and_up_survived_and_reported(daemon, tmp_path):
     # after the interface came back the daemon answered (375 and 283 Hz of 500 in two guest runs); how many it
     # answered is the host's speed, that it answers at all is the product's
     t_in = recd.frames.t_ns[: recd.n][np.isin(rid, PROFILE_IDS)]
+    assert t_in.size > 0, "the recorder saw none of the inputs played"
     t_mu = recd.frames.t_ns[: recd.n][rid == 0x180]
     answers = int(((t_mu >= t_in[0]) & (t_mu <= t_in[-1])).sum())
     assert answers >= MIN_ANSWERS_AFTER_REOPEN, (answers, rate)
