@@ -72,7 +72,11 @@ def njit(fn=None, **overrides):
 # that the caller holds for the whole call, and their results never leave it.
 @intrinsic
 def _borrowed(typingctx, a):
-    """``a`` without its reference count: the views taken of it inside the call cost no atomic operations."""
+    """``a`` without its reference count: the views taken of it inside the call cost no atomic operations.
+
+    Only for a parameter of the calling function (its caller holds the buffer for the whole call), and never
+    returned or stored: a borrowed array outlives nothing (on a local array numba may free the buffer after its
+    last use while the borrowed one still reads it). tests/test_jit.py holds every use to this."""
     if not isinstance(a, types.Array):
         return None
 

@@ -1,10 +1,12 @@
 """The views without per-call cost (jit.py) against NumPy's own: same elements, same memory, and no reference
 left behind or taken away."""
 
+import ast
 import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -111,6 +113,53 @@ def test_the_allocation_counter_counts():
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
     assert r.returncode == 0, r.stderr
     assert int(r.stdout.strip()) >= 1
+
+
+def _is_borrow(node) -> bool:
+    return isinstance(node, ast.Call) and getattr(node.func, "id", None) == "borrowed"
+
+
+def _borrowed_uses(tree):
+    """(function, argument names of its borrowed() calls, names bound to their results, its return values)."""
+    for fn in ast.walk(tree):
+        if not isinstance(fn, ast.FunctionDef):
+            continue
+        args, bound = [], set()
+        for node in ast.walk(fn):
+            if _is_borrow(node):
+                args.append(node.args[0].id if node.args and isinstance(node.args[0], ast.Name) else None)
+            if isinstance(node, ast.Assign) and any(_is_borrow(c) for c in ast.walk(node.value)):
+                for t in node.targets:
+                    bound |= {n.id for n in ast.walk(t) if isinstance(n, ast.Name)}
+        if args:
+            returns = [r.value for r in ast.walk(fn) if isinstance(r, ast.Return) and r.value is not None]
+            yield fn, args, bound, returns
+
+
+def test_borrowed_only_on_parameters_and_never_returned():
+    root = Path(__file__).resolve().parents[1] / "mufric_ecu"
+    seen = []
+    for path in sorted(root.rglob("*.py")):
+        if path.name == "jit.py":
+            continue
+        for fn, args, bound, returns in _borrowed_uses(ast.parse(path.read_text())):
+            params = {a.arg for a in fn.args.args}
+            where = f"{path.relative_to(root)}:{fn.name}"
+            seen.append(where)
+            assert all(a in params for a in args), f"{where}: borrowed() of a non-parameter {args}"
+            for r in returns:
+                top = r.elts if isinstance(r, ast.Tuple) else [r]
+                names = {e.id for e in top if isinstance(e, ast.Name)}
+                assert not names & bound, f"{where}: returns a borrowed array {names & bound}"
+    assert len(seen) >= 3, seen  # the step, the cycle and the offline block use it
+
+
+def test_the_use_check_sees_a_returned_borrow():
+    bad = ast.parse("def f(a, b):\n    a = borrowed(a)\n    return a\n"
+                    "def g(a):\n    x = np.zeros(3)\n    y = borrowed(x)\n    return 0\n")
+    uses = {fn.name: (args, bound, returns) for fn, args, bound, returns in _borrowed_uses(bad)}
+    assert uses["f"][1] == {"a"} and isinstance(uses["f"][2][0], ast.Name)  # returned: the check would fail
+    assert uses["g"][0] == ["x"]  # not a parameter of g: the check would fail
 
 
 if __name__ == "__main__":
