@@ -19,7 +19,18 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import TraceError
-from .frames import CAN_EFF_MASK, CAN_ERR_FLAG, CANFD_BRS, CANFD_ESI, FD_LENGTHS, FrameBuffer, frame_fields
+from .candump_scan import L_SLOW, MAX_CHANNEL_BYTES, MAX_CHANNELS, count_lines, scan
+from .frames import (
+    CAN_EFF_MASK,
+    CAN_ERR_FLAG,
+    CANFD_BRS,
+    CANFD_ESI,
+    FD_LENGTHS,
+    FRAME_BYTES,
+    FrameBuffer,
+    frame_fields,
+    write_frame,
+)
 
 _HEX = set("0123456789abcdefABCDEF")
 MAX_REPORTED = 20
@@ -61,7 +72,10 @@ def parse_timestamp_ns(text: str) -> int:
     sec, dot, frac = body.partition(".")
     if not sec.isdigit() or (dot and not frac.isdigit()) or len(frac) > 9:
         raise ValueError(f"bad timestamp {text!r}")
-    return int(sec) * 1_000_000_000 + (int(frac.ljust(9, "0")) if frac else 0)
+    t = int(sec) * 1_000_000_000 + (int(frac.ljust(9, "0")) if frac else 0)
+    if t >= 1 << 63:
+        raise ValueError(f"timestamp {text!r} beyond int64 nanoseconds")
+    return t
 
 
 def parse_frame(text: str) -> tuple:
@@ -102,52 +116,102 @@ def parse_frame(text: str) -> tuple:
     return can_id, data, fd, brs, esi, extended, rtr, error
 
 
-def read_candump(path, strict: bool = False, capacity: int | None = None) -> Trace:
-    """Read a whole candump -L file into a :class:`Trace`."""
-    path = Path(path)
+def _parse_line(line: str) -> tuple:
+    """(channel, t_ns, frame fields as parse_frame's) of one stripped, non-blank line; ValueError names the
+    fault."""
+    parts = line.split()
+    # python-can's writer may append " R"/" T" (direction): accept and ignore it
+    if len(parts) == 4 and parts[3] in ("R", "T"):
+        parts = parts[:3]
+    if len(parts) != 3:
+        raise ValueError("expected '(<time>) <channel> <id>#<data>'")
+    return parts[1], parse_timestamp_ns(parts[0]), parse_frame(parts[2])
+
+
+def _read_bytes(path: Path) -> bytes:
     try:
-        fh = _open_text(path, "r")
-        with fh:
-            lines = fh.read().split("\n")
+        if str(path).endswith(".gz"):
+            with gzip.open(path, "rb") as fh:
+                return fh.read()
+        return path.read_bytes()
     except OSError as exc:
         raise TraceError(f"{path}: {exc.strerror or exc}") from exc
     except (EOFError, gzip.BadGzipFile) as exc:
         raise TraceError(f"{path}: truncated or corrupt gzip file ({exc})") from exc
-    buf = FrameBuffer(capacity or max(len(lines), 1))
-    trace = Trace(buf, [], [])
-    chan_index: dict[str, int] = {}
-    last_t = None
-    for lineno, line in enumerate(lines, 1):
-        line = line.strip()
-        if not line:
-            continue
-        trace.lines += 1
+
+
+def read_candump(path, strict: bool = False, capacity: int | None = None) -> Trace:
+    """Read a whole candump -L file into a :class:`Trace`.
+
+    One njit pass (candump_scan.py) reads the canonical lines into the frame buffer; the lines it leaves are
+    read here by the line parser, which also names every malformed one."""
+    path = Path(path)
+    raw = _read_bytes(path)
+    data = np.frombuffer(raw, np.uint8)
+    n_lines, slots = count_lines(data)
+    cap = capacity or max(n_lines, 1)
+    buf = FrameBuffer(cap)
+    direct = cap >= slots  # the scan writes into the buffer itself (always, unless a capacity was given)
+    if direct:
+        rows, t_ns = buf.rows, buf.t_ns
+    else:
+        rows, t_ns = np.zeros((slots, FRAME_BYTES), np.uint8), np.zeros(slots, np.int64)
+    m = max(slots, 1)
+    kind, chan = np.empty(m, np.int8), np.full(m, -1, np.int64)
+    line_no, lo, hi = np.empty(m, np.int64), np.empty(m, np.int64), np.empty(m, np.int64)
+    tab, tab_len = np.zeros((MAX_CHANNELS, MAX_CHANNEL_BYTES), np.uint8), np.zeros(MAX_CHANNELS, np.int64)
+    n_tab = np.zeros(1, np.int64)
+    k = int(scan(data, rows, t_ns, kind, line_no, lo, hi, chan, tab, tab_len, n_tab))
+    names = [bytes(tab[c, :tab_len[c]]).decode("ascii") for c in range(int(n_tab[0]))]
+    index = {name: c for c, name in enumerate(names)}
+    trace = Trace(buf, [], [], lines=k)
+    keep = np.ones(k, bool)
+    first_bad = None  # strict: (slot, message) of the first malformed line
+    for q in np.flatnonzero(kind[:k] == L_SLOW):
+        text = raw[lo[q]:hi[q]].decode("ascii", errors="replace")
         try:
-            parts = line.split()
-            # python-can's writer may append " R"/" T" (direction): accept and ignore it
-            if len(parts) == 4 and parts[3] in ("R", "T"):
-                parts = parts[:3]
-            if len(parts) != 3:
-                raise ValueError("expected '(<time>) <channel> <id>#<data>'")
-            t_ns = parse_timestamp_ns(parts[0])
-            can_id, data, fd, brs, esi, ext, rtr, err = parse_frame(parts[2])
+            name, t, (can_id, payload, fd, brs, _esi, ext, rtr, err) = _parse_line(text)
         except ValueError as exc:
             if strict:
-                raise TraceError(f"{path}:{lineno}: {exc}") from None
+                first_bad = (int(q), f"{path}:{int(line_no[q])}: {exc}")
+                break
+            keep[q] = False
             trace.skipped += 1
             if len(trace.errors) < MAX_REPORTED:
-                trace.errors.append(f"{path}:{lineno}: {exc}")
+                trace.errors.append(f"{path}:{int(line_no[q])}: {exc}")
             continue
-        if last_t is not None and t_ns < last_t:
-            if strict:
-                raise TraceError(f"{path}:{lineno}: timestamp goes backwards")
-            trace.time_backwards += 1
-        last_t = t_ns
-        ch = chan_index.setdefault(parts[1], len(chan_index))
-        if not buf.append(t_ns, can_id, data, fd, brs, ext, rtr, err):
-            raise TraceError(f"{path}: more than {buf.capacity} frames")
-        trace.channels.append(ch)
-    trace.channel_names = list(chan_index)
+        write_frame(rows[q], can_id, payload, fd, brs, ext, rtr, err)
+        t_ns[q] = t
+        if name not in index:
+            index[name] = len(names)
+            names.append(name)
+        chan[q] = index[name]
+    end = first_bad[0] if first_bad is not None else k
+    back = np.flatnonzero(np.diff(t_ns[:end][keep[:end]]) < 0)
+    if strict:
+        if back.size:
+            line = int(line_no[:end][keep[:end]][back[0] + 1])
+            raise TraceError(f"{path}:{line}: timestamp goes backwards")
+        if first_bad is not None:
+            raise TraceError(first_bad[1]) from None
+    trace.time_backwards = int(back.size)
+    kept = np.flatnonzero(keep)
+    if kept.size > cap:
+        raise TraceError(f"{path}: more than {cap} frames")
+    if kept.size < k or not direct:
+        buf.rows[:kept.size] = rows[kept]
+        buf.t_ns[:kept.size] = t_ns[kept]
+        buf.rows[kept.size:k] = 0
+        buf.t_ns[kept.size:k] = 0
+    buf.n = int(kept.size)
+    prov = chan[:k][keep]
+    if prov.size:
+        ids, first = np.unique(prov, return_index=True)
+        order = ids[np.argsort(first)]  # channels numbered as they first appear, as the line parser would
+        remap = np.empty(int(ids.max()) + 1, np.int64)
+        remap[order] = np.arange(order.size)
+        trace.channels = remap[prov].tolist()
+        trace.channel_names = [names[int(c)] for c in order]
     return trace
 
 

@@ -7,6 +7,8 @@ from mufric_ecu.canio.candump import CandumpWriter, format_line, parse_frame, pa
 from mufric_ecu.canio.frames import frame_fields
 from mufric_ecu.errors import TraceError
 
+from .candump_reference import _same, read_candump_reference
+
 LINES = [
     "(1487341883.960499) can0 091#7F247EDD7388F000",
     "(1487341883.961494) can0 12345678#DEADBEEF",
@@ -130,3 +132,93 @@ def test_big_trace_fills_buffer_rows(tmp_path):
     tr = read_candump(p)
     assert tr.n == 1000
     assert np.all(tr.frames.rows[:1000, 8] == np.arange(1000) % 256)
+
+
+# --- the njit fast path (canio/candump_scan.py) against the line-at-a-time reader it replaced --------------
+def test_every_bundled_trace_reads_as_the_line_parser_reads_it():
+    from mufric_ecu.resources import data_dir
+
+
+    paths = sorted(data_dir("fixtures").rglob("*.log.gz")) + sorted(data_dir("fixtures").rglob("*.candump.gz"))
+    assert len(paths) >= 20, paths  # the simulated fixtures and the Ford logs
+    frames = 0
+    for p in paths:
+        a = read_candump(p)
+        _same(a, read_candump_reference(p))
+        frames += a.n
+    assert frames > 500_000
+
+
+EDGE_LINES = [
+    "(1.000001) can0 123#DEADBEEF",
+    "(2) can0 123#",  # no fraction, no data
+    "(3.5) vcan1 1FFFFFFF#0102",  # extended
+    "(4.000000001) can0 20000004#0000000000000000",  # error frame (CAN_ERR_FLAG in the ID)
+    "(5.1) can0 123##3" + "AB" * 12,  # FD, BRS and ESI, 12 bytes
+    "(5.2) can0 123##2" + "CD" * 8,  # FD, ESI alone (not kept: the buffer has no place for it)
+    "(5.3) can0 1ABCDEF0##1" + "EF" * 64,  # FD, extended, BRS, 64 bytes
+    "(6.1) can0 123##1" + "AB" * 13,  # FD with an invalid length
+    "(7.1) can0 123#R",
+    "(7.2) can0 123#r8",  # remote, a length after it
+    "(8.1) can0 123#DE.AD.BE.EF",  # separators some tools write
+    "(9.1) can0 123#DEADBEEF R",  # python-can's direction
+    "(9.2) can0 123#DEADBEEF X",
+    "(9.3)\tcan0\t123#00\r",
+    "   (9.4) can0 123#00   ",
+    "(10.1) can0 800#00",  # a standard ID out of range
+    "(11.1) can0 12#00",
+    "(12.1) can0 123#0",  # odd hex
+    "(13.1) can0 123#0102030405060708090A",  # classic, too long
+    "(14.) can0 123#00",
+    "(15.1234567890) can0 123#00",  # ten fraction digits
+    "(123456789012.5) can0 123#00",  # more seconds than int64 nanoseconds hold in the scan
+    "(1.5) c\u00e4n0 123#00",  # non-ASCII channel
+    "(1.6) can\x1f0 123#00",  # a separator character Python's split knows
+    "(1.7) can\x000 123#00",  # a NUL inside the channel name
+    "(0.5) can0 123#00",  # backwards
+    "",
+    "   ",
+    "garbage",
+    "(16.1) ch2 123#00", "(16.2) ch3 123#00", "(16.3) ch4 123#00",
+] + [f"(17.{i}) bus{i} 7FF#FF" for i in range(20)]  # more channels than the scan's table holds
+
+
+@pytest.mark.parametrize("strict", [False, True])
+def test_edge_lines_read_as_the_line_parser_reads_them(tmp_path, strict):
+
+    p = tmp_path / "edge.log"
+    p.write_bytes(("\n".join(EDGE_LINES) + "\n").encode("utf-8"))
+    try:
+        ref = read_candump_reference(p, strict=strict)
+    except TraceError as exc:
+        with pytest.raises(TraceError) as got:
+            read_candump(p, strict=strict)
+        assert str(got.value) == str(exc)
+        assert strict
+        return
+    assert not strict
+    got = read_candump(p)
+    _same(got, ref)
+    assert got.skipped >= 10 and got.n >= 30 and len(got.channel_names) > 16  # the set exercised both paths
+
+
+def test_strict_reports_the_first_fault_in_line_order(tmp_path):
+
+    for lines in (["(2.0) can0 123#00", "(1.0) can0 123#00", "bad"], ["(2.0) can0 123#00", "bad", "(1.0) can0 123#00"],
+                  ["(1.0) can0 123#00", "(2.0) can0 123#0.0", "(1.5) can0 123#00"]):
+        p = tmp_path / "s.log"
+        p.write_text("\n".join(lines) + "\n")
+        with pytest.raises(TraceError) as ref:
+            read_candump_reference(p, strict=True)
+        with pytest.raises(TraceError) as got:
+            read_candump(p, strict=True)
+        assert str(got.value) == str(ref.value)
+
+
+def test_a_given_capacity_holds_or_is_named(tmp_path):
+
+    p = tmp_path / "c.log"
+    p.write_text("\n".join([f"(1.{i:06d}) can0 123#00" for i in range(10)] + ["bad"] * 5) + "\n")
+    _same(read_candump(p, capacity=10), read_candump_reference(p, capacity=10))
+    with pytest.raises(TraceError, match="more than 9 frames"):
+        read_candump(p, capacity=9)

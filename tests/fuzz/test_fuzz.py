@@ -30,6 +30,8 @@ from mufric_ecu.offline.decode import decode_outputs
 from mufric_ecu.offline.encode import encode_csv
 from mufric_ecu.resources import data_dir
 
+from ..canio.candump_reference import _same, read_candump_reference
+
 N = int(os.environ.get("MUFRIC_FUZZ_EXAMPLES", "200"))
 
 
@@ -141,9 +143,13 @@ def test_candump_reader_is_lenient_or_names_the_line(scratch, lines, strict):
         assert strict
         _one_line_error(exc)
         assert re.search(r":\d+:", str(exc)), str(exc)  # file:line
+        with pytest.raises(MufricError) as ref:  # the line-at-a-time reader names the same line and fault
+            read_candump_reference(p, strict=strict)
+        assert str(ref.value) == str(exc)
         return
     assert tr.n + tr.skipped <= tr.lines  # every line read is a frame or a counted skip, none twice
     assert np.all(tr.frames.t_ns[: tr.n] >= 0) or tr.n == 0
+    _same(tr, read_candump_reference(p, strict=strict))  # the njit scan reads what the line parser reads
 
 
 _CSV_HEAD = "t,id,ax,ay,az,roll_rate,pitch_rate,yaw_rate,w_fl,w_fr,w_rl,w_rr,steer_wheel_deg,steer_wheel_rate_degps"
