@@ -28,20 +28,33 @@ print(time.perf_counter() - t0)
 """
 
 
+# A gateway installs the runtime dependencies only. With scipy importable (the extras: sim, test) numba's
+# array-math module imports scipy.linalg when it loads, to probe for BLAS the kernels do not use: 0.2-0.4 s of
+# every start here. The start-up is measured as installed (scipy hidden from the process) and as this
+# environment has it.
+_WITHOUT_EXTRAS = "import sys\nsys.modules['scipy'] = None  # as a runtime-only install\n"
+WARM_RUNS = 3
+
+
 def startup_s() -> dict:
     """Process start (interpreter + imports + configuration + compile or cache load) to the first
-    encoded output frame, in a fresh process: with an empty cache (cold) and again (warm)."""
+    encoded output frame, in a fresh process: with an empty cache (cold), then with it (warm, the median of
+    WARM_RUNS), both without the extras; and warm with this environment's extras (``warm_with_extras``)."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        out = {}
-        for kind in ("cold", "warm"):
+
+        def once(code: str) -> float:
             t0 = time.perf_counter()
-            r = subprocess.run([sys.executable, "-c", _STARTUP], env=env, capture_output=True, text=True)
+            r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
             wall = time.perf_counter() - t0
             if r.returncode != 0:
                 raise RuntimeError(r.stderr[-500:])
-            out[kind] = wall
-        return out
+            return wall
+
+        cold = once(_WITHOUT_EXTRAS + _STARTUP)
+        warm = [once(_WITHOUT_EXTRAS + _STARTUP) for _ in range(WARM_RUNS)]
+        extras = [once(_STARTUP) for _ in range(WARM_RUNS)]
+        return {"cold": cold, "warm": float(np.median(warm)), "warm_with_extras": float(np.median(extras))}
 
 
 def rss_mb() -> float:

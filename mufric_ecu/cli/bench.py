@@ -161,7 +161,8 @@ def run(args):
                   f"({io['vs_baseline']:.1f}x)")
             print(f"  baseline python-can + cantools, virtual  p50 {b['p50']:7.1f}  p99 {b['p99']:7.1f}")
             st = report["startup_s"]
-            print(f"start-up to first output frame: cold {st['cold']:.1f} s, warm {st['warm']:.1f} s")
+            print(f"start-up to first output frame, as installed (runtime dependencies only): cold {st['cold']:.1f} s, "
+                  f"warm {st['warm']:.2f} s; warm with this environment's extras {st['warm_with_extras']:.2f} s")
             print(f"allocations: {report['allocations']}; service process RSS after warm-up "
                   f"{report['rss_mb']['warm']:.0f} MB (bench process {report['rss_mb']['bench_process']:.0f} MB)")
             for lv in lives:
