@@ -259,9 +259,13 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
             if progress is not None:
                 progress(sample)
 
-        svc.run(duration_s=seconds + 0.5 * sample_s, on_cycle=take)  # the last sample falls inside the run
+        run_s = seconds + 0.5 * sample_s  # the last sample falls inside the run
+    before = _cpu_accounting()
+    if sample_s > 0:
+        svc.run(duration_s=run_s, on_cycle=take)
     else:
         svc.run(duration_s=seconds)
+    after = _cpu_accounting()
     done.set()
     th.join(2.0)
     if peer is not None:
@@ -272,7 +276,26 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
             "cycle_us": s.get("compute_us"), "wake_late_us": s.get("jitter_us"), "deadline_misses":
             s["deadline_misses"], "overruns": s["overruns"], "frames_in": s["frames_in"], "frames_out": s["frames_out"],
             "rss_mb_warm": rss_warm, "rss_mb_after": rss_mb(), "pid": os.getpid(), "loops": loops,
+            "misses": {**svc.stats.miss_causes(svc.rate.period_ns),
+                       **{k: after[k] - before[k] for k in after}},
             **({"samples": samples} if samples else {})}
+
+
+def _cpu_accounting() -> dict:
+    """The calling thread's context switches (getrusage) and the machine's stolen CPU time (/proc/stat: time
+    the hypervisor ran something else on this guest's virtual CPUs, all of them, in seconds)."""
+    import resource
+
+    ru = resource.getrusage(getattr(resource, "RUSAGE_THREAD", resource.RUSAGE_SELF))
+    steal = float("nan")
+    try:
+        with open("/proc/stat") as fh:
+            fields = fh.readline().split()
+        if fields[0] == "cpu" and len(fields) > 8:
+            steal = int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError):
+        pass
+    return {"involuntary_switches": ru.ru_nivcsw, "voluntary_switches": ru.ru_nvcsw, "host_steal_s": steal}
 
 
 def live_loop_process(seconds: float = 10.0, fifo_priority: int = 0, link: str = "seqpacket",

@@ -174,6 +174,13 @@ def run(args):
                       f"{c['max']:.0f}; wake-up late p50 {lw['p50']:.1f} us p99 {lw['p99']:.1f} max {lw['max']:.0f}; "
                       f"{lv['deadline_misses']} deadline misses in {lv['cycles']} cycles; service RSS "
                       f"{lv['rss_mb_warm']:.0f} MB warm, {lv['rss_mb_after']:.0f} MB after")
+                ms = lv.get("misses")
+                if ms and ms["logged"]:
+                    print(f"  misses: {ms['previous_cycle']} after a cycle that ran into the deadline, "
+                          f"{ms['late_wake_up']} woken late while waiting (of {ms['logged']} logged; lateness p50 "
+                          f"{ms['late_us_p50']:.0f} us, max {ms['late_us_max']:.0f}); the loop's thread preempted "
+                          f"{ms['involuntary_switches']} times, {ms['host_steal_s']:.2f} s of CPU stolen by the "
+                          f"host during the run")
     if "sim" in wanted:
         sm = bench_sim.run()
         report["sim"] = sm

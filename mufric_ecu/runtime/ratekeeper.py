@@ -11,6 +11,7 @@ import numpy as np
 
 SPIN_NS = 150_000  # wake this early and spin the rest (timer slack is 50 us by default)
 MAX_SPIN_NS = 1_000_000  # never spin longer than this (RT throttling)
+MISS_LOG = 4096  # deadline misses logged with their cause (TimingStats.miss)
 
 
 class TimingStats:
@@ -25,6 +26,11 @@ class TimingStats:
         self.deadline_misses = 0
         self.overruns = 0
         self.period_start = 0  # index where the current health period began
+        # the last MISS_LOG deadline misses: each one's wake-up lateness, and the lateness and compute time of
+        # the cycle before it (did that cycle run into this one's deadline, or did the loop wake up late?)
+        self.miss_late_ns = np.zeros(MISS_LOG, np.int64)
+        self.miss_prev_late_ns = np.zeros(MISS_LOG, np.int64)
+        self.miss_prev_compute_ns = np.zeros(MISS_LOG, np.int64)
 
     def add(self, compute_ns: int, jitter_ns: int, latency_ns: int):
         i = self.n % self.capacity
@@ -32,6 +38,29 @@ class TimingStats:
         self.jitter_ns[i] = jitter_ns
         self.latency_ns[i] = latency_ns
         self.n += 1
+
+    def miss(self, late_ns: int):
+        """Count a deadline miss of the cycle just added (its lateness ``late_ns``), and log it."""
+        j = self.deadline_misses % MISS_LOG
+        self.deadline_misses += 1
+        self.miss_late_ns[j] = late_ns
+        if self.n >= 2:
+            i = (self.n - 2) % self.capacity
+            self.miss_prev_late_ns[j] = self.jitter_ns[i]
+            self.miss_prev_compute_ns[j] = self.compute_ns[i]
+
+    def miss_causes(self, period_ns: int, margin_ns: int = SPIN_NS) -> dict:
+        """The logged misses by cause: ``previous_cycle`` where the cycle before ended within ``margin_ns`` of
+        this one's wake-up or after it (the loop could not wait), ``late_wake_up`` where the loop was waiting
+        and woke up late (the scheduler, or the hypervisor, ran something else)."""
+        k = min(self.deadline_misses, MISS_LOG)
+        ran_into = (self.miss_prev_late_ns[:k] + self.miss_prev_compute_ns[:k] - period_ns
+                    >= self.miss_late_ns[:k] - margin_ns)
+        late = self.miss_late_ns[:k]
+        return {"logged": int(k), "previous_cycle": int(ran_into.sum()), "late_wake_up": int((~ran_into).sum()),
+                "late_us_p50": float(np.median(late)) / 1e3 if k else None,
+                "late_us_max": float(late.max()) / 1e3 if k else None,
+                "previous_compute_us_max": float(self.miss_prev_compute_ns[:k].max()) / 1e3 if k else None}
 
     def window(self, arr, since: int):
         """Values recorded since cycle index ``since`` (bounded by the ring's capacity)."""

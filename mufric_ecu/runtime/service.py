@@ -178,7 +178,7 @@ class Service:
             lat = (t_now - int(link.rx.t_ns[:n].max())) + (t_done - t_wake) if n else 0
             self.stats.add(t_done - t_wake, late, lat)
             if late > self.rate.period_ns:
-                self.stats.deadline_misses += 1
+                self.stats.miss(late)
             self.counters["cycles"] += 1
             self.counters["frames_in"] += n
             self.counters["frames_out"] += n_out
