@@ -276,7 +276,7 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
             "cycle_us": s.get("compute_us"), "wake_late_us": s.get("jitter_us"), "deadline_misses":
             s["deadline_misses"], "overruns": s["overruns"], "frames_in": s["frames_in"], "frames_out": s["frames_out"],
             "rss_mb_warm": rss_warm, "rss_mb_after": rss_mb(), "pid": os.getpid(), "loops": loops,
-            "misses": {**svc.stats.miss_causes(svc.rate.period_ns),
+            "misses": {**svc.stats.miss_causes(),
                        **{k: after[k] - before[k] for k in after}},
             **({"samples": samples} if samples else {})}
 

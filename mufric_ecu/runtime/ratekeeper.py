@@ -26,10 +26,10 @@ class TimingStats:
         self.deadline_misses = 0
         self.overruns = 0
         self.period_start = 0  # index where the current health period began
-        # the last MISS_LOG deadline misses: each one's wake-up lateness, and the lateness and compute time of
-        # the cycle before it (did that cycle run into this one's deadline, or did the loop wake up late?)
+        # the last MISS_LOG deadline misses: each one's wake-up lateness, the time from the cycle before's end to
+        # this one's deadline (did that cycle run into it, or did the loop wake up late?), and that cycle's compute
         self.miss_late_ns = np.zeros(MISS_LOG, np.int64)
-        self.miss_prev_late_ns = np.zeros(MISS_LOG, np.int64)
+        self.miss_slack_ns = np.zeros(MISS_LOG, np.int64)
         self.miss_prev_compute_ns = np.zeros(MISS_LOG, np.int64)
 
     def add(self, compute_ns: int, jitter_ns: int, latency_ns: int):
@@ -39,23 +39,21 @@ class TimingStats:
         self.latency_ns[i] = latency_ns
         self.n += 1
 
-    def miss(self, late_ns: int):
-        """Count a deadline miss of the cycle just added (its lateness ``late_ns``), and log it."""
+    def miss(self, late_ns: int, slack_ns: int):
+        """Count a deadline miss of the cycle just added: its lateness ``late_ns``, and ``slack_ns`` from the end
+        of the cycle before to this one's deadline (negative: that cycle ended after it). Logged."""
         j = self.deadline_misses % MISS_LOG
         self.deadline_misses += 1
         self.miss_late_ns[j] = late_ns
-        if self.n >= 2:
-            i = (self.n - 2) % self.capacity
-            self.miss_prev_late_ns[j] = self.jitter_ns[i]
-            self.miss_prev_compute_ns[j] = self.compute_ns[i]
+        self.miss_slack_ns[j] = slack_ns
+        self.miss_prev_compute_ns[j] = self.compute_ns[(self.n - 2) % self.capacity] if self.n >= 2 else 0
 
-    def miss_causes(self, period_ns: int, margin_ns: int = SPIN_NS) -> dict:
-        """The logged misses by cause: ``previous_cycle`` where the cycle before ended within ``margin_ns`` of
-        this one's wake-up or after it (the loop could not wait), ``late_wake_up`` where the loop was waiting
-        and woke up late (the scheduler, or the hypervisor, ran something else)."""
+    def miss_causes(self, margin_ns: int = SPIN_NS) -> dict:
+        """The logged misses by cause: ``previous_cycle`` where the cycle before left less than ``margin_ns``
+        before this one's deadline (the loop could not wait: it spins the last SPIN_NS), ``late_wake_up`` where
+        the loop was waiting and woke up late (the scheduler, or the hypervisor, ran something else)."""
         k = min(self.deadline_misses, MISS_LOG)
-        ran_into = (self.miss_prev_late_ns[:k] + self.miss_prev_compute_ns[:k] - period_ns
-                    >= self.miss_late_ns[:k] - margin_ns)
+        ran_into = self.miss_slack_ns[:k] < margin_ns
         late = self.miss_late_ns[:k]
         return {"logged": int(k), "previous_cycle": int(ran_into.sum()), "late_wake_up": int((~ran_into).sum()),
                 "late_us_p50": float(np.median(late)) / 1e3 if k else None,

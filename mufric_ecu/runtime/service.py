@@ -147,6 +147,7 @@ class Service:
         t_start = mono()
         offset = wall() - t_start  # wall - monotonic, to detect clock jumps
         last_wd = t_start
+        t_prev_done = t_start
         health_since = 0
         k = 0
         end_ns = t_start + int(duration_s * 1e9) if duration_s else None
@@ -178,7 +179,8 @@ class Service:
             lat = (t_now - int(link.rx.t_ns[:n].max())) + (t_done - t_wake) if n else 0
             self.stats.add(t_done - t_wake, late, lat)
             if late > self.rate.period_ns:
-                self.stats.miss(late)
+                self.stats.miss(late, (t_wake - late) - t_prev_done)  # the deadline, from the cycle before's end
+            t_prev_done = t_done
             self.counters["cycles"] += 1
             self.counters["frames_in"] += n
             self.counters["frames_out"] += n_out

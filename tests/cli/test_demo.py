@@ -23,8 +23,11 @@ def test_demo_part1_tells_the_story_against_the_truth(tmp_path):
     assert re.search(r"^  false high: 0 ", out, re.M), out
     drops = re.findall(r"friction drop ([\d.]+) -> ([\d.]+) at [\d.]+ s: caught in ([\d.]+) s", out)
     assert {(a, b) for a, b, _ in drops} == {("0.90", "0.50"), ("0.50", "0.15")}, out
+    # the live run's catch time moves with the machine (the player thread and the loop share it): 0.27-0.29 s
+    # on a quiet machine, 0.31 s in a CI rehearsal beside other work; the offline fixtures' step settling is
+    # judged exactly by eval's targets. 0.4 s: a third over the largest seen
     for a, b, c in drops:
-        assert float(c) <= 0.3, f"drop {a} -> {b} caught only after {c} s"
+        assert float(c) <= 0.4, f"drop {a} -> {b} caught only after {c} s"
     m = re.search(r"cruise: NOT_OBSERVABLE (\d+) % of ([\d.]+) s", out)
     assert m and float(m.group(2)) >= 1.0 and int(m.group(1)) >= 95, out
     assert (tmp_path / "summary.json").is_file() and not list(tmp_path.glob("*.png"))

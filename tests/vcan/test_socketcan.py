@@ -23,6 +23,7 @@ import pytest
 
 from mufric_ecu.canio.candump import CandumpWriter, read_candump
 from mufric_ecu.canio.frames import frame_fields
+from mufric_ecu.constants import ID_IN
 from mufric_ecu.vm import harness
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -277,6 +278,24 @@ def match_live_to_offline(live_t, live_v, rx_t, off_n, off_v, lsb, window):
     return np.array(lags, dtype=np.int64), unmatched
 
 
+def player_stalls(recd, rid, profile) -> list:
+    """(start, end) receive times of the gaps in the recorded IMU frames longer than the IMU message's timeout:
+    a player that stalls that long (canplayer in a guest starved by its host: gaps up to 29 ms in a CI rehearsal,
+    the timeout 20 ms at 500 Hz) makes the daemon time the IMU out and step at its own wall-clock time - the
+    sample mode's only step not at a sample's time - which an offline replay over the same inputs, on its own
+    cycle grid, cannot reproduce."""
+    imu = next(m for m in profile.messages if m.frame_id == ID_IN)
+    t = recd.frames.t_ns[: recd.n][rid == ID_IN]
+    gaps = np.flatnonzero(np.diff(t) > imu.timeout_ns)
+    return [(int(t[i]), int(t[i + 1])) for i in gaps]
+
+
+# Live frames not compared after a stall: the state a timeout step left differs from the replay's until the
+# filters forget it. After a 29 ms stall in a CI rehearsal 19 consecutive frames of 0x180 equalled no offline
+# cycle, from 43 to 168 ms after the stall ended (0.5 s is three times that); every frame before and after matched.
+STALL_SETTLE_NS = 500_000_000
+
+
 # input frames a live frame may lag the bus at the previous live frame by: at 500 Hz two frames a sample, so 40
 # frames are 20 samples (40 ms); the largest lags behind the bus at the frame itself were 3-7 frames, once 16, in
 # seven guest runs.
@@ -358,6 +377,9 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
     offd = decode_outputs(read_candump(off))
     rx_t = recd.frames.t_ns[: recd.n][rec_in]
     lsb = _lsb(outs.columns)
+    stalls = player_stalls(recd, rid, load_profile(daemon.profile, v))
+    sys.stderr.write(f"the player stalled past the IMU message's timeout {len(stalls)} times: "
+                     f"{[(round((a - rx_t[0]) / 1e6), round((b - a) / 1e6, 1)) for a, b in stalls]} (ms in, ms)\n")
     for oid in (0x180, 0x181):
         cols = np.array([outs.columns.index(sg.name) for sg in native_dbc().get_message_by_frame_id(oid).signals
                          if sg.name in outs.columns])  # every signal of the message but its CRC and counter
@@ -370,6 +392,8 @@ def test_replay_on_vcan_kernel_filters_e2e_and_offline_agreement(daemon, tmp_pat
         # (from the second sample: the first frame answers the daemon's state after idling with its inputs timed
         # out, which a replay that starts at the first input has not, and differed in every run)
         during = (live_t > rx_t[3]) & (live_t <= rx_t[-1])
+        for a, b in stalls:  # a timeout step at the daemon's own time: see player_stalls
+            during &= ~((live_t >= a) & (live_t <= b + STALL_SETTLE_NS))
         live_v, live_t = live_v[during], live_t[during]
         lags, bad = match_live_to_offline(live_t, live_v, rx_t, np.array(n_in), off_v, lsb[cols], MATCH_WINDOW)
         names = [outs.columns[c] for c in cols]
