@@ -188,7 +188,10 @@ def read_candump(path, strict: bool = False, capacity: int | None = None) -> Tra
         chan[q] = index[name]
     end = first_bad[0] if first_bad is not None else k
     back = np.flatnonzero(np.diff(t_ns[:end][keep[:end]]) < 0)
-    if strict:
+    if strict:  # the first fault in line order: the capacity running out counts among them
+        j_back = int(back[0]) + 1 if back.size else end
+        if cap < min(end, j_back):
+            raise TraceError(f"{path}: more than {cap} frames")
         if back.size:
             line = int(line_no[:end][keep[:end]][back[0] + 1])
             raise TraceError(f"{path}:{line}: timestamp goes backwards")

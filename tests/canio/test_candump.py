@@ -222,3 +222,10 @@ def test_a_given_capacity_holds_or_is_named(tmp_path):
     _same(read_candump(p, capacity=10), read_candump_reference(p, capacity=10))
     with pytest.raises(TraceError, match="more than 9 frames"):
         read_candump(p, capacity=9)
+    for third in ("bad", "(0) can0 123#00"):  # strict: the capacity ran out before the malformed or backward line
+        p.write_text(f"(1) can0 123#00\n(2) can0 123#00\n{third}\n")
+        with pytest.raises(TraceError) as ref:
+            read_candump_reference(p, strict=True, capacity=1)
+        with pytest.raises(TraceError) as got:
+            read_candump(p, strict=True, capacity=1)
+        assert str(got.value) == str(ref.value) == f"{p}: more than 1 frames"
