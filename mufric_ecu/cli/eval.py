@@ -7,6 +7,7 @@ from typing import Any
 from .common import err, write_json
 
 ABLATION_NAMES = ("no-load-transfer", "no-torque-share")  # offline/evaluate.py ABLATIONS (not imported here: numba)
+SUITE_NAMES = ("randomized", "commonroad")  # offline/suite.py SUITE_PLANTS
 
 
 def add_parser(sub):
@@ -18,10 +19,26 @@ def add_parser(sub):
                     "percentile error, error after settling, step settling time, share VALID, bound coverage "
                     "and width, false-low and false-high events, and the 6-DoF paper's tire-force error over "
                     "braking. Writes DIR/report.json, DIR/summary.md and PNG plots. With --fixtures: every "
-                    "committed verification fixture against fixtures/targets.yaml, one sub-directory each.")
+                    "committed verification fixture against fixtures/targets.yaml, one sub-directory each. With "
+                    "--suite: the randomised generalisation suite (plants, tires and scenarios drawn from their "
+                    "seeds; the split's seeds and the targets in fixtures/targets.yaml under 'suites'), fanned out "
+                    "over local processes or a Dask cluster, pooled into DIR/report.json (targets: name, value, "
+                    "target, pass), DIR/summary.md and DIR/by_kind.png. Exit status 1 when a target is missed.")
     p.add_argument("trace", nargs="?", help="simulated candump trace")
     p.add_argument("--truth", help="truth file (default: next to the trace)")
     p.add_argument("--fixtures", action="store_true", help="evaluate every committed verification fixture")
+    p.add_argument("--suite", choices=SUITE_NAMES, help="randomized: the project's plant with drawn cars and "
+                   "tires; commonroad: CommonRoad's multi-body model with drawn tires")
+    p.add_argument("--split", choices=("test", "calibration", "subset"), default="test",
+                   help="which seeds of the suite (default test: the gate, never tuned on; calibration: the seeds "
+                        "tunables may be fitted on; subset: the test suite's share)")
+    p.add_argument("--seeds", metavar="FIRST:LAST", help="these seeds instead of the split's (inclusive)")
+    p.add_argument("--jobs", type=int, default=0, metavar="N",
+                   help="local worker processes for --suite (default: one per core; 1: in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the suite's runs on a Dask distributed cluster (e.g. tcp://10.0.0.5:8786; needs the "
+                        "[dask] extra and mufric-ecu installed on the workers)")
+    p.add_argument("--keep-traces", action="store_true", help="--suite: keep each run's trace and truth in DIR/traces")
     p.add_argument("--profile", default="native", help="signal profile of the trace (default native)")
     p.add_argument("--vehicle", default="bmw_320i", help="vehicle configuration (default bmw_320i)")
     p.add_argument("--ablation", choices=ABLATION_NAMES, help="switch a model part off to see its share: "
@@ -64,6 +81,11 @@ def run(args):
         err(f"mufric-ecu eval: error: {e}")
         return 2
     over = over or None
+    if args.suite:
+        if over or args.trace or args.fixtures:
+            err("mufric-ecu eval: error: --suite takes no TRACE, --fixtures, --set or --ablation")
+            return 2
+        return run_suite_cli(args)
     if args.fixtures:
         jobs = [(n, fixture_trace(n), None) for n in ALL_FIXTURES]
     elif args.trace:
@@ -135,3 +157,62 @@ def parse_overrides(items) -> dict:
             raise ValueError(f"--set {it!r}: {key} must be in [{lo}, {hi}]")
         out[key] = v
     return out
+
+
+def _parse_seeds(text: str) -> list[int]:
+    a, sep, b = text.partition(":")
+    try:
+        lo, hi = int(a), int(b if sep else a)
+    except ValueError:
+        raise ValueError(f"--seeds {text!r}: expected FIRST:LAST (integers)") from None
+    if lo < 0 or hi < lo:
+        raise ValueError(f"--seeds {text!r}: need 0 <= FIRST <= LAST")
+    return list(range(lo, hi + 1))
+
+
+def run_suite_cli(args) -> int:
+    from ..errors import ConfigError
+    from ..offline.suite import load_suites, run_suite, suite_report, write_suite_report
+    from ..resources import data_dir
+
+    try:
+        spec = load_suites(data_dir("fixtures") / "targets.yaml")[args.suite]
+        seeds = _parse_seeds(args.seeds) if args.seeds else spec.seeds(args.split)
+    except (ValueError, ConfigError) as e:
+        err(f"mufric-ecu eval: error: {e}")
+        return 2
+    split = f"seeds {seeds[0]}-{seeds[-1]}" if args.seeds else args.split
+    trace_dir = None
+    if args.keep_traces:
+        trace_dir = Path(args.report) / "traces"
+        trace_dir.mkdir(parents=True, exist_ok=True)
+    where = f"Dask cluster {args.scheduler}" if args.scheduler else f"{args.jobs or 'one per core'} local worker(s)"
+    err(f"suite {spec.name} ({spec.plant} plant), {split}: {len(seeds)} runs on {where}")
+    tty = sys.stderr.isatty()
+
+    def progress(done: int, total: int, elapsed: float):
+        rate = done / max(elapsed, 1e-9)
+        left = (total - done) / rate if rate > 0 else float("inf")
+        line = f"  runs {done}/{total}, {rate:.2f} runs/s, {left:.0f} s left"
+        if tty:
+            print(f"\r{line:<60}", end="" if done < total else "\n", file=sys.stderr, flush=True)
+        elif done == total or done % max(total // 10, 1) == 0:
+            err(line)
+
+    try:
+        runs = run_suite(spec.plant, seeds, args.vehicle, jobs=args.jobs or None, scheduler=args.scheduler,
+                         trace_dir=str(trace_dir) if trace_dir else None, progress=progress)
+    except ConfigError as e:
+        err(f"mufric-ecu eval: error: {e}")
+        return 2
+    report = suite_report(spec, split, seeds, runs)
+    out = write_suite_report(report, args.report, plots=not args.no_plots)
+    for t in report["targets"]:
+        v = t["value_text"] or ("-" if t["value"] is None else f"{t['value']:.4g}")
+        err(f"  {'pass' if t['pass'] else 'MISS'}  {t['name']} = {v} (target {t['target']})")
+    for r in report["runs"]:
+        if "error" in r:
+            err(f"  run {r['seed']} failed: {r['error']}")
+    missed = sum(not t["pass"] for t in report["targets"])
+    err(f"{len(report['targets']) - missed}/{len(report['targets'])} targets met ({out / 'report.json'})")
+    return 1 if missed else 0

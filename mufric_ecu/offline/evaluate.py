@@ -22,7 +22,7 @@ from ..config.yamlio import load_yaml
 from ..constants import ID_MU_ROAD, ID_MU_WHEEL, ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from ..dbc import codec
 from ..errors import ConfigError, TraceError
-from ..estimation.layout import O_FX, P_EPS_MIN, P_VMIN
+from ..estimation.layout import O_ALPHA, O_FX, P_EPS_MIN, P_VMIN
 from ..estimation.tiresource import TS_DISCARDED, TS_OK, TS_REVS
 from ..kernels.fusion import TF_CONFLICT, TF_ESTIMATE, TF_NARROWED
 from ..runtime.offline import replay_offline
@@ -34,6 +34,7 @@ from .decode import decode_outputs
 MARGIN = 0.1  # false-low / false-high: beyond the truth by more than this
 SETTLE_S = 1.0
 EXCITED_UTIL = 0.7  # "excited": utilised friction >= 70 % of the peak
+SLIP_ANGLE_AY = 2.0  # m/s^2: the slip-angle error is scored where the car corners at least this hard
 # model parts an evaluation can switch off (--ablation) to show their share
 ABLATIONS = {"no-load-transfer": {"load_transfer": 0.0},  # (8)-(10), (13) of the 6-DoF paper
              "no-torque-share": {"torque_share": 0.0}}  # the wheels' own forces from their torques
@@ -130,6 +131,7 @@ def oracle_excited_share(util, peak, fx, fy, fz, kappa, alpha, t, k_x, k_y, eps_
     exc = (util >= EXCITED_UTIL * peak) & (t >= t[0] + 0.5)
     if not exc.any():
         return None, None
+    k_x, k_y = np.broadcast_to(k_x, exc.shape)[exc], np.broadcast_to(k_y, exc.shape)[exc]
     eps = true_excitation(fx[exc], fy[exc], fz[exc], kappa[exc], alpha[exc], k_x, k_y)
     eps = np.where(np.isfinite(eps), eps, 0.0)
     return float(np.mean(eps >= eps_min)), float(np.median(eps))
@@ -140,6 +142,23 @@ def plant_stiffness(vehicle) -> tuple[float, float]:
     linear tire of the oracle. The truth files come from the vehicle's own plant."""
     pp = plant_params(vehicle)
     return float(pp[P_TIRE + TIRE_COEFFS.index("p_kx1")]), abs(float(pp[P_TIRE + TIRE_COEFFS.index("p_ky1")]))
+
+
+def true_stiffness(meta, vehicle, mu_road) -> tuple[np.ndarray, np.ndarray]:
+    """Per wheel (4 x n) true slip and cornering stiffness per unit load at each sample: a drawn plant's
+    (sim/randomize.py: its meta carries k_x, k_y per wheel and the friction scaling convention; under similarity
+    scaling the stiffness scales with lambda_mu = mu_road / p_dx1), else the vehicle's own plant's."""
+    n = mu_road.shape[1]
+    if "k_x" not in meta:
+        kx0, ky0 = plant_stiffness(vehicle)
+        return np.full((4, n), kx0), np.full((4, n), ky0)
+    kx = np.asarray(meta["k_x"], float)[:, None] * np.ones(n)
+    ky = np.asarray(meta["k_y"], float)[:, None] * np.ones(n)
+    if meta.get("similarity"):
+        pdx = np.array([meta["tire_front"]["p_dx1"]] * 2 + [meta["tire_rear"]["p_dx1"]] * 2)[:, None]
+        lam = mu_road / pdx
+        kx, ky = kx * lam, ky * lam
+    return kx, ky
 
 
 def _plant_vehicle(meta, vehicle):
@@ -173,26 +192,28 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
     trace = read_candump(trace_path)
     tire_on = tire == "on" or (tire == "auto" and bool(meta.get("tire_sensor")))
     lead_s = float(meta.get("lead_in_s", 0.0))  # a simulated lead-in: the manoeuvre, and its settling, start after it
-    k_x, k_y = plant_stiffness(_plant_vehicle(meta, vehicle))
+    k_x, k_y = true_stiffness(meta, _plant_vehicle(meta, vehicle),
+                              np.array([tru[f"mu_road_{w}"] for w in WHEELS], dtype=np.float64))
     cycle = Cycle(profile, vehicle, cycle_hz, overrides=overrides, tire=TireSourceConfig() if tire_on else None)
     tire_use = []
     if tire_on:  # the in-tire source's per-cycle use is read between cycles
         fx_rows = []
 
         def on_cycle(k, t_k, c):
-            fx_rows.append(c.est.out[:4, O_FX].copy())
+            fx_rows.append(c.est.out[:4, [O_FX, O_ALPHA]].copy())
             tire_use.append(c.tire.use.copy())
 
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "out.log"
             res = replay_offline(trace, cycle, out, on_cycle=on_cycle)
             outs = decode_outputs(read_candump(out))
-        fx_cycles = np.array(fx_rows)
+        cap = np.array(fx_rows).reshape(-1, 4, 2)
     else:  # one njit call per block of cycles, the output frames decoded from memory
-        res = replay_offline(trace, cycle, capture_cols=(O_FX,))
+        res = replay_offline(trace, cycle, capture_cols=(O_FX, O_ALPHA))
         assert res.outputs is not None and res.captured is not None
         outs = decode_outputs(res.outputs)
-        fx_cycles = res.captured[:, :4, 0]
+        cap = res.captured[:, :4, :]
+    fx_cycles, alpha_cycles = cap[:, :, 0], cap[:, :, 1]
     cols = {c: i for i, c in enumerate(outs.columns)}
     W = [w.upper() for w in WHEELS]
     mw = outs.ids == ID_MU_WHEEL
@@ -230,7 +251,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         m["s_below_v_min"] = float(slow.sum()) / max(len(t_w) / max(t_w[-1] - t_w[0], 1e-9), 1.0)
         m["excited_oracle_share"], m["excited_oracle_excitation_median"] = oracle_excited_share(
             util, peak, tru[f"fx_{w}"][idx], tru[f"fy_{w}"][idx], tru[f"fz_{w}"][idx], tru[f"slip_{w}"][idx],
-            tru[f"alpha_{w}"][idx], t_w, k_x, k_y, p[P_EPS_MIN])
+            tru[f"alpha_{w}"][idx], t_w, k_x[i][idx], k_y[i][idx], p[P_EPS_MIN])
         # the 6-DoF method's own output: the RLS friction in use against the truth's utilisation, moving
         u_hat = np.hypot(vw[:, cols[f"MuUtilX_{W[i]}"]], vw[:, cols[f"MuUtilY_{W[i]}"]])
         mov = np.isfinite(u_hat) & (tru["vx"][idx] > 3.0) & (t_w >= t_w[0] + lead_s + SETTLE_S)
@@ -238,7 +259,8 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
             du = u_hat[mov] - util[mov]
             m["util_median_err"] = float(np.median(du))
             m["util_p95_abs_err"] = float(np.percentile(np.abs(du), 95))
-        series["wheels"][w] = {"est": est, "lo": lo, "hi": hi, "status": st, "truth": mu_t, "util": util}
+        series["wheels"][w] = {"est": est, "lo": lo, "hi": hi, "status": st, "truth": mu_t, "util": util,
+                               "peak": peak}
         report["wheels"][w] = m
     # the 6-DoF paper's tire-force error over the braking window (a_x < -2 m/s^2 above 1 m/s)
     if fx_cycles.shape[0]:
@@ -248,6 +270,15 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         tk = (t_first + (np.arange(fx_cycles.shape[0], dtype=np.int64) + 1) * period) / 1e9
         fxh = fx_cycles
         j = _truth_at(tru, tk)
+        # the slip-angle estimate against the plant's, cornering (|a_y| >= 2 m/s^2) and moving
+        turning = (np.abs(tru["ay"][j]) >= SLIP_ANGLE_AY) & (tru["vx"][j] > 3.0)
+        series["slip_angle_err_deg"] = {}
+        for i, w in enumerate(WHEELS):
+            a_hat = alpha_cycles[turning, i]
+            ok = np.isfinite(a_hat)
+            e = np.degrees(np.abs(a_hat[ok] - tru[f"alpha_{w}"][j][turning][ok]))
+            series["slip_angle_err_deg"][w] = e
+            report["wheels"][w]["slip_angle_p95_abs_err_deg"] = float(np.percentile(e, 95)) if e.size else None
         brake = (tru["ax"][j] < -2.0) & (tru["vx"][j] > 1.0)
         if brake.sum() > 10:
             for i, w in enumerate(WHEELS):
@@ -285,6 +316,8 @@ def load_targets(path) -> dict:
     d = load_yaml(Path(path))
     out = {}
     for scen, items in d.items():
+        if scen == "suites":  # the randomised suites' splits and targets (offline/suite.py reads them)
+            continue
         if not isinstance(items, list):
             raise ConfigError(f"{d.where(scen)}: targets of {scen!r} must be a list")
         for t in items:

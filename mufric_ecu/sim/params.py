@@ -11,7 +11,7 @@ import numpy as np
 from ..config.units import G0
 from ..config.yamlio import LineDict, check_keys, number
 from ..errors import ConfigError
-from .tire import BMW_320I_TIRE, TIRE_COEFFS, TIRE_MODELS, tire_vector
+from .tire import BMW_320I_TIRE, N_TIRE, TIRE_COEFFS, TIRE_MODELS, tire_vector
 
 # key: (default, lo, hi, meaning)
 PLANT_KEYS = {
@@ -42,8 +42,10 @@ DRIVETRAINS = {"fwd": (1.0, 0.0), "rwd": (0.0, 1.0), "awd": (0.5, 0.5)}  # (fron
 (P_M, P_MS, P_MU0, P_MU1, P_MU2, P_MU3, P_LF, P_LR, P_TF, P_TR, P_HS, P_R, P_IXX, P_IYY, P_IZZ,
  P_KSF, P_KSR, P_CSF, P_CSR, P_KAF, P_KAR, P_KT, P_IW, P_BRAKE_FRONT, P_DRIVE_FRONT, P_CDA, P_FRR,
  P_MAX_STEER, P_SLIP_LIMIT, P_STEER_RATIO, P_TIRE_MODEL, P_IMU_X, P_IMU_Y, P_IMU_Z, P_ABS_SELECT_LOW,
- P_TIRE) = range(36)
-N_PLANT = P_TIRE + len(TIRE_COEFFS)
+ P_MU_SCALING, P_TIRE) = range(37)
+P_TIRE_REAR = P_TIRE + N_TIRE  # the rear axle's coefficient block (the front's copy unless drawn: sim/randomize.py)
+N_PLANT = P_TIRE_REAR + N_TIRE
+MU_SCALINGS = {"stiffness_kept": 0.0, "similarity": 1.0}  # tire_forces says what each means
 RHO_AIR = 1.2  # kg/m^3 at 20 degC, sea level
 
 
@@ -54,14 +56,18 @@ def _tire(plant: LineDict):
     if not isinstance(t, LineDict):
         t = LineDict(t)
         t.lines, t.source = {}, getattr(plant, "source", "?")
-    check_keys(t, set(TIRE_COEFFS) | {"model"}, what="plant.tire")
+    check_keys(t, set(TIRE_COEFFS) | {"model", "mu_scaling"}, what="plant.tire")
     model = t.get("model", "magic_formula")
     if model not in TIRE_MODELS:
         raise ConfigError(f"{t.where('model')}: tire model {model!r} unknown (choose {', '.join(TIRE_MODELS)})")
     coeffs = {k: number(t, k, -1e3, 1e5, default=BMW_320I_TIRE[k]) for k in TIRE_COEFFS}
     if coeffs["p_dx1"] <= 0 or coeffs["p_dy1"] <= 0 or coeffs["fz0"] <= 0:
         raise ConfigError(f"{t.where()}: p_dx1, p_dy1 and fz0 must be positive")
-    return TIRE_MODELS[model], tire_vector(coeffs)
+    scaling = t.get("mu_scaling", "stiffness_kept")
+    if scaling not in MU_SCALINGS:
+        raise ConfigError(f"{t.where('mu_scaling')}: tire mu_scaling {scaling!r} unknown "
+                          f"(choose {', '.join(MU_SCALINGS)})")
+    return TIRE_MODELS[model], tire_vector(coeffs), MU_SCALINGS[scaling]
 
 
 def plant_params(vehicle, overrides: dict | None = None) -> np.ndarray:
@@ -79,7 +85,7 @@ def plant_params(vehicle, overrides: dict | None = None) -> np.ndarray:
     if drivetrain not in DRIVETRAINS:
         raise ConfigError(f"{plant.where('drivetrain')}: drivetrain {drivetrain!r} unknown "
                           f"(choose {', '.join(DRIVETRAINS)})")
-    model, tire = _tire(plant)
+    model, tire, scaling = _tire(plant)
     p = np.zeros(N_PLANT)
     p[P_M], p[P_MS] = vehicle.mass_kg, vehicle.sprung_mass_kg
     p[P_MU0:P_MU0 + 4] = vehicle.unsprung_mass_kg
@@ -100,7 +106,9 @@ def plant_params(vehicle, overrides: dict | None = None) -> np.ndarray:
     p[P_STEER_RATIO] = vehicle.steering_ratio
     p[P_TIRE_MODEL] = model
     p[P_IMU_X:P_IMU_Z + 1] = vehicle.imu_position_m
-    p[P_TIRE:] = tire
+    p[P_MU_SCALING] = scaling
+    p[P_TIRE:P_TIRE_REAR] = tire
+    p[P_TIRE_REAR:] = tire
     return p
 
 

@@ -53,12 +53,14 @@ from .params import (
     P_MAX_STEER,
     P_MS,
     P_MU0,
+    P_MU_SCALING,
     P_R,
     P_SLIP_LIMIT,
     P_STEER_RATIO,
     P_TF,
     P_TIRE,
     P_TIRE_MODEL,
+    P_TIRE_REAR,
     P_TR,
     RHO_AIR,
 )
@@ -98,8 +100,10 @@ def plant_substep(x, p, fz0, delta, t_drive, t_brake, mu, dt, frc, acc):
     ``frc`` (4 x 8) and [a_x, a_y, dr/dt, z'', phi'', theta''] (yaw-frame accelerations) into ``acc``."""
     vx, vy, r = x[X_VX], x[X_VY], x[X_R]
     R = p[P_R]
-    tp = p[P_TIRE:]
+    tp_front = p[P_TIRE:P_TIRE_REAR]
+    tp_rear = p[P_TIRE_REAR:]
     model = int(p[P_TIRE_MODEL])
+    similarity = p[P_MU_SCALING] != 0.0
     sfx = 0.0
     sfy = 0.0
     smz = 0.0
@@ -134,7 +138,8 @@ def plant_substep(x, p, fz0, delta, t_drive, t_brake, mu, dt, frc, acc):
         w = x[X_W + i]
         kappa = (R * w - vxw) / den
         alpha = -math.atan(vyw / den)
-        fx, fy, dfx, mux, muy = tire_forces(model, kappa, alpha, fz, mu[i], tp)
+        fx, fy, dfx, mux, muy = tire_forces(model, kappa, alpha, fz, mu[i], tp_front if front else tp_rear,
+                                            similarity)
         k_w = max(dfx, 0.0) * R / den  # dF_x/d(omega) >= 0 (beyond the peak: explicit part only)
         # wheel spin, linearly implicit in F_x(omega)
         iw = p[P_IW]

@@ -69,9 +69,12 @@ def _warm_up(p, steer, speed, drive, brake, sc, basis, rx, ry, path_x, path_y):
             sc.abs, sc.tcs, basis, rx, ry, path_x, path_y, np.zeros((1, N_TRUTH)), np.zeros((1, N_INPUTS)))
 
 
-def simulate(sc, vehicle=None, plant_overrides=None) -> SimResult:
+def simulate(sc, vehicle=None, plant_overrides=None, draw=None) -> SimResult:
+    """The project's plant over scenario ``sc``; ``draw`` (sim/randomize.py PlantDraw) changes the car and tires."""
     vehicle = vehicle or load_vehicle(sc.vehicle)
     p = plant_params(vehicle, plant_overrides)
+    if draw is not None:
+        p = draw.apply(p)
     n = sc.n_samples
     steer, speed, drive, brake, path_x, path_y = driver_inputs(sc, p)
     basis, rx, ry = road_tables(sc)
@@ -128,8 +131,10 @@ def write_trace(res: SimResult, profile, path, channel: str = "vcan0", jitter_us
     return count
 
 
-def write_outputs(res: SimResult, profile, out_path, channel: str = "vcan0", progress=None) -> dict:
-    """Trace at ``out_path`` (.log or .log.gz) and its truth file; returns a summary."""
+def write_outputs(res: SimResult, profile, out_path, channel: str = "vcan0", progress=None,
+                  extra_meta: dict | None = None) -> dict:
+    """Trace at ``out_path`` (.log or .log.gz) and its truth file; returns a summary. ``extra_meta`` goes into
+    the truth's meta (a drawn plant's, which the evaluation's oracle reads)."""
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     frames = write_trace(res, profile, out_path, channel, progress=progress)
@@ -143,6 +148,7 @@ def write_outputs(res: SimResult, profile, out_path, channel: str = "vcan0", pro
         meta["tire_sensor"] = True
     if sc.lead_in_s:
         meta["lead_in_s"] = sc.lead_in_s
+    meta.update(extra_meta or {})
     tp = truth_path(out_path)
     save_truth(tp, truth_arrays(res.truth, res.t_ns / 1e9), meta)
     return {"trace": str(out_path), "truth": tp, "frames": frames, "samples": res.truth.shape[0],

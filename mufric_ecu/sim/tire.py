@@ -79,8 +79,9 @@ def tire_peaks(fz, lam, tp):
 
 
 @njit
-def mf_forces(kappa, alpha, fz, lam, tp):
-    """(F_x, F_y, dF_x/dkappa) in N of one tire, MF 5.2 combined slip. ``lam`` is lambda_mu.
+def mf_forces(kappa, alpha, fz, lam, tp, lam_k=1.0):
+    """(F_x, F_y, dF_x/dkappa) in N of one tire, MF 5.2 combined slip. ``lam`` is lambda_mu; ``lam_k``
+    scales the slip stiffnesses K_x, K_y (1: a low-friction road keeps the tire's stiffness).
 
     The slope is the pure-slip one times the combined-slip weight (dG/dkappa neglected): the plant
     only uses it to integrate the wheel spin stably."""
@@ -90,7 +91,7 @@ def mf_forces(kappa, alpha, fz, lam, tp):
     # pure longitudinal (4.E9)-(4.E18)
     Dx = mux * fz
     Cx = tp[T_PCX1]
-    Bx = tp[T_PKX1] * fz / (Cx * Dx)
+    Bx = lam_k * tp[T_PKX1] * fz / (Cx * Dx)
     Ex = tp[T_PEX1]
     bk = Bx * (kappa + tp[T_PHX1])
     phi = bk - Ex * (bk - math.atan(bk))
@@ -100,7 +101,7 @@ def mf_forces(kappa, alpha, fz, lam, tp):
     a_mf = -alpha
     Dy = muy * fz
     Cy = tp[T_PCY1]
-    By = tp[T_PKY1] * fz / (Cy * Dy)
+    By = lam_k * tp[T_PKY1] * fz / (Cy * Dy)
     fy0 = Dy * mf_shape(By, Cy, tp[T_PEY1], a_mf)
     # combined slip (4.E50)-(4.E67); the MF's own slip ratio counts braking positive (s = -kappa)
     s = -kappa
@@ -130,11 +131,14 @@ def dugoff_forces(kappa, alpha, fz, mu, c_kappa, c_alpha):
 
 
 @njit
-def tire_forces(model, kappa, alpha, fz, mu_road, tp):
+def tire_forces(model, kappa, alpha, fz, mu_road, tp, similarity=False):
     """(F_x, F_y, dF_x/dkappa, mu_peak_x, mu_peak_y) of one tire on a road of peak friction ``mu_road``.
 
     ``mu_road`` is the peak longitudinal friction at the nominal load: the MF's lambda_mu is
-    mu_road / p_dx1, so the truth label mu_peak_x equals mu_road when p_dx2 = 0. Dugoff's tire is
+    mu_road / p_dx1, so the truth label mu_peak_x equals mu_road when p_dx2 = 0. The two conventions of
+    friction scaling in MF tires: ``similarity`` False scales the peak factors only (the slip stiffnesses are
+    kept: the peak moves to smaller slip on a slippery road, Pacejka's lambda_mu); True scales the slip
+    stiffnesses too (the curve shrinks by lambda_mu at the same slip: the similarity method). Dugoff's tire is
     isotropic (mu_peak_x = mu_peak_y = mu_road) with the MF's low-slip stiffnesses.
     """
     if model == TIRE_DUGOFF:
@@ -142,7 +146,7 @@ def tire_forces(model, kappa, alpha, fz, mu_road, tp):
         fx2, _ = dugoff_forces(kappa + 1e-4, alpha, fz, mu_road, tp[T_PKX1], abs(tp[T_PKY1]))
         return fx, fy, (fx2 - fx) * 1e4, mu_road, mu_road
     lam = mu_road / tp[T_PDX1]
-    fx, fy, dfx = mf_forces(kappa, alpha, fz, lam, tp)
+    fx, fy, dfx = mf_forces(kappa, alpha, fz, lam, tp, lam if similarity else 1.0)
     mx, my = tire_peaks(fz, lam, tp)
     # MF 5.2's combined-slip weights with the shipped coefficients let |F| exceed the pure-slip peaks by up
     # to 13.5 % (kappa = -0.08, alpha = 2.75 deg, on a slip grid): the force is capped at the friction

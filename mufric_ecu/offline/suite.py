@@ -1,0 +1,430 @@
+"""The randomised evaluation suites: seeded runs on drawn plants, fanned out, pooled and scored against the
+generalisation targets (``mufric-ecu eval --suite randomized|commonroad``).
+
+A run (``run_seed``) rebuilds its plant and scenario from its seed (sim/randomize.py), simulates it on the suite's
+plant (the project's, or CommonRoad's multi-body model), encodes it with the scenario's profile, runs the service's
+cycle offline over the trace with the vehicle file's *nominal* values (``evaluate``) and reduces the outputs
+to counts and histograms, which pool over runs without shipping samples between processes. The seed ranges
+(the calibration split the tunables may be fitted on, the test split that is reported, the test suite's subset)
+and the targets are in ``fixtures/targets.yaml`` under ``suites``.
+
+Pooled metrics (every wheel of every run of the split; "excited": utilised friction >= 70 % of the tire's
+peak, the first 0.5 s of each excited interval left out):
+
+- ``excited_valid_share``: VALID share of the excited samples;
+- ``valid_p95_abs_err``, ``valid_coverage``, ``valid_mean_bound_width``: over VALID samples, against the tire's
+  peak friction (the truth's mu_peak_x);
+- ``false_high_events``: runs of VALID or DEGRADED samples whose estimate or lower bound is above the truth
+  + 0.1, beyond the first 20 ms after a truth step (those inside: ``false_high_events_in_step_window``);
+- ``false_low_events``: runs of samples that carry bounds (NOT_OBSERVABLE included) whose upper bound is below
+  the truth - 0.1;
+- ``slip_angle_p95_abs_err_deg``: the estimator's per-wheel slip angle against the plant's where |a_y| >= 2 m/s^2;
+- ``cruise_not_observable_share``: NOT_OBSERVABLE share over the cruise runs;
+- ``step_settling_max_s``: over friction steps after which the wheel is excited (at least half of the 0.3 s
+  after it), the time to the first VALID sample within 0.1 of the new friction after which none leaves it
+  (a step that never settles counts as infinite);
+- ``runs_failed``: runs that raised (the message is in the report).
+"""
+
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config.yamlio import LineDict, load_yaml
+from ..constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+from ..errors import ConfigError
+from .evaluate import EXCITED_UTIL, MARGIN, TARGET_TOL, _events
+
+SUITE_PLANTS = {"randomized": "project", "commonroad": "commonroad"}
+SPLITS = ("test", "calibration", "subset")
+ONSET_S = 0.5  # excited time counts after the first 0.5 s of each excited interval
+STEP_WINDOW_S = 0.02  # false-high events this soon after a truth step are counted apart
+SETTLE_WINDOW_S = 0.3
+ERR_BIN, ERR_BINS = 0.001, 2000  # |error| histogram: 0-2 in 0.001
+ALPHA_BIN_DEG, ALPHA_BINS = 0.005, 2000  # slip-angle |error| histogram: 0-10 deg in 0.005
+
+
+@dataclass(frozen=True)
+class SuiteSpec:
+    name: str
+    plant: str
+    splits: dict  # split -> (first seed, last seed), inclusive
+    targets: tuple  # ({metric, min|max}, ...)
+
+    def seeds(self, split: str) -> list[int]:
+        if split not in self.splits:
+            raise ConfigError(f"suite {self.name!r} has no {split!r} split (it has {', '.join(self.splits)})")
+        lo, hi = self.splits[split]
+        return list(range(lo, hi + 1))
+
+
+def load_suites(path) -> dict[str, SuiteSpec]:
+    """The ``suites`` section of fixtures/targets.yaml: per suite its plant and seed ranges, and the targets."""
+    d = load_yaml(Path(path))
+    sec = d.get("suites")
+    if not isinstance(sec, LineDict):
+        raise ConfigError(f"{d.where()}: no 'suites' section")
+    targets = sec.get("targets")
+    if not isinstance(targets, list) or not all(isinstance(t, dict) and "metric" in t and {"min", "max"} & set(t)
+                                                for t in targets):
+        raise ConfigError(f"{sec.where('targets')}: suites.targets must be a list of {{metric, min|max}}")
+    out = {}
+    for name, s in sec.items():
+        if name == "targets":
+            continue
+        if name not in SUITE_PLANTS or not isinstance(s, LineDict):
+            raise ConfigError(f"{sec.where(name)}: unknown suite {name!r} (known: {', '.join(SUITE_PLANTS)})")
+        splits = {}
+        for split in SPLITS:
+            r = s.get(split)
+            if r is None:
+                continue
+            if not (isinstance(r, list) and len(r) == 2 and all(isinstance(x, int) and x >= 0 for x in r)
+                    and r[0] <= r[1]):
+                raise ConfigError(f"{s.where(split)}: {name}.{split} must be [first seed, last seed]")
+            splits[split] = (r[0], r[1])
+        if "test" not in splits:
+            raise ConfigError(f"{s.where()}: suite {name!r} needs a test split")
+        if "calibration" in splits:  # tune on one set, report on another: the ranges must not meet
+            (a, b), (c, e) = splits["calibration"], splits["test"]
+            if a <= e and c <= b:
+                raise ConfigError(f"{s.where('calibration')}: {name}: the calibration seeds overlap the test seeds")
+        out[name] = SuiteSpec(name, SUITE_PLANTS[name], splits, tuple(targets))
+    return out
+
+
+def _after_onset(mask: np.ndarray, n_skip: int) -> np.ndarray:
+    """``mask`` without the first ``n_skip`` samples of each of its runs."""
+    m = np.asarray(mask, bool)
+    if not m.any():
+        return m.copy()
+    idx = np.arange(m.size)
+    starts = np.flatnonzero(m & ~np.concatenate(([False], m[:-1])))
+    run_start = np.maximum.accumulate(np.where(np.isin(idx, starts), idx, 0))
+    return m & (idx - run_start >= n_skip)
+
+
+def _hist(x: np.ndarray, bin_w: float, n_bins: int) -> np.ndarray:
+    i = np.minimum((np.asarray(x, float) / bin_w).astype(np.int64), n_bins - 1)
+    return np.bincount(i[i >= 0], minlength=n_bins)
+
+
+def _hist_quantile(h, bin_w: float, q: float) -> float | None:
+    h = np.asarray(h, float)
+    tot = h.sum()
+    if tot <= 0:
+        return None
+    k = int(np.searchsorted(np.cumsum(h), q * tot))
+    return (k + 1) * bin_w  # the bin's upper edge: never below the quantile
+
+
+def _step_times(truth: np.ndarray, t: np.ndarray, thr: float = MARGIN) -> list[int]:
+    return [int(i + 1) for i in np.flatnonzero(np.abs(np.diff(truth)) > thr)]
+
+
+def _settling(t, est, status, truth, exc, steps) -> list[dict]:
+    """Per step of the truth after which the wheel is excited: the settling time (None: never settled)."""
+    out = []
+    rate = (t.size - 1) / max(t[-1] - t[0], 1e-9)
+    win = int(round(SETTLE_WINDOW_S * rate))
+    bounds = steps + [t.size]
+    for j, k in enumerate(steps):
+        end = bounds[j + 1]
+        if k + win > t.size or exc[k:k + win].mean() < 0.5:  # not excited after it (or too near the end)
+            continue
+        valid = status[k:end] == ST_VALID
+        ok = valid & (np.abs(est[k:end] - truth[k:end]) <= MARGIN)
+        bad = np.flatnonzero(valid & ~ok)
+        last_bad = bad[-1] if bad.size else -1
+        cand = np.flatnonzero(ok & (np.arange(end - k) > last_bad))
+        out.append({"t_s": float(t[k]), "settling_s": float(t[k + cand[0]] - t[k]) if cand.size else None})
+    return out
+
+
+def run_counts(series: dict, kind: str) -> dict:
+    """A run's evaluation series reduced to what pools over runs (counts, sums, histograms)."""
+    t = series["t"]
+    rate = (t.size - 1) / max(t[-1] - t[0], 1e-9)
+    c: dict[str, Any] = {"n_exc": 0, "n_exc_valid": 0, "n_valid": 0, "n_covered": 0, "width_sum": 0.0,
+                         "n_bounded": 0, "false_low_events": 0, "false_high_events": 0,
+                         "false_high_events_in_step_window": 0, "n_samples": 0, "n_not_observable": 0,
+                         "steps": [], "err_hist": np.zeros(ERR_BINS, np.int64),
+                         "alpha_hist": np.zeros(ALPHA_BINS, np.int64), "wheels": {}}
+    for w, d in series["wheels"].items():
+        est, lo, hi, st, tr = d["est"], d["lo"], d["hi"], d["status"], d["truth"]
+        exc_raw = d["util"] >= EXCITED_UTIL * d["peak"]
+        exc = _after_onset(exc_raw, int(round(ONSET_S * rate)))
+        valid = st == ST_VALID
+        c["n_exc"] += int(exc.sum())
+        c["n_exc_valid"] += int((exc & valid).sum())
+        e = np.abs(est[valid] - tr[valid])
+        c["n_valid"] += int(valid.sum())
+        c["n_covered"] += int(np.sum((lo[valid] <= tr[valid] + 1e-9) & (tr[valid] <= hi[valid] + 1e-9)))
+        c["width_sum"] += float(np.sum(hi[valid] - lo[valid]))
+        c["err_hist"] += _hist(e, ERR_BIN, ERR_BINS)
+        bnd = (st != ST_INVALID) & np.isfinite(lo) & np.isfinite(hi)
+        c["n_bounded"] += int(bnd.sum())
+        c["false_low_events"] += _events(bnd & (hi < tr - MARGIN))
+        answered = valid | (st == ST_DEGRADED)
+        high = answered & ((lo > tr + MARGIN) | (est > tr + MARGIN))
+        steps = _step_times(tr, t)
+        near = np.zeros(t.size, bool)
+        for k in steps:
+            near[k:k + int(round(STEP_WINDOW_S * rate)) + 1] = True
+        c["false_high_events"] += _events(high & ~near)
+        c["false_high_events_in_step_window"] += _events(high & near)
+        c["n_samples"] += int(t.size)
+        c["n_not_observable"] += int(np.sum(st == ST_NOT_OBSERVABLE))
+        c["steps"] += [{"wheel": w, **s} for s in _settling(t, est, st, tr, exc_raw, steps)]
+        ea = series.get("slip_angle_err_deg", {}).get(w)
+        if ea is not None:
+            c["alpha_hist"] += _hist(ea, ALPHA_BIN_DEG, ALPHA_BINS)
+        c["wheels"][w] = {"excited_s": float(exc.sum() / rate),
+                          "share_valid_when_excited": float(valid[exc].mean()) if exc.any() else None,
+                          "share_valid": float(valid.mean()),
+                          "p95_abs_err": float(np.percentile(e, 95)) if e.size else None}
+    c["kind"] = kind
+    return c
+
+
+def run_seed(plant: str, seed: int, vehicle_name: str = "bmw_320i", trace_dir: str | None = None) -> dict:
+    """One run of a suite, end to end; never raises (a failed run carries its ``error``)."""
+    t0 = time.perf_counter()
+    try:
+        return _run_seed(plant, seed, vehicle_name, trace_dir) | {"wall_s": time.perf_counter() - t0}
+    except Exception as e:  # a run that breaks is a finding of the suite, not the end of it
+        return {"seed": seed, "plant": plant, "error": f"{type(e).__name__}: {e}", "wall_s": time.perf_counter() - t0}
+
+
+def _run_seed(plant, seed, vehicle_name, trace_dir) -> dict:
+    from ..config.profile import load_profile
+    from ..config.vehicle import load_vehicle
+    from ..sim.params import P_TIRE, P_TIRE_REAR, plant_params
+    from ..sim.randomize import suite_run
+    from ..sim.run import simulate, write_outputs
+    from ..sim.tire import TIRE_COEFFS
+    from .evaluate import evaluate
+
+    vehicle = load_vehicle(vehicle_name)
+    base = dict(zip(TIRE_COEFFS, plant_params(vehicle)[P_TIRE:P_TIRE_REAR].tolist(), strict=True))
+    run = suite_run(seed, vehicle, base, plant)
+    if plant == "commonroad":
+        from ..sim.commonroad import simulate_commonroad
+
+        res = simulate_commonroad(run.scenario, vehicle, run.draw)
+    else:
+        res = simulate(run.scenario, vehicle, draw=run.draw)
+    profile = load_profile(run.scenario.profile, vehicle)
+    meta = run.draw.meta() | {"suite_plant": plant, "kind": run.kind, "torques": run.torques}
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(trace_dir or tmp) / f"{run.scenario.name}.log.gz"
+        write_outputs(res, profile, out, extra_meta=meta)
+        rep = evaluate(out, profile, vehicle)
+    counts = run_counts(rep.pop("_series"), run.kind)
+    return {"seed": seed, "plant": plant, "kind": run.kind, "torques": run.torques, "name": run.scenario.name,
+            "description": run.scenario.description, "factors": run.draw.factors,
+            "similarity": run.draw.similarity, "counts": counts,
+            "oracle": {w: m.get("excited_oracle_share") for w, m in rep["wheels"].items()}}
+
+
+def pool(runs: list[dict]) -> dict:
+    """Pooled metrics (module docstring) over the runs that completed."""
+    ok = [r for r in runs if "error" not in r]
+    tot: dict[str, Any] = {k: 0 for k in ("n_exc", "n_exc_valid", "n_valid", "n_covered", "n_bounded",
+                                          "false_low_events", "false_high_events",
+                                          "false_high_events_in_step_window")}
+    tot["width_sum"] = 0.0
+    err = np.zeros(ERR_BINS, np.int64)
+    alpha = np.zeros(ALPHA_BINS, np.int64)
+    cruise_n = cruise_no = 0
+    settle: list[float] = []
+    for r in ok:
+        c = r["counts"]
+        for k in tot:
+            tot[k] += c[k]
+        err += np.asarray(c["err_hist"])
+        alpha += np.asarray(c["alpha_hist"])
+        if r["kind"] == "cruise":
+            cruise_n += c["n_samples"]
+            cruise_no += c["n_not_observable"]
+        settle += [math.inf if s["settling_s"] is None else s["settling_s"] for s in c["steps"]]
+    m = {"runs": len(runs), "runs_failed": len(runs) - len(ok),
+         "excited_s": tot["n_exc"] / 1000.0,
+         "excited_valid_share": tot["n_exc_valid"] / tot["n_exc"] if tot["n_exc"] else None,
+         "n_valid": tot["n_valid"],
+         "valid_p95_abs_err": _hist_quantile(err, ERR_BIN, 0.95),
+         "valid_coverage": tot["n_covered"] / tot["n_valid"] if tot["n_valid"] else None,
+         "valid_mean_bound_width": tot["width_sum"] / tot["n_valid"] if tot["n_valid"] else None,
+         "false_high_events": tot["false_high_events"],
+         "false_high_events_in_step_window": tot["false_high_events_in_step_window"],
+         "false_low_events": tot["false_low_events"], "n_bounded": tot["n_bounded"],
+         "slip_angle_p95_abs_err_deg": _hist_quantile(alpha, ALPHA_BIN_DEG, 0.95),
+         "n_slip_angle": int(alpha.sum()),
+         "cruise_not_observable_share": cruise_no / cruise_n if cruise_n else None,
+         "steps_excited": len(settle),
+         "step_settling_max_s": max(settle) if settle else None,
+         "steps_settled_in_time": sum(s <= SETTLE_WINDOW_S + 1e-9 for s in settle)}
+    return m
+
+
+def check(pooled: dict, targets) -> list[dict]:
+    """[{name, value, target, pass}] of the pooled metrics; a metric without a value fails (nothing measured
+    is not a pass)."""
+    out = []
+    for t in targets:
+        v = pooled.get(t["metric"])
+        bound = {k: t[k] for k in ("min", "max") if k in t}
+        ok = v is not None and not (isinstance(v, float) and math.isnan(v)) \
+            and ("min" not in t or v >= t["min"] - TARGET_TOL) and ("max" not in t or v <= t["max"] + TARGET_TOL)
+        out.append({"name": t["metric"], "value": None if v is None or v == math.inf else v,
+                    "value_text": "inf" if v == math.inf else None, "target": bound, "pass": bool(ok)})
+    return out
+
+
+def by_kind(runs: list[dict]) -> dict:
+    out = {}
+    for kind in sorted({r["kind"] for r in runs if "kind" in r}):
+        out[kind] = pool([r for r in runs if r.get("kind") == kind])
+    return out
+
+
+Progress = Callable[[int, int, float], None]  # (runs done, runs in all, seconds since start)
+
+
+def run_suite(plant: str, seeds: list[int], vehicle_name: str = "bmw_320i", jobs: int | None = None,
+              scheduler: str | None = None, trace_dir: str | None = None,
+              progress: Progress | None = None) -> list[dict]:
+    """Every seed's run, in seed order: over a Dask cluster at ``scheduler``, else a local process pool of
+    ``jobs`` workers (default: the machine's cores; 1: in this process)."""
+    n = len(seeds)
+    t0 = time.perf_counter()
+    results: dict[int, dict] = {}
+
+    def done(r):
+        results[r["seed"]] = r
+        if progress is not None:
+            progress(len(results), n, time.perf_counter() - t0)
+
+    if scheduler:
+        try:
+            from dask.distributed import Client, as_completed
+        except ImportError:
+            raise ConfigError("--scheduler needs Dask: pip install 'mufric-ecu[dask]'") from None
+        with Client(scheduler) as client:
+            futures = client.map(run_seed, [plant] * n, seeds, [vehicle_name] * n, [trace_dir] * n, pure=False)
+            for f in as_completed(futures):
+                done(f.result())
+    else:
+        jobs = max(1, min(jobs or os.cpu_count() or 1, n))
+        if jobs == 1:
+            for s in seeds:
+                done(run_seed(plant, s, vehicle_name, trace_dir))
+        else:
+            import concurrent.futures as cf
+            import multiprocessing as mp
+
+            # spawn: a fresh interpreter per worker (numba's compiled code and LLVM do not survive a fork well)
+            with cf.ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as ex:
+                futs = [ex.submit(run_seed, plant, s, vehicle_name, trace_dir) for s in seeds]
+                for f in cf.as_completed(futs):
+                    done(f.result())
+    return [results[s] for s in seeds]
+
+
+def suite_report(spec: SuiteSpec, split: str, seeds: list[int], runs: list[dict]) -> dict:
+    pooled = pool(runs)
+    return {"suite": spec.name, "plant": spec.plant, "split": split, "seeds": [seeds[0], seeds[-1]] if seeds else [],
+            "pooled": pooled, "targets": check(pooled, spec.targets), "by_kind": by_kind(runs),
+            "by_torques": {tq: pool([r for r in runs if r.get("torques") == tq])
+                           for tq in sorted({r["torques"] for r in runs if "torques" in r})},
+            "runs": [_run_row(r) for r in runs]}
+
+
+def _run_row(r: dict) -> dict:
+    if "error" in r:
+        return r
+    c = r["counts"]
+    return {k: r[k] for k in ("seed", "plant", "kind", "torques", "name", "similarity", "factors", "oracle",
+                              "wall_s")} | {
+        "wheels": c["wheels"], "false_high_events": c["false_high_events"], "false_low_events": c["false_low_events"],
+        "steps": c["steps"]}
+
+
+def _fmt(v, spec="{:.3f}") -> str:
+    if v is None:
+        return "-"
+    if v == math.inf:
+        return "inf"
+    return spec.format(v) if isinstance(v, float) else str(v)
+
+
+def write_suite_report(report: dict, out_dir, plots: bool = True) -> Path:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps(report, indent=1, default=_json_default))
+    p = report["pooled"]
+    lines = [f"# suite {report['suite']} ({report['plant']} plant), {report['split']} split, seeds "
+             f"{report['seeds'][0]}-{report['seeds'][-1]}: {p['runs']} runs, {p['runs_failed']} failed", "",
+             "| target | value | bound | pass |", "|---|---|---|---|"]
+    lines += [f"| {t['name']} | {t['value_text'] or _fmt(t['value'])} | {t['target']} | "
+              f"{'yes' if t['pass'] else '**NO**'} |" for t in report["targets"]]
+    lines += ["", "| kind | runs | excited s | VALID when excited | p95 err | coverage | width | false high | "
+              "false low | settling max s |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for kind, k in list(report["by_kind"].items()) + [(f"torques {a}", b) for a, b in report["by_torques"].items()]:
+        lines.append(f"| {kind} | {k['runs']} | {_fmt(k['excited_s'], '{:.1f}')} | "
+                     f"{_fmt(k['excited_valid_share'], '{:.0%}')} | {_fmt(k['valid_p95_abs_err'])} | "
+                     f"{_fmt(k['valid_coverage'], '{:.1%}')} | {_fmt(k['valid_mean_bound_width'])} | "
+                     f"{k['false_high_events']} | {k['false_low_events']} | "
+                     f"{_fmt(k['step_settling_max_s'], '{:.2f}')} |")
+    failed = [r for r in report["runs"] if "error" in r]
+    if failed:
+        lines += ["", "## failed runs", ""] + [f"- seed {r['seed']}: {r['error']}" for r in failed]
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+    if plots:
+        _plots(report, out)
+    return out
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, float) and math.isinf(o):
+        return None
+    raise TypeError(f"not JSON: {type(o).__name__}")
+
+
+def _plots(report: dict, out: Path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    kinds = list(report["by_kind"])
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    share = [report["by_kind"][k]["excited_valid_share"] or 0.0 for k in kinds]
+    ax[0].barh(kinds, share, color="tab:blue")
+    ax[0].axvline(0.6, color="k", ls="--", lw=1, label="target 0.6")
+    ax[0].set_xlim(0, 1)
+    ax[0].set_xlabel("VALID share of the excited time")
+    ax[0].legend(fontsize=7)
+    p95 = [report["by_kind"][k]["valid_p95_abs_err"] or 0.0 for k in kinds]
+    ax[1].barh(kinds, p95, color="tab:orange")
+    ax[1].axvline(0.05, color="k", ls="--", lw=1, label="target 0.05")
+    ax[1].set_xlabel("p95 |estimate - peak friction| over VALID")
+    ax[1].legend(fontsize=7)
+    fig.suptitle(f"suite {report['suite']}, {report['split']} split: by scenario kind")
+    fig.tight_layout()
+    fig.savefig(out / "by_kind.png", dpi=90)
+    plt.close(fig)
