@@ -82,10 +82,10 @@ def run(args):
         return 2
     over = over or None
     if args.suite:
-        if over or args.trace or args.fixtures:
-            err("mufric-ecu eval: error: --suite takes no TRACE, --fixtures, --set or --ablation")
+        if args.trace or args.fixtures:
+            err("mufric-ecu eval: error: --suite takes no TRACE or --fixtures")
             return 2
-        return run_suite_cli(args)
+        return run_suite_cli(args, over)
     if args.fixtures:
         jobs = [(n, fixture_trace(n), None) for n in ALL_FIXTURES]
     elif args.trace:
@@ -170,7 +170,7 @@ def _parse_seeds(text: str) -> list[int]:
     return list(range(lo, hi + 1))
 
 
-def run_suite_cli(args) -> int:
+def run_suite_cli(args, overrides) -> int:
     from ..errors import ConfigError
     from ..offline.suite import load_suites, run_suite, suite_report, write_suite_report
     from ..resources import data_dir
@@ -187,7 +187,10 @@ def run_suite_cli(args) -> int:
         trace_dir = Path(args.report) / "traces"
         trace_dir.mkdir(parents=True, exist_ok=True)
     where = f"Dask cluster {args.scheduler}" if args.scheduler else f"{args.jobs or 'one per core'} local worker(s)"
-    err(f"suite {spec.name} ({spec.plant} plant), {split}: {len(seeds)} runs on {where}")
+    err(f"suite {spec.name} ({spec.plant} plant), {split}: {len(seeds)} runs on {where}"
+        + (f", overrides {overrides}" if overrides else ""))
+    if overrides and args.split == "test" and not args.seeds:
+        err("  note: tunables are calibrated on --split calibration; the test split is the report, not the tuning set")
     tty = sys.stderr.isatty()
 
     def progress(done: int, total: int, elapsed: float):
@@ -201,11 +204,11 @@ def run_suite_cli(args) -> int:
 
     try:
         runs = run_suite(spec.plant, seeds, args.vehicle, jobs=args.jobs or None, scheduler=args.scheduler,
-                         trace_dir=str(trace_dir) if trace_dir else None, progress=progress)
+                         trace_dir=str(trace_dir) if trace_dir else None, progress=progress, overrides=overrides)
     except ConfigError as e:
         err(f"mufric-ecu eval: error: {e}")
         return 2
-    report = suite_report(spec, split, seeds, runs)
+    report = suite_report(spec, split, seeds, runs, overrides)
     out = write_suite_report(report, args.report, plots=not args.no_plots)
     for t in report["targets"]:
         v = t["value_text"] or ("-" if t["value"] is None else f"{t['value']:.4g}")

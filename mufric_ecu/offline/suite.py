@@ -49,7 +49,7 @@ ONSET_S = 0.5  # excited time counts after the first 0.5 s of each excited inter
 STEP_WINDOW_S = 0.02  # false-high events this soon after a truth step are counted apart
 SETTLE_WINDOW_S = 0.3
 ERR_BIN, ERR_BINS = 0.001, 2000  # |error| histogram: 0-2 in 0.001
-ALPHA_BIN_DEG, ALPHA_BINS = 0.005, 2000  # slip-angle |error| histogram: 0-10 deg in 0.005
+ALPHA_BIN_DEG, ALPHA_BINS = 0.005, 6000  # slip-angle |error| histogram: 0-30 deg in 0.005
 
 
 @dataclass(frozen=True)
@@ -195,16 +195,18 @@ def run_counts(series: dict, kind: str) -> dict:
     return c
 
 
-def run_seed(plant: str, seed: int, vehicle_name: str = "bmw_320i", trace_dir: str | None = None) -> dict:
-    """One run of a suite, end to end; never raises (a failed run carries its ``error``)."""
+def run_seed(plant: str, seed: int, vehicle_name: str = "bmw_320i", trace_dir: str | None = None,
+             overrides: dict | None = None) -> dict:
+    """One run of a suite, end to end; never raises (a failed run carries its ``error``). ``overrides``: estimator
+    tunables for this run (calibration on the calibration split)."""
     t0 = time.perf_counter()
     try:
-        return _run_seed(plant, seed, vehicle_name, trace_dir) | {"wall_s": time.perf_counter() - t0}
+        return _run_seed(plant, seed, vehicle_name, trace_dir, overrides) | {"wall_s": time.perf_counter() - t0}
     except Exception as e:  # a run that breaks is a finding of the suite, not the end of it
         return {"seed": seed, "plant": plant, "error": f"{type(e).__name__}: {e}", "wall_s": time.perf_counter() - t0}
 
 
-def _run_seed(plant, seed, vehicle_name, trace_dir) -> dict:
+def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
     from ..sim.params import P_TIRE, P_TIRE_REAR, plant_params
@@ -227,7 +229,7 @@ def _run_seed(plant, seed, vehicle_name, trace_dir) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(trace_dir or tmp) / f"{run.scenario.name}.log.gz"
         write_outputs(res, profile, out, extra_meta=meta)
-        rep = evaluate(out, profile, vehicle)
+        rep = evaluate(out, profile, vehicle, overrides=overrides)
     counts = run_counts(rep.pop("_series"), run.kind)
     return {"seed": seed, "plant": plant, "kind": run.kind, "torques": run.torques, "name": run.scenario.name,
             "description": run.scenario.description, "factors": run.draw.factors,
@@ -301,7 +303,7 @@ Progress = Callable[[int, int, float], None]  # (runs done, runs in all, seconds
 
 def run_suite(plant: str, seeds: list[int], vehicle_name: str = "bmw_320i", jobs: int | None = None,
               scheduler: str | None = None, trace_dir: str | None = None,
-              progress: Progress | None = None) -> list[dict]:
+              progress: Progress | None = None, overrides: dict | None = None) -> list[dict]:
     """Every seed's run, in seed order: over a Dask cluster at ``scheduler``, else a local process pool of
     ``jobs`` workers (default: the machine's cores; 1: in this process)."""
     n = len(seeds)
@@ -319,29 +321,31 @@ def run_suite(plant: str, seeds: list[int], vehicle_name: str = "bmw_320i", jobs
         except ImportError:
             raise ConfigError("--scheduler needs Dask: pip install 'mufric-ecu[dask]'") from None
         with Client(scheduler) as client:
-            futures = client.map(run_seed, [plant] * n, seeds, [vehicle_name] * n, [trace_dir] * n, pure=False)
+            futures = client.map(run_seed, [plant] * n, seeds, [vehicle_name] * n, [trace_dir] * n,
+                                 [overrides] * n, pure=False)
             for f in as_completed(futures):
                 done(f.result())
     else:
         jobs = max(1, min(jobs or os.cpu_count() or 1, n))
         if jobs == 1:
             for s in seeds:
-                done(run_seed(plant, s, vehicle_name, trace_dir))
+                done(run_seed(plant, s, vehicle_name, trace_dir, overrides))
         else:
             import concurrent.futures as cf
             import multiprocessing as mp
 
             # spawn: a fresh interpreter per worker (numba's compiled code and LLVM do not survive a fork well)
             with cf.ProcessPoolExecutor(jobs, mp_context=mp.get_context("spawn")) as ex:
-                futs = [ex.submit(run_seed, plant, s, vehicle_name, trace_dir) for s in seeds]
+                futs = [ex.submit(run_seed, plant, s, vehicle_name, trace_dir, overrides) for s in seeds]
                 for f in cf.as_completed(futs):
                     done(f.result())
     return [results[s] for s in seeds]
 
 
-def suite_report(spec: SuiteSpec, split: str, seeds: list[int], runs: list[dict]) -> dict:
+def suite_report(spec: SuiteSpec, split: str, seeds: list[int], runs: list[dict], overrides=None) -> dict:
     pooled = pool(runs)
     return {"suite": spec.name, "plant": spec.plant, "split": split, "seeds": [seeds[0], seeds[-1]] if seeds else [],
+            "overrides": overrides or {},
             "pooled": pooled, "targets": check(pooled, spec.targets), "by_kind": by_kind(runs),
             "by_torques": {tq: pool([r for r in runs if r.get("torques") == tq])
                            for tq in sorted({r["torques"] for r in runs if "torques" in r})},

@@ -92,7 +92,7 @@ class PlantDraw:
     similarity: bool
     tire_front: dict
     tire_rear: dict
-    peak_slip: dict = field(default_factory=dict)  # the drawn curves' peak slip (x: ratio, y: rad), per axle
+    peak_slip: dict = field(default_factory=dict)  # the drawn pure-slip curves' peak (x: ratio, y: rad), per axle
 
     def apply(self, p: np.ndarray) -> np.ndarray:
         """A copy of the plant vector ``p`` (sim/params.py) with this draw applied."""

@@ -1,0 +1,205 @@
+"""The randomised suites: the pooled metrics on constructed series (each can be wrong in a way a test sees), the
+seed split's rules, the fan-out (a local pool and a Dask cluster give the in-process results), and the gate: the
+test split's seeded subset of both plants against fixtures/known_misses.yaml."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mufric_ecu.constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+from mufric_ecu.errors import ConfigError
+from mufric_ecu.offline.evaluate import compare_known, load_known_misses
+from mufric_ecu.offline.suite import (
+    _after_onset,
+    _hist_quantile,
+    check,
+    load_suites,
+    pool,
+    run_counts,
+    run_seed,
+    run_suite,
+)
+from mufric_ecu.resources import data_dir
+from mufric_ecu.sim.randomize import KINDS
+
+TARGETS = data_dir("fixtures") / "targets.yaml"
+
+
+def _series(n=3000, truth=0.8, est=0.8, lo=0.7, hi=0.9, status=ST_VALID, util=0.0, peak=0.8):
+    t = 1.0 + np.arange(n) / 1000.0
+
+    def arr(v, dt=float):
+        return np.broadcast_to(np.asarray(v, dt), (n,)).copy()
+
+    w = {"est": arr(est), "lo": arr(lo), "hi": arr(hi), "status": arr(status, np.int64), "truth": arr(truth),
+         "util": arr(util), "peak": arr(peak)}
+    return {"t": t, "wheels": {"fl": w}}
+
+
+def test_after_onset_drops_the_first_samples_of_every_run():
+    m = np.array([0, 1, 1, 1, 1, 0, 1, 1, 0, 1, 1, 1], bool)
+    got = _after_onset(m, 2)
+    assert got.tolist() == [0, 0, 0, 1, 1, 0, 0, 0, 0, 0, 0, 1]
+    assert not _after_onset(np.zeros(5, bool), 1).any()
+
+
+def test_histogram_quantile_is_never_below_the_sample_quantile():
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 0.5, 10000)
+    from mufric_ecu.offline.suite import ERR_BIN, ERR_BINS, _hist
+
+    q = _hist_quantile(_hist(x, ERR_BIN, ERR_BINS), ERR_BIN, 0.95)
+    assert np.percentile(x, 95) <= q <= np.percentile(x, 95) + ERR_BIN + 1e-12
+    assert _hist_quantile(np.zeros(4), ERR_BIN, 0.95) is None
+
+
+def test_excited_share_counts_after_half_a_second_of_each_interval():
+    s = _series(n=3000, util=0.0)
+    w = s["wheels"]["fl"]
+    w["util"][1000:2000] = 0.7 * 0.8  # excited for 1 s: 0.5 s of it counts
+    w["status"][:1700] = ST_NOT_OBSERVABLE  # VALID from 0.7 s into the interval: 300 of the 500 counted samples
+    c = run_counts(s, "braking")
+    assert c["n_exc"] == 500
+    assert c["n_exc_valid"] == 300
+
+
+def test_false_high_inside_the_step_window_is_counted_apart():
+    s = _series(n=3000, truth=0.8, est=0.8, lo=0.7, hi=0.9)
+    w = s["wheels"]["fl"]
+    w["truth"][1500:] = 0.3  # a step down at sample 1500
+    w["est"][1500:1510], w["lo"][1500:1510] = 0.8, 0.7  # still the old value for 10 ms: inside the window
+    w["est"][1510:], w["lo"][1510:], w["hi"][1510:] = 0.3, 0.2, 0.4
+    c = run_counts(s, "friction_step")
+    assert (c["false_high_events"], c["false_high_events_in_step_window"]) == (0, 1)
+    w["est"][1510:1560] = 0.8  # the old value held 60 ms: beyond the window it is a false high
+    c = run_counts(s, "friction_step")
+    assert c["false_high_events"] == 1
+    w["est"][1510:1560] = 0.3
+    w["status"][1510:1560] = ST_DEGRADED  # DEGRADED answers count too
+    w["lo"][1510:1560] = 0.5
+    assert run_counts(s, "friction_step")["false_high_events"] == 1
+    w["status"][1510:1560] = ST_INVALID  # an INVALID output claims nothing
+    assert run_counts(s, "friction_step")["false_high_events"] == 0
+
+
+def test_false_low_counts_on_not_observable_outputs_with_bounds():
+    s = _series(status=ST_NOT_OBSERVABLE, truth=0.9, lo=0.2, hi=0.75)  # upper bound 0.15 below the truth
+    assert run_counts(s, "cruise")["false_low_events"] == 1
+    s["wheels"]["fl"]["hi"][:] = np.nan  # no bounds: nothing claimed
+    assert run_counts(s, "cruise")["false_low_events"] == 0
+
+
+def test_settling_after_an_excited_step():
+    s = _series(n=3000, truth=0.8, est=0.8, util=0.7 * 0.8 + 0.01)
+    w = s["wheels"]["fl"]
+    w["truth"][1000:] = 0.3
+    w["est"][1000:1200] = 0.8  # 200 ms at the old value, then right
+    w["est"][1200:] = 0.32
+    c = run_counts(s, "friction_step")
+    assert len(c["steps"]) == 1 and c["steps"][0]["settling_s"] == pytest.approx(0.2, abs=2e-3)
+    w["est"][2500] = 0.6  # leaves the band later: settled only after it
+    assert run_counts(s, "friction_step")["steps"][0]["settling_s"] == pytest.approx(1.501, abs=2e-3)
+    w["util"][:] = 0.0  # not excited after the step: not a settling case
+    assert run_counts(s, "friction_step")["steps"] == []
+
+
+def test_pool_and_check():
+    a = {"seed": 1, "kind": "cruise", "counts": run_counts(_series(status=ST_NOT_OBSERVABLE, lo=np.nan,
+                                                                    hi=np.nan), "cruise")}
+    b = {"seed": 2, "kind": "braking", "counts": run_counts(_series(est=0.83, util=0.7), "braking")}
+    p = pool([a, b, {"seed": 3, "error": "boom"}])
+    assert p["runs"] == 3 and p["runs_failed"] == 1
+    assert p["cruise_not_observable_share"] == 1.0
+    assert p["valid_p95_abs_err"] == pytest.approx(0.031, abs=1.1e-3)
+    assert p["valid_coverage"] == 1.0 and p["valid_mean_bound_width"] == pytest.approx(0.2)
+    res = {r["name"]: r for r in check(p, [{"metric": "valid_p95_abs_err", "max": 0.05},
+                                           {"metric": "step_settling_max_s", "max": 0.3},
+                                           {"metric": "runs_failed", "max": 0}])}
+    assert res["valid_p95_abs_err"]["pass"]
+    assert not res["step_settling_max_s"]["pass"], "no step measured is not a pass"
+    assert not res["runs_failed"]["pass"]
+    never = pool([{"seed": 4, "kind": "friction_step", "counts": {**b["counts"], "steps": [{"settling_s": None}]}}])
+    assert never["step_settling_max_s"] == math.inf
+
+
+def test_the_split_is_checked(tmp_path):
+    suites = load_suites(TARGETS)
+    assert set(suites) == {"randomized", "commonroad"}
+    r = suites["randomized"]
+    assert len(r.seeds("test")) >= 200
+    assert not set(r.seeds("calibration")) & set(r.seeds("test"))
+    assert set(r.seeds("subset")) <= set(r.seeds("test"))
+    assert "calibration" not in suites["commonroad"].splits, "no tunable is calibrated on CommonRoad runs"
+    p = tmp_path / "t.yaml"
+    p.write_text("suites:\n  randomized: {calibration: [0, 10], test: [5, 20]}\n  targets: [{metric: x, max: 1}]\n")
+    with pytest.raises(ConfigError, match="overlap"):
+        load_suites(p)
+    p.write_text("suites:\n  randomised: {test: [5, 20]}\n  targets: [{metric: x, max: 1}]\n")
+    with pytest.raises(ConfigError, match="unknown suite"):
+        load_suites(p)
+
+
+def _same(a: dict, b: dict):
+    ca, cb = a["counts"], b["counts"]
+    assert set(ca) == set(cb)
+    for k in ca:
+        if isinstance(ca[k], np.ndarray):
+            assert np.array_equal(ca[k], cb[k]), k
+        else:
+            assert ca[k] == cb[k], k
+
+
+def test_a_local_pool_gives_the_in_process_results():
+    seeds = [1002, 1004]
+    here = [run_seed("project", s) for s in seeds]
+    pooled = run_suite("project", seeds, jobs=2)
+    assert [r["seed"] for r in pooled] == seeds
+    for a, b in zip(here, pooled, strict=True):
+        assert "error" not in a, a.get("error")
+        _same(a, b)
+
+
+def test_a_dask_cluster_gives_the_in_process_results():
+    distributed = pytest.importorskip("dask.distributed")  # a test extra: absent only on a broken install
+    seeds = [1001]
+    here = run_seed("project", seeds[0])
+    seen = []
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as lc:
+        got = run_suite("project", seeds, scheduler=lc.scheduler_address, progress=lambda d, n, t: seen.append((d, n)))
+    _same(here, got[0])
+    assert seen == [(1, 1)]
+
+
+@pytest.fixture(scope="module")
+def subsets():
+    suites = load_suites(TARGETS)
+    out = {}
+    for name in ("randomized", "commonroad"):
+        spec = suites[name]
+        runs = run_suite(spec.plant, spec.seeds("subset"), jobs=2)
+        out[name] = (spec, runs)
+    return out
+
+
+def test_the_subset_covers_every_kind_on_both_plants(subsets):
+    total = 0
+    for name, (spec, runs) in subsets.items():
+        assert {r.get("kind") for r in runs} >= set(KINDS), f"{name}: a scenario kind is missing"
+        total += len(runs)
+    assert total >= 24
+
+
+@pytest.mark.parametrize("name", ["randomized", "commonroad"])
+def test_the_subset_meets_its_targets_but_the_listed_misses(subsets, name):
+    spec, runs = subsets[name]
+    failed = [f"seed {r['seed']}: {r['error']}" for r in runs if "error" in r]
+    assert not failed, "runs failed:\n" + "\n".join(failed)
+    res = check(pool(runs), spec.targets)
+    assert res
+    known = load_known_misses(data_dir("fixtures") / "known_misses.yaml").get(f"suite:{name}:subset", {})
+    value = {r["name"]: (r["value_text"] or r["value"], r["target"]) for r in res}
+    new, fixed, worse = compare_known(res, known, None)
+    assert not new, "targets newly missed (regressions):\n" + "\n".join(f"{m} = {value[m]}" for m in new)
+    assert not worse, "known misses beyond their bounds (regressions):\n" + "\n".join(worse)
+    assert not fixed, "targets now met: delete them from fixtures/known_misses.yaml:\n" + "\n".join(fixed)
