@@ -20,6 +20,11 @@ def add_parser(sub):
     p.add_argument("--scenario", default="song_t2_grid", help="grid scenario to train on (default song_t2_grid)")
     p.add_argument("--seed", type=int, default=0, help="split and initial weights (default 0)")
     p.add_argument("--stride", type=int, default=20, help="take every Nth 1 ms sample of each run (default 20)")
+    p.add_argument("--plants", choices=("project", "randomized"), default="project",
+                   help="project: every run on the vehicle's own plant (default); randomized: each run on its own "
+                        "drawn car and tires (the randomised suite's ranges, docs/generalisation.md), so that the "
+                        "network does not learn one tire; the split by run is then by plant. Fix --seed before "
+                        "looking at the test figures: a seed picked by its test score is tuned on the test set")
     p.add_argument("--all-samples", action="store_true",
                    help="train on every sample, not only where the estimator is excited (where the fusion uses "
                         "the network at all); for comparison: cruising samples carry no friction information")
@@ -38,7 +43,7 @@ def run(args):
                   file=sys.stderr, flush=True)
 
     r = train(vehicle, args.output, seed=args.seed, stride=args.stride, scenario=args.scenario, log=err,
-              progress=progress, excited_only=not args.all_samples)
+              progress=progress, excited_only=not args.all_samples, plants=args.plants)
     if sys.stderr.isatty():
         print(file=sys.stderr)
     for k, s in r["stats"].items():

@@ -34,6 +34,7 @@ from ..sim.run import MS_NS, T0_NS, simulate
 from ..sim.scenario import load_scenarios
 
 NN_IN = len(INPUTS)
+PLANTS = ("project", "randomized")  # the vehicle's own plant, or one drawn plant per run
 
 
 def features_of_run(res, vehicle, mu, stride: int = 20, skip_s: float = 0.5, excited_only: bool = True):
@@ -63,15 +64,23 @@ def features_of_run(res, vehicle, mu, stride: int = 20, skip_s: float = 0.5, exc
     return np.array(X).reshape(-1, NN_IN), np.array(y)
 
 
-def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None, excited_only=True):
-    """Per run: (X, y). Returns the list and a hash of the data."""
+def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None, excited_only=True, plants="project"):
+    """Per run: (X, y). Returns the list and a hash of the data. ``plants`` "randomized": run i on its own drawn car
+    and tires (sim/randomize.py, the ``train`` draws: none of them a plant of the evaluation suites), so that the
+    network does not learn one tire; the split by run is then a split by plant too."""
+    from ..sim.params import P_TIRE, P_TIRE_REAR, plant_params
     from ..sim.plant import TR_MUX
+    from ..sim.randomize import draw_plant
+    from ..sim.tire import TIRE_COEFFS
 
+    if plants not in PLANTS:
+        raise ConfigError(f"plants {plants!r} unknown (choose {', '.join(PLANTS)})")
     runs = load_scenarios(scenario)
+    base = dict(zip(TIRE_COEFFS, plant_params(vehicle)[P_TIRE:P_TIRE_REAR].tolist(), strict=True))
     data = []
     h = hashlib.sha256()
     for i, sc in enumerate(runs):
-        res = simulate(sc, vehicle)
+        res = simulate(sc, vehicle, draw=draw_plant(i, base, "train") if plants == "randomized" else None)
         X, y = features_of_run(res, vehicle, res.truth[:, TR_MUX:TR_MUX + 4].mean(axis=1), stride,
                                excited_only=excited_only)
         data.append((X, y))
@@ -154,9 +163,10 @@ def _norm(a, lo, hi):
 
 
 def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=print, progress=None,
-          excited_only=True) -> dict:
+          excited_only=True, plants="project") -> dict:
     t0 = time.monotonic()
-    data, data_hash, runs = build_dataset(vehicle, scenario, stride, progress=progress, excited_only=excited_only)
+    data, data_hash, runs = build_dataset(vehicle, scenario, stride, progress=progress, excited_only=excited_only,
+                                          plants=plants)
     n_empty = sum(1 for _, y in data if y.size == 0)
     if n_empty == len(runs):
         raise ConfigError(f"scenario {scenario!r}: no run excites the tires enough to train on (brush "
@@ -187,11 +197,12 @@ def train(vehicle, out_path, seed=0, stride=20, scenario="song_t2_grid", log=pri
                     "MSE": float(np.mean((pred - y) ** 2)), "samples": int(y.size), "runs": int(len(split[k]))}
     w1, b1, w2, b2, w3, b3 = _unpack(theta)
     meta = {"vehicle": vehicle.name, "vehicle_sha256": vehicle.sha256, "simulator_version": SIM_VERSION,
-            "scenario": scenario, "data_sha256": data_hash, "seed": seed, "stride_ms": stride,
+            "scenario": scenario, "plants": plants, "data_sha256": data_hash, "seed": seed, "stride_ms": stride,
             "samples": "excited only (brush excitation >= eps_min on a wheel)" if excited_only else "all",
             "runs_without_samples": n_empty,
             "epochs": epochs, "best_epoch": best_epoch, "training": "Levenberg-Marquardt (trainlm defaults)",
-            "split": "70/15/15 by run", "stats": stats}
+            "split": "70/15/15 by run" + (" (one drawn plant per run: by plant)" if plants == "randomized" else ""),
+            "stats": stats}
     write_model(out_path, w1, b1, w2, b2, w3, b3, x_min, x_max, y_range, trained=True, **meta)
     return {**meta, "data_s": t_data, "train_s": t_train, "model": str(out_path)}
 

@@ -3,90 +3,101 @@
 The model is ``vehicle_dynamics_mb`` of commonroad-vehicle-models 3.0.2 (PyPI ``commonroad-vehicle-models``, import
 ``vehiclemodels``; Althoff & Wuersching, "CommonRoad: Vehicle Models", 2020), imported and called as shipped, with
 the parameter set ``parameters_vehicle2`` (BMW 320i). ``simulate_commonroad`` returns the same ``SimResult`` as
-``run.simulate``: same driver, same ABS/TCS, same truth columns and true inputs, so that the trace writer and the
-evaluation take it unchanged.
+``run.simulate``: same driver (sim/driver.py), same speed PI and ABS/TCS as plant.sim_run, same truth columns and
+true inputs, so that the trace writer and the evaluation take it unchanged.
 
-Axes and wheels (as sim/crosscheck.py reads their model): their planar states are ISO 8855 as they stand (x, y,
-psi, v_x, v_y, yaw rate, steering angle, positive left); their wheel "LF" is at y = -T_f/2 (its speed is
-v_x + T_f r / 2), i.e. our fr: ours fl, fr, rl, rr are their RF, LF, RR, LR. Their vertical axis points down and
-their roll and pitch are positive for a left-side-down roll and a nose-up pitch in these axes, so
-roll = -(their roll), pitch = -(their pitch - its static value); their slip ratio counts braking positive and their
-slip angle is atan(v_y / v_x) - delta: our slip = -(theirs), our slip angle = -(theirs). Forces: F_x, F_y, F_z as
-theirs (tire frame; F_y positive left).
+Axes and wheels (as sim/crosscheck.py reads their model): their planar states are ISO 8855 as they stand (x, y, psi,
+v_x, v_y, yaw rate, steering angle, positive left); their wheel "LF" is at y = -T_f/2 (its speed is v_x + T_f r / 2),
+i.e. our fr: our fl, fr, rl, rr are their RF, LF, RR, LR. Read so, their roll is positive left side down and their
+pitch positive nose up: roll = -(their roll), pitch = -(their pitch - its static value). Their slip ratio counts
+braking positive and their slip angle is atan(v_y / v_x) - delta: our slip = -(theirs), our slip angle = -(theirs).
+Forces as theirs (tire frame, F_y positive left).
 
-Parameters: parameter set 2, with every value our plant vector also has (sim/params.py, which took them from the
-same set) taken from it: masses, geometry, h_s, R_w, inertias, springs, dampers, auxiliary roll stiffness
-(K_ts = -aux_roll), tire vertical stiffness, wheel inertia, steering limit. For the shipped BMW 320i these are set 2's
-own values; a draw (sim/randomize.py PlantDraw) changes them through ``draw.apply``: mass (m, m_s = m - m_uf - m_ur,
-I_Phi_s, I_y_s, I_z and I_xz_s with it), h_s, R_w. What our vector does not have (compliant joints K_ras, K_rad,
-lateral tire compliance K_lt, unsprung roll inertias, camber gains D_f, D_r) stays set 2's. Their model has neither
-drag nor rolling resistance: the speed controller's drag feed-forward is 0 here (it compensates the plant's drag).
+Parameters: set 2, with every value our plant vector also has (sim/params.py took them from the same set) taken from
+it: masses, geometry, h_s, R_w, inertias, springs, dampers, auxiliary roll stiffness (K_ts = -aux_roll), tire vertical
+stiffness, wheel inertia, steering limit. For the shipped BMW 320i these are set 2's own values; a draw
+(sim/randomize.py PlantDraw) changes them through ``draw.apply`` as it changes our plant: m, m_s = m - m_uf - m_ur,
+I_Phi_s, I_y_s, I_z (and I_xz_s) with the mass factor, h_s, R_w. What our vector does not have (compliant joints
+K_ras, K_rad, lateral compliance K_lt, unsprung roll inertias, camber gains D_f, D_r) stays set 2's. Their model has
+neither drag nor rolling resistance: the speed controller's drag feed-forward is 0 here (it compensates the plant's).
 
-Tires, per wheel: the 28 coefficients of sim/tire.py TIRE_COEFFS come from the plant vector's front and rear blocks
-(the vehicle's ``plant.tire``, or the draw's tire_front / tire_rear); the others (camber terms p_dx3, p_dy3, p_hy1,
-p_hy3, p_vy1, p_vy3, r_vy3) stay as shipped. Road friction mu_road per wheel and sample scales the wheel's own
-parameter object with lambda = mu_road / p_dx1, MF 5.2's lambda_mu (Pacejka, *Tire and Vehicle Dynamics*, 3rd ed.,
-Sec. 4.3.2): on p_dx1 and p_dy1, the peak factors (4.E13), (4.E23); on p_vx1, p_vy1 and p_vy3, the vertical shifts
-(4.E18), (4.E28)-(4.E29), which scale with lambda'_mu in MF 5.2 (their code has no lambda: unscaled, the camber
-thrust of 0.035 F_z would be 20 % of the lateral peak on a 0.2 road); with the similarity convention on p_kx1 and
-p_ky1 too. Their p_dx2, p_dy2 (load-dependent friction) do not exist: a tire with either nonzero is refused.
-mu_peak_x = lambda p_dx1 (= mu_road), mu_peak_y = lambda p_dy1: the peaks of their pure-slip curves at zero camber
-(camber changes the lateral one by the factor 1 - p_dy3 gamma^2, +0.7 % at gamma = 0.05 rad).
+Tires, per wheel: the coefficients of sim/tire.py TIRE_COEFFS come from the plant vector's front and rear blocks (the
+vehicle's ``plant.tire`` or the draw's tire_front / tire_rear; so p_hx1 = p_vx1 = 0 as in ours); the others (p_dx3,
+p_dy3, p_hy1, p_hy3, p_vy1, p_vy3, r_vy3) stay as shipped. Road friction mu_road per wheel and sample (run.road_tables,
+plant.road_mu) scales the wheel's own parameter object by lambda = mu_road / p_dx1, MF 5.2's lambda_mu (Pacejka,
+*Tire and Vehicle Dynamics*, 3rd ed., Sec. 4.3.2): on p_dx1 and p_dy1, the peak factors (4.E13), (4.E23); on p_vx1,
+p_vy1 and p_vy3, the vertical shifts (4.E18), (4.E28)-(4.E29), which carry lambda'_mu in MF 5.2 (their code has no
+lambda; unscaled, the 0.037 F_z shift would be a fifth of the lateral peak on a 0.2 road); with the similarity
+convention on p_kx1 and p_ky1 too. Their tire has no load-dependent friction: p_dx2 or p_dy2 nonzero is refused.
+mu_peak_x = lambda p_dx1 (= mu_road) and mu_peak_y = lambda p_dy1 are the peaks of their pure-slip curves at zero
+camber (camber scales the lateral one by 1 - p_dy3 gamma^2: +1.3 % at the largest camber seen, 0.067 rad).
 
 Their combined-slip forces are not capped (sim/tire.py caps ours at the friction ellipse of the peaks). How far
-|F| / F_z exceeds mu_peak_x, on a grid (``combined_slip_excess``: their slip -1..1 and slip angle -0.5..0.5 rad,
-log-spaced from 1e-4 to resolve the sharp low-friction curves, camber 0 and +-0.02, +-0.05 rad), shipped tire:
+|F| / F_z exceeds mu_peak_x (``combined_slip_excess``: a grid of their slip over +-1 and slip angle over +-0.5 rad,
+log-spaced from 1e-4 to resolve the sharp low-friction curves, cambers 0, +-0.01, +-0.03, +-0.05, +-0.08 rad), shipped
+tire, ``COMBINED_SLIP_EXCESS``:
 
-==========  ==========================  ======================
-mu_road     stiffness kept (Pacejka)    similarity scaling
-==========  ==========================  ======================
-0.1         +33.4 %                     +7.2 %
-0.2         +27.9 %                     +7.2 %
-0.3         +23.6 %                     +7.2 %
-0.5         +16.8 %                     +7.2 %
-0.9         +8.2 %                      +7.2 %
-1.1739      +7.2 %                      +7.2 %
-==========  ==========================  ======================
+=========  ===============================  =========================
+mu_road    stiffness kept (Pacejka), max    where (slip, slip angle)
+=========  ===============================  =========================
+0.1        +35.5 % (camber 0: +34.0 %)      braking 0.013, 0.8 deg
+0.2        +32.8 % (+31.6 %)                braking 0.024, 1.3 deg
+0.3        +29.5 % (+28.4 %)                braking 0.036, 1.6 deg
+0.5        +22.8 % (+21.9 %)                braking 0.057, 2.2 deg
+0.9        +13.5 % (+11.2 %)                traction 0.098, 3.0 deg
+1.1739     +9.0 % (+7.2 %)                  traction 0.134, 3.8 deg
+=========  ===============================  =========================
 
-(``COMBINED_SLIP_EXCESS``; at mu 0.2: slip 0.015, slip angle -0.75 deg, where both pure-slip curves are near
-their peaks and the combined-slip weights, not scaled with friction, hardly reduce them.) The evaluation's label is
-mu_peak_x: on this plant the tire's utilised friction can exceed it by these margins, on low friction markedly.
+With similarity scaling the curves only shrink, and the excess is +9.0 % (+7.2 %) at every mu_road. On a low-friction
+road with the stiffness kept, both pure-slip curves are near their peaks at small slips where the combined-slip
+weights (not scaled with friction) hardly reduce them. The evaluation's label is mu_peak_x: on this plant the tire's
+utilised friction can exceed it by these margins (split_mu_braking: 14 % on the 0.2 side, 10 % on the 0.9 side).
 
-Per-wheel tires: their model passes one ``p.tire`` to all four wheels. It runs here as a copy of their function
-object (same code, same defaults) whose global ``tireModel`` is a ``_WheelTires`` instead of their tire_model
-module: the n-th call of each of the four tire functions within one derivative call is their wheel n (LF, RF, LR,
-RR: the order of their source) and is computed by their own function with that wheel's parameter object. Their
-module is not touched (nothing to restore on an exception, no effect on other users of it). Each derivative call
-checks that every tire function ran exactly four times and that the combined-slip calls got the very slip and
-slip-angle objects of the pure-slip call of the same index; the split-friction test checks the order end to end.
+Per-wheel tires: their model passes one ``p.tire`` to all four wheels. It runs here as a copy of their function object
+(same code object and defaults) whose global ``tireModel`` is a ``_WheelTires`` instead of their tire_model module:
+the n-th call of each of the four tire functions within one derivative call is their wheel n (LF, RF, LR, RR, the
+order of their source) and is computed by their own function with that wheel's parameter object. Their module is not
+patched (nothing to restore after an exception, no effect on other users). Each derivative call checks that every tire
+function ran exactly four times and that each combined-slip call got the very slip and slip-angle objects of the pure
+call of its index; tests/sim/test_commonroad.py checks the order end to end (split friction, a left turn).
 
-Torques: their acceleration input u_2 becomes torques inside their model (T = m R_w u_2, split by T_sb, T_se); in
-the regime integrated here (|v_x| >= 0.1 m/s) it enters nowhere else (acceleration_constraints only clips it), so
-it is 0 and each wheel's own drive (+) / brake (-) torque T_i adds T_i / I_y_w to its spin derivative. A wheel at
-rest that the torques would turn backward stays at rest (derivative 0, as their own clamp does).
+Torques: their acceleration input u_2 becomes torques inside their model (T = m R_w u_2, split by T_sb, T_se); in the
+dynamic regime (|v_x| >= 0.1 m/s) it enters nowhere else (acceleration_constraints only clips it), so it is 0 there and
+each wheel's own drive (+) / brake (-) torque T_i adds T_i / I_y_w to that wheel's spin derivative. A wheel at rest that
+the torques would turn backward stays at rest (derivative 0, as their own clamp does).
 
-Low speed and stopping: below |v_x| = 0.1 m/s their model switches to a kinematic single-track model (slips and
-slip angles 0) whose longitudinal acceleration is u_2. There, u_2 = sum(T_i) / (m R_w) clipped to the mean road
-friction's +-mu g (the tires' limit), never negative at rest (brakes hold a stopped car, it does not reverse:
-v_x >= 0 after every step), and the wheels roll without slip (omega = v_x / R_w, as the kinematic branch's zero
-slip says). So a braked car stops and stays stopped, and a driven one pulls away. The wheel speeds stay >= 0.
+Low speed: below |v_x| = 0.1 m/s their model switches to a kinematic single-track model (slips and slip angles 0) whose
+longitudinal acceleration is u_2. There u_2 = sum(T_i) / (m R_w), clipped to +-(mean road friction) g (the tires'
+limit) and never negative at rest: a braked car stops and stays stopped (v_x >= 0 after every step, it does not
+reverse), a driven one pulls away. In that branch the wheels roll without slip (omega = v_x / R_w) and v_y, the yaw
+rate and the unsprung lateral velocities are the kinematic model's: their branch leaves v_y to the dynamic equations
+with zero slip angles, where nothing damps the camber shifts' forces (creep_stop_go: a stopped car slid sideways at
+0.5 m/s). a_x, a_y there are the kinematic motion's (u_2, r v_x). Wheel speeds are >= 0 throughout.
 
 Integration: classical RK4 at 1 ms, the step of sim/crosscheck.py. A rolling wheel's spin has the eigenvalue
--K_x R_w^2 / (I_y_w u_w) (K_x = p_kx1 F_z, u_w its longitudinal speed): RK4 is stable for h |lambda| < 2.78, which
-1 ms violates below about 2 m/s (and at 5 m/s with a 1.6x drawn stiffness). A sample is therefore cut into
-n = ceil(1 ms |lambda| / 2) RK4 steps (at most 64) from the current loads and speed; at speed n = 1. The steering
-state follows the road-wheel angle through their steering-velocity input, (delta_k - delta) / 1 ms per sample,
-within their steering limits (1.066 rad, 0.4 rad/s: a faster step of the driver lags).
+-K_x R_w^2 / (I_y_w u_w) (K_x = p_kx1 F_z, u_w its longitudinal speed); RK4 needs h |lambda| < 2.78, which 1 ms breaks
+below about 2 m/s (at 5 m/s with a 1.6x drawn stiffness). A sample is therefore cut into ceil(1 ms |lambda| / 2) RK4
+steps (at most 64) from the last loads and the current speed, whenever the car rolls or pulls away; at speed it is one
+step. Their steering state follows the road-wheel angle through their steering-velocity input, (delta_k - delta) / 1 ms
+per sample, within their limits (1.066 rad, 0.4 rad/s: a faster step of the driver lags).
 
-Truth (sim/truth.py), sample k = state after the sample's inputs were applied for 1 ms, as sim/plant.py: forces,
-slips, loads from their tire calls at that state; a_x = sum F_x / m (their v_x equation), a_y = sum of the tires'
-lateral forces in the body frame / m (the whole car's yaw-frame acceleration at the CG, as ours); vx, vy, yaw rate,
-psi, x, y their states; TR_S the path length (integrated with the state). True inputs: the IMU from the sprung
-mass's accelerations (a_y = sumY_s / m_s, vertical sumZ_s / m_s with their g = 9.81) through plant.imu_measure at
-vehicle.imu_position_m.
+Truth (sim/truth.py), sample k is the state after the sample's inputs acted for 1 ms, as in plant.sim_run; forces,
+slips and loads from their tire calls at that state; a_x = sum F_x / m (their v_x equation), a_y = the tires' lateral
+forces in the body frame / m (the whole car at the CG, as ours); TR_S the path length, integrated with the state. True
+inputs: the IMU (plant.imu_measure at vehicle.imu_position_m) from the sprung mass's accelerations (sumY_s / m_s;
+vertical sumZ_s / m_s with their g = 9.81), wheel speeds, steering wheel = their steering state x ratio, the torques
+applied.
 
-Agreement with our plant (tests/sim/test_commonroad.py, shipped tire, uniform friction 1.1739 = p_dx1, no drag or
-rolling resistance in ours), and the speed, are in ``AGREEMENT`` and ``REALTIME_FACTOR`` below.
+Their model's own behaviour worth knowing: their tire multiplies the shifts p_hy1 (0.0027 rad) and p_vy1 (0.037 F_z) by
+sign(camber), a relay at zero camber. Driving straight, the car settles into a roll-lateral limit cycle: at 80 km/h
+a_y +-0.50 m/s^2, roll +-0.0055 rad, period 0.67 s, the same at 0.5 ms steps (the equations', not the step's); with
+p_hy1 = p_vy1 = 0 it stays at a_y = 0. Kept, as shipped. Per wheel this is 0.02-0.06 of utilised friction at cruise.
+
+Measured (tests/sim/test_commonroad.py, shipped tire, uniform friction 1.1739 = p_dx1, our plant without drag and
+rolling resistance): RMS difference as a share of the quantity's range over both runs, straight ABS braking from
+90 km/h to a stop / steady cornering at 54 km/h and 3.4 m/s^2: v_x 0.27 % / 0.01 %, wheel speeds 0.39 % / 0.02 %, yaw
+rate 0.47 % / 1.9 %, a_y 1.4 % / 2.0 %. Speed: 3.1x real time on the 7 s split_mu_braking (pure Python; 97 % of it in
+their vehicle_dynamics_mb, called 5 times per sample: 4 RK4 stages and the outputs).
 """
 
 import copy
@@ -98,6 +109,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..config.inputs import N_INPUTS
+from ..config.units import G0
 from ..config.vehicle import Vehicle
 from ..errors import ConfigError
 from .driver import driver_inputs
@@ -184,7 +196,6 @@ RK4_H_LAMBDA = 2.0  # h |lambda| per RK4 step (stability limit 2.785 on the nega
 MAX_SUBSTEPS = 64
 OURS = (1, 0, 3, 2)  # their wheel index (LF, RF, LR, RR) of our fl, fr, rl, rr; its own inverse
 W0 = 23  # their first wheel-spin state (LF)
-N_THEIRS = 29
 SCALED = ("p_dx1", "p_dy1", "p_vx1", "p_vy1", "p_vy3")  # lambda_mu on the peaks and the vertical shifts
 SCALED_SIMILARITY = ("p_kx1", "p_ky1")
 NOT_THEIRS = ("p_dx2", "p_dy2", "fz0")  # TIRE_COEFFS names their tire does not have
@@ -227,7 +238,6 @@ class _WheelTires:
         self.s = [0.0] * 4
         self.alpha = [0.0] * 4
         self.fz = [0.0] * 4
-        self.gamma = [0.0] * 4
         self.fx = [0.0] * 4
         self.fy = [0.0] * 4
 
@@ -236,7 +246,6 @@ class _WheelTires:
         self.n[0] = i + 1
         self.s[i] = kappa
         self.fz[i] = F_z
-        self.gamma[i] = gamma
         return self._lon(kappa, gamma, F_z, self.params[i])
 
     def formula_lateral(self, alpha, gamma, F_z, p):
@@ -402,7 +411,7 @@ def simulate_commonroad(sc: Scenario, vehicle: Vehicle, draw: PlantDraw | None =
     acc = np.zeros(6)
     imu = np.zeros(6)
     mu = np.zeros(4)
-    mu_set = [-1.0] * 4  # lambda last set per wheel (their order)
+    mu_set = [-1.0] * 4  # the mu_road each wheel's tire is scaled for (their order)
     torque = [0.0] * 4  # per wheel, their order, N m
     gb = [1.0] * 4  # ABS / TCS gains, our order (as plant.X_GB, X_GD)
     gd = [1.0] * 4
@@ -428,7 +437,7 @@ def simulate_commonroad(sc: Scenario, vehicle: Vehicle, draw: PlantDraw | None =
                               "the per-wheel tires of sim/commonroad.py rely on one call per wheel")
         if -V_KIN < v < V_KIN:
             wd = f[3] / R  # rolling without slip, as the branch's zero slips say
-            f[23] = f[24] = f[25] = f[26] = wd
+            f[W0] = f[W0 + 1] = f[W0 + 2] = f[W0 + 3] = wd
         else:
             for j in range(4):
                 w = f[W0 + j] + torque[j] * inv_iw
@@ -445,7 +454,7 @@ def simulate_commonroad(sc: Scenario, vehicle: Vehicle, draw: PlantDraw | None =
         velocities of the kinematic single-track model (their branch leaves v_y to the dynamic equations with zero
         slip angles, where nothing damps it: a stopped car slid sideways)."""
         v = xs[3]
-        xs[23] = xs[24] = xs[25] = xs[26] = v / R
+        xs[W0] = xs[W0 + 1] = xs[W0 + 2] = xs[W0 + 3] = v / R
         tan_beta = math.tan(xs[2]) * par.b / lwb
         xs[10] = v * tan_beta
         xs[5] = v * math.cos(math.atan(tan_beta)) * math.tan(xs[2]) / lwb
@@ -565,7 +574,7 @@ def simulate_commonroad(sc: Scenario, vehicle: Vehicle, draw: PlantDraw | None =
             xo[X_PHI], xo[X_TH] = -x[6], -(x[8] - theta0)
             xo[X_P], xo[X_Q], xo[X_R] = -x[7], -x[9], x[5]
             acc[0], acc[1], acc[2] = ax, ay_s, f[5]
-            acc[3] = -f[12] + (G_THEIRS - 9.80665)  # imu_measure adds G0: the specific force is their sumZ_s / m_s
+            acc[3] = -f[12] + (G_THEIRS - G0)  # imu_measure adds G0: the specific force is their sumZ_s / m_s
             acc[4], acc[5] = -f[7], -f[9]
             imu_measure(xo, p, acc, imu)
             se[0:6] = imu.tolist()

@@ -54,7 +54,7 @@ KINDS = ("braking", "traction", "steady_cornering", "transient_cornering", "fric
          "split_friction", "cruise")
 TORQUES = ("none", "exact", "gain_error")  # wheel torques on the bus: absent, exact, per-wheel gain error
 TORQUE_GAIN_ERROR = 0.05  # the gain_error runs: each wheel's reported torque x U(1 - e, 1 + e)
-PLANT_SEED_SALT = {"project": 1801, "commonroad": 1802}
+PLANT_SEED_SALT = {"project": 1801, "commonroad": 1802, "train": 1803}  # train: the network's plants (offline/train.py)
 G = 9.80665
 
 

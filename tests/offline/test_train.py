@@ -132,3 +132,38 @@ def test_shipped_model_is_trained_for_the_shipped_vehicle_and_reads_the_road(tmp
         pred = pred[np.isfinite(pred)]
         assert pred.size > 20
         assert np.median(np.abs(pred - mu)) < 0.1, (mu, np.median(pred))
+
+
+def test_randomized_plants_give_each_run_its_own_car(tmp_path, monkeypatch):
+    """With --plants randomized every grid run is simulated on its own drawn plant (the train draws, not the
+    suites'); the project's plant is the same for every run."""
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.errors import ConfigError
+    from mufric_ecu.offline import train as tr
+    from mufric_ecu.sim import run as sim_run
+    from mufric_ecu.sim.randomize import draw_plant
+    from mufric_ecu.sim.tire import BMW_320I_TIRE
+
+    p = tmp_path / "g.yaml"
+    p.write_text("duration_s: 1.2\ninitial: {speed_kmh: 60}\nroad: {mu: 0.5}\n"
+                 "driver: {torque_per_wheel_nm: 300, steer_wheel_deg: 90, steer_ramp_s: 0.3}\n"
+                 "grid: {road.mu: [0.3, 0.6, 0.9]}\n")
+    seen = []
+    real = sim_run.simulate
+
+    def spy(sc, vehicle=None, plant_overrides=None, draw=None):
+        seen.append(draw)
+        return real(sc, vehicle, plant_overrides, draw)
+
+    monkeypatch.setattr(tr, "simulate", spy)
+    v = load_vehicle()
+    data, h_rand, _ = tr.build_dataset(v, str(p), stride=50, excited_only=False, plants="randomized")
+    assert len(seen) == 3 and all(d is not None for d in seen)
+    assert len({d.factors["stiffness_x_front"] for d in seen}) == 3
+    assert seen[0].factors == draw_plant(0, BMW_320I_TIRE, "train").factors  # the train draws, run 0
+    seen.clear()
+    _, h_proj, _ = tr.build_dataset(v, str(p), stride=50, excited_only=False)
+    assert seen == [None, None, None]
+    assert h_rand != h_proj, "the drawn plants must change the data"
+    with pytest.raises(ConfigError, match="plants"):
+        tr.build_dataset(v, str(p), plants="random")

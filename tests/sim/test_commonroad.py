@@ -44,7 +44,7 @@ from mufric_ecu.sim.tire import BMW_320I_TIRE  # noqa: E402
 MU = BMW_320I_TIRE["p_dx1"]  # lambda_mu = 1: both plants on the shipped curves
 FL, FR, RL, RR = range(4)
 # RMS difference to our plant as a fraction of the quantity's range over both runs (as sim/crosscheck.py);
-# measured: v_x 0.20 %, wheel speeds 0.30 %, yaw rate 1.4 %, a_y 1.8 % (the worse of the two runs)
+# measured: v_x 0.27 %, wheel speeds 0.39 %, yaw rate 1.9 %, a_y 2.0 % (the worse of the two runs)
 BOUNDS = {"vx": 0.01, "wheel_speeds": 0.01, "yaw_rate": 0.05, "ay": 0.05}
 CASES = {
     # straight ABS braking from 90 km/h to a stop (and standstill), driver keeps the wheel straight
