@@ -1,4 +1,4 @@
-/* ported-source-hash: cd5736a15c4e45ea (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: ff8aec7a7a0300d2 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -289,6 +289,26 @@ static void fusion_road(double *out, double mu_max) {
 static int split_axle(double l_i, double u_i, double l_j, double u_j, double ratio, double margin, double u_floor) {
     if (!(fin(u_i) && fin(u_j))) return 0;
     return l_i / pmax(u_i, u_floor) > ratio * (l_j / pmax(u_j, u_floor)) + margin;
+}
+
+/* kernels/fusion.py yawsplit_update: split friction from the yaw balance; writes de_f, age, side */
+static void yawsplit_update(double *de_f, double *age, double *side, double delta, double r, double vx, double ax,
+                            double ay, double wheelbase, double dt, double k, double thr, double ax_min, double ay_max,
+                            double hold_s, double v_min, int ok) {
+    if (ok && fin(delta) && fin(r) && vx >= v_min) {
+        double de = delta - wheelbase * r / vx;
+        *de_f = fin(*de_f) ? *de_f + k * (de - *de_f) : de;
+        if (fabs(ax) >= ax_min && fabs(ay) <= ay_max && fabs(*de_f) > thr) {
+            *age = 0.0;
+            *side = *de_f * ax < 0.0 ? 1.0 : -1.0;
+        } else {
+            *age += dt;
+        }
+    } else {
+        *de_f = NAN;
+        *age += dt;
+    }
+    if (!(*age <= hold_s)) *side = 0.0;
 }
 
 static double mlp_forward(const double *nn, int n_in, int h1, int h2, const double *x, double x_margin,
@@ -633,6 +653,10 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     int crossing = x[X_DROP_S] < p[P_L] / pmax(vx, p[P_VMIN]) + p[P_DROP_HOLD];  /* a friction drop crosses */
     int degraded_all = !ok_az || !ok_p || !ok_q;
     double e_att = b_unc * (p[P_DT] / p[P_KATT] + fabs(vx) / p[P_G]);  /* an unlearned bias's attitude error */
+    double ys_thr = p[P_YS_THR] + steer_unc + b_unc * p[P_L] / pmax(vx, p[P_VMIN]);  /* the yaw-balance split */
+    yawsplit_update(&x[X_YS_DE], &x[X_YS_AGE], &x[X_YS_SIDE], delta, rr, vx, ax_obs, ay_obs, p[P_L], dt, p[P_YS_K],
+                    ys_thr, p[P_YS_AX_MIN], p[P_YS_AY_MAX], p[P_YS_HOLD], p[P_VMIN], core && ok_st);
+    double side = x[X_YS_SIDE];
     for (int i = 0; i < 4; i++) {
         double *o = out + i * N_OUT;
         o[O_MU_NN] = mu_nn;
@@ -651,10 +675,14 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (exc_s[i] < p[P_EXC_DWELL]) eps = 0.0;
         if (!aligned) { eps = 0.0; lin = 0.0; }  /* the gravity in the accelerations not yet known */
         /* split friction across the axle: this wheel slips far more than its partner */
-        int split = !(n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0) &&
+        int shared = n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0;
+        int split = !shared &&
                     split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                                p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);
         if (crossing) split = 1;
+        int ysplit = side != 0.0 && !shared;  /* the yaw balance's low side as split, the other keeps its bound */
+        if (ysplit && (side > 0.0) == (i % 2 == 0)) split = 1;
+        else if (ysplit) { eps = 0.0; lin = 0.0; held[i] = NAN; }
         if (split) { eps = 0.0; held[i] = NAN; }  /* lower friction than its partner: no held value */
         double mu, lo, hi, held_mu;
         int st, observed;

@@ -22,8 +22,9 @@ ROAD = 4
  P_KSIDESLIP, P_HI_RISE,
  P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
  P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW,
- P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS, P_STEER_UNC0) = range(78)
-N_P_SCALARS = 78
+ P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS, P_STEER_UNC0,
+ P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD) = range(83)
+N_P_SCALARS = 83
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -39,10 +40,12 @@ N_RATES = 3  # differentiated gyro channels p, q, r
 # --- scalar state (state.x) -----------------------------------------------------------------------
 # start-up alignment (stage 4): X_ALIGNED 1 once done; its window's samples, length (s), first wheel speed (m/s) and
 # integrals of f_x and f_y - v_x r (m/s); X_BIAS_T: the standstill time the gyro biases were learned (s); X_STEER_T:
-# the time the steering offset was learned (s)
+# the time the steering offset was learned (s); X_YS_DE, X_YS_AGE, X_YS_SIDE: the yaw-balance split detector's
+# filtered steering-yaw imbalance (rad), the time since it last saw one (s) and the side it named (+1 left low)
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S,
- X_SLIDE_S, X_ALIGNED, X_AL_N, X_AL_T, X_AL_V0, X_AL_FX, X_AL_FY, X_BIAS_T, X_STEER_T) = range(23)
-N_X = 23
+ X_SLIDE_S, X_ALIGNED, X_AL_N, X_AL_T, X_AL_V0, X_AL_FX, X_AL_FY, X_BIAS_T, X_STEER_T, X_YS_DE, X_YS_AGE,
+ X_YS_SIDE) = range(26)
+N_X = 26
 TI_T_PREV, TI_STEPS = range(2)
 NN_IN = 12
 
@@ -240,6 +243,7 @@ def new_state(p0: float) -> State:
     v["lin_lp"][:] = np.nan
     v["u_vf"][:, :2] = np.nan
     v["x"][X_DROP_S] = 1e9  # no friction drop yet
+    v["x"][X_YS_AGE] = 1e9  # no split seen yet
     v["rls"][:, 2] = p0
     v["rls_fast"][:, 2] = p0
     return state_over(f, i)

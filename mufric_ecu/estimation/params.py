@@ -97,6 +97,11 @@ from .layout import (
     P_XC,
     P_XFACTOR_STATIC,
     P_YC,
+    P_YS_AX_MIN,
+    P_YS_AY_MAX,
+    P_YS_HOLD,
+    P_YS_K,
+    P_YS_THR,
     Params,
     new_params,
 )
@@ -127,10 +132,11 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_SIDESLIP_MAX, "sideslip_rate_max_mps2"),
            (P_SLIDE_R_MAX, "slide_yaw_rate_max_radps"), (P_SLIDE_WINDOW, "slide_window_s"),
            (P_STEADY_RATIO, "steady_ratio"), (P_VX_ERR, "vx_err_mps"), (P_ATT_ALIGN, "att_align_s"),
-           (P_GYRO_BIAS, "gyro_bias_max_radps"))
+           (P_GYRO_BIAS, "gyro_bias_max_radps"), (P_YS_AX_MIN, "split_yaw_ax_min_mps2"),
+           (P_YS_AY_MAX, "split_yaw_ay_max_mps2"), (P_YS_HOLD, "split_yaw_hold_s"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
-          (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"))
+          (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"), (P_YS_K, "tau_split_yaw_s"))
 
 
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None,
@@ -176,6 +182,7 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_KVDOT] = dt / 0.1  # wheel-speed derivative low-pass, 0.1 s
     # a relative steering angle's offset before it is learned, as a road-wheel angle (rad)
     p[P_STEER_UNC0] = math.radians(vals["steer_offset_max_deg"]) / vehicle.steering_ratio if steer_relative else 0.0
+    p[P_YS_THR] = math.radians(vals["split_yaw_deg"])
     ms = vehicle.sprung_corner_kg
     for i in range(4):
         p[P_MC + i] = ms[i] + vehicle.unsprung_mass_kg[i]

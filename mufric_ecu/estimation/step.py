@@ -38,7 +38,7 @@ from ..kernels.corner import (
     wheel_torque_force,
 )
 from ..kernels.filters import biquad_step, sample_diff
-from ..kernels.fusion import fusion_road, fusion_wheel, split_axle
+from ..kernels.fusion import fusion_road, fusion_wheel, split_axle, yawsplit_update
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
@@ -612,6 +612,16 @@ def stage_fusion(t_ns, pf, sf, si, out):
     # a friction drop is crossing the wheelbase: the 6-DoF method shares the body's deceleration by load, so
     # the front that met it is credited with the rears' grip; no wheel is observed, held values are stale
     crossing = sf[x + L.X_DROP_S] < pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN]) + pf[p + L.P_DROP_HOLD]
+    # split friction from the yaw balance: its threshold carries what an unlearned steering offset or yaw-rate bias
+    # can put into delta - L r / v_x
+    ys_thr = pf[p + L.P_YS_THR] + sf[L.V_STEER_UNC] + sf[L.V_BIAS_UNC] * pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN])
+    de, age, side = yawsplit_update(sf[x + L.X_YS_DE], sf[x + L.X_YS_AGE], sf[x + L.X_YS_SIDE], sf[L.V_DELTA],
+                                    sf[L.V_RR], vx, sf[L.V_AX_OBS], sf[L.V_AY_OBS], pf[p + L.P_L], sf[L.V_DT],
+                                    pf[p + L.P_YS_K], ys_thr, pf[p + L.P_YS_AX_MIN], pf[p + L.P_YS_AY_MAX],
+                                    pf[p + L.P_YS_HOLD], pf[p + L.P_VMIN], core and sf[L.V_OK_ST] != 0.0)
+    sf[x + L.X_YS_DE] = de
+    sf[x + L.X_YS_AGE] = age
+    sf[x + L.X_YS_SIDE] = side
     for i in range(4):
         out[i, L.O_MU_NN] = mu_nn
         if not (core and sf[L.V_OK_W0 + i] != 0.0):
@@ -652,6 +662,15 @@ def stage_fusion(t_ns, pf, sf, si, out):
                                           sf[sc + L.S_U + (i ^ 1)], pf[p + L.P_SPLIT_RATIO], pf[p + L.P_SPLIT_LIN],
                                           pf[p + L.P_UTIL_MARGIN])
         split = split or crossing
+        # the yaw balance names a low side: its wheels as split above; the other side's utilisation is the axle's
+        # mean, below its own - a lower bound still, but neither an estimate nor an upper bound (lin 0: mu_max)
+        ysplit = side != 0.0 and not shared
+        if ysplit and (side > 0.0) == (i % 2 == 0):
+            split = True
+        elif ysplit:
+            eps = 0.0
+            lin = 0.0
+            sf[held + i] = math.nan
         if split:
             eps = 0.0
             sf[held + i] = math.nan  # lower friction than its partner (or a drop crossing): what it showed is gone

@@ -113,6 +113,36 @@ def split_axle(l_i, u_i, l_j, u_j, ratio, margin, u_floor):
     return l_i / max(u_i, u_floor) > ratio * (l_j / max(u_j, u_floor)) + margin  # NaN l: False
 
 
+@njit
+def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, wheelbase, dt, k, thr, ax_min, ay_max, hold_s, v_min, ok):
+    """(de_f, age, side): split friction across the car from its yaw balance (beyond the papers).
+
+    de = delta - L r / v_x is the kinematic single track's front-rear slip-angle difference alpha_f - alpha_r,
+    low-passed with gain ``k`` into de_f. Braking or driving straight on one road the axles need no side force
+    and de ~ 0; on split friction the unequal left and right forces have a yaw moment (t/2)(F_x,R - F_x,L) that
+    side forces must hold (the driver's counter-steer, or side-slip while the car yaws): with F_y,f + F_y,r = m a_y
+    ~ 0 they are equal and opposite, alpha_f - alpha_r has the moment's sign, F_x,R - F_x,L = -(2 L / t) F_y,f. So
+    with |a_x| >= ``ax_min``, |a_y| <= ``ay_max`` (in a bend de is the car's understeer) and |de_f| > ``thr``:
+    the side with the smaller |F_x| is low - the left (side +1) when de_f a_x < 0, else the right (-1). The
+    verdict stands ``hold_s`` after the imbalance was last seen (``age``); ``ok`` False (no steering angle, not
+    moving) resets the filter. The 6-DoF method's per-corner forces (9)/(13) differ left to right only by load:
+    without the wheels' own torques neither side's force is known then."""
+    if ok and math.isfinite(delta) and math.isfinite(r) and vx >= v_min:
+        de = delta - wheelbase * r / vx
+        de_f = de if not math.isfinite(de_f) else de_f + k * (de - de_f)
+        if abs(ax) >= ax_min and abs(ay) <= ay_max and abs(de_f) > thr:
+            age = 0.0
+            side = 1.0 if de_f * ax < 0.0 else -1.0
+        else:
+            age += dt
+    else:
+        de_f = math.nan
+        age += dt
+    if not (age <= hold_s):
+        side = 0.0
+    return de_f, age, side
+
+
 TF_UNUSED, TF_NARROWED, TF_CONFLICT, TF_ESTIMATE = 0, 1, 2, 3
 
 

@@ -42,6 +42,7 @@ class ReferenceEstimator:
         self.vf = [np.full(2, np.nan) for _ in range(4)]
         self.falling = [False] * 4
         self.drop_s = 1e9  # since the last friction drop on an excited wheel
+        self.ys = (0.0, 1e9, 0.0)  # the yaw-balance split detector: filtered difference, age, side
         self.hi_lp = [math.nan] * 4
         self.exc_s = [0.0] * 4
         self.sideslip = 0.0
@@ -315,6 +316,11 @@ class ReferenceEstimator:
               "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
         degraded_all = not (ok["az"] and ok["p"] and ok["q"])
         crossing = self.drop_s < p[L.P_L] / max(self.vx, p[L.P_VMIN]) + p[L.P_DROP_HOLD]  # a friction drop
+        ys_thr = p[L.P_YS_THR] + steer_unc + b_unc * p[L.P_L] / max(self.vx, p[L.P_VMIN])
+        self.ys = K.yawsplit_update(*self.ys, delta, r, self.vx, ax_o, ay_o, p[L.P_L], dt, p[L.P_YS_K], ys_thr,
+                                    p[L.P_YS_AX_MIN], p[L.P_YS_AY_MAX], p[L.P_YS_HOLD], p[L.P_VMIN],
+                                    core and ok["st"])
+        side = self.ys[2]
         for i in range(4):
             o = out[i]
             o[L.O_MU_NN] = mu_nn
@@ -330,14 +336,20 @@ class ReferenceEstimator:
             eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] and not trans[i] and aligned else 0.0
             # split friction across the axle: this wheel slips far more than its partner
             # with the torque share the axle's wheels carry their own forces: no split guard
-            split = not (n_tq > 0 and tq_on[i] and tq_on[i ^ 1]) and K.split_axle(
+            shared = n_tq > 0 and tq_on[i] and tq_on[i ^ 1]
+            split = not shared and K.split_axle(
                 lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
                 p[L.P_UTIL_MARGIN])
             split = split or crossing  # every wheel while a friction drop crosses the wheelbase
-            if split:
+            # the yaw balance's low side (fl, rl are the left wheels) as split; the other side keeps only its bound
+            low_side = side != 0.0 and not shared and (side > 0.0) == (i in (0, 2))
+            high_side = side != 0.0 and not shared and not low_side
+            split = split or low_side
+            if split or high_side:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
-                u_fused[i], 0.0 if split else eps, o[L.O_MU_A], 0.0 if trans[i] or not aligned else lin[i], sig[i],
+                u_fused[i], 0.0 if split or high_side else eps, o[L.O_MU_A],
+                0.0 if trans[i] or not aligned or high_side else lin[i], sig[i],
                 mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)
             if split or not aligned:

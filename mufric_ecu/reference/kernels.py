@@ -349,6 +349,23 @@ def split_axle(l_i, u_i, l_j, u_j, ratio, margin, u_floor):
     return l_i / max(u_i, u_floor) > ratio * (l_j / max(u_j, u_floor)) + margin
 
 
+def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, wheelbase, dt, k, thr, ax_min, ay_max, hold_s, v_min, ok):
+    """kernels/fusion.py yawsplit_update: the front-rear slip-angle difference delta - L r / v_x, low-passed; beyond
+    ``thr`` in straight braking or driving the yaw moment of unequal side forces is held by side forces. Returns
+    (filtered difference, time since an imbalance, side: +1 the left wheels on the lower friction, -1 the right)."""
+    if not (ok and vx >= v_min and math.isfinite(delta) and math.isfinite(r)):
+        return math.nan, age + dt, (side if age + dt <= hold_s else 0.0)
+    diff = delta - wheelbase * r / vx
+    de_f = diff if math.isnan(de_f) else (1.0 - k) * de_f + k * diff
+    straight = abs(ax) >= ax_min and abs(ay) <= ay_max
+    if straight and abs(de_f) > thr:
+        # braking (a_x < 0) with de > 0: the side forces hold a moment to the left, so the right side brakes
+        # harder - the left is the low side; driving, the other way round
+        return de_f, 0.0, (1.0 if de_f * ax < 0.0 else -1.0)
+    age += dt
+    return de_f, age, (side if age <= hold_s else 0.0)
+
+
 def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol, mu_max):
     """kernels/fusion.py fusion_tire: returns (mu, lo, hi, status, use) with use 0 unused, 1 narrowed,
     2 conflict, 3 the estimate."""

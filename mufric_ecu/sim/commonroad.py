@@ -15,7 +15,8 @@ Forces as theirs (tire frame, F_y positive left).
 
 Parameters: set 2, with every value our plant vector also has (sim/params.py took them from the same set) taken from
 it: masses, geometry, h_s, R_w, inertias, springs, dampers, auxiliary roll stiffness (K_ts = -aux_roll), tire vertical
-stiffness, wheel inertia, steering limit. For the shipped BMW 320i these are set 2's own values; a draw
+stiffness, wheel inertia, steering limit. For the shipped BMW 320i these are set 2's own (to the 5-6 digits of
+bmw_320i.yaml and params.py); a draw
 (sim/randomize.py PlantDraw) changes them through ``draw.apply`` as it changes our plant: m, m_s = m - m_uf - m_ur,
 I_Phi_s, I_y_s, I_z (and I_xz_s) with the mass factor, h_s, R_w. What our vector does not have (compliant joints
 K_ras, K_rad, lateral compliance K_lt, unsprung roll inertias, camber gains D_f, D_r) stays set 2's. Their model has
@@ -93,11 +94,17 @@ sign(camber), a relay at zero camber. Driving straight, the car settles into a r
 a_y +-0.50 m/s^2, roll +-0.0055 rad, period 0.67 s, the same at 0.5 ms steps (the equations', not the step's); with
 p_hy1 = p_vy1 = 0 it stays at a_y = 0. Kept, as shipped. Per wheel this is 0.02-0.06 of utilised friction at cruise.
 
+Failures raise ConfigError: a diverging state, and a spin. Their slip ratio 1 - R_w omega / u_w divides by the
+wheel's longitudinal speed u_w (clamped at 0): once a spinning car moves a wheel sideways or backward their model
+cannot go on. Of the randomised suite's seeds 0-23 two spin so (9: drive torque beyond the rear wheels' grip without
+TCS; 10: cornering at the limit with a drawn oversteering tire set, where our plant holds the curve).
+
 Measured (tests/sim/test_commonroad.py, shipped tire, uniform friction 1.1739 = p_dx1, our plant without drag and
 rolling resistance): RMS difference as a share of the quantity's range over both runs, straight ABS braking from
 90 km/h to a stop / steady cornering at 54 km/h and 3.4 m/s^2: v_x 0.27 % / 0.01 %, wheel speeds 0.39 % / 0.02 %, yaw
-rate 0.47 % / 1.9 %, a_y 1.4 % / 2.0 %. Speed: 3.1x real time on the 7 s split_mu_braking (pure Python; 97 % of it in
-their vehicle_dynamics_mb, called 5 times per sample: 4 RK4 stages and the outputs).
+rate 0.47 % / 1.9 %, a_y 1.4 % / 2.0 %. Speed: 2.3-3.1x real time on the 7 s split_mu_braking (pure Python, on a
+shared 2-core machine; 97 % of it in their vehicle_dynamics_mb, called 5 times per sample: 4 RK4 stages and the
+outputs).
 """
 
 import copy
@@ -374,6 +381,14 @@ def initial_state(par, init_mb, v0_mps: float) -> tuple[list, float]:
     return x + [0.0], theta0  # + path length
 
 
+def _wheel_longitudinal_speeds(x, par) -> list:
+    """Their u_w of wheels LF, RF, LR, RR (vehicle_dynamics_mb's formula; for error messages only)."""
+    cd, sd = math.cos(x[2]), math.sin(x[2])
+    lat_f = (x[10] + par.a * x[5]) * sd
+    return [(x[3] + 0.5 * par.T_f * x[5]) * cd + lat_f, (x[3] - 0.5 * par.T_f * x[5]) * cd + lat_f,
+            x[3] + 0.5 * par.T_r * x[5], x[3] - 0.5 * par.T_r * x[5]]
+
+
 def simulate_commonroad(sc: Scenario, vehicle: Vehicle, draw: PlantDraw | None = None) -> SimResult:
     """Scenario ``sc`` on CommonRoad's multi-body model of ``vehicle`` (the plant ``draw`` changes, if given); the
     same SimResult as run.simulate (module docstring). A run that diverges raises ConfigError."""
@@ -583,8 +598,13 @@ def simulate_commonroad(sc: Scenario, vehicle: Vehicle, draw: PlantDraw | None =
             delta_prev = x[2]
             sens[k] = se
     except (ZeroDivisionError, OverflowError, ValueError) as e:
-        raise ConfigError(f"{sc.source or sc.name}: the CommonRoad simulation diverged at t = {k * 1e-3:.3f} s "
-                          f"({type(e).__name__}: {e}); check the plant parameters and the driver inputs") from None
+        where = (f"{sc.source or sc.name}: the CommonRoad simulation failed at t = {k * 1e-3:.3f} s "
+                 f"({type(e).__name__}: {e})")
+        if isinstance(e, ZeroDivisionError) and abs(sum(x)) < 1e6 and min(_wheel_longitudinal_speeds(x, par)) < 0.5:
+            raise ConfigError(f"{where}: the car spun (v_x {x[3]:.1f} m/s, v_y {x[10]:.1f} m/s, yaw rate {x[5]:.2f} "
+                              "rad/s) and a wheel's longitudinal speed reached 0, where their slip ratio "
+                              "1 - R_w omega / u_w is undefined: their model cannot go on") from None
+        raise ConfigError(f"{where}: it diverged; check the plant parameters and the driver inputs") from None
     wall = time.perf_counter() - t0
     if not np.all(np.isfinite(truth)):
         raise ConfigError(f"{sc.source or sc.name}: the CommonRoad simulation diverged (non-finite state); check the "

@@ -16,7 +16,9 @@ from mufric_ecu.sim.commonroad import (  # noqa: E402
     G_THEIRS,
     combined_slip_excess,
     simulate_commonroad,
+    their_parameters,
 )
+from mufric_ecu.sim.params import plant_params  # noqa: E402
 from mufric_ecu.sim.plant import (  # noqa: E402
     N_TRUTH,
     TR_ALPHA,
@@ -80,6 +82,15 @@ def runs(vehicle):
 def _signals(res):
     return {"vx": res.truth[:, TR_VX], "yaw_rate": res.truth[:, TR_R], "ay": res.truth[:, TR_AY],
             "wheel_speeds": res.true_inputs[:, IN_W_FL:IN_W_FL + 4]}
+
+
+def test_the_shipped_car_is_their_parameter_set_2(vehicle):
+    from vehiclemodels.parameters_vehicle2 import parameters_vehicle2
+
+    theirs, ours = parameters_vehicle2(), their_parameters(plant_params(vehicle))
+    for k in ("m", "m_s", "m_uf", "m_ur", "a", "b", "T_f", "T_r", "h_s", "R_w", "I_Phi_s", "I_y_s", "I_z", "K_sf",
+              "K_sr", "K_sdf", "K_sdr", "K_tsf", "K_tsr", "K_zt", "I_y_w", "T_sb", "T_se"):
+        assert getattr(ours, k) == pytest.approx(getattr(theirs, k), rel=1e-4), k
 
 
 def test_result_has_the_simulators_shape(runs):
@@ -208,6 +219,14 @@ def test_a_diverging_run_raises_config_error(vehicle):
     stiff = dataclasses.replace(vehicle, plant={"damper_front_nspm": 1e6})
     with pytest.raises(ConfigError, match="diverged"):
         simulate_commonroad(_scenario("stiff", {"duration_s": 0.5, "initial": {"speed_kmh": 50}}), stiff)
+
+
+def test_a_spin_ends_the_run_with_config_error(vehicle):
+    # power oversteer on snow, no TCS: the car spins until a wheel moves sideways, where their slip is undefined
+    sc = _scenario("spin", {"duration_s": 2.5, "initial": {"speed_kmh": 50},
+                            "driver": {"steer_wheel_deg": 60.0, "drive_torque_nm": [[0.0, 0], [0.2, 3000]]}}, mu=0.3)
+    with pytest.raises(ConfigError, match="the car spun"):
+        simulate_commonroad(sc, vehicle)
 
 
 def test_a_load_dependent_friction_is_refused(vehicle):
