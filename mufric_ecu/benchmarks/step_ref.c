@@ -1,4 +1,4 @@
-/* ported-source-hash: ff8aec7a7a0300d2 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 7612bd5b231ee036 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -293,16 +293,17 @@ static int split_axle(double l_i, double u_i, double l_j, double u_j, double rat
 
 /* kernels/fusion.py yawsplit_update: split friction from the yaw balance; writes de_f, age, side */
 static void yawsplit_update(double *de_f, double *age, double *side, double delta, double r, double vx, double ax,
-                            double ay, double wheelbase, double dt, double k, double thr, double ax_min, double ay_max,
-                            double hold_s, double v_min, int ok) {
+                            double ay, double wheelbase, double dt, double k, double thr, double keep, double ax_min,
+                            double ay_max, double hold_s, double v_min, int ok) {
     if (ok && fin(delta) && fin(r) && vx >= v_min) {
         double de = delta - wheelbase * r / vx;
         *de_f = fin(*de_f) ? *de_f + k * (de - *de_f) : de;
-        if (fabs(ax) >= ax_min && fabs(ay) <= ay_max && fabs(*de_f) > thr) {
+        int straight = fabs(ax) >= ax_min && fabs(ay) <= ay_max;
+        if (straight && fabs(*de_f) > thr) {
             *age = 0.0;
             *side = *de_f * ax < 0.0 ? 1.0 : -1.0;
-        } else {
-            *age += dt;
+        } else if (!(straight && *side != 0.0 && fabs(*de_f) >= keep)) {
+            *age += dt;  /* the imbalance gone (or not straight): the hold runs */
         }
     } else {
         *de_f = NAN;
@@ -655,7 +656,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     double e_att = b_unc * (p[P_DT] / p[P_KATT] + fabs(vx) / p[P_G]);  /* an unlearned bias's attitude error */
     double ys_thr = p[P_YS_THR] + steer_unc + b_unc * p[P_L] / pmax(vx, p[P_VMIN]);  /* the yaw-balance split */
     yawsplit_update(&x[X_YS_DE], &x[X_YS_AGE], &x[X_YS_SIDE], delta, rr, vx, ax_obs, ay_obs, p[P_L], dt, p[P_YS_K],
-                    ys_thr, p[P_YS_AX_MIN], p[P_YS_AY_MAX], p[P_YS_HOLD], p[P_VMIN], core && ok_st);
+                    ys_thr, YS_KEEP * p[P_YS_THR], p[P_YS_AX_MIN], p[P_YS_AY_MAX], p[P_YS_HOLD], p[P_VMIN], core && ok_st);
     double side = x[X_YS_SIDE];
     for (int i = 0; i < 4; i++) {
         double *o = out + i * N_OUT;

@@ -54,6 +54,7 @@ ALIGN_MAX_RAD = 0.12  # rad: the start-up alignment refuses a steeper attitude (
 # rad per m/s^2: the kinematic steering angle atan(L r / v_x) against the real one, the understeer gradient's
 # share (4 deg/g, the top of the passenger-car range)
 STEER_KIN_ERR = 0.007
+YS_KEEP = 0.5  # the yaw-balance split stands while the imbalance stays above half its base threshold
 # m/s: a standing car whose every valid wheel reads at least this in one sample did not accelerate there (1 g
 # takes 0.3 s to it): the wheel signal restarted at speed (a spliced log, a gateway or ECU restart) and the
 # velocity observer starts again from the wheels, as at power-on, instead of reading the whole difference as slip
@@ -617,7 +618,8 @@ def stage_fusion(t_ns, pf, sf, si, out):
     ys_thr = pf[p + L.P_YS_THR] + sf[L.V_STEER_UNC] + sf[L.V_BIAS_UNC] * pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN])
     de, age, side = yawsplit_update(sf[x + L.X_YS_DE], sf[x + L.X_YS_AGE], sf[x + L.X_YS_SIDE], sf[L.V_DELTA],
                                     sf[L.V_RR], vx, sf[L.V_AX_OBS], sf[L.V_AY_OBS], pf[p + L.P_L], sf[L.V_DT],
-                                    pf[p + L.P_YS_K], ys_thr, pf[p + L.P_YS_AX_MIN], pf[p + L.P_YS_AY_MAX],
+                                    pf[p + L.P_YS_K], ys_thr, YS_KEEP * pf[p + L.P_YS_THR], pf[p + L.P_YS_AX_MIN],
+                                    pf[p + L.P_YS_AY_MAX],
                                     pf[p + L.P_YS_HOLD], pf[p + L.P_VMIN], core and sf[L.V_OK_ST] != 0.0)
     sf[x + L.X_YS_DE] = de
     sf[x + L.X_YS_AGE] = age

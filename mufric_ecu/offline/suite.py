@@ -232,6 +232,7 @@ def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
         rep = evaluate(out, profile, vehicle, overrides=overrides)
     counts = run_counts(rep.pop("_series"), run.kind)
     return {"seed": seed, "plant": plant, "kind": run.kind, "torques": run.torques, "name": run.scenario.name,
+            "note": res.note,
             "description": run.scenario.description, "factors": run.draw.factors,
             "similarity": run.draw.similarity, "counts": counts,
             "oracle": {w: m.get("excited_oracle_share") for w, m in rep["wheels"].items()}}
@@ -356,8 +357,8 @@ def _run_row(r: dict) -> dict:
     if "error" in r:
         return r
     c = r["counts"]
-    return {k: r[k] for k in ("seed", "plant", "kind", "torques", "name", "similarity", "factors", "oracle",
-                              "wall_s")} | {
+    return {k: r[k] for k in ("seed", "plant", "kind", "torques", "name", "note", "similarity", "factors",
+                              "oracle", "wall_s")} | {
         "wheels": c["wheels"], "false_high_events": c["false_high_events"], "false_low_events": c["false_low_events"],
         "steps": c["steps"]}
 
@@ -388,6 +389,9 @@ def write_suite_report(report: dict, out_dir, plots: bool = True) -> Path:
                      f"{_fmt(k['valid_coverage'], '{:.1%}')} | {_fmt(k['valid_mean_bound_width'])} | "
                      f"{k['false_high_events']} | {k['false_low_events']} | "
                      f"{_fmt(k['step_settling_max_s'], '{:.2f}')} |")
+    cut = [r for r in report["runs"] if r.get("note")]
+    if cut:
+        lines += ["", "## runs cut short", ""] + [f"- seed {r['seed']} ({r['kind']}): {r['note']}" for r in cut]
     failed = [r for r in report["runs"] if "error" in r]
     if failed:
         lines += ["", "## failed runs", ""] + [f"- seed {r['seed']}: {r['error']}" for r in failed]

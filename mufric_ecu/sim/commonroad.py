@@ -203,6 +203,7 @@ RK4_H_LAMBDA = 2.0  # h |lambda| per RK4 step (stability limit 2.785 on the nega
 MAX_SUBSTEPS = 64
 OURS = (1, 0, 3, 2)  # their wheel index (LF, RF, LR, RR) of our fl, fr, rl, rr; its own inverse
 W0 = 23  # their first wheel-spin state (LF)
+MIN_TRUNCATED_S = 1.0  # s of manoeuvre: a run that spins later ends there, one that spins sooner fails
 SCALED = ("p_dx1", "p_dy1", "p_vx1", "p_vy1", "p_vy3")  # lambda_mu on the peaks and the vertical shifts
 SCALED_SIMILARITY = ("p_kx1", "p_ky1")
 NOT_THEIRS = ("p_dx2", "p_dy2", "fz0")  # TIRE_COEFFS names their tire does not have
@@ -601,9 +602,14 @@ def simulate_commonroad(sc: Scenario, vehicle: Vehicle, draw: PlantDraw | None =
         where = (f"{sc.source or sc.name}: the CommonRoad simulation failed at t = {k * 1e-3:.3f} s "
                  f"({type(e).__name__}: {e})")
         if isinstance(e, ZeroDivisionError) and abs(sum(x)) < 1e6 and min(_wheel_longitudinal_speeds(x, par)) < 0.5:
-            raise ConfigError(f"{where}: the car spun (v_x {x[3]:.1f} m/s, v_y {x[10]:.1f} m/s, yaw rate {x[5]:.2f} "
-                              "rad/s) and a wheel's longitudinal speed reached 0, where their slip ratio "
-                              "1 - R_w omega / u_w is undefined: their model cannot go on") from None
+            spun = (f"the car spun (v_x {x[3]:.1f} m/s, v_y {x[10]:.1f} m/s, yaw rate {x[5]:.2f} rad/s) and a wheel's "
+                    "longitudinal speed reached 0, where their slip ratio 1 - R_w omega / u_w is undefined")
+            if k * 1e-3 >= sc.lead_in_s + MIN_TRUNCATED_S:
+                # the run up to the spin is a run: a car that spins on a drawn tire is a finding, not a failure
+                return SimResult(sc, vehicle, truth[:k], sens[:k], apply_sensors(sens[:k], sc.seed, sc.noise,
+                                                                                sc.torque_gain),
+                                 time.perf_counter() - t0, note=f"ends at {k * 1e-3:.3f} s: {spun}")
+            raise ConfigError(f"{where}: {spun}: their model cannot go on") from None
         raise ConfigError(f"{where}: it diverged; check the plant parameters and the driver inputs") from None
     wall = time.perf_counter() - t0
     if not np.all(np.isfinite(truth)):

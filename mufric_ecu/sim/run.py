@@ -36,6 +36,7 @@ class SimResult:
     true_inputs: np.ndarray  # n x 16 logical inputs as the plant has them
     inputs: np.ndarray  # n x 16 as the sensors report them
     plant_s: float  # wall time of the plant loop
+    note: str = ""  # a run cut short says why (sim/commonroad.py: a spin its model cannot go on from)
 
     @property
     def t_ns(self) -> np.ndarray:

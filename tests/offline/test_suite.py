@@ -184,7 +184,7 @@ def subsets():
 
 def test_the_subset_covers_every_kind_on_both_plants(subsets):
     total = 0
-    for name, (spec, runs) in subsets.items():
+    for name, (_spec, runs) in subsets.items():
         assert {r.get("kind") for r in runs} >= set(KINDS), f"{name}: a scenario kind is missing"
         total += len(runs)
     assert total >= 24

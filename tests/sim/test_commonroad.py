@@ -221,12 +221,24 @@ def test_a_diverging_run_raises_config_error(vehicle):
         simulate_commonroad(_scenario("stiff", {"duration_s": 0.5, "initial": {"speed_kmh": 50}}), stiff)
 
 
-def test_a_spin_ends_the_run_with_config_error(vehicle):
+def test_a_spin_ends_the_run_there_or_fails_it_when_early(vehicle, monkeypatch):
     # power oversteer on snow, no TCS: the car spins until a wheel moves sideways, where their slip is undefined
     sc = _scenario("spin", {"duration_s": 2.5, "initial": {"speed_kmh": 50},
                             "driver": {"steer_wheel_deg": 60.0, "drive_torque_nm": [[0.0, 0], [0.2, 3000]]}}, mu=0.3)
+    res = simulate_commonroad(sc, vehicle)
+    assert "the car spun" in res.note
+    n = res.truth.shape[0]
+    assert 1000 <= n < sc.n_samples and res.inputs.shape[0] == n and res.t_ns.shape[0] == n
+    assert np.all(np.isfinite(res.truth))
+    # the same spin inside the first second of the manoeuvre: no run to speak of
+    early = _scenario("spin", {"duration_s": 2.5, "initial": {"speed_kmh": 50},
+                               "driver": {"steer_wheel_deg": 60.0, "drive_torque_nm": [[0.0, 0], [0.2, 3000]]}},
+                      mu=0.3)
+    from mufric_ecu.sim import commonroad as cr
+
+    monkeypatch.setattr(cr, "MIN_TRUNCATED_S", n * 1e-3 + 0.1)
     with pytest.raises(ConfigError, match="the car spun"):
-        simulate_commonroad(sc, vehicle)
+        simulate_commonroad(early, vehicle)
 
 
 def test_a_load_dependent_friction_is_refused(vehicle):
