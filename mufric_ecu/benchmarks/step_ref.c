@@ -1,4 +1,4 @@
-/* ported-source-hash: 7612bd5b231ee036 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: f5daba42cffe9d10 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -654,9 +654,10 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     int crossing = x[X_DROP_S] < p[P_L] / pmax(vx, p[P_VMIN]) + p[P_DROP_HOLD];  /* a friction drop crosses */
     int degraded_all = !ok_az || !ok_p || !ok_q;
     double e_att = b_unc * (p[P_DT] / p[P_KATT] + fabs(vx) / p[P_G]);  /* an unlearned bias's attitude error */
-    double ys_thr = p[P_YS_THR] + steer_unc + b_unc * p[P_L] / pmax(vx, p[P_VMIN]);  /* the yaw-balance split */
+    double us = STEER_KIN_ERR * fabs(ay_obs);  /* the yaw-balance split: the understeer, offsets and biases */
+    double ys_thr = p[P_YS_THR] + us + steer_unc + b_unc * p[P_L] / pmax(vx, p[P_VMIN]);
     yawsplit_update(&x[X_YS_DE], &x[X_YS_AGE], &x[X_YS_SIDE], delta, rr, vx, ax_obs, ay_obs, p[P_L], dt, p[P_YS_K],
-                    ys_thr, YS_KEEP * p[P_YS_THR], p[P_YS_AX_MIN], p[P_YS_AY_MAX], p[P_YS_HOLD], p[P_VMIN], core && ok_st);
+                    ys_thr, YS_KEEP * p[P_YS_THR] + us, p[P_YS_AX_MIN], p[P_YS_AY_MAX], p[P_YS_HOLD], p[P_VMIN], core && ok_st);
     double side = x[X_YS_SIDE];
     for (int i = 0; i < 4; i++) {
         double *o = out + i * N_OUT;

@@ -613,13 +613,14 @@ def stage_fusion(t_ns, pf, sf, si, out):
     # a friction drop is crossing the wheelbase: the 6-DoF method shares the body's deceleration by load, so
     # the front that met it is credited with the rears' grip; no wheel is observed, held values are stale
     crossing = sf[x + L.X_DROP_S] < pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN]) + pf[p + L.P_DROP_HOLD]
-    # split friction from the yaw balance: its threshold carries what an unlearned steering offset or yaw-rate bias
-    # can put into delta - L r / v_x
-    ys_thr = pf[p + L.P_YS_THR] + sf[L.V_STEER_UNC] + sf[L.V_BIAS_UNC] * pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN])
+    # split friction from the yaw balance: its thresholds carry the understeer a lateral acceleration puts into
+    # delta - L r / v_x, and what an unlearned steering offset or yaw-rate bias can
+    us = STEER_KIN_ERR * abs(sf[L.V_AY_OBS])
+    ys_thr = pf[p + L.P_YS_THR] + us + sf[L.V_STEER_UNC] + sf[L.V_BIAS_UNC] * pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN])
     de, age, side = yawsplit_update(sf[x + L.X_YS_DE], sf[x + L.X_YS_AGE], sf[x + L.X_YS_SIDE], sf[L.V_DELTA],
                                     sf[L.V_RR], vx, sf[L.V_AX_OBS], sf[L.V_AY_OBS], pf[p + L.P_L], sf[L.V_DT],
-                                    pf[p + L.P_YS_K], ys_thr, YS_KEEP * pf[p + L.P_YS_THR], pf[p + L.P_YS_AX_MIN],
-                                    pf[p + L.P_YS_AY_MAX],
+                                    pf[p + L.P_YS_K], ys_thr, YS_KEEP * pf[p + L.P_YS_THR] + us,
+                                    pf[p + L.P_YS_AX_MIN], pf[p + L.P_YS_AY_MAX],
                                     pf[p + L.P_YS_HOLD], pf[p + L.P_VMIN], core and sf[L.V_OK_ST] != 0.0)
     sf[x + L.X_YS_DE] = de
     sf[x + L.X_YS_AGE] = age

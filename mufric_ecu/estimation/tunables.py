@@ -93,15 +93,17 @@ SCALARS = {
                          "bound, not observed"),
     "split_lin_margin": (0.1, 0.0, 10.0, "see split_slip_ratio (0.1: a slip difference of 0.005 at the nominal "
                          "stiffness 20)"),
-    "split_yaw_deg": (0.12, 0.0, 10.0, "calibrated (randomised suite, calibration split): split friction from the yaw "
+    "split_yaw_deg": (0.12, 0.0, 10.0, "calibrated (randomised suite, calibration split; 0.08, 0.12, 0.2 gave 23 false "
+                      "highs each, without it 98): split friction from the yaw "
                       "balance - braking or driving straight, a front-rear slip-angle difference delta - L r / v_x "
                       "beyond this (road-wheel degrees, plus the steering and yaw-rate offsets' uncertainty) is the "
                       "lateral forces holding the yaw moment of unequal left and right forces; without the wheel "
                       "torques no wheel's own force is known then (kernels/fusion.py yawsplit_update)"),
     "tau_split_yaw_s": (0.05, 0.001, 10.0, "low-pass of the yaw-balance detector's delta - L r / v_x"),
     "split_yaw_ax_min_mps2": (1.0, 0.0, 20.0, "the yaw-balance detector looks only while |a_x| is at least this"),
-    "split_yaw_ay_max_mps2": (1.0, 0.0, 20.0, "... and |a_y| at most this (in a bend the difference is the car's "
-                              "understeer)"),
+    "split_yaw_ay_max_mps2": (2.5, 0.0, 20.0, "calibrated (calibration split: 1.0 left 23 false highs, 2.5 18, 4.0 "
+                              "18): ... and |a_y| at most this, the understeer's share STEER_KIN_ERR |a_y| added to the "
+                              "thresholds (a strong split swerves the car at 1-2 m/s^2)"),
     "split_yaw_hold_s": (0.3, 0.0, 10.0, "the yaw-balance detector's verdict stands this long after it last saw "
                          "the imbalance (ABS cycles, a driver's counter-steer)"),
     "torque_share": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the 6-DoF force is shared between the "

@@ -123,7 +123,8 @@ def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, wheelbase, dt, k, thr
     and de ~ 0; on split friction the unequal left and right forces have a yaw moment (t/2)(F_x,R - F_x,L) that
     side forces must hold (the driver's counter-steer, or side-slip while the car yaws): with F_y,f + F_y,r = m a_y
     ~ 0 they are equal and opposite, alpha_f - alpha_r has the moment's sign, F_x,R - F_x,L = -(2 L / t) F_y,f. So
-    with |a_x| >= ``ax_min``, |a_y| <= ``ay_max`` (in a bend de is the car's understeer) and |de_f| > ``thr``:
+    with |a_x| >= ``ax_min``, |a_y| <= ``ay_max`` and |de_f| > ``thr`` (the caller's threshold carries the
+    understeer's share of de in a bend and the offsets' and biases' uncertainty):
     the side with the smaller |F_x| is low - the left (side +1) when de_f a_x < 0, else the right (-1). The
     verdict stands while the car still brakes or drives straight with |de_f| at least ``keep`` (the threshold
     carries the yaw-rate bias's share L b / v_x, which grows as the car slows: a split seen at speed is not gone

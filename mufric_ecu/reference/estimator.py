@@ -316,9 +316,10 @@ class ReferenceEstimator:
               "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
         degraded_all = not (ok["az"] and ok["p"] and ok["q"])
         crossing = self.drop_s < p[L.P_L] / max(self.vx, p[L.P_VMIN]) + p[L.P_DROP_HOLD]  # a friction drop
-        ys_thr = p[L.P_YS_THR] + steer_unc + b_unc * p[L.P_L] / max(self.vx, p[L.P_VMIN])
+        understeer = 0.007 * abs(ay_o)  # step.py STEER_KIN_ERR: the top of the passenger-car range
+        ys_thr = p[L.P_YS_THR] + understeer + steer_unc + b_unc * p[L.P_L] / max(self.vx, p[L.P_VMIN])
         self.ys = K.yawsplit_update(*self.ys, delta, r, self.vx, ax_o, ay_o, p[L.P_L], dt, p[L.P_YS_K], ys_thr,
-                                    0.5 * p[L.P_YS_THR], p[L.P_YS_AX_MIN], p[L.P_YS_AY_MAX], p[L.P_YS_HOLD], p[L.P_VMIN],
+                                    0.5 * p[L.P_YS_THR] + understeer, p[L.P_YS_AX_MIN], p[L.P_YS_AY_MAX], p[L.P_YS_HOLD], p[L.P_VMIN],
                                     core and ok["st"])
         side = self.ys[2]
         for i in range(4):
