@@ -102,8 +102,8 @@ SCALARS = {
     "tau_split_yaw_s": (0.05, 0.001, 10.0, "low-pass of the yaw-balance detector's delta - L r / v_x"),
     "split_yaw_ax_min_mps2": (1.0, 0.0, 20.0, "the yaw-balance detector looks only while |a_x| is at least this"),
     "split_yaw_ay_max_mps2": (2.5, 0.0, 20.0, "calibrated (calibration split: 1.0 left 23 false highs, 2.5 18, 4.0 "
-                              "18): ... and |a_y| at most this, the understeer's share STEER_KIN_ERR |a_y| added to the "
-                              "thresholds (a strong split swerves the car at 1-2 m/s^2)"),
+                              "18): ... and |a_y| at most this, the understeer's share STEER_KIN_ERR |a_y| added to "
+                              "the thresholds (a strong split swerves the car at 1-2 m/s^2)"),
     "split_yaw_hold_s": (0.3, 0.0, 10.0, "the yaw-balance detector's verdict stands this long after it last saw "
                          "the imbalance (ABS cycles, a driver's counter-steer)"),
     "torque_share": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the 6-DoF force is shared between the "

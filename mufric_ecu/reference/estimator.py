@@ -319,8 +319,8 @@ class ReferenceEstimator:
         understeer = 0.007 * abs(ay_o)  # step.py STEER_KIN_ERR: the top of the passenger-car range
         ys_thr = p[L.P_YS_THR] + understeer + steer_unc + b_unc * p[L.P_L] / max(self.vx, p[L.P_VMIN])
         self.ys = K.yawsplit_update(*self.ys, delta, r, self.vx, ax_o, ay_o, p[L.P_L], dt, p[L.P_YS_K], ys_thr,
-                                    0.5 * p[L.P_YS_THR] + understeer, p[L.P_YS_AX_MIN], p[L.P_YS_AY_MAX], p[L.P_YS_HOLD], p[L.P_VMIN],
-                                    core and ok["st"])
+                                    0.5 * p[L.P_YS_THR] + understeer, p[L.P_YS_AX_MIN], p[L.P_YS_AY_MAX],
+                                    p[L.P_YS_HOLD], p[L.P_VMIN], core and ok["st"])
         side = self.ys[2]
         for i in range(4):
             o = out[i]
