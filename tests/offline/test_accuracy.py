@@ -27,6 +27,7 @@ def results():
 
 def test_every_fixture_meets_its_targets_but_the_listed_misses(results):
     known = load_known_misses(data_dir("fixtures") / "known_misses.yaml")
+    known = {k: v for k, v in known.items() if not k.startswith("suite:")}  # tests/offline/test_suite.py's
     assert set(known) <= set(ALL_FIXTURES), "known_misses.yaml names a fixture that does not exist"
     new, fixed, worse = [], [], []
     for name, (res, rep) in results.items():
