@@ -1,4 +1,4 @@
-/* ported-source-hash: f5daba42cffe9d10 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 1fde9449499f6ee0 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -134,9 +134,9 @@ static void velocity_observer(double *vx, double *vy, const double *v, int n_ok,
                               double slip_tol, double k_vy, double v_min, double a_thr, double a_tol, double *ref_out,
                               int *slipping_out) {
     double vx_pred = *vx + dt * (ax + *vy * r);
-    double ref = NAN;
+    double ref = NAN, lo = INFINITY, hi = -INFINITY;
     if (n_ok > 0) {
-        double lo = INFINITY, hi = -INFINITY, s = 0.0;
+        double s = 0.0;
         for (int i = 0; i < 4; i++)
             if (fin(v[i])) { lo = pmin(lo, v[i]); hi = pmax(hi, v[i]); s += v[i]; }
         if (ax < -a_thr) ref = hi;
@@ -148,6 +148,8 @@ static void velocity_observer(double *vx, double *vy, const double *v, int n_ok,
     if (fin(ref)) {
         double mismatch = fabs(ref - vx_pred) / pmax(fabs(vx_pred), 1.0);
         slipping = mismatch > slip_tol;
+        if (slipping && fabs(ax) <= a_thr && n_ok >= 2 && hi - lo <= ROLL_AGREE * slip_tol * pmax(fabs(ref), 1.0))
+            slipping = 0;  /* coasting with the wheels agreeing: they roll, the prediction drifted */
         double k = slipping ? k_vx_slip : k_vx;
         nvx = vx_pred + pmin(k, 1.0) * (ref - vx_pred);
         if (ax < -a_thr && ref < vx_pred) nvx = slipping ? vx_pred : pmax(nvx, vx_pred - a_tol * dt);

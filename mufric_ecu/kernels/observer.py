@@ -24,6 +24,9 @@ def wheel_vx(omega, R, xc, yc, vy, r, delta):
     return (R * omega - vyc * math.sin(delta)) / cd + yc * r
 
 
+ROLL_AGREE = 0.5  # wheels within this share of slip_tol of each other agree (velocity_observer_step)
+
+
 @njit
 def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, lf, L, c_alpha_r, dt,
                            k_vx, k_vx_slip, slip_tol, k_vy, v_min, a_thr, a_tol):
@@ -33,13 +36,15 @@ def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, l
     Reference: while braking (a_x < -a_thr) the fastest wheel, while driving (a_x > a_thr) the
     slowest, else the mean. Prediction dv_x/dt = a_x + v_y r (ISO). The correction gain
     drops to ``k_vx_slip`` when the reference departs from the prediction by more than
-    ``slip_tol`` (relative): the wheels are slipping and a_x carries the estimate.
+    ``slip_tol`` (relative): the wheels are slipping and a_x carries the estimate - unless the car neither
+    brakes nor drives and at least two wheels agree within ``ROLL_AGREE`` slip_tol: a common slip of every
+    wheel with no force to hold it is the prediction's drift, not the wheels'.
     """
     vx_pred = vx + dt * (ax + vy * r)
     ref = math.nan
+    lo = math.inf
+    hi = -math.inf
     if n_ok > 0:
-        lo = math.inf
-        hi = -math.inf
         s = 0.0
         for v in (v_fl, v_fr, v_rl, v_rr):
             if math.isfinite(v):
@@ -56,6 +61,11 @@ def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, l
     if math.isfinite(ref):
         mismatch = abs(ref - vx_pred) / max(abs(vx_pred), 1.0)
         slipping = mismatch > slip_tol
+        if slipping and abs(ax) <= a_thr and n_ok >= 2 and hi - lo <= ROLL_AGREE * slip_tol * max(abs(ref), 1.0):
+            # neither braking nor driving, and the wheels agree with each other: they roll, and it is the
+            # prediction that drifted (a slide's integration left v_x 15 % high and all four wheels read a
+            # common -14 % slip for seconds, a dry road's sliding friction; randomised test seed 1043)
+            slipping = False
         k = k_vx_slip if slipping else k_vx
         vx = vx_pred + min(k, 1.0) * (ref - vx_pred)
         # Braking (driving), wheels below (above) the prediction carry no speed information while they

@@ -272,6 +272,9 @@ def velocity_observer(vx, vy, cands, ax, ay, r, m, lf, L, c_alpha_r, dt, k_vx, k
     slipping = False
     if math.isfinite(ref):
         slipping = abs(ref - vx_pred) / max(abs(vx_pred), 1.0) > slip_tol
+        # coasting with the wheels agreeing (within half slip_tol): they roll and the prediction drifted
+        if abs(ax) <= a_thr and len(ok) >= 2 and max(ok) - min(ok) <= 0.5 * slip_tol * max(abs(ref), 1.0):
+            slipping = False
         k = min(k_vx_slip if slipping else k_vx, 1.0)
         vx = vx_pred + k * (ref - vx_pred)
         if ax < -a_thr and ref < vx_pred:  # braking: slipping wheels carry no speed, others pull at most a_tol

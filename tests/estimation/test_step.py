@@ -147,25 +147,36 @@ def test_step_matches_reference_through_a_slide_its_window_and_a_spin():
     assert_matches_reference(estimator(), runs)
 
 
+SLIDE_AX = 0.6  # m/s^2: the spinning wheels' drive accelerates the car (every wheel spinning with a_x = 0 reads as
+# the prediction's drift to the velocity observer, kernels/observer.py ROLL_AGREE)
+
+
+def _slide_vx(k):
+    return 20.0 + SLIDE_AX * max(k - 200, 0) * 1e-3
+
+
 def _slide_run(inject, n=4000):
-    """Spinning wheels (+30 % slip) and a_y 2 m/s^2 at 20 m/s; the yaw rate as ``inject`` sets it."""
+    """Spinning wheels (+30 % slip, driving at SLIDE_AX) and a_y 2 m/s^2 from 20 m/s; the yaw rate as ``inject``
+    sets it."""
     est = started()
     rows = []
-    for t, u, ut in drive(n, lambda k: 0.0, lambda k: 2.0, lambda k: 0.3 if k > 200 else 0.0, inject=inject):
+    for t, u, ut in drive(n, lambda k: SLIDE_AX if k > 200 else 0.0, lambda k: 2.0,
+                          lambda k: 0.3 if k > 200 else 0.0, inject=inject):
         f = est.step(t, u, ut)
         rows.append((f, est.diag[D_VY], est.diag[D_PHI], est.out[:4, O_STATUS].copy(), est.out[:4, O_LO].copy()))
     return rows
 
 
 def test_in_a_slide_v_y_integrates_and_friction_stays_observable_for_the_window():
-    """The yaw rate reads 0.3 rad/s while a_y = 2 m/s^2 at 20 m/s: the side-slip rate a_y - v_x r = -4 m/s^2.
+    """The yaw rate reads 0.3 rad/s while a_y = 2 m/s^2 at about 20 m/s: the side-slip rate a_y - v_x r ~ -4 m/s^2.
     Within the 2 s slide window v_y follows its integral (the single-track model would hold it near 0), the
     roll estimate is not pulled toward asin(-4 / g) (the gentle-driving reference a_y = v_x r is wrong there),
     and the past-peak wheels stay observed; after the window nothing is."""
     rows = _slide_run(slide_yaw(1000, 4000, 0.3))
     assert all(r[0] & F_BODY_SLIDING for r in rows[1010:4000])
     vy0 = rows[1000][1]
-    assert rows[2000][1] - vy0 == pytest.approx(-4.0, rel=0.1)
+    expected = sum(2.0 - 0.3 * _slide_vx(k) for k in range(1000, 2000)) * 1e-3  # -4.23 m/s
+    assert rows[2000][1] - vy0 == pytest.approx(expected, rel=0.1)
     assert abs(rows[2000][2] - rows[1000][2]) < 0.01
     # (the yaw rate's step at 1000 differentiates into a yaw-acceleration spike: a friction drop, held)
     within = [r[3] for r in rows[1500:2900]]
