@@ -1,4 +1,4 @@
-/* ported-source-hash: 1fde9449499f6ee0 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 509821eb3a36d688 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -295,16 +295,17 @@ static int split_axle(double l_i, double u_i, double l_j, double u_j, double rat
 
 /* kernels/fusion.py yawsplit_update: split friction from the yaw balance; writes de_f, age, side */
 static void yawsplit_update(double *de_f, double *age, double *side, double delta, double r, double vx, double ax,
-                            double ay, double wheelbase, double dt, double k, double thr, double keep, double ax_min,
-                            double ay_max, double hold_s, double v_min, int ok) {
+                            double ay, double steer_rate, double wheelbase, double dt, double k, double thr,
+                            double keep, double ax_min, double ay_max, double rate_max, double hold_s, double v_min,
+                            int ok) {
     if (ok && fin(delta) && fin(r) && vx >= v_min) {
         double de = delta - wheelbase * r / vx;
         *de_f = fin(*de_f) ? *de_f + k * (de - *de_f) : de;
         int straight = fabs(ax) >= ax_min && fabs(ay) <= ay_max;
-        if (straight && fabs(*de_f) > thr) {
+        if (straight && fabs(*de_f) > thr && fabs(steer_rate) <= rate_max) {
             *age = 0.0;
             *side = *de_f * ax < 0.0 ? 1.0 : -1.0;
-        } else if (!(straight && *side != 0.0 && fabs(*de_f) >= keep)) {
+        } else if (!(straight && *side == (*de_f * ax < 0.0 ? 1.0 : -1.0) && fabs(*de_f) >= keep)) {
             *age += dt;  /* the imbalance gone (or not straight): the hold runs */
         }
     } else {
@@ -656,10 +657,16 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     int crossing = x[X_DROP_S] < p[P_L] / pmax(vx, p[P_VMIN]) + p[P_DROP_HOLD];  /* a friction drop crosses */
     int degraded_all = !ok_az || !ok_p || !ok_q;
     double e_att = b_unc * (p[P_DT] / p[P_KATT] + fabs(vx) / p[P_G]);  /* an unlearned bias's attitude error */
-    double us = STEER_KIN_ERR * fabs(ay_obs);  /* the yaw-balance split: the understeer, offsets and biases */
+    /* the yaw-balance split: the understeer on tires braking or driving has used, offsets and biases */
+    double ux = ax_obs / p[P_G];
+    double us = STEER_KIN_ERR * fabs(ay_obs) / pmax(1.0 - ux * ux, YS_STIFF_MIN);
     double ys_thr = p[P_YS_THR] + us + steer_unc + b_unc * p[P_L] / pmax(vx, p[P_VMIN]);
-    yawsplit_update(&x[X_YS_DE], &x[X_YS_AGE], &x[X_YS_SIDE], delta, rr, vx, ax_obs, ay_obs, p[P_L], dt, p[P_YS_K],
-                    ys_thr, YS_KEEP * p[P_YS_THR] + us, p[P_YS_AX_MIN], p[P_YS_AY_MAX], p[P_YS_HOLD], p[P_VMIN], core && ok_st);
+    double d_rate = fin(x[X_YS_DPREV]) ? (delta - x[X_YS_DPREV]) / dt : 0.0;  /* the steering's rate, low-passed */
+    if (fin(d_rate)) x[X_YS_DRATE] += p[P_YS_K] * (d_rate - x[X_YS_DRATE]);
+    x[X_YS_DPREV] = delta;
+    yawsplit_update(&x[X_YS_DE], &x[X_YS_AGE], &x[X_YS_SIDE], delta, rr, vx, ax_obs, ay_obs, x[X_YS_DRATE], p[P_L], dt,
+                    p[P_YS_K], ys_thr, YS_KEEP * p[P_YS_THR] + us, p[P_YS_AX_MIN], p[P_YS_AY_MAX], YS_STEER_RATE,
+                    p[P_YS_HOLD], p[P_VMIN], core && ok_st);
     double side = x[X_YS_SIDE];
     for (int i = 0; i < 4; i++) {
         double *o = out + i * N_OUT;

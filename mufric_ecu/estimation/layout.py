@@ -41,11 +41,12 @@ N_RATES = 3  # differentiated gyro channels p, q, r
 # start-up alignment (stage 4): X_ALIGNED 1 once done; its window's samples, length (s), first wheel speed (m/s) and
 # integrals of f_x and f_y - v_x r (m/s); X_BIAS_T: the standstill time the gyro biases were learned (s); X_STEER_T:
 # the time the steering offset was learned (s); X_YS_DE, X_YS_AGE, X_YS_SIDE: the yaw-balance split detector's
-# filtered steering-yaw imbalance (rad), the time since it last saw one (s) and the side it named (+1 left low)
+# filtered steering-yaw imbalance (rad), the time since it last saw one (s) and the side it named (+1 left low);
+# X_YS_DPREV, X_YS_DRATE: the road-wheel angle it saw last (rad) and its low-passed rate (rad/s)
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S,
  X_SLIDE_S, X_ALIGNED, X_AL_N, X_AL_T, X_AL_V0, X_AL_FX, X_AL_FY, X_BIAS_T, X_STEER_T, X_YS_DE, X_YS_AGE,
- X_YS_SIDE) = range(26)
-N_X = 26
+ X_YS_SIDE, X_YS_DPREV, X_YS_DRATE) = range(28)
+N_X = 28
 TI_T_PREV, TI_STEPS = range(2)
 NN_IN = 12
 
@@ -244,6 +245,7 @@ def new_state(p0: float) -> State:
     v["u_vf"][:, :2] = np.nan
     v["x"][X_DROP_S] = 1e9  # no friction drop yet
     v["x"][X_YS_AGE] = 1e9  # no split seen yet
+    v["x"][X_YS_DPREV] = np.nan
     v["rls"][:, 2] = p0
     v["rls_fast"][:, 2] = p0
     return state_over(f, i)

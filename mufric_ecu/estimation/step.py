@@ -55,6 +55,10 @@ ALIGN_MAX_RAD = 0.12  # rad: the start-up alignment refuses a steeper attitude (
 # share (4 deg/g, the top of the passenger-car range)
 STEER_KIN_ERR = 0.007
 YS_KEEP = 0.5  # the yaw-balance split stands while the imbalance stays above half its base threshold
+YS_STIFF_MIN = 0.1  # the least share of the cornering stiffness the allowance assumes left under braking or driving
+# rad/s road wheel: a new yaw-balance verdict only with the steering slower than this (1.5 deg/s; a 20 deg
+# steering-wheel lane change at 0.5 Hz turns the road wheels at up to 4 deg/s)
+YS_STEER_RATE = 0.026
 # m/s: a standing car whose every valid wheel reads at least this in one sample did not accelerate there (1 g
 # takes 0.3 s to it): the wheel signal restarted at speed (a spliced log, a gateway or ECU restart) and the
 # velocity observer starts again from the wheels, as at power-on, instead of reading the whole difference as slip
@@ -614,13 +618,24 @@ def stage_fusion(t_ns, pf, sf, si, out):
     # the front that met it is credited with the rears' grip; no wheel is observed, held values are stale
     crossing = sf[x + L.X_DROP_S] < pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN]) + pf[p + L.P_DROP_HOLD]
     # split friction from the yaw balance: its thresholds carry the understeer a lateral acceleration puts into
-    # delta - L r / v_x, and what an unlearned steering offset or yaw-rate bias can
-    us = STEER_KIN_ERR * abs(sf[L.V_AY_OBS])
+    # delta - L r / v_x on tires whose cornering stiffness braking or driving has used up (at least the share
+    # (a_x / g)^2 of it on a road of friction <= 1, the friction ellipse), and what an unlearned steering offset or
+    # yaw-rate bias can. (A yaw acceleration's share is left out: at a split's onset the yaw acceleration is the
+    # split's own signature - with it the calibration split's false highs went 19 -> 39.)
+    ux = sf[L.V_AX_OBS] / pf[p + L.P_G]
+    us = STEER_KIN_ERR * abs(sf[L.V_AY_OBS]) / max(1.0 - ux * ux, YS_STIFF_MIN)
     ys_thr = pf[p + L.P_YS_THR] + us + sf[L.V_STEER_UNC] + sf[L.V_BIAS_UNC] * pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN])
+    # the road-wheel angle's rate, low-passed as the imbalance is (a new verdict needs the steering at rest)
+    d_prev = sf[x + L.X_YS_DPREV]
+    d_rate = (sf[L.V_DELTA] - d_prev) / sf[L.V_DT] if math.isfinite(d_prev) else 0.0
+    if math.isfinite(d_rate):
+        sf[x + L.X_YS_DRATE] += pf[p + L.P_YS_K] * (d_rate - sf[x + L.X_YS_DRATE])
+    sf[x + L.X_YS_DPREV] = sf[L.V_DELTA]
     de, age, side = yawsplit_update(sf[x + L.X_YS_DE], sf[x + L.X_YS_AGE], sf[x + L.X_YS_SIDE], sf[L.V_DELTA],
-                                    sf[L.V_RR], vx, sf[L.V_AX_OBS], sf[L.V_AY_OBS], pf[p + L.P_L], sf[L.V_DT],
-                                    pf[p + L.P_YS_K], ys_thr, YS_KEEP * pf[p + L.P_YS_THR] + us,
-                                    pf[p + L.P_YS_AX_MIN], pf[p + L.P_YS_AY_MAX],
+                                    sf[L.V_RR], vx, sf[L.V_AX_OBS], sf[L.V_AY_OBS], sf[x + L.X_YS_DRATE],
+                                    pf[p + L.P_L], sf[L.V_DT], pf[p + L.P_YS_K], ys_thr,
+                                    YS_KEEP * pf[p + L.P_YS_THR] + us, pf[p + L.P_YS_AX_MIN], pf[p + L.P_YS_AY_MAX],
+                                    YS_STEER_RATE,
                                     pf[p + L.P_YS_HOLD], pf[p + L.P_VMIN], core and sf[L.V_OK_ST] != 0.0)
     sf[x + L.X_YS_DE] = de
     sf[x + L.X_YS_AGE] = age

@@ -114,8 +114,8 @@ def split_axle(l_i, u_i, l_j, u_j, ratio, margin, u_floor):
 
 
 @njit
-def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, wheelbase, dt, k, thr, keep, ax_min, ay_max, hold_s, v_min,
-                    ok):
+def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, steer_rate, wheelbase, dt, k, thr, keep, ax_min, ay_max,
+                    rate_max, hold_s, v_min, ok):
     """(de_f, age, side): split friction across the car from its yaw balance (beyond the papers).
 
     de = delta - L r / v_x is the kinematic single track's front-rear slip-angle difference alpha_f - alpha_r,
@@ -123,22 +123,24 @@ def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, wheelbase, dt, k, thr
     and de ~ 0; on split friction the unequal left and right forces have a yaw moment (t/2)(F_x,R - F_x,L) that
     side forces must hold (the driver's counter-steer, or side-slip while the car yaws): with F_y,f + F_y,r = m a_y
     ~ 0 they are equal and opposite, alpha_f - alpha_r has the moment's sign, F_x,R - F_x,L = -(2 L / t) F_y,f. So
-    with |a_x| >= ``ax_min``, |a_y| <= ``ay_max`` and |de_f| > ``thr`` (the caller's threshold carries the
-    understeer's share of de in a bend and the offsets' and biases' uncertainty):
+    with |a_x| >= ``ax_min``, |a_y| <= ``ay_max``, the steering at rest (|``steer_rate``| <= ``rate_max``, road
+    wheel: a lane change's yaw lags its steering, and the side forces of the lag read as an imbalance) and
+    |de_f| > ``thr`` (the caller's threshold carries the understeer's share of de in a bend and the offsets' and
+    biases' uncertainty):
     the side with the smaller |F_x| is low - the left (side +1) when de_f a_x < 0, else the right (-1). The
-    verdict stands while the car still brakes or drives straight with |de_f| at least ``keep`` (the threshold
-    carries the yaw-rate bias's share L b / v_x, which grows as the car slows: a split seen at speed is not gone
-    because the threshold rose), and ``hold_s`` after that (``age``); ``ok`` False (no steering angle, not
-    moving) resets the filter. The 6-DoF method's per-corner forces (9)/(13) differ left to right only by load:
-    without the wheels' own torques neither side's force is known then."""
+    verdict stands while the car still brakes or drives straight with |de_f| at least ``keep`` naming the same
+    side (the threshold carries the yaw-rate bias's share L b / v_x, which grows as the car slows: a split seen at
+    speed is not gone because the threshold rose), and ``hold_s`` after that (``age``); ``ok`` False (no steering
+    angle, not moving) resets the filter. The 6-DoF method's per-corner forces (9)/(13) differ left to right only
+    by load: without the wheels' own torques neither side's force is known then."""
     if ok and math.isfinite(delta) and math.isfinite(r) and vx >= v_min:
         de = delta - wheelbase * r / vx
         de_f = de if not math.isfinite(de_f) else de_f + k * (de - de_f)
         straight = abs(ax) >= ax_min and abs(ay) <= ay_max
-        if straight and abs(de_f) > thr:
+        if straight and abs(de_f) > thr and abs(steer_rate) <= rate_max:
             age = 0.0
             side = 1.0 if de_f * ax < 0.0 else -1.0
-        elif not (straight and side != 0.0 and abs(de_f) >= keep):
+        elif not (straight and side == (1.0 if de_f * ax < 0.0 else -1.0) and abs(de_f) >= keep):
             age += dt
     else:
         de_f = math.nan

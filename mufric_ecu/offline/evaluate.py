@@ -298,7 +298,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
         report["road"] = channel_metrics(t_r, vr[:, cols["MuRoad"]], vr[:, cols["MuRoadLo"]], vr[:, cols["MuRoadHi"]],
                                          st, mu_road, t_settle=t_r[0] + lead_s + SETTLE_S)
         series["road"] = {"t": t_r, "est": vr[:, cols["MuRoad"]], "lo": vr[:, cols["MuRoadLo"]],
-                          "hi": vr[:, cols["MuRoadHi"]], "truth": mu_road}
+                          "hi": vr[:, cols["MuRoadHi"]], "truth": mu_road, "status": st}
     report["_series"] = series
     return report
 

@@ -23,7 +23,10 @@ peak, the first 0.5 s of each excited interval left out):
 - ``step_settling_max_s``: over friction steps after which the wheel is excited (at least half of the 0.3 s
   after it), the time to the first VALID sample within 0.1 of the new friction after which none leaves it
   (a step that never settles counts as infinite);
-- ``runs_failed``: runs that raised (the message is in the report).
+- ``runs_failed``: runs that raised (the message is in the report);
+- reported besides: ``false_high_events_bounded`` (the lower bound above the truth + 0.1 on any output with
+  bounds, NOT_OBSERVABLE included), ``road_false_high_events`` and ``road_false_low_events`` (the road row, as
+  the wheels'), ``steps_excited`` (how many steps the settling target saw: none is no pass).
 """
 
 import json
@@ -45,7 +48,8 @@ from .evaluate import EXCITED_UTIL, MARGIN, TARGET_TOL, _events
 
 SUITE_PLANTS = {"randomized": "project", "commonroad": "commonroad"}
 SPLITS = ("test", "calibration", "subset")
-ONSET_S = 0.5  # excited time counts after the first 0.5 s of each excited interval
+ONSET_S = 0.5  # excited time counts after the first 0.5 s of each excited interval ...
+GAP_S = 0.1  # ... an interval going on through dips of at most this (ABS cycles at 5-10 Hz)
 STEP_WINDOW_S = 0.02  # false-high events this soon after a truth step are counted apart
 SETTLE_WINDOW_S = 0.3
 ERR_BIN, ERR_BINS = 0.001, 2000  # |error| histogram: 0-2 in 0.001
@@ -73,8 +77,8 @@ def load_suites(path) -> dict[str, SuiteSpec]:
     if not isinstance(sec, LineDict):
         raise ConfigError(f"{d.where()}: no 'suites' section")
     targets = sec.get("targets")
-    if not isinstance(targets, list) or not all(isinstance(t, dict) and "metric" in t and {"min", "max"} & set(t)
-                                                for t in targets):
+    if not isinstance(targets, list) or not targets or not all(
+            isinstance(t, dict) and "metric" in t and {"min", "max"} & set(t) for t in targets):
         raise ConfigError(f"{sec.where('targets')}: suites.targets must be a list of {{metric, min|max}}")
     out = {}
     for name, s in sec.items():
@@ -93,6 +97,9 @@ def load_suites(path) -> dict[str, SuiteSpec]:
             splits[split] = (r[0], r[1])
         if "test" not in splits:
             raise ConfigError(f"{s.where()}: suite {name!r} needs a test split")
+        if "subset" in splits and not (splits["test"][0] <= splits["subset"][0] and
+                                       splits["subset"][1] <= splits["test"][1]):
+            raise ConfigError(f"{s.where('subset')}: {name}: the subset must lie inside the test seeds")
         if "calibration" in splits:  # tune on one set, report on another: the ranges must not meet
             (a, b), (c, e) = splits["calibration"], splits["test"]
             if a <= e and c <= b:
@@ -101,13 +108,27 @@ def load_suites(path) -> dict[str, SuiteSpec]:
     return out
 
 
-def _after_onset(mask: np.ndarray, n_skip: int) -> np.ndarray:
-    """``mask`` without the first ``n_skip`` samples of each of its runs."""
+def _bridged(mask: np.ndarray, n_gap: int) -> np.ndarray:
+    """``mask`` with its gaps of at most ``n_gap`` samples between two runs filled."""
+    m = np.asarray(mask, bool).copy()
+    idx = np.flatnonzero(m)
+    if idx.size < 2:
+        return m
+    for a, b in zip(idx[:-1], idx[1:], strict=True):
+        if 1 < b - a <= n_gap + 1:
+            m[a + 1:b] = True
+    return m
+
+
+def _after_onset(mask: np.ndarray, n_skip: int, n_gap: int = 0) -> np.ndarray:
+    """``mask`` without the first ``n_skip`` samples of each of its runs; runs apart by at most ``n_gap`` samples
+    are one (an ABS cycle's dip does not start a new excited interval)."""
     m = np.asarray(mask, bool)
     if not m.any():
         return m.copy()
-    idx = np.arange(m.size)
-    starts = np.flatnonzero(m & ~np.concatenate(([False], m[:-1])))
+    b = _bridged(m, n_gap) if n_gap > 0 else m
+    idx = np.arange(b.size)
+    starts = np.flatnonzero(b & ~np.concatenate(([False], b[:-1])))
     run_start = np.maximum.accumulate(np.where(np.isin(idx, starts), idx, 0))
     return m & (idx - run_start >= n_skip)
 
@@ -155,13 +176,14 @@ def run_counts(series: dict, kind: str) -> dict:
     rate = (t.size - 1) / max(t[-1] - t[0], 1e-9)
     c: dict[str, Any] = {"n_exc": 0, "n_exc_valid": 0, "n_valid": 0, "n_covered": 0, "width_sum": 0.0,
                          "n_bounded": 0, "false_low_events": 0, "false_high_events": 0,
-                         "false_high_events_in_step_window": 0, "n_samples": 0, "n_not_observable": 0,
+                         "false_high_events_in_step_window": 0, "false_high_events_bounded": 0,
+                         "road_false_high_events": 0, "road_false_low_events": 0, "n_samples": 0, "n_not_observable": 0,
                          "steps": [], "err_hist": np.zeros(ERR_BINS, np.int64),
                          "alpha_hist": np.zeros(ALPHA_BINS, np.int64), "wheels": {}}
     for w, d in series["wheels"].items():
         est, lo, hi, st, tr = d["est"], d["lo"], d["hi"], d["status"], d["truth"]
         exc_raw = d["util"] >= EXCITED_UTIL * d["peak"]
-        exc = _after_onset(exc_raw, int(round(ONSET_S * rate)))
+        exc = _after_onset(exc_raw, int(round(ONSET_S * rate)), int(round(GAP_S * rate)))
         valid = st == ST_VALID
         c["n_exc"] += int(exc.sum())
         c["n_exc_valid"] += int((exc & valid).sum())
@@ -181,6 +203,7 @@ def run_counts(series: dict, kind: str) -> dict:
             near[k:k + int(round(STEP_WINDOW_S * rate)) + 1] = True
         c["false_high_events"] += _events(high & ~near)
         c["false_high_events_in_step_window"] += _events(high & near)
+        c["false_high_events_bounded"] += _events(bnd & (lo > tr + MARGIN) & ~near)  # NOT_OBSERVABLE's lo too
         c["n_samples"] += int(t.size)
         c["n_not_observable"] += int(np.sum(st == ST_NOT_OBSERVABLE))
         c["steps"] += [{"wheel": w, **s} for s in _settling(t, est, st, tr, exc_raw, steps)]
@@ -191,6 +214,18 @@ def run_counts(series: dict, kind: str) -> dict:
                           "share_valid_when_excited": float(valid[exc].mean()) if exc.any() else None,
                           "share_valid": float(valid.mean()),
                           "p95_abs_err": float(np.percentile(e, 95)) if e.size else None}
+    road = series.get("road")
+    if road is not None:  # the road row is on the bus too
+        est, lo, hi, st, tr = road["est"], road["lo"], road["hi"], road["status"], road["truth"]
+        tr_t = road["t"]
+        near = np.zeros(tr_t.size, bool)
+        r_rate = (tr_t.size - 1) / max(tr_t[-1] - tr_t[0], 1e-9) if tr_t.size > 1 else 1.0
+        for k in _step_times(tr, tr_t):
+            near[k:k + int(round(STEP_WINDOW_S * r_rate)) + 1] = True
+        answered = (st == ST_VALID) | (st == ST_DEGRADED)
+        c["road_false_high_events"] = _events(answered & ((lo > tr + MARGIN) | (est > tr + MARGIN)) & ~near)
+        bnd = (st != ST_INVALID) & np.isfinite(lo) & np.isfinite(hi)
+        c["road_false_low_events"] = _events(bnd & (hi < tr - MARGIN))
     c["kind"] = kind
     return c
 
@@ -243,7 +278,8 @@ def pool(runs: list[dict]) -> dict:
     ok = [r for r in runs if "error" not in r]
     tot: dict[str, Any] = {k: 0 for k in ("n_exc", "n_exc_valid", "n_valid", "n_covered", "n_bounded",
                                           "false_low_events", "false_high_events",
-                                          "false_high_events_in_step_window")}
+                                          "false_high_events_in_step_window", "false_high_events_bounded",
+                                          "road_false_high_events", "road_false_low_events")}
     tot["width_sum"] = 0.0
     err = np.zeros(ERR_BINS, np.int64)
     alpha = np.zeros(ALPHA_BINS, np.int64)
@@ -269,6 +305,8 @@ def pool(runs: list[dict]) -> dict:
          "false_high_events": tot["false_high_events"],
          "false_high_events_in_step_window": tot["false_high_events_in_step_window"],
          "false_low_events": tot["false_low_events"], "n_bounded": tot["n_bounded"],
+         "false_high_events_bounded": tot["false_high_events_bounded"],
+         "road_false_high_events": tot["road_false_high_events"], "road_false_low_events": tot["road_false_low_events"],
          "slip_angle_p95_abs_err_deg": _hist_quantile(alpha, ALPHA_BIN_DEG, 0.95),
          "n_slip_angle": int(alpha.sum()),
          "cruise_not_observable_share": cruise_no / cruise_n if cruise_n else None,

@@ -43,6 +43,7 @@ class ReferenceEstimator:
         self.falling = [False] * 4
         self.drop_s = 1e9  # since the last friction drop on an excited wheel
         self.ys = (0.0, 1e9, 0.0)  # the yaw-balance split detector: filtered difference, age, side
+        self.ys_delta = (math.nan, 0.0)  # its last road-wheel angle and low-passed steering rate
         self.hi_lp = [math.nan] * 4
         self.exc_s = [0.0] * 4
         self.sideslip = 0.0
@@ -316,11 +317,17 @@ class ReferenceEstimator:
               "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}
         degraded_all = not (ok["az"] and ok["p"] and ok["q"])
         crossing = self.drop_s < p[L.P_L] / max(self.vx, p[L.P_VMIN]) + p[L.P_DROP_HOLD]  # a friction drop
-        understeer = 0.007 * abs(ay_o)  # step.py STEER_KIN_ERR: the top of the passenger-car range
+        # step.py STEER_KIN_ERR (the top of the passenger-car range), on tires braking or driving has used
+        understeer = 0.007 * abs(ay_o) / max(1.0 - (ax_o / g) ** 2, 0.1)
         ys_thr = p[L.P_YS_THR] + understeer + steer_unc + b_unc * p[L.P_L] / max(self.vx, p[L.P_VMIN])
-        self.ys = K.yawsplit_update(*self.ys, delta, r, self.vx, ax_o, ay_o, p[L.P_L], dt, p[L.P_YS_K], ys_thr,
-                                    0.5 * p[L.P_YS_THR] + understeer, p[L.P_YS_AX_MIN], p[L.P_YS_AY_MAX],
-                                    p[L.P_YS_HOLD], p[L.P_VMIN], core and ok["st"])
+        d_prev, d_rate = self.ys_delta
+        if not math.isnan(d_prev):
+            raw = (delta - d_prev) / dt
+            d_rate = d_rate + p[L.P_YS_K] * (raw - d_rate) if math.isfinite(raw) else d_rate
+        self.ys_delta = (delta, d_rate)
+        self.ys = K.yawsplit_update(*self.ys, delta, r, self.vx, ax_o, ay_o, d_rate, p[L.P_L], dt, p[L.P_YS_K],
+                                    ys_thr, 0.5 * p[L.P_YS_THR] + understeer, p[L.P_YS_AX_MIN], p[L.P_YS_AY_MAX],
+                                    0.026, p[L.P_YS_HOLD], p[L.P_VMIN], core and ok["st"])  # step.py YS_STEER_RATE
         side = self.ys[2]
         for i in range(4):
             o = out[i]

@@ -352,8 +352,8 @@ def split_axle(l_i, u_i, l_j, u_j, ratio, margin, u_floor):
     return l_i / max(u_i, u_floor) > ratio * (l_j / max(u_j, u_floor)) + margin
 
 
-def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, wheelbase, dt, k, thr, keep, ax_min, ay_max, hold_s, v_min,
-                    ok):
+def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, steer_rate, wheelbase, dt, k, thr, keep, ax_min, ay_max,
+                    rate_max, hold_s, v_min, ok):
     """kernels/fusion.py yawsplit_update: the front-rear slip-angle difference delta - L r / v_x, low-passed; beyond
     ``thr`` in straight braking or driving the yaw moment of unequal side forces is held by side forces. Returns
     (filtered difference, time since an imbalance, side: +1 the left wheels on the lower friction, -1 the right)."""
@@ -362,11 +362,12 @@ def yawsplit_update(de_f, age, side, delta, r, vx, ax, ay, wheelbase, dt, k, thr
     diff = delta - wheelbase * r / vx
     de_f = diff if math.isnan(de_f) else (1.0 - k) * de_f + k * diff
     straight = abs(ax) >= ax_min and abs(ay) <= ay_max
-    if straight and abs(de_f) > thr:
+    if straight and abs(de_f) > thr and abs(steer_rate) <= rate_max:  # a new verdict with the steering at rest
         # braking (a_x < 0) with de > 0: the side forces hold a moment to the left, so the right side brakes
         # harder - the left is the low side; driving, the other way round
         return de_f, 0.0, (1.0 if de_f * ax < 0.0 else -1.0)
-    if straight and side != 0.0 and abs(de_f) >= keep:  # still imbalanced: the verdict stands, its age too
+    same = side == (1.0 if de_f * ax < 0.0 else -1.0)
+    if straight and same and abs(de_f) >= keep:  # still imbalanced that way: the verdict stands, its age too
         return de_f, age, side
     age += dt
     return de_f, age, (side if age <= hold_s else 0.0)

@@ -12,15 +12,16 @@ from mufric_ecu.reference import kernels as ref
 
 L = 2.578  # BMW 320i wheelbase, m
 ARGS = dict(wheelbase=L, k=0.02, thr=math.radians(0.12), keep=math.radians(0.06), ax_min=1.0, ay_max=1.0,
-            hold_s=0.3, v_min=2.0)
+            rate_max=0.026, hold_s=0.3, v_min=2.0)
 
 
-def _run(fn, steps):
+def _run(fn, steps, steer_rate=0.0):
     de, age, side = 0.0, 1e9, 0.0
     out = []
     for delta, r, vx, ax, ay, dt, ok in steps:
-        de, age, side = fn(de, age, side, delta, r, vx, ax, ay, ARGS["wheelbase"], dt, ARGS["k"], ARGS["thr"],
-                           ARGS["keep"], ARGS["ax_min"], ARGS["ay_max"], ARGS["hold_s"], ARGS["v_min"], ok)
+        de, age, side = fn(de, age, side, delta, r, vx, ax, ay, steer_rate, ARGS["wheelbase"], dt, ARGS["k"],
+                           ARGS["thr"], ARGS["keep"], ARGS["ax_min"], ARGS["ay_max"], ARGS["rate_max"],
+                           ARGS["hold_s"], ARGS["v_min"], ok)
         out.append((de, age, side))
     return np.array(out)
 
@@ -45,6 +46,14 @@ def test_names_the_low_side_of_a_split_stop(left_low):
     got = _run(yawsplit_update, _split_stop(left_low))
     assert np.all(got[:500, 2] == 0.0), "a uniform road's straight stop is no split"
     assert np.all(got[800:, 2] == (1.0 if left_low else -1.0))
+
+
+def test_no_new_verdict_while_the_steering_moves():
+    """A lane change's yaw lags its steering: with the steering turning faster than rate_max no side is named
+    (a verdict already standing is kept by its own rule)."""
+    got = _run(yawsplit_update, _split_stop(True), steer_rate=0.05)
+    assert np.all(got[:, 2] == 0.0)
+    assert _run(yawsplit_update, _split_stop(True), steer_rate=0.02)[-1, 2] == 1.0
 
 
 def test_traction_names_the_other_side():
@@ -74,15 +83,25 @@ def test_the_verdict_outlives_the_rising_threshold_while_braking_and_then_is_hel
     assert got[-1, 2] == 1.0
     de, age, side = got[-1]
     for _ in range(100):  # still braking, threshold now 1 deg (above the 0.3 deg imbalance): the verdict stands
-        de, age, side = yawsplit_update(de, age, side, math.radians(0.3), 0.0, 10.0, -6.0, 0.0, L, 1e-3, 0.02,
-                                        math.radians(1.0), ARGS["keep"], 1.0, 1.0, 0.3, 2.0, True)
+        de, age, side = yawsplit_update(de, age, side, math.radians(0.3), 0.0, 10.0, -6.0, 0.0, 0.0, L, 1e-3, 0.02,
+                                        math.radians(1.0), ARGS["keep"], 1.0, 1.0, 0.026, 0.3, 2.0, True)
     assert side == 1.0 and age == 0.0
     n = 0
     while side != 0.0:  # the brake released: held for hold_s
-        de, age, side = yawsplit_update(de, age, side, math.radians(0.3), 0.0, 10.0, 0.0, 0.0, L, 1e-3, 0.02,
-                                        ARGS["thr"], ARGS["keep"], 1.0, 1.0, 0.3, 2.0, True)
+        de, age, side = yawsplit_update(de, age, side, math.radians(0.3), 0.0, 10.0, 0.0, 0.0, 0.0, L, 1e-3, 0.02,
+                                        ARGS["thr"], ARGS["keep"], 1.0, 1.0, 0.026, 0.3, 2.0, True)
         n += 1
     assert n == pytest.approx(300, abs=2)
+
+
+def test_a_verdict_whose_sign_flips_is_not_kept():
+    """Braking with the left named low (de > 0): when de turns negative (a lane change's other half) the keep
+    branch does not hold the old side; the hold runs out and the right may be named in its turn."""
+    de, age, side = math.radians(0.4), 0.0, 1.0
+    for _ in range(400):
+        de, age, side = yawsplit_update(de, age, side, math.radians(-0.1), 0.0, 20.0, -6.0, 0.0, 0.0, L, 1e-3, 0.02,
+                                        math.radians(0.3), ARGS["keep"], 1.0, 1.0, 0.026, 0.3, 2.0, True)
+    assert side == 0.0 and age > 0.3
 
 
 def test_a_bend_and_zero_excitation_are_no_split():
@@ -128,3 +147,67 @@ def test_without_it_the_low_side_reads_high(split_run):
     assert fh_on == 0, f"false-high events with the detector: {fh_on}"
     assert on["wheels"]["fl"]["n_valid"] + on["wheels"]["fr"]["n_valid"] < off["wheels"]["fl"]["n_valid"] + \
         off["wheels"]["fr"]["n_valid"]
+
+
+def test_the_step_matches_the_reference_while_it_fires(tmp_path):
+    """The step and the readable reference on a split stop without torques, sample by sample, with the detector
+    firing (the synthetic drives of tests/estimation steer the kinematic angle: there it never fires)."""
+    from mufric_ecu.config.inputs import IN_TQ_FL, N_INPUTS
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.estimation import layout as Lay
+    from mufric_ecu.estimation.estimator import Estimator
+    from mufric_ecu.reference.estimator import ReferenceEstimator
+    from mufric_ecu.sim.randomize import suite_run
+    from mufric_ecu.sim.run import simulate
+    from mufric_ecu.sim.tire import BMW_320I_TIRE
+
+    v = load_vehicle()
+    run = suite_run(102, v, BMW_320I_TIRE)
+    res = simulate(run.scenario, v, draw=run.draw)
+    est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10_000_000, np.int64))
+    ref = ReferenceEstimator(est.params)
+    fired = 0
+    for k in range(0, 4000):
+        t = 1_000_000_000 + k * 1_000_000
+        u = res.inputs[k].copy()
+        u[IN_TQ_FL:IN_TQ_FL + 4] = np.nan  # no wheel torques
+        ut = np.full(N_INPUTS, t, np.int64)
+        f1 = est.step(t, u, ut)
+        f2, out, _ = ref.step(t, u, ut)
+        assert f1 == f2, k
+        assert np.array_equal(np.isnan(est.out), np.isnan(out)), k
+        m = ~np.isnan(out)
+        assert np.allclose(est.out[m], out[m], rtol=1e-9, atol=1e-9), k
+        side = est.state.f[Lay.SF_X + Lay.X_YS_SIDE]
+        assert side == ref.ys[2], k
+        fired += side != 0.0
+    assert fired > 500, f"the detector fired on {fired} samples only: this test would not see it broken"
+
+
+def test_a_lane_change_under_braking_on_one_road_is_no_split(tmp_path):
+    """90 km/h, a 20 deg steering-wheel sine at 0.5 Hz while braking with ABS on a uniform 0.5 road, no torques:
+    the transient's side forces are not a split (a cold review's case; before the understeer allowance scaled
+    with the braking's share of the tire, the detector fired for about a second)."""
+    from mufric_ecu.config.inputs import IN_TQ_FL, N_INPUTS
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.estimation import layout as Lay
+    from mufric_ecu.estimation.estimator import Estimator
+    from mufric_ecu.sim.randomize import _ld
+    from mufric_ecu.sim.run import simulate
+    from mufric_ecu.sim.scenario import scenario_from_dict
+
+    v = load_vehicle()
+    d = {"duration_s": 6, "initial": {"speed_kmh": 90, "lead_in_s": 1.0}, "road": {"mu": 0.5},
+         "driver": {"steer_sine": {"amplitude_deg": 20.0, "frequency_hz": 0.5, "start_s": 1.5, "cycles": 1},
+                    "brake_torque_nm": [[1.0, 0], [1.2, 4000]], "abs": True}}
+    res = simulate(scenario_from_dict(_ld(d, "lc"), "lc"), v)
+    est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10_000_000, np.int64))
+    braking = 0
+    for k in range(res.inputs.shape[0]):
+        t = 1_000_000_000 + k * 1_000_000
+        u = res.inputs[k].copy()
+        u[IN_TQ_FL:IN_TQ_FL + 4] = np.nan
+        est.step(t, u, np.full(N_INPUTS, t, np.int64))
+        assert est.state.f[Lay.SF_X + Lay.X_YS_SIDE] == 0.0, f"fired at {k} ms"
+        braking += est.state.f[Lay.V_AX_OBS] < -2.0
+    assert braking > 2000  # it did brake through the manoeuvre

@@ -64,6 +64,35 @@ def test_excited_share_counts_after_half_a_second_of_each_interval():
     assert c["n_exc_valid"] == 300
 
 
+def test_an_abs_dip_does_not_restart_the_onset_but_a_pause_does():
+    s = _series(n=4000, util=0.0)
+    w = s["wheels"]["fl"]
+    w["util"][1000:3000] = 0.7 * 0.8
+    w["util"][1600:1630] = 0.0  # a 30 ms ABS dip: the interval goes on
+    assert run_counts(s, "braking")["n_exc"] == 1500 - 30
+    w["util"][1600:1800] = 0.0  # a 200 ms pause: a new interval, its own 0.5 s left out
+    assert run_counts(s, "braking")["n_exc"] == 100 + 700
+
+
+def test_the_road_row_is_scored_too():
+    s = _series(truth=0.3, est=0.3, lo=0.25, hi=0.35)
+    t = s["t"]
+    s["road"] = {"t": t, "est": np.full(t.size, 0.5), "lo": np.full(t.size, 0.45), "hi": np.full(t.size, 0.6),
+                 "truth": np.full(t.size, 0.3), "status": np.full(t.size, ST_VALID)}
+    c = run_counts(s, "braking")
+    assert c["false_high_events"] == 0 and c["road_false_high_events"] == 1
+    s["road"]["status"][:] = ST_NOT_OBSERVABLE
+    s["road"]["hi"][:] = 0.1  # an upper bound 0.2 under the truth on a NOT_OBSERVABLE road row
+    c = run_counts(s, "braking")
+    assert c["road_false_high_events"] == 0 and c["road_false_low_events"] == 1
+
+
+def test_a_lower_bound_above_the_truth_on_a_not_observable_output_is_reported():
+    s = _series(status=ST_NOT_OBSERVABLE, truth=0.3, lo=0.45, hi=1.3, est=np.nan)
+    c = run_counts(s, "braking")
+    assert c["false_high_events"] == 0 and c["false_high_events_bounded"] == 1
+
+
 def test_false_high_inside_the_step_window_is_counted_apart():
     s = _series(n=3000, truth=0.8, est=0.8, lo=0.7, hi=0.9)
     w = s["wheels"]["fl"]
@@ -111,7 +140,7 @@ def test_pool_and_check():
     p = pool([a, b, {"seed": 3, "error": "boom"}])
     assert p["runs"] == 3 and p["runs_failed"] == 1
     assert p["cruise_not_observable_share"] == 1.0
-    assert p["valid_p95_abs_err"] == pytest.approx(0.031, abs=1.1e-3)
+    assert 0.030 <= p["valid_p95_abs_err"] <= 0.030 + 0.001 + 1e-12  # every error 0.03: at most one bin high
     assert p["valid_coverage"] == 1.0 and p["valid_mean_bound_width"] == pytest.approx(0.2)
     res = {r["name"]: r for r in check(p, [{"metric": "valid_p95_abs_err", "max": 0.05},
                                            {"metric": "step_settling_max_s", "max": 0.3},
@@ -138,6 +167,15 @@ def test_the_split_is_checked(tmp_path):
     p.write_text("suites:\n  randomised: {test: [5, 20]}\n  targets: [{metric: x, max: 1}]\n")
     with pytest.raises(ConfigError, match="unknown suite"):
         load_suites(p)
+    p.write_text("suites:\n  randomized: {test: [5, 20], subset: [0, 7]}\n  targets: [{metric: x, max: 1}]\n")
+    with pytest.raises(ConfigError, match="inside the test"):
+        load_suites(p)
+    p.write_text("suites:\n  randomized: {test: [5, 20]}\n  targets: []\n")
+    with pytest.raises(ConfigError, match="targets"):
+        load_suites(p)
+    spec = suites["randomized"]
+    res = {r["name"]: r for r in check(pool([]), spec.targets)}
+    assert not res["steps_excited"]["pass"], "a split that measured no friction step must not pass settling"
 
 
 def _same(a: dict, b: dict):
