@@ -5,8 +5,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-pytest.importorskip("vehiclemodels")
+import vehiclemodels  # noqa: E402, F401  (a test extra, pyproject [test]: absent, the install is broken)
 
 from mufric_ecu.config.inputs import IN_AY, IN_STEER_DEG, IN_TQ_FL, IN_W_FL, IN_YAW_RATE  # noqa: E402
 from mufric_ecu.config.vehicle import load_vehicle  # noqa: E402

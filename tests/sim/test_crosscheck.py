@@ -1,8 +1,7 @@
 """The plant against CommonRoad's multi-body model (BMW 320i): RMS agreement within the issue's bounds."""
 
 import pytest
-
-pytest.importorskip("vehiclemodels")
+import vehiclemodels  # noqa: F401  (a test extra, pyproject [test]: absent, the install is broken)
 
 from mufric_ecu.sim.crosscheck import BOUNDS, CASES, compare_all  # noqa: E402
 

@@ -18,8 +18,6 @@ from mufric_ecu.sim.tire import (
     tire_vector,
 )
 
-vm = pytest.importorskip("vehiclemodels")
-
 
 def _their_tire():
     from vehiclemodels.parameters_vehicle2 import parameters_vehicle2
