@@ -147,7 +147,7 @@ def _hist_quantile(h, bin_w: float, q: float) -> float | None:
     return (k + 1) * bin_w  # the bin's upper edge: never below the quantile
 
 
-def _step_times(truth: np.ndarray, t: np.ndarray, thr: float = MARGIN) -> list[int]:
+def _step_times(truth: np.ndarray, thr: float = MARGIN) -> list[int]:
     return [int(i + 1) for i in np.flatnonzero(np.abs(np.diff(truth)) > thr)]
 
 
@@ -197,7 +197,7 @@ def run_counts(series: dict, kind: str) -> dict:
         c["false_low_events"] += _events(bnd & (hi < tr - MARGIN))
         answered = valid | (st == ST_DEGRADED)
         high = answered & ((lo > tr + MARGIN) | (est > tr + MARGIN))
-        steps = _step_times(tr, t)
+        steps = _step_times(tr)
         near = np.zeros(t.size, bool)
         for k in steps:
             near[k:k + int(round(STEP_WINDOW_S * rate)) + 1] = True
@@ -220,7 +220,7 @@ def run_counts(series: dict, kind: str) -> dict:
         tr_t = road["t"]
         near = np.zeros(tr_t.size, bool)
         r_rate = (tr_t.size - 1) / max(tr_t[-1] - tr_t[0], 1e-9) if tr_t.size > 1 else 1.0
-        for k in _step_times(tr, tr_t):
+        for k in _step_times(tr):
             near[k:k + int(round(STEP_WINDOW_S * r_rate)) + 1] = True
         answered = (st == ST_VALID) | (st == ST_DEGRADED)
         c["road_false_high_events"] = _events(answered & ((lo > tr + MARGIN) | (est > tr + MARGIN)) & ~near)
@@ -412,7 +412,8 @@ def _fmt(v, spec="{:.3f}") -> str:
 def write_suite_report(report: dict, out_dir, plots: bool = True) -> Path:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "report.json").write_text(json.dumps(report, indent=1, default=_json_default))
+    # a step that never settled pools as inf: JSON has no infinity, the file says null (summary.md: "inf")
+    (out / "report.json").write_text(json.dumps(_finite(report), indent=1, default=_json_default, allow_nan=False))
     p = report["pooled"]
     lines = [f"# suite {report['suite']} ({report['plant']} plant), {report['split']} split, seeds "
              f"{report['seeds'][0]}-{report['seeds'][-1]}: {p['runs']} runs, {p['runs_failed']} failed", "",
@@ -439,13 +440,22 @@ def write_suite_report(report: dict, out_dir, plots: bool = True) -> Path:
     return out
 
 
+def _finite(o):
+    """``o`` with every non-finite float as None (strict JSON)."""
+    if isinstance(o, dict):
+        return {k: _finite(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_finite(v) for v in o]
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    return o
+
+
 def _json_default(o):
     if isinstance(o, np.ndarray):
-        return o.tolist()
+        return _finite(o.tolist())
     if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, float) and math.isinf(o):
-        return None
+        return _finite(o.item())
     raise TypeError(f"not JSON: {type(o).__name__}")
 
 

@@ -199,7 +199,7 @@ def test_a_local_pool_gives_the_in_process_results():
 
 
 def test_a_dask_cluster_gives_the_in_process_results():
-    distributed = pytest.importorskip("dask.distributed")  # a test extra: absent only on a broken install
+    from dask import distributed  # a test extra (pyproject [test]): absent, the install is broken - a failure
     seeds = [1001]
     here = run_seed("project", seeds[0])
     seen = []
@@ -241,3 +241,22 @@ def test_the_subset_meets_its_targets_but_the_listed_misses(subsets, name):
     assert not new, "targets newly missed (regressions):\n" + "\n".join(f"{m} = {value[m]}" for m in new)
     assert not worse, "known misses beyond their bounds (regressions):\n" + "\n".join(worse)
     assert not fixed, "targets now met: delete them from fixtures/known_misses.yaml:\n" + "\n".join(fixed)
+
+
+def test_the_report_is_strict_json_with_a_step_that_never_settled(tmp_path):
+    import json
+
+    from mufric_ecu.offline.suite import suite_report, write_suite_report
+
+    spec = load_suites(TARGETS)["randomized"]
+    b = {"seed": 2, "plant": "project", "kind": "friction_step", "torques": "none", "name": "x", "note": "",
+         "similarity": False,
+         "factors": {}, "oracle": {}, "wall_s": 0.1,
+         "counts": {**run_counts(_series(est=0.83, util=0.7), "friction_step"), "steps": [{"settling_s": None}]}}
+    rep = suite_report(spec, "test", [2], [b])
+    assert rep["pooled"]["step_settling_max_s"] == math.inf
+    out = write_suite_report(rep, tmp_path, plots=False)
+    text = (out / "report.json").read_text()
+    assert "Infinity" not in text and "NaN" not in text
+    assert json.loads(text)["pooled"]["step_settling_max_s"] is None
+    assert "| step_settling_max_s | inf |" in (out / "summary.md").read_text()
