@@ -1,4 +1,4 @@
-/* ported-source-hash: 509821eb3a36d688 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 2f72d80d315592d1 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -578,6 +578,35 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                     if (moved) sc[S_TQU + i] = 2.0 * p[P_TQ_TOL] * (fabs(sc[S_FTQ + i]) + sc[S_FZI + i] / fz_s * abs_s);
                 }
         }
+    }
+    /* kernels/corner.py roll_share: without torques, a free-rolling axle in traction carries no drive force */
+    if (n_tq <= 0 && p[P_ROLL_SHARE] != 0.0 && core && vx > p[P_VMIN]) {
+        double k_free = pmax(p[P_ROLL_FREE], p[P_VX_ERR] / vx), f_s = 0.0, fz_d = 0.0, *kap = sc + S_KAP;
+        int n_on = 0, n_free = 0, n_drive = 0;
+        for (int i = 0; i < 4; i++) {
+            kap[i] = NAN;
+            if (ok_w[i]) {
+                double x_axle = i < 2 ? p[P_LF] : -p[P_LR], d_i = i < 2 ? delta : 0.0;
+                double vlat = vy + x_axle * rr, al = d_i - atan(vlat / pmax(fabs(vx), p[P_VMIN]));
+                double V = sqrt(vx * vx + vlat * vlat), vw = pmax(V * cos(al), p[P_VMIN]);
+                kap[i] = p[P_R] * u[IN_W_FL + i] / vw - 1.0;
+            }
+            sc[S_RSON + i] = sc[S_LOADED + i];
+            sc[S_TQU + i] = 0.0;
+            if (sc[S_RSON + i] != 0.0) {
+                n_on++;
+                f_s += p[P_MC + i] * sc[S_AXW + i];
+                if (fabs(kap[i]) <= k_free) n_free++;
+                else if (kap[i] >= ROLL_DRIVE_RATIO * k_free) { n_drive++; fz_d += sc[S_FZI + i]; }
+            }
+        }
+        if (f_s > 0.0 && n_free >= 2 && n_drive >= 1 && n_free + n_drive == n_on && fz_d > 0.0)
+            for (int i = 0; i < 4; i++)
+                if (sc[S_RSON + i] != 0.0) {
+                    double f_new = kap[i] >= ROLL_DRIVE_RATIO * k_free ? f_s * sc[S_FZI + i] / fz_d : 0.0;
+                    sc[S_TQU + i] = pmax(f_new - p[P_MC + i] * sc[S_AXW + i], 0.0);
+                    sc[S_AXW + i] = f_new / p[P_MC + i];
+                }
     }
     int gate_car = core && vx > p[P_VMIN] && !spinning;
     x[X_DROP_S] += dt;

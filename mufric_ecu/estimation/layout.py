@@ -23,8 +23,8 @@ ROAD = 4
  P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
  P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW,
  P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS, P_STEER_UNC0,
- P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD) = range(83)
-N_P_SCALARS = 83
+ P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD, P_ROLL_SHARE, P_ROLL_FREE) = range(85)
+N_P_SCALARS = 85
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -99,10 +99,11 @@ SCRATCH_FIELDS = (
     ("S_AXW", (4,)), ("S_AYW", (4,)), ("S_FZI", (4,)), ("S_LOADED", (4,)),  # (9)/(13)-(14) wheel frame, F_z
     ("S_WIN", (4,)), ("S_FTQIN", (4,)), ("S_FTQ", (4,)), ("S_TQON", (4,)),  # wheel speeds, torque forces raw/filtered
     ("S_TQC", (4,)), ("S_TQU", (4,)),  # torque_share's shared forces and their uncertainty (N)
+    ("S_KAP", (4,)), ("S_RSON", (4,)),  # roll_share's slip ratios and the wheels it may share among
 )
 SCRATCH_OFF, N_SCRATCH = _offsets(SCRATCH_FIELDS)
 (S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW, S_LIN, S_SIG, S_U, S_TRANS, S_AXW, S_AYW, S_FZI,
- S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU) = (SCRATCH_OFF[n][0] for n, _ in SCRATCH_FIELDS)
+ S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU, S_KAP, S_RSON) = (SCRATCH_OFF[n][0] for n, _ in SCRATCH_FIELDS)
 _check_names(globals(), SCRATCH_OFF)
 
 # --- the step's values between its stages (state.v): one float each, flags as 1.0 / 0.0 ------------------

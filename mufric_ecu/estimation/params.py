@@ -72,6 +72,8 @@ from .layout import (
     P_PHI_MIN,
     P_PMAX,
     P_R,
+    P_ROLL_FREE,
+    P_ROLL_SHARE,
     P_SIDESLIP_MAX,
     P_SIGMA_PEAK,
     P_SLIDE_R_MAX,
@@ -110,8 +112,6 @@ from .tunables import estimator_config
 
 log = logging.getLogger(__name__)
 
-W_NN_TRAINED = 0.5  # share of the network in the fused estimate when a trained model is loaded
-
 
 # estimator tunables (estimation/tunables.py) copied as they are, and time constants turned into gains
 # (lambda and the GE gains are per 1 kHz sample: build_params converts them for the cycle rate)
@@ -133,7 +133,8 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_SLIDE_R_MAX, "slide_yaw_rate_max_radps"), (P_SLIDE_WINDOW, "slide_window_s"),
            (P_STEADY_RATIO, "steady_ratio"), (P_VX_ERR, "vx_err_mps"), (P_ATT_ALIGN, "att_align_s"),
            (P_GYRO_BIAS, "gyro_bias_max_radps"), (P_YS_AX_MIN, "split_yaw_ax_min_mps2"),
-           (P_YS_AY_MAX, "split_yaw_ay_max_mps2"), (P_YS_HOLD, "split_yaw_hold_s"))
+           (P_YS_AY_MAX, "split_yaw_ay_max_mps2"), (P_YS_HOLD, "split_yaw_hold_s"),
+           (P_ROLL_SHARE, "roll_share"), (P_ROLL_FREE, "roll_free_slip"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"), (P_YS_K, "tau_split_yaw_s"))
@@ -202,7 +203,7 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     if timeout_ns is None:
         timeout_ns = np.full(N_INPUTS, 10 * 1_000_000_000 // cycle_hz, dtype=np.int64)
     nn, shape, trained = _network(e, vehicle.name)
-    p[P_W_NN] = W_NN_TRAINED if trained else 0.0
+    p[P_W_NN] = vals["nn_weight"] if trained else 0.0
     still = np.zeros(N_INPUTS, np.int64) if still_timeout_ns is None else np.asarray(still_timeout_ns, np.int64)
     return new_params(p, lpf, dlpf, arx, np.array(INPUT_LIMITS), nn, np.asarray(timeout_ns, dtype=np.int64),
                       np.array(shape, np.int64), still)

@@ -33,6 +33,7 @@ from ..kernels.corner import (
     corner_accel,
     effective_planar,
     load_transfer,
+    roll_share,
     steer_rotate,
     torque_share,
     wheel_torque_force,
@@ -63,6 +64,7 @@ YS_STEER_RATE = 0.026
 # takes 0.3 s to it): the wheel signal restarted at speed (a spliced log, a gateway or ECU restart) and the
 # velocity observer starts again from the wheels, as at power-on, instead of reading the whole difference as slip
 RESTART_JUMP_MPS = 3.0
+ROLL_DRIVE_RATIO = 3.0  # roll_share: a driven wheel slips forward by at least this times the free-rolling band
 
 
 @njit(inline="always")
@@ -474,6 +476,20 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
     if n_tq < 0:
         sf[L.V_FAULTS] = np.int64(sf[L.V_FAULTS]) | C.F_TORQUE_IMPLAUSIBLE
     sf[L.V_NTQ] = n_tq
+    if n_tq <= 0 and pf[p + L.P_ROLL_SHARE] != 0.0 and core and vx > pf[p + L.P_VMIN]:
+        # no torques to tell the wheels' forces apart: a free-rolling axle in traction carries none (roll_share)
+        for i in range(4):
+            kap = math.nan
+            if sf[L.V_OK_W0 + i] != 0.0:
+                kap, _ = slip_compute(vx, sf[L.V_VY], sf[L.V_RR], u[inputs.IN_W_FL + i], pf[p + L.P_R],
+                                      pf[p + L.P_LF] if i < 2 else -pf[p + L.P_LR], delta if i < 2 else 0.0,
+                                      pf[p + L.P_VMIN])
+            sf[sc + L.S_KAP + i] = kap
+            sf[sc + L.S_RSON + i] = sf[sc + L.S_LOADED + i]
+        roll_share(sf[sc + L.S_AXW:sc + L.S_AXW + 4], pf[p + L.P_MC:p + L.P_MC + 4], sf[sc + L.S_FZI:sc + L.S_FZI + 4],
+                   sf[sc + L.S_KAP:sc + L.S_KAP + 4], sf[sc + L.S_RSON:sc + L.S_RSON + 4],
+                   max(pf[p + L.P_ROLL_FREE], pf[p + L.P_VX_ERR] / vx), ROLL_DRIVE_RATIO,
+                   sf[sc + L.S_TQU:sc + L.S_TQU + 4])
 
 
 @njit(inline="always")

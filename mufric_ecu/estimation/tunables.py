@@ -109,6 +109,12 @@ SCALARS = {
     "torque_share": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the 6-DoF force is shared between the "
                      "wheels by the differences of their own forces (T - J dw/dt) / R, not by load as (9)/(13) do "
                      "(split friction: the low side was credited with the axle's mean); 0: by load"),
+    "roll_share": (1.0, 0.0, 1.0, "1: without wheel torques, in traction with a free-rolling axle (its wheels' "
+                   "|kappa| <= roll_free_slip, the others slipping forward by 3 x that) the 6-DoF force goes to the "
+                   "slipping wheels by load, none to the rolling ones (kernels/corner.py roll_share; the lower bound "
+                   "stays on the load share); 0: by load as (9)/(13)"),
+    "roll_free_slip": (0.003, 0.0, 0.1, "a wheel whose slip ratio is within this (or the velocity observer's error "
+                       "vx_err_mps over v_x, if larger) rolls freely (roll_share)"),
     "wheel_inertia_kgm2": (1.7, 0.0, 100.0, "spin inertia J of a wheel with its brake disc and drive shaft, for "
                            "(T - J dw/dt) / R (CommonRoad BMW 320i I_y_w)"),
     "torque_lock_ratio": (0.5, 0.0, 1.0, "a wheel turning slower than this share of v_x is locked: its brake torque is "
@@ -121,6 +127,8 @@ SCALARS = {
                        "method's within this share of it (at least of 0.2 x the load: the torques carry drag and "
                        "rolling resistance too; the fixtures' mismatch reaches 0.59 of that): a wrong sign or scale "
                        "in the profile would invert the wheels' differences (fault F_TORQUE_IMPLAUSIBLE)"),
+    "nn_weight": (0.5, 0.0, 1.0, "the share of Song's network in a wheel's estimate where it answers (a trained "
+                  "model loaded; else 0)"),
     "nn_input_margin": (0.1, 0.0, 10.0, "Song's network answers only for inputs inside its training range widened by "
                         "this share of the half-range (normalised |x| <= 1 + margin): outside it extrapolates"),
     "steady_ratio": (2.0, 1.0, 100.0, "a wheel is off its force curve's steady state, neither observed nor bounded "

@@ -123,3 +123,44 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c, unc):
             if moved:
                 unc[i] = 2.0 * tol * (abs(f_tq[i]) + fz[i] / fz_s * abs_s)
     return n
+
+
+@njit
+def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, unc):
+    """Without wheel torques: in traction, a free-rolling axle carries no drive force, in place (beyond the papers).
+
+    (9)/(13)-(14) give every corner the body's acceleration by load: pulling away on a rear-driven car the rears were
+    credited with their load share of the force, about half of what they gave, and the front wheels with the rest,
+    which they did not give (randomised suite: the rears' utilisation read 0.18 on a tire using 0.40 of its load,
+    their estimate the same). A wheel turning with the car, |kappa| <= ``k_free``, is rolling (its drag and rolling
+    resistance a few hundredths of its load); when the set ``on`` drives forward (its 6-DoF force sum_on m a_x > 0),
+    at least two of its wheels roll and every other one slips forward by at least ``ratio`` k_free, the set's force
+    goes to the slipping wheels by load and none to the rolling ones. Braking is left to the load share: every wheel
+    brakes, and the wheel the velocity observer follows reads no slip while it does. A lower bound rests on the load
+    share still: ``unc`` (4,) receives the force a wheel gained (N; 0 elsewhere), which the fusion takes off its
+    lower bound. kappa (4,): the wheels' slip ratios (NaN: not known, the set then changes nothing). Returns the
+    number of wheels the force went to (0: nothing changed)."""
+    f_s = 0.0
+    n_on = 0
+    n_free = 0
+    n_drive = 0
+    fz_d = 0.0
+    for i in range(4):
+        unc[i] = 0.0
+        if on[i] != 0.0:
+            n_on += 1
+            f_s += m_c[i] * ax_w[i]
+            k = kappa[i]
+            if abs(k) <= k_free:
+                n_free += 1
+            elif k >= ratio * k_free:
+                n_drive += 1
+                fz_d += fz[i]
+    if not (f_s > 0.0) or n_free < 2 or n_drive < 1 or n_free + n_drive != n_on or not (fz_d > 0.0):
+        return 0
+    for i in range(4):
+        if on[i] != 0.0:
+            f_new = f_s * fz[i] / fz_d if kappa[i] >= ratio * k_free else 0.0
+            unc[i] = max(f_new - m_c[i] * ax_w[i], 0.0)
+            ax_w[i] = f_new / m_c[i]
+    return n_drive

@@ -249,6 +249,13 @@ class ReferenceEstimator:
         ax_new, n_tq, tq_unc = K.torque_share([q[1] for q in planar], p[L.P_MC:L.P_MC + 4], [q[3] for q in planar],
                                               f_tq, tq_on, p[L.P_TQ_TOL], p[L.P_TQ_SUM_TOL], p[L.P_TQ_SUM_FLOOR])
         faults |= C.F_TORQUE_IMPLAUSIBLE if n_tq < 0 else 0
+        if n_tq <= 0 and p[L.P_ROLL_SHARE] != 0 and core and self.vx > p[L.P_VMIN]:
+            # no torques: a free-rolling axle in traction carries no drive force (step.py, kernels/corner.py)
+            kap = [K.slips(self.vx, self.vy, r, u[IN_W_FL + i], p[L.P_R], p[L.P_LF] if i < 2 else -p[L.P_LR],
+                           delta if i < 2 else 0.0, p[L.P_VMIN])[0] if ok_w[i] else math.nan for i in range(4)]
+            ax_new, _, tq_unc = K.roll_share(ax_new, p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], kap,
+                                             [q[4] for q in planar], max(p[L.P_ROLL_FREE], p[L.P_VX_ERR] / self.vx),
+                                             3.0)  # step.py ROLL_DRIVE_RATIO
         for i in range(4):
             planar[i][1] = ax_new[i]
         for i in range(4):
