@@ -1,4 +1,4 @@
-/* ported-source-hash: 2f72d80d315592d1 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 86630319afc01fae (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -624,6 +624,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             if (restart) lin_lp[2 * i] = NAN;
             ge_update(ge + 2 * i, phi_reg, axw, ayw, p[P_GE_X], p[P_GE_Y], p[P_PHI_MIN]);
         }
+        sc[S_RST + i] = restart ? 1.0 : 0.0;
         double mux = rls[3 * i], muy = rls[3 * i + 1];
         double mu_use = sqrt(mux * mux + muy * muy);
         double x_axle = i < 2 ? p[P_LF] : -p[P_LR];
@@ -714,6 +715,19 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         else exc_s[i] = eps >= p[P_EPS_MIN] ? exc_s[i] + p[P_DT] : 0.0;
         if (exc_s[i] < p[P_EXC_DWELL]) eps = 0.0;
         if (!aligned) { eps = 0.0; lin = 0.0; }  /* the gravity in the accelerations not yet known */
+        /* kernels/fusion.py peak_track: the peak this excited episode passed */
+        {
+            double *pk = sf + SF_PEAK + 2 * i, un = sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]);
+            int rs = sc[S_RST + i] != 0.0;
+            if (fin(un)) {
+                pk[0] = (rs || !fin(pk[0])) ? un : pk[0] + pmin(p[P_PEAK_K], 1.0) * (un - pk[0]);
+                if (!(exc_s[i] > 0.0 && aligned)) pk[1] = NAN;
+                else if (rs || !fin(pk[1])) pk[1] = pk[0];
+                else pk[1] = pmax(pk[0], pk[1] - p[P_PEAK_FALL]);
+            }
+        }
+        double mu_a = o[O_MU_A];
+        if (p[P_PEAK] != 0.0 && fin(sf[SF_PEAK + 2 * i + 1]) && fin(mu_a)) mu_a = pmax(mu_a, sf[SF_PEAK + 2 * i + 1]);
         /* split friction across the axle: this wheel slips far more than its partner */
         int shared = n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0;
         int split = !shared &&
@@ -726,7 +740,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (split) { eps = 0.0; held[i] = NAN; }  /* lower friction than its partner: no held value */
         double mu, lo, hi, held_mu;
         int st, observed;
-        fusion_wheel(sc[S_U + i], eps, o[O_MU_A], lin, sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
+        fusion_wheel(sc[S_U + i], eps, mu_a, lin, sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
                      degraded, held[i], age, p, p[P_UTIL_MARGIN] + e_att, p[P_HI_UTIL] + e_att, &mu, &lo, &hi, &st,
                      &held_mu, &observed);
         if (split || !aligned) lo = 0.0;

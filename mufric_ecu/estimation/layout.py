@@ -23,8 +23,9 @@ ROAD = 4
  P_EXC_DWELL, P_NN_MARGIN, P_SPLIT_RATIO, P_SPLIT_LIN, P_XFACTOR_STATIC, P_A_TOL, P_KVF, P_DROP_DELTA, P_DROP_HOLD,
  P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW,
  P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS, P_STEER_UNC0,
- P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD, P_ROLL_SHARE, P_ROLL_FREE) = range(85)
-N_P_SCALARS = 85
+ P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD, P_ROLL_SHARE, P_ROLL_FREE,
+ P_PEAK, P_PEAK_K, P_PEAK_FALL) = range(88)
+N_P_SCALARS = 88
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -100,10 +101,12 @@ SCRATCH_FIELDS = (
     ("S_WIN", (4,)), ("S_FTQIN", (4,)), ("S_FTQ", (4,)), ("S_TQON", (4,)),  # wheel speeds, torque forces raw/filtered
     ("S_TQC", (4,)), ("S_TQU", (4,)),  # torque_share's shared forces and their uncertainty (N)
     ("S_KAP", (4,)), ("S_RSON", (4,)),  # roll_share's slip ratios and the wheels it may share among
+    ("S_RST", (4,)),  # per wheel: 1.0 where the friction-drop detector restarted the fast utilisation this cycle
 )
 SCRATCH_OFF, N_SCRATCH = _offsets(SCRATCH_FIELDS)
 (S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW, S_LIN, S_SIG, S_U, S_TRANS, S_AXW, S_AYW, S_FZI,
- S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU, S_KAP, S_RSON) = (SCRATCH_OFF[n][0] for n, _ in SCRATCH_FIELDS)
+ S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU, S_KAP, S_RSON, S_RST) = (
+    SCRATCH_OFF[n][0] for n, _ in SCRATCH_FIELDS)
 _check_names(globals(), SCRATCH_OFF)
 
 # --- the step's values between its stages (state.v): one float each, flags as 1.0 / 0.0 ------------------
@@ -124,14 +127,14 @@ N_V = len(VALUE_FIELDS)
 
 SH_LPF_C, SH_DLPF_C, SH_ARX_C = (N_LPF, 5), (N_RATES, 5), (4, 5)  # biquad and ARX coefficient tables
 SH_LPF_Z, SH_DLPF_Z, SH_ARX_Z = (N_LPF, 3), (N_RATES, 3), (4, 4)  # their states
-SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3)
+SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z, SH_PEAK = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3), (4, 2)
 PF_FIELDS = (("p", (N_P,)), ("lpf", SH_LPF_C), ("dlpf", SH_DLPF_C), ("arx", SH_ARX_C), ("limit", (N_INPUTS,)))
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)), ("still_timeout_ns", (N_INPUTS,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", SH_LPF_Z), ("dlpf", SH_DLPF_Z), ("d_last", (N_RATES,)),
              ("d_raw", (N_RATES,)), ("arx", SH_ARX_Z), ("rls", SH_RLS), ("rls_fast", SH_RLS), ("u_vf", SH_UVF),
              ("ge", SH_GE), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", SH_LINLP),
-             ("exc_s", (4,)), ("w_last", (4,)), ("w_draw", (4,)), ("tq_lpf", SH_TQ_Z), ("scratch", (N_SCRATCH,)),
-             ("v", (N_V,)))
+             ("exc_s", (4,)), ("w_last", (4,)), ("w_draw", (4,)), ("tq_lpf", SH_TQ_Z), ("peak", SH_PEAK),
+             ("scratch", (N_SCRATCH,)), ("v", (N_V,)))
 SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)), ("w_last_t", (4,)))
 PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
 PI_OFF, N_PI = _offsets(PI_FIELDS)
@@ -142,9 +145,9 @@ PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "d
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE, PI_STILL_TIMEOUT = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape", "still_timeout_ns"))
 (SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_UVF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC,
- SF_WLAST, SF_WDRAW, SF_TQLPF, SF_SCRATCH, SF_V) = (
+ SF_WLAST, SF_WDRAW, SF_TQLPF, SF_PEAK, SF_SCRATCH, SF_V) = (
     SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "u_vf", "ge", "held",
-                           "hi_lp", "lin_lp", "exc_s", "w_last", "w_draw", "tq_lpf", "scratch", "v"))
+                           "hi_lp", "lin_lp", "exc_s", "w_last", "w_draw", "tq_lpf", "peak", "scratch", "v"))
 # the values as offsets into the flat float state (the stages read them as sf[V_*])
 V_OFF, _ = _offsets(VALUE_FIELDS)
 (V_DT, V_FAULTS, V_OK_AX, V_OK_AY, V_OK_AZ, V_OK_P, V_OK_Q, V_OK_R, V_OK_ST, V_OK_W0, V_OK_W1, V_OK_W2, V_OK_W3, V_NW,
@@ -195,6 +198,7 @@ class State(NamedTuple):
     w_last: np.ndarray  # float64[4] last wheel-speed sample (its derivative for the torque force)
     w_draw: np.ndarray  # float64[4] held raw wheel angular acceleration
     tq_lpf: np.ndarray  # float64[4, 3] low-pass of the torque forces (T - J dw/dt) / R
+    peak: np.ndarray  # float64[4, 2] peak_track: low-passed utilisation, the episode's peak (NaN outside one)
     scratch: np.ndarray  # float64[N_SCRATCH]
     v: np.ndarray  # float64[N_V] the values between the step's stages (V_* - SF_V)
     d_last_t: np.ndarray  # int64[N_RATES] time of the last gyro sample
@@ -240,6 +244,7 @@ def new_state(p0: float) -> State:
     v["d_last"][:] = np.nan
     v["w_last"][:] = np.nan
     v["tq_lpf"][:] = np.nan
+    v["peak"][:] = np.nan
     v["held"][:] = np.nan
     v["hi_lp"][:] = np.nan
     v["lin_lp"][:] = np.nan

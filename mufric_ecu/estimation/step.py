@@ -39,7 +39,7 @@ from ..kernels.corner import (
     wheel_torque_force,
 )
 from ..kernels.filters import biquad_step, sample_diff
-from ..kernels.fusion import fusion_road, fusion_wheel, split_axle, yawsplit_update
+from ..kernels.fusion import fusion_road, fusion_wheel, peak_track, split_axle, yawsplit_update
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
@@ -527,6 +527,7 @@ def stage_corner_friction(u, pf, sf, out):
             if restart:
                 sf[ll + 2 * i] = math.nan  # the slips' average restarts with the utilisation's
             ge_update(ge, i, phi_reg, axw, ayw, pf[p + L.P_GE_X], pf[p + L.P_GE_Y], pf[p + L.P_PHI_MIN])  # (17)
+        sf[sc + L.S_RST + i] = 1.0 if restart else 0.0
         mux = rls[i, RLS_MUX]
         muy = rls[i, RLS_MUY]
         mu_use = mu_resultant(mux, muy)  # (18)
@@ -623,6 +624,7 @@ def stage_fusion(t_ns, pf, sf, si, out):
     n_tq = np.int64(sf[L.V_NTQ])
     held = L.SF_HELD
     hi_lp = L.SF_HILP
+    pkb = L.SF_PEAK
     exc_s = L.SF_EXC
     held_t = L.SI_HELD_T
     degraded_all = sf[L.V_OK_AZ] == 0.0 or sf[L.V_OK_P] == 0.0 or sf[L.V_OK_Q] == 0.0
@@ -688,6 +690,15 @@ def stage_fusion(t_ns, pf, sf, si, out):
         if not aligned:  # the gravity in the accelerations is not known yet: neither estimate nor bounds
             eps = 0.0
             lin = 0.0
+        # the peak this excited episode passed: past it the inversion reads the sliding friction (peak_track)
+        pk_lp, pk = peak_track(sf[pkb + 2 * i], sf[pkb + 2 * i + 1],
+                               mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1]), pf[p + L.P_PEAK_K],
+                               pf[p + L.P_PEAK_FALL], sf[exc_s + i] > 0.0 and aligned, sf[sc + L.S_RST + i] != 0.0)
+        sf[pkb + 2 * i] = pk_lp
+        sf[pkb + 2 * i + 1] = pk
+        mu_a = out[i, L.O_MU_A]
+        if pf[p + L.P_PEAK] != 0.0 and math.isfinite(pk) and math.isfinite(mu_a):
+            mu_a = max(mu_a, pk)
         # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
         # that slips much more per utilisation than its partner is credited with more than it gives
         # (where the torques share the axle's force its wheels carry their own forces: no guard needed)
@@ -709,7 +720,7 @@ def stage_fusion(t_ns, pf, sf, si, out):
             eps = 0.0
             sf[held + i] = math.nan  # lower friction than its partner (or a drop crossing): what it showed is gone
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
-            sf[sc + L.S_U + i], eps, out[i, L.O_MU_A], lin, sf[sc + L.S_SIG + i], mu_nn,
+            sf[sc + L.S_U + i], eps, mu_a, lin, sf[sc + L.S_SIG + i], mu_nn,
             pf[p + L.P_W_NN], gate_car, degraded, sf[held + i], age, pf[p + L.P_EPS_MIN], pf[p + L.P_MU_LIN_MIN],
             pf[p + L.P_MU_MAX], pf[p + L.P_UTIL_MARGIN] + e_att, pf[p + L.P_HI_UTIL] + e_att, pf[p + L.P_HI_SLIP_REL],
             pf[p + L.P_SLIDE_RATIO], pf[p + L.P_SIGMA_PEAK], pf[p + L.P_HOLD], pf[p + L.P_WIDEN])

@@ -137,6 +137,15 @@ SCALARS = {
                      "reads saturated while the force is gone - or its utilisation (5 ms) above the window's times "
                      "this plus util_margin - a steering reversal: the utilisation lags through zero while the slip "
                      "angle has built up; either inversion reads a low friction (demo_drive)"),
+    "peak_estimate": (0.0, 0.0, 1.0, "1: an excited wheel's estimate is at least the peak utilisation it passed in its "
+                      "excited episode (kernels/fusion.py peak_track: past the force peak the inversion reads the "
+                      "sliding friction); the lower bound stays the utilisation. Off (0) by default: on the "
+                      "randomised calibration split it took the VALID p95 error 0.368 -> 0.300 but the false highs "
+                      "19 -> 74 (the corners' 5 ms utilisation overshoots the road by up to 0.2 in transients; "
+                      "the 0.1 s one, 17 false highs, moved the p95 by 0.001); a rising-branch check is missing"),
+    "tau_peak_s": (0.02, 0.001, 1.0, "peak_track: low-pass of the utilisation whose maximum is the peak passed"),
+    "peak_fall_per_s": (0.5, 0.0, 100.0, "peak_track: the peak passed falls at most this fast (1/s) toward a lower "
+                        "one"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),
     "widen_per_s": (0.1, 0.0, 10.0, "bounds widen at this rate while an estimate is held"),
     "coriolis_paper": (0.0, 0.0, 1.0, "1: add (3)'s velocity x yaw-rate terms (for a derivative-of-velocity input)"),

@@ -182,3 +182,24 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol
         return mu, min(max(lo, mu_t - tol), mu), hi, ST_VALID, TF_ESTIMATE
     mu = min(mu_v, hi) if math.isfinite(mu_v) else mu_v
     return mu, lo_v, hi, st_v, TF_NARROWED
+
+
+@njit
+def peak_track(lp, pk, u_now, k, fall, excited, restart):
+    """(lp, pk): the peak friction a wheel passed in its current excited episode (beyond the papers).
+
+    Past its force peak (ABS cycling, lock-up, spin) a tire's utilisation falls to the sliding friction, and the
+    brush inversion reads that (randomised suite: VALID 0.65 under ABS on a 0.85 road, the averaged utilisation 0.75);
+    the slip sweep passed the peak on its rising branch. ``lp``: the utilisation ``u_now`` (the friction-drop
+    detector's 5 ms one) low-passed with gain ``k``; ``pk``: its maximum over the episode, falling at ``fall`` per
+    cycle (a later, lower peak is the road's now). Outside an episode (``excited`` False) or at a friction drop
+    (``restart``: the drop detector saw the utilisation fall at a saturated tire) the peak starts again from lp.
+    NaN u_now leaves both unchanged; pk is NaN outside an episode."""
+    if not math.isfinite(u_now):
+        return lp, pk
+    lp = u_now if (restart or not math.isfinite(lp)) else lp + min(k, 1.0) * (u_now - lp)
+    if not excited:
+        return lp, math.nan
+    if restart or not math.isfinite(pk):
+        return lp, lp
+    return lp, max(lp, pk - fall)

@@ -46,6 +46,8 @@ class ReferenceEstimator:
         self.ys_delta = (math.nan, 0.0)  # its last road-wheel angle and low-passed steering rate
         self.hi_lp = [math.nan] * 4
         self.exc_s = [0.0] * 4
+        self.peak = [(math.nan, math.nan)] * 4  # peak_track: low-passed utilisation, the episode's peak
+        self.restarts = [False] * 4
         self.sideslip = 0.0
         self.slide_s = 0.0  # time in the current slide
         self.lin_lp = [(math.nan, math.nan)] * 4
@@ -275,6 +277,7 @@ class ReferenceEstimator:
                 if restart:
                     self.lin_lp[i] = (math.nan, math.nan)
                 self.ge[i] = K.ge_step(self.ge[i], phi_reg, (axw, ayw), (p[L.P_GE_X], p[L.P_GE_Y]), p[L.P_PHI_MIN])
+            self.restarts[i] = restart
             mux, muy = self.theta[i]
             mu_use = math.hypot(mux, muy)
             if ok_w[i] and self.vx >= p[L.P_VMIN]:  # no slips below v_min (step.py)
@@ -349,6 +352,12 @@ class ReferenceEstimator:
             if not trans[i]:  # off the steady state the dwell is neither counted nor restarted
                 self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
             eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] and not trans[i] and aligned else 0.0
+            # the peak passed in this excited episode (step.py, kernels/fusion.py peak_track)
+            self.peak[i] = K.peak_track(*self.peak[i], math.hypot(*self.vf[i]), p[L.P_PEAK_K], p[L.P_PEAK_FALL],
+                                        self.exc_s[i] > 0.0 and aligned, self.restarts[i])
+            mu_a = o[L.O_MU_A]
+            if p[L.P_PEAK] != 0 and math.isfinite(self.peak[i][1]) and math.isfinite(mu_a):
+                mu_a = max(mu_a, self.peak[i][1])
             # split friction across the axle: this wheel slips far more than its partner
             # with the torque share the axle's wheels carry their own forces: no split guard
             shared = n_tq > 0 and tq_on[i] and tq_on[i ^ 1]
@@ -363,7 +372,7 @@ class ReferenceEstimator:
             if split or high_side:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
-                u_fused[i], 0.0 if split or high_side else eps, o[L.O_MU_A],
+                u_fused[i], 0.0 if split or high_side else eps, mu_a,
                 0.0 if trans[i] or not aligned or high_side else lin[i], sig[i],
                 mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)

@@ -407,3 +407,14 @@ def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio):
         gained[i] = max(f_new - m_c[i] * ax_w[i], 0.0)
         ax[i] = f_new / m_c[i]
     return ax, len(drive), gained
+
+
+def peak_track(lp, pk, u_now, k, fall, excited, restart):
+    """kernels/fusion.py peak_track: u_now low-passed; its running maximum, falling at ``fall`` per cycle, over an
+    excited episode (NaN outside one), restarted at a friction drop."""
+    if not math.isfinite(u_now):
+        return lp, pk
+    lp = u_now if restart or not math.isfinite(lp) else lp + min(k, 1.0) * (u_now - lp)
+    if not excited:
+        return lp, math.nan
+    return lp, lp if restart or not math.isfinite(pk) else max(lp, pk - fall)
