@@ -10,6 +10,7 @@ from mufric_ecu.kernels.corner import (
     corner_accel,
     effective_planar,
     load_transfer,
+    roll_share,
     steer_rotate,
     torque_share,
     wheel_torque_force,
@@ -221,3 +222,54 @@ def test_torque_share_uncertainty_covers_gain_errors_up_to_the_tolerance():
     a, unc = ax6.copy(), np.zeros(4)
     torque_share(a, m, fz, -0.5 * fz, np.ones(4), tol, 1.0, 0.2, np.zeros(4), unc)
     assert np.all(unc == 0.0)
+
+
+def _roll(ax, m, fz, kap, on, k_free=0.003, ratio=3.0):
+    a = np.array(ax, float)
+    unc = np.full(4, np.nan)
+    n = roll_share(a, np.array(m, float), np.array(fz, float), np.array(kap, float), np.array(on, float), k_free,
+                   ratio, unc)
+    ref, n_ref, gained = R.roll_share(ax, m, fz, kap, on, k_free, ratio)
+    assert n == n_ref and np.allclose(a, ref, rtol=1e-12, atol=1e-12)
+    assert np.allclose(unc, gained, rtol=1e-12, atol=1e-12)
+    return a, n, unc
+
+
+M4 = [400.0, 400.0, 300.0, 300.0]
+FZ4 = [4000.0, 4000.0, 3000.0, 3000.0]
+
+
+def test_roll_share_gives_a_rear_driven_cars_force_to_the_slipping_rears():
+    # pulling away at 2 m/s^2 on every corner (the load share): fronts roll (kappa 0.001), rears slip 6 %
+    a, n, unc = _roll([2.0] * 4, M4, FZ4, [0.001, -0.0005, 0.06, 0.06], [1, 1, 1, 1])
+    total = 2.0 * sum(M4)
+    assert n == 2
+    assert a[0] == 0.0 and a[1] == 0.0
+    assert a[2] * M4[2] == pytest.approx(total / 2) and a[3] * M4[3] == pytest.approx(total / 2)
+    assert sum(a[i] * M4[i] for i in range(4)) == pytest.approx(total)  # the body's force is kept
+    # the lower bound stays on the load share: what each rear gained is reported, the fronts lost only
+    assert unc[2] == pytest.approx(total / 2 - 2.0 * M4[2]) and unc[0] == 0.0 and unc[1] == 0.0
+
+
+@pytest.mark.parametrize("ax, kap, on, why", [
+    ([-2.0] * 4, [0.001, 0.001, -0.06, -0.06], [1, 1, 1, 1], "braking: left to the load share"),
+    ([2.0] * 4, [0.001, 0.01, 0.06, 0.06], [1, 1, 1, 1], "a wheel neither rolling nor clearly driven"),
+    ([2.0] * 4, [0.001, 0.05, 0.06, 0.06], [1, 1, 1, 1], "one rolling wheel only"),
+    ([2.0] * 4, [0.001, 0.001, 0.06, math.nan], [1, 1, 1, 1], "a slip not known"),
+    ([2.0] * 4, [0.001, 0.001, -0.06, -0.06], [1, 1, 1, 1], "slipping backwards in traction"),
+    ([2.0] * 4, [0.001, 0.001, 0.06, 0.06], [1, 0, 1, 0], "one rolling wheel in the set"),
+])
+def test_roll_share_changes_nothing_without_clear_evidence(ax, kap, on, why):
+    a, n, unc = _roll(ax, M4, FZ4, kap, on)
+    assert n == 0, why
+    assert np.array_equal(a, np.array(ax, float)), why
+    assert np.all(unc == 0.0), why
+
+
+def test_roll_share_front_driven_and_the_speed_band():
+    # a front-driven car: the rears roll within the band, the fronts take the force by load
+    a, n, _ = _roll([1.0] * 4, M4, FZ4, [0.05, 0.04, 0.002, 0.0], [1, 1, 1, 1])
+    assert n == 2 and a[2] == 0.0 and a[3] == 0.0 and a[0] == pytest.approx(a[1])
+    # a wider band (low speed: the observer's error over v_x) moves a 0.02 slip into "not clearly driven"
+    _, n, _ = _roll([1.0] * 4, M4, FZ4, [0.02, 0.02, 0.002, 0.0], [1, 1, 1, 1], k_free=0.01)
+    assert n == 0

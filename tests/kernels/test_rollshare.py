@@ -1,0 +1,83 @@
+"""roll_share in the step (kernels/corner.py; the kernel itself: test_corner.py): a rear-driven car pulling away
+without wheel torques, calibration seed 1 of the randomised suite."""
+
+import numpy as np
+import pytest
+
+from mufric_ecu.config.inputs import IN_TQ_FL, N_INPUTS
+from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.estimation import layout as Lay
+from mufric_ecu.sim.plant import TR_FX, TR_FZ, TR_VX
+from mufric_ecu.sim.randomize import suite_run
+from mufric_ecu.sim.tire import BMW_320I_TIRE
+
+
+@pytest.fixture(scope="module")
+def pull_away():
+    from mufric_ecu.sim.run import simulate
+
+    v = load_vehicle()
+    run = suite_run(1, v, BMW_320I_TIRE)
+    assert run.kind == "traction" and run.torques == "none"
+    res = simulate(run.scenario, v, draw=run.draw)
+    res.inputs[:, IN_TQ_FL:IN_TQ_FL + 4] = np.nan  # the run's profile carries no wheel torques
+    return v, res
+
+
+def _ux(v, res, overrides=None, n=5000):
+    """Per cycle: the rears' utilisation in use (O_UX) and whether roll_share moved force (S_TQU > 0)."""
+    from mufric_ecu.estimation.estimator import Estimator
+
+    est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10_000_000, np.int64), overrides=overrides)
+    ux = np.full((n, 4), np.nan)
+    moved = np.zeros(n, bool)
+    tqu = Lay.SF_SCRATCH + Lay.S_TQU
+    for k in range(n):
+        t = 1_000_000_000 + k * 1_000_000
+        est.step(t, res.inputs[k], np.full(N_INPUTS, t, np.int64))
+        ux[k] = est.out[:4, Lay.O_UX]
+        moved[k] = est.state.f[tqu + 2] > 0.0
+    return ux, moved
+
+
+def test_the_rears_carry_the_drive_force_and_switched_off_they_read_half(pull_away):
+    v, res = pull_away
+    on, moved = _ux(v, res)
+    off, moved_off = _ux(v, res, {"roll_share": 0.0})
+    T = res.truth[1:5001]
+    true_ux = T[:, TR_FX + 2:TR_FX + 4] / T[:, TR_FZ + 2:TR_FZ + 4]
+    # where the rears drive hard and the estimator has had its 0.2 s RLS window of it
+    drive = np.convolve(true_ux[:, 0] > 0.2, np.ones(300), "same") >= 300
+    drive &= T[:, TR_VX] > 3.0
+    # until the spinning rears (kappa up to 8) turn the car: sideways the fronts' slips are no rolling evidence
+    drive[3200:] = False
+    assert drive.sum() > 500, f"only {drive.sum()} samples of hard driving: this test would not see the share"
+    assert moved[drive].mean() > 0.7 and not moved_off.any(), moved[drive].mean()
+    err_on = np.median(np.abs(on[drive, 2:] - true_ux[drive]))
+    err_off = np.median(np.abs(off[drive, 2:] - true_ux[drive]))
+    assert err_on < 0.08, f"with roll_share the rears read {err_on:.3f} off their utilisation (off: {err_off:.3f})"
+    assert err_off > 2 * err_on + 0.05, f"switched off the rears should read their load share ({err_off:.3f})"
+    # the fronts roll: with the share they carry no drive force
+    assert np.median(np.abs(on[drive, :2])) < 0.03 < np.median(np.abs(off[drive, :2]))
+
+
+def test_the_step_matches_the_reference_while_it_shares(pull_away):
+    from mufric_ecu.estimation.estimator import Estimator
+    from mufric_ecu.reference.estimator import ReferenceEstimator
+
+    v, res = pull_away
+    est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10_000_000, np.int64))
+    ref = ReferenceEstimator(est.params)
+    tqu = Lay.SF_SCRATCH + Lay.S_TQU
+    shared = 0
+    for k in range(0, 3000):
+        t = 1_000_000_000 + k * 1_000_000
+        ut = np.full(N_INPUTS, t, np.int64)
+        f1 = est.step(t, res.inputs[k], ut)
+        f2, out, _ = ref.step(t, res.inputs[k], ut)
+        assert f1 == f2, k
+        assert np.array_equal(np.isnan(est.out), np.isnan(out)), k
+        m = ~np.isnan(out)
+        assert np.allclose(est.out[m], out[m], rtol=1e-9, atol=1e-9), k
+        shared += est.state.f[tqu + 2] > 0.0
+    assert shared > 500, f"roll_share moved force on {shared} cycles only: this test would not see it broken"
