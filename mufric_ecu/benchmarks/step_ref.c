@@ -1,4 +1,4 @@
-/* ported-source-hash: 86630319afc01fae (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 00f14832ff68b50a (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -581,7 +581,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     }
     /* kernels/corner.py roll_share: without torques, a free-rolling axle in traction carries no drive force */
     if (n_tq <= 0 && p[P_ROLL_SHARE] != 0.0 && core && vx > p[P_VMIN]) {
-        double k_free = pmax(p[P_ROLL_FREE], p[P_VX_ERR] / vx), f_s = 0.0, fz_d = 0.0, *kap = sc + S_KAP;
+        double k_free = pmax(p[P_ROLL_FREE], p[P_VX_ERR] / vx), f_s = 0.0, fz_d = 0.0, fz_f = 0.0, *kap = sc + S_KAP;
         int n_on = 0, n_free = 0, n_drive = 0;
         for (int i = 0; i < 4; i++) {
             kap[i] = NAN;
@@ -596,15 +596,18 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             if (sc[S_RSON + i] != 0.0) {
                 n_on++;
                 f_s += p[P_MC + i] * sc[S_AXW + i];
-                if (fabs(kap[i]) <= k_free) n_free++;
+                if (fabs(kap[i]) <= k_free) { n_free++; fz_f += sc[S_FZI + i]; }
                 else if (kap[i] >= ROLL_DRIVE_RATIO * k_free) { n_drive++; fz_d += sc[S_FZI + i]; }
             }
         }
         if (f_s > 0.0 && n_free >= 2 && n_drive >= 1 && n_free + n_drive == n_on && fz_d > 0.0)
             for (int i = 0; i < 4; i++)
                 if (sc[S_RSON + i] != 0.0) {
-                    double f_new = kap[i] >= ROLL_DRIVE_RATIO * k_free ? f_s * sc[S_FZI + i] / fz_d : 0.0;
-                    sc[S_TQU + i] = pmax(f_new - p[P_MC + i] * sc[S_AXW + i], 0.0);
+                    int drive = kap[i] >= ROLL_DRIVE_RATIO * k_free;
+                    double f_new = drive ? f_s * sc[S_FZI + i] / fz_d : 0.0;
+                    if (drive)
+                        sc[S_TQU + i] = pmin(pmax(f_new - p[P_MC + i] * sc[S_AXW + i], 0.0),
+                                             ROLL_STIFF_MAX * p[P_CKAPPA] * k_free * fz_f * sc[S_FZI + i] / fz_d);
                     sc[S_AXW + i] = f_new / p[P_MC + i];
                 }
     }

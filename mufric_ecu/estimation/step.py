@@ -65,6 +65,8 @@ YS_STEER_RATE = 0.026
 # velocity observer starts again from the wheels, as at power-on, instead of reading the whole difference as slip
 RESTART_JUMP_MPS = 3.0
 ROLL_DRIVE_RATIO = 3.0  # roll_share: a driven wheel slips forward by at least this times the free-rolling band
+ROLL_STIFF_MAX = 2.0  # roll_share: a rolling wheel's slip stiffness at most this times the nominal c_kappa (the
+# randomised suite draws 0.6-1.6 x), for the drive force it may hide inside the band
 
 
 @njit(inline="always")
@@ -489,7 +491,7 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
         roll_share(sf[sc + L.S_AXW:sc + L.S_AXW + 4], pf[p + L.P_MC:p + L.P_MC + 4], sf[sc + L.S_FZI:sc + L.S_FZI + 4],
                    sf[sc + L.S_KAP:sc + L.S_KAP + 4], sf[sc + L.S_RSON:sc + L.S_RSON + 4],
                    max(pf[p + L.P_ROLL_FREE], pf[p + L.P_VX_ERR] / vx), ROLL_DRIVE_RATIO,
-                   sf[sc + L.S_TQU:sc + L.S_TQU + 4])
+                   ROLL_STIFF_MAX * pf[p + L.P_CKAPPA], sf[sc + L.S_TQU:sc + L.S_TQU + 4])
 
 
 @njit(inline="always")

@@ -112,7 +112,7 @@ SCALARS = {
     "roll_share": (1.0, 0.0, 1.0, "1: without wheel torques, in traction with a free-rolling axle (its wheels' "
                    "|kappa| <= roll_free_slip, the others slipping forward by 3 x that) the 6-DoF force goes to the "
                    "slipping wheels by load, none to the rolling ones (kernels/corner.py roll_share; the lower bound "
-                   "stays on the load share); 0: by load as (9)/(13)"),
+                   "carries what the rolling axle may hide inside its band); 0: by load as (9)/(13)"),
     "roll_free_slip": (0.003, 0.0, 0.1, "a wheel whose slip ratio is within this (or the velocity observer's error "
                        "vx_err_mps over v_x, if larger) rolls freely (roll_share)"),
     "wheel_inertia_kgm2": (1.7, 0.0, 100.0, "spin inertia J of a wheel with its brake disc and drive shaft, for "

@@ -126,7 +126,7 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c, unc):
 
 
 @njit
-def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, unc):
+def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, c_max, unc):
     """Without wheel torques: in traction, a free-rolling axle carries no drive force, in place (beyond the papers).
 
     (9)/(13)-(14) give every corner the body's acceleration by load: pulling away on a rear-driven car the rears were
@@ -136,15 +136,18 @@ def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, unc):
     resistance a few hundredths of its load); when the set ``on`` drives forward (its 6-DoF force sum_on m a_x > 0),
     at least two of its wheels roll and every other one slips forward by at least ``ratio`` k_free, the set's force
     goes to the slipping wheels by load and none to the rolling ones. Braking is left to the load share: every wheel
-    brakes, and the wheel the velocity observer follows reads no slip while it does. A lower bound rests on the load
-    share still: ``unc`` (4,) receives the force a wheel gained (N; 0 elsewhere), which the fusion takes off its
-    lower bound. kappa (4,): the wheels' slip ratios (NaN: not known, the set then changes nothing). Returns the
-    number of wheels the force went to (0: nothing changed)."""
+    brakes, and the wheel the velocity observer follows reads no slip while it does. A rolling wheel may still drive
+    a little (an all-wheel drive's small share): at most ``c_max`` k_free of its load, a slip stiffness per unit load
+    c_max inside the band - and the velocity reference follows the rolling wheels, so their own slip cannot tell.
+    ``unc`` (4,) receives that force, shared by load among the slipping wheels, at most what each gained (N; 0
+    elsewhere): the fusion takes it off their lower bounds. kappa (4,): the wheels' slip ratios (NaN: not known, the
+    set then changes nothing). Returns the number of wheels the force went to (0: nothing changed)."""
     f_s = 0.0
     n_on = 0
     n_free = 0
     n_drive = 0
     fz_d = 0.0
+    fz_f = 0.0
     for i in range(4):
         unc[i] = 0.0
         if on[i] != 0.0:
@@ -153,6 +156,7 @@ def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, unc):
             k = kappa[i]
             if abs(k) <= k_free:
                 n_free += 1
+                fz_f += fz[i]
             elif k >= ratio * k_free:
                 n_drive += 1
                 fz_d += fz[i]
@@ -160,7 +164,9 @@ def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, unc):
         return 0
     for i in range(4):
         if on[i] != 0.0:
-            f_new = f_s * fz[i] / fz_d if kappa[i] >= ratio * k_free else 0.0
-            unc[i] = max(f_new - m_c[i] * ax_w[i], 0.0)
+            drive = kappa[i] >= ratio * k_free
+            f_new = f_s * fz[i] / fz_d if drive else 0.0
+            if drive:
+                unc[i] = min(max(f_new - m_c[i] * ax_w[i], 0.0), c_max * k_free * fz_f * fz[i] / fz_d)
             ax_w[i] = f_new / m_c[i]
     return n_drive

@@ -257,7 +257,7 @@ class ReferenceEstimator:
                            delta if i < 2 else 0.0, p[L.P_VMIN])[0] if ok_w[i] else math.nan for i in range(4)]
             ax_new, _, tq_unc = K.roll_share(ax_new, p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], kap,
                                              [q[4] for q in planar], max(p[L.P_ROLL_FREE], p[L.P_VX_ERR] / self.vx),
-                                             3.0)  # step.py ROLL_DRIVE_RATIO
+                                             3.0, 2.0 * p[L.P_CKAPPA])  # step.py ROLL_DRIVE_RATIO, ROLL_STIFF_MAX
         for i in range(4):
             planar[i][1] = ax_new[i]
         for i in range(4):

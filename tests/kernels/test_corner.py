@@ -224,12 +224,12 @@ def test_torque_share_uncertainty_covers_gain_errors_up_to_the_tolerance():
     assert np.all(unc == 0.0)
 
 
-def _roll(ax, m, fz, kap, on, k_free=0.003, ratio=3.0):
+def _roll(ax, m, fz, kap, on, k_free=0.003, ratio=3.0, c_max=40.0):
     a = np.array(ax, float)
     unc = np.full(4, np.nan)
     n = roll_share(a, np.array(m, float), np.array(fz, float), np.array(kap, float), np.array(on, float), k_free,
-                   ratio, unc)
-    ref, n_ref, gained = R.roll_share(ax, m, fz, kap, on, k_free, ratio)
+                   ratio, c_max, unc)
+    ref, n_ref, gained = R.roll_share(ax, m, fz, kap, on, k_free, ratio, c_max)
     assert n == n_ref and np.allclose(a, ref, rtol=1e-12, atol=1e-12)
     assert np.allclose(unc, gained, rtol=1e-12, atol=1e-12)
     return a, n, unc
@@ -247,8 +247,11 @@ def test_roll_share_gives_a_rear_driven_cars_force_to_the_slipping_rears():
     assert a[0] == 0.0 and a[1] == 0.0
     assert a[2] * M4[2] == pytest.approx(total / 2) and a[3] * M4[3] == pytest.approx(total / 2)
     assert sum(a[i] * M4[i] for i in range(4)) == pytest.approx(total)  # the body's force is kept
-    # the lower bound stays on the load share: what each rear gained is reported, the fronts lost only
-    assert unc[2] == pytest.approx(total / 2 - 2.0 * M4[2]) and unc[0] == 0.0 and unc[1] == 0.0
+    # what the rolling fronts could hide inside the band (c_max k_free of their 8000 N) goes to the rears by load
+    assert unc[2] == pytest.approx(40.0 * 0.003 * 8000.0 / 2) and unc[0] == 0.0 and unc[1] == 0.0
+    # ... never more than a wheel gained: at a gentle 0.2 m/s^2 each rear gained 0.2 (700 - 300) = 80 N
+    _, _, unc = _roll([0.2] * 4, M4, FZ4, [0.001, -0.0005, 0.06, 0.06], [1, 1, 1, 1])
+    assert unc[2] == pytest.approx(0.2 * sum(M4) / 2 - 0.2 * M4[2]) and unc[3] == pytest.approx(unc[2])
 
 
 @pytest.mark.parametrize("ax, kap, on, why", [
