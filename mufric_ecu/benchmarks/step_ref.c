@@ -1,4 +1,4 @@
-/* ported-source-hash: 00f14832ff68b50a (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: c5014311732cfdd2 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -652,6 +652,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             sig = sqrt(k2 * k2 + ta * ta) / onek;
         }
         double lin_now = lin, kf = 1.0 - p[P_LAMBDA_FAST];
+        sc[S_LNOW + i] = lin_now;
         double *ll = lin_lp + 2 * i;
         if (fin(lin) && fin(ll[0])) { ll[0] += kf * (lin - ll[0]); ll[1] += kf * (sig - ll[1]); }
         else { ll[0] = lin; ll[1] = sig; }
@@ -720,17 +721,24 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (!aligned) { eps = 0.0; lin = 0.0; }  /* the gravity in the accelerations not yet known */
         /* kernels/fusion.py peak_track: the peak this excited episode passed */
         {
-            double *pk = sf + SF_PEAK + 2 * i, un = sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]);
+            double *pk = sf + SF_PEAK + 3 * i, un = sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]);
+            double kk = pmin(p[P_PEAK_K], 1.0), sn = sc[S_LNOW + i];
             int rs = sc[S_RST + i] != 0.0;
             if (fin(un)) {
-                pk[0] = (rs || !fin(pk[0])) ? un : pk[0] + pmin(p[P_PEAK_K], 1.0) * (un - pk[0]);
+                pk[0] = (rs || !fin(pk[0])) ? un : pk[0] + kk * (un - pk[0]);
+                int rising = 0;
+                if (fin(sn)) {
+                    double s_new = fin(pk[2]) ? pk[2] + kk * (sn - pk[2]) : sn;
+                    rising = fin(pk[2]) && s_new > pk[2];
+                    pk[2] = s_new;
+                }
                 if (!(exc_s[i] > 0.0 && aligned)) pk[1] = NAN;
-                else if (rs || !fin(pk[1])) pk[1] = pk[0];
-                else pk[1] = pmax(pk[0], pk[1] - p[P_PEAK_FALL]);
+                else if (rs || !fin(pk[1])) pk[1] = rising ? pk[0] : NAN;
+                else pk[1] = rising ? pmax(pk[0], pk[1] - p[P_PEAK_FALL]) : pk[1] - p[P_PEAK_FALL];
             }
         }
         double mu_a = o[O_MU_A];
-        if (p[P_PEAK] != 0.0 && fin(sf[SF_PEAK + 2 * i + 1]) && fin(mu_a)) mu_a = pmax(mu_a, sf[SF_PEAK + 2 * i + 1]);
+        if (p[P_PEAK] != 0.0 && fin(sf[SF_PEAK + 3 * i + 1]) && fin(mu_a)) mu_a = pmax(mu_a, sf[SF_PEAK + 3 * i + 1]);
         /* split friction across the axle: this wheel slips far more than its partner */
         int shared = n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0;
         int split = !shared &&

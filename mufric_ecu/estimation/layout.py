@@ -102,10 +102,11 @@ SCRATCH_FIELDS = (
     ("S_TQC", (4,)), ("S_TQU", (4,)),  # torque_share's shared forces and their uncertainty (N)
     ("S_KAP", (4,)), ("S_RSON", (4,)),  # roll_share's slip ratios and the wheels it may share among
     ("S_RST", (4,)),  # per wheel: 1.0 where the friction-drop detector restarted the fast utilisation this cycle
+    ("S_LNOW", (4,)),  # per wheel: this cycle's linear-model utilisation (the slip, before its window average)
 )
 SCRATCH_OFF, N_SCRATCH = _offsets(SCRATCH_FIELDS)
 (S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW, S_LIN, S_SIG, S_U, S_TRANS, S_AXW, S_AYW, S_FZI,
- S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU, S_KAP, S_RSON, S_RST) = (
+ S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU, S_KAP, S_RSON, S_RST, S_LNOW) = (
     SCRATCH_OFF[n][0] for n, _ in SCRATCH_FIELDS)
 _check_names(globals(), SCRATCH_OFF)
 
@@ -127,7 +128,7 @@ N_V = len(VALUE_FIELDS)
 
 SH_LPF_C, SH_DLPF_C, SH_ARX_C = (N_LPF, 5), (N_RATES, 5), (4, 5)  # biquad and ARX coefficient tables
 SH_LPF_Z, SH_DLPF_Z, SH_ARX_Z = (N_LPF, 3), (N_RATES, 3), (4, 4)  # their states
-SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z, SH_PEAK = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3), (4, 2)
+SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z, SH_PEAK = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3), (4, 3)
 PF_FIELDS = (("p", (N_P,)), ("lpf", SH_LPF_C), ("dlpf", SH_DLPF_C), ("arx", SH_ARX_C), ("limit", (N_INPUTS,)))
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)), ("still_timeout_ns", (N_INPUTS,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", SH_LPF_Z), ("dlpf", SH_DLPF_Z), ("d_last", (N_RATES,)),
@@ -198,7 +199,7 @@ class State(NamedTuple):
     w_last: np.ndarray  # float64[4] last wheel-speed sample (its derivative for the torque force)
     w_draw: np.ndarray  # float64[4] held raw wheel angular acceleration
     tq_lpf: np.ndarray  # float64[4, 3] low-pass of the torque forces (T - J dw/dt) / R
-    peak: np.ndarray  # float64[4, 2] peak_track: low-passed utilisation, the episode's peak (NaN outside one)
+    peak: np.ndarray  # float64[4, 3] peak_track: low-passed utilisation, the peak passed (NaN outside one), slip
     scratch: np.ndarray  # float64[N_SCRATCH]
     v: np.ndarray  # float64[N_V] the values between the step's stages (V_* - SF_V)
     d_last_t: np.ndarray  # int64[N_RATES] time of the last gyro sample

@@ -554,6 +554,7 @@ def stage_corner_friction(u, pf, sf, out):
             a_dead += sf[L.V_STEER_UNC]
         lin, sig = slip_lin_util(kappa, alpha, pf[p + L.P_CKAPPA], pf[p + L.P_CALPHA], k_dead, a_dead)
         lin_now = lin
+        sf[sc + L.S_LNOW + i] = lin_now
         # averaged over the fast RLS's window: the inversion compares utilisation and slip of one time span
         kf = 1.0 - pf[p + L.P_LAMBDA_FAST]
         if math.isfinite(lin) and math.isfinite(sf[ll + 2 * i]):
@@ -693,11 +694,13 @@ def stage_fusion(t_ns, pf, sf, si, out):
             eps = 0.0
             lin = 0.0
         # the peak this excited episode passed: past it the inversion reads the sliding friction (peak_track)
-        pk_lp, pk = peak_track(sf[pkb + 2 * i], sf[pkb + 2 * i + 1],
-                               mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1]), pf[p + L.P_PEAK_K],
-                               pf[p + L.P_PEAK_FALL], sf[exc_s + i] > 0.0 and aligned, sf[sc + L.S_RST + i] != 0.0)
-        sf[pkb + 2 * i] = pk_lp
-        sf[pkb + 2 * i + 1] = pk
+        pk_lp, pk, pk_s = peak_track(sf[pkb + 3 * i], sf[pkb + 3 * i + 1], sf[pkb + 3 * i + 2],
+                                     mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1]),
+                                     sf[sc + L.S_LNOW + i], pf[p + L.P_PEAK_K], pf[p + L.P_PEAK_FALL],
+                                     sf[exc_s + i] > 0.0 and aligned, sf[sc + L.S_RST + i] != 0.0)
+        sf[pkb + 3 * i] = pk_lp
+        sf[pkb + 3 * i + 1] = pk
+        sf[pkb + 3 * i + 2] = pk_s
         mu_a = out[i, L.O_MU_A]
         if pf[p + L.P_PEAK] != 0.0 and math.isfinite(pk) and math.isfinite(mu_a):
             mu_a = max(mu_a, pk)

@@ -137,12 +137,13 @@ SCALARS = {
                      "reads saturated while the force is gone - or its utilisation (5 ms) above the window's times "
                      "this plus util_margin - a steering reversal: the utilisation lags through zero while the slip "
                      "angle has built up; either inversion reads a low friction (demo_drive)"),
-    "peak_estimate": (0.0, 0.0, 1.0, "1: an excited wheel's estimate is at least the peak utilisation it passed in its "
-                      "excited episode (kernels/fusion.py peak_track: past the force peak the inversion reads the "
-                      "sliding friction); the lower bound stays the utilisation. Off (0) by default: on the "
-                      "randomised calibration split it took the VALID p95 error 0.368 -> 0.300 but the false highs "
-                      "19 -> 74 (the corners' 5 ms utilisation overshoots the road by up to 0.2 in transients; "
-                      "the 0.1 s one, 17 false highs, moved the p95 by 0.001); a rising-branch check is missing"),
+    "peak_estimate": (0.0, 0.0, 1.0, "1: an excited wheel's estimate is at least the peak utilisation it passed on "
+                      "the rising branch of its slip sweep in its excited episode (kernels/fusion.py peak_track: past "
+                      "the force peak the inversion reads the sliding friction); the lower bound stays the "
+                      "utilisation. Off (0) by default: on the randomised calibration split it took the VALID p95 "
+                      "error 0.368 -> 0.336 but the false highs 19 -> 78 (the corners' 5 ms utilisation over-reads "
+                      "the road by 0.2-0.3 for up to a second in a bend after a low patch, and on a split road's low "
+                      "side with exact torques); the per-corner utilisation must be trusted first"),
     "tau_peak_s": (0.02, 0.001, 1.0, "peak_track: low-pass of the utilisation whose maximum is the peak passed"),
     "peak_fall_per_s": (0.5, 0.0, 100.0, "peak_track: the peak passed falls at most this fast (1/s) toward a lower "
                         "one"),

@@ -185,21 +185,29 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol
 
 
 @njit
-def peak_track(lp, pk, u_now, k, fall, excited, restart):
-    """(lp, pk): the peak friction a wheel passed in its current excited episode (beyond the papers).
+def peak_track(lp, pk, s_lp, u_now, s_now, k, fall, excited, restart):
+    """(lp, pk, s_lp): the peak friction a wheel passed on the rising branch of its slip sweep (beyond the papers).
 
     Past its force peak (ABS cycling, lock-up, spin) a tire's utilisation falls to the sliding friction, and the
     brush inversion reads that (randomised suite: VALID 0.65 under ABS on a 0.85 road, the averaged utilisation 0.75);
     the slip sweep passed the peak on its rising branch. ``lp``: the utilisation ``u_now`` (the friction-drop
-    detector's 5 ms one) low-passed with gain ``k``; ``pk``: its maximum over the episode, falling at ``fall`` per
-    cycle (a later, lower peak is the road's now). Outside an episode (``excited`` False) or at a friction drop
-    (``restart``: the drop detector saw the utilisation fall at a saturated tire) the peak starts again from lp.
-    NaN u_now leaves both unchanged; pk is NaN outside an episode."""
+    detector's 5 ms one) low-passed with gain ``k``; ``s_lp``: the slip measure ``s_now`` (the linear-model
+    utilisation) low-passed alike. ``pk``: the largest lp seen while s_lp rose, in the current excited episode,
+    falling at ``fall`` per cycle (a later, lower peak is the road's now). Only the rising branch counts: a tire
+    regaining grip (leaving a low patch, a brake release) has its utilisation overshoot while its slip falls (1.11
+    on a 0.92 road). Outside an episode (``excited`` False) or at a friction drop (``restart``) the peak starts
+    again. NaN u_now leaves everything unchanged; pk is NaN until a rising sample of the episode."""
     if not math.isfinite(u_now):
-        return lp, pk
-    lp = u_now if (restart or not math.isfinite(lp)) else lp + min(k, 1.0) * (u_now - lp)
+        return lp, pk, s_lp
+    k = min(k, 1.0)
+    lp = u_now if (restart or not math.isfinite(lp)) else lp + k * (u_now - lp)
+    rising = False
+    if math.isfinite(s_now):
+        s_new = s_now if not math.isfinite(s_lp) else s_lp + k * (s_now - s_lp)
+        rising = math.isfinite(s_lp) and s_new > s_lp
+        s_lp = s_new
     if not excited:
-        return lp, math.nan
+        return lp, math.nan, s_lp
     if restart or not math.isfinite(pk):
-        return lp, lp
-    return lp, max(lp, pk - fall)
+        return lp, (lp if rising else math.nan), s_lp
+    return lp, (max(lp, pk - fall) if rising else pk - fall), s_lp

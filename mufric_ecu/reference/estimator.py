@@ -46,7 +46,8 @@ class ReferenceEstimator:
         self.ys_delta = (math.nan, 0.0)  # its last road-wheel angle and low-passed steering rate
         self.hi_lp = [math.nan] * 4
         self.exc_s = [0.0] * 4
-        self.peak = [(math.nan, math.nan)] * 4  # peak_track: low-passed utilisation, the episode's peak
+        self.peak = [(math.nan, math.nan, math.nan)] * 4  # peak_track: utilisation, the peak passed, slip
+        self.l_now = [math.nan] * 4
         self.restarts = [False] * 4
         self.sideslip = 0.0
         self.slide_s = 0.0  # time in the current slide
@@ -292,6 +293,7 @@ class ReferenceEstimator:
             a_dead = p[L.P_ALPHA_DEAD] + b_unc * (abs(p[L.P_LF] if i < 2 else -p[L.P_LR]) + p[L.P_L]) / vden
             a_dead += steer_unc if i < 2 else 0.0
             l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], k_dead, a_dead)
+            self.l_now[i] = l_now
             kf = 1.0 - p[L.P_LAMBDA_FAST]  # averaged over the fast RLS's window
             if math.isfinite(l_now) and math.isfinite(self.lin_lp[i][0]):
                 self.lin_lp[i] = (self.lin_lp[i][0] + kf * (l_now - self.lin_lp[i][0]),
@@ -353,8 +355,8 @@ class ReferenceEstimator:
                 self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
             eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] and not trans[i] and aligned else 0.0
             # the peak passed in this excited episode (step.py, kernels/fusion.py peak_track)
-            self.peak[i] = K.peak_track(*self.peak[i], math.hypot(*self.vf[i]), p[L.P_PEAK_K], p[L.P_PEAK_FALL],
-                                        self.exc_s[i] > 0.0 and aligned, self.restarts[i])
+            self.peak[i] = K.peak_track(*self.peak[i], math.hypot(*self.vf[i]), self.l_now[i], p[L.P_PEAK_K],
+                                        p[L.P_PEAK_FALL], self.exc_s[i] > 0.0 and aligned, self.restarts[i])
             mu_a = o[L.O_MU_A]
             if p[L.P_PEAK] != 0 and math.isfinite(self.peak[i][1]) and math.isfinite(mu_a):
                 mu_a = max(mu_a, self.peak[i][1])

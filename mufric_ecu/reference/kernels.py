@@ -412,12 +412,20 @@ def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, c_max):
     return ax, len(drive), gained
 
 
-def peak_track(lp, pk, u_now, k, fall, excited, restart):
-    """kernels/fusion.py peak_track: u_now low-passed; its running maximum, falling at ``fall`` per cycle, over an
-    excited episode (NaN outside one), restarted at a friction drop."""
+def peak_track(lp, pk, s_lp, u_now, s_now, k, fall, excited, restart):
+    """kernels/fusion.py peak_track: u_now and the slip s_now low-passed; the largest low-passed utilisation while the
+    slip rose, falling at ``fall`` per cycle, over an excited episode (NaN outside one), restarted at a drop."""
     if not math.isfinite(u_now):
-        return lp, pk
-    lp = u_now if restart or not math.isfinite(lp) else lp + min(k, 1.0) * (u_now - lp)
+        return lp, pk, s_lp
+    k = min(k, 1.0)
+    lp = u_now if restart or not math.isfinite(lp) else lp + k * (u_now - lp)
+    rising = False
+    if math.isfinite(s_now):
+        s_new = s_now if not math.isfinite(s_lp) else s_lp + k * (s_now - s_lp)
+        rising = math.isfinite(s_lp) and s_new > s_lp
+        s_lp = s_new
     if not excited:
-        return lp, math.nan
-    return lp, lp if restart or not math.isfinite(pk) else max(lp, pk - fall)
+        return lp, math.nan, s_lp
+    if restart or not math.isfinite(pk):
+        return lp, lp if rising else math.nan, s_lp
+    return lp, max(lp, pk - fall) if rising else pk - fall, s_lp
