@@ -131,9 +131,10 @@ def recorded_inputs(n: int = 4000, inject=None):
     return v, ts, us, uts
 
 
-def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = False) -> dict:
+def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = False, overrides=None) -> dict:
     """Returns {"available": False, "reason"} without a compiler; else the match and the timings
-    (``inject`` alters the recorded inputs: the tests drive a slide through it)."""
+    (``inject`` alters the recorded inputs: the tests drive a slide through it; ``overrides``: estimator tunables,
+    to reach a stage the defaults leave off)."""
     if compiler() is None:
         return {"available": False, "reason": "no C compiler (cc, gcc or clang) on PATH: native reference skipped"}
     from .step import _loop
@@ -149,7 +150,7 @@ def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = Fal
     lib.mufric_run.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 10
 
     def fresh():
-        e = Estimator(v, timeout_ns=timeouts, steer_relative=steer_relative)
+        e = Estimator(v, timeout_ns=timeouts, steer_relative=steer_relative, overrides=overrides)
         return e, e.params.f.copy(), e.params.i.copy(), e.state.f.copy(), e.state.i.copy()
 
     # match: the jitted step and the C step from the same fresh state over the same inputs

@@ -1,4 +1,4 @@
-/* ported-source-hash: c5014311732cfdd2 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 07ec0a2e8f1d8034 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -580,9 +580,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         }
     }
     /* kernels/corner.py roll_share: without torques, a free-rolling axle in traction carries no drive force */
+    for (int i = 0; i < 4; i++) sc[S_RSU + i] = 0.0;
     if (n_tq <= 0 && p[P_ROLL_SHARE] != 0.0 && core && vx > p[P_VMIN]) {
-        double k_free = pmax(p[P_ROLL_FREE], p[P_VX_ERR] / vx), f_s = 0.0, fz_d = 0.0, fz_f = 0.0, *kap = sc + S_KAP;
-        int n_on = 0, n_free = 0, n_drive = 0;
+        double k_free = pmax(p[P_ROLL_FREE], p[P_VX_ERR] / vx), *kap = sc + S_KAP;
         for (int i = 0; i < 4; i++) {
             kap[i] = NAN;
             if (ok_w[i]) {
@@ -592,24 +592,40 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                 kap[i] = p[P_R] * u[IN_W_FL + i] / vw - 1.0;
             }
             sc[S_RSON + i] = sc[S_LOADED + i];
-            sc[S_TQU + i] = 0.0;
-            if (sc[S_RSON + i] != 0.0) {
-                n_on++;
-                f_s += p[P_MC + i] * sc[S_AXW + i];
-                if (fabs(kap[i]) <= k_free) { n_free++; fz_f += sc[S_FZI + i]; }
-                else if (kap[i] >= ROLL_DRIVE_RATIO * k_free) { n_drive++; fz_d += sc[S_FZI + i]; }
-            }
         }
-        if (f_s > 0.0 && n_free >= 2 && n_drive >= 1 && n_free + n_drive == n_on && fz_d > 0.0)
+        int driven = (int)p[P_ROLL_SHARE], ok = driven == 1 || driven == 2;
+        int r0 = driven == 1 ? 2 : 0, d0 = 2 - r0, n_drive = 0;
+        double f_s = 0.0, fz_d = 0.0;
+        if (ok && (sc[S_RSON + r0] == 0.0 || sc[S_RSON + r0 + 1] == 0.0 || !(fabs(kap[r0]) <= k_free)
+                   || !(fabs(kap[r0 + 1]) <= k_free))) ok = 0;
+        if (ok) {
+            for (int i = 0; i < 4; i++) if (sc[S_RSON + i] != 0.0) f_s += p[P_MC + i] * sc[S_AXW + i];
+            for (int i = d0; i < d0 + 2; i++)
+                if (sc[S_RSON + i] != 0.0) {
+                    if (!(kap[i] >= ROLL_DRIVE_RATIO * k_free)) ok = 0;
+                    n_drive++;
+                    fz_d += sc[S_FZI + i];
+                }
+        }
+        if (ok && f_s > 0.0 && n_drive >= 1 && fz_d > 0.0) {
+            double fz_f = sc[S_FZI + r0] + sc[S_FZI + r0 + 1];
             for (int i = 0; i < 4; i++)
                 if (sc[S_RSON + i] != 0.0) {
-                    int drive = kap[i] >= ROLL_DRIVE_RATIO * k_free;
+                    int drive = i >= d0 && i < d0 + 2;
                     double f_new = drive ? f_s * sc[S_FZI + i] / fz_d : 0.0;
                     if (drive)
-                        sc[S_TQU + i] = pmin(pmax(f_new - p[P_MC + i] * sc[S_AXW + i], 0.0),
+                        sc[S_RSU + i] = pmin(pmax(f_new - p[P_MC + i] * sc[S_AXW + i], 0.0),
                                              ROLL_STIFF_MAX * p[P_CKAPPA] * k_free * fz_f * sc[S_FZI + i] / fz_d);
                     sc[S_AXW + i] = f_new / p[P_MC + i];
                 }
+        }
+    }
+    {   /* over the RLS window, as the utilisation that carries the shared force */
+        double *rsu = sf + SF_RSUNC, kl = 1.0 - p[P_LAMBDA];
+        for (int i = 0; i < 4; i++) {
+            double fz_i = sc[S_FZI + i], un = fz_i > 0.0 ? sc[S_RSU + i] / fz_i : 0.0;
+            rsu[i] += kl * (un - rsu[i]);
+        }
     }
     int gate_car = core && vx > p[P_VMIN] && !spinning;
     x[X_DROP_S] += dt;
@@ -710,6 +726,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             o[O_STATUS] = ST_INVALID;
             hi_lp[i] = NAN;
             exc_s[i] = 0.0;
+            for (int c = 0; c < 3; c++) sf[SF_PEAK + 3 * i + c] = NAN;  /* no peak survives the wheel's gap */
             continue;
         }
         int degraded = degraded_all || (i < 2 && !ok_st);
@@ -756,6 +773,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                      &held_mu, &observed);
         if (split || !aligned) lo = 0.0;
         if (sc[S_TQU + i] > 0.0 && sc[S_FZI + i] > 0.0) lo = pmax(lo - sc[S_TQU + i] / sc[S_FZI + i], 0.0);
+        if (sf[SF_RSUNC + i] > 0.0) lo = pmax(lo - sf[SF_RSUNC + i], 0.0);  /* roll_share's, over the window */
         held[i] = held_mu;
         double h = hi_lp[i];
         if (!fin(h)) h = hi;

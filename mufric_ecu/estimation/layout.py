@@ -100,13 +100,13 @@ SCRATCH_FIELDS = (
     ("S_AXW", (4,)), ("S_AYW", (4,)), ("S_FZI", (4,)), ("S_LOADED", (4,)),  # (9)/(13)-(14) wheel frame, F_z
     ("S_WIN", (4,)), ("S_FTQIN", (4,)), ("S_FTQ", (4,)), ("S_TQON", (4,)),  # wheel speeds, torque forces raw/filtered
     ("S_TQC", (4,)), ("S_TQU", (4,)),  # torque_share's shared forces and their uncertainty (N)
-    ("S_KAP", (4,)), ("S_RSON", (4,)),  # roll_share's slip ratios and the wheels it may share among
+    ("S_KAP", (4,)), ("S_RSON", (4,)), ("S_RSU", (4,)),  # roll_share's slips, wheels it may share among, unc (N)
     ("S_RST", (4,)),  # per wheel: 1.0 where the friction-drop detector restarted the fast utilisation this cycle
     ("S_LNOW", (4,)),  # per wheel: this cycle's linear-model utilisation (the slip, before its window average)
 )
 SCRATCH_OFF, N_SCRATCH = _offsets(SCRATCH_FIELDS)
 (S_IN6, S_OUT6, S_D3, S_DF3, S_AZE, S_AZT, S_AXC, S_AYC, S_NNX, S_NNW, S_LIN, S_SIG, S_U, S_TRANS, S_AXW, S_AYW, S_FZI,
- S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU, S_KAP, S_RSON, S_RST, S_LNOW) = (
+ S_LOADED, S_WIN, S_FTQIN, S_FTQ, S_TQON, S_TQC, S_TQU, S_KAP, S_RSON, S_RSU, S_RST, S_LNOW) = (
     SCRATCH_OFF[n][0] for n, _ in SCRATCH_FIELDS)
 _check_names(globals(), SCRATCH_OFF)
 
@@ -135,7 +135,7 @@ SF_FIELDS = (("x", (N_X,)), ("lpf", SH_LPF_Z), ("dlpf", SH_DLPF_Z), ("d_last", (
              ("d_raw", (N_RATES,)), ("arx", SH_ARX_Z), ("rls", SH_RLS), ("rls_fast", SH_RLS), ("u_vf", SH_UVF),
              ("ge", SH_GE), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", SH_LINLP),
              ("exc_s", (4,)), ("w_last", (4,)), ("w_draw", (4,)), ("tq_lpf", SH_TQ_Z), ("peak", SH_PEAK),
-             ("scratch", (N_SCRATCH,)), ("v", (N_V,)))
+             ("rs_unc", (4,)), ("scratch", (N_SCRATCH,)), ("v", (N_V,)))
 SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)), ("w_last_t", (4,)))
 PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
 PI_OFF, N_PI = _offsets(PI_FIELDS)
@@ -146,9 +146,10 @@ PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "d
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE, PI_STILL_TIMEOUT = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape", "still_timeout_ns"))
 (SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_UVF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC,
- SF_WLAST, SF_WDRAW, SF_TQLPF, SF_PEAK, SF_SCRATCH, SF_V) = (
+ SF_WLAST, SF_WDRAW, SF_TQLPF, SF_PEAK, SF_RSUNC, SF_SCRATCH, SF_V) = (
     SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "u_vf", "ge", "held",
-                           "hi_lp", "lin_lp", "exc_s", "w_last", "w_draw", "tq_lpf", "peak", "scratch", "v"))
+                           "hi_lp", "lin_lp", "exc_s", "w_last", "w_draw", "tq_lpf", "peak", "rs_unc", "scratch",
+                           "v"))
 # the values as offsets into the flat float state (the stages read them as sf[V_*])
 V_OFF, _ = _offsets(VALUE_FIELDS)
 (V_DT, V_FAULTS, V_OK_AX, V_OK_AY, V_OK_AZ, V_OK_P, V_OK_Q, V_OK_R, V_OK_ST, V_OK_W0, V_OK_W1, V_OK_W2, V_OK_W3, V_NW,
@@ -199,6 +200,7 @@ class State(NamedTuple):
     w_last: np.ndarray  # float64[4] last wheel-speed sample (its derivative for the torque force)
     w_draw: np.ndarray  # float64[4] held raw wheel angular acceleration
     tq_lpf: np.ndarray  # float64[4, 3] low-pass of the torque forces (T - J dw/dt) / R
+    rs_unc: np.ndarray  # float64[4] roll_share's lower-bound uncertainty per unit load, over the RLS window
     peak: np.ndarray  # float64[4, 3] peak_track: low-passed utilisation, the peak passed (NaN outside one), slip
     scratch: np.ndarray  # float64[N_SCRATCH]
     v: np.ndarray  # float64[N_V] the values between the step's stages (V_* - SF_V)

@@ -137,7 +137,7 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_STEADY_RATIO, "steady_ratio"), (P_VX_ERR, "vx_err_mps"), (P_ATT_ALIGN, "att_align_s"),
            (P_GYRO_BIAS, "gyro_bias_max_radps"), (P_YS_AX_MIN, "split_yaw_ax_min_mps2"),
            (P_YS_AY_MAX, "split_yaw_ay_max_mps2"), (P_YS_HOLD, "split_yaw_hold_s"),
-           (P_ROLL_SHARE, "roll_share"), (P_ROLL_FREE, "roll_free_slip"),
+           (P_ROLL_FREE, "roll_free_slip"),
            (P_PEAK, "peak_estimate"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
@@ -181,6 +181,7 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_GE_Y] = min(vals["ge_gain_y"] * per_ms, ge_cap)
     p[P_HI_RISE] = dt * vals["bound_rise_per_s"]
     p[P_PEAK_FALL] = dt * vals["peak_fall_per_s"]
+    p[P_ROLL_SHARE] = vals["driven_axle"] if vals["roll_share"] != 0.0 else 0.0  # roll_share's axle code, 0: off
     p[P_DT_MAX] = 0.5  # a gyro sample gap above this restarts differentiation
     p[P_DT_MIN] = 0.0005  # gyro samples closer than this (bunched frames) wait for a later one
     p[P_A_THR] = 0.5  # m/s^2: braking / driving threshold of the velocity observer's reference choice

@@ -478,6 +478,8 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
     if n_tq < 0:
         sf[L.V_FAULTS] = np.int64(sf[L.V_FAULTS]) | C.F_TORQUE_IMPLAUSIBLE
     sf[L.V_NTQ] = n_tq
+    for i in range(4):
+        sf[sc + L.S_RSU + i] = 0.0
     if n_tq <= 0 and pf[p + L.P_ROLL_SHARE] != 0.0 and core and vx > pf[p + L.P_VMIN]:
         # no torques to tell the wheels' forces apart: a free-rolling axle in traction carries none (roll_share)
         for i in range(4):
@@ -490,8 +492,15 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
             sf[sc + L.S_RSON + i] = sf[sc + L.S_LOADED + i]
         roll_share(sf[sc + L.S_AXW:sc + L.S_AXW + 4], pf[p + L.P_MC:p + L.P_MC + 4], sf[sc + L.S_FZI:sc + L.S_FZI + 4],
                    sf[sc + L.S_KAP:sc + L.S_KAP + 4], sf[sc + L.S_RSON:sc + L.S_RSON + 4],
-                   max(pf[p + L.P_ROLL_FREE], pf[p + L.P_VX_ERR] / vx), ROLL_DRIVE_RATIO,
-                   ROLL_STIFF_MAX * pf[p + L.P_CKAPPA], sf[sc + L.S_TQU:sc + L.S_TQU + 4])
+                   np.int64(pf[p + L.P_ROLL_SHARE]), max(pf[p + L.P_ROLL_FREE], pf[p + L.P_VX_ERR] / vx),
+                   ROLL_DRIVE_RATIO, ROLL_STIFF_MAX * pf[p + L.P_CKAPPA], sf[sc + L.S_RSU:sc + L.S_RSU + 4])
+    # the utilisation is an average over the RLS window: so is what the share may have put into it (a cycle where
+    # the share does not fire still carries the window's shared force)
+    kl = 1.0 - pf[p + L.P_LAMBDA]
+    for i in range(4):
+        fz_i = sf[sc + L.S_FZI + i]
+        un = sf[sc + L.S_RSU + i] / fz_i if fz_i > 0.0 else 0.0
+        sf[L.SF_RSUNC + i] += kl * (un - sf[L.SF_RSUNC + i])
 
 
 @njit(inline="always")
@@ -669,6 +678,8 @@ def stage_fusion(t_ns, pf, sf, si, out):
             out[i, L.O_STATUS] = C.ST_INVALID
             sf[hi_lp + i] = math.nan
             sf[exc_s + i] = 0.0
+            for c in range(3):  # no peak passed survives the wheel's gap (the next episode starts afresh)
+                sf[pkb + 3 * i + c] = math.nan
             continue
         degraded = degraded_all or (i < 2 and sf[L.V_OK_ST] == 0.0)
         age = (t_ns - si[held_t + i]) * 1e-9
@@ -733,6 +744,8 @@ def stage_fusion(t_ns, pf, sf, si, out):
             lo = 0.0  # its utilisation is the axle's, not its own (or the gravity in it unknown): no lower bound
         if sf[sc + L.S_TQU + i] > 0.0 and sf[sc + L.S_FZI + i] > 0.0:  # the torque signals' error on the shared force
             lo = max(lo - sf[sc + L.S_TQU + i] / sf[sc + L.S_FZI + i], 0.0)
+        if sf[L.SF_RSUNC + i] > 0.0:  # what a rolling axle may hide of the force roll_share gave this wheel
+            lo = max(lo - sf[L.SF_RSUNC + i], 0.0)
         sf[held + i] = held_mu
         # the upper bound widens at a bounded rate and tightens through a low-pass (the inversion's bound
         # is steep near the linear range: unfiltered it chatters), never below the estimate or the lower bound

@@ -14,6 +14,10 @@ from .discretize import arx2_from_second_order
 
 CORNERS = ("fl", "fr", "rl", "rr")
 
+# estimator.driven_axle: which axle the car drives, as roll_share's code (kernels/corner.py); an all-wheel drive or
+# a car whose drivetrain is not given has none: its less-slipping axle is the velocity reference and passes for rolling
+DRIVEN_AXLES = {"unknown": 0, "all": 0, "front": 1, "rear": 2}
+
 # name: (default, lo, hi, source / meaning)
 SCALARS = {
     "lpf_cutoff_hz": (50.0, 1.0, 400.0, "6-DoF paper, Sec. V-A: 50 Hz Butterworth on the 6-DoF signals"),
@@ -109,10 +113,11 @@ SCALARS = {
     "torque_share": (1.0, 0.0, 1.0, "1: with the per-wheel torque inputs, the 6-DoF force is shared between the "
                      "wheels by the differences of their own forces (T - J dw/dt) / R, not by load as (9)/(13) do "
                      "(split friction: the low side was credited with the axle's mean); 0: by load"),
-    "roll_share": (1.0, 0.0, 1.0, "1: without wheel torques, in traction with a free-rolling axle (its wheels' "
-                   "|kappa| <= roll_free_slip, the others slipping forward by 3 x that) the 6-DoF force goes to the "
-                   "slipping wheels by load, none to the rolling ones (kernels/corner.py roll_share; the lower bound "
-                   "carries what the rolling axle may hide inside its band); 0: by load as (9)/(13)"),
+    "roll_share": (1.0, 0.0, 1.0, "1: without wheel torques, on a car whose estimator.driven_axle is front or rear, "
+                   "in traction with the other axle rolling (both wheels' |kappa| <= roll_free_slip, the driven ones "
+                   "slipping forward by 3 x that) the 6-DoF force goes to the driven wheels by load, none to the "
+                   "rolling ones (kernels/corner.py roll_share; the lower bound carries what the rolling axle may "
+                   "hide inside its band); 0, or driven_axle all / unknown (the default): by load as (9)/(13)"),
     "roll_free_slip": (0.003, 0.0, 0.1, "a wheel whose slip ratio is within this (or the velocity observer's error "
                        "vx_err_mps over v_x, if larger) rolls freely (roll_share)"),
     "wheel_inertia_kgm2": (1.7, 0.0, 100.0, "spin inertia J of a wheel with its brake disc and drive shaft, for "
@@ -205,7 +210,7 @@ def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig
     where = parent.where("estimator") if hasattr(parent, "where") else str(path)
     if not isinstance(section, dict):
         raise ConfigError(f"{where}: 'estimator' must be a mapping")
-    allowed = set(SCALARS) | set(PER_CORNER) | {"arx", "arx_provisional", "model_file"}
+    allowed = set(SCALARS) | set(PER_CORNER) | {"arx", "arx_provisional", "model_file", "driven_axle"}
     for k in section:
         if k not in allowed:
             line = section.where(k) if hasattr(section, "where") else where
@@ -214,6 +219,11 @@ def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig
     for k, (default, lo, hi, _doc) in SCALARS.items():
         w = section.where(k) if hasattr(section, "where") and k in section else where
         vals[k] = _num(section, k, lo, hi, w) if k in section else default
+    axle = section.get("driven_axle", "unknown")
+    if axle not in DRIVEN_AXLES:
+        w = section.where("driven_axle") if hasattr(section, "where") else where
+        raise ConfigError(f"{w}: estimator.driven_axle = {axle!r} must be one of {', '.join(DRIVEN_AXLES)}")
+    vals["driven_axle"] = float(DRIVEN_AXLES[axle])
     per = {}
     for (k, (lo, hi)), default in zip(PER_CORNER.items(), eta_default, strict=False):
         if k not in section:

@@ -126,45 +126,50 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor, c, unc):
 
 
 @njit
-def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, c_max, unc):
+def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, unc):
     """Without wheel torques: in traction, a free-rolling axle carries no drive force, in place (beyond the papers).
 
     (9)/(13)-(14) give every corner the body's acceleration by load: pulling away on a rear-driven car the rears were
     credited with their load share of the force, about half of what they gave, and the front wheels with the rest,
     which they did not give (randomised suite: the rears' utilisation read 0.18 on a tire using 0.40 of its load,
-    their estimate the same). A wheel turning with the car, |kappa| <= ``k_free``, is rolling (its drag and rolling
-    resistance a few hundredths of its load); when the set ``on`` drives forward (its 6-DoF force sum_on m a_x > 0),
-    at least two of its wheels roll and every other one slips forward by at least ``ratio`` k_free, the set's force
-    goes to the slipping wheels by load and none to the rolling ones. Braking is left to the load share: every wheel
-    brakes, and the wheel the velocity observer follows reads no slip while it does. A rolling wheel may still drive
-    a little (an all-wheel drive's small share): at most ``c_max`` k_free of its load, a slip stiffness per unit load
-    c_max inside the band - and the velocity reference follows the rolling wheels, so their own slip cannot tell.
-    ``unc`` (4,) receives that force, shared by load among the slipping wheels, at most what each gained (N; 0
-    elsewhere): the fusion takes it off their lower bounds. kappa (4,): the wheels' slip ratios (NaN: not known, the
-    set then changes nothing). Returns the number of wheels the force went to (0: nothing changed)."""
-    f_s = 0.0
-    n_on = 0
-    n_free = 0
-    n_drive = 0
-    fz_d = 0.0
-    fz_f = 0.0
+    their estimate the same). ``driven``: the axle the car drives (1 front, 2 rear; 0: not known or all wheels -
+    nothing changes: an all-wheel drive's less-slipping axle is the velocity observer's reference, reads no slip and
+    would pass for rolling). When the set ``on`` drives forward (its 6-DoF force sum_on m a_x > 0), both wheels of
+    the other axle are in the set and turn with the car (|kappa| <= ``k_free``; their drag and rolling resistance a
+    few hundredths of their load) and every driven wheel in the set slips forward by at least ``ratio`` k_free, the
+    set's force goes to the driven wheels by load and none to the rolling ones. Braking is left to the load share:
+    every wheel brakes. A rolling wheel may still carry a little drive force inside the band (an all-wheel drive's
+    coupling, drag): at most ``c_max`` k_free of its load, a slip stiffness per unit load c_max - and the velocity
+    reference follows the rolling wheels, so their own slip cannot tell. ``unc`` (4,) receives that force, shared by
+    load among the driven wheels, at most what each gained (N; 0 elsewhere): the fusion takes it off their lower
+    bounds. kappa (4,): the wheels' slip ratios (NaN: not known, the set then changes nothing). Returns the number of
+    wheels the force went to (0: nothing changed)."""
     for i in range(4):
         unc[i] = 0.0
-        if on[i] != 0.0:
-            n_on += 1
-            f_s += m_c[i] * ax_w[i]
-            k = kappa[i]
-            if abs(k) <= k_free:
-                n_free += 1
-                fz_f += fz[i]
-            elif k >= ratio * k_free:
-                n_drive += 1
-                fz_d += fz[i]
-    if not (f_s > 0.0) or n_free < 2 or n_drive < 1 or n_free + n_drive != n_on or not (fz_d > 0.0):
+    if driven != 1 and driven != 2:
         return 0
+    r0 = 2 if driven == 1 else 0  # the rolling axle's first wheel
+    d0 = 2 - r0
+    if on[r0] == 0.0 or on[r0 + 1] == 0.0 or not (abs(kappa[r0]) <= k_free and abs(kappa[r0 + 1]) <= k_free):
+        return 0
+    f_s = 0.0
+    fz_d = 0.0
+    n_drive = 0
     for i in range(4):
         if on[i] != 0.0:
-            drive = kappa[i] >= ratio * k_free
+            f_s += m_c[i] * ax_w[i]
+    for i in range(d0, d0 + 2):
+        if on[i] != 0.0:
+            if not (kappa[i] >= ratio * k_free):
+                return 0
+            n_drive += 1
+            fz_d += fz[i]
+    if not (f_s > 0.0) or n_drive < 1 or not (fz_d > 0.0):
+        return 0
+    fz_f = fz[r0] + fz[r0 + 1]
+    for i in range(4):
+        if on[i] != 0.0:
+            drive = i >= d0 and i < d0 + 2
             f_new = f_s * fz[i] / fz_d if drive else 0.0
             if drive:
                 unc[i] = min(max(f_new - m_c[i] * ax_w[i], 0.0), c_max * k_free * fz_f * fz[i] / fz_d)

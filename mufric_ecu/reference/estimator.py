@@ -49,6 +49,7 @@ class ReferenceEstimator:
         self.peak = [(math.nan, math.nan, math.nan)] * 4  # peak_track: utilisation, the peak passed, slip
         self.l_now = [math.nan] * 4
         self.restarts = [False] * 4
+        self.rs_lp = [0.0] * 4  # roll_share's lower-bound uncertainty per unit load over the RLS window
         self.sideslip = 0.0
         self.slide_s = 0.0  # time in the current slide
         self.lin_lp = [(math.nan, math.nan)] * 4
@@ -256,9 +257,16 @@ class ReferenceEstimator:
             # no torques: a free-rolling axle in traction carries no drive force (step.py, kernels/corner.py)
             kap = [K.slips(self.vx, self.vy, r, u[IN_W_FL + i], p[L.P_R], p[L.P_LF] if i < 2 else -p[L.P_LR],
                            delta if i < 2 else 0.0, p[L.P_VMIN])[0] if ok_w[i] else math.nan for i in range(4)]
-            ax_new, _, tq_unc = K.roll_share(ax_new, p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], kap,
-                                             [q[4] for q in planar], max(p[L.P_ROLL_FREE], p[L.P_VX_ERR] / self.vx),
+            ax_new, _, rs_unc = K.roll_share(ax_new, p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], kap,
+                                             [q[4] for q in planar], int(p[L.P_ROLL_SHARE]),
+                                             max(p[L.P_ROLL_FREE], p[L.P_VX_ERR] / self.vx),
                                              3.0, 2.0 * p[L.P_CKAPPA])  # step.py ROLL_DRIVE_RATIO, ROLL_STIFF_MAX
+        else:
+            rs_unc = [0.0] * 4
+        # over the RLS window, as the utilisation that carries the shared force (step.py)
+        for i in range(4):
+            un = rs_unc[i] / planar[i][3] if planar[i][3] > 0 else 0.0
+            self.rs_lp[i] += (1.0 - p[L.P_LAMBDA]) * (un - self.rs_lp[i])
         for i in range(4):
             planar[i][1] = ax_new[i]
         for i in range(4):
@@ -349,6 +357,7 @@ class ReferenceEstimator:
                 o[L.O_STATUS] = K.INVALID
                 self.hi_lp[i] = math.nan
                 self.exc_s[i] = 0.0
+                self.peak[i] = (math.nan, math.nan, math.nan)  # no peak survives the wheel's gap
                 continue
             # the excitation counts once it has stood at eps_min for the dwell
             if not trans[i]:  # off the steady state the dwell is neither counted nor restarted
@@ -382,6 +391,8 @@ class ReferenceEstimator:
                 lo = 0.0
             if tq_unc[i] > 0 and planar[i][3] > 0:  # the torques' error on the shared force (step.py)
                 lo = max(lo - tq_unc[i] / planar[i][3], 0.0)
+            if self.rs_lp[i] > 0:  # what a rolling axle may hide of the force roll_share gave this wheel
+                lo = max(lo - self.rs_lp[i], 0.0)
             self.held[i] = held
             h = self.hi_lp[i]  # upper bound: widens at a bounded rate, tightens through a low-pass
             if not math.isfinite(h):

@@ -390,26 +390,32 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol
     return (min(mu_v, hi) if math.isfinite(mu_v) else mu_v), lo_v, hi, st_v, 1
 
 
-def roll_share(ax_w, m_c, fz, kappa, on, k_free, ratio, c_max):
-    """kernels/corner.py roll_share: in traction with at least two free-rolling wheels (|kappa| <= k_free) and the
-    rest slipping forward by ratio k_free, the set's force by load to the slipping wheels; their uncertainty the
-    rolling wheels' c_max k_free F_z by load, at most what each gained. Returns (ax, n, uncertainty)."""
+def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max):
+    """kernels/corner.py roll_share: driven 1 (front) or 2 (rear); in traction with both wheels of the other axle
+    rolling (|kappa| <= k_free) and every driven wheel slipping forward by ratio k_free, the set's force by load to
+    the driven wheels; their uncertainty the rolling wheels' c_max k_free F_z by load, at most what each gained.
+    Returns (ax, n, uncertainty)."""
+    ax = list(ax_w)
+    unc = [0.0] * 4
+    if driven not in (1, 2):
+        return ax, 0, unc
+    rolling = [2, 3] if driven == 1 else [0, 1]
+    drive = [i for i in ([0, 1] if driven == 1 else [2, 3]) if on[i]]
     idx = [i for i in range(4) if on[i]]
     f_s = sum(m_c[i] * ax_w[i] for i in idx)
-    free = [i for i in idx if abs(kappa[i]) <= k_free]
-    drive = [i for i in idx if kappa[i] >= ratio * k_free]
-    ax = list(ax_w)
-    gained = [0.0] * 4
     fz_d = sum(fz[i] for i in drive)
-    if not f_s > 0 or len(free) < 2 or not drive or len(free) + len(drive) != len(idx) or not fz_d > 0:
-        return ax, 0, gained
-    fz_f = sum(fz[i] for i in free)
+    if not all(on[i] and abs(kappa[i]) <= k_free for i in rolling) or not all(kappa[i] >= ratio * k_free
+                                                                               for i in drive):
+        return ax, 0, unc
+    if not f_s > 0 or not drive or not fz_d > 0:
+        return ax, 0, unc
+    fz_f = sum(fz[i] for i in rolling)
     for i in idx:
         f_new = f_s * fz[i] / fz_d if i in drive else 0.0
         if i in drive:
-            gained[i] = min(max(f_new - m_c[i] * ax_w[i], 0.0), c_max * k_free * fz_f * fz[i] / fz_d)
+            unc[i] = min(max(f_new - m_c[i] * ax_w[i], 0.0), c_max * k_free * fz_f * fz[i] / fz_d)
         ax[i] = f_new / m_c[i]
-    return ax, len(drive), gained
+    return ax, len(drive), unc
 
 
 def peak_track(lp, pk, s_lp, u_now, s_now, k, fall, excited, restart):

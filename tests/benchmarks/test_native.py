@@ -25,6 +25,30 @@ def test_c_port_matches_the_jitted_step_through_a_slide_and_a_spin():
 
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
+def test_c_port_matches_the_jitted_step_pulling_away_without_torques():
+    # cycles 200-950: no wheel torques, a_x 3 m/s^2, the rears 6 % faster than the fronts (a rear-driven pull-away:
+    # roll_share moves the force on about 230 cycles); then the recorded braking
+    from mufric_ecu.config.inputs import IN_AX, IN_TQ_FL, IN_W_RL, IN_W_RR
+
+    def inject(k, u, ut):
+        if 200 <= k < 950:
+            u[IN_AX] += 2.7
+            u[IN_W_RL] *= 1.06
+            u[IN_W_RR] *= 1.06
+            u[IN_TQ_FL:IN_TQ_FL + 4] = float("nan")
+
+    r = bench_native.run(n=2500, repeats=1, inject=inject)
+    assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
+
+
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
+def test_c_port_matches_the_jitted_step_with_the_peak_estimate_on():
+    # peak_estimate is off by default: switched on, the recorded braking tracks a peak on about 1300 cycles
+    r = bench_native.run(n=2500, repeats=1, overrides={"peak_estimate": 1.0})
+    assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
+
+
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
 def test_c_port_matches_the_jitted_step_at_start_up():
     # a 0.15 rad grade (the alignment's windows refused) until cycle 1200, then 0.03; a relative steering angle
     # 360 deg off (not used until learned); the wheel signal restarting at speed inside a window at 1500

@@ -224,14 +224,14 @@ def test_torque_share_uncertainty_covers_gain_errors_up_to_the_tolerance():
     assert np.all(unc == 0.0)
 
 
-def _roll(ax, m, fz, kap, on, k_free=0.003, ratio=3.0, c_max=40.0):
+def _roll(ax, m, fz, kap, on, driven=2, k_free=0.003, ratio=3.0, c_max=40.0):
     a = np.array(ax, float)
     unc = np.full(4, np.nan)
-    n = roll_share(a, np.array(m, float), np.array(fz, float), np.array(kap, float), np.array(on, float), k_free,
-                   ratio, c_max, unc)
-    ref, n_ref, gained = R.roll_share(ax, m, fz, kap, on, k_free, ratio, c_max)
+    n = roll_share(a, np.array(m, float), np.array(fz, float), np.array(kap, float), np.array(on, float), driven,
+                   k_free, ratio, c_max, unc)
+    ref, n_ref, unc_ref = R.roll_share(ax, m, fz, kap, on, driven, k_free, ratio, c_max)
     assert n == n_ref and np.allclose(a, ref, rtol=1e-12, atol=1e-12)
-    assert np.allclose(unc, gained, rtol=1e-12, atol=1e-12)
+    assert np.allclose(unc, unc_ref, rtol=1e-12, atol=1e-12)
     return a, n, unc
 
 
@@ -247,23 +247,29 @@ def test_roll_share_gives_a_rear_driven_cars_force_to_the_slipping_rears():
     assert a[0] == 0.0 and a[1] == 0.0
     assert a[2] * M4[2] == pytest.approx(total / 2) and a[3] * M4[3] == pytest.approx(total / 2)
     assert sum(a[i] * M4[i] for i in range(4)) == pytest.approx(total)  # the body's force is kept
-    # what the rolling fronts could hide inside the band (c_max k_free of their 8000 N) goes to the rears by load
-    assert unc[2] == pytest.approx(40.0 * 0.003 * 8000.0 / 2) and unc[0] == 0.0 and unc[1] == 0.0
-    # ... never more than a wheel gained: at a gentle 0.2 m/s^2 each rear gained 0.2 (700 - 300) = 80 N
-    _, _, unc = _roll([0.2] * 4, M4, FZ4, [0.001, -0.0005, 0.06, 0.06], [1, 1, 1, 1])
-    assert unc[2] == pytest.approx(0.2 * sum(M4) / 2 - 0.2 * M4[2]) and unc[3] == pytest.approx(unc[2])
+    # the worst case inside the band: the fronts did drive, at c_max x k_free of their load each (0.12 x 4000 N);
+    # the rears' lower-bound force (what they were given less the uncertainty) stays at or below what they gave
+    hidden = 40.0 * 0.003 * 4000.0
+    true_rear = (total - 2 * hidden) / 2
+    assert a[2] * M4[2] - unc[2] <= true_rear + 1e-9 and unc[0] == 0.0 and unc[1] == 0.0
+    # ... and never more uncertainty than a wheel gained: at a gentle 0.2 m/s^2 each rear gained 80 N
+    a, _, unc = _roll([0.2] * 4, M4, FZ4, [0.001, -0.0005, 0.06, 0.06], [1, 1, 1, 1])
+    assert unc[2] <= a[2] * M4[2] - 0.2 * M4[2] + 1e-9 and a[2] * M4[2] - unc[2] >= 0.2 * M4[2] - 1e-9
 
 
-@pytest.mark.parametrize("ax, kap, on, why", [
-    ([-2.0] * 4, [0.001, 0.001, -0.06, -0.06], [1, 1, 1, 1], "braking: left to the load share"),
-    ([2.0] * 4, [0.001, 0.01, 0.06, 0.06], [1, 1, 1, 1], "a wheel neither rolling nor clearly driven"),
-    ([2.0] * 4, [0.001, 0.05, 0.06, 0.06], [1, 1, 1, 1], "one rolling wheel only"),
-    ([2.0] * 4, [0.001, 0.001, 0.06, math.nan], [1, 1, 1, 1], "a slip not known"),
-    ([2.0] * 4, [0.001, 0.001, -0.06, -0.06], [1, 1, 1, 1], "slipping backwards in traction"),
-    ([2.0] * 4, [0.001, 0.001, 0.06, 0.06], [1, 0, 1, 0], "one rolling wheel in the set"),
+@pytest.mark.parametrize("ax, kap, on, driven, why", [
+    ([-2.0] * 4, [0.001, 0.001, -0.06, -0.06], [1, 1, 1, 1], 2, "braking: left to the load share"),
+    ([2.0] * 4, [0.001, 0.01, 0.06, 0.06], [1, 1, 1, 1], 2, "a front wheel neither rolling nor clearly driven"),
+    ([2.0] * 4, [0.001, 0.001, 0.06, 0.001], [1, 1, 1, 1], 2, "a driven wheel in the band (three rolling)"),
+    ([2.0] * 4, [0.001, 0.06, 0.001, 0.06], [1, 1, 1, 1], 2, "a diagonal pair rolling"),
+    ([2.0] * 4, [0.001, 0.001, 0.06, math.nan], [1, 1, 1, 1], 2, "a slip not known"),
+    ([2.0] * 4, [0.001, 0.001, -0.06, -0.06], [1, 1, 1, 1], 2, "slipping backwards in traction"),
+    ([2.0] * 4, [0.001, 0.001, 0.06, 0.06], [1, 0, 1, 1], 2, "a rolling wheel not in the set"),
+    ([2.0] * 4, [0.001, 0.001, 0.06, 0.06], [1, 1, 1, 1], 0, "all-wheel drive or not known"),
+    ([2.0] * 4, [0.001, 0.001, 0.06, 0.06], [1, 1, 1, 1], 1, "the rears slip, but the car drives the fronts"),
 ])
-def test_roll_share_changes_nothing_without_clear_evidence(ax, kap, on, why):
-    a, n, unc = _roll(ax, M4, FZ4, kap, on)
+def test_roll_share_changes_nothing_without_clear_evidence(ax, kap, on, driven, why):
+    a, n, unc = _roll(ax, M4, FZ4, kap, on, driven)
     assert n == 0, why
     assert np.array_equal(a, np.array(ax, float)), why
     assert np.all(unc == 0.0), why
@@ -271,8 +277,8 @@ def test_roll_share_changes_nothing_without_clear_evidence(ax, kap, on, why):
 
 def test_roll_share_front_driven_and_the_speed_band():
     # a front-driven car: the rears roll within the band, the fronts take the force by load
-    a, n, _ = _roll([1.0] * 4, M4, FZ4, [0.05, 0.04, 0.002, 0.0], [1, 1, 1, 1])
+    a, n, _ = _roll([1.0] * 4, M4, FZ4, [0.05, 0.04, 0.002, 0.0], [1, 1, 1, 1], driven=1)
     assert n == 2 and a[2] == 0.0 and a[3] == 0.0 and a[0] == pytest.approx(a[1])
     # a wider band (low speed: the observer's error over v_x) moves a 0.02 slip into "not clearly driven"
-    _, n, _ = _roll([1.0] * 4, M4, FZ4, [0.02, 0.02, 0.002, 0.0], [1, 1, 1, 1], k_free=0.01)
+    _, n, _ = _roll([1.0] * 4, M4, FZ4, [0.02, 0.02, 0.002, 0.0], [1, 1, 1, 1], driven=1, k_free=0.01)
     assert n == 0
