@@ -34,7 +34,11 @@ SCALARS = {
     "slip_tol": (0.04, 0.001, 0.5, "velocity observer: relative wheel/prediction mismatch counted as slip"),
     "vx_accel_tol_mps2": (1.0, 0.0, 20.0, "velocity observer: braking (driving), the wheels pull v_x down (up) at most "
                           "this much faster than a_x (accelerometer and attitude error allowance)"),
-    "tau_vy_s": (0.3, 0.01, 100.0, "lateral velocity: time constant toward the single-track estimate"),
+    "tau_vy_s": (1.0, 0.01, 100.0, "calibrated (randomised suite, calibration split): lateral velocity's time "
+                 "constant toward the single-track estimate, whose linear rear tire reads too little slip near the "
+                 "limit; 0.3 / 1.0 / 1.5 / 3.0 s: excited VALID share 0.451 / 0.503 / 0.513 / 0.527, slip-angle p95 "
+                 "7.6 / 6.6 / 6.0 / 5.6 deg, false highs 19 / 19 / 22 / 18, false lows 18 / 19 / 19 / 27, road row "
+                 "false highs 4 / 1 / 1 / 1"),
     "c_alpha_rear_n_per_rad": (80000.0, 1000.0, 1e6, "nominal rear-axle cornering stiffness (single-track vy)"),
     "c_kappa": (20.0, 1.0, 100.0, "nominal longitudinal slip stiffness per unit load, C_kappa/F_z"),
     "c_alpha": (15.0, 1.0, 100.0, "nominal cornering stiffness per unit load, C_alpha/F_z (1/rad)"),
