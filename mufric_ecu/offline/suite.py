@@ -44,6 +44,7 @@ import numpy as np
 from ..config.yamlio import LineDict, load_yaml
 from ..constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from ..errors import ConfigError
+from ..estimation.tunables import DRIVEN_AXLES
 from .evaluate import EXCITED_UTIL, MARGIN, TARGET_TOL, _events
 
 SUITE_PLANTS = {"randomized": "project", "commonroad": "commonroad"}
@@ -241,6 +242,9 @@ def run_seed(plant: str, seed: int, vehicle_name: str = "bmw_320i", trace_dir: s
         return {"seed": seed, "plant": plant, "error": f"{type(e).__name__}: {e}", "wall_s": time.perf_counter() - t0}
 
 
+PLANT_DRIVEN_AXLE = {"fwd": "front", "rwd": "rear", "awd": "all"}  # sim/params.py DRIVETRAINS -> driven_axle
+
+
 def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
@@ -261,10 +265,15 @@ def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
         res = simulate(run.scenario, vehicle, draw=run.draw)
     profile = load_profile(run.scenario.profile, vehicle)
     meta = run.draw.meta() | {"suite_plant": plant, "kind": run.kind, "torques": run.torques}
+    # the car's owner declares its drivetrain (estimator.driven_axle, off when not given): the suite declares the
+    # plant's, unless the vehicle file or the caller's overrides already say
+    est_over = dict(overrides or {})
+    if "driven_axle" not in (vehicle.estimator or {}) and "driven_axle" not in est_over:
+        est_over["driven_axle"] = float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(trace_dir or tmp) / f"{run.scenario.name}.log.gz"
         write_outputs(res, profile, out, extra_meta=meta)
-        rep = evaluate(out, profile, vehicle, overrides=overrides)
+        rep = evaluate(out, profile, vehicle, overrides=est_over)
     counts = run_counts(rep.pop("_series"), run.kind)
     return {"seed": seed, "plant": plant, "kind": run.kind, "torques": run.torques, "name": run.scenario.name,
             "note": res.note,

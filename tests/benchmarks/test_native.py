@@ -37,7 +37,7 @@ def test_c_port_matches_the_jitted_step_pulling_away_without_torques():
             u[IN_W_RR] *= 1.06
             u[IN_TQ_FL:IN_TQ_FL + 4] = float("nan")
 
-    r = bench_native.run(n=2500, repeats=1, inject=inject)
+    r = bench_native.run(n=2500, repeats=1, inject=inject, overrides={"driven_axle": 2.0})  # declared rear-driven
     assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
 
 

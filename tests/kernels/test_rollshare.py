@@ -12,11 +12,25 @@ from mufric_ecu.sim.randomize import suite_run
 from mufric_ecu.sim.tire import BMW_320I_TIRE
 
 
+def _car(folder, drivetrain, driven_axle):
+    """bmw_320i with another drivetrain in the plant and the estimator's driven_axle declared."""
+    from mufric_ecu.resources import resolve
+
+    text = resolve("vehicles", "bmw_320i").read_text()
+    anchor = "  model_file: song_mlp_bmw_320i.json\n"
+    assert "drivetrain: rwd" in text and anchor in text and "driven_axle" not in text
+    text = text.replace("drivetrain: rwd", f"drivetrain: {drivetrain}")
+    text = text.replace(anchor, anchor + f"  driven_axle: {driven_axle}\n")
+    path = folder / f"car_{drivetrain}_{driven_axle}.yaml"
+    path.write_text(text)
+    return load_vehicle(path)
+
+
 @pytest.fixture(scope="module")
-def pull_away():
+def pull_away(tmp_path_factory):
     from mufric_ecu.sim.run import simulate
 
-    v = load_vehicle()
+    v = _car(tmp_path_factory.mktemp("rs"), "rwd", "rear")
     run = suite_run(1, v, BMW_320I_TIRE)
     assert run.kind == "traction" and run.torques == "none"
     res = simulate(run.scenario, v, draw=run.draw)
@@ -83,19 +97,6 @@ def test_the_step_matches_the_reference_while_it_shares(pull_away):
     assert shared > 500, f"roll_share moved force on {shared} cycles only: this test would not see it broken"
 
 
-def _car(tmp_path, drivetrain, driven_axle):
-    """bmw_320i with another drivetrain in the plant and the estimator's driven_axle."""
-    from mufric_ecu.resources import resolve
-
-    text = resolve("vehicles", "bmw_320i").read_text()
-    assert "drivetrain: rwd" in text and "driven_axle: rear" in text
-    text = text.replace("drivetrain: rwd", f"drivetrain: {drivetrain}").replace("driven_axle: rear",
-                                                                              f"driven_axle: {driven_axle}")
-    path = tmp_path / f"car_{drivetrain}_{driven_axle}.yaml"
-    path.write_text(text)
-    return load_vehicle(path)
-
-
 def _false_highs(v, res, n=5000):
     """VALID/DEGRADED cycles per wheel whose estimate or lower bound is above the tire's peak + 0.1, and the cycles
     on which roll_share moved force."""
@@ -119,7 +120,7 @@ def _false_highs(v, res, n=5000):
 
 
 @pytest.mark.parametrize("drivetrain, declared, fires", [("awd", "all", False), ("awd", "unknown", False),
-                                                         ("fwd", "front", True)])
+                                                         ("fwd", "front", True), ("rwd", "unknown", False)])
 def test_no_false_high_on_other_drivetrains(tmp_path, drivetrain, declared, fires):
     """A cold review's case: on an all-wheel drive the velocity observer follows the less-slipping axle, which then
     reads no slip and passed for rolling - the other axle was credited with the whole force (a 0.8 road read 1.27).

@@ -31,8 +31,6 @@ estimator:
   # Song network weights, trained for this file: `mufric-ecu train -o mufric_ecu/models/song_mlp_bmw_320i.json
   # --seed 5` (song_t2_grid, excited samples only; R and data hash in the model file's meta).
   model_file: song_mlp_bmw_320i.json
-  # CommonRoad's BMW 320i: all drive torque to the rear axle (T_se = 0); roll_share needs it
-  driven_axle: rear
   # ARX suspension model (12) and eta_x (10) from `mufric-ecu identify` (unity static gain; validation
   # error as a share of the output's spread: fl 20 %, fr 19 %, rl 34 %, rr 33 %). eta_y: not identifiable
   # from the braking runs (no cornering), so the rigid-body load transfer of (8) from the geometry above

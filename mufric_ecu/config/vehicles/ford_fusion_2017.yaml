@@ -41,6 +41,5 @@ plant:
 estimator:
   # No trained network exists for this car yet: the same UNTRAINED placeholder as bmw_320i (never used).
   model_file: song_mlp_bmw_320i.PROVISIONAL-untrained.json
-  driven_axle: front  # the 2.5 L Fusion is front-wheel drive (Ford's specification)
   # ARX (12): the provisional default, as for bmw_320i (no identification data for this car); eta (10):
   # not given, so the rigid-body load transfer of (8) from the geometry above.
