@@ -141,13 +141,19 @@ def run(args):
 
 def parse_overrides(items) -> dict:
     """``KEY=VALUE`` strings -> estimator overrides, checked against the tunables' table and ranges."""
-    from ..estimation.tunables import SCALARS
+    from ..estimation.tunables import DRIVEN_AXLES, SCALARS
 
     out = {}
     for it in items:
         key, sep, val = it.partition("=")
+        if sep and key == "driven_axle":
+            if val not in DRIVEN_AXLES:
+                raise ValueError(f"--set {it!r}: driven_axle must be one of {', '.join(DRIVEN_AXLES)}")
+            out[key] = float(DRIVEN_AXLES[val])
+            continue
         if not sep or key not in SCALARS:
-            raise ValueError(f"--set {it!r}: expected KEY=VALUE with KEY one of {', '.join(sorted(SCALARS))}")
+            raise ValueError(f"--set {it!r}: expected KEY=VALUE with KEY one of "
+                             f"{', '.join(sorted(SCALARS))} or driven_axle")
         try:
             v = float(val)
         except ValueError:

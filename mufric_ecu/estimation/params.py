@@ -8,7 +8,7 @@ import numpy as np
 from ..config.inputs import INPUT_LIMITS, N_INPUTS
 from ..config.rates import RATES
 from ..config.units import G0
-from ..errors import ModelError
+from ..errors import ConfigError, ModelError
 from .discretize import ARX_FS_HZ, arx2_resample, butter2_lowpass
 from .layout import (
     N_LPF,
@@ -111,7 +111,7 @@ from .layout import (
     new_params,
 )
 from .model import load_model
-from .tunables import estimator_config
+from .tunables import DRIVEN_AXLES, estimator_config
 
 log = logging.getLogger(__name__)
 
@@ -154,6 +154,9 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     e = estimator_config(vehicle)
     vals = dict(e.values)
     vals.update(overrides or {})
+    if vals["driven_axle"] not in DRIVEN_AXLES.values():  # an override is a code, the file's a name (validated)
+        raise ConfigError(f"driven_axle override {vals['driven_axle']!r}: expected one of the codes "
+                          f"{sorted(set(DRIVEN_AXLES.values()))} ({DRIVEN_AXLES})")
     dt = 1.0 / cycle_hz
     p = np.zeros(N_P)
     p[P_DT] = dt

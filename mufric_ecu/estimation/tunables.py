@@ -224,7 +224,7 @@ def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig
         w = section.where(k) if hasattr(section, "where") and k in section else where
         vals[k] = _num(section, k, lo, hi, w) if k in section else default
     axle = section.get("driven_axle", "unknown")
-    if axle not in DRIVEN_AXLES:
+    if not isinstance(axle, str) or axle not in DRIVEN_AXLES:
         w = section.where("driven_axle") if hasattr(section, "where") else where
         raise ConfigError(f"{w}: estimator.driven_axle = {axle!r} must be one of {', '.join(DRIVEN_AXLES)}")
     vals["driven_axle"] = float(DRIVEN_AXLES[axle])

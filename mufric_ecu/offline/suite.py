@@ -268,7 +268,8 @@ def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
     # the car's owner declares its drivetrain (estimator.driven_axle, off when not given): the suite declares the
     # plant's, unless the vehicle file or the caller's overrides already say
     est_over = dict(overrides or {})
-    if "driven_axle" not in (vehicle.estimator or {}) and "driven_axle" not in est_over:
+    declared = isinstance(vehicle.estimator, dict) and "driven_axle" in vehicle.estimator
+    if not declared and "driven_axle" not in est_over:
         est_over["driven_axle"] = float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(trace_dir or tmp) / f"{run.scenario.name}.log.gz"
@@ -279,7 +280,8 @@ def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
             "note": res.note,
             "description": run.scenario.description, "factors": run.draw.factors,
             "similarity": run.draw.similarity, "counts": counts,
-            "oracle": {w: m.get("excited_oracle_share") for w, m in rep["wheels"].items()}}
+            "oracle": {w: m.get("excited_oracle_share") for w, m in rep["wheels"].items()},
+            "estimator_overrides": est_over}
 
 
 def pool(runs: list[dict]) -> dict:
@@ -405,7 +407,7 @@ def _run_row(r: dict) -> dict:
         return r
     c = r["counts"]
     return {k: r[k] for k in ("seed", "plant", "kind", "torques", "name", "note", "similarity", "factors",
-                              "oracle", "wall_s")} | {
+                              "oracle", "estimator_overrides", "wall_s")} | {
         "wheels": c["wheels"], "false_high_events": c["false_high_events"], "false_low_events": c["false_low_events"],
         "steps": c["steps"]}
 

@@ -37,8 +37,23 @@ def test_c_port_matches_the_jitted_step_pulling_away_without_torques():
             u[IN_W_RR] *= 1.06
             u[IN_TQ_FL:IN_TQ_FL + 4] = float("nan")
 
-    r = bench_native.run(n=2500, repeats=1, inject=inject, overrides={"driven_axle": 2.0})  # declared rear-driven
+    import numpy as np
+
+    from mufric_ecu.config.inputs import N_INPUTS
+    from mufric_ecu.estimation import layout as L
+    from mufric_ecu.estimation.estimator import Estimator
+
+    over = {"driven_axle": 2.0}  # declared rear-driven
+    r = bench_native.run(n=2500, repeats=1, inject=inject, overrides=over)
     assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
+    # the comparison covered the share: it moved force on these inputs
+    v, ts, us, uts = bench_native.recorded_inputs(2500, inject)
+    e = Estimator(v, timeout_ns=np.full(N_INPUTS, 100_000_000, np.int64), overrides=over)
+    moved = 0
+    for k in range(2500):
+        e.step(ts[k], us[k], uts[k])
+        moved += bool(np.any(e.state.f[L.SF_SCRATCH + L.S_RSU:L.SF_SCRATCH + L.S_RSU + 4] > 0.0))
+    assert moved > 150, f"roll_share moved force on {moved} cycles only: the comparison would not see it broken"
 
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")

@@ -447,7 +447,9 @@ def test_estimator_config_errors(tmp_path):
     for extra, match in (("  forgetting_factor: 1.5\n", "forgetting_factor"), ("  bogus_gain: 1\n", "unknown key"),
                          ("  arx: {fl: [0, 0, 1, 0, 0]}\n", "arx must map"),
                          ("  arx: {fl: [-2.5, 1.2, 1, 0, 0], fr: [0, 0, 1, 0, 0], rl: [0, 0, 1, 0, 0], "
-                          "rr: [0, 0, 1, 0, 0]}\n", "not stable")):
+                          "rr: [0, 0, 1, 0, 0]}\n", "not stable"),
+                         ("  driven_axle: middle\n", "driven_axle"), ("  driven_axle: [rear]\n", "driven_axle"),
+                         ("  driven_axle: 2\n", "driven_axle")):
         p = tmp_path / "v.yaml"
         p.write_text(base + extra)
         v = load_vehicle(p)  # the vehicle layer keeps the section as read; the estimator validates it
@@ -459,6 +461,10 @@ def test_estimator_config_errors(tmp_path):
 
     with pytest.raises(ModelError, match="missing_model.json"):
         Estimator(load_vehicle(p))
+    # an override is the axle's code (the suites', tests'): anything else refused, not truncated to a code
+    for bad in (5.0, 1.7, float("nan"), -0.5):
+        with pytest.raises(ConfigError, match="driven_axle"):
+            Estimator(load_vehicle(), overrides={"driven_axle": bad})
 
 
 def test_steering_offset_learned_when_driving_straight():

@@ -132,5 +132,5 @@ def test_no_false_high_on_other_drivetrains(tmp_path, drivetrain, declared, fire
     res = simulate(run.scenario, v, draw=run.draw)
     res.inputs[:, IN_TQ_FL:IN_TQ_FL + 4] = np.nan
     fh, moved = _false_highs(v, res)
-    assert (moved > 300) == fires, moved
+    assert moved > 300 if fires else moved == 0, moved
     assert not fh.any(), f"false-high cycles per wheel {fh.tolist()}"

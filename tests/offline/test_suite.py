@@ -251,7 +251,7 @@ def test_the_report_is_strict_json_with_a_step_that_never_settled(tmp_path):
     spec = load_suites(TARGETS)["randomized"]
     b = {"seed": 2, "plant": "project", "kind": "friction_step", "torques": "none", "name": "x", "note": "",
          "similarity": False,
-         "factors": {}, "oracle": {}, "wall_s": 0.1,
+         "factors": {}, "oracle": {}, "estimator_overrides": {"driven_axle": 2.0}, "wall_s": 0.1,
          "counts": {**run_counts(_series(est=0.83, util=0.7), "friction_step"), "steps": [{"settling_s": None}]}}
     rep = suite_report(spec, "test", [2], [b])
     assert rep["pooled"]["step_settling_max_s"] == math.inf
@@ -260,3 +260,31 @@ def test_the_report_is_strict_json_with_a_step_that_never_settled(tmp_path):
     assert "Infinity" not in text and "NaN" not in text
     assert json.loads(text)["pooled"]["step_settling_max_s"] is None
     assert "| step_settling_max_s | inf |" in (out / "summary.md").read_text()
+
+
+def test_the_suite_declares_the_plants_drivetrain_unless_the_car_or_the_caller_does(tmp_path, monkeypatch):
+    from mufric_ecu.offline import evaluate as ev
+    from mufric_ecu.offline import suite as su
+    from mufric_ecu.resources import resolve
+
+    seen = []
+
+    def fake_evaluate(out, profile, vehicle, overrides=None):
+        seen.append(dict(overrides or {}))
+        raise RuntimeError("stop after the call")
+
+    monkeypatch.setattr(ev, "evaluate", fake_evaluate)
+    text = resolve("vehicles", "bmw_320i").read_text()
+    assert "drivetrain: rwd" in text and "driven_axle" not in text
+    fwd = tmp_path / "fwd.yaml"
+    fwd.write_text(text.replace("drivetrain: rwd", "drivetrain: fwd"))
+    own = tmp_path / "own.yaml"
+    own.write_text(text.replace("  model_file: song_mlp_bmw_320i.json\n",
+                                "  model_file: song_mlp_bmw_320i.json\n  driven_axle: unknown\n"))
+    for name, over in (("bmw_320i", None), (str(fwd), None), (str(own), None), ("bmw_320i", {"driven_axle": 0.0})):
+        r = su.run_seed("project", 7, name, overrides=over)  # seed 7: cruise, the shortest run
+        assert "stop after the call" in r["error"]
+    assert seen[0]["driven_axle"] == 2.0  # rwd plant: rear
+    assert seen[1]["driven_axle"] == 1.0  # fwd plant: front
+    assert "driven_axle" not in seen[2]  # the file's own declaration stands
+    assert seen[3]["driven_axle"] == 0.0  # the caller's override stands
