@@ -38,13 +38,14 @@ FAULT_ERROR_FRAMES = 1 << 9
 FAULT_TORQUE_IMPLAUSIBLE = 1 << 10  # wheel torques disagree with the 6-DoF force (sign, scale): not used
 FAULT_RATE_MISMATCH = 1 << 11  # an input message does not come at its profile's declared rate: its inputs unused
 FAULT_STEER_OFFSET = 1 << 12  # a steering angle relative to power-on whose offset is not yet learned: not used
+FAULT_TIRE_CHANGED = 1 << 13  # the tires' slip stiffness is not the one learned (a tire change): learned again
 FAULT_NAMES = {FAULT_INPUT_MISSING: "input missing", FAULT_OPTIONAL_MISSING: "optional input missing",
                FAULT_WHEEL_MISSING: "wheel speed missing", FAULT_CRC: "E2E CRC errors",
                FAULT_COUNTER: "alive-counter errors", FAULT_BUS_DOWN: "bus down", FAULT_TX_FULL: "transmit queue full",
                FAULT_OVERRUN: "deadline misses", FAULT_CLOCK_JUMP: "clock jump", FAULT_ERROR_FRAMES: "error frames",
                FAULT_TORQUE_IMPLAUSIBLE: "wheel torques implausible",
                FAULT_RATE_MISMATCH: "input rate not the profile's",
-               FAULT_STEER_OFFSET: "steering offset not learned"}
+               FAULT_STEER_OFFSET: "steering offset not learned", FAULT_TIRE_CHANGED: "tire change detected"}
 
 # --- the estimator's fault bits (returned by the step, kept in diag[D_FAULTS]) --------------------------
 F_CORE_MISSING = 1  # ax, ay or yaw rate missing or stale
@@ -58,3 +59,4 @@ F_REVERSING = 128
 F_BODY_SLIDING = 256  # side-slip rate |a_y - v_x r| beyond sideslip_rate_max: the car slides or spins
 F_TORQUE_IMPLAUSIBLE = 512  # wheel torques present but their total disagrees with the 6-DoF force: not used
 F_STEER_UNLEARNED = 1024  # a relative steering angle whose offset is not yet learned: not used
+F_TIRE_CHANGED = 2048  # the identified slip stiffness moved beyond its uncertainty: other tires, learned again

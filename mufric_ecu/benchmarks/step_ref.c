@@ -1,4 +1,4 @@
-/* ported-source-hash: 07ec0a2e8f1d8034 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 12b383d2ddfbc4fd (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -341,6 +341,39 @@ static double mlp_forward(const double *nn, int n_in, int h1, int h2, const doub
     return (s + 1.0) * 0.5 * (nn[o_ymin + 1] - nn[o_ymin]) + nn[o_ymin];
 }
 
+
+/* kernels/tireid.py */
+static void tireid_update(double *th, double *P, double f0, double f1, double f2, double y, double r, double lam,
+                          double q) {
+    if (!(fin(f0) && fin(f1) && fin(f2) && fin(y) && r > 0.0)) return;
+    double pf0 = P[0] * f0 + P[1] * f1 + P[2] * f2, pf1 = P[3] * f0 + P[4] * f1 + P[5] * f2,
+           pf2 = P[6] * f0 + P[7] * f1 + P[8] * f2;
+    double s = f0 * pf0 + f1 * pf1 + f2 * pf2 + r, e = y - (th[0] * f0 + th[1] * f1 + th[2] * f2);
+    double k0 = pf0 / s, k1 = pf1 / s, k2 = pf2 / s;
+    th[0] += k0 * e; th[1] += k1 * e; th[2] += k2 * e;
+    double a00 = (P[0] - k0 * pf0) / lam + q, a11 = (P[4] - k1 * pf1) / lam + q, a22 = (P[8] - k2 * pf2) / lam;
+    double a01 = 0.5 * ((P[1] - k0 * pf1) + (P[3] - k1 * pf0)) / lam;
+    double a02 = 0.5 * ((P[2] - k0 * pf2) + (P[6] - k2 * pf0)) / lam;
+    double a12 = 0.5 * ((P[5] - k1 * pf2) + (P[7] - k2 * pf1)) / lam;
+    P[0] = a00; P[4] = a11; P[8] = a22; P[1] = P[3] = a01; P[2] = P[6] = a02; P[5] = P[7] = a12;
+}
+
+static void tireid_cap(double *P, double v0, double v2) {
+    double d0 = P[0] > v0 ? sqrt(v0 / P[0]) : 1.0, d1 = P[4] > v0 ? sqrt(v0 / P[4]) : 1.0,
+           d2 = P[8] > v2 ? sqrt(v2 / P[8]) : 1.0;
+    if (d0 == 1.0 && d1 == 1.0 && d2 == 1.0) return;
+    P[0] *= d0 * d0; P[4] *= d1 * d1; P[8] *= d2 * d2;
+    P[1] *= d0 * d1; P[3] = P[1]; P[2] *= d0 * d2; P[6] = P[2]; P[5] *= d1 * d2; P[7] = P[5];
+}
+
+static int tireid_changed(const double *th, const double *P, const double *ths, const double *Ps, int a,
+                          double sd_fast, double k_sd, double rel) {
+    double v = P[4 * a], vs = Ps[4 * a];
+    if (!(vs >= 0.0 && v >= 0.0 && sqrt(vs) < sd_fast)) return 0;
+    double d = fabs(ths[a] - th[a]);
+    return d > k_sd * sqrt(v + vs) && d > rel * fabs(th[a]);
+}
+
 int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const double *pf, const int64_t *pi,
                     double *sf, int64_t *si, double *out, double *diag) {
     const double *p = pf + PF_P;
@@ -663,7 +696,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             if (i < 2) a_dead += steer_unc;  /* a relative steering angle's offset not yet learned */
             double k2 = copysign(pmax(fabs(kappa) - k_dead, 0.0), kappa);
             double a2 = copysign(pmax(fabs(alpha) - a_dead, 0.0), alpha);
-            double onek = pmax(1.0 + k2, 0.05), ta = tan(a2), lx = p[P_CKAPPA] * k2, ly = p[P_CALPHA] * ta;
+            double ck = p[P_CKAPPA];
+            if (p[P_TID] != 0.0) ck *= pmin(pmax(sf[SF_TID + TID_TH + (i < 2 ? 0 : 1)], TID_THETA_MIN), TID_THETA_MAX);
+            double onek = pmax(1.0 + k2, 0.05), ta = tan(a2), lx = ck * k2, ly = p[P_CALPHA] * ta;
             lin = sqrt(lx * lx + ly * ly) / onek;
             sig = sqrt(k2 * k2 + ta * ta) / onek;
         }
@@ -689,6 +724,70 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         o[O_MU_A] = mu_a; o[O_EXC] = eps; o[O_MU_GE] = sqrt(ge[2 * i] * ge[2 * i] + ge[2 * i + 1] * ge[2 * i + 1]);
         if (!(core && ok_w[i])) { o[O_UX] = NAN; o[O_UY] = NAN; o[O_EXC] = NAN; }
         sc[S_NNX + 4 + i] = kappa;
+    }
+
+    /* 5c. the tire identification (stage_tire_id) */
+    int driven = (int)p[P_TID];
+    if (driven != 0) {
+        double *t = sf + SF_TID;
+        int gt = gate_car && aligned && !slipping && !sliding && vx >= TID_V_MIN && fabs(ay_obs) <= TID_AY_MAX
+                 && fabs(delta) <= TID_DELTA_MAX;
+        double fz_t = 0.0, fx_t = 0.0, k_roll = 0.0, hi_min = p[P_MU_MAX];
+        int d0 = driven == 1 ? 0 : 2, r0 = 2 - d0;
+        for (int i = 0; i < 4; i++) {
+            double k = out[i * N_OUT + O_KAPPA], fz = out[i * N_OUT + O_FZ], fx = out[i * N_OUT + O_FX];
+            if (!(ok_w[i] && fin(k) && fabs(k) <= TID_KAPPA_MAX && fz > 0.0 && fin(fx))) { gt = 0; continue; }
+            fz_t += fz; fx_t += fx;
+            if (i == r0 || i == r0 + 1) k_roll += 0.5 * k;
+            double h = hi_lp[i];
+            if (fin(h) && h < hi_min) hi_min = h;
+        }
+        double x_d = 0.0, y = 0.0;
+        if (gt) { y = fx_t / fz_t; gt = y >= 0.0 && y <= pmin(p[P_TID_UMAX], TID_HI_SHARE * hi_min); }
+        if (gt) {
+            for (int i = d0; i < d0 + 2; i++) x_d += out[i * N_OUT + O_FZ] * (out[i * N_OUT + O_KAPPA] - k_roll);
+            x_d *= p[P_CKAPPA] / fz_t;
+        }
+        double *lp = t + TID_LP;
+        if (gt) {
+            double kl = pmin(1.0, 2.0 * M_PI * TID_LP_HZ * dt);
+            double x0 = driven == 1 ? x_d : 0.0, x1 = driven == 2 ? x_d : 0.0;
+            if (fin(lp[0])) { lp[0] += kl * (x0 - lp[0]); lp[1] += kl * (x1 - lp[1]); lp[2] += kl * (y - lp[2]); }
+            else { lp[0] = x0; lp[1] = x1; lp[2] = y; }
+            t[TID_ON_S] += dt;
+        } else {
+            lp[0] = lp[1] = lp[2] = NAN;
+            t[TID_ON_S] = 0.0;
+        }
+        t[TID_N] += 1.0;
+        if (t[TID_FAULT_S] > 0.0) t[TID_FAULT_S] = pmax(t[TID_FAULT_S] - dt, 0.0);
+        if (t[TID_FAULT_S] > 0.0) faults |= F_TIRE_CHANGED;
+        if (gt && t[TID_ON_S] >= TID_SETTLE_S && t[TID_N] >= p[P_TID_DECIM]) {
+            t[TID_N] = 0.0;
+            double *th = t + TID_TH, *pp = t + TID_P, *ths = t + TID_THS, *pps = t + TID_PS;
+            tireid_update(th, pp, lp[0], lp[1], 1.0, lp[2], p[P_TID_R], 1.0, p[P_TID_Q]);
+            tireid_update(ths, pps, lp[0], lp[1], 1.0, lp[2], p[P_TID_R], p[P_TID_LAM_FAST], 0.0);
+            tireid_cap(pp, p[P_TID_V0], TID_V_OFFSET);
+            tireid_cap(pps, p[P_TID_V0], TID_V_OFFSET);
+            t[TID_UPDATES] += 1.0;
+            double step_s = p[P_TID_DECIM] * dt;
+            int changed = 0;
+            for (int a = 0; a < 2; a++) {
+                if (tireid_changed(th, pp, ths, pps, a, TID_SD_FAST, TID_K_SD, p[P_TID_REL])) {
+                    t[TID_CHG_S + a] += step_s;
+                    changed = changed || t[TID_CHG_S + a] >= TID_CHANGE_S;
+                } else {
+                    t[TID_CHG_S + a] = 0.0;
+                }
+            }
+            if (changed) {  /* another tire: learned again from the short memory */
+                for (int j = 0; j < 3; j++) th[j] = ths[j];
+                for (int j = 0; j < 9; j++) pp[j] = pps[j];
+                t[TID_CHG_S] = 0.0; t[TID_CHG_S + 1] = 0.0;
+                t[TID_FAULT_S] = TID_REPORT_S;
+                faults |= F_TIRE_CHANGED;
+            }
+        }
     }
 
     /* 6. Song's network */

@@ -4,7 +4,7 @@ import numpy as np
 
 from ..config.inputs import N_INPUTS
 from ..config.rates import RATES
-from .layout import P_P0, new_outputs, new_state, params_over, state_over
+from .layout import P_P0, P_TID_V0, TID_LEARNED, new_outputs, new_state, params_over, state_over
 from .params import build_params
 from .step import estimator_step
 
@@ -14,12 +14,18 @@ class Estimator:
                  still_timeout_ns=None, steer_relative: bool = False):
         self.vehicle = vehicle
         self.params = build_params(vehicle, timeout_ns, cycle_hz, overrides, still_timeout_ns, steer_relative)
-        self.state = new_state(self.params.p[P_P0])
+        self.state = self._fresh()
         self.out, self.diag = new_outputs()
 
+    def _fresh(self):
+        return new_state(self.params.p[P_P0], self.params.p[P_TID_V0])
+
     def reset(self):
-        """A fresh state and outputs, in the same buffers (they may live in the cycle's arena)."""
-        fresh = new_state(self.params.p[P_P0])
+        """A fresh state and outputs, in the same buffers (they may live in the cycle's arena); what the tire
+        identification has learned stays (it is the car's, not this drive's)."""
+        fresh = self._fresh()
+        a, b = TID_LEARNED
+        fresh.tire_id[a:b] = self.state.tire_id[a:b]
         self.state.f[:] = fresh.f
         self.state.i[:] = fresh.i
         out, diag = new_outputs()
@@ -46,7 +52,7 @@ class Estimator:
     def warmup(self):
         """Compile (or load from cache) the step with this estimator's types, on a copy of the state."""
         save = self.state
-        self.state = new_state(self.params.p[P_P0])
+        self.state = self._fresh()
         self.step(0, np.full(N_INPUTS, np.nan), np.zeros(N_INPUTS, np.int64))
         self.state = save
         self.out[:] = np.nan

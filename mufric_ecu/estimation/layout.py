@@ -24,8 +24,9 @@ ROAD = 4
  P_TQ_SHARE, P_J_WHEEL, P_TQ_LOCK, P_TQ_TOL, P_TQ_SUM_TOL, P_TQ_SUM_FLOOR, P_SLIDE_R_MAX, P_SLIDE_WINDOW,
  P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS, P_STEER_UNC0,
  P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD, P_ROLL_SHARE, P_ROLL_FREE,
- P_PEAK, P_PEAK_K, P_PEAK_FALL) = range(88)
-N_P_SCALARS = 88
+ P_PEAK, P_PEAK_K, P_PEAK_FALL, P_TID, P_TID_R, P_TID_Q, P_TID_LAM_FAST, P_TID_V0, P_TID_UMAX, P_TID_REL,
+ P_TID_DECIM) = range(96)
+N_P_SCALARS = 96
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -129,13 +130,27 @@ N_V = len(VALUE_FIELDS)
 SH_LPF_C, SH_DLPF_C, SH_ARX_C = (N_LPF, 5), (N_RATES, 5), (4, 5)  # biquad and ARX coefficient tables
 SH_LPF_Z, SH_DLPF_Z, SH_ARX_Z = (N_LPF, 3), (N_RATES, 3), (4, 4)  # their states
 SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z, SH_PEAK = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3), (4, 3)
+
+# --- the tire identification's state (state.tire_id; kernels/tireid.py), by name and length -----------------------
+# theta (stiffness of the front and rear axle relative to c_kappa, then the offset term) and its covariance, long
+# memory (the values in use, persisted across restarts: runtime/tirestate.py) and short memory (the change detector);
+# the regressors' low-pass, how long the gate has stood open (s), the cycles since the last update, per axle how long
+# the short estimate has stood apart (s), how long the tire-change fault stays reported (s), the updates made
+TID_FIELDS = (("TID_TH", (3,)), ("TID_P", (9,)), ("TID_THS", (3,)), ("TID_PS", (9,)), ("TID_LP", (3,)),
+              ("TID_ON_S", (1,)), ("TID_N", (1,)), ("TID_CHG_S", (2,)), ("TID_FAULT_S", (1,)), ("TID_UPDATES", (1,)))
+TID_OFF, N_TID = _offsets(TID_FIELDS)
+TID_TH, TID_P, TID_THS, TID_PS, TID_LP, TID_ON_S, TID_N, TID_CHG_S, TID_FAULT_S, TID_UPDATES = (
+    TID_OFF[n][0] for n, _ in TID_FIELDS)
+_check_names(globals(), TID_OFF)
+TID_LEARNED = (TID_TH, TID_P + 9)  # the slice a tire-state file carries (theta and P, long memory)
+TID_RATE_HZ = 50.0  # the identification's update rate (its regressors low-passed well below it)
 PF_FIELDS = (("p", (N_P,)), ("lpf", SH_LPF_C), ("dlpf", SH_DLPF_C), ("arx", SH_ARX_C), ("limit", (N_INPUTS,)))
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)), ("still_timeout_ns", (N_INPUTS,)))
 SF_FIELDS = (("x", (N_X,)), ("lpf", SH_LPF_Z), ("dlpf", SH_DLPF_Z), ("d_last", (N_RATES,)),
              ("d_raw", (N_RATES,)), ("arx", SH_ARX_Z), ("rls", SH_RLS), ("rls_fast", SH_RLS), ("u_vf", SH_UVF),
              ("ge", SH_GE), ("held", (4,)), ("hi_lp", (4,)), ("lin_lp", SH_LINLP),
              ("exc_s", (4,)), ("w_last", (4,)), ("w_draw", (4,)), ("tq_lpf", SH_TQ_Z), ("peak", SH_PEAK),
-             ("rs_unc", (4,)), ("scratch", (N_SCRATCH,)), ("v", (N_V,)))
+             ("rs_unc", (4,)), ("tire_id", (N_TID,)), ("scratch", (N_SCRATCH,)), ("v", (N_V,)))
 SI_FIELDS = (("d_last_t", (N_RATES,)), ("held_t", (4,)), ("ti", (2,)), ("w_last_t", (4,)))
 PF_OFF, N_PF_FIXED = _offsets(PF_FIELDS)  # the network's flat weights follow at N_PF_FIXED
 PI_OFF, N_PI = _offsets(PI_FIELDS)
@@ -146,10 +161,10 @@ PF_P, PF_LPF, PF_DLPF, PF_ARX, PF_LIMIT = (PF_OFF[k][0] for k in ("p", "lpf", "d
 PF_NN = N_PF_FIXED
 PI_TIMEOUT, PI_NN_SHAPE, PI_STILL_TIMEOUT = (PI_OFF[k][0] for k in ("timeout_ns", "nn_shape", "still_timeout_ns"))
 (SF_X, SF_LPF, SF_DLPF, SF_DLAST, SF_DRAW, SF_ARX, SF_RLS, SF_RLSF, SF_UVF, SF_GE, SF_HELD, SF_HILP, SF_LINLP, SF_EXC,
- SF_WLAST, SF_WDRAW, SF_TQLPF, SF_PEAK, SF_RSUNC, SF_SCRATCH, SF_V) = (
+ SF_WLAST, SF_WDRAW, SF_TQLPF, SF_PEAK, SF_RSUNC, SF_TID, SF_SCRATCH, SF_V) = (
     SF_OFF[k][0] for k in ("x", "lpf", "dlpf", "d_last", "d_raw", "arx", "rls", "rls_fast", "u_vf", "ge", "held",
-                           "hi_lp", "lin_lp", "exc_s", "w_last", "w_draw", "tq_lpf", "peak", "rs_unc", "scratch",
-                           "v"))
+                           "hi_lp", "lin_lp", "exc_s", "w_last", "w_draw", "tq_lpf", "peak", "rs_unc", "tire_id",
+                           "scratch", "v"))
 # the values as offsets into the flat float state (the stages read them as sf[V_*])
 V_OFF, _ = _offsets(VALUE_FIELDS)
 (V_DT, V_FAULTS, V_OK_AX, V_OK_AY, V_OK_AZ, V_OK_P, V_OK_Q, V_OK_R, V_OK_ST, V_OK_W0, V_OK_W1, V_OK_W2, V_OK_W3, V_NW,
@@ -202,6 +217,7 @@ class State(NamedTuple):
     tq_lpf: np.ndarray  # float64[4, 3] low-pass of the torque forces (T - J dw/dt) / R
     rs_unc: np.ndarray  # float64[4] roll_share's lower-bound uncertainty per unit load, over the RLS window
     peak: np.ndarray  # float64[4, 3] peak_track: low-passed utilisation, the peak passed (NaN outside one), slip
+    tire_id: np.ndarray  # float64[N_TID] the tire identification (TID_*)
     scratch: np.ndarray  # float64[N_SCRATCH]
     v: np.ndarray  # float64[N_V] the values between the step's stages (V_* - SF_V)
     d_last_t: np.ndarray  # int64[N_RATES] time of the last gyro sample
@@ -238,7 +254,20 @@ def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape, still_timeout
     return P
 
 
-def new_state(p0: float) -> State:
+TID_V_OFFSET = 0.02 ** 2  # the offset term's prior and ceiling variance (per unit load)
+
+
+def tid_init(tid: np.ndarray, v0: float) -> None:
+    """The tire identification at its prior: nominal stiffness (theta 1) with variance ``v0``, no offset."""
+    tid[:] = 0.0
+    for th, pp in ((TID_TH, TID_P), (TID_THS, TID_PS)):
+        tid[th:th + 3] = (1.0, 1.0, 0.0)
+        tid[pp:pp + 9] = np.diag([v0, v0, TID_V_OFFSET]).ravel()
+    tid[TID_LP:TID_LP + 3] = np.nan
+
+
+
+def new_state(p0: float, tid_v0: float = 0.1) -> State:
     f = np.zeros(N_SF)
     i = np.zeros(N_SI, dtype=np.int64)
     v = _views(f, SF_OFF, SF_FIELDS)
@@ -257,6 +286,7 @@ def new_state(p0: float) -> State:
     v["x"][X_YS_DPREV] = np.nan
     v["rls"][:, 2] = p0
     v["rls_fast"][:, 2] = p0
+    tid_init(v["tire_id"], tid_v0)
     return state_over(f, i)
 
 

@@ -89,6 +89,14 @@ from .layout import (
     P_STEADY_RATIO,
     P_STEER_RATIO,
     P_STEER_UNC0,
+    P_TID,
+    P_TID_DECIM,
+    P_TID_LAM_FAST,
+    P_TID_Q,
+    P_TID_R,
+    P_TID_REL,
+    P_TID_UMAX,
+    P_TID_V0,
     P_TQ_LOCK,
     P_TQ_SHARE,
     P_TQ_SUM_FLOOR,
@@ -107,6 +115,7 @@ from .layout import (
     P_YS_HOLD,
     P_YS_K,
     P_YS_THR,
+    TID_RATE_HZ,
     Params,
     new_params,
 )
@@ -138,7 +147,8 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_GYRO_BIAS, "gyro_bias_max_radps"), (P_YS_AX_MIN, "split_yaw_ax_min_mps2"),
            (P_YS_AY_MAX, "split_yaw_ay_max_mps2"), (P_YS_HOLD, "split_yaw_hold_s"),
            (P_ROLL_FREE, "roll_free_slip"),
-           (P_PEAK, "peak_estimate"))
+           (P_PEAK, "peak_estimate"), (P_TID_UMAX, "tire_id_u_max"),
+           (P_TID_REL, "tire_change_rel"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"), (P_YS_K, "tau_split_yaw_s"),
@@ -184,6 +194,14 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_GE_Y] = min(vals["ge_gain_y"] * per_ms, ge_cap)
     p[P_HI_RISE] = dt * vals["bound_rise_per_s"]
     p[P_PEAK_FALL] = dt * vals["peak_fall_per_s"]
+    # the tire identification updates at TID_RATE_HZ (estimation/step.py): its variances per update
+    p[P_TID] = vals["driven_axle"] if vals["tire_id"] != 0.0 else 0.0  # the driven axle's code, 0: off
+    p[P_TID_DECIM] = max(1.0, round(cycle_hz / TID_RATE_HZ))
+    p[P_TID_V0] = vals["tire_id_prior_sd"] ** 2
+    p[P_TID_R] = vals["tire_id_noise"] ** 2
+    rate = cycle_hz / p[P_TID_DECIM]
+    p[P_TID_Q] = vals["tire_id_walk_per_h"] ** 2 / (3600.0 * rate)
+    p[P_TID_LAM_FAST] = 1.0 - 1.0 / (vals["tire_id_fast_s"] * rate)
     p[P_ROLL_SHARE] = vals["driven_axle"] if vals["roll_share"] != 0.0 else 0.0  # roll_share's axle code, 0: off
     p[P_DT_MAX] = 0.5  # a gyro sample gap above this restarts differentiation
     p[P_DT_MIN] = 0.0005  # gyro samples closer than this (bunched frames) wait for a later one

@@ -44,6 +44,7 @@ from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
 from ..kernels.slip import slip_compute, slip_lin_util
+from ..kernels.tireid import tireid_cap, tireid_changed, tireid_update
 from . import layout as L
 
 STEER_LEARN_V = 5.0  # m/s: steering-offset learning only above this speed ...
@@ -67,6 +68,19 @@ RESTART_JUMP_MPS = 3.0
 ROLL_DRIVE_RATIO = 3.0  # roll_share: a driven wheel slips forward by at least this times the free-rolling band
 ROLL_STIFF_MAX = 2.0  # roll_share: a rolling wheel's slip stiffness at most this times the nominal c_kappa (the
 # randomised suite draws 0.6-1.6 x), for the drive force it may hide inside the band
+# the tire identification's gate (stage_tire_id): straight, gentle, fast enough for slip ratios to resolve
+TID_V_MIN = 8.0  # m/s
+TID_AY_MAX = 1.5  # m/s^2
+TID_DELTA_MAX = 0.03  # rad road-wheel angle
+TID_KAPPA_MAX = 0.05  # no wheel slips more (a wheel at that slip is not in its linear range on any road)
+TID_HI_SHARE = 0.3  # and the axle-sum utilisation below this share of every wheel's upper bound
+TID_LP_HZ = 5.0  # the regressors' low-pass (a 50 Hz update then sees nearly independent samples)
+TID_SETTLE_S = 0.3  # the gate open this long before the low-passed regressors are used
+TID_THETA_MIN, TID_THETA_MAX = 0.4, 2.5  # the relative stiffness the inversion accepts from the identification
+TID_SD_FAST = 0.1  # a tire change is judged once the short estimate's standard deviation is below this ...
+TID_K_SD = 4.0  # ... and it stands this many combined standard deviations and tire_change_rel away ...
+TID_CHANGE_S = 2.0  # ... for this long (s of gated driving)
+TID_REPORT_S = 10.0  # the tire-change fault stays reported at least this long (s)
 
 
 @njit(inline="always")
@@ -521,6 +535,7 @@ def stage_corner_friction(u, pf, sf, out):
     ge = _v2(sf, L.SF_GE, L.SH_GE)
     ll = L.SF_LINLP
     sf[x + L.X_DROP_S] += sf[L.V_DT]
+    tid = pf[p + L.P_TID] != 0.0
     for i in range(4):
         restart = 0
         azt = sf[sc + L.S_AZT + i]
@@ -561,7 +576,10 @@ def stage_corner_friction(u, pf, sf, out):
         a_dead = pf[p + L.P_ALPHA_DEAD] + sf[L.V_BIAS_UNC] * (abs(x_axle) + pf[p + L.P_L]) / vden
         if i < 2:  # and a relative steering angle not yet learned the front wheels' by its offset
             a_dead += sf[L.V_STEER_UNC]
-        lin, sig = slip_lin_util(kappa, alpha, pf[p + L.P_CKAPPA], pf[p + L.P_CALPHA], k_dead, a_dead)
+        ck = pf[p + L.P_CKAPPA]
+        if tid:  # the axle's identified slip stiffness (stage_tire_id)
+            ck *= min(max(sf[L.SF_TID + L.TID_TH + (0 if i < 2 else 1)], TID_THETA_MIN), TID_THETA_MAX)
+        lin, sig = slip_lin_util(kappa, alpha, ck, pf[p + L.P_CALPHA], k_dead, a_dead)
         lin_now = lin
         sf[sc + L.S_LNOW + i] = lin_now
         # averaged over the fast RLS's window: the inversion compares utilisation and slip of one time span
@@ -601,6 +619,108 @@ def stage_corner_friction(u, pf, sf, out):
             out[i, L.O_UY] = math.nan
             out[i, L.O_EXC] = math.nan
         sf[sc + L.S_NNX + 4 + i] = kappa
+
+
+@njit(inline="always")
+def stage_tire_id(pf, sf, out):
+    """5c. The driven axle's slip stiffness from the axle-sum force against its slip over the rolling axle's
+    (kernels/tireid.py), in gentle straight traction or cruise; a short-memory copy that moves away from it is a
+    tire change (C.F_TIRE_CHANGED), and the long memory restarts from the short one. The rolling axle is the slip
+    reference: braking, where every wheel slips and the velocity reference follows them, tells nothing."""
+    p = L.PF_P
+    t = L.SF_TID
+    dt = sf[L.V_DT]
+    driven = np.int64(pf[p + L.P_TID])
+    if driven == 0:
+        return
+    vx = sf[L.V_VX]
+    gate = (sf[L.V_GATE_CAR] != 0.0 and sf[L.V_ALIGNED] != 0.0 and sf[L.V_SLIPPING] == 0.0
+            and sf[L.V_SLIDING] == 0.0 and vx >= TID_V_MIN and abs(sf[L.V_AY_OBS]) <= TID_AY_MAX
+            and abs(sf[L.V_DELTA]) <= TID_DELTA_MAX)
+    fz_t = 0.0
+    fx_t = 0.0
+    k_roll = 0.0
+    hi_min = pf[p + L.P_MU_MAX]
+    d0 = 0 if driven == 1 else 2  # the driven axle's first wheel
+    r0 = 2 - d0  # the rolling axle's
+    for i in range(4):
+        k = out[i, L.O_KAPPA]
+        fz = out[i, L.O_FZ]
+        fx = out[i, L.O_FX]
+        if not (sf[L.V_OK_W0 + i] != 0.0 and math.isfinite(k) and abs(k) <= TID_KAPPA_MAX and fz > 0.0
+                and math.isfinite(fx)):
+            gate = False
+            continue
+        fz_t += fz
+        fx_t += fx
+        if i == r0 or i == r0 + 1:
+            k_roll += 0.5 * k
+        h = sf[L.SF_HILP + i]
+        if math.isfinite(h) and h < hi_min:
+            hi_min = h
+    x_d = 0.0
+    y = 0.0
+    if gate:
+        y = fx_t / fz_t
+        gate = y >= 0.0 and y <= min(pf[p + L.P_TID_UMAX], TID_HI_SHARE * hi_min)
+    if gate:
+        for i in range(d0, d0 + 2):
+            x_d += out[i, L.O_FZ] * (out[i, L.O_KAPPA] - k_roll)
+        x_d *= pf[p + L.P_CKAPPA] / fz_t
+    lp = t + L.TID_LP
+    if gate:
+        kl = min(1.0, 2.0 * math.pi * TID_LP_HZ * dt)
+        x0 = x_d if driven == 1 else 0.0
+        x1 = x_d if driven == 2 else 0.0
+        if math.isfinite(sf[lp]):
+            sf[lp] += kl * (x0 - sf[lp])
+            sf[lp + 1] += kl * (x1 - sf[lp + 1])
+            sf[lp + 2] += kl * (y - sf[lp + 2])
+        else:
+            sf[lp] = x0
+            sf[lp + 1] = x1
+            sf[lp + 2] = y
+        sf[t + L.TID_ON_S] += dt
+    else:
+        sf[lp] = math.nan
+        sf[lp + 1] = math.nan
+        sf[lp + 2] = math.nan
+        sf[t + L.TID_ON_S] = 0.0
+    sf[t + L.TID_N] += 1.0
+    if sf[t + L.TID_FAULT_S] > 0.0:
+        sf[t + L.TID_FAULT_S] = max(sf[t + L.TID_FAULT_S] - dt, 0.0)
+    if sf[t + L.TID_FAULT_S] > 0.0:
+        sf[L.V_FAULTS] = np.int64(sf[L.V_FAULTS]) | C.F_TIRE_CHANGED
+    if not (gate and sf[t + L.TID_ON_S] >= TID_SETTLE_S and sf[t + L.TID_N] >= pf[p + L.P_TID_DECIM]):
+        return
+    sf[t + L.TID_N] = 0.0
+    th = sf[t + L.TID_TH:t + L.TID_TH + 3]
+    pp = sf[t + L.TID_P:t + L.TID_P + 9]
+    ths = sf[t + L.TID_THS:t + L.TID_THS + 3]
+    pps = sf[t + L.TID_PS:t + L.TID_PS + 9]
+    v0 = pf[p + L.P_TID_V0]
+    tireid_update(th, pp, sf[lp], sf[lp + 1], 1.0, sf[lp + 2], pf[p + L.P_TID_R], 1.0, pf[p + L.P_TID_Q])
+    tireid_update(ths, pps, sf[lp], sf[lp + 1], 1.0, sf[lp + 2], pf[p + L.P_TID_R], pf[p + L.P_TID_LAM_FAST], 0.0)
+    tireid_cap(pp, v0, L.TID_V_OFFSET)
+    tireid_cap(pps, v0, L.TID_V_OFFSET)
+    sf[t + L.TID_UPDATES] += 1.0
+    step_s = pf[p + L.P_TID_DECIM] * dt
+    changed = False
+    for a in range(2):
+        if tireid_changed(th, pp, ths, pps, a, TID_SD_FAST, TID_K_SD, pf[p + L.P_TID_REL]):
+            sf[t + L.TID_CHG_S + a] += step_s
+            changed = changed or sf[t + L.TID_CHG_S + a] >= TID_CHANGE_S
+        else:
+            sf[t + L.TID_CHG_S + a] = 0.0
+    if changed:  # another tire: learn it again from what the short memory has seen of it
+        for j in range(3):
+            th[j] = ths[j]
+        for j in range(9):
+            pp[j] = pps[j]
+        sf[t + L.TID_CHG_S] = 0.0
+        sf[t + L.TID_CHG_S + 1] = 0.0
+        sf[t + L.TID_FAULT_S] = TID_REPORT_S
+        sf[L.V_FAULTS] = np.int64(sf[L.V_FAULTS]) | C.F_TIRE_CHANGED
 
 
 @njit(inline="always")
@@ -793,6 +913,7 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
     stage_velocities(u, pf, sf)
     stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si)
     stage_corner_friction(u, pf, sf, out)
+    stage_tire_id(pf, sf, out)
     stage_network(u, pf, pi, sf)
     stage_fusion(t_ns, pf, sf, si, out)
     faults = np.int64(sf[L.V_FAULTS])

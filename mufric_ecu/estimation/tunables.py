@@ -153,6 +153,21 @@ SCALARS = {
                       "error 0.368 -> 0.336 but the false highs 19 -> 78 (the corners' 5 ms utilisation over-reads "
                       "the road by 0.2-0.3 for up to a second in a bend after a low patch, and on a split road's low "
                       "side with exact torques); the per-corner utilisation must be trusted first"),
+    "tire_id": (1.0, 0.0, 1.0, "1: the axles' longitudinal slip stiffness is identified in gentle straight driving "
+                "(kernels/tireid.py; c_kappa is its prior) and the inversion uses it; 0: c_kappa as given"),
+    "tire_id_prior_sd": (0.35, 0.01, 1.0, "the prior's standard deviation of an axle's slip stiffness relative to "
+                         "c_kappa (the randomised suite draws 0.6-1.6 x)"),
+    "tire_id_noise": (0.01, 1e-4, 1.0, "standard deviation of one 50 Hz sample of the axle-sum force per unit load "
+                      "about the linear tire (wheel-speed quantisation, the 6-DoF force's noise, curvature)"),
+    "tire_id_walk_per_h": (0.05, 0.0, 1.0, "how far an axle's stiffness may wander per hour of identification "
+                           "(wear, temperature, pressure), relative: the random walk of the long memory"),
+    "tire_id_fast_s": (10.0, 1.0, 600.0, "memory of the short estimate that detects a tire change (s of gated "
+                       "driving)"),
+    "tire_id_u_max": (0.15, 0.02, 0.5, "the identification learns while the axle-sum utilisation is below this and "
+                      "below 0.3 x every wheel's upper bound (the tires linear whatever the road)"),
+    "tire_change_rel": (0.2, 0.05, 1.0, "a tire change: the short estimate of an axle's stiffness this share (and 4 "
+                        "standard deviations) away from the learned one for 2 s; the learned one restarts from it "
+                        "and fault bit 13 is reported"),
     "tau_peak_s": (0.02, 0.001, 1.0, "peak_track: low-pass of the utilisation whose maximum is the peak passed"),
     "peak_fall_per_s": (0.5, 0.0, 100.0, "peak_track: the peak passed falls at most this fast (1/s) toward a lower "
                         "one"),

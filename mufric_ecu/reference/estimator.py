@@ -20,6 +20,7 @@ from ..config.inputs import (
     IN_YAW_RATE,
 )
 from ..estimation import layout as L
+from ..estimation import step as S
 from . import kernels as K
 
 
@@ -50,6 +51,10 @@ class ReferenceEstimator:
         self.l_now = [math.nan] * 4
         self.restarts = [False] * 4
         self.rs_lp = [0.0] * 4  # roll_share's lower-bound uncertainty per unit load over the RLS window
+        v0 = p[L.P_TID_V0]  # the tire identification (step.py stage_tire_id): long and short memory at the prior
+        self.tid = {"th": np.array([1.0, 1.0, 0.0]), "P": np.diag([v0, v0, L.TID_V_OFFSET]),
+                    "ths": np.array([1.0, 1.0, 0.0]), "Ps": np.diag([v0, v0, L.TID_V_OFFSET]),
+                    "lp": None, "on_s": 0.0, "n": 0, "chg_s": [0.0, 0.0], "fault_s": 0.0}
         self.sideslip = 0.0
         self.slide_s = 0.0  # time in the current slide
         self.lin_lp = [(math.nan, math.nan)] * 4
@@ -70,6 +75,56 @@ class ReferenceEstimator:
         self.steps = 0
         n_in, h1, h2 = (int(v) for v in params.nn_shape)
         self.nn = (params.nn, n_in, h1, h2)
+
+    def tire_id(self, out, ok_w, gate_car, aligned, slipping, sliding, ay, delta, dt):
+        """step.py stage_tire_id: the driven axle's slip stiffness (relative to c_kappa) from the axle-sum force
+        per unit load against its slip over the rolling axle's. True while the tire-change fault is reported."""
+        p, T = self.p, self.tid
+        driven = int(p[L.P_TID])
+        d, rl = ((0, 1), (2, 3)) if driven == 1 else ((2, 3), (0, 1))
+        k, fz, fx = out[:4, L.O_KAPPA], out[:4, L.O_FZ], out[:4, L.O_FX]
+        wheels = all(ok_w[i] and math.isfinite(k[i]) and abs(k[i]) <= S.TID_KAPPA_MAX and fz[i] > 0
+                     and math.isfinite(fx[i]) for i in range(4))
+        ok = (gate_car and aligned and not slipping and not sliding and self.vx >= S.TID_V_MIN
+              and abs(ay) <= S.TID_AY_MAX and abs(delta) <= S.TID_DELTA_MAX and wheels)
+        if ok:
+            his = [h for h in self.hi_lp if math.isfinite(h)]
+            y = fx.sum() / fz.sum()
+            ok = 0.0 <= y <= min(p[L.P_TID_UMAX], S.TID_HI_SHARE * min(his + [p[L.P_MU_MAX]]))
+        if ok:
+            k_roll = 0.5 * (k[rl[0]] + k[rl[1]])
+            x_d = p[L.P_CKAPPA] * sum(fz[i] * (k[i] - k_roll) for i in d) / fz.sum()
+            x = np.array([x_d if driven == 1 else 0.0, x_d if driven == 2 else 0.0, y])
+            kl = min(1.0, 2.0 * math.pi * S.TID_LP_HZ * dt)
+            T["lp"] = x if T["lp"] is None else T["lp"] + kl * (x - T["lp"])
+            T["on_s"] += dt
+        else:
+            T["lp"] = None
+            T["on_s"] = 0.0
+        T["n"] += 1
+        T["fault_s"] = max(T["fault_s"] - dt, 0.0)
+        fault = T["fault_s"] > 0.0
+        if not (ok and T["on_s"] >= S.TID_SETTLE_S and T["n"] >= p[L.P_TID_DECIM]):
+            return fault
+        T["n"] = 0
+        phi = (T["lp"][0], T["lp"][1], 1.0)
+        T["th"], P, _ = K.tireid_step(T["th"], T["P"], phi, T["lp"][2], p[L.P_TID_R], 1.0, p[L.P_TID_Q])
+        T["ths"], Ps, _ = K.tireid_step(T["ths"], T["Ps"], phi, T["lp"][2], p[L.P_TID_R], p[L.P_TID_LAM_FAST], 0.0)
+        T["P"] = K.tireid_cap(P, p[L.P_TID_V0], L.TID_V_OFFSET)
+        T["Ps"] = K.tireid_cap(Ps, p[L.P_TID_V0], L.TID_V_OFFSET)
+        changed = False
+        for a in range(2):
+            if K.tireid_changed(T["th"], T["P"], T["ths"], T["Ps"], a, S.TID_SD_FAST, S.TID_K_SD, p[L.P_TID_REL]):
+                T["chg_s"][a] += p[L.P_TID_DECIM] * dt
+                changed = changed or T["chg_s"][a] >= S.TID_CHANGE_S
+            else:
+                T["chg_s"][a] = 0.0
+        if changed:  # another tire: learned again from the short memory
+            T["th"], T["P"] = T["ths"].copy(), T["Ps"].copy()
+            T["chg_s"] = [0.0, 0.0]
+            T["fault_s"] = S.TID_REPORT_S
+            fault = True
+        return fault
 
     def align(self, ok, fx, fy_ref, vref, g, dt):
         window = self.P.p[L.P_ATT_ALIGN]
@@ -300,7 +355,10 @@ class ReferenceEstimator:
             k_dead = max(p[L.P_KAPPA_DEAD], p[L.P_VX_ERR] / vden)  # grows at low speed
             a_dead = p[L.P_ALPHA_DEAD] + b_unc * (abs(p[L.P_LF] if i < 2 else -p[L.P_LR]) + p[L.P_L]) / vden
             a_dead += steer_unc if i < 2 else 0.0
-            l_now, s_now = K.linear_utilisation(kappa, alpha, p[L.P_CKAPPA], p[L.P_CALPHA], k_dead, a_dead)
+            ck = p[L.P_CKAPPA]
+            if p[L.P_TID] != 0:  # the axle's identified slip stiffness
+                ck *= min(max(self.tid["th"][0 if i < 2 else 1], S.TID_THETA_MIN), S.TID_THETA_MAX)
+            l_now, s_now = K.linear_utilisation(kappa, alpha, ck, p[L.P_CALPHA], k_dead, a_dead)
             self.l_now[i] = l_now
             kf = 1.0 - p[L.P_LAMBDA_FAST]  # averaged over the fast RLS's window
             if math.isfinite(l_now) and math.isfinite(self.lin_lp[i][0]):
@@ -326,6 +384,8 @@ class ReferenceEstimator:
             if not (core and ok_w[i]):
                 o[L.O_UX] = o[L.O_UY] = o[L.O_EXC] = math.nan
             kappas[i] = kappa
+        if p[L.P_TID] != 0 and self.tire_id(out, ok_w, gate, aligned, slipping, sliding, ay_o, delta, dt):
+            faults |= C.F_TIRE_CHANGED
         mu_nn = math.nan
         if p[L.P_W_NN] > 0 and gate and not sliding and n_w == 4 and ok["st"]:
             x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], steer_deg]

@@ -435,3 +435,29 @@ def peak_track(lp, pk, s_lp, u_now, s_now, k, fall, excited, restart):
     if restart or not math.isfinite(pk):
         return lp, lp if rising else math.nan, s_lp
     return lp, max(lp, pk - fall) if rising else pk - fall, s_lp
+
+
+def tireid_step(theta, P, phi, y, r, lam, q):
+    """kernels/tireid.py tireid_update as the textbook Kalman step: K = P phi / (phi' P phi + r),
+    theta + K e, P = (I - K phi') P / lam + diag(q, q, 0). Returns (theta, P, e / sqrt(s))."""
+    phi = np.asarray(phi, float)
+    s = float(phi @ P @ phi) + r
+    k = P @ phi / s
+    e = y - float(theta @ phi)
+    P = (np.eye(3) - np.outer(k, phi)) @ P / lam + np.diag([q, q, 0.0])
+    return theta + k * e, 0.5 * (P + P.T), e / math.sqrt(s)
+
+
+def tireid_cap(P, v0, v2):
+    """kernels/tireid.py tireid_cap: D P D with D scaling each variance above its ceiling down to it."""
+    cap = np.array([v0, v0, v2])
+    d = np.where(np.diag(P) > cap, np.sqrt(cap / np.maximum(np.diag(P), 1e-300)), 1.0)
+    return P * np.outer(d, d)
+
+
+def tireid_changed(th, P, th_s, P_s, a, sd_fast, k_sd, rel):
+    """kernels/tireid.py tireid_changed."""
+    if not math.sqrt(max(P_s[a, a], 0.0)) < sd_fast:
+        return False
+    d = abs(th_s[a] - th[a])
+    return d > k_sd * math.sqrt(P[a, a] + P_s[a, a]) and d > rel * abs(th[a])

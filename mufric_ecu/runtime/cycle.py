@@ -18,12 +18,14 @@ from ..constants import (
     F_ROLL_MISSING,
     F_STEER_MISSING,
     F_STEER_UNLEARNED,
+    F_TIRE_CHANGED,
     F_TORQUE_IMPLAUSIBLE,
     F_WHEEL_MISSING,
     FAULT_INPUT_MISSING,
     FAULT_OPTIONAL_MISSING,
     FAULT_RATE_MISMATCH,
     FAULT_STEER_OFFSET,
+    FAULT_TIRE_CHANGED,
     FAULT_TORQUE_IMPLAUSIBLE,
     FAULT_WHEEL_MISSING,
     ST_INVALID,
@@ -158,6 +160,8 @@ def health_faults(est_faults):
         f |= FAULT_TORQUE_IMPLAUSIBLE
     if est_faults & F_STEER_UNLEARNED:
         f |= FAULT_STEER_OFFSET
+    if est_faults & F_TIRE_CHANGED:
+        f |= FAULT_TIRE_CHANGED
     return f
 
 
