@@ -132,10 +132,12 @@ def recorded_inputs(n: int = 4000, inject=None):
     return v, ts, us, uts
 
 
-def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = False, overrides=None) -> dict:
+def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = False, overrides=None,
+        inputs=None) -> dict:
     """Returns {"available": False, "reason"} without a compiler; else the match and the timings
     (``inject`` alters the recorded inputs: the tests drive a slide through it; ``overrides``: estimator tunables,
-    to reach a stage the defaults leave off)."""
+    to reach a stage the defaults leave off; ``inputs``: (vehicle, t_ns, u, u_t_ns) instead of the recorded drive).
+    The match covers the outputs of every step and the tire identification's state after the last."""
     if compiler() is None:
         return {"available": False, "reason": "no C compiler (cc, gcc or clang) on PATH: native reference skipped"}
     from .step import _loop
@@ -143,7 +145,8 @@ def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = Fal
     now, ported = source_hash(), recorded_hash()
     stale = now != ported
 
-    v, ts, us, uts = recorded_inputs(n, inject)
+    v, ts, us, uts = recorded_inputs(n, inject) if inputs is None else inputs
+    n = len(ts)
     timeouts = np.full(N_INPUTS, 100_000_000, np.int64)
     with tempfile.TemporaryDirectory() as tmp:
         lib = ctypes.CDLL(str(build(Path(tmp))))
@@ -170,6 +173,12 @@ def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = Fal
         diff = np.where(both_nan, 0.0, np.abs(jit_out - c_out))  # NaN where only one side is NaN
     scale = np.maximum(1.0, np.where(both_nan, 1.0, np.abs(np.nan_to_num(jit_out))))
     max_rel = float(np.max(np.where(np.isfinite(diff), diff / scale, np.inf)))
+    a, b = layout_mod.SF_TID, layout_mod.SF_TID + layout_mod.N_TID
+    tj, tc = est.state.f[a:b], sf[a:b]
+    both = np.isnan(tj) & np.isnan(tc)
+    with np.errstate(invalid="ignore"):
+        td = np.where(both, 0.0, np.abs(tj - tc) / np.maximum(1.0, np.abs(np.nan_to_num(tj))))
+    max_rel = max(max_rel, float(np.max(np.where(np.isfinite(td), td, np.inf))))
     # timing, side by side: C loop (clock around each step), njit loop (whole loop / n), from Python
     c_med, c_loop_us, jit_loop_us = [], [], []
     for _ in range(repeats):

@@ -70,6 +70,7 @@ class Service:
         self.stats = TimingStats()
         self.rate = RateKeeper(cfg.cycle_hz)
         self.hash = config_hash(cfg, self.profile, self.vehicle)
+        self.tire_state = self._tire_state_keeper()
         self.stop_requested = False
         self.faults_active = 0
         self.counters = {"cycles": 0, "frames_in": 0, "frames_out": 0, "clock_jumps": 0, "reopens": 0}
@@ -77,6 +78,15 @@ class Service:
         self._want_stats = False
         self._clock_jumped = False
         self._period_miss_ratio = 0.0
+
+    def _tire_state_keeper(self):
+        from . import tirestate
+
+        mode = self.cfg.tire_state
+        path = None if mode == "off" else (tirestate.default_path() if mode == "auto" else Path(mode))
+        if path is None:
+            return None
+        return tirestate.TireStateKeeper(path, self.cycle.est.state.tire_id, self.vehicle.name, self.vehicle.sha256)
 
     # --- start-up ---------------------------------------------------------------------------------
     def setup_realtime(self):
@@ -109,6 +119,9 @@ class Service:
 
     def start(self):
         self.cycle.warmup()
+        if self.tire_state is not None:
+            self.tire_state.load()
+            self.tire_state.start()
         self.link.open()
         if self.tire_link is not None:
             self.tire_link.open()
@@ -299,6 +312,8 @@ class Service:
             c.run(self.link.rx.rows, self.link.rx.t_ns, 0, time.time_ns(), with_health=True, invalid=True)
             self.link.send_rows(c.o_frames, c.n_out(True))
         finally:
+            if self.tire_state is not None:
+                self.tire_state.stop()
             self.link.close()
             if self.tire_link is not None:
                 self.tire_link.close()

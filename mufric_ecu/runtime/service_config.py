@@ -12,6 +12,8 @@
     step_on: auto                # auto: one estimator step per IMU frame when the IMU comes at cycle_hz; timer
     tire_sensor: false           # the in-tire accelerometer modules (dbc/mufric_tire.dbc) as a friction source
     tire_bus: ""                 # their own CAN FD interface (INTERFACE:CHANNEL); empty: on the bus above
+    tire_state: auto             # the learned tire stiffness across restarts: auto ($STATE_DIRECTORY/tire_state.json
+                                 # under systemd, else not kept), off, or a file path
     realtime: {sched_fifo_priority: 0, cpu_affinity: [], mlockall: false, required: false}
 """
 
@@ -24,7 +26,7 @@ from ..config.yamlio import LineDict, check_keys, load_yaml, number
 from ..errors import ConfigError
 
 _KEYS = {"bus", "bus_options", "fd", "profile", "vehicle", "cycle_hz", "output_divisor", "health_hz", "realtime",
-         "stats_path", "input_sync", "step_on", "tire_sensor", "tire_bus"}
+         "stats_path", "input_sync", "step_on", "tire_sensor", "tire_bus", "tire_state"}
 STEP_ON = ("auto", "timer")  # how the estimator advances: runtime/cycle.py cycle_run
 _RT_KEYS = {"sched_fifo_priority", "cpu_affinity", "mlockall", "required"}
 
@@ -53,6 +55,7 @@ class ServiceConfig:
     step_on: str = "auto"  # runtime/cycle.py STEP_ON
     tire_sensor: bool = False
     tire_bus: str = ""
+    tire_state: str = "auto"  # runtime/tirestate.py: auto, off or a path
     source: str = ""
 
 
@@ -64,6 +67,11 @@ def load_service_config(path=None, **overrides) -> ServiceConfig:
         src = str(path)
         check_keys(d, _KEYS, what="service configuration")
         vals.update({k: d[k] for k in ("bus", "profile", "vehicle", "stats_path", "tire_bus") if k in d})
+        if "tire_state" in d:
+            if not (isinstance(d["tire_state"], str) and d["tire_state"]):
+                raise ConfigError(f"{d.where('tire_state')}: tire_state must be auto, off or a file path, "
+                                  f"got {d['tire_state']!r}")
+            vals["tire_state"] = d["tire_state"]
         if "step_on" in d:
             if d["step_on"] not in STEP_ON:
                 raise ConfigError(f"{d.where('step_on')}: step_on must be one of {', '.join(STEP_ON)}, "

@@ -101,3 +101,55 @@ def load(path, tire_id: np.ndarray, vehicle_name: str, vehicle_sha256: str) -> b
     a, b = TID_LEARNED
     tire_id[a:b] = doc["learned"]
     return True
+
+
+class TireStateKeeper:
+    """The service's side: load once at start, save every ``every_s`` from a thread of its own (the 1 kHz loop never
+    waits for a disk) while the identification has updated since the last save, and once at shutdown."""
+
+    def __init__(self, path, tire_id: np.ndarray, vehicle_name: str, vehicle_sha256: str, every_s: float = 300.0):
+        self.path = Path(path)
+        self.tire_id = tire_id  # a view into the estimator's state
+        self.vehicle = (vehicle_name, vehicle_sha256)
+        self.every_s = every_s
+        self._saved_updates = -1.0
+        self._stop = None
+        self._thread = None
+
+    def load(self) -> bool:
+        ok = load(self.path, self.tire_id, *self.vehicle)
+        if ok:
+            log.info("tire state loaded from %s", self.path)
+        return ok
+
+    def save_if_learned(self) -> bool:
+        from ..estimation.layout import TID_UPDATES
+
+        n = float(self.tire_id[TID_UPDATES])
+        if n == self._saved_updates:
+            return False
+        try:
+            save(self.path, self.tire_id.copy(), *self.vehicle)
+        except OSError as e:
+            log.warning("tire state not saved to %s: %s", self.path, e)
+            return False
+        self._saved_updates = n
+        return True
+
+    def start(self):
+        import threading
+
+        self._stop = threading.Event()
+
+        def loop():
+            while not self._stop.wait(self.every_s):
+                self.save_if_learned()
+
+        self._thread = threading.Thread(target=loop, name="tire-state", daemon=True)
+        self._thread.start()
+
+    def stop(self):
+        if self._stop is not None:
+            self._stop.set()
+            self._thread.join(timeout=5.0)
+        self.save_if_learned()

@@ -177,6 +177,7 @@ def test_input_synchronised_wait_starts_on_input_and_falls_back_to_the_timer():
     ("cycle_hz: 1000\nhealth_hz: 10\noutput_divisor: 3\n", "output_divisor 3 must divide the cycles per health"),
     ("input_sync: yes please\n", "input_sync must be true or false"),
     ("step_on: imu\n", "step_on must be one of auto, timer"),
+    ("tire_state: 3\n", "tire_state must be auto, off or a file path"),
 ])
 def test_service_config_errors(tmp_path, text, match):
     p = tmp_path / "svc.yaml"
