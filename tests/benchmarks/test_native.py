@@ -116,8 +116,8 @@ def test_a_changed_step_makes_the_port_stale(tmp_path):
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
 def test_c_port_matches_the_jitted_step_while_the_tire_identification_learns():
-    # the tire_learning drive's cruise and first acceleration, declared rear-driven: the identification updates
-    # about 300 times and moves the rear stiffness the inversion uses; the match covers its state too
+    # the tire_learning drive's cruise and first acceleration, declared rear-driven, the identification on: it
+    # updates about 300 times and moves the rear stiffness the inversion uses; the match covers its state too
     import numpy as np
 
     from mufric_ecu.config.inputs import N_INPUTS
@@ -133,7 +133,7 @@ def test_c_port_matches_the_jitted_step_while_the_tire_identification_learns():
     us = np.ascontiguousarray(simulate(sc, v).inputs[:n])
     ts = 1_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
     uts = np.ascontiguousarray(np.repeat(ts[:, None], N_INPUTS, axis=1))
-    over = {"driven_axle": 2.0}
+    over = {"driven_axle": 2.0, "tire_id": 1.0}
     r = bench_native.run(repeats=1, overrides=over, inputs=(v, ts, us, uts))
     assert r["available"] and not r["stale"] and r["match_1e9"], r["max_rel_diff"]
     e = Estimator(v, timeout_ns=np.full(N_INPUTS, 100_000_000, np.int64), overrides=over)

@@ -89,8 +89,8 @@ class _RearStiffness:
 
 @pytest.fixture(scope="module")
 def drives(tmp_path_factory):
-    """The tire_learning scenario on the shipped car declared rear-driven, on its own rear tires and on tires whose
-    slip stiffness is 1.4 x theirs."""
+    """The tire_learning scenario on the shipped car declared rear-driven with the identification on, on its own
+    rear tires and on tires whose slip stiffness is 1.4 x theirs."""
     from mufric_ecu.config.vehicle import load_vehicle
     from mufric_ecu.resources import resolve
     from mufric_ecu.sim.run import simulate
@@ -100,7 +100,7 @@ def drives(tmp_path_factory):
     anchor = "  model_file: song_mlp_bmw_320i.json\n"
     assert anchor in text and "driven_axle" not in text and "drivetrain: rwd" in text
     path = tmp_path_factory.mktemp("tid") / "car.yaml"
-    path.write_text(text.replace(anchor, anchor + "  driven_axle: rear\n"))
+    path.write_text(text.replace(anchor, anchor + "  driven_axle: rear\n  tire_id: 1\n"))
     v = load_vehicle(path)
     (sc,) = load_scenarios("tire_learning")
     return v, {f: simulate(sc, v, draw=_RearStiffness(f)) for f in (1.0, 1.4)}
