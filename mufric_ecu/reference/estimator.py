@@ -4,6 +4,7 @@ plain Python, one cycle at a time. Slow; the oracle of the tests and the benchma
 """
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -52,7 +53,7 @@ class ReferenceEstimator:
         self.restarts = [False] * 4
         self.rs_lp = [0.0] * 4  # roll_share's lower-bound uncertainty per unit load over the RLS window
         v0 = p[L.P_TID_V0]  # the tire identification (step.py stage_tire_id): long and short memory at the prior
-        self.tid = {"th": np.array([1.0, 1.0, 0.0]), "P": np.diag([v0, v0, L.TID_V_OFFSET]),
+        self.tid: dict[str, Any] = {"th": np.array([1.0, 1.0, 0.0]), "P": np.diag([v0, v0, L.TID_V_OFFSET]),
                     "ths": np.array([1.0, 1.0, 0.0]), "Ps": np.diag([v0, v0, L.TID_V_OFFSET]),
                     "lp": None, "on_s": 0.0, "n": 0, "chg_s": [0.0, 0.0], "fault_s": 0.0}
         self.sideslip = 0.0

@@ -18,11 +18,12 @@ import json
 import logging
 import math
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
 
-from ..estimation.layout import TID_LEARNED
+from ..estimation.layout import TID_LEARNED, TID_UPDATES
 
 log = logging.getLogger(__name__)
 
@@ -113,8 +114,8 @@ class TireStateKeeper:
         self.vehicle = (vehicle_name, vehicle_sha256)
         self.every_s = every_s
         self._saved_updates = -1.0
-        self._stop = None
-        self._thread = None
+        self._stop: threading.Event | None = None
+        self._thread: threading.Thread | None = None
 
     def load(self) -> bool:
         ok = load(self.path, self.tire_id, *self.vehicle)
@@ -123,8 +124,6 @@ class TireStateKeeper:
         return ok
 
     def save_if_learned(self) -> bool:
-        from ..estimation.layout import TID_UPDATES
-
         n = float(self.tire_id[TID_UPDATES])
         if n == self._saved_updates:
             return False
@@ -137,19 +136,17 @@ class TireStateKeeper:
         return True
 
     def start(self):
-        import threading
-
-        self._stop = threading.Event()
+        stop = self._stop = threading.Event()
 
         def loop():
-            while not self._stop.wait(self.every_s):
+            while not stop.wait(self.every_s):
                 self.save_if_learned()
 
         self._thread = threading.Thread(target=loop, name="tire-state", daemon=True)
         self._thread.start()
 
     def stop(self):
-        if self._stop is not None:
+        if self._stop is not None and self._thread is not None:
             self._stop.set()
             self._thread.join(timeout=5.0)
         self.save_if_learned()
