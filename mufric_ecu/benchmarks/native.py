@@ -177,7 +177,8 @@ def run(n: int = 4000, repeats: int = 5, inject=None, steer_relative: bool = Fal
     tj, tc = est.state.f[a:b], sf[a:b]
     both = np.isnan(tj) & np.isnan(tc)
     with np.errstate(invalid="ignore"):
-        td = np.where(both, 0.0, np.abs(tj - tc) / np.maximum(1.0, np.abs(np.nan_to_num(tj))))
+        # relative to each value itself: a covariance of 1e-5 is checked to 1e-9 of it, not of 1
+        td = np.where(both, 0.0, np.abs(tj - tc) / np.maximum(1e-300, np.abs(np.nan_to_num(tj))))
     max_rel = max(max_rel, float(np.max(np.where(np.isfinite(td), td, np.inf))))
     # timing, side by side: C loop (clock around each step), njit loop (whole loop / n), from Python
     c_med, c_loop_us, jit_loop_us = [], [], []

@@ -1,4 +1,4 @@
-/* ported-source-hash: 12b383d2ddfbc4fd (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 0f543efaf65c9a7c (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -343,32 +343,41 @@ static double mlp_forward(const double *nn, int n_in, int h1, int h2, const doub
 
 
 /* kernels/tireid.py */
-static void tireid_update(double *th, double *P, double f0, double f1, double f2, double y, double r, double lam,
-                          double q) {
-    if (!(fin(f0) && fin(f1) && fin(f2) && fin(y) && r > 0.0)) return;
-    double pf0 = P[0] * f0 + P[1] * f1 + P[2] * f2, pf1 = P[3] * f0 + P[4] * f1 + P[5] * f2,
-           pf2 = P[6] * f0 + P[7] * f1 + P[8] * f2;
-    double s = f0 * pf0 + f1 * pf1 + f2 * pf2 + r, e = y - (th[0] * f0 + th[1] * f1 + th[2] * f2);
-    double k0 = pf0 / s, k1 = pf1 / s, k2 = pf2 / s;
-    th[0] += k0 * e; th[1] += k1 * e; th[2] += k2 * e;
-    double a00 = (P[0] - k0 * pf0) / lam + q, a11 = (P[4] - k1 * pf1) / lam + q, a22 = (P[8] - k2 * pf2) / lam;
-    double a01 = 0.5 * ((P[1] - k0 * pf1) + (P[3] - k1 * pf0)) / lam;
-    double a02 = 0.5 * ((P[2] - k0 * pf2) + (P[6] - k2 * pf0)) / lam;
-    double a12 = 0.5 * ((P[5] - k1 * pf2) + (P[7] - k2 * pf1)) / lam;
-    P[0] = a00; P[4] = a11; P[8] = a22; P[1] = P[3] = a01; P[2] = P[6] = a02; P[5] = P[7] = a12;
+static void tireid_update(double *th, double *P, const double *f, double y, double r, double lam, double q, int n_q,
+                          double *w, int n) {
+    if (!(fin(y) && r > 0.0)) return;
+    for (int a = 0; a < n; a++) if (!fin(f[a])) return;
+    double s = r, e = y;
+    for (int a = 0; a < n; a++) {
+        double pa = 0.0;
+        for (int b = 0; b < n; b++) pa += P[a * n + b] * f[b];
+        w[a] = pa;
+        s += f[a] * pa;
+        e -= th[a] * f[a];
+    }
+    for (int a = 0; a < n; a++) th[a] += w[a] / s * e;
+    for (int a = 0; a < n; a++)
+        for (int b = a; b < n; b++) {
+            double v = (P[a * n + b] - w[a] * w[b] / s) / lam;
+            if (a == b && a < n_q) v += q;
+            P[a * n + b] = v;
+            P[b * n + a] = v;
+        }
 }
 
-static void tireid_cap(double *P, double v0, double v2) {
-    double d0 = P[0] > v0 ? sqrt(v0 / P[0]) : 1.0, d1 = P[4] > v0 ? sqrt(v0 / P[4]) : 1.0,
-           d2 = P[8] > v2 ? sqrt(v2 / P[8]) : 1.0;
-    if (d0 == 1.0 && d1 == 1.0 && d2 == 1.0) return;
-    P[0] *= d0 * d0; P[4] *= d1 * d1; P[8] *= d2 * d2;
-    P[1] *= d0 * d1; P[3] = P[1]; P[2] *= d0 * d2; P[6] = P[2]; P[5] *= d1 * d2; P[7] = P[5];
+static void tireid_cap(double *P, int n, double v0, int n0, double v2) {
+    for (int a = 0; a < n; a++) {
+        double cap = a < n0 ? v0 : v2;
+        if (P[a * n + a] > cap) {
+            double d = sqrt(cap / P[a * n + a]);
+            for (int b = 0; b < n; b++) { P[a * n + b] *= d; P[b * n + a] *= d; }
+        }
+    }
 }
 
-static int tireid_changed(const double *th, const double *P, const double *ths, const double *Ps, int a,
+static int tireid_changed(const double *th, const double *P, int n, const double *ths, const double *Ps, int a,
                           double sd_fast, double k_sd, double rel) {
-    double v = P[4 * a], vs = Ps[4 * a];
+    double v = P[a * n + a], vs = Ps[a * n + a];
     if (!(vs >= 0.0 && v >= 0.0 && sqrt(vs) < sd_fast)) return 0;
     double d = fabs(ths[a] - th[a]);
     return d > k_sd * sqrt(v + vs) && d > rel * fabs(th[a]);
@@ -751,12 +760,14 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double *lp = t + TID_LP;
         if (gt) {
             double kl = pmin(1.0, 2.0 * M_PI * TID_LP_HZ * dt);
-            double x0 = driven == 1 ? x_d : 0.0, x1 = driven == 2 ? x_d : 0.0;
-            if (fin(lp[0])) { lp[0] += kl * (x0 - lp[0]); lp[1] += kl * (x1 - lp[1]); lp[2] += kl * (y - lp[2]); }
-            else { lp[0] = x0; lp[1] = x1; lp[2] = y; }
+            double x0 = driven == 1 ? x_d : 0.0, x1 = driven == 2 ? x_d : 0.0, vr = vx / TID_V_REF, v2 = vr * vr;
+            if (fin(lp[0])) {
+                lp[0] += kl * (x0 - lp[0]); lp[1] += kl * (x1 - lp[1]); lp[2] += kl * (y - lp[2]);
+                lp[3] += kl * (v2 - lp[3]);
+            } else { lp[0] = x0; lp[1] = x1; lp[2] = y; lp[3] = v2; }
             t[TID_ON_S] += dt;
         } else {
-            lp[0] = lp[1] = lp[2] = NAN;
+            lp[0] = lp[1] = lp[2] = lp[3] = NAN;
             t[TID_ON_S] = 0.0;
         }
         t[TID_N] += 1.0;
@@ -764,16 +775,19 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (t[TID_FAULT_S] > 0.0) faults |= F_TIRE_CHANGED;
         if (gt && t[TID_ON_S] >= TID_SETTLE_S && t[TID_N] >= p[P_TID_DECIM]) {
             t[TID_N] = 0.0;
-            double *th = t + TID_TH, *pp = t + TID_P, *ths = t + TID_THS, *pps = t + TID_PS;
-            tireid_update(th, pp, lp[0], lp[1], 1.0, lp[2], p[P_TID_R], 1.0, p[P_TID_Q]);
-            tireid_update(ths, pps, lp[0], lp[1], 1.0, lp[2], p[P_TID_R], p[P_TID_LAM_FAST], 0.0);
-            tireid_cap(pp, p[P_TID_V0], TID_V_OFFSET);
-            tireid_cap(pps, p[P_TID_V0], TID_V_OFFSET);
+            const int n = N_TID_PAR;
+            double *th = t + TID_TH, *pp = t + TID_P, *ths = t + TID_THS, *pps = t + TID_PS, *f = t + TID_F,
+                   *w = t + TID_W;
+            f[0] = lp[0]; f[1] = lp[1]; f[2] = 1.0; f[3] = lp[3];
+            tireid_update(th, pp, f, lp[2], p[P_TID_R], 1.0, p[P_TID_Q], 2, w, n);
+            tireid_update(ths, pps, f, lp[2], p[P_TID_R], p[P_TID_LAM_FAST], 0.0, 2, w, n);
+            tireid_cap(pp, n, p[P_TID_V0], 2, TID_V_OFFSET);
+            tireid_cap(pps, n, p[P_TID_V0], 2, TID_V_OFFSET);
             t[TID_UPDATES] += 1.0;
             double step_s = p[P_TID_DECIM] * dt;
             int changed = 0;
             for (int a = 0; a < 2; a++) {
-                if (tireid_changed(th, pp, ths, pps, a, TID_SD_FAST, TID_K_SD, p[P_TID_REL])) {
+                if (tireid_changed(th, pp, n, ths, pps, a, TID_SD_FAST, TID_K_SD, p[P_TID_REL])) {
                     t[TID_CHG_S + a] += step_s;
                     changed = changed || t[TID_CHG_S + a] >= TID_CHANGE_S;
                 } else {
@@ -781,8 +795,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                 }
             }
             if (changed) {  /* another tire: learned again from the short memory */
-                for (int j = 0; j < 3; j++) th[j] = ths[j];
-                for (int j = 0; j < 9; j++) pp[j] = pps[j];
+                for (int j = 0; j < n; j++) th[j] = ths[j];
+                for (int j = 0; j < n * n; j++) pp[j] = pps[j];
                 t[TID_CHG_S] = 0.0; t[TID_CHG_S + 1] = 0.0;
                 t[TID_FAULT_S] = TID_REPORT_S;
                 faults |= F_TIRE_CHANGED;

@@ -132,17 +132,21 @@ SH_LPF_Z, SH_DLPF_Z, SH_ARX_Z = (N_LPF, 3), (N_RATES, 3), (4, 4)  # their states
 SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z, SH_PEAK = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3), (4, 3)
 
 # --- the tire identification's state (state.tire_id; kernels/tireid.py), by name and length -----------------------
-# theta (stiffness of the front and rear axle relative to c_kappa, then the offset term) and its covariance, long
-# memory (the values in use, persisted across restarts: runtime/tirestate.py) and short memory (the change detector);
-# the regressors' low-pass, how long the gate has stood open (s), the cycles since the last update, per axle how long
-# the short estimate has stood apart (s), how long the tire-change fault stays reported (s), the updates made
-TID_FIELDS = (("TID_TH", (3,)), ("TID_P", (9,)), ("TID_THS", (3,)), ("TID_PS", (9,)), ("TID_LP", (3,)),
+# theta (the front and rear axle's stiffness relative to c_kappa, the offset term, the drag term) and its covariance,
+# long memory (the values in use, persisted across restarts: runtime/tirestate.py) and short memory (the change
+# detector); the low-passed regressors (front, rear, y, (v_x / TID_V_REF)^2), the regressor vector and workspace, how
+# long the gate has stood open (s), the cycles since the last update, per axle how long the short estimate has stood
+# apart (s), how long the tire-change fault stays reported (s), the updates made
+N_TID_PAR = 4
+TID_FIELDS = (("TID_TH", (N_TID_PAR,)), ("TID_P", (N_TID_PAR * N_TID_PAR,)), ("TID_THS", (N_TID_PAR,)),
+              ("TID_PS", (N_TID_PAR * N_TID_PAR,)), ("TID_LP", (4,)), ("TID_F", (N_TID_PAR,)), ("TID_W", (N_TID_PAR,)),
               ("TID_ON_S", (1,)), ("TID_N", (1,)), ("TID_CHG_S", (2,)), ("TID_FAULT_S", (1,)), ("TID_UPDATES", (1,)))
 TID_OFF, N_TID = _offsets(TID_FIELDS)
-TID_TH, TID_P, TID_THS, TID_PS, TID_LP, TID_ON_S, TID_N, TID_CHG_S, TID_FAULT_S, TID_UPDATES = (
+(TID_TH, TID_P, TID_THS, TID_PS, TID_LP, TID_F, TID_W, TID_ON_S, TID_N, TID_CHG_S, TID_FAULT_S, TID_UPDATES) = (
     TID_OFF[n][0] for n, _ in TID_FIELDS)
 _check_names(globals(), TID_OFF)
-TID_LEARNED = (TID_TH, TID_P + 9)  # the slice a tire-state file carries (theta and P, long memory)
+TID_LEARNED = (TID_TH, TID_P + N_TID_PAR * N_TID_PAR)  # the slice a tire-state file carries (theta and P, long memory)
+TID_V_REF = 30.0  # m/s: the drag regressor's speed scale
 TID_RATE_HZ = 50.0  # the identification's update rate (its regressors low-passed well below it)
 PF_FIELDS = (("p", (N_P,)), ("lpf", SH_LPF_C), ("dlpf", SH_DLPF_C), ("arx", SH_ARX_C), ("limit", (N_INPUTS,)))
 PI_FIELDS = (("timeout_ns", (N_INPUTS,)), ("nn_shape", (3,)), ("still_timeout_ns", (N_INPUTS,)))
@@ -254,16 +258,17 @@ def new_params(p, lpf, dlpf, arx, limit, nn, timeout_ns, nn_shape, still_timeout
     return P
 
 
-TID_V_OFFSET = 0.02 ** 2  # the offset term's prior and ceiling variance (per unit load)
+TID_V_OFFSET = 0.03 ** 2  # the offset and drag terms' prior and ceiling variance (per unit load)
 
 
 def tid_init(tid: np.ndarray, v0: float) -> None:
-    """The tire identification at its prior: nominal stiffness (theta 1) with variance ``v0``, no offset."""
+    """The tire identification at its prior: nominal stiffness (theta 1) with variance ``v0``, no offset or drag."""
     tid[:] = 0.0
+    n = N_TID_PAR
     for th, pp in ((TID_TH, TID_P), (TID_THS, TID_PS)):
-        tid[th:th + 3] = (1.0, 1.0, 0.0)
-        tid[pp:pp + 9] = np.diag([v0, v0, TID_V_OFFSET]).ravel()
-    tid[TID_LP:TID_LP + 3] = np.nan
+        tid[th:th + n] = (1.0, 1.0, 0.0, 0.0)
+        tid[pp:pp + n * n] = np.diag([v0, v0, TID_V_OFFSET, TID_V_OFFSET]).ravel()
+    tid[TID_LP:TID_LP + 4] = np.nan
 
 
 

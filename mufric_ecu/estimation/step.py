@@ -623,10 +623,11 @@ def stage_corner_friction(u, pf, sf, out):
 
 @njit(inline="always")
 def stage_tire_id(pf, sf, out):
-    """5c. The driven axle's slip stiffness from the axle-sum force against its slip over the rolling axle's
-    (kernels/tireid.py), in gentle straight traction or cruise; a short-memory copy that moves away from it is a
-    tire change (C.F_TIRE_CHANGED), and the long memory restarts from the short one. The rolling axle is the slip
-    reference: braking, where every wheel slips and the velocity reference follows them, tells nothing."""
+    """5c. The driven axle's slip stiffness from the axle-sum force against its slip over the rolling axle's, with
+    an offset and a drag term (kernels/tireid.py), in gentle straight traction or cruise; a short-memory copy that
+    moves away from it is a tire change (C.F_TIRE_CHANGED), and the long memory restarts from the short one. The
+    rolling axle is the slip reference: braking, where every wheel slips and the velocity reference follows them,
+    tells nothing."""
     p = L.PF_P
     t = L.SF_TID
     dt = sf[L.V_DT]
@@ -672,19 +673,22 @@ def stage_tire_id(pf, sf, out):
         kl = min(1.0, 2.0 * math.pi * TID_LP_HZ * dt)
         x0 = x_d if driven == 1 else 0.0
         x1 = x_d if driven == 2 else 0.0
+        vr = vx / L.TID_V_REF
+        v2 = vr * vr
         if math.isfinite(sf[lp]):
             sf[lp] += kl * (x0 - sf[lp])
             sf[lp + 1] += kl * (x1 - sf[lp + 1])
             sf[lp + 2] += kl * (y - sf[lp + 2])
+            sf[lp + 3] += kl * (v2 - sf[lp + 3])
         else:
             sf[lp] = x0
             sf[lp + 1] = x1
             sf[lp + 2] = y
+            sf[lp + 3] = v2
         sf[t + L.TID_ON_S] += dt
     else:
-        sf[lp] = math.nan
-        sf[lp + 1] = math.nan
-        sf[lp + 2] = math.nan
+        for j in range(4):
+            sf[lp + j] = math.nan
         sf[t + L.TID_ON_S] = 0.0
     sf[t + L.TID_N] += 1.0
     if sf[t + L.TID_FAULT_S] > 0.0:
@@ -694,28 +698,35 @@ def stage_tire_id(pf, sf, out):
     if not (gate and sf[t + L.TID_ON_S] >= TID_SETTLE_S and sf[t + L.TID_N] >= pf[p + L.P_TID_DECIM]):
         return
     sf[t + L.TID_N] = 0.0
-    th = sf[t + L.TID_TH:t + L.TID_TH + 3]
-    pp = sf[t + L.TID_P:t + L.TID_P + 9]
-    ths = sf[t + L.TID_THS:t + L.TID_THS + 3]
-    pps = sf[t + L.TID_PS:t + L.TID_PS + 9]
+    n = L.N_TID_PAR
+    th = sf[t + L.TID_TH:t + L.TID_TH + n]
+    pp = sf[t + L.TID_P:t + L.TID_P + n * n]
+    ths = sf[t + L.TID_THS:t + L.TID_THS + n]
+    pps = sf[t + L.TID_PS:t + L.TID_PS + n * n]
+    f = sf[t + L.TID_F:t + L.TID_F + n]
+    w = sf[t + L.TID_W:t + L.TID_W + n]
+    f[0] = sf[lp]
+    f[1] = sf[lp + 1]
+    f[2] = 1.0
+    f[3] = sf[lp + 3]
     v0 = pf[p + L.P_TID_V0]
-    tireid_update(th, pp, sf[lp], sf[lp + 1], 1.0, sf[lp + 2], pf[p + L.P_TID_R], 1.0, pf[p + L.P_TID_Q])
-    tireid_update(ths, pps, sf[lp], sf[lp + 1], 1.0, sf[lp + 2], pf[p + L.P_TID_R], pf[p + L.P_TID_LAM_FAST], 0.0)
-    tireid_cap(pp, v0, L.TID_V_OFFSET)
-    tireid_cap(pps, v0, L.TID_V_OFFSET)
+    tireid_update(th, pp, f, sf[lp + 2], pf[p + L.P_TID_R], 1.0, pf[p + L.P_TID_Q], 2, w)
+    tireid_update(ths, pps, f, sf[lp + 2], pf[p + L.P_TID_R], pf[p + L.P_TID_LAM_FAST], 0.0, 2, w)
+    tireid_cap(pp, n, v0, 2, L.TID_V_OFFSET)
+    tireid_cap(pps, n, v0, 2, L.TID_V_OFFSET)
     sf[t + L.TID_UPDATES] += 1.0
     step_s = pf[p + L.P_TID_DECIM] * dt
     changed = False
     for a in range(2):
-        if tireid_changed(th, pp, ths, pps, a, TID_SD_FAST, TID_K_SD, pf[p + L.P_TID_REL]):
+        if tireid_changed(th, pp, n, ths, pps, a, TID_SD_FAST, TID_K_SD, pf[p + L.P_TID_REL]):
             sf[t + L.TID_CHG_S + a] += step_s
             changed = changed or sf[t + L.TID_CHG_S + a] >= TID_CHANGE_S
         else:
             sf[t + L.TID_CHG_S + a] = 0.0
     if changed:  # another tire: learn it again from what the short memory has seen of it
-        for j in range(3):
+        for j in range(n):
             th[j] = ths[j]
-        for j in range(9):
+        for j in range(n * n):
             pp[j] = pps[j]
         sf[t + L.TID_CHG_S] = 0.0
         sf[t + L.TID_CHG_S + 1] = 0.0

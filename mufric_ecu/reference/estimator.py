@@ -53,8 +53,9 @@ class ReferenceEstimator:
         self.restarts = [False] * 4
         self.rs_lp = [0.0] * 4  # roll_share's lower-bound uncertainty per unit load over the RLS window
         v0 = p[L.P_TID_V0]  # the tire identification (step.py stage_tire_id): long and short memory at the prior
-        self.tid: dict[str, Any] = {"th": np.array([1.0, 1.0, 0.0]), "P": np.diag([v0, v0, L.TID_V_OFFSET]),
-                    "ths": np.array([1.0, 1.0, 0.0]), "Ps": np.diag([v0, v0, L.TID_V_OFFSET]),
+        p0 = np.diag([v0, v0, L.TID_V_OFFSET, L.TID_V_OFFSET])
+        self.tid: dict[str, Any] = {"th": np.array([1.0, 1.0, 0.0, 0.0]), "P": p0.copy(),
+                    "ths": np.array([1.0, 1.0, 0.0, 0.0]), "Ps": p0.copy(),
                     "lp": None, "on_s": 0.0, "n": 0, "chg_s": [0.0, 0.0], "fault_s": 0.0}
         self.sideslip = 0.0
         self.slide_s = 0.0  # time in the current slide
@@ -95,7 +96,8 @@ class ReferenceEstimator:
         if ok:
             k_roll = 0.5 * (k[rl[0]] + k[rl[1]])
             x_d = p[L.P_CKAPPA] * sum(fz[i] * (k[i] - k_roll) for i in d) / fz.sum()
-            x = np.array([x_d if driven == 1 else 0.0, x_d if driven == 2 else 0.0, y])
+            vr = self.vx / L.TID_V_REF
+            x = np.array([x_d if driven == 1 else 0.0, x_d if driven == 2 else 0.0, y, vr * vr])
             kl = min(1.0, 2.0 * math.pi * S.TID_LP_HZ * dt)
             T["lp"] = x if T["lp"] is None else T["lp"] + kl * (x - T["lp"])
             T["on_s"] += dt
@@ -108,11 +110,11 @@ class ReferenceEstimator:
         if not (ok and T["on_s"] >= S.TID_SETTLE_S and T["n"] >= p[L.P_TID_DECIM]):
             return fault
         T["n"] = 0
-        phi = (T["lp"][0], T["lp"][1], 1.0)
-        T["th"], P, _ = K.tireid_step(T["th"], T["P"], phi, T["lp"][2], p[L.P_TID_R], 1.0, p[L.P_TID_Q])
-        T["ths"], Ps, _ = K.tireid_step(T["ths"], T["Ps"], phi, T["lp"][2], p[L.P_TID_R], p[L.P_TID_LAM_FAST], 0.0)
-        T["P"] = K.tireid_cap(P, p[L.P_TID_V0], L.TID_V_OFFSET)
-        T["Ps"] = K.tireid_cap(Ps, p[L.P_TID_V0], L.TID_V_OFFSET)
+        phi = (T["lp"][0], T["lp"][1], 1.0, T["lp"][3])  # with an offset and the drag's (v_x / v_ref)^2
+        T["th"], P, _ = K.tireid_step(T["th"], T["P"], phi, T["lp"][2], p[L.P_TID_R], 1.0, p[L.P_TID_Q], 2)
+        T["ths"], Ps, _ = K.tireid_step(T["ths"], T["Ps"], phi, T["lp"][2], p[L.P_TID_R], p[L.P_TID_LAM_FAST], 0.0, 2)
+        T["P"] = K.tireid_cap(P, p[L.P_TID_V0], 2, L.TID_V_OFFSET)
+        T["Ps"] = K.tireid_cap(Ps, p[L.P_TID_V0], 2, L.TID_V_OFFSET)
         changed = False
         for a in range(2):
             if K.tireid_changed(T["th"], T["P"], T["ths"], T["Ps"], a, S.TID_SD_FAST, S.TID_K_SD, p[L.P_TID_REL]):

@@ -437,27 +437,30 @@ def peak_track(lp, pk, s_lp, u_now, s_now, k, fall, excited, restart):
     return lp, max(lp, pk - fall) if rising else pk - fall, s_lp
 
 
-def tireid_step(theta, P, phi, y, r, lam, q):
+def tireid_step(theta, P, phi, y, r, lam, q, n_q):
     """kernels/tireid.py tireid_update as the textbook Kalman step: K = P phi / (phi' P phi + r),
-    theta + K e, P = (I - K phi') P / lam + diag(q, q, 0). Returns (theta, P, e / sqrt(s))."""
+    theta + K e, P = (I - K phi') P / lam + q on the first ``n_q`` diagonal terms. Returns (theta, P, e / sqrt(s))."""
     phi = np.asarray(phi, float)
+    n = len(phi)
     s = float(phi @ P @ phi) + r
     k = P @ phi / s
     e = y - float(theta @ phi)
-    P = (np.eye(3) - np.outer(k, phi)) @ P / lam + np.diag([q, q, 0.0])
+    P = (np.eye(n) - np.outer(k, phi)) @ P / lam + np.diag([q] * n_q + [0.0] * (n - n_q))
     return theta + k * e, 0.5 * (P + P.T), e / math.sqrt(s)
 
 
-def tireid_cap(P, v0, v2):
-    """kernels/tireid.py tireid_cap: D P D with D scaling each variance above its ceiling down to it."""
-    cap = np.array([v0, v0, v2])
+def tireid_cap(P, v0, n0, v2):
+    """kernels/tireid.py tireid_cap: D P D with D scaling each variance above its ceiling (v0 for the first n0
+    parameters, v2 for the rest) down to it."""
+    n = P.shape[0]
+    cap = np.array([v0] * n0 + [v2] * (n - n0))
     d = np.where(np.diag(P) > cap, np.sqrt(cap / np.maximum(np.diag(P), 1e-300)), 1.0)
     return P * np.outer(d, d)
 
 
 def tireid_changed(th, P, th_s, P_s, a, sd_fast, k_sd, rel):
     """kernels/tireid.py tireid_changed."""
-    if not math.sqrt(max(P_s[a, a], 0.0)) < sd_fast:
+    if not (P[a, a] >= 0.0 and P_s[a, a] >= 0.0 and math.sqrt(P_s[a, a]) < sd_fast):
         return False
     d = abs(th_s[a] - th[a])
     return d > k_sd * math.sqrt(P[a, a] + P_s[a, a]) and d > rel * abs(th[a])

@@ -86,7 +86,11 @@ class Service:
         path = None if mode == "off" else (tirestate.default_path() if mode == "auto" else Path(mode))
         if path is None:
             return None
-        return tirestate.TireStateKeeper(path, self.cycle.est.state.tire_id, self.vehicle.name, self.vehicle.sha256)
+        from ..estimation.layout import P_TID, P_TID_V0
+
+        p = self.cycle.est.params.p
+        return tirestate.TireStateKeeper(path, self.cycle.est.state.tire_id, self.vehicle.name, self.vehicle.sha256,
+                                         float(p[P_TID_V0]), int(p[P_TID]))
 
     # --- start-up ---------------------------------------------------------------------------------
     def setup_realtime(self):
@@ -165,6 +169,7 @@ class Service:
         k = 0
         end_ns = t_start + int(duration_s * 1e9) if duration_s else None
         poll = self._input_poll() if cfg.input_sync else None
+        tire_state = self.tire_state
         while not self.stop_requested:
             if poll is not None:
                 late, _ = self.rate.wait_input(poll)
@@ -209,6 +214,8 @@ class Service:
             if self._want_stats:
                 self._want_stats = False
                 self.write_stats()
+            if tire_state is not None:
+                tire_state.poll()
             k += 1
             if end_ns is not None and t_done >= end_ns:
                 break

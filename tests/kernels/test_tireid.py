@@ -18,60 +18,65 @@ from mufric_ecu.sim.tire import TIRE_COEFFS
 RNG = np.random.default_rng(3)
 
 
-def _spd(rng):
-    a = rng.normal(size=(3, 3)) * 0.2
-    return a @ a.T + np.diag([0.01, 0.02, 0.001])
+def _spd(rng, n=4):
+    a = rng.normal(size=(n, n)) * 0.2
+    return a @ a.T + np.diag([0.01, 0.02, 0.001, 0.001][:n])
 
 
 @pytest.mark.parametrize("lam, q", [(1.0, 0.0), (1.0, 1e-6), (0.995, 0.0)])
 def test_update_matches_the_textbook_kalman_step(lam, q):
+    w = np.empty(4)
     for _ in range(200):
-        th = RNG.normal(size=3)
+        th = RNG.normal(size=4)
         P = _spd(RNG)
-        phi = RNG.normal(size=3) * RNG.choice([1e-3, 0.1, 1.0])
+        phi = RNG.normal(size=4) * RNG.choice([1e-3, 0.1, 1.0])
         y = float(RNG.normal())
-        th_r, P_r, z_r = K.tireid_step(th.copy(), P.copy(), phi, y, 1e-4, lam, q)
+        th_r, P_r, z_r = K.tireid_step(th.copy(), P.copy(), phi, y, 1e-4, lam, q, 2)
         th_k, P_k = th.copy(), P.ravel().copy()
-        z = tireid_update(th_k, P_k, phi[0], phi[1], phi[2], y, 1e-4, lam, q)
+        z = tireid_update(th_k, P_k, phi, y, 1e-4, lam, q, 2, w)
         assert np.allclose(th_k, th_r, rtol=1e-9, atol=1e-12)
-        assert np.allclose(P_k.reshape(3, 3), P_r, rtol=1e-9, atol=1e-12)
+        assert np.allclose(P_k.reshape(4, 4), P_r, rtol=1e-9, atol=1e-12)
         assert math.isclose(z, z_r, rel_tol=1e-9, abs_tol=1e-12)
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
 def test_a_non_finite_sample_changes_nothing(bad):
-    th, P = np.array([1.0, 1.2, 0.01]), _spd(RNG).ravel()
-    for args in ((bad, 0.1, 1.0, 0.2), (0.1, bad, 1.0, 0.2), (0.1, 0.1, 1.0, bad)):
+    th, P = np.array([1.0, 1.2, 0.01, -0.02]), _spd(RNG).ravel()
+    w = np.empty(4)
+    for f, y in (([bad, 0.1, 1.0, 0.5], 0.2), ([0.1, bad, 1.0, 0.5], 0.2), ([0.1, 0.1, 1.0, bad], 0.2),
+                 ([0.1, 0.1, 1.0, 0.5], bad)):
         t2, P2 = th.copy(), P.copy()
-        assert math.isnan(tireid_update(t2, P2, *args, 1e-4, 1.0, 1e-6))
+        assert math.isnan(tireid_update(t2, P2, np.array(f), y, 1e-4, 1.0, 1e-6, 2, w))
         assert np.array_equal(t2, th) and np.array_equal(P2, P)
 
 
 def test_zero_excitation_teaches_only_the_offset():
-    """No slip on either axle (cruise): the samples carry the offset term, the stiffness stays where it was and its
-    variance only grows by the random walk."""
+    """No slip on either axle (cruise at one speed): the samples carry the offset and drag terms, the stiffness stays
+    where it was and its variance only grows by the random walk."""
     v0 = 0.1
-    th = np.array([1.0, 1.3, 0.0])
-    P = np.diag([v0, 0.004, L.TID_V_OFFSET]).ravel()
+    th = np.array([1.0, 1.3, 0.0, 0.0])
+    P = np.diag([v0, 0.004, L.TID_V_OFFSET, L.TID_V_OFFSET]).ravel()
+    w = np.empty(4)
     for _ in range(500):
-        tireid_update(th, P, 0.0, 0.0, 1.0, -0.02, 1e-4, 1.0, 1e-7)
+        tireid_update(th, P, np.array([0.0, 0.0, 1.0, 1.0]), -0.02, 1e-4, 1.0, 1e-7, 2, w)
     assert th[0] == 1.0 and th[1] == 1.3
-    assert math.isclose(th[2], -0.02, rel_tol=0.01)
-    assert math.isclose(P[0], v0 + 500 * 1e-7, rel_tol=1e-9) and math.isclose(P[4], 0.004 + 500 * 1e-7, rel_tol=1e-9)
+    assert math.isclose(th[2] + th[3], -0.02, rel_tol=0.01)
+    assert math.isclose(P[0], v0 + 500 * 1e-7, rel_tol=1e-9) and math.isclose(P[5], 0.004 + 500 * 1e-7, rel_tol=1e-9)
 
 
 def test_cap_and_change_match_the_reference():
     for _ in range(200):
         P = _spd(RNG) * RNG.choice([0.1, 10.0])
         Pk = P.ravel().copy()
-        tireid_cap(Pk, 0.05, 1e-3)
-        Pr = K.tireid_cap(P, 0.05, 1e-3)
-        assert np.allclose(Pk.reshape(3, 3), Pr, rtol=1e-12)
+        tireid_cap(Pk, 4, 0.05, 2, 1e-3)
+        Pr = K.tireid_cap(P, 0.05, 2, 1e-3)
+        assert np.allclose(Pk.reshape(4, 4), Pr, rtol=1e-12)
         assert np.all(np.linalg.eigvalsh(Pr) >= -1e-12) and Pr[0, 0] <= 0.05 * (1 + 1e-12)
-        th, ths = RNG.uniform(0.5, 2.0, 3), RNG.uniform(0.5, 2.0, 3)
+        assert Pr[3, 3] <= 1e-3 * (1 + 1e-12)
+        th, ths = RNG.uniform(0.5, 2.0, 4), RNG.uniform(0.5, 2.0, 4)
         Ps = _spd(RNG) * RNG.choice([0.01, 1.0])
         for a in range(2):
-            assert tireid_changed(th, P.ravel(), ths, Ps.ravel(), a, 0.1, 4.0, 0.2) == \
+            assert tireid_changed(th, P.ravel(), 4, ths, Ps.ravel(), a, 0.1, 4.0, 0.2) == \
                 K.tireid_changed(th, P, ths, Ps, a, 0.1, 4.0, 0.2)
 
 
@@ -144,8 +149,9 @@ def test_the_step_matches_the_reference_while_it_learns(drives):
     tid = est.state.tire_id
     assert tid[L.TID_UPDATES] > 100, "the identification hardly ran: this test would not see it broken"
     assert abs(tid[L.TID_TH + 1] - 1.0) > 0.02
-    assert np.allclose(tid[L.TID_TH:L.TID_TH + 3], ref.tid["th"], rtol=1e-9, atol=1e-12)
-    assert np.allclose(tid[L.TID_P:L.TID_P + 9], ref.tid["P"].ravel(), rtol=1e-9, atol=1e-15)
+    n = L.N_TID_PAR
+    assert np.allclose(tid[L.TID_TH:L.TID_TH + n], ref.tid["th"], rtol=1e-9, atol=1e-12)
+    assert np.allclose(tid[L.TID_P:L.TID_P + n * n], ref.tid["P"].ravel(), rtol=1e-9, atol=1e-15)
 
 
 def test_what_it_learns_follows_the_plants_tire(drives):
@@ -157,15 +163,15 @@ def test_what_it_learns_follows_the_plants_tire(drives):
         est, th, faults = _drive(v, res)
         tid = est.state.tire_id
         assert not np.any(faults & F_TIRE_CHANGED), f"a change reported on a drive from the prior ({f})"
-        assert math.sqrt(tid[L.TID_P + 4]) < 0.02, tid[L.TID_P + 4]
+        assert math.sqrt(tid[L.TID_P + L.N_TID_PAR + 1]) < 0.02, tid[L.TID_P + L.N_TID_PAR + 1]
         assert th[-1, 0] == 1.0 and tid[L.TID_P] == pytest.approx(est.params.p[L.P_TID_V0])
         learned[f] = th[-1, 1]
     ratio = learned[1.4] / learned[1.0]
     assert 1.3 < ratio < 1.5, learned
     # against the plant's own initial slope (sim/tire.py p_kx1 per unit load): the secant over the gated range is
-    # lower than the slope at zero slip, by the curve's shape
+    # lower than the slope at zero slip, by the curve's shape (0.96 against 1.115; 0.94 before the drag term)
     true = 22.303 / 20.0  # the plant's p_kx1 over the estimator's nominal c_kappa
-    assert 0.75 * true < learned[1.0] < 1.05 * true, learned
+    assert 0.8 * true < learned[1.0] < 1.0 * true, learned
 
 
 def test_a_tire_change_sets_its_fault_and_is_relearned(drives):
@@ -188,11 +194,43 @@ def test_a_tire_change_sets_its_fault_and_is_relearned(drives):
     assert abs(th[-1, 1] / th_fresh[-1, 1] - 1.0) < 0.03
     # before, the old tires' value was in use (the long memory moves only slowly toward the new tires)
     assert abs(th[hit[0] - 1, 1] / old[1] - 1.0) < 0.06 and abs(th[hit[0], 1] / old[1] - 1.0) > 0.25
-    # reported for TID_REPORT_S, then cleared
-    assert hit[-1] - hit[0] < 1000 * (10.0 + 1.0) and not faults[-1] & F_TIRE_CHANGED
+    # reported for TID_REPORT_S (10 s) without a gap, then cleared
+    assert hit[-1] - hit[0] == hit.size - 1 and 9990 <= hit.size <= 10010, (hit[0], hit[-1], hit.size)
+    assert not faults[-1] & F_TIRE_CHANGED
     # the same tires again: no change; switched off: neither learned nor noticed
     _, _, f_same = _drive(v, runs[1.0], learned=old)
     assert not np.any(f_same & F_TIRE_CHANGED)
     est_off, th_off, f_off = _drive(v, runs[1.4], learned=old, overrides={"tire_id": 0.0})
     assert not np.any(f_off & F_TIRE_CHANGED) and np.all(th_off[:, 1] == old[1])
     assert est_off.state.tire_id[L.TID_UPDATES] == 0
+
+
+def test_the_reference_agrees_through_a_tire_change(drives):
+    """The change branch (the long memory restarted from the short one, the fault bit) in the step and the
+    reference, from the learned state of the first drive into the 1.4 x tires."""
+    from mufric_ecu.estimation.estimator import Estimator
+    from mufric_ecu.reference.estimator import ReferenceEstimator
+
+    v, runs = drives
+    est_a, _, _ = _drive(v, runs[1.0])
+    a, b = L.TID_LEARNED
+    n = L.N_TID_PAR
+    est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10_000_000, np.int64))
+    est.state.tire_id[a:b] = est_a.state.tire_id[a:b]
+    ref = ReferenceEstimator(est.params)
+    ref.tid["th"] = est.state.tire_id[L.TID_TH:L.TID_TH + n].copy()
+    ref.tid["P"] = est.state.tire_id[L.TID_P:L.TID_P + n * n].reshape(n, n).copy()
+    res = runs[1.4]
+    changed = 0
+    for k in range(9000):
+        t = 1_000_000_000 + k * 1_000_000
+        ut = np.full(N_INPUTS, t, np.int64)
+        f1 = est.step(t, res.inputs[k], ut)
+        f2, out, _ = ref.step(t, res.inputs[k], ut)
+        assert f1 == f2, k
+        m = ~np.isnan(out)
+        assert np.array_equal(np.isnan(est.out), np.isnan(out)) and np.allclose(est.out[m], out[m], rtol=1e-9,
+                                                                               atol=1e-9), k
+        changed += bool(f1 & F_TIRE_CHANGED)
+    assert changed > 500, "no change within the compared span: this test would not see the branch broken"
+    assert np.allclose(est.state.tire_id[L.TID_TH:L.TID_TH + n], ref.tid["th"], rtol=1e-9, atol=1e-12)

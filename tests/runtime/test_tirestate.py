@@ -12,13 +12,16 @@ from mufric_ecu.estimation import layout as L
 from mufric_ecu.runtime import tirestate as T
 
 VEH = ("bmw_320i", "ab" * 32)
+V0 = 0.35 ** 2  # tire_id_prior_sd squared
+PRIOR = (V0, 2)  # the prior's variance, rear-driven
+A, B = L.TID_LEARNED
+N = L.N_TID_PAR
 
 
 def _learned_state():
-    s = L.new_state(0.01, 0.1)
-    tid = s.tire_id
-    tid[L.TID_TH:L.TID_TH + 3] = (1.0, 1.32, -0.015)
-    tid[L.TID_P:L.TID_P + 9] = np.diag([0.1, 2.5e-4, 1e-6]).ravel()
+    tid = L.new_state(0.01, V0).tire_id
+    tid[L.TID_TH:L.TID_TH + N] = (1.0, 1.32, -0.015, -0.02)
+    tid[L.TID_P:L.TID_P + N * N] = np.diag([V0, 2.5e-4, 1e-6, 1e-6]).ravel()
     tid[L.TID_UPDATES] = 500
     return tid
 
@@ -26,11 +29,10 @@ def _learned_state():
 def test_round_trip(tmp_path):
     p = tmp_path / "tire_state.json"
     src = _learned_state()
-    T.save(p, src, *VEH)
-    dst = L.new_state(0.01, 0.1).tire_id
-    assert T.load(p, dst, *VEH)
-    a, b = L.TID_LEARNED
-    assert np.array_equal(dst[a:b], src[a:b])
+    T.save(p, src[A:B], *VEH)
+    dst = L.new_state(0.01, V0).tire_id
+    assert T.load(p, dst, *VEH, *PRIOR)
+    assert np.array_equal(dst[A:B], src[A:B])
     assert not p.with_name(p.name + ".tmp").exists()
 
 
@@ -38,14 +40,20 @@ def test_missing_file_is_the_prior_silently(tmp_path, caplog):
     dst = L.new_state(0.01, 0.1).tire_id
     before = dst.copy()
     with caplog.at_level(logging.INFO):
-        assert not T.load(tmp_path / "none.json", dst, *VEH)
+        assert not T.load(tmp_path / "none.json", dst, *VEH, *PRIOR)
     assert not caplog.records and np.array_equal(dst, before, equal_nan=True)
 
 
 def _doc(tmp_path):
     p = tmp_path / "tire_state.json"
-    T.save(p, _learned_state(), *VEH)
+    T.save(p, _learned_state()[A:B], *VEH)
     return p, json.loads(p.read_text())
+
+
+def _with(d, i, x):
+    v = list(d["learned"])
+    v[i] = x
+    return json.dumps(_resign({**d, "learned": v}))
 
 
 def _resign(d):
@@ -63,18 +71,25 @@ def _resign(d):
     (lambda d: json.dumps(_resign({**d, "vehicle": "other_car"})), "learned on vehicle"),
     (lambda d: json.dumps(_resign({**d, "learned": d["learned"][:5]})), "finite numbers"),
     (lambda d: json.dumps(_resign({**d, "learned": [float("nan")] + d["learned"][1:]})), "finite numbers"),
-    (lambda d: json.dumps(_resign({**d, "learned": [1.0, 9.0] + d["learned"][2:]})), "outside"),
-    (lambda d: json.dumps(_resign({**d, "learned": d["learned"][:3] + [-1.0] + d["learned"][4:]})),
-     "positive semi-definite"),
+    (lambda d: _with(d, 1, 9.0), "outside"),
+    (lambda d: _with(d, 1, 0.3), "outside"),  # below what the step would use
+    (lambda d: _with(d, N + N + 1, 0.0), "variances"),  # a zero variance: it would never learn again
+    (lambda d: _with(d, N + N + 1, 1e300), "variances"),
+    (lambda d: _with(d, 0, 1.2), "rolling axle"),  # the rolling front is never learned
+    (lambda d: _with(d, N + 1, 1e-6), "positive definite"),  # not symmetric
+    (lambda d: json.dumps(_resign({**d, "version": True})), "version True"),
+    (lambda d: _with(d, 1, True), "finite numbers"),
+    (lambda d: json.dumps(_resign({**d, "learned": [10 ** 400] + d["learned"][1:]})), "unreadable"),
+    (lambda d: "[" * 100000 + "]" * 100000, "unreadable"),  # nesting beyond the parser's recursion
 ])
 def test_a_bad_file_is_ignored_with_one_log_line(tmp_path, caplog, corrupt, why):
     p, d = _doc(tmp_path)
     content = corrupt(d)
     (p.write_bytes if isinstance(content, bytes) else p.write_text)(content)
-    dst = L.new_state(0.01, 0.1).tire_id
+    dst = L.new_state(0.01, V0).tire_id
     before = dst.copy()
     with caplog.at_level(logging.INFO):
-        assert not T.load(p, dst, *VEH)
+        assert not T.load(p, dst, *VEH, *PRIOR)
     msgs = [r.getMessage() for r in caplog.records]
     assert len(msgs) == 1 and caplog.records[0].levelno == logging.WARNING, msgs
     assert why in msgs[0] and str(p) in msgs[0] and "prior" in msgs[0]
@@ -89,7 +104,7 @@ def test_the_service_loads_at_start_and_saves_at_shutdown(tmp_path, monkeypatch,
     svc = Service(ServiceConfig(bus="virtual:tirestate", profile="native", vehicle="bmw_320i"))
     v = svc.vehicle
     p = tmp_path / T.FILE_NAME
-    T.save(p, _learned_state(), v.name, v.sha256)
+    T.save(p, _learned_state()[A:B], v.name, v.sha256)
     with caplog.at_level(logging.INFO, logger="mufric_ecu.runtime.tirestate"):
         svc.start()
     assert any("tire state loaded" in r.getMessage() for r in caplog.records)
@@ -100,6 +115,41 @@ def test_the_service_loads_at_start_and_saves_at_shutdown(tmp_path, monkeypatch,
     svc.run(max_cycles=20)  # ends with shutdown()
     d = json.loads(p.read_text())
     assert d["learned"][1] == 1.25 and d["vehicle_sha256"] == v.sha256
+
+
+def test_a_directory_in_its_place_or_an_unreadable_one_is_one_log_line(tmp_path, caplog):
+    (tmp_path / "d").mkdir()
+    dst = L.new_state(0.01, V0).tire_id
+    with caplog.at_level(logging.INFO):
+        assert not T.load(tmp_path / "d", dst, *VEH, *PRIOR)
+    assert len(caplog.records) == 1 and "unreadable" in caplog.records[0].getMessage()
+
+
+def test_the_keeper_snapshots_in_the_loop_and_writes_from_its_thread(tmp_path):
+    """The writer thread asks, the loop's poll() copies between cycles, the thread writes; nothing new: no write."""
+    import time
+
+    tid = _learned_state()
+    p = tmp_path / T.FILE_NAME
+    k = T.TireStateKeeper(p, tid, *VEH, *PRIOR, every_s=0.05)
+    k.start()
+    t0 = time.monotonic()
+    while not p.exists() and time.monotonic() - t0 < 10.0:
+        k.poll()  # the loop, between cycles
+        time.sleep(0.005)
+    assert p.exists(), "the keeper never wrote"
+    first = p.stat().st_mtime_ns
+    tid[L.TID_TH + 1] = 1.28  # learned more
+    tid[L.TID_UPDATES] += 1
+    t0 = time.monotonic()
+    while json.loads(p.read_text())["learned"][1] != 1.28 and time.monotonic() - t0 < 10.0:
+        k.poll()
+        time.sleep(0.005)
+    k.stop()
+    d = json.loads(p.read_text())
+    assert d["learned"][1] == 1.28 and p.stat().st_mtime_ns >= first
+    dst = L.new_state(0.01, V0).tire_id
+    assert T.load(p, dst, *VEH, *PRIOR) and dst[L.TID_TH + 1] == 1.28
 
 
 def test_tire_state_off_keeps_nothing(tmp_path, monkeypatch):
