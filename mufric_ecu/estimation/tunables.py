@@ -156,8 +156,8 @@ SCALARS = {
     "tire_id": (0.0, 0.0, 1.0, "1: on a car whose driven_axle is front or rear, the driven axle's slip stiffness "
                 "is identified in gentle straight driving (kernels/tireid.py; c_kappa is its prior) and the inversion "
                 "uses it; 0: c_kappa as given. Off by default: on the randomised calibration split (short excited "
-                "runs on drawn roads, little gentle driving to learn from) it took the false highs 19 -> 24 and the "
-                "VALID share 0.503 -> 0.494 (false lows 19 -> 17)"),
+                "runs on drawn roads, little gentle driving to learn from) it took the false highs 19 -> 20, the "
+                "road row's 1 -> 2 and the VALID share 0.503 -> 0.497 (false lows 19 -> 17)"),
     "tire_id_prior_sd": (0.35, 0.01, 1.0, "the prior's standard deviation of an axle's slip stiffness relative to "
                          "c_kappa (the randomised suite draws 0.6-1.6 x)"),
     "tire_id_noise": (0.01, 1e-4, 1.0, "standard deviation of one 50 Hz sample of the axle-sum force per unit load "
