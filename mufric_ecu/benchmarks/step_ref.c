@@ -1,4 +1,4 @@
-/* ported-source-hash: 0f543efaf65c9a7c (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 76036af9a4582a4f (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -272,7 +272,7 @@ static void fusion_road(double *out, double mu_max) {
     double *r = out + ROAD * N_OUT;
     for (int c = 0; c < N_OUT; c++) r[c] = NAN;
     if (n_invalid == 4) { r[O_CONF] = 0.0; r[O_STATUS] = ST_INVALID; return; }
-    if (n_est == 0) {
+    if (n_est < 4 - n_invalid) {  /* a wheel without an estimate: no road mean */
         lo_r = INFINITY;
         for (int i = 0; i < 4; i++)
             if (out[i * N_OUT + O_STATUS] != ST_INVALID) lo_r = pmin(lo_r, out[i * N_OUT + O_LO]);
@@ -871,6 +871,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (p[P_PEAK] != 0.0 && fin(sf[SF_PEAK + 3 * i + 1]) && fin(mu_a)) mu_a = pmax(mu_a, sf[SF_PEAK + 3 * i + 1]);
         /* split friction across the axle: this wheel slips far more than its partner */
         int shared = n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0;
+        if (shared && fabs(out[i * N_OUT + O_UY]) > p[P_TQ_LAT] * fabs(out[i * N_OUT + O_UX])) shared = 0;
         int split = !shared &&
                     split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                                p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);

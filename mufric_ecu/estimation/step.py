@@ -848,8 +848,11 @@ def stage_fusion(t_ns, pf, sf, si, out):
             mu_a = max(mu_a, pk)
         # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
         # that slips much more per utilisation than its partner is credited with more than it gives
-        # (where the torques share the axle's force its wheels carry their own forces: no guard needed)
+        # (where the torques share the axle's force its wheels carry their own longitudinal forces: no guard needed
+        # unless the lateral one, still shared by load, is a large part)
         shared = n_tq > 0 and sf[sc + L.S_TQON + i] != 0.0 and sf[sc + L.S_TQON + (i ^ 1)] != 0.0
+        if shared and abs(out[i, L.O_UY]) > pf[p + L.P_TQ_LAT] * abs(out[i, L.O_UX]):
+            shared = False  # the torques tell the wheels' longitudinal forces apart, not their lateral ones
         split = not shared and split_axle(sf[sc + L.S_LIN + i], sf[sc + L.S_U + i], sf[sc + L.S_LIN + (i ^ 1)],
                                           sf[sc + L.S_U + (i ^ 1)], pf[p + L.P_SPLIT_RATIO], pf[p + L.P_SPLIT_LIN],
                                           pf[p + L.P_UTIL_MARGIN])

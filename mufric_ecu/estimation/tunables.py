@@ -153,6 +153,13 @@ SCALARS = {
                       "error 0.368 -> 0.336 but the false highs 19 -> 78 (the corners' 5 ms utilisation over-reads "
                       "the road by 0.2-0.3 for up to a second in a bend after a low patch, and on a split road's low "
                       "side with exact torques); the per-corner utilisation must be trusted first"),
+    "torque_lateral_ratio": (0.6, 0.0, 1e6, "calibrated (randomised suite, calibration split): the wheel torques tell "
+                             "an axle's wheels apart longitudinally, not laterally (its lateral force stays shared by "
+                             "load): a torque-shared wheel whose lateral utilisation is above this times its "
+                             "longitudinal one gets the split guards an unshared wheel has. 0.3 / 0.6 / 1.0 / off: "
+                             "false highs 8 / 9 / 15 / 19, VALID share 0.464 / 0.478 / 0.484 / 0.503, p95 error "
+                             "0.342 / 0.344 / 0.346 / 0.367 (split braking in a bend credited the low side with the "
+                             "high side's lateral grip)"),
     "tire_id": (0.0, 0.0, 1.0, "1: on a car whose driven_axle is front or rear, the driven axle's slip stiffness "
                 "is identified in gentle straight driving (kernels/tireid.py; c_kappa is its prior) and the inversion "
                 "uses it; 0: c_kappa as given. Off by default: on the randomised calibration split (short excited "

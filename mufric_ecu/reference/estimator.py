@@ -433,8 +433,9 @@ class ReferenceEstimator:
             if p[L.P_PEAK] != 0 and math.isfinite(self.peak[i][1]) and math.isfinite(mu_a):
                 mu_a = max(mu_a, self.peak[i][1])
             # split friction across the axle: this wheel slips far more than its partner
-            # with the torque share the axle's wheels carry their own forces: no split guard
-            shared = n_tq > 0 and tq_on[i] and tq_on[i ^ 1]
+            # with the torque share the axle's wheels carry their own longitudinal forces: no split guard, unless
+            # the lateral one (still shared by load) is above torque_lateral_ratio of it
+            shared = n_tq > 0 and tq_on[i] and tq_on[i ^ 1] and not abs(o[L.O_UY]) > p[L.P_TQ_LAT] * abs(o[L.O_UX])
             split = not shared and K.split_axle(
                 lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
                 p[L.P_UTIL_MARGIN])
