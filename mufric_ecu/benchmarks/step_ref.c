@@ -1,4 +1,4 @@
-/* ported-source-hash: 76036af9a4582a4f (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 4d59fe0c8ecebd46 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -272,7 +272,7 @@ static void fusion_road(double *out, double mu_max) {
     double *r = out + ROAD * N_OUT;
     for (int c = 0; c < N_OUT; c++) r[c] = NAN;
     if (n_invalid == 4) { r[O_CONF] = 0.0; r[O_STATUS] = ST_INVALID; return; }
-    if (n_est < 4 - n_invalid) {  /* a wheel without an estimate: no road mean */
+    if (n_est == 0) {
         lo_r = INFINITY;
         for (int i = 0; i < 4; i++)
             if (out[i * N_OUT + O_STATUS] != ST_INVALID) lo_r = pmin(lo_r, out[i * N_OUT + O_LO]);
@@ -831,6 +831,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                     p[P_YS_K], ys_thr, YS_KEEP * p[P_YS_THR] + us, p[P_YS_AX_MIN], p[P_YS_AY_MAX], YS_STEER_RATE,
                     p[P_YS_HOLD], p[P_VMIN], core && ok_st);
     double side = x[X_YS_SIDE];
+    int any_split = 0;
     for (int i = 0; i < 4; i++) {
         double *o = out + i * N_OUT;
         o[O_MU_NN] = mu_nn;
@@ -879,7 +880,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         int ysplit = side != 0.0 && !shared;  /* the yaw balance's low side as split, the other keeps its bound */
         if (ysplit && (side > 0.0) == (i % 2 == 0)) split = 1;
         else if (ysplit) { eps = 0.0; lin = 0.0; held[i] = NAN; }
-        if (split) { eps = 0.0; held[i] = NAN; }  /* lower friction than its partner: no held value */
+        if (split) { eps = 0.0; held[i] = NAN; any_split = 1; }  /* lower than its partner: no held value */
         double mu, lo, hi, held_mu;
         int st, observed;
         fusion_wheel(sc[S_U + i], eps, mu_a, lin, sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
@@ -901,6 +902,16 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (!aligned) { o[O_UX] = NAN; o[O_UY] = NAN; }  /* an unknown share of gravity in the utilisation */
     }
     fusion_road(out, p[P_MU_MAX]);
+    {  /* road_fuse: a split guard withdrew a wheel's estimate - no road mean */
+        double *r = out + ROAD * N_OUT;
+        r[O_ROAD_SPLIT] = any_split ? 1.0 : 0.0;
+        if (any_split && r[O_STATUS] != ST_INVALID) {
+            double lo_r = INFINITY;
+            for (int i = 0; i < 4; i++)
+                if (out[i * N_OUT + O_STATUS] != ST_INVALID) lo_r = pmin(lo_r, out[i * N_OUT + O_LO]);
+            r[O_MU] = NAN; r[O_LO] = lo_r; r[O_HI] = p[P_MU_MAX]; r[O_CONF] = 0.0; r[O_STATUS] = ST_NOT_OBSERVABLE;
+        }
+    }
     out[ROAD * N_OUT + O_MU_NN] = mu_nn;
 
     /* sanitize */

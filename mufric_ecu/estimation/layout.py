@@ -56,6 +56,9 @@ NN_IN = 12
 (O_MU, O_LO, O_HI, O_UX, O_UY, O_EXC, O_STATUS, O_FX, O_FZ, O_KAPPA, O_ALPHA, O_MU_A, O_MU_NN, O_MU_GE,
  O_CONF) = range(15)
 N_OUT = 15
+# the road row's O_EXC (not on the bus): 1.0 where a split guard withdrew a wheel's estimate this cycle; road_fuse
+# then gives no road mean (the mean of the others would be the high side's)
+O_ROAD_SPLIT = O_EXC
 # diagnostics (diag[D_*])
 (D_VX, D_VY, D_PHI, D_THETA, D_AX, D_AY, D_AZ, D_VREF, D_SLIPPING, D_FAULTS) = range(10)
 D_FAULTS_SINCE = 10  # the OR of every step's fault bits since the last health frame (runtime/cycle.py keeps it)

@@ -801,6 +801,7 @@ def stage_fusion(t_ns, pf, sf, si, out):
     sf[x + L.X_YS_DE] = de
     sf[x + L.X_YS_AGE] = age
     sf[x + L.X_YS_SIDE] = side
+    any_split = False
     for i in range(4):
         out[i, L.O_MU_NN] = mu_nn
         if not (core and sf[L.V_OK_W0 + i] != 0.0):
@@ -869,6 +870,7 @@ def stage_fusion(t_ns, pf, sf, si, out):
         if split:
             eps = 0.0
             sf[held + i] = math.nan  # lower friction than its partner (or a drop crossing): what it showed is gone
+            any_split = True
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
             sf[sc + L.S_U + i], eps, mu_a, lin, sf[sc + L.S_SIG + i], mu_nn,
             pf[p + L.P_W_NN], gate_car, degraded, sf[held + i], age, pf[p + L.P_EPS_MIN], pf[p + L.P_MU_LIN_MIN],
@@ -905,6 +907,7 @@ def stage_fusion(t_ns, pf, sf, si, out):
             out[i, L.O_UY] = math.nan
     for c in range(L.N_OUT):
         out[L.ROAD, c] = math.nan
+    out[L.ROAD, L.O_ROAD_SPLIT] = 1.0 if any_split else 0.0
     road_fuse(out, pf[p + L.P_MU_MAX])
     out[L.ROAD, L.O_MU_NN] = mu_nn
     outputs_sanitize(out, pf[p + L.P_MU_MAX])
@@ -946,8 +949,19 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
 
 @njit
 def road_fuse(out, mu_max):
-    """The road row's estimate, bounds, confidence and status from the four wheel rows (fusion_road)."""
+    """The road row's estimate, bounds, confidence and status from the four wheel rows (fusion_road). Where a split
+    guard withdrew a wheel's estimate (the road row's O_ROAD_SPLIT) the mean of the others would be the high side's:
+    no road estimate then, NOT_OBSERVABLE between the answering wheels' lowest lower bound and mu_max."""
     mu_r, lo_r, hi_r, conf, st_r = fusion_road(out, L.O_MU, L.O_LO, L.O_HI, L.O_STATUS, mu_max)
+    if out[L.ROAD, L.O_ROAD_SPLIT] == 1.0 and st_r != C.ST_INVALID:
+        mu_r = math.nan
+        lo_r = math.inf
+        for i in range(4):
+            if out[i, L.O_STATUS] != C.ST_INVALID:
+                lo_r = min(lo_r, out[i, L.O_LO])
+        hi_r = mu_max
+        conf = 0.0
+        st_r = C.ST_NOT_OBSERVABLE
     out[L.ROAD, L.O_MU] = mu_r
     out[L.ROAD, L.O_LO] = lo_r
     out[L.ROAD, L.O_HI] = hi_r

@@ -61,11 +61,9 @@ def fusion_road(tab, c_mu, c_lo, c_hi, c_st, mu_max):
     """(mu, lo, hi, confidence, status) of the road from the four wheels' outputs: rows 0-3 of
     ``tab``, columns c_mu, c_lo, c_hi, c_st.
 
-    Estimate: mean of the wheels, when every wheel that is not INVALID has one (a mean of the
-    high side alone read a split road 0.2 high: the low side's guards had withdrawn its estimate),
-    else NOT_OBSERVABLE; bounds: the loosest of those wheels' bounds (a road under split friction
-    is as uncertain as its worst wheel); confidence: the share of wheels with an estimate times
-    the narrowness of the bounds.
+    Estimate: mean of the wheels that have one; bounds: the loosest of those wheels' bounds
+    (a road under split friction is as uncertain as its worst wheel); confidence: the share
+    of wheels with an estimate times the narrowness of the bounds.
     """
     n_est = 0
     s = 0.0
@@ -90,7 +88,7 @@ def fusion_road(tab, c_mu, c_lo, c_hi, c_st, mu_max):
             hi_r = max(hi_r, tab[i, c_hi])
     if n_invalid == 4:
         return math.nan, math.nan, math.nan, 0.0, ST_INVALID
-    if n_est < 4 - n_invalid:
+    if n_est == 0:
         lo_r = math.inf
         for i in range(4):
             if tab[i, c_st] != ST_INVALID:

@@ -412,6 +412,7 @@ class ReferenceEstimator:
                                     ys_thr, 0.5 * p[L.P_YS_THR] + understeer, p[L.P_YS_AX_MIN], p[L.P_YS_AY_MAX],
                                     0.026, p[L.P_YS_HOLD], p[L.P_VMIN], core and ok["st"])  # step.py YS_STEER_RATE
         side = self.ys[2]
+        any_split = False
         for i in range(4):
             o = out[i]
             o[L.O_MU_NN] = mu_nn
@@ -444,6 +445,7 @@ class ReferenceEstimator:
             low_side = side != 0.0 and not shared and (side > 0.0) == (i in (0, 2))
             high_side = side != 0.0 and not shared and not low_side
             split = split or low_side
+            any_split = any_split or split
             if split or high_side:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
@@ -473,7 +475,11 @@ class ReferenceEstimator:
         mu_r, lo_r, hi_r, conf, st_r = K.fusion_road(out[:4, L.O_MU], out[:4, L.O_LO], out[:4, L.O_HI],
                                                      out[:4, L.O_STATUS], p[L.P_MU_MAX])
         road = out[L.ROAD]
+        if any_split and st_r != C.ST_INVALID:  # a split guard withdrew a wheel's estimate: no road mean (step.py)
+            mu_r, hi_r, conf, st_r = math.nan, p[L.P_MU_MAX], 0.0, C.ST_NOT_OBSERVABLE
+            lo_r = min(out[i, L.O_LO] for i in range(4) if out[i, L.O_STATUS] != C.ST_INVALID)
         road[L.O_MU], road[L.O_LO], road[L.O_HI], road[L.O_CONF], road[L.O_STATUS] = mu_r, lo_r, hi_r, conf, st_r
+        road[L.O_ROAD_SPLIT] = 1.0 if any_split else 0.0
         road[L.O_MU_NN] = mu_nn
         out[np.isinf(out)] = math.nan
         for row in out:  # a friction that is not a number in [0, mu_max] is INVALID, never plausible

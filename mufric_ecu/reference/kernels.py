@@ -336,7 +336,7 @@ def fusion_road(mu, lo, hi, status, mu_max):
     if all(status[i] == INVALID for i in wheels):
         return math.nan, math.nan, math.nan, 0.0, INVALID
     est = [i for i in wheels if status[i] != INVALID and math.isfinite(mu[i])]
-    if len(est) < sum(status[i] != INVALID for i in wheels):  # a wheel without an estimate: no road mean
+    if not est:
         return math.nan, min(lo[i] for i in wheels if status[i] != INVALID), mu_max, 0.0, NOT_OBSERVABLE
     lo_r = min(lo[i] for i in est)
     hi_r = max(hi[i] for i in est)
