@@ -49,6 +49,10 @@ def add_parser(sub):
                         "compare the totals line of runs side by side)")
     p.add_argument("--tire", choices=["auto", "on", "off"], default="auto",
                    help="the in-tire source: auto = where the truth says the run had the modules (default)")
+    p.add_argument("--stiffness-oracle", action="store_true",
+                   help="--suite, evaluation only: give the estimator each drawn plant's true relative slip and "
+                        "cornering stiffness (the axle factors' mean times the vehicle file's c_kappa and c_alpha, "
+                        "the rear factor times c_alpha_rear_n_per_rad): what perfect tire identification would give")
     p.add_argument("--report", required=True, metavar="DIR", help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(run=run)
@@ -178,7 +182,7 @@ def _parse_seeds(text: str) -> list[int]:
 
 def run_suite_cli(args, overrides) -> int:
     from ..errors import ConfigError
-    from ..offline.suite import load_suites, run_suite, suite_report, write_suite_report
+    from ..offline.suite import STIFFNESS_ORACLE, load_suites, run_suite, suite_report, write_suite_report
     from ..resources import data_dir
 
     try:
@@ -208,6 +212,8 @@ def run_suite_cli(args, overrides) -> int:
         elif done == total or done % max(total // 10, 1) == 0:
             err(line)
 
+    if args.stiffness_oracle:
+        overrides = dict(overrides or {}) | {STIFFNESS_ORACLE: 1.0}
     try:
         runs = run_suite(spec.plant, seeds, args.vehicle, jobs=args.jobs or None, scheduler=args.scheduler,
                          trace_dir=str(trace_dir) if trace_dir else None, progress=progress, overrides=overrides)

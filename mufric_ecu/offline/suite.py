@@ -243,6 +243,19 @@ def run_seed(plant: str, seed: int, vehicle_name: str = "bmw_320i", trace_dir: s
 
 
 PLANT_DRIVEN_AXLE = {"fwd": "front", "rwd": "rear", "awd": "all"}  # sim/params.py DRIVETRAINS -> driven_axle
+# an overrides key, not a tunable: each run's estimator gets its drawn plant's true relative stiffness (eval
+# --stiffness-oracle; the ceiling of tire identification, docs/generalisation.md)
+STIFFNESS_ORACLE = "stiffness_oracle"
+
+
+def _stiffness_oracle(vehicle, factors: dict) -> dict:
+    from ..estimation.tunables import estimator_config
+
+    e = estimator_config(vehicle).values
+    fx = 0.5 * (factors["stiffness_x_front"] + factors["stiffness_x_rear"])
+    fy = 0.5 * (factors["stiffness_y_front"] + factors["stiffness_y_rear"])
+    return {"c_kappa": e["c_kappa"] * fx, "c_alpha": e["c_alpha"] * fy,
+            "c_alpha_rear_n_per_rad": e["c_alpha_rear_n_per_rad"] * factors["stiffness_y_rear"]}
 
 
 def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
@@ -268,6 +281,8 @@ def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
     # the car's owner declares its drivetrain (estimator.driven_axle, off when not given): the suite declares the
     # plant's, unless the vehicle file or the caller's overrides already say
     est_over = dict(overrides or {})
+    if est_over.pop(STIFFNESS_ORACLE, 0.0):
+        est_over.update(_stiffness_oracle(vehicle, run.draw.factors))
     declared = isinstance(vehicle.estimator, dict) and "driven_axle" in vehicle.estimator
     if not declared and "driven_axle" not in est_over:
         est_over["driven_axle"] = float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])

@@ -288,3 +288,37 @@ def test_the_suite_declares_the_plants_drivetrain_unless_the_car_or_the_caller_d
     assert seen[1]["driven_axle"] == 1.0  # fwd plant: front
     assert "driven_axle" not in seen[2]  # the file's own declaration stands
     assert seen[3]["driven_axle"] == 0.0  # the caller's override stands
+
+
+def test_the_stiffness_oracle_gives_each_run_its_plants_stiffness(monkeypatch):
+    """eval --stiffness-oracle: the estimator of each run gets the drawn axle factors times the vehicle file's nominal
+    values (docs/generalisation.md measures what perfect tire identification would give with it)."""
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.estimation.tunables import estimator_config
+    from mufric_ecu.offline import evaluate as ev
+    from mufric_ecu.offline import suite as su
+    from mufric_ecu.sim.randomize import suite_run
+    from mufric_ecu.sim.tire import BMW_320I_TIRE
+
+    seen = []
+
+    def fake_evaluate(out, profile, vehicle, overrides=None):
+        seen.append(dict(overrides or {}))
+        raise RuntimeError("stop after the call")
+
+    monkeypatch.setattr(ev, "evaluate", fake_evaluate)
+    for seed in (7, 8):
+        r = su.run_seed("project", seed, overrides={su.STIFFNESS_ORACLE: 1.0, "nn_weight": 0.0})
+        assert "stop after the call" in r["error"]
+    v = load_vehicle("bmw_320i")
+    nominal = estimator_config(v).values
+    for seed, over in zip((7, 8), seen, strict=True):
+        f = suite_run(seed, v, BMW_320I_TIRE).draw.factors
+        assert su.STIFFNESS_ORACLE not in over and over["nn_weight"] == 0.0
+        fx = (f["stiffness_x_front"] + f["stiffness_x_rear"]) / 2
+        fy = (f["stiffness_y_front"] + f["stiffness_y_rear"]) / 2
+        assert over["c_kappa"] == pytest.approx(nominal["c_kappa"] * fx)
+        assert over["c_alpha"] == pytest.approx(nominal["c_alpha"] * fy)
+        assert over["c_alpha_rear_n_per_rad"] == pytest.approx(nominal["c_alpha_rear_n_per_rad"]
+                                                               * f["stiffness_y_rear"])
+    assert seen[0]["c_kappa"] != seen[1]["c_kappa"]  # per run, not one value
