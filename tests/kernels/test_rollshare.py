@@ -11,6 +11,8 @@ from mufric_ecu.sim.plant import TR_FX, TR_FZ, TR_VX
 from mufric_ecu.sim.randomize import suite_run
 from mufric_ecu.sim.tire import BMW_320I_TIRE
 
+from .conftest import lockstep
+
 
 def _car(folder, drivetrain, driven_axle):
     """bmw_320i with another drivetrain in the plant and the estimator's driven_axle declared."""
@@ -83,17 +85,9 @@ def test_the_step_matches_the_reference_while_it_shares(pull_away):
     est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10_000_000, np.int64))
     ref = ReferenceEstimator(est.params)
     tqu = Lay.SF_SCRATCH + Lay.S_RSU
-    shared = 0
-    for k in range(0, 3000):
-        t = 1_000_000_000 + k * 1_000_000
-        ut = np.full(N_INPUTS, t, np.int64)
-        f1 = est.step(t, res.inputs[k], ut)
-        f2, out, _ = ref.step(t, res.inputs[k], ut)
-        assert f1 == f2, k
-        assert np.array_equal(np.isnan(est.out), np.isnan(out)), k
-        m = ~np.isnan(out)
-        assert np.allclose(est.out[m], out[m], rtol=1e-9, atol=1e-9), k
-        shared += est.state.f[tqu + 2] > 0.0
+    moved = []
+    lockstep(est, ref, res.inputs, 3000, lambda k, f: moved.append(est.state.f[tqu + 2] > 0.0))
+    shared = sum(moved)
     assert shared > 500, f"roll_share moved force on {shared} cycles only: this test would not see it broken"
 
 

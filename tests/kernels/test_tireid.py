@@ -15,6 +15,8 @@ from mufric_ecu.reference import kernels as K
 from mufric_ecu.sim.params import P_TIRE_REAR
 from mufric_ecu.sim.tire import TIRE_COEFFS
 
+from .conftest import lockstep
+
 RNG = np.random.default_rng(3)
 
 
@@ -137,15 +139,7 @@ def test_the_step_matches_the_reference_while_it_learns(drives):
     res = runs[1.0]
     est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10_000_000, np.int64))
     ref = ReferenceEstimator(est.params)
-    for k in range(9000):  # cruise, then the first acceleration (60 -> 100 km/h from 3 s)
-        t = 1_000_000_000 + k * 1_000_000
-        ut = np.full(N_INPUTS, t, np.int64)
-        f1 = est.step(t, res.inputs[k], ut)
-        f2, out, _ = ref.step(t, res.inputs[k], ut)
-        assert f1 == f2, k
-        assert np.array_equal(np.isnan(est.out), np.isnan(out)), k
-        m = ~np.isnan(out)
-        assert np.allclose(est.out[m], out[m], rtol=1e-9, atol=1e-9), k
+    lockstep(est, ref, res.inputs, 9000)  # cruise, then the first acceleration (60 -> 100 km/h from 3 s)
     tid = est.state.tire_id
     assert tid[L.TID_UPDATES] > 100, "the identification hardly ran: this test would not see it broken"
     assert abs(tid[L.TID_TH + 1] - 1.0) > 0.02
@@ -220,17 +214,7 @@ def test_the_reference_agrees_through_a_tire_change(drives):
     ref = ReferenceEstimator(est.params)
     ref.tid["th"] = est.state.tire_id[L.TID_TH:L.TID_TH + n].copy()
     ref.tid["P"] = est.state.tire_id[L.TID_P:L.TID_P + n * n].reshape(n, n).copy()
-    res = runs[1.4]
-    changed = 0
-    for k in range(9000):
-        t = 1_000_000_000 + k * 1_000_000
-        ut = np.full(N_INPUTS, t, np.int64)
-        f1 = est.step(t, res.inputs[k], ut)
-        f2, out, _ = ref.step(t, res.inputs[k], ut)
-        assert f1 == f2, k
-        m = ~np.isnan(out)
-        assert np.array_equal(np.isnan(est.out), np.isnan(out)) and np.allclose(est.out[m], out[m], rtol=1e-9,
-                                                                               atol=1e-9), k
-        changed += bool(f1 & F_TIRE_CHANGED)
-    assert changed > 500, "no change within the compared span: this test would not see the branch broken"
+    changed = []
+    lockstep(est, ref, runs[1.4].inputs, 9000, lambda k, f: changed.append(bool(f & F_TIRE_CHANGED)))
+    assert sum(changed) > 500, "no change within the compared span: this test would not see the branch broken"
     assert np.allclose(est.state.tire_id[L.TID_TH:L.TID_TH + n], ref.tid["th"], rtol=1e-9, atol=1e-12)
