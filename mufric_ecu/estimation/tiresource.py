@@ -38,7 +38,7 @@ from ..kernels.intire import (
     intire_assemble,
     intire_revolution,
 )
-from .layout import O_FZ, O_HI, O_LO, O_MU, O_STATUS, O_UX, O_UY
+from .layout import O_FZ, O_HI, O_LO, O_MU, O_ROAD_SPLIT, O_STATUS, O_UX, O_UY, ROAD
 from .step import outputs_sanitize, road_fuse
 
 TIRE_DBC = "mufric_tire.dbc"
@@ -260,6 +260,8 @@ def tire_update(t_ns, est_out, tp, asm, rev, buf_y, buf_g, buf_mom, buf_len, rin
         # sensors measure now (the in-tire F_y scale depends on the carcass and the load; the 6-DoF RLS
         # utilisation does not), by the brush model
         x = out[w, IO_X] if out[w, IO_STATUS] == IT_OK else np.nan
+        if est_out[ROAD, O_ROAD_SPLIT] == 1.0:
+            x = np.nan  # a split guard withdrew an estimate: the wheels' utilisation is their axle's, not their own
         mu_t[w] = brush_mu_from_share(math.hypot(est_out[w, O_UX], est_out[w, O_UY]), x)
         mu, lo, hi, st, u = fusion_tire(est_out[w, O_MU], est_out[w, O_LO], est_out[w, O_HI], est_out[w, O_STATUS],
                                         mu_t[w], age_s, tp[TP_MAX_AGE], tp[TP_VALID_AGE], tp[TP_TOL], tp[TP_MU_MAX])

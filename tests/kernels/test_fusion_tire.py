@@ -77,3 +77,34 @@ def test_split_axle_flags_the_low_side_of_split_friction_not_the_inner_wheel_of_
     for _ in range(2000):
         v = [rng.choice([rng.uniform(0, 2), math.nan, 0.0]) for _ in range(4)]
         assert split_axle(*v, *args) == R.split_axle(*v, *args)
+
+
+@pytest.mark.parametrize("road_split, answers", [(0.0, True), (1.0, False)])
+def test_no_in_tire_estimate_from_an_axles_utilisation_under_a_split(road_split, answers):
+    """A cold review's case: the in-tire friction is the tire's sliding share with the vehicle sensors' utilisation;
+    in a cycle where a split guard withdrew an estimate (the road row's O_ROAD_SPLIT) that utilisation is the axle's
+    (0.38 on a wheel giving 0.12), so the source gives no estimate then."""
+    import numpy as np
+
+    from mufric_ecu.constants import ST_NOT_OBSERVABLE
+    from mufric_ecu.estimation import layout as L
+    from mufric_ecu.estimation.tiresource import TireSource, tire_update
+    from mufric_ecu.kernels.intire import IO_STATUS, IO_X, IT_OK
+
+    src = TireSource()
+    t_ns = 5_000_000_000
+    src.out[0, IO_STATUS] = IT_OK
+    src.out[0, IO_X] = 0.5
+    src.ts[4] = t_ns  # wheel 0's revolution is fresh
+    est_out = np.full((5, L.N_OUT), np.nan)
+    est_out[:4, L.O_STATUS] = ST_NOT_OBSERVABLE
+    est_out[:4, L.O_LO] = 0.0
+    est_out[:4, L.O_HI] = 1.3
+    est_out[:4, L.O_UX] = -0.3
+    est_out[:4, L.O_UY] = 0.25
+    est_out[:4, L.O_FZ] = 3000.0
+    est_out[L.ROAD, L.O_ROAD_SPLIT] = road_split
+    tire_update(t_ns, est_out, src.tp, src.asm, src.rev, src.buf_y, src.buf_g, src.buf_mom, src.buf_len, src.ring,
+                src.out, src.mu_t, src.ts, src.use)
+    assert (est_out[0, L.O_STATUS] != ST_NOT_OBSERVABLE) == answers, est_out[0]
+    assert np.isfinite(est_out[0, L.O_MU]) == answers
