@@ -9,6 +9,7 @@ health_hz: 10
 step_on: auto            # one estimator step per IMU frame when the IMU comes at cycle_hz (timer: per cycle)
 tire_sensor: false       # true: the in-tire accelerometer modules (dbc/mufric_tire.dbc) cap the upper bound
 tire_bus: ""             # their own CAN FD interface, e.g. socketcan:can1 (empty: on the bus above)
+tire_state: auto         # the learned tire stiffness across restarts: $STATE_DIRECTORY/tire_state.json (off, or a path)
 stats_path: /var/cache/mufric-ecu/0.1.0/stats.json   # written on SIGUSR1
 realtime:
   sched_fifo_priority: 50
