@@ -5,6 +5,7 @@ frame + cantools decode + the same jitted step + cantools encode + send) next to
 
 import json
 import os
+import struct
 import subprocess
 import sys
 import tempfile
@@ -75,8 +76,10 @@ def allocations() -> dict:
 def io_paths(n_cycles: int = 3000) -> dict:
     """Per-cycle time of the paths, each draining the 2 native input frames of a cycle and sending the 2
     friction frames back: the project's on python-can's virtual bus ("project"), the project's raw SocketCAN
-    path over its AF_UNIX SOCK_SEQPACKET stand-in ("project_raw": recvmsg_into into the frame buffer, the path
-    a gateway runs), and the python-can + cantools baseline on the virtual bus."""
+    path over its AF_UNIX SOCK_SEQPACKET stand-in ("project_raw": recvmmsg into the frame buffer and sendmmsg
+    inside the cycle's njit call, canio/mmsg.py, the path a gateway runs; "project_raw_recvmsg": the same socket
+    drained by Python's recvmsg_into per frame, the path before), and the python-can + cantools baseline on the
+    virtual bus."""
     import can
     from cantools.autosar.end_to_end import apply_profile5_crc
 
@@ -98,17 +101,21 @@ def io_paths(n_cycles: int = 3000) -> dict:
     out_msgs = [db.get_message_by_name(n) for n in ("MUFRIC_MU_WHEEL", "MUFRIC_MU_ROAD")]
     res = {}
     records = [[bytes(b.rows[i]) for i in range(b.n)] for b in cycles]
-    for name in ("project", "project_raw", "baseline"):
+    canfd = struct.Struct("=IBB2x64s")  # struct canfd_frame, as a user of a raw socket would pack it
+    for name in ("project", "project_raw", "project_raw_recvmsg", "baseline", "baseline_raw"):
         chan = f"bench-{name}-{time.monotonic_ns()}"
         sender = can.Bus(interface="virtual", channel=chan)
         sink = can.Bus(interface="virtual", channel=chan)
         cyc = Cycle(profile, v)
         cyc.warmup()
         peer = None
-        if name == "project_raw":
+        fast = None
+        if name.startswith("project_raw") or name == "baseline_raw":
             peer = Peer(chan)
             link = BusLink(f"seqpacket:{chan}").open()
             peer.accept(10)
+            if name == "project_raw":
+                fast = link.fast_io(cyc.o_frames)
         else:
             link = BusLink(f"virtual:{chan}", frame_ids=profile.frame_ids).open()
         times = np.empty(n_cycles, dtype=np.int64)
@@ -128,11 +135,13 @@ def io_paths(n_cycles: int = 3000) -> dict:
                     sender.send(m)
             t_ns += 1_000_000
             t0 = time.perf_counter_ns()
-            if name in ("project", "project_raw"):
+            if fast is not None:
+                cyc.run_io(fast, t_ns, n_send=2)
+            elif name.startswith("project"):
                 n = link.drain()
                 cyc.run(link.rx.rows, link.rx.t_ns, n, t_ns)
                 link.send_rows(cyc.o_frames, 2)
-            else:
+            elif name == "baseline":
                 while (m := link.bus.recv(0)) is not None:
                     d = db.decode_message(m.arbitration_id, bytes(m.data), decode_choices=False)
                     row = msg_row[m.arbitration_id]
@@ -144,6 +153,26 @@ def io_paths(n_cycles: int = 3000) -> dict:
                     data = db.encode_message(om.frame_id, {s.name: 0 for s in om.signals}, strict=False)
                     link.bus.send(can.Message(arbitration_id=om.frame_id, is_fd=True, is_extended_id=False,
                                               data=apply_profile5_crc(data, e2e_of(om)[1])))
+            else:  # the baseline on the raw socket: recv per frame, struct, cantools, the same step, send
+                sock = link._sock
+                while True:
+                    try:
+                        rec = sock.recv(72)
+                    except BlockingIOError:
+                        break
+                    fid, ln, _flags, payload = canfd.unpack(rec.ljust(72, b"\0"))
+                    fid &= 0x7FF
+                    d = db.decode_message(fid, payload[:ln], decode_choices=False)
+                    row = msg_row[fid]
+                    for slot, sig, kf in by_msg[fid]:
+                        cyc.u[slot] = d[sig] * kf
+                    cyc.cstate[row, MS_SAMPLE_T_NS] = time.time_ns()
+                cyc.run(link.rx.rows, link.rx.t_ns, 0, t_ns)
+                for om in out_msgs:
+                    out = apply_profile5_crc(db.encode_message(om.frame_id, {s.name: 0 for s in om.signals},
+                                                               strict=False), e2e_of(om)[1])
+                    assert out is not None  # our own messages carry their E2E profile
+                    sock.send(canfd.pack(om.frame_id, len(out), 0x04, bytes(out)))
             times[k] = time.perf_counter_ns() - t0
             if peer is not None:
                 peer.recv_all()
@@ -157,6 +186,9 @@ def io_paths(n_cycles: int = 3000) -> dict:
         res[name] = _stats_us(times[100:])
     res["vs_baseline"] = res["baseline"]["p50"] / res["project"]["p50"]
     res["raw_vs_baseline"] = res["baseline"]["p50"] / res["project_raw"]["p50"]
+    res["raw_recvmsg_vs_baseline"] = res["baseline"]["p50"] / res["project_raw_recvmsg"]["p50"]
+    # on the same link: the raw socket as a user would drive it from Python with cantools
+    res["raw_vs_baseline_raw"] = res["baseline_raw"]["p50"] / res["project_raw"]["p50"]
     return res
 
 

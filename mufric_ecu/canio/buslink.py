@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import BusError, ConfigError
+from . import mmsg
 from .frames import (
     CAN_EFF_MASK,
     CAN_SFF_MASK,
@@ -64,27 +65,37 @@ def kernel_filters(frame_ids, extended=()) -> list:
             for i in frame_ids]
 
 
+class _Counter:
+    """One link counter: a word of the counters' array (the fast path's njit code counts into the same words)."""
+
+    def __init__(self, index: int):
+        self.index = index
+
+    def __get__(self, obj, owner=None) -> int:
+        return int(obj.a[self.index])
+
+    def __set__(self, obj, value: int):
+        obj.a[self.index] = value
+
+
 class LinkCounters:
     # rx_kernel_dropped: frames the kernel dropped because the socket's queue was full (SO_RXQ_OVFL), as of
     # the last frame received; the process was too slow to drain it (rx_overflow: our buffer was full)
-    __slots__ = ("rx_frames", "rx_bad_size", "rx_overflow", "rx_kernel_dropped", "rx_errors", "tx_frames",
-                 "tx_full", "tx_errors", "down")
-    rx_frames: int
-    rx_bad_size: int
-    rx_overflow: int
-    rx_kernel_dropped: int
-    rx_errors: int
-    tx_frames: int
-    tx_full: int
-    tx_errors: int
-    down: int
+    rx_frames = _Counter(mmsg.CT_RX_FRAMES)
+    rx_bad_size = _Counter(mmsg.CT_RX_BAD_SIZE)
+    rx_overflow = _Counter(mmsg.CT_RX_OVERFLOW)
+    rx_kernel_dropped = _Counter(mmsg.CT_RX_KERNEL_DROPPED)
+    rx_errors = _Counter(mmsg.CT_RX_ERRORS)
+    tx_frames = _Counter(mmsg.CT_TX_FRAMES)
+    tx_full = _Counter(mmsg.CT_TX_FULL)
+    tx_errors = _Counter(mmsg.CT_TX_ERRORS)
+    down = _Counter(mmsg.CT_DOWN)
 
     def __init__(self):
-        for k in self.__slots__:
-            setattr(self, k, 0)
+        self.a = np.zeros(len(mmsg.COUNTERS), np.int64)
 
     def as_dict(self):
-        return {k: getattr(self, k) for k in self.__slots__}
+        return {k: int(self.a[i]) for i, k in enumerate(mmsg.COUNTERS)}
 
 
 class BusLink:
@@ -102,6 +113,19 @@ class BusLink:
         self._sock: socket.socket | None = None
         # One memoryview per row, made once: recvmsg_into then writes into the buffer in place.
         self._views = [memoryview(self.rx.rows[i]) for i in range(capacity)]
+        self.fast: mmsg.MmsgIO | None = None
+
+    def fast_io(self, tx_rows: np.ndarray) -> "mmsg.MmsgIO | None":
+        """The raw path's njit receive and send (canio/mmsg.py) on this link's frame buffer and ``tx_rows``, for
+        the cycle's one call; None where the link is not raw SocketCAN (or its stand-in) or the platform's
+        structs are not the ones laid out there. The link's counters then live in its buffer; reopening keeps
+        it (the new socket's descriptor is written into it)."""
+        if self._sock is None or mmsg.UNSUPPORTED:
+            return None
+        if self.fast is None:
+            self.fast = mmsg.MmsgIO(self._sock.fileno(), self.rx.rows, self.rx.t_ns, tx_rows, self.counters.a)
+            self.counters.a = self.fast.counters
+        return self.fast
 
     @property
     def is_raw(self) -> bool:
@@ -117,6 +141,8 @@ class BusLink:
             except OSError as exc:
                 log.debug("bus %s: no receive time stamps: %s", self.spec, exc)
             self._sock = sock
+            if self.fast is not None:
+                self.fast.fd = sock.fileno()
             return self
         import can  # imported here so that tools which never open a bus stay light
 
@@ -136,6 +162,8 @@ class BusLink:
             except OSError as exc:  # counting kernel drops is a diagnostic, not a requirement
                 log.warning("bus %s: kernel drop counter unavailable: %s", self.spec, exc)
             self._sock = sock
+            if self.fast is not None:
+                self.fast.fd = sock.fileno()
         return self
 
     def close(self):
@@ -148,6 +176,8 @@ class BusLink:
                 log.debug("bus %s shutdown: %s", self.spec, exc)
         self.bus = None
         self._sock = None
+        if self.fast is not None:
+            self.fast.fd = -1  # the njit drain counts the link down until it is reopened
 
     def __enter__(self):
         return self.open()
@@ -172,6 +202,9 @@ class BusLink:
             self.rx.clear()
         if self._sock is not None:
             return self._drain_raw(self._sock)
+        if self.bus is None:  # closed, or a reopen failed: down until the next reopen works
+            self.counters.down += 1
+            return self.rx.n
         return self._drain_python_can()
 
     def _drain_raw(self, sock) -> int:
@@ -192,6 +225,9 @@ class BusLink:
                     c.down += 1
                 break
             row = rx.rows[i]
+            if nbytes == 0:  # the stand-in's peer has closed (a CAN socket never reads 0 bytes)
+                c.down += 1
+                break
             if nbytes == FRAME_BYTES:
                 row[OFF_FLAGS] |= CANFD_FDF
             elif nbytes == CLASSIC_FRAME_BYTES:
@@ -233,6 +269,9 @@ class BusLink:
         """Send frame rows (frame-buffer layout); returns how many went out."""
         sent = 0
         c = self.counters
+        if self._sock is None and self.bus is None:  # closed, or a reopen failed
+            c.tx_errors += n
+            return 0
         for i in range(n):
             row = rows[i]
             if self._sock is not None:

@@ -131,7 +131,8 @@ def run(args):
         report["io_paths"] = io
         # the headline figures are the product's own path (the raw SocketCAN path over its stand-in); python-can's
         # virtual bus, which an earlier report measured under the same keys, moves under virtual_bus
-        report["ratios"] = {**report.get("ratios", {}), "vs_baseline": io["raw_vs_baseline"]}
+        # against the baseline on the same link (a user's Python on the raw socket: recv, struct, cantools, send)
+        report["ratios"] = {**report.get("ratios", {}), "vs_baseline": io["raw_vs_baseline_raw"]}
         if "step" in report:
             report["ratios"]["vs_reference_step"] = report["step"]["ratio_vs_reference"]
         report["startup_s"] = bench_system.startup_s()
@@ -154,12 +155,18 @@ def run(args):
             lives.append(live_f)
         if args.json != "-":
             p, r, b = io["project"], io["project_raw"], io["baseline"]
+            rp_ = io["project_raw_recvmsg"]
             print("I/O path per cycle (2 frames in, 2 out), us:")
+            br = io["baseline_raw"]
             print(f"  project, raw path (seqpacket stand-in)  p50 {r['p50']:7.1f}  p99 {r['p99']:7.1f}   "
-                  f"({io['raw_vs_baseline']:.1f}x the baseline)")
+                  f"({io['raw_vs_baseline_raw']:.1f}x the baseline on the same link, "
+                  f"{io['raw_vs_baseline']:.1f}x python-can's)")
+            print(f"    the same, drained from Python         p50 {rp_['p50']:7.1f}  p99 {rp_['p99']:7.1f}   "
+                  f"({io['raw_recvmsg_vs_baseline']:.1f}x)")
             print(f"  project, virtual bus                    p50 {p['p50']:7.1f}  p99 {p['p99']:7.1f}   "
                   f"({io['vs_baseline']:.1f}x)")
             print(f"  baseline python-can + cantools, virtual  p50 {b['p50']:7.1f}  p99 {b['p99']:7.1f}")
+            print(f"  baseline socket + cantools, stand-in     p50 {br['p50']:7.1f}  p99 {br['p99']:7.1f}")
             st = report["startup_s"]
             print(f"start-up to first output frame, as installed (runtime dependencies only): cold {st['cold']:.1f} s, "
                   f"warm {st['warm']:.2f} s; warm with this environment's extras {st['warm_with_extras']:.2f} s")

@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import __version__
 from ..canio.frames import FRAME_BYTES
+from ..canio.mmsg import IO_N_SEND, UNSUPPORTED, MmsgIO, mmsg_drain, mmsg_send
 from ..config.inputs import IN_AX, N_INPUTS
 from ..constants import (
     F_AZ_MISSING,
@@ -204,6 +205,23 @@ def cycle_run(frames, t_rx, n, t_ns, af, ai):
     estimator's fault bits."""
     # the caller holds the arena and the frame buffer for the call: the regions' views need no reference counting
     frames, t_rx, af, ai = borrowed(frames), borrowed(t_rx), borrowed(af), borrowed(ai)
+    return _arena_cycle(frames, t_rx, n, t_ns, af, ai)
+
+
+@njit
+def cycle_io_run(frames, t_rx, io, t_ns, af, ai):
+    """``cycle_run`` with the raw link's receive and send inside the call (canio/mmsg.py): every pending frame
+    drained into ``frames``/``t_rx`` (receive times: the kernel's, else ``t_ns``), the cycle, then the first
+    ``io[IO_N_SEND]`` output frames sent. The frame count is left in ``io[IO_N]``. Returns the fault bits."""
+    frames, t_rx, io, af, ai = borrowed(frames), borrowed(t_rx), borrowed(io), borrowed(af), borrowed(ai)
+    n = mmsg_drain(io, frames, t_rx, t_ns)
+    faults = _arena_cycle(frames, t_rx, n, t_ns, af, ai)
+    mmsg_send(io, A.b2(ai, A.A_O_FRAMES), io[IO_N_SEND])
+    return faults
+
+
+@njit(inline="always")
+def _arena_cycle(frames, t_rx, n, t_ns, af, ai):
     return _cycle(frames, t_rx, n, t_ns, ai[A.C_TRIG], A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F),
                   A.i2(ai, A.A_MSG_I), A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE), A.i1(ai, A.A_SLOT_MSG),
                   A.i1(ai, A.A_U_T_NS), A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF),
@@ -413,6 +431,19 @@ class Cycle:
         self.faults = cycle_run(frames, t_rx, n, t_ns, self._af, self._ai)
         return self.faults
 
+    def run_io(self, fast: MmsgIO, t_ns, with_health=False, n_send=0) -> int:
+        """One cycle with the raw link's receive and send in the same call (``cycle_io_run``): frames drained
+        into the link's buffer (their count: ``fast.io[IO_N]``), ``n_send`` output frames sent."""
+        n_out = N_FRICTION_MSGS + 1 if with_health else N_FRICTION_MSGS
+        if n_out != self._n_out:
+            self._ai[A.C_N_OUT] = self._n_out = n_out
+        if self._invalid != 0:
+            self._ai[A.C_INVALID] = self._invalid = 0
+        io = fast.io
+        io[IO_N_SEND] = n_send
+        self.faults = cycle_io_run(fast.rx_rows, fast.rx_t, io, t_ns, self._af, self._ai)
+        return self.faults
+
     def run_block(self, rows, t_rx, n, i, k, t0, k_stop, health_every, output_divisor, cap_cols, out_rows, out_t,
                   cyc_end, cyc_faults, cyc_status, cyc_cap) -> tuple:
         """Cycles ``k`` .. ``k_stop - 1`` of an offline replay in one njit call (``cycle_block``)."""
@@ -448,6 +479,10 @@ class Cycle:
         t = np.zeros(1, np.int64)
         saved = (self._af.copy(), self._ai.copy())
         self.run(frames, t, 0, 0, with_health=True)
+        # the raw link's variant too, on a closed descriptor (counts it down in the throw-away buffer only)
+        if not UNSUPPORTED:
+            fast = MmsgIO(-1, frames, t, np.zeros_like(self.o_frames))
+            cycle_io_run(frames, t, fast.io, 0, self._af, self._ai)
         self._af[:], self._ai[:] = saved
         self._n_out = self._invalid = -1
 

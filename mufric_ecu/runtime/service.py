@@ -19,6 +19,7 @@ from pathlib import Path
 
 from .. import __version__
 from ..canio.buslink import BusLink
+from ..canio.mmsg import IO_N, IO_T_NEWEST
 from ..config.profile import load_profile
 from ..config.vehicle import load_vehicle
 from ..constants import (
@@ -55,8 +56,11 @@ def config_hash(cfg: ServiceConfig, profile, vehicle) -> int:
 
 
 class Service:
-    def __init__(self, cfg: ServiceConfig, notifier: Notifier | None = None, bus_factory=None):
+    def __init__(self, cfg: ServiceConfig, notifier: Notifier | None = None, bus_factory=None, fast_io: bool = True):
+        """``fast_io``: on raw SocketCAN (or its stand-in) receive and send inside the cycle's njit call
+        (canio/mmsg.py); False keeps the Python drain and send (the benchmark's comparison)."""
         self.cfg = cfg
+        self.fast_io = fast_io
         self.vehicle = load_vehicle(cfg.vehicle)
         self.profile = load_profile(cfg.profile, self.vehicle)
         self.cycle = Cycle(self.profile, self.vehicle, cfg.cycle_hz, step_on=cfg.step_on,
@@ -170,6 +174,9 @@ class Service:
         end_ns = t_start + int(duration_s * 1e9) if duration_s else None
         poll = self._input_poll() if cfg.input_sync else None
         tire_state = self.tire_state
+        # one njit call for drain, decode, step, encode and send where the link is raw and alone
+        fast = link.fast_io(c.o_frames) if self.fast_io and self.tire_link is None else None
+        self._fill_health(0, 0)  # the first cycle's health frame
         while not self.stop_requested:
             if poll is not None:
                 late, _ = self.rate.wait_input(poll)
@@ -181,20 +188,23 @@ class Service:
                 self.counters["clock_jumps"] += 1
                 self._clock_jumped = True  # reported in the next health frame, then cleared
                 offset = t_now - t_wake
-            n = link.drain()
-            if self.tire_link is not None:
-                n = self.tire_link.drain(keep=True)
             with_health = (k % health_every) == 0
-            if with_health:
-                self._fill_health(t_wake - t_start, health_since)
-                health_since = self.stats.n
-            c.run(link.rx.rows, link.rx.t_ns, n, t_now, with_health=with_health)
             send = (k % cfg.output_divisor) == 0
             n_out = c.n_out(with_health) if send else 0
-            if n_out:
-                link.send_rows(c.o_frames, n_out)
-            t_done = mono()
-            lat = (t_now - int(link.rx.t_ns[:n].max())) + (t_done - t_wake) if n else 0
+            if fast is not None:
+                c.run_io(fast, t_now, with_health, n_out)
+                n = link.rx.n = int(fast.io[IO_N])
+                t_done = mono()
+                lat = (t_now - int(fast.io[IO_T_NEWEST])) + (t_done - t_wake) if n else 0
+            else:
+                n = link.drain()
+                if self.tire_link is not None:
+                    n = self.tire_link.drain(keep=True)
+                c.run(link.rx.rows, link.rx.t_ns, n, t_now, with_health=with_health)
+                if n_out:
+                    link.send_rows(c.o_frames, n_out)
+                t_done = mono()
+                lat = (t_now - int(link.rx.t_ns[:n].max())) + (t_done - t_wake) if n else 0
             self.stats.add(t_done - t_wake, late, lat)
             if late > self.rate.period_ns:
                 self.stats.miss(late, (t_wake - late) - t_prev_done)  # the deadline, from the cycle before's end
@@ -217,6 +227,11 @@ class Service:
             if tire_state is not None:
                 tire_state.poll()
             k += 1
+            if k % health_every == 0:
+                # the next cycle sends a health frame: its figures (up to this cycle) are prepared now, in this
+                # cycle's slack after its outputs went out, not inside the next one between wake-up and output
+                self._fill_health(mono() - t_start, health_since)
+                health_since = self.stats.n
             if end_ns is not None and t_done >= end_ns:
                 break
             if max_cycles is not None and k >= max_cycles:

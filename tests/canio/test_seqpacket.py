@@ -91,6 +91,7 @@ def test_the_service_runs_over_the_stand_in(tmp_path):
         th.join(5)
         peer.close()
     assert svc.summary()["link"]["rx_frames"] >= 1000
+    assert svc.link.fast is not None  # drained and sent from inside the cycle's njit call (canio/mmsg.py)
     fb = FrameBuffer(len(received))
     for i, rec in enumerate(received):
         fb.rows[i, : len(rec)] = np.frombuffer(rec, np.uint8)

@@ -81,12 +81,14 @@ def test_bench_json_has_the_stable_keys(capsys):
     assert main(["bench", "--sections", "nope"]) == 2
 
 
-def test_bench_io_paths_runs_the_three_paths():
+def test_bench_io_paths_runs_the_five_paths():
     from mufric_ecu.benchmarks.system import io_paths, rss_mb
 
     r = io_paths(200)
-    assert r["project"]["n"] == r["project_raw"]["n"] == r["baseline"]["n"] == 100
-    assert r["vs_baseline"] > 0 and r["raw_vs_baseline"] > 0  # bench: ratios.vs_baseline is the raw one
+    names = ("project", "project_raw", "project_raw_recvmsg", "baseline", "baseline_raw")
+    assert [r[k]["n"] for k in names] == [100] * 5
+    # bench's ratios.vs_baseline is the raw path against the baseline on the same link
+    assert r["vs_baseline"] > 0 and r["raw_vs_baseline"] > 0 and r["raw_vs_baseline_raw"] > 0
     assert rss_mb() > 10
 
 
