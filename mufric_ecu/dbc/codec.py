@@ -152,6 +152,12 @@ def bits_extract(buf, base, pos, length, be):
 @njit(inline="always")
 def bits_insert(buf, base, pos, length, be, raw):
     """Write the low ``length`` bits of ``raw`` (uint64) into one signal's place."""
+    if not be and (pos | length) & 7 == 0:
+        # whole bytes, little-endian (most of the product's own signals): no masks
+        idx = base + OFF_DATA + (pos >> 3)
+        for b in range(length >> 3):
+            buf[idx + b] = np.uint8((raw >> np.uint64(8 * b)) & np.uint64(0xFF))
+        return
     got = 0
     p = pos
     while got < length:
