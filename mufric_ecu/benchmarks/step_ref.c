@@ -1,4 +1,4 @@
-/* ported-source-hash: 4d59fe0c8ecebd46 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: ccb04b1593877945 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -246,7 +246,7 @@ static void fusion_wheel(double u, double eps, double mu_a, double l, double sig
     }
     if (gate && fin(held_mu) && held_age <= p[P_HOLD]) {
         double est = pmin(pmax(held_mu, lo), hi);
-        double h2 = pmin(est + hi_util + p[P_WIDEN] * held_age, hi);
+        double h2 = lo <= held_mu ? pmin(est + hi_util + p[P_WIDEN] * held_age, hi) : hi;
         *mu_o = est; *lo_o = lo; *hi_o = h2; *st_o = ok_st; *held_o = held_mu;
         return;
     }

@@ -327,7 +327,9 @@ def fusion_wheel(u, eps, mu_a, lin, sigma, mu_nn, w_nn, gate, degraded, held_mu,
         return est, lo, hi, ok_status, est, True
     if gate and math.isfinite(held_mu) and held_age_s <= c["hold"]:
         est = min(max(held_mu, lo), hi)
-        return est, lo, min(est + c["hi_util"] + c["widen"] * held_age_s, hi), ok_status, held_mu, False
+        if lo <= held_mu:  # below the lower bound the held value bounds nothing above
+            hi = min(est + c["hi_util"] + c["widen"] * held_age_s, hi)
+        return est, lo, hi, ok_status, held_mu, False
     return math.nan, lo, hi, NOT_OBSERVABLE, math.nan, False
 
 
