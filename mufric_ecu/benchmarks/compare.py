@@ -11,7 +11,8 @@ from pathlib import Path
 from ..errors import ConfigError
 
 # leaf names that are figures (timings, throughputs, ratios); everything else (counts, versions) is skipped
-FIGURES = ("p50", "x_realtime", "replay_x_realtime", "vs_baseline", "vs_reference_step", "ratio_decode",
+FIGURES = ("p50", "x_realtime", "replay_x_realtime", "vs_baseline", "raw_vs_baseline", "raw_vs_baseline_raw",
+           "vs_reference_step", "ratio_decode",
            "ratio_encode", "ratio_decode_e2e", "ratio_encode_e2e", "ratio_vs_reference", "step_in_njit_loop_us",
            "cold", "warm", "plant_x_realtime", "end_to_end_x_realtime")
 
@@ -43,6 +44,10 @@ def compare(new: dict, old: dict) -> dict:
     a = {k: v for k, v in _leaves(old) if k.rsplit(".", 1)[-1] in FIGURES and not k.startswith("machine")}
     if "virtual_bus" not in old:
         a = {OLD_VIRTUAL_KEYS.get(k, k): v for k, v in a.items()}
+    elif "baseline_raw" not in old.get("io_paths", {}):
+        # between the stand-in and the baseline on the same link, ratios.vs_baseline was the raw path against
+        # python-can's baseline: that is io_paths.raw_vs_baseline now
+        a = {("io_paths.raw_vs_baseline" if k == "ratios.vs_baseline" else k): v for k, v in a.items()}
     b = {k: v for k, v in _leaves(new) if k.rsplit(".", 1)[-1] in FIGURES and not k.startswith("machine")}
     rows = {k: {"old": a[k], "new": b[k], "ratio": (b[k] / a[k]) if a[k] else None}
             for k in sorted(a.keys() & b.keys())}

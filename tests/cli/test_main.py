@@ -115,10 +115,18 @@ def test_bench_compare_maps_an_old_reports_virtual_bus_figures():
 
     old = {"cycle_us": {"p50": 120.0}, "ratios": {"vs_baseline": 2.0}}
     new = {"cycle_us": {"p50": 30.0}, "ratios": {"vs_baseline": 6.0},
-           "virtual_bus": {"cycle_us": {"p50": 100.0}, "vs_baseline": 2.2}}
+           "virtual_bus": {"cycle_us": {"p50": 100.0}, "vs_baseline": 2.2},
+           "io_paths": {"baseline_raw": {"p50": 130.0}, "raw_vs_baseline": 24.0}}
     f = compare(new, old)["figures"]
     assert f["virtual_bus.cycle_us.p50"]["ratio"] == pytest.approx(100.0 / 120.0)
     assert f["virtual_bus.vs_baseline"]["ratio"] == pytest.approx(1.1)
     assert "cycle_us.p50" not in f and "ratios.vs_baseline" not in f
     same = compare(new, new)["figures"]  # two new reports: key for key
     assert same["cycle_us.p50"]["ratio"] == 1.0 and same["virtual_bus.cycle_us.p50"]["ratio"] == 1.0
+    assert same["ratios.vs_baseline"]["ratio"] == 1.0
+    # a report from between the stand-in and the same-link baseline: its ratios.vs_baseline was the raw path
+    # against python-can's baseline, io_paths.raw_vs_baseline now
+    mid = {"cycle_us": {"p50": 40.0}, "ratios": {"vs_baseline": 6.0}, "virtual_bus": {"vs_baseline": 2.0},
+           "io_paths": {"raw_vs_baseline": 6.0}}
+    g = compare(new, mid)["figures"]
+    assert g["io_paths.raw_vs_baseline"]["ratio"] == pytest.approx(4.0) and "ratios.vs_baseline" not in g
