@@ -125,6 +125,8 @@ class BusLink:
         if self.fast is None:
             self.fast = mmsg.MmsgIO(self._sock.fileno(), self.rx.rows, self.rx.t_ns, tx_rows, self.counters.a)
             self.counters.a = self.fast.counters
+        elif not mmsg.same_buffer(self.fast.tx_rows, tx_rows):  # its headers point at the first one's rows
+            raise ValueError("fast_io: this link's send headers are laid out on other output rows")
         return self.fast
 
     @property

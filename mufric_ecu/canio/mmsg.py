@@ -17,8 +17,11 @@ Same behaviour as the Python drain and send: sizes 72 (``struct canfd_frame``, F
 (``struct can_frame``, flag byte cleared), other sizes counted and skipped; the kernel's receive time, else
 the cycle's wall time; a full buffer counted as an overflow (the rest waits for the next cycle); a full
 transmit queue counted per frame, never waited on; ``ENETDOWN``/``ENODEV``/``ENXIO`` and a closed descriptor
-count the link as down (the service reopens it). Linux, 64-bit, little-endian: the struct layout is checked
-at import against ``ctypes``.
+count the link as down (the service reopens it). Where it differs from the Python path: frames without a
+kernel time get the cycle's wall time (passed in), not the drain's; a descriptor closed under it (``EBADF``)
+counts the link down; a zero-length record (the stand-in's peer has closed: a CAN socket never reads one, the
+peer never sends one) counts it down after the rest of that batch is kept. Linux, 64-bit, little-endian
+(x86_64, aarch64: the kernel's struct layout); checked at import.
 """
 
 import ctypes
@@ -159,6 +162,7 @@ def mmsg_drain(io, rows, t_rx, wall_ns):
         io[IO_N] = 0
         return 0
     h0, c0 = io[IO_RXH], io[IO_CTRL]
+    tries = 0
     while True:
         if n >= cap:
             io[CT_RX_OVERFLOW] += 1  # the rest waits in the socket for the next cycle
@@ -167,6 +171,9 @@ def mmsg_drain(io, rows, t_rx, wall_ns):
         r = _recvmmsg(fd, io[IO_RXH_ADDR] + n * (8 * H_WORDS), vlen, MSG_DONTWAIT)
         if r < 0:
             e = _errno()
+            if e == errno.EINTR and tries < 3:  # a signal before anything was read: again, as Python retries
+                tries += 1
+                continue
             if e != errno.EAGAIN and e != errno.EINTR:
                 io[CT_RX_ERRORS] += 1
                 if _is_down(e):
@@ -220,14 +227,14 @@ def mmsg_send(io, rows, n):
         return 0
     fd = io[IO_FD]
     if fd < 0:
-        io[CT_TX_ERRORS] += n
-        io[CT_DOWN] += 1
+        io[CT_TX_ERRORS] += n  # the drain has counted the link down this cycle
         return 0
     v0 = io[IO_TXV]
     for q in range(n):
         io[v0 + 2 * q + 1] = FRAME_BYTES if rows[q, OFF_FLAGS] & CANFD_FDF else CLASSIC_FRAME_BYTES
     q = 0
     sent = 0
+    tries = 0
     while q < n:
         r = _sendmmsg(fd, io[IO_TXH_ADDR] + q * (8 * H_WORDS), n - q, MSG_DONTWAIT | MSG_NOSIGNAL)
         if r > 0:
@@ -235,6 +242,9 @@ def mmsg_send(io, rows, n):
             sent += r
             continue
         e = _errno() if r < 0 else errno.EAGAIN
+        if e == errno.EINTR and tries < 3:  # interrupted before anything went out: again, as Python retries
+            tries += 1
+            continue
         if e == errno.EAGAIN or e == errno.ENOBUFS or e == errno.EINTR:
             io[CT_TX_FULL] += 1
         else:
@@ -244,6 +254,12 @@ def mmsg_send(io, rows, n):
         q += 1  # that frame is dropped, counted; the next one is tried (as the Python send does)
     io[CT_TX_FRAMES] += sent
     return sent
+
+
+def same_buffer(a: np.ndarray, b: np.ndarray) -> bool:
+    """The same memory, shape and strides (what the headers' addresses were taken from)."""
+    return (a.ctypes.data == b.ctypes.data and a.shape == b.shape and a.strides == b.strides
+            and a.dtype == b.dtype)
 
 
 class MmsgIO:
@@ -260,6 +276,8 @@ class MmsgIO:
             if a.ndim != 2 or a.shape[1] != FRAME_BYTES:
                 raise ValueError(f"{name}: needs rows of {FRAME_BYTES} bytes, got shape {a.shape}")
         cap, ntx = rx_rows.shape[0], tx_rows.shape[0]
+        if rx_t.ndim != 1 or rx_t.shape[0] < cap:  # the drain writes one time per row, unchecked
+            raise ValueError(f"rx_t: needs at least {cap} entries (one per row), got shape {rx_t.shape}")
         rxh = N_IO_HEADER
         rxv = rxh + cap * H_WORDS
         ctrl = rxv + 2 * cap

@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import __version__
 from ..canio.frames import FRAME_BYTES
-from ..canio.mmsg import IO_N_SEND, UNSUPPORTED, MmsgIO, mmsg_drain, mmsg_send
+from ..canio.mmsg import IO_N_SEND, UNSUPPORTED, MmsgIO, mmsg_drain, mmsg_send, same_buffer
 from ..config.inputs import IN_AX, N_INPUTS
 from ..constants import (
     F_AZ_MISSING,
@@ -413,6 +413,7 @@ class Cycle:
         self._ai[A.C_TRIG] = trigger
         self._ai[A.C_TIRE_ON] = 1 if self.tire_on else 0
         self._n_out = self._invalid = -1  # the controls as last written (-1: not yet)
+        self._fast: MmsgIO | None = None  # the link I/O buffer run_io last checked
         major, minor, patch = (int(x) for x in (__version__.split(".") + ["0", "0"])[:3])
         self.set_health(SwVersionMajor=major, SwVersionMinor=minor, SwVersionPatch=patch)  # offline too
         self.faults = 0
@@ -439,6 +440,10 @@ class Cycle:
             self._ai[A.C_N_OUT] = self._n_out = n_out
         if self._invalid != 0:
             self._ai[A.C_INVALID] = self._invalid = 0
+        if fast is not self._fast:  # once per link buffer: its headers must point at this cycle's rows
+            if not same_buffer(fast.tx_rows, self.o_frames):
+                raise ValueError("run_io: the link's I/O buffer sends other rows than this cycle's output frames")
+            self._fast = fast
         io = fast.io
         io[IO_N_SEND] = n_send
         self.faults = cycle_io_run(fast.rx_rows, fast.rx_t, io, t_ns, self._af, self._ai)

@@ -164,6 +164,10 @@ class Service:
         wd_every_ns = self.notifier.watchdog_ns // 2 if self.notifier.watchdog_ns else 0
         mono = time.monotonic_ns
         wall = time.time_ns
+        # one njit call for drain, decode, step, encode and send where the link is raw and alone
+        fast = link.fast_io(c.o_frames) if self.fast_io and self.tire_link is None else None
+        self._fill_health(0, 0)  # the first cycle's health frame (before the schedule starts: it costs ms once)
+        down_seen, reopen_at = [0, 0], [0, 0]
         self.rate.start()
         t_start = mono()
         offset = wall() - t_start  # wall - monotonic, to detect clock jumps
@@ -174,9 +178,6 @@ class Service:
         end_ns = t_start + int(duration_s * 1e9) if duration_s else None
         poll = self._input_poll() if cfg.input_sync else None
         tire_state = self.tire_state
-        # one njit call for drain, decode, step, encode and send where the link is raw and alone
-        fast = link.fast_io(c.o_frames) if self.fast_io and self.tire_link is None else None
-        self._fill_health(0, 0)  # the first cycle's health frame
         while not self.stop_requested:
             if poll is not None:
                 late, _ = self.rate.wait_input(poll)
@@ -215,10 +216,10 @@ class Service:
             if wd_every_ns and t_done - last_wd >= wd_every_ns and self.healthy():
                 self.notifier.watchdog()
                 last_wd = t_done
-            if link.counters.down and link.counters.down % 1000 == 1:
-                self._reopen(self.link, cfg.bus)
-            if self.tire_link is not None and self.tire_link.counters.down % 1000 == 1:
-                self._reopen(self.tire_link, cfg.tire_bus)
+            if link.counters.down != down_seen[0] and k >= reopen_at[0]:
+                down_seen[0], reopen_at[0] = self._reopen(self.link, cfg.bus, k)
+            if self.tire_link is not None and self.tire_link.counters.down != down_seen[1] and k >= reopen_at[1]:
+                down_seen[1], reopen_at[1] = self._reopen(self.tire_link, cfg.tire_bus, k)
             if on_cycle is not None:
                 on_cycle(k, t_now, c)
             if self._want_stats:
@@ -270,13 +271,17 @@ class Service:
         machine is counted and reported, not fatal)."""
         return not (self.faults_active & FAULT_BUS_DOWN) and self._period_miss_ratio < 0.1
 
-    def _reopen(self, link, spec):
+    def _reopen(self, link, spec, k):
+        """Reopen a link that counted itself down; returns (its down count now, the first cycle of the next
+        attempt): at once when it goes down, then at most once a second while it stays down (whichever path,
+        however many errors a cycle counts)."""
         self.counters["reopens"] += 1
         try:
             link.close()
             link.open()
         except BusError as exc:
             log.warning("bus %s: reopen failed: %s", spec, exc)
+        return link.counters.down, k + self.cfg.cycle_hz
 
     def _fill_health(self, uptime_ns, since):
         import numpy as np

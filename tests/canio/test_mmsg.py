@@ -149,7 +149,62 @@ def test_closed_peer_and_closed_link_count_the_link_down():
     link.close()  # the descriptor is gone: counted down every cycle until a reopen works
     assert io.fd == -1
     assert io.drain(1) == 0 and io.send(1) == 0
-    assert link.counters.down == 3 and link.counters.tx_errors == 2
+    assert link.counters.down == 2 and link.counters.tx_errors == 2  # as the Python path counts (below)
+
+
+def test_a_descriptor_closed_under_the_link_counts_it_down():
+    link, peer = _link()
+    io = link.fast_io(np.zeros((3, FRAME_BYTES), np.uint8))
+    fd = link._sock.fileno()
+    link._sock.close()  # the number is stale now (EBADF), not -1
+    assert io.fd == fd and io.drain(1) == 0
+    assert link.counters.rx_errors == 1 and link.counters.down == 1
+    peer.close()
+
+
+def test_the_fd_flag_is_set_on_72_byte_records_whatever_their_flag_byte():
+    link, peer = _link()
+    io = link.fast_io(np.zeros((3, FRAME_BYTES), np.uint8))
+    row = np.zeros(FRAME_BYTES, np.uint8)
+    write_frame(row, 0x100, bytes(range(12)), fd=True, brs=True)
+    row[OFF_FLAGS] = 0x01  # BRS only: a sender that left FDF out of a struct canfd_frame
+    peer.send(row.tobytes())
+    link.rx.rows[:] = 0xFF
+    assert io.drain(1) == 1 and link.rx.rows[0, OFF_FLAGS] == 0x01 | CANFD_FDF
+
+
+def test_kernel_drop_counts_and_times_over_several_drains():
+    """Real control data with both messages (UDP on loopback: AF_UNIX never sends the drop count): a first drain
+    with the time stamp only, then drains after the kernel dropped frames. The kernel shortens each header's
+    control length to what it wrote; unless it is restored the next drain loses the drop count."""
+    r = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    r.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1)  # the minimum: the kernel drops soon
+    r.bind(("127.0.0.1", 0))
+    r.setblocking(False)
+    r.setsockopt(socket.SOL_SOCKET, SO_TIMESTAMPNS, 1)
+    r.setsockopt(socket.SOL_SOCKET, 40, 1)  # SO_RXQ_OVFL
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.connect(r.getsockname())
+    link = BusLink("socketcan:fake", capacity=64)
+    link._sock = r
+    io = link.fast_io(np.zeros((3, FRAME_BYTES), np.uint8))
+    row = np.zeros(FRAME_BYTES, np.uint8)
+    write_frame(row, 0x100, bytes(64), fd=True)
+    seen = []
+    for burst in (1, 200, 200, 200):
+        for _ in range(burst):
+            s.send(row.tobytes())
+        n = 0
+        for _ in range(200):  # loopback delivers at once; a busy machine may take a moment
+            n = io.drain(1)
+            if n:
+                break
+        assert n >= 1 and np.all(link.rx.t_ns[:n] > 1_600_000_000 * 10**9)  # kernel times, not the 1 passed in
+        seen.append(link.counters.rx_kernel_dropped)
+    # a frame carries the count as of its arrival: the drops of one burst show on the next burst's frames
+    assert seen[0] == 0 and seen[2] > 0 and seen[3] > seen[2] and seen == sorted(seen)
+    s.close()
+    r.close()
 
 
 def test_python_drain_on_a_closed_peer_stops():
@@ -166,10 +221,21 @@ def test_counters_survive_the_switch_to_the_fast_path():
     peer.send(b"\x00" * 3)
     link.drain()
     assert link.counters.rx_bad_size == 1
-    io = link.fast_io(np.zeros((3, FRAME_BYTES), np.uint8))
+    tx = np.zeros((3, FRAME_BYTES), np.uint8)
+    io = link.fast_io(tx)
     peer.send(b"\x00" * 3)
     io.drain(1)
-    assert link.counters.rx_bad_size == 2 and link.fast_io(np.zeros((3, FRAME_BYTES), np.uint8)) is io
+    assert link.counters.rx_bad_size == 2 and link.fast_io(tx) is io
+
+
+def test_one_link_buffer_serves_one_set_of_output_rows():
+    link, peer = _link()
+    tx = np.zeros((3, FRAME_BYTES), np.uint8)
+    assert link.fast_io(tx) is link.fast_io(tx)
+    with pytest.raises(ValueError, match="other output rows"):
+        link.fast_io(np.zeros((3, FRAME_BYTES), np.uint8))
+    with pytest.raises(ValueError, match="one per row"):
+        mmsg.MmsgIO(-1, np.zeros((4, FRAME_BYTES), np.uint8), np.zeros(2, np.int64), tx)
 
 
 def test_rejects_buffers_it_cannot_address():

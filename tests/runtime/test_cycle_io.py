@@ -87,3 +87,41 @@ def test_run_io_gives_the_python_path_outputs_byte_for_byte(tmp_path, monkeypatc
     assert py_link.counters.as_dict() == io_link.counters.as_dict()
     assert io_link.counters.rx_frames == trace.n and io_link.counters.rx_bad_size > 20
     assert valid > 100  # the run is not trivially equal: the wheels went VALID on both paths
+
+
+def test_run_io_refuses_a_link_buffer_laid_out_on_other_rows():
+    v = load_vehicle()
+    c = Cycle(load_profile("native", v), v)
+    link, peer = _pair()
+    fast = link.fast_io(np.zeros_like(c.o_frames))  # not the cycle's output rows
+    with pytest.raises(ValueError, match="other rows"):
+        c.run_io(fast, 1)
+    peer.close()
+
+
+@pytest.mark.parametrize("fast_io", [True, False])
+def test_a_lost_link_is_reopened_at_once_then_once_a_second_on_either_path(fast_io):
+    """The stand-in's peer goes away for good right after start: the drain reads end of stream, the link is
+    reopened at once (the connect fails: nobody listens), then retried once a second of cycles - the same on the
+    njit path and the Python one (a count of down events per frame or per call would change it). Nothing
+    raises; the health state carries BUS_DOWN; the shutdown's final frames have nowhere to go, counted."""
+    import threading
+    import time
+
+    from mufric_ecu.canio.seqpacket import Peer
+    from mufric_ecu.constants import FAULT_BUS_DOWN
+    from mufric_ecu.runtime.service import Service
+    from mufric_ecu.runtime.service_config import ServiceConfig
+
+    peer = Peer(f"lost-{fast_io}-{time.monotonic_ns()}")
+    svc = Service(ServiceConfig(bus=f"seqpacket:{peer.name}", profile="native"), fast_io=fast_io)
+    accepted = threading.Thread(target=peer.accept, args=(30,))
+    accepted.start()
+    svc.start()
+    accepted.join(30)
+    peer.close()
+    svc.run(max_cycles=2600)
+    assert (svc.link.fast is not None) == fast_io
+    assert svc.counters["reopens"] == 3  # cycles 0, 1000, 2000
+    assert svc.faults_active & FAULT_BUS_DOWN
+    assert svc.link.counters.down >= 2599 and svc.link.counters.tx_errors > 0
