@@ -424,22 +424,22 @@ class Cycle:
 
     def run(self, frames, t_rx, n, t_ns, with_health=False, invalid=False) -> int:
         """One cycle; the output frames are ``self.o_frames[:self.n_out(with_health)]``."""
-        n_out = N_FRICTION_MSGS + 1 if with_health else N_FRICTION_MSGS
-        if n_out != self._n_out:  # the controls change rarely: written only then
-            self._ai[A.C_N_OUT] = self._n_out = n_out
-        if invalid != self._invalid:
-            self._ai[A.C_INVALID] = self._invalid = int(invalid)
+        self._controls(with_health, invalid)
         self.faults = cycle_run(frames, t_rx, n, t_ns, self._af, self._ai)
         return self.faults
+
+    def _controls(self, with_health: bool, invalid: bool):
+        """The arena's controls for this cycle, written only when they change (rarely)."""
+        n_out = N_FRICTION_MSGS + 1 if with_health else N_FRICTION_MSGS
+        if n_out != self._n_out:
+            self._ai[A.C_N_OUT] = self._n_out = n_out
+        if int(invalid) != self._invalid:
+            self._ai[A.C_INVALID] = self._invalid = int(invalid)
 
     def run_io(self, fast: MmsgIO, t_ns, with_health=False, n_send=0) -> int:
         """One cycle with the raw link's receive and send in the same call (``cycle_io_run``): frames drained
         into the link's buffer (their count: ``fast.io[IO_N]``), ``n_send`` output frames sent."""
-        n_out = N_FRICTION_MSGS + 1 if with_health else N_FRICTION_MSGS
-        if n_out != self._n_out:
-            self._ai[A.C_N_OUT] = self._n_out = n_out
-        if self._invalid != 0:
-            self._ai[A.C_INVALID] = self._invalid = 0
+        self._controls(with_health, False)
         if fast is not self._fast:  # once per link buffer: its headers must point at this cycle's rows
             if not same_buffer(fast.tx_rows, self.o_frames):
                 raise ValueError("run_io: the link's I/O buffer sends other rows than this cycle's output frames")

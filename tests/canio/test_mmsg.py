@@ -12,7 +12,11 @@ from mufric_ecu.canio.buslink import BusLink
 from mufric_ecu.canio.frames import CANFD_FDF, CLASSIC_FRAME_BYTES, FRAME_BYTES, OFF_FLAGS, write_frame
 from mufric_ecu.canio.rawsock import SO_TIMESTAMPNS
 
-pytestmark = pytest.mark.skipif(mmsg.UNSUPPORTED is not None, reason=str(mmsg.UNSUPPORTED))
+
+def test_this_platform_runs_the_fast_path():
+    """The project's machines (x86_64 Linux, glibc) have the struct layout mmsg.py lays out: were the check to
+    refuse it, the service would quietly fall back to the Python drain."""
+    assert mmsg.UNSUPPORTED is None
 
 
 def _link(capacity=8, stamps=True):

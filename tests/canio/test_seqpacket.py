@@ -61,10 +61,11 @@ def test_the_service_runs_over_the_stand_in(tmp_path):
     trace = read_candump(write_native_trace(tmp_path / "t.log", seconds=1.5))
     peer = Peer(f"svc-test-{time.monotonic_ns()}")
     svc = Service(ServiceConfig(bus=f"seqpacket:{peer.name}", profile="native"))
-    accepted = threading.Thread(target=peer.accept, args=(30,))
+    # the link connects after the warm-up, which compiles on a cold numba cache (a minute or more)
+    accepted = threading.Thread(target=peer.accept, args=(900,))
     accepted.start()
     svc.start()
-    accepted.join(30)
+    accepted.join(60)
     assert svc.link.is_raw  # the raw SocketCAN path, not python-can's
     received: list[bytes] = []
     done = threading.Event()

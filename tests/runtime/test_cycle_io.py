@@ -19,8 +19,6 @@ from mufric_ecu.runtime.cycle import Cycle
 
 from .conftest import write_native_trace
 
-pytestmark = pytest.mark.skipif(mmsg.UNSUPPORTED is not None, reason=str(mmsg.UNSUPPORTED))
-
 
 def _pair(capacity=64):
     link = BusLink("socketcan:fake", capacity=capacity)
@@ -115,10 +113,11 @@ def test_a_lost_link_is_reopened_at_once_then_once_a_second_on_either_path(fast_
 
     peer = Peer(f"lost-{fast_io}-{time.monotonic_ns()}")
     svc = Service(ServiceConfig(bus=f"seqpacket:{peer.name}", profile="native"), fast_io=fast_io)
-    accepted = threading.Thread(target=peer.accept, args=(30,))
+    # the link connects after the warm-up, which compiles on a cold numba cache (a minute or more)
+    accepted = threading.Thread(target=peer.accept, args=(900,))
     accepted.start()
     svc.start()
-    accepted.join(30)
+    accepted.join(60)
     peer.close()
     svc.run(max_cycles=2600)
     assert (svc.link.fast is not None) == fast_io
