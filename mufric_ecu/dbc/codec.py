@@ -530,7 +530,7 @@ def decode_rows(frames, t_ns, n, sig_i, sig_f, msg_i, rows, row_msg, cstate):
                 cstate[top, CS_NA_VALUES] += 1
 
 
-@njit
+@njit(inline="always")
 def value_to_raw(v, length, fw, signed, nna, na0, scale, offset, k, c, lo, hi):
     """(raw bits as uint64, event) for physical value ``v`` of a signal (scalars only, see raw_to_value).
 

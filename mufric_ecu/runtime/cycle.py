@@ -166,7 +166,7 @@ def health_faults(est_faults):
     return f
 
 
-@njit
+@njit(inline="always")
 def _frame_step(buf, base, t, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf, pi, sf, si, est_out, diag):
     """Decode one vehicle frame; in the sample mode, step on it if it is the IMU's. True if stepped."""
     m = codec.decode_frame(buf, base, t, sig_i, sig_f, msg_i, u, cstate)
@@ -222,21 +222,13 @@ def cycle_io_run(frames, t_rx, io, t_ns, af, ai):
 
 @njit(inline="always")
 def _arena_cycle(frames, t_rx, n, t_ns, af, ai):
-    return _cycle(frames, t_rx, n, t_ns, ai[A.C_TRIG], A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F),
-                  A.i2(ai, A.A_MSG_I), A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE), A.i1(ai, A.A_SLOT_MSG),
-                  A.i1(ai, A.A_U_T_NS), A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF),
-                  A.i1(ai, A.A_SI), A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_DIAG), A.i2(ai, A.A_O_SIG_I),
-                  A.f2(af, ai, A.A_O_SIG_F), A.i2(ai, A.A_O_MSG_I), A.f1(af, ai, A.A_O_VALUES),
-                  A.i2(ai, A.A_O_CSTATE), A.i2(ai, A.A_OMAP), A.b2(ai, A.A_O_FRAMES), ai[A.C_N_OUT],
-                  ai[A.C_INVALID] != 0, ai[A.C_TIRE_ON] != 0, A.i2(ai, A.A_T_SIG_I), A.f2(af, ai, A.A_T_SIG_F),
-                  A.i2(ai, A.A_T_MSG_I), A.f1(af, ai, A.A_TF), A.i1(ai, A.A_TI))
+    return _cycle(frames, t_rx, n, t_ns, af, ai, ai[A.C_N_OUT], ai[A.C_INVALID] != 0)
 
 
-@njit
-def _cycle(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
-           pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
-           n_out, invalid, tire_on, t_sig_i, t_sig_f, t_msg_i, tf, ti):
-    """One cycle on the arena's regions. Returns the estimator's fault bits.
+@njit(inline="always")
+def _cycle(frames, t_rx, n, t_ns, af, ai, n_out, invalid):
+    """One cycle on the arena's regions (their views taken here: a call's every array argument costs its
+    marshalling, ~8 words each). Returns the estimator's fault bits.
 
     Decodes ``n`` frames into ``u`` (each input's time: its message's sample time, the receive
     time without the bus jitter, codec.sample_clock_update) and advances the estimator:
@@ -257,12 +249,23 @@ def _cycle(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg
     messages into ``o_frames``. With ``invalid`` the friction outputs are sent as INVALID / not
     available (start-up, shutdown, faults).
     """
+    trig = ai[A.C_TRIG]
+    tire_on = ai[A.C_TIRE_ON] != 0
+    sig_i, sig_f, msg_i = A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F), A.i2(ai, A.A_MSG_I)
+    u, cstate = A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE)
+    slot_msg, u_t_ns = A.i1(ai, A.A_SLOT_MSG), A.i1(ai, A.A_U_T_NS)
+    pf, pi, sf, si = A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF), A.i1(ai, A.A_SI)
+    est_out, diag = A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_DIAG)
+    o_sig_i, o_sig_f, o_msg_i = A.i2(ai, A.A_O_SIG_I), A.f2(af, ai, A.A_O_SIG_F), A.i2(ai, A.A_O_MSG_I)
+    o_values, o_cstate, omap, o_frames = (A.f1(af, ai, A.A_O_VALUES), A.i2(ai, A.A_O_CSTATE), A.i2(ai, A.A_OMAP),
+                                          A.b2(ai, A.A_O_FRAMES))
     buf = flat(frames)
     width = frames.shape[1]
     stepped = False
     if tire_on:
         stepped = _frames_with_tire(buf, width, t_rx, n, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf,
-                                    pi, sf, si, est_out, diag, t_sig_i, t_sig_f, t_msg_i, tf, ti)
+                                    pi, sf, si, est_out, diag, A.i2(ai, A.A_T_SIG_I), A.f2(af, ai, A.A_T_SIG_F),
+                                    A.i2(ai, A.A_T_MSG_I), A.f1(af, ai, A.A_TF), A.i1(ai, A.A_TI))
     else:
         for i in range(n):
             stepped |= _frame_step(buf, i * width, t_rx[i], trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
@@ -280,7 +283,7 @@ def _cycle(frames, t_rx, n, t_ns, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg
             break
     if tire_on and stepped:
         # on the step's fresh outputs only: a cycle that re-sends must not fuse the fused outputs again
-        _tire_after_step(t_ns, est_out, tf, ti)
+        _tire_after_step(t_ns, est_out, A.f1(af, ai, A.A_TF), A.i1(ai, A.A_TI))
     health = n_out > N_FRICTION_MSGS
     for j in range(omap.shape[0]):
         kind = omap[j, 3]
@@ -324,18 +327,7 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
     of the sending cycles into ``out_rows``/``out_t`` (their count is returned with the state to resume from).
     Returns (next frame index, next cycle, output frames written)."""
     rows, t_rx, af, ai = borrowed(rows), borrowed(t_rx), borrowed(af), borrowed(ai)  # held by the caller
-    trig = ai[A.C_TRIG]
-    tire_on = ai[A.C_TIRE_ON] != 0
-    sig_i, sig_f, msg_i = A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F), A.i2(ai, A.A_MSG_I)
-    u, cstate = A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE)
-    slot_msg, u_t_ns = A.i1(ai, A.A_SLOT_MSG), A.i1(ai, A.A_U_T_NS)
-    pf, pi, sf, si = A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF), A.i1(ai, A.A_SI)
-    est_out, diag = A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_DIAG)
-    o_sig_i, o_sig_f, o_msg_i = A.i2(ai, A.A_O_SIG_I), A.f2(af, ai, A.A_O_SIG_F), A.i2(ai, A.A_O_MSG_I)
-    o_values, o_cstate, omap, o_frames = (A.f1(af, ai, A.A_O_VALUES), A.i2(ai, A.A_O_CSTATE), A.i2(ai, A.A_OMAP),
-                                          A.b2(ai, A.A_O_FRAMES))
-    t_sig_i, t_sig_f, t_msg_i = A.i2(ai, A.A_T_SIG_I), A.f2(af, ai, A.A_T_SIG_F), A.i2(ai, A.A_T_MSG_I)
-    tf, ti = A.f1(af, ai, A.A_TF), A.i1(ai, A.A_TI)
+    est_out, o_values, o_frames = A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_O_VALUES), A.b2(ai, A.A_O_FRAMES)
     n_o = 0
     c = 0
     while k < k_stop:
@@ -349,9 +341,7 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
             o_values[uptime_slot] = (t_k - t0) * 1e-9
             o_values[state_slot] = SVC_RUNNING
         n_out = N_FRICTION_MSGS + (1 if with_health else 0)
-        faults = _cycle(rows[i:j], t_rx[i:j], j - i, t_k, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf,
-                        pi, sf, si, est_out, diag, o_sig_i, o_sig_f, o_msg_i, o_values, o_cstate, omap, o_frames,
-                        n_out, False, tire_on, t_sig_i, t_sig_f, t_msg_i, tf, ti)
+        faults = _cycle(rows[i:j], t_rx[i:j], j - i, t_k, af, ai, n_out, False)
         if send:
             for q in range(n_out):
                 out_rows[n_o] = o_frames[q]
