@@ -582,7 +582,7 @@ def encode_message(m, values, sig_i, sig_f, msg_i, frames, i, cstate):
     message_encode(m, values, sig_i, sig_f, msg_i, buf, base, width, cstate)
 
 
-@njit
+@njit(inline="always")
 def message_encode(m, values, sig_i, sig_f, msg_i, buf, base, width, cstate):
     """``encode_message`` on the flat frame buffer."""
     top = cstate.shape[0] - 1
