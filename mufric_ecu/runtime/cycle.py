@@ -328,6 +328,7 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
     Returns (next frame index, next cycle, output frames written)."""
     rows, t_rx, af, ai = borrowed(rows), borrowed(t_rx), borrowed(af), borrowed(ai)  # held by the caller
     est_out, o_values, o_frames = A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_O_VALUES), A.b2(ai, A.A_O_FRAMES)
+    width = o_frames.shape[1]
     n_o = 0
     c = 0
     while k < k_stop:
@@ -344,7 +345,8 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
         faults = _cycle(rows[i:j], t_rx[i:j], j - i, t_k, af, ai, n_out, False)
         if send:
             for q in range(n_out):
-                out_rows[n_o] = o_frames[q]
+                for b in range(width):  # byte by byte: a row assignment costs ~50 ns (a view and a broadcast)
+                    out_rows[n_o, b] = o_frames[q, b]
                 out_t[n_o] = t_k
                 n_o += 1
         cyc_end[c] = j
