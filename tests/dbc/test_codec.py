@@ -186,6 +186,29 @@ def test_generated_signals_encode_as_cantools(ms, data):
     assert ours == bytes(ref), (value, ours.hex(), bytes(ref).hex())
 
 
+@settings(max_examples=400, deadline=None)
+@given(signal_message(), st.data())
+def test_values_between_two_raw_values_encode_as_cantools(ms, data):
+    # halfway between two raw values (and a hair either side): cantools rounds the quotient half to even; a
+    # rounding of the half up, or a product with 1 / scale in place of the quotient, gives other bits here
+    msg, sig = ms
+    if sig.is_float:
+        return
+    layout = build_layout([MessageEntry(msg, (SignalEntry(sig, 0),))])
+    lo = -(2 ** (sig.length - 1)) if sig.is_signed else 0
+    hi = 2 ** (sig.length - 1) - 1 if sig.is_signed else 2**sig.length - 1
+    raw = data.draw(st.integers(lo, max(hi - 1, lo)))
+    if abs(raw) > 2**40:
+        return  # a half is still a float64 apart from its neighbours only well below 2**52
+    value = (raw + 0.5) * sig.scale + sig.offset
+    value = data.draw(st.sampled_from([value, math.nextafter(value, math.inf), math.nextafter(value, -math.inf)]))
+    frame = np.zeros(FRAME_BYTES, np.uint8)
+    codec.encode_message(0, np.array([value]), layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0,
+                         codec.new_codec_state(1))
+    ref = msg.encode({"S": value}, scaling=True, padding=False, strict=False)
+    assert bytes(frame[8:8 + msg.length]) == bytes(ref), (value, sig.scale, sig.offset)
+
+
 # --- the native message set: encode every message as cantools, E2E and counter included --------------
 
 @settings(max_examples=200, deadline=None)
