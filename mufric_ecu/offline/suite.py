@@ -17,7 +17,8 @@ peak, the first 0.5 s of each excited interval left out):
 - ``false_high_events``: runs of VALID or DEGRADED samples whose estimate or lower bound is above the truth
   + 0.1, beyond the first 20 ms after a truth step (those inside: ``false_high_events_in_step_window``);
 - ``false_low_events``: runs of samples that carry bounds (NOT_OBSERVABLE included) whose upper bound is below
-  the truth - 0.1;
+  the truth - 0.1 (of them, ``false_low_events_at_rise`` begin within 20 ms of a truth step up whose old value
+  the bound covered: no output before a rise can know of it, so a bound narrower than the rise meets one);
 - ``slip_angle_p95_abs_err_deg``: the estimator's per-wheel slip angle against the plant's where |a_y| >= 2 m/s^2;
 - ``cruise_not_observable_share``: NOT_OBSERVABLE share over the cruise runs;
 - ``step_settling_max_s``: over friction steps after which the wheel is excited (at least half of the 0.3 s
@@ -152,6 +153,17 @@ def _step_times(truth: np.ndarray, thr: float = MARGIN) -> list[int]:
     return [int(i + 1) for i in np.flatnonzero(np.abs(np.diff(truth)) > thr)]
 
 
+def _events_at_rise(low: np.ndarray, truth: np.ndarray, steps: list[int], n_win: int) -> int:
+    """Runs of ``low`` that begin within ``n_win`` samples of a step up of ``truth`` whose sample before was not
+    low (the bound covered the old truth)."""
+    start = low & ~np.r_[False, low[:-1]]
+    n = 0
+    for k in steps:
+        if k > 0 and truth[k] > truth[k - 1] and not low[k - 1]:
+            n += int(np.count_nonzero(start[k:k + n_win + 1]))
+    return n
+
+
 def _settling(t, est, status, truth, exc, steps) -> list[dict]:
     """Per step of the truth after which the wheel is excited: the settling time (None: never settled)."""
     out = []
@@ -178,6 +190,7 @@ def run_counts(series: dict, kind: str) -> dict:
     c: dict[str, Any] = {"n_exc": 0, "n_exc_valid": 0, "n_valid": 0, "n_covered": 0, "width_sum": 0.0,
                          "n_bounded": 0, "false_low_events": 0, "false_high_events": 0,
                          "false_high_events_in_step_window": 0, "false_high_events_bounded": 0,
+                         "false_low_events_at_rise": 0, "road_false_low_events_at_rise": 0,
                          "road_false_high_events": 0, "road_false_low_events": 0, "n_samples": 0, "n_not_observable": 0,
                          "steps": [], "err_hist": np.zeros(ERR_BINS, np.int64),
                          "alpha_hist": np.zeros(ALPHA_BINS, np.int64), "wheels": {}}
@@ -195,7 +208,8 @@ def run_counts(series: dict, kind: str) -> dict:
         c["err_hist"] += _hist(e, ERR_BIN, ERR_BINS)
         bnd = (st != ST_INVALID) & np.isfinite(lo) & np.isfinite(hi)
         c["n_bounded"] += int(bnd.sum())
-        c["false_low_events"] += _events(bnd & (hi < tr - MARGIN))
+        low = bnd & (hi < tr - MARGIN)
+        c["false_low_events"] += _events(low)
         answered = valid | (st == ST_DEGRADED)
         high = answered & ((lo > tr + MARGIN) | (est > tr + MARGIN))
         steps = _step_times(tr)
@@ -205,6 +219,7 @@ def run_counts(series: dict, kind: str) -> dict:
         c["false_high_events"] += _events(high & ~near)
         c["false_high_events_in_step_window"] += _events(high & near)
         c["false_high_events_bounded"] += _events(bnd & (lo > tr + MARGIN) & ~near)  # NOT_OBSERVABLE's lo too
+        c["false_low_events_at_rise"] += _events_at_rise(low, tr, steps, int(round(STEP_WINDOW_S * rate)))
         c["n_samples"] += int(t.size)
         c["n_not_observable"] += int(np.sum(st == ST_NOT_OBSERVABLE))
         c["steps"] += [{"wheel": w, **s} for s in _settling(t, est, st, tr, exc_raw, steps)]
@@ -226,7 +241,10 @@ def run_counts(series: dict, kind: str) -> dict:
         answered = (st == ST_VALID) | (st == ST_DEGRADED)
         c["road_false_high_events"] = _events(answered & ((lo > tr + MARGIN) | (est > tr + MARGIN)) & ~near)
         bnd = (st != ST_INVALID) & np.isfinite(lo) & np.isfinite(hi)
-        c["road_false_low_events"] = _events(bnd & (hi < tr - MARGIN))
+        low = bnd & (hi < tr - MARGIN)
+        c["road_false_low_events"] = _events(low)
+        c["road_false_low_events_at_rise"] = _events_at_rise(low, tr, _step_times(tr),
+                                                             int(round(STEP_WINDOW_S * r_rate)))
     c["kind"] = kind
     return c
 
@@ -305,6 +323,7 @@ def pool(runs: list[dict]) -> dict:
     tot: dict[str, Any] = {k: 0 for k in ("n_exc", "n_exc_valid", "n_valid", "n_covered", "n_bounded",
                                           "false_low_events", "false_high_events",
                                           "false_high_events_in_step_window", "false_high_events_bounded",
+                                          "false_low_events_at_rise", "road_false_low_events_at_rise",
                                           "road_false_high_events", "road_false_low_events")}
     tot["width_sum"] = 0.0
     err = np.zeros(ERR_BINS, np.int64)
@@ -330,9 +349,11 @@ def pool(runs: list[dict]) -> dict:
          "valid_mean_bound_width": tot["width_sum"] / tot["n_valid"] if tot["n_valid"] else None,
          "false_high_events": tot["false_high_events"],
          "false_high_events_in_step_window": tot["false_high_events_in_step_window"],
-         "false_low_events": tot["false_low_events"], "n_bounded": tot["n_bounded"],
+         "false_low_events": tot["false_low_events"], "false_low_events_at_rise": tot["false_low_events_at_rise"],
+         "n_bounded": tot["n_bounded"],
          "false_high_events_bounded": tot["false_high_events_bounded"],
          "road_false_high_events": tot["road_false_high_events"], "road_false_low_events": tot["road_false_low_events"],
+         "road_false_low_events_at_rise": tot["road_false_low_events_at_rise"],
          "slip_angle_p95_abs_err_deg": _hist_quantile(alpha, ALPHA_BIN_DEG, 0.95),
          "n_slip_angle": int(alpha.sum()),
          "cruise_not_observable_share": cruise_no / cruise_n if cruise_n else None,
@@ -452,7 +473,8 @@ def write_suite_report(report: dict, out_dir, plots: bool = True) -> Path:
         lines.append(f"| {kind} | {k['runs']} | {_fmt(k['excited_s'], '{:.1f}')} | "
                      f"{_fmt(k['excited_valid_share'], '{:.0%}')} | {_fmt(k['valid_p95_abs_err'])} | "
                      f"{_fmt(k['valid_coverage'], '{:.1%}')} | {_fmt(k['valid_mean_bound_width'])} | "
-                     f"{k['false_high_events']} | {k['false_low_events']} | "
+                     f"{k['false_high_events']} | {k['false_low_events']} "
+                     f"({k['false_low_events_at_rise']} at a rise) | "
                      f"{_fmt(k['step_settling_max_s'], '{:.2f}')} |")
     cut = [r for r in report["runs"] if r.get("note")]
     if cut:

@@ -119,6 +119,24 @@ def test_false_low_counts_on_not_observable_outputs_with_bounds():
     assert run_counts(s, "cruise")["false_low_events"] == 0
 
 
+def test_false_low_at_a_rise_is_counted_and_told_apart():
+    s = _series(n=3000, truth=0.3, est=0.3, lo=0.2, hi=0.5)
+    w = s["wheels"]["fl"]
+    w["truth"][1500:] = 0.9  # a step up at sample 1500: the bound 0.5, right before it, is 0.4 under the new road
+    w["hi"][1530:] = 1.0  # lifted 30 ms later
+    c = run_counts(s, "friction_patch")
+    assert (c["false_low_events"], c["false_low_events_at_rise"]) == (1, 1)
+    w["hi"][1600:1650] = 0.6  # 100 ms after the rise the bound falls under the road again: not the rise's
+    c = run_counts(s, "friction_patch")
+    assert (c["false_low_events"], c["false_low_events_at_rise"]) == (2, 1)
+    w["hi"][1400:1500] = 0.1  # already under the old road before the step (one run on through it): not the rise's
+    c = run_counts(s, "friction_patch")
+    assert (c["false_low_events"], c["false_low_events_at_rise"]) == (2, 0)
+    w["truth"][1500:] = 0.0  # a step down does not count as a rise
+    w["hi"][:] = 0.5
+    assert run_counts(s, "friction_patch")["false_low_events_at_rise"] == 0
+
+
 def test_settling_after_an_excited_step():
     s = _series(n=3000, truth=0.8, est=0.8, util=0.7 * 0.8 + 0.01)
     w = s["wheels"]["fl"]
