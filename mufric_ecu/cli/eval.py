@@ -226,9 +226,9 @@ def run_suite_cli(args, overrides) -> int:
         v = t["value_text"] or ("-" if t["value"] is None else f"{t['value']:.4g}")
         err(f"  {'pass' if t['pass'] else 'MISS'}  {t['name']} = {v} (target {t['target']})")
     p = report["pooled"]
-    err(f"  of the false lows, {p['false_low_events_at_rise']} begin within 20 ms of a friction rise that the bound "
-        f"before it covered (road row: {p['road_false_low_events_at_rise']}); false highs inside the 20 ms after a "
-        f"friction step, not counted: {p['false_high_events_in_step_window']}")
+    err(f"  of the false lows, {p['false_low_events_at_rise']} begin within 20 ms of a friction rise that the "
+        f"bounds right before it covered (road row: {p['road_false_low_events_at_rise']}); false highs inside the "
+        f"20 ms after a friction step, not counted: {p['false_high_events_in_step_window']}")
     for r in report["runs"]:
         if "error" in r:
             err(f"  run {r['seed']} failed: {r['error']}")

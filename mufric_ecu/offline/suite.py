@@ -18,7 +18,8 @@ peak, the first 0.5 s of each excited interval left out):
   + 0.1, beyond the first 20 ms after a truth step (those inside: ``false_high_events_in_step_window``);
 - ``false_low_events``: runs of samples that carry bounds (NOT_OBSERVABLE included) whose upper bound is below
   the truth - 0.1 (of them, ``false_low_events_at_rise`` begin within 20 ms of a truth step up whose old value
-  the bound covered: no output before a rise can know of it, so a bound narrower than the rise meets one);
+  the bounds right before it covered: no output before a rise can know of it, so a bound narrower than the rise
+  meets one; ``road_false_low_events_at_rise`` the road row's);
 - ``slip_angle_p95_abs_err_deg``: the estimator's per-wheel slip angle against the plant's where |a_y| >= 2 m/s^2;
 - ``cruise_not_observable_share``: NOT_OBSERVABLE share over the cruise runs;
 - ``step_settling_max_s``: over friction steps after which the wheel is excited (at least half of the 0.3 s
@@ -153,15 +154,16 @@ def _step_times(truth: np.ndarray, thr: float = MARGIN) -> list[int]:
     return [int(i + 1) for i in np.flatnonzero(np.abs(np.diff(truth)) > thr)]
 
 
-def _events_at_rise(low: np.ndarray, truth: np.ndarray, steps: list[int], n_win: int) -> int:
-    """Runs of ``low`` that begin within ``n_win`` samples of a step up of ``truth`` whose sample before was not
-    low (the bound covered the old truth)."""
+def _events_at_rise(low: np.ndarray, bnd: np.ndarray, hi: np.ndarray, truth: np.ndarray, steps: list[int],
+                    n_win: int) -> int:
+    """Runs of ``low`` that begin within ``n_win`` samples of a step up of ``truth`` whose sample before carried
+    bounds that covered the old truth (each run once, however many such steps its start follows)."""
     start = low & ~np.r_[False, low[:-1]]
-    n = 0
+    near = np.zeros(low.size, bool)
     for k in steps:
-        if k > 0 and truth[k] > truth[k - 1] and not low[k - 1]:
-            n += int(np.count_nonzero(start[k:k + n_win + 1]))
-    return n
+        if k > 0 and truth[k] > truth[k - 1] and bnd[k - 1] and hi[k - 1] >= truth[k - 1] - 1e-9:
+            near[k:k + n_win + 1] = True
+    return int(np.count_nonzero(start & near))
 
 
 def _settling(t, est, status, truth, exc, steps) -> list[dict]:
@@ -219,7 +221,7 @@ def run_counts(series: dict, kind: str) -> dict:
         c["false_high_events"] += _events(high & ~near)
         c["false_high_events_in_step_window"] += _events(high & near)
         c["false_high_events_bounded"] += _events(bnd & (lo > tr + MARGIN) & ~near)  # NOT_OBSERVABLE's lo too
-        c["false_low_events_at_rise"] += _events_at_rise(low, tr, steps, int(round(STEP_WINDOW_S * rate)))
+        c["false_low_events_at_rise"] += _events_at_rise(low, bnd, hi, tr, steps, int(round(STEP_WINDOW_S * rate)))
         c["n_samples"] += int(t.size)
         c["n_not_observable"] += int(np.sum(st == ST_NOT_OBSERVABLE))
         c["steps"] += [{"wheel": w, **s} for s in _settling(t, est, st, tr, exc_raw, steps)]
@@ -243,7 +245,7 @@ def run_counts(series: dict, kind: str) -> dict:
         bnd = (st != ST_INVALID) & np.isfinite(lo) & np.isfinite(hi)
         low = bnd & (hi < tr - MARGIN)
         c["road_false_low_events"] = _events(low)
-        c["road_false_low_events_at_rise"] = _events_at_rise(low, tr, _step_times(tr),
+        c["road_false_low_events_at_rise"] = _events_at_rise(low, bnd, hi, tr, _step_times(tr),
                                                              int(round(STEP_WINDOW_S * r_rate)))
     c["kind"] = kind
     return c
@@ -445,7 +447,7 @@ def _run_row(r: dict) -> dict:
     return {k: r[k] for k in ("seed", "plant", "kind", "torques", "name", "note", "similarity", "factors",
                               "oracle", "estimator_overrides", "wall_s")} | {
         "wheels": c["wheels"], "false_high_events": c["false_high_events"], "false_low_events": c["false_low_events"],
-        "steps": c["steps"]}
+        "false_low_events_at_rise": c["false_low_events_at_rise"], "steps": c["steps"]}
 
 
 def _fmt(v, spec="{:.3f}") -> str:

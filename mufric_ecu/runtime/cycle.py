@@ -222,13 +222,29 @@ def cycle_io_run(frames, t_rx, io, t_ns, af, ai):
 
 @njit(inline="always")
 def _arena_cycle(frames, t_rx, n, t_ns, af, ai):
-    return _cycle(frames, t_rx, n, t_ns, af, ai, ai[A.C_N_OUT], ai[A.C_INVALID] != 0)
+    return _cycle(frames, t_rx, n, t_ns, _views(af, ai), ai[A.C_N_OUT], ai[A.C_INVALID] != 0)
 
 
 @njit(inline="always")
-def _cycle(frames, t_rx, n, t_ns, af, ai, n_out, invalid):
-    """One cycle on the arena's regions (their views taken here: a call's every array argument costs its
-    marshalling, ~8 words each). Returns the estimator's fault bits.
+def _views(af, ai):
+    """The cycle's regions of the arena, as one tuple: taken once per call (once per block offline), handed to the
+    inlined ``_cycle`` whole (a call's every array argument costs its marshalling, ~8 words each; more than ~30
+    arguments cannot be inlined)."""
+    return (ai[A.C_TRIG], ai[A.C_TIRE_ON] != 0, A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F), A.i2(ai, A.A_MSG_I),
+            A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE), A.i1(ai, A.A_SLOT_MSG), A.i1(ai, A.A_U_T_NS),
+            A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF), A.i1(ai, A.A_SI), A.f2(af, ai, A.A_EST_OUT),
+            A.f1(af, ai, A.A_DIAG), A.i2(ai, A.A_O_SIG_I), A.f2(af, ai, A.A_O_SIG_F), A.i2(ai, A.A_O_MSG_I),
+            A.f1(af, ai, A.A_O_VALUES), A.i2(ai, A.A_O_CSTATE), A.i2(ai, A.A_OMAP), A.b2(ai, A.A_O_FRAMES),
+            A.i2(ai, A.A_T_SIG_I), A.f2(af, ai, A.A_T_SIG_F), A.i2(ai, A.A_T_MSG_I), A.f1(af, ai, A.A_TF),
+            A.i1(ai, A.A_TI))
+
+
+V_EST_OUT, V_O_VALUES, V_O_FRAMES = 13, 18, 21  # their places in _views' tuple (cycle_block reads them)
+
+
+@njit(inline="always")
+def _cycle(frames, t_rx, n, t_ns, views, n_out, invalid):
+    """One cycle on the arena's regions (``_views``). Returns the estimator's fault bits.
 
     Decodes ``n`` frames into ``u`` (each input's time: its message's sample time, the receive
     time without the bus jitter, codec.sample_clock_update) and advances the estimator:
@@ -249,23 +265,14 @@ def _cycle(frames, t_rx, n, t_ns, af, ai, n_out, invalid):
     messages into ``o_frames``. With ``invalid`` the friction outputs are sent as INVALID / not
     available (start-up, shutdown, faults).
     """
-    trig = ai[A.C_TRIG]
-    tire_on = ai[A.C_TIRE_ON] != 0
-    sig_i, sig_f, msg_i = A.i2(ai, A.A_SIG_I), A.f2(af, ai, A.A_SIG_F), A.i2(ai, A.A_MSG_I)
-    u, cstate = A.f1(af, ai, A.A_U), A.i2(ai, A.A_CSTATE)
-    slot_msg, u_t_ns = A.i1(ai, A.A_SLOT_MSG), A.i1(ai, A.A_U_T_NS)
-    pf, pi, sf, si = A.f1(af, ai, A.A_PF), A.i1(ai, A.A_PI), A.f1(af, ai, A.A_SF), A.i1(ai, A.A_SI)
-    est_out, diag = A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_DIAG)
-    o_sig_i, o_sig_f, o_msg_i = A.i2(ai, A.A_O_SIG_I), A.f2(af, ai, A.A_O_SIG_F), A.i2(ai, A.A_O_MSG_I)
-    o_values, o_cstate, omap, o_frames = (A.f1(af, ai, A.A_O_VALUES), A.i2(ai, A.A_O_CSTATE), A.i2(ai, A.A_OMAP),
-                                          A.b2(ai, A.A_O_FRAMES))
+    (trig, tire_on, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf, pi, sf, si, est_out, diag, o_sig_i, o_sig_f,
+     o_msg_i, o_values, o_cstate, omap, o_frames, t_sig_i, t_sig_f, t_msg_i, tf, ti) = views
     buf = flat(frames)
     width = frames.shape[1]
     stepped = False
     if tire_on:
         stepped = _frames_with_tire(buf, width, t_rx, n, trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns, pf,
-                                    pi, sf, si, est_out, diag, A.i2(ai, A.A_T_SIG_I), A.f2(af, ai, A.A_T_SIG_F),
-                                    A.i2(ai, A.A_T_MSG_I), A.f1(af, ai, A.A_TF), A.i1(ai, A.A_TI))
+                                    pi, sf, si, est_out, diag, t_sig_i, t_sig_f, t_msg_i, tf, ti)
     else:
         for i in range(n):
             stepped |= _frame_step(buf, i * width, t_rx[i], trig, sig_i, sig_f, msg_i, u, cstate, slot_msg, u_t_ns,
@@ -283,7 +290,7 @@ def _cycle(frames, t_rx, n, t_ns, af, ai, n_out, invalid):
             break
     if tire_on and stepped:
         # on the step's fresh outputs only: a cycle that re-sends must not fuse the fused outputs again
-        _tire_after_step(t_ns, est_out, A.f1(af, ai, A.A_TF), A.i1(ai, A.A_TI))
+        _tire_after_step(t_ns, est_out, tf, ti)
     health = n_out > N_FRICTION_MSGS
     for j in range(omap.shape[0]):
         kind = omap[j, 3]
@@ -327,7 +334,8 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
     of the sending cycles into ``out_rows``/``out_t`` (their count is returned with the state to resume from).
     Returns (next frame index, next cycle, output frames written)."""
     rows, t_rx, af, ai = borrowed(rows), borrowed(t_rx), borrowed(af), borrowed(ai)  # held by the caller
-    est_out, o_values, o_frames = A.f2(af, ai, A.A_EST_OUT), A.f1(af, ai, A.A_O_VALUES), A.b2(ai, A.A_O_FRAMES)
+    views = _views(af, ai)
+    est_out, o_values, o_frames = views[V_EST_OUT], views[V_O_VALUES], views[V_O_FRAMES]
     width = o_frames.shape[1]
     n_o = 0
     c = 0
@@ -342,7 +350,7 @@ def cycle_block(rows, t_rx, n, i, k, t0, period, k_stop, health_every, output_di
             o_values[uptime_slot] = (t_k - t0) * 1e-9
             o_values[state_slot] = SVC_RUNNING
         n_out = N_FRICTION_MSGS + (1 if with_health else 0)
-        faults = _cycle(rows[i:j], t_rx[i:j], j - i, t_k, af, ai, n_out, False)
+        faults = _cycle(rows[i:j], t_rx[i:j], j - i, t_k, views, n_out, False)
         if send:
             for q in range(n_out):
                 for b in range(width):  # byte by byte: a row assignment costs ~50 ns (a view and a broadcast)
@@ -444,6 +452,9 @@ class Cycle:
     def run_block(self, rows, t_rx, n, i, k, t0, k_stop, health_every, output_divisor, cap_cols, out_rows, out_t,
                   cyc_end, cyc_faults, cyc_status, cyc_cap) -> tuple:
         """Cycles ``k`` .. ``k_stop - 1`` of an offline replay in one njit call (``cycle_block``)."""
+        if out_rows.shape[1] != self.o_frames.shape[1]:  # cycle_block copies rows byte by byte, unchecked
+            raise ConfigError(f"output rows of {out_rows.shape[1]} bytes, the cycle's frames have "
+                              f"{self.o_frames.shape[1]}")
         period = 1_000_000_000 // self.cycle_hz
         i, k, n_o = cycle_block(rows, t_rx, n, i, k, np.int64(t0), np.int64(period), k_stop, health_every,
                                 output_divisor, self.health_slots["Uptime"], self.health_slots["ServiceState"],

@@ -132,9 +132,28 @@ def test_false_low_at_a_rise_is_counted_and_told_apart():
     w["hi"][1400:1500] = 0.1  # already under the old road before the step (one run on through it): not the rise's
     c = run_counts(s, "friction_patch")
     assert (c["false_low_events"], c["false_low_events_at_rise"]) == (2, 0)
-    w["truth"][1500:] = 0.0  # a step down does not count as a rise
     w["hi"][:] = 0.5
-    assert run_counts(s, "friction_patch")["false_low_events_at_rise"] == 0
+    w["truth"][1500:] = 0.8  # a step down 0.9 -> 0.8 onto a road above the bound: a false low, but not at a rise
+    w["truth"][:1500] = 0.9
+    c = run_counts(s, "friction_patch")
+    assert (c["false_low_events"], c["false_low_events_at_rise"]) == (1, 0)
+    w["truth"][:1500] = 0.3
+    w["status"][:1500] = ST_INVALID  # no bounds right before the rise: they covered nothing
+    c = run_counts(s, "friction_patch")
+    assert (c["false_low_events"], c["false_low_events_at_rise"]) == (1, 0)
+
+
+def test_a_false_low_after_two_close_rises_is_one_event_at_a_rise():
+    s = _series(n=3000, truth=0.3, est=0.3, lo=0.2, hi=0.42)
+    w = s["wheels"]["fl"]
+    w["truth"][1500:], w["truth"][1505:] = 0.45, 0.6  # two rises 5 ms apart; the bound falls under at the second
+    c = run_counts(s, "friction_patch")
+    assert (c["false_low_events"], c["false_low_events_at_rise"]) == (1, 1)
+    t = s["t"]
+    s["road"] = {"t": t, "est": np.full(t.size, 0.3), "lo": np.full(t.size, 0.2), "hi": np.full(t.size, 0.42),
+                 "truth": w["truth"].copy(), "status": np.full(t.size, ST_VALID)}
+    c = run_counts(s, "friction_patch")
+    assert (c["road_false_low_events"], c["road_false_low_events_at_rise"]) == (1, 1)
 
 
 def test_settling_after_an_excited_step():
