@@ -34,14 +34,14 @@ from ..kernels.corner import (
     effective_planar,
     load_transfer,
     roll_share,
-    steer_rotate,
+    steer_rotate_cs,
     torque_share,
     wheel_torque_force,
 )
 from ..kernels.filters import biquad_step, sample_diff
 from ..kernels.fusion import fusion_road, fusion_wheel, peak_track, split_axle, yawsplit_update
 from ..kernels.mlp import mlp_forward
-from ..kernels.observer import velocity_observer_step, wheel_vx
+from ..kernels.observer import velocity_observer_step, wheel_vx_cs
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
 from ..kernels.slip import slip_compute, slip_lin_util
 from ..kernels.tireid import tireid_cap, tireid_changed, tireid_update
@@ -311,11 +311,11 @@ def stage_velocities(u, pf, sf):
     vy = sf[x + L.X_VY]
     cand = sc + L.S_NNW  # temporary: per-wheel v_x candidates
     n_w = np.int64(sf[L.V_NW])
+    cd, sd = math.cos(delta), math.sin(delta)  # the fronts' angle; the rears' cos and sin are 1 and 0
     for i in range(4):
         if sf[L.V_OK_W0 + i] != 0.0:
-            d_i = delta if i < 2 else 0.0
-            sf[cand + i] = wheel_vx(u[inputs.IN_W_FL + i], pf[p + L.P_R], pf[p + L.P_XC + i], pf[p + L.P_YC + i],
-                                    vy, rr, d_i)
+            sf[cand + i] = wheel_vx_cs(u[inputs.IN_W_FL + i], pf[p + L.P_R], pf[p + L.P_XC + i], pf[p + L.P_YC + i],
+                                       vy, rr, cd if i < 2 else 1.0, sd if i < 2 else 0.0)
         else:
             sf[cand + i] = math.nan
     ax_obs = axk if core else 0.0
@@ -435,6 +435,7 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
     axk, ayk, azk = sf[L.V_AXK], sf[L.V_AYK], sf[L.V_AZK]
     vx = sf[L.V_VX]
     delta = sf[L.V_DELTA]
+    cd, sd = math.cos(delta), math.sin(delta)  # (14)'s rotation of the fronts; the rears' is the identity
     lt = pf[p + L.P_LOAD_TRANSFER] != 0.0
     df0, df1, df2, df3 = load_transfer(sf[L.V_AX_OBS], sf[L.V_AY_OBS], pf[p + L.P_M], pf[p + L.P_H], pf[p + L.P_L],
                                        pf[p + L.P_LW], lt)
@@ -459,7 +460,7 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
                                                   pf[p + L.P_MC + i], dfi, g, pf[p + L.P_FZ_MIN])  # (9), (13)
         if x_static and loaded:
             axe = sf[sc + L.S_AXC + i] * fz_i / (pf[p + L.P_MC + i] * g)
-        axw, ayw = steer_rotate(axe, aye, delta if i < 2 else 0.0)  # (14)
+        axw, ayw = steer_rotate_cs(axe, aye, cd if i < 2 else 1.0, sd if i < 2 else 0.0)  # (14)
         sf[sc + L.S_AXW + i] = axw
         sf[sc + L.S_AYW + i] = ayw
         sf[sc + L.S_FZI + i] = fz_i

@@ -52,8 +52,12 @@ def effective_planar(alpha_x, alpha_y, a_z_eff, m_corner, dF, g, fz_min):
 @njit
 def steer_rotate(x, y, delta):
     """(14): planar accelerations into the wheel frame, rotated by the steering angle."""
-    c = math.cos(delta)
-    s = math.sin(delta)
+    return steer_rotate_cs(x, y, math.cos(delta), math.sin(delta))
+
+
+@njit
+def steer_rotate_cs(x, y, c, s):
+    """``steer_rotate`` given c = cos(delta), s = sin(delta)."""
     return c * x + s * y, -s * x + c * y
 
 

@@ -17,11 +17,17 @@ def wheel_vx(omega, R, xc, yc, vy, r, delta):
     The wheel centre moves at (v_x - y_c r, v_y + x_c r); its component along the wheel plane
     (steered by delta) is R omega.
     """
+    return wheel_vx_cs(omega, R, xc, yc, vy, r, math.cos(delta), math.sin(delta))
+
+
+@njit
+def wheel_vx_cs(omega, R, xc, yc, vy, r, cd, sd):
+    """``wheel_vx`` given cos(delta) and sin(delta) (the step takes them once a cycle: the two fronts share one
+    angle, and a rear's are 1 and 0 exactly)."""
     vyc = vy + xc * r
-    cd = math.cos(delta)
     if cd < 0.3:
         cd = 0.3
-    return (R * omega - vyc * math.sin(delta)) / cd + yc * r
+    return (R * omega - vyc * sd) / cd + yc * r
 
 
 ROLL_AGREE = 0.5  # wheels within this share of slip_tol of each other agree (velocity_observer_step)
