@@ -11,19 +11,14 @@ from ..jit import njit
 
 
 @njit
-def wheel_vx(omega, R, xc, yc, vy, r, delta):
-    """The centre-of-mass speed v_x implied by one wheel's speed, assuming it rolls freely.
+def wheel_vx_cs(omega, R, xc, yc, vy, r, cd, sd):
+    """The centre-of-mass speed v_x implied by one wheel's speed, assuming it rolls freely, given the cos ``cd``
+    and sin ``sd`` of its steering angle delta (the step takes them once a cycle: the two fronts share one angle,
+    and a rear's are 1 and 0 exactly).
 
     The wheel centre moves at (v_x - y_c r, v_y + x_c r); its component along the wheel plane
     (steered by delta) is R omega.
     """
-    return wheel_vx_cs(omega, R, xc, yc, vy, r, math.cos(delta), math.sin(delta))
-
-
-@njit
-def wheel_vx_cs(omega, R, xc, yc, vy, r, cd, sd):
-    """``wheel_vx`` given cos(delta) and sin(delta) (the step takes them once a cycle: the two fronts share one
-    angle, and a rear's are 1 and 0 exactly)."""
     vyc = vy + xc * r
     if cd < 0.3:
         cd = 0.3
