@@ -52,7 +52,6 @@ STEER_LEARN_R = 0.05  # rad/s: ... below this yaw rate ...
 STEER_LEARN_AY = 1.0  # m/s^2: ... and this lateral acceleration
 ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (stage 4)
 ATT_AY_MAX = 4.0
-ATT_RD_MAX = 0.05  # rad/s^2: a steady turn's filtered yaw acceleration is below this (stage 4)
 ALIGN_MAX_RAD = 0.12  # rad: the start-up alignment refuses a steeper attitude (a 12 % grade with the body's pitch)
 # rad per m/s^2: the kinematic steering angle atan(L r / v_x) against the real one, the understeer gradient's
 # share (4 deg/g, the top of the passenger-car range)
@@ -374,13 +373,9 @@ def stage_velocities(u, pf, sf):
     spinning = sliding and not (abs(rr) < pf[p + L.P_SLIDE_R_MAX] and sf[x + L.X_SLIDE_S] <= pf[p + L.P_SLIDE_WINDOW])
     # The attitude references assume a_x = dv_x/dt of the wheels and a_y = v_x r: both fail under hard
     # braking/driving (a constant slip s makes the wheels decelerate (1 - s) times slower) and near the
-    # tire limit, so the slow correction runs in gentle driving - and in a steady turn (yaw rate and steering at
-    # rest), where v_y' = 0 makes a_y = v_x r exact again: without it a long turn ran on the integrated rates alone,
-    # and a pitch error rotates into roll at the yaw rate (tan(theta) r): randomised calibration seed 90's roll read
-    # 1.2 deg low after 4 s at 5.2 m/s^2, a_y 0.24 m/s^2 high, and v_y integrated it (slip angles 1.4 deg off).
+    # tire limit, so the slow correction runs in gentle driving only.
     # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either.
-    steady = abs(sf[L.V_RD]) < ATT_RD_MAX and abs(sf[x + L.X_YS_DRATE]) < YS_STEER_RATE
-    gentle = abs(fx) < ATT_AX_MAX and (abs(fy) < ATT_AY_MAX or steady) and not sliding
+    gentle = abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
     phi, theta = attitude_update(sf[x + L.X_PHI], sf[x + L.X_THETA], sf[L.V_PR], sf[L.V_QR], fx, fy, vx,
                                  sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT],
                                  core and (standing or (moving and gentle)))

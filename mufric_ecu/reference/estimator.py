@@ -254,9 +254,8 @@ class ReferenceEstimator:
         sp, cp = math.sin(self.phi), math.cos(self.phi)  # Euler rates of the body rates (ZYX)
         phi = self.phi + (w[0] + math.tan(self.theta_pitch) * (w[1] * sp + w[2] * cp)) * dt
         th = self.theta_pitch + (w[1] * cp - w[2] * sp) * dt
-        # attitude references hold in gentle driving and in a steady turn, not in a slide (a_y != v_x r)
-        steady = abs(wd[2]) < S.ATT_RD_MAX and abs(self.ys_delta[1]) < S.YS_STEER_RATE
-        gentle = abs(filt["ax"]) < S.ATT_AX_MAX and (abs(filt["ay"]) < S.ATT_AY_MAX or steady) and not sliding
+        # attitude references hold in gentle driving, not in a slide (a_y != v_x r)
+        gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
         if core and (standing or (moving and gentle)):
             k = p[L.P_KATT]
             s_phi = min(max((filt["ay"] - self.vx * r) / (g * max(math.cos(th), 0.5)), -0.5), 0.5)
