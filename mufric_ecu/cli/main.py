@@ -28,6 +28,7 @@ COMMANDS = {
     "eval": "eval",
     "train": "train",
     "identify": "identify",
+    "twins": "twins",
 }
 
 

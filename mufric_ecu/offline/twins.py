@@ -1,0 +1,226 @@
+"""Twin plants: what tells two steady turns with different slip angles apart.
+
+In a steady turn (yaw rate and steering at rest) the body's side-slip velocity v_y leaves a_y, the rates and the
+steering angle alone - they are fixed by the axle forces, the speed and the path, and the axles' slip-angle
+difference delta - L r / v_x is fixed too. A second plant whose tires give the same axle forces at slip angles
+shifted by ``eps`` on both axles (and, with ``friction_ratio``, on a road of another peak friction) then reads the
+same in those inputs while its slip angles are not the same. What is left to tell them apart is the longitudinal
+equation of motion, a_x = v_x' - v_y r (at a steady speed the accelerometer reads -v_y r), and second-order terms
+of the wheel speeds (cos alpha of the wheel plane; the combined-slip coupling of a driven wheel).
+
+``twin_draw`` builds the twin from a randomised suite run's own plant (sim/randomize.py): each axle's cornering
+stiffness p_ky1 is scaled so that the axle's lateral force, by the plant's own tire model (sim/tire.py) at the
+run's steady operating point, is unchanged; ``compare`` simulates both with the same scenario and sensor seed and
+reports the inputs' differences in units of their noise, the a_x difference against -delta(v_y r), the truths'
+differences and the estimator's outputs on both (docs/generalisation.md). The oracle is the plant's truth.
+"""
+
+import dataclasses
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+
+WHEELS = ("fl", "fr", "rl", "rr")
+STEADY_S = 2.0  # the run's last seconds are its steady window
+STEADY_R_SPREAD = 0.01  # rad/s: the yaw rate's spread (max - min) over the window of a steady turn
+K_LO, K_HI = 0.2, 5.0  # the stiffness scale's search interval
+
+
+FX_MIN = 50.0  # N: an axle's longitudinal force below this keeps its slip stiffness (nothing to match)
+
+
+def _axle_forces(tp, alphas, fzs, kappas, mu, similarity, sx, sy, eps):
+    """The axle's (F_x, F_y) with p_kx1, p_ky1 scaled by ``sx``, ``sy`` and the slip angles ``eps`` larger."""
+    from ..sim.tire import T_PKX1, T_PKY1, TIRE_MF, tire_forces
+
+    q = tp.copy()
+    q[T_PKX1] *= sx
+    q[T_PKY1] *= sy
+    fx = fy = 0.0
+    for a, fz, k, m in zip(alphas, fzs, kappas, mu, strict=True):
+        f = tire_forces(TIRE_MF, k, a + eps, fz, m, q, similarity)
+        fx += f[0]
+        fy += f[1]
+    return fx, fy
+
+
+def _bisect(f, what: str) -> float:
+    lo, hi = K_LO, K_HI
+    if not (f(lo) < 0.0 < f(hi)):
+        raise ConfigError(f"no {what} factor in [{K_LO}, {K_HI}] matches the axle's force: the axle is at or past "
+                          "its peak")
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if f(mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def stiffness_scale(tp, alphas, fzs, kappas, mu_a, mu_b, similarity, eps, sx: float = 1.0) -> float:
+    """The factor on p_ky1 that gives the axle (its wheels' slip angles, loads, slip ratios) the same lateral force
+    at slip angles ``eps`` larger in magnitude on friction ``mu_b`` (p_kx1 scaled by ``sx``) as the tire ``tp`` has
+    at ``alphas`` on ``mu_a``. Raises ConfigError where no factor in [K_LO, K_HI] does."""
+    target = _axle_forces(tp, alphas, fzs, kappas, mu_a, similarity, 1.0, 1.0, 0.0)[1]
+    sign = 1.0 if target >= 0.0 else -1.0
+    return _bisect(lambda s: sign * (_axle_forces(tp, alphas, fzs, kappas, mu_b, similarity, sx, s, sign * eps)[1]
+                                     - target), "cornering-stiffness")
+
+
+def slip_stiffness_scale(tp, alphas, fzs, kappas, mu_a, mu_b, similarity, eps, sy: float) -> float:
+    """The factor on p_kx1 that gives the axle the same longitudinal force at the same slip ratios on the twin's
+    tire (p_ky1 scaled by ``sy``, slip angles ``eps`` larger): a driven wheel then turns as fast on both. 1.0 where
+    the axle's force is below FX_MIN."""
+    target = _axle_forces(tp, alphas, fzs, kappas, mu_a, similarity, 1.0, 1.0, 0.0)[0]
+    if abs(target) < FX_MIN:
+        return 1.0
+    sign = 1.0 if target >= 0.0 else -1.0
+    e = eps if sum(alphas) >= 0.0 else -eps
+    return _bisect(lambda s: sign * (_axle_forces(tp, alphas, fzs, kappas, mu_b, similarity, s, sy, e)[0]
+                                     - target), "slip-stiffness")
+
+
+def steady_index(truth: dict, t_s: np.ndarray) -> tuple[int, int]:
+    """The run's steady window [i0, i1) (its last STEADY_S seconds); ConfigError where the turn is not steady."""
+    i1 = t_s.size
+    i0 = int(np.searchsorted(t_s, t_s[-1] - STEADY_S))
+    r = truth["yaw_rate"][i0:i1]
+    if np.ptp(r) > STEADY_R_SPREAD or np.abs(r).mean() < 0.05:
+        raise ConfigError(f"the run's last {STEADY_S:.0f} s are not a steady turn (yaw rate "
+                          f"{r.min():+.3f}..{r.max():+.3f} rad/s): twins need one")
+    return i0, i1
+
+
+def twin_draw(draw, truth: dict, i: int, eps_rad: float, friction_ratio: float = 1.0):
+    """(twin PlantDraw, per-axle stiffness scales {"y", "x"}): ``draw``'s plant with each axle's cornering stiffness
+    scaled so that, at the steady operating point of sample ``i`` of its ``truth`` on a road ``friction_ratio``
+    times as grippy, the axle's lateral force is the same at slip angles ``eps_rad`` larger, and its slip stiffness
+    so that its longitudinal force is the same at the same slip ratio (a driven axle's wheels turn alike)."""
+    from ..sim.tire import T_PKX1, T_PKY1, TIRE_COEFFS, tire_vector
+
+    out = {}
+    scales = {}
+    for axle, wheels, key in (("front", ("fl", "fr"), "tire_front"), ("rear", ("rl", "rr"), "tire_rear")):
+        tp = tire_vector(getattr(draw, key))
+        a = [float(truth[f"alpha_{w}"][i]) for w in wheels]
+        fz = [float(truth[f"fz_{w}"][i]) for w in wheels]
+        k = [float(truth[f"slip_{w}"][i]) for w in wheels]
+        mu = [float(truth[f"mu_road_{w}"][i]) for w in wheels]
+        mu_b = [m * friction_ratio for m in mu]
+        sy = stiffness_scale(tp, a, fz, k, mu, mu_b, draw.similarity, eps_rad)
+        sx = slip_stiffness_scale(tp, a, fz, k, mu, mu_b, draw.similarity, eps_rad, sy)
+        sy = stiffness_scale(tp, a, fz, k, mu, mu_b, draw.similarity, eps_rad, sx)
+        t = dict(zip(TIRE_COEFFS, tp.tolist(), strict=True))
+        t["p_ky1"] = float(tp[T_PKY1] * sy)
+        t["p_kx1"] = float(tp[T_PKX1] * sx)
+        out[key] = t
+        scales[axle] = {"y": sy, "x": sx}
+    f = dict(draw.factors)
+    for axle in ("front", "rear"):
+        f[f"stiffness_y_{axle}"] *= scales[axle]["y"]
+        f[f"stiffness_x_{axle}"] *= scales[axle]["x"]
+    return dataclasses.replace(draw, factors=f, **out), scales
+
+
+def _scaled_road(sc, friction_ratio: float):
+    from ..sim.scenario import Breakpoints
+
+    road = tuple(Breakpoints(b.x, tuple(y * friction_ratio for y in b.y)) for b in sc.road_mu)
+    return dataclasses.replace(sc, road_mu=road, name=f"{sc.name}_twin")
+
+
+def _estimate(res, profile, vehicle, driven_axle: float):
+    """The estimator over a simulated run: per cycle (time s, slip angle rad x4, friction x4, status x4)."""
+    from ..canio.candump import read_candump
+    from ..estimation.layout import O_ALPHA, O_MU, O_STATUS
+    from ..runtime.cycle import Cycle
+    from ..runtime.offline import replay_offline
+    from ..sim.run import write_outputs
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "run.log.gz"
+        write_outputs(res, profile, out)
+        trace = read_candump(out)
+    cycle = Cycle(profile, vehicle, 1000, overrides={"driven_axle": driven_axle})
+    rep = replay_offline(trace, cycle, capture_cols=(O_ALPHA, O_MU, O_STATUS))
+    assert rep.captured is not None
+    t_first = int(trace.frames.t_ns[: trace.n].min())
+    t = (t_first + (np.arange(rep.captured.shape[0]) + 1) * 1_000_000) / 1e9
+    return t, rep.captured[:, :4, 0], rep.captured[:, :4, 1], rep.captured[:, :4, 2]
+
+
+def compare(seed: int, eps_deg: float = 1.0, friction_ratio: float = 1.0, vehicle_name: str = "bmw_320i",
+            estimate: bool = True) -> dict:
+    """Suite run ``seed`` (project plant; a steady turn) and its twin, side by side (see the module's text)."""
+    from ..config.inputs import INPUT_NAMES
+    from ..config.profile import load_profile
+    from ..config.vehicle import load_vehicle
+    from ..sim.params import P_TIRE, P_TIRE_REAR, plant_params
+    from ..sim.randomize import PLANT_RANGES, suite_run
+    from ..sim.run import simulate
+    from ..sim.sensors import FS_HZ, SENSOR_SPEC
+    from ..sim.tire import TIRE_COEFFS
+    from ..sim.truth import truth_arrays
+    from .suite import DRIVEN_AXLES, PLANT_DRIVEN_AXLE
+
+    vehicle = load_vehicle(vehicle_name)
+    base = dict(zip(TIRE_COEFFS, plant_params(vehicle)[P_TIRE:P_TIRE_REAR].tolist(), strict=True))
+    run = suite_run(seed, vehicle, base, "project")
+    a = simulate(run.scenario, vehicle, draw=run.draw)
+    t_s = a.t_ns / 1e9
+    ta = truth_arrays(a.truth, t_s)
+    i0, i1 = steady_index(ta, t_s)
+    twin, scales = twin_draw(run.draw, ta, (i0 + i1) // 2, math.radians(eps_deg), friction_ratio)
+    b = simulate(_scaled_road(run.scenario, friction_ratio), vehicle, draw=twin)
+    tb = truth_arrays(b.truth, t_s)
+    # the measured inputs share the sensor seed: their difference is the true signals'
+    fam = {"ax": "accel", "ay": "accel", "az": "accel", "roll_rate": "gyro", "pitch_rate": "gyro",
+           "yaw_rate": "gyro", "steer_wheel_deg": "steer"}
+    inputs = {}
+    for c, name in enumerate(INPUT_NAMES):
+        family = fam.get(name, "wheel" if name.startswith("w_") else None)
+        if family is None:
+            continue
+        sigma = SENSOR_SPEC[family][0] * math.sqrt(FS_HZ / 2.0)
+        d = np.abs(a.inputs[i0:i1, c] - b.inputs[i0:i1, c])
+        inputs[name] = {"max_abs_diff": float(d.max()), "noise_sigma": sigma, "max_over_sigma": float(d.max() / sigma)}
+    # at a steady speed the accelerometer's x reads -v_y r: the one first-order channel of v_y in a steady turn
+    ax = INPUT_NAMES.index("ax")
+    coriolis = {"a_x_diff_mps2": float(np.mean(b.inputs[i0:i1, ax] - a.inputs[i0:i1, ax])),
+                "minus_d_vy_r_mps2": float(np.mean(-(tb["vy"][i0:i1] * tb["yaw_rate"][i0:i1]
+                                                     - ta["vy"][i0:i1] * ta["yaw_rate"][i0:i1]))),
+                "d_vx_dot_mps2": float(np.mean(np.gradient(tb["vx"][i0:i1] - ta["vx"][i0:i1], t_s[i0:i1])))}
+    truth = {w: {"alpha_deg": [float(np.degrees(ta[f"alpha_{w}"][i0:i1].mean())),
+                               float(np.degrees(tb[f"alpha_{w}"][i0:i1].mean()))],
+                 "mu_peak_y": [float(ta[f"mu_peak_y_{w}"][i0:i1].mean()), float(tb[f"mu_peak_y_{w}"][i0:i1].mean())],
+                 "utilisation": [float(ta[f"mu_util_{w}"][i0:i1].mean() / ta[f"mu_peak_y_{w}"][i0:i1].mean()),
+                                 float(tb[f"mu_util_{w}"][i0:i1].mean() / tb[f"mu_peak_y_{w}"][i0:i1].mean())]}
+             for w in WHEELS}
+    ranged = [f"stiffness_{d}_{k}" for d in "xy" for k in ("front", "rear")]
+    rep = {"seed": seed, "kind": run.kind, "eps_deg": eps_deg, "friction_ratio": friction_ratio,
+           "window_s": [float(t_s[i0]), float(t_s[i1 - 1])], "stiffness_scale": scales,
+           "stiffness_factor": {k: [run.draw.factors[k], twin.factors[k]] for k in ranged},
+           "in_drawn_range": all(PLANT_RANGES[k][0] <= twin.factors[k] <= PLANT_RANGES[k][1] for k in ranged),
+           "inputs": inputs, "coriolis": coriolis, "truth": truth}
+    if estimate:
+        profile = load_profile(run.scenario.profile, vehicle)
+        drv = float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])
+        est = {}
+        for tag, res in (("plant", a), ("twin", b)):
+            tk, alpha, mu, st = _estimate(res, profile, vehicle, drv)
+            m = (tk >= t_s[i0]) & (tk <= t_s[i1 - 1])
+            est[tag] = (alpha[m], mu[m], st[m])
+        rep["estimator"] = {w: {
+            "alpha_deg": [float(np.degrees(np.nanmean(est[g][0][:, i]))) for g in ("plant", "twin")],
+            "max_abs_alpha_diff_deg": float(np.degrees(np.nanmax(np.abs(est["plant"][0][:, i]
+                                                                        - est["twin"][0][:, i])))),
+            "mu_mean": [float(np.nanmean(est[g][1][:, i])) if np.isfinite(est[g][1][:, i]).any() else None
+                        for g in ("plant", "twin")],
+            "same_status_share": float(np.mean(est["plant"][2][:, i] == est["twin"][2][:, i]))}
+            for i, w in enumerate(WHEELS)}
+    return rep
