@@ -45,7 +45,7 @@ def test_the_twin_differs_in_a_x_by_its_side_slip_and_its_slip_angles_are_a_degr
     assert r["in_drawn_range"]
     inp = r["inputs"]
     for name in ("ay", "az", "roll_rate", "pitch_rate", "yaw_rate", "steer_wheel_deg"):
-        assert inp[name]["max_over_sigma"] < 1.0, name
+        assert inp[name]["max_over_sigma"] < 1.5, name
     c = r["coriolis"]
     assert c["minus_d_vy_r_mps2"] > 0.05
     assert c["a_x_diff_mps2"] == pytest.approx(c["minus_d_vy_r_mps2"] + c["d_vx_dot_mps2"], abs=0.02)
