@@ -40,8 +40,11 @@ def run(args):
     for name, (f0, f1) in r["stiffness_factor"].items():
         print(f"  {name} factor {f0:.3f} -> {f1:.3f}")
     print(f"  twin inside the suite's drawn stiffness range: {'yes' if r['in_drawn_range'] else 'no'}")
-    print("  inputs over the window, largest difference / sensor noise sigma:")
+    print("  inputs over the window, twin - plant: largest difference / sensor noise sigma, and the mean difference "
+          "(IMU: / the sensor's bias sigma; wheels: relative):")
     print("    " + ", ".join(f"{k} {v['max_over_sigma']:.2f}" for k, v in r["inputs"].items()))
+    print("    " + ", ".join(f"{k} {v['mean_diff'] / v['bias_sigma']:+.2f}" if v["bias_sigma"] else
+                             f"{k} {100 * v['mean_rel']:+.3f} %" for k, v in r["inputs"].items()))
     c = r["coriolis"]
     print(f"  a_x twin - plant {c['a_x_diff_mps2']:+.3f} m/s^2, -delta(v_y r) {c['minus_d_vy_r_mps2']:+.3f}, "
           f"delta(v_x') {c['d_vx_dot_mps2']:+.4f}")

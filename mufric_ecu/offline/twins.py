@@ -187,8 +187,14 @@ def compare(seed: int, eps_deg: float = 1.0, friction_ratio: float = 1.0, vehicl
         if family is None:
             continue
         sigma = SENSOR_SPEC[family][0] * math.sqrt(FS_HZ / 2.0)
-        d = np.abs(a.inputs[i0:i1, c] - b.inputs[i0:i1, c])
-        inputs[name] = {"max_abs_diff": float(d.max()), "noise_sigma": sigma, "max_over_sigma": float(d.max() / sigma)}
+        d = b.inputs[i0:i1, c] - a.inputs[i0:i1, c]
+        # a constant difference averages out of no noise: it is hidden only below what the estimator does not know
+        # of the sensor anyway, its bias (drawn per run with this sigma; the wheel speeds have none, their common
+        # scale is the rolling radius's, drawn within +-3 %)
+        inputs[name] = {"max_abs_diff": float(np.abs(d).max()), "noise_sigma": sigma,
+                        "max_over_sigma": float(np.abs(d).max() / sigma), "mean_diff": float(d.mean()),
+                        "bias_sigma": SENSOR_SPEC[family][1],
+                        "mean_rel": float(d.mean() / max(abs(float(a.inputs[i0:i1, c].mean())), 1e-9))}
     # at a steady speed the accelerometer's x reads -v_y r: the one first-order channel of v_y in a steady turn
     ax = INPUT_NAMES.index("ax")
     coriolis = {"a_x_diff_mps2": float(np.mean(b.inputs[i0:i1, ax] - a.inputs[i0:i1, ax])),

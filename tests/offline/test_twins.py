@@ -69,6 +69,11 @@ def test_a_friction_twin_reads_alike_in_every_input():
     assert len(r["inputs"]) == 11
     for name, v in r["inputs"].items():
         assert v["max_over_sigma"] < 0.5, name
+        # a constant difference is hidden only below the sensor's unknown bias (wheels: below 0.02 % of the speed)
+        if v["bias_sigma"]:
+            assert abs(v["mean_diff"]) < 0.2 * v["bias_sigma"], name
+        else:
+            assert abs(v["mean_rel"]) < 2e-4, name
     for w, t in r["truth"].items():
         assert t["alpha_deg"][1] == pytest.approx(t["alpha_deg"][0], abs=0.05), w
         assert t["mu_peak_y"][1] / t["mu_peak_y"][0] == pytest.approx(1.25, rel=0.01), w
