@@ -1,4 +1,4 @@
-"""``mufric-ecu twins``: a steady turn and its indistinguishable twin plant (offline/twins.py)."""
+"""``mufric-ecu twins``: a steady turn beside a twin plant with other slip angles or friction (offline/twins.py)."""
 
 import json
 
@@ -39,25 +39,28 @@ def run(args):
           f"{r['eps_deg']:+.2f} deg, road x {r['friction_ratio']:.2f}")
     for name, (f0, f1) in r["stiffness_factor"].items():
         print(f"  {name} factor {f0:.3f} -> {f1:.3f}")
-    print(f"  twin inside the suite's drawn stiffness range: {'yes' if r['in_drawn_range'] else 'no'}")
-    print("  inputs over the window, twin - plant: largest difference / sensor noise sigma, and the mean difference "
-          "(IMU: / the sensor's bias sigma; wheels: relative):")
-    print("    " + ", ".join(f"{k} {v['max_over_sigma']:.2f}" for k, v in r["inputs"].items()))
+    print("  the twin's peak-slip factors: " + ", ".join(
+        f"{d} {axle} {v:.2f}" for axle, f in r["peak_slip_factor"].items() for d, v in f.items()))
+    print(f"  twin inside the suite's drawn ranges: {'yes' if r['in_drawn_range'] else 'no'}")
+    print("  inputs on the bus over the window, twin - plant: largest difference / sensor noise sigma, and the mean "
+          "difference (IMU: / the sensor's bias sigma; the others: relative):")
+    print("    " + ", ".join(f"{k} {v['max_over_sigma']:.2f}" for k, v in r["inputs"].items()
+                             if v["max_over_sigma"] is not None))
     print("    " + ", ".join(f"{k} {v['mean_diff'] / v['bias_sigma']:+.2f}" if v["bias_sigma"] else
                              f"{k} {100 * v['mean_rel']:+.3f} %" for k, v in r["inputs"].items()))
     c = r["coriolis"]
     print(f"  a_x twin - plant {c['a_x_diff_mps2']:+.3f} m/s^2, -delta(v_y r) {c['minus_d_vy_r_mps2']:+.3f}, "
           f"delta(v_x') {c['d_vx_dot_mps2']:+.4f}")
-    print("  wheel  true slip angle (deg)  true peak mu_y   utilisation/peak   "
+    print("  wheel  true slip angle (deg)  true peak mu_x (scored) / mu_y   utilisation   "
           + ("estimated slip angle (deg)  estimated mu" if "estimator" in r else ""))
     for w, t in r["truth"].items():
         line = (f"  {w}     {t['alpha_deg'][0]:+6.2f} / {t['alpha_deg'][1]:+6.2f}      "
-                f"{t['mu_peak_y'][0]:.3f} / {t['mu_peak_y'][1]:.3f}    {t['utilisation'][0]:.2f} / "
-                f"{t['utilisation'][1]:.2f}")
+                f"{t['mu_peak_x'][0]:.3f} / {t['mu_peak_x'][1]:.3f}, {t['mu_peak_y'][0]:.3f} / "
+                f"{t['mu_peak_y'][1]:.3f}   {t['utilisation'][0]:.2f} / {t['utilisation'][1]:.2f}")
         if "estimator" in r:
             e = r["estimator"][w]
             mu = " / ".join("-" if m is None else f"{m:.3f}" for m in e["mu_mean"])
-            line += f"        {e['alpha_deg'][0]:+6.2f} / {e['alpha_deg'][1]:+6.2f}          {mu}"
+            line += f"     {e['alpha_deg'][0]:+6.2f} / {e['alpha_deg'][1]:+6.2f}          {mu}"
         print(line)
     if args.json:
         with open(args.json, "w") as fh:
