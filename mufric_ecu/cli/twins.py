@@ -24,16 +24,21 @@ def add_parser(sub):
                    help="the twin's road friction over the run's (default 1.0: the same road)")
     p.add_argument("--no-estimator", action="store_true", help="compare the plants only (faster)")
     p.add_argument("--json", help="write the comparison as JSON here")
+    p.add_argument("--plot", metavar="PNG", help="plot both runs over time, the steady window shaded (matplotlib)")
     p.set_defaults(run=run)
 
 
 def run(args):
-    from ..offline.twins import compare
+    from ..offline.twins import compare, plot
 
     if args.friction_ratio <= 0.0:
         err("--friction-ratio must be positive")
         return 2
-    r = compare(args.seed, args.slip_shift_deg, args.friction_ratio, estimate=not args.no_estimator)
+    r = compare(args.seed, args.slip_shift_deg, args.friction_ratio, estimate=not args.no_estimator,
+                series=bool(args.plot))
+    if args.plot:
+        plot(r, args.plot)
+    r.pop("_series", None)
     w0, w1 = r["window_s"]
     print(f"seed {r['seed']} ({r['kind']}), steady window {w0:.2f}-{w1:.2f} s; twin: slip angles "
           f"{r['eps_deg']:+.2f} deg, road x {r['friction_ratio']:.2f}")
@@ -65,4 +70,6 @@ def run(args):
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(r, fh, indent=1)
+    if args.plot:
+        err(f"plot: {args.plot}")
     return 0

@@ -191,8 +191,9 @@ def _estimate(res, profile, vehicle, driven_axle: float):
 
 
 def compare(seed: int, eps_deg: float = 1.0, friction_ratio: float = 1.0, vehicle_name: str = "bmw_320i",
-            estimate: bool = True) -> dict:
-    """Suite run ``seed`` (project plant; a steady turn) and its twin, side by side (see the module's text)."""
+            estimate: bool = True, series: bool = False) -> dict:
+    """Suite run ``seed`` (project plant; a steady turn) and its twin, side by side (see the module's text).
+    ``series``: the whole runs' signals under ``_series`` too (for ``plot``; not JSON)."""
     from ..config.inputs import INPUT_NAMES
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
@@ -268,6 +269,13 @@ def compare(seed: int, eps_deg: float = 1.0, friction_ratio: float = 1.0, vehicl
            "in_drawn_range": (all(PLANT_RANGES[k][0] <= twin.factors[k] <= PLANT_RANGES[k][1] for k in ranged)
                               and all(lo_p <= v <= hi_p for f in peak_f.values() for v in f.values())),
            "inputs": inputs, "coriolis": coriolis, "truth": truth}
+    if series:
+        iy, iw = INPUT_NAMES.index("ay"), INPUT_NAMES.index("w_rl")
+        rep["_series"] = {"t": t_s, "window": (i0, i1),
+                          **{f"{k}_{g}": v for g, (res, tr) in (("plant", (a, ta)), ("twin", (b, tb)))
+                             for k, v in (("ay", res.inputs[:, iy]), ("ax", res.inputs[:, ax]),
+                                          ("w_rl", res.inputs[:, iw]), ("alpha_rl", np.degrees(tr["alpha_rl"])),
+                                          ("mu_rl", tr["mu_peak_x_rl"]))}}
     if estimate:
         profile = load_profile(run.scenario.profile, vehicle)
         drv = float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])
@@ -276,6 +284,9 @@ def compare(seed: int, eps_deg: float = 1.0, friction_ratio: float = 1.0, vehicl
             tk, alpha, mu, st = _estimate(res, profile, vehicle, drv)
             m = (tk >= t_s[i0]) & (tk <= t_s[i1 - 1])
             est[tag] = (alpha[m], mu[m], st[m])
+            if series:
+                rep["_series"][f"t_est_{tag}"] = tk
+                rep["_series"][f"alpha_rl_est_{tag}"] = np.degrees(alpha[:, 2])
         rep["estimator"] = {w: {
             "alpha_deg": [float(np.degrees(np.nanmean(est[g][0][:, i]))) for g in ("plant", "twin")],
             "max_abs_alpha_diff_deg": float(np.degrees(np.nanmax(np.abs(est["plant"][0][:, i]
@@ -285,3 +296,38 @@ def compare(seed: int, eps_deg: float = 1.0, friction_ratio: float = 1.0, vehicl
             "same_status_share": float(np.mean(est["plant"][2][:, i] == est["twin"][2][:, i]))}
             for i, w in enumerate(WHEELS)}
     return rep
+
+
+def plot(rep: dict, path) -> None:
+    """The two runs of ``compare(..., series=True)`` over time, the steady window shaded: a_y, a_x, the rear-left
+    wheel speed as measured, its true slip angle (and the estimator's) and its true peak friction. Needs
+    matplotlib (the ``plot`` extra)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        raise ConfigError("twins --plot needs matplotlib: pip install 'mufric-ecu[plot]'") from e
+    sr = rep["_series"]
+    t = sr["t"]
+    i0, i1 = sr["window"]
+    panels = (("ay", "a_y measured (m/s^2)"), ("ax", "a_x measured (m/s^2)"), ("w_rl", "RL wheel speed (rad/s)"),
+              ("alpha_rl", "RL slip angle (deg)"), ("mu_rl", "RL peak friction mu_x"))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 11), sharex=True)
+    for axp, (key, label) in zip(axes, panels, strict=True):
+        for g, colour in (("plant", "tab:blue"), ("twin", "tab:orange")):
+            axp.plot(t, sr[f"{key}_{g}"], color=colour, lw=0.8, label=f"{g}, true" if key.startswith(
+                ("alpha", "mu")) else g)
+            if key == "alpha_rl" and f"alpha_rl_est_{g}" in sr:
+                axp.plot(sr[f"t_est_{g}"], sr[f"alpha_rl_est_{g}"], color=colour, lw=0.8, ls="--",
+                         label=f"{g}, estimated")
+        axp.axvspan(t[i0], t[i1 - 1], color="0.9", zorder=0)
+        axp.set_ylabel(label, fontsize=8)
+        axp.legend(fontsize=7, loc="best")
+    axes[-1].set_xlabel("time (s); shaded: the steady window compared")
+    fig.suptitle(f"seed {rep['seed']} and its twin: slip angles {rep['eps_deg']:+.2f} deg, road x "
+                 f"{rep['friction_ratio']:.2f}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
