@@ -268,6 +268,14 @@ PLANT_DRIVEN_AXLE = {"fwd": "front", "rwd": "rear", "awd": "all"}  # sim/params.
 STIFFNESS_ORACLE = "stiffness_oracle"
 
 
+def suite_driven_axle(vehicle) -> dict:
+    """The estimator override the suite gives a run: the plant's drivetrain as ``driven_axle``, unless the vehicle
+    file declares one ({} then)."""
+    if isinstance(vehicle.estimator, dict) and "driven_axle" in vehicle.estimator:
+        return {}
+    return {"driven_axle": float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])}
+
+
 def _stiffness_oracle(vehicle, factors: dict) -> dict:
     from ..estimation.tunables import estimator_config
 
@@ -281,15 +289,12 @@ def _stiffness_oracle(vehicle, factors: dict) -> dict:
 def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
-    from ..sim.params import P_TIRE, P_TIRE_REAR, plant_params
-    from ..sim.randomize import suite_run
+    from ..sim.randomize import base_tire, suite_run
     from ..sim.run import simulate, write_outputs
-    from ..sim.tire import TIRE_COEFFS
     from .evaluate import evaluate
 
     vehicle = load_vehicle(vehicle_name)
-    base = dict(zip(TIRE_COEFFS, plant_params(vehicle)[P_TIRE:P_TIRE_REAR].tolist(), strict=True))
-    run = suite_run(seed, vehicle, base, plant)
+    run = suite_run(seed, vehicle, base_tire(vehicle), plant)
     if plant == "commonroad":
         from ..sim.commonroad import simulate_commonroad
 
@@ -303,9 +308,8 @@ def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
     est_over = dict(overrides or {})
     if est_over.pop(STIFFNESS_ORACLE, 0.0):
         est_over.update(_stiffness_oracle(vehicle, run.draw.factors))
-    declared = isinstance(vehicle.estimator, dict) and "driven_axle" in vehicle.estimator
-    if not declared and "driven_axle" not in est_over:
-        est_over["driven_axle"] = float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])
+    if "driven_axle" not in est_over:
+        est_over.update(suite_driven_axle(vehicle))
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(trace_dir or tmp) / f"{run.scenario.name}.log.gz"
         write_outputs(res, profile, out, extra_meta=meta)

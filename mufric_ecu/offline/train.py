@@ -68,15 +68,13 @@ def build_dataset(vehicle, scenario="song_t2_grid", stride=20, progress=None, ex
     """Per run: (X, y). Returns the list and a hash of the data. ``plants`` "randomized": run i on its own drawn car
     and tires (sim/randomize.py, the ``train`` draws: none of them a plant of the evaluation suites), so that the
     network does not learn one tire; the split by run is then a split by plant too."""
-    from ..sim.params import P_TIRE, P_TIRE_REAR, plant_params
     from ..sim.plant import TR_MUX
-    from ..sim.randomize import draw_plant
-    from ..sim.tire import TIRE_COEFFS
+    from ..sim.randomize import base_tire, draw_plant
 
     if plants not in PLANTS:
         raise ConfigError(f"plants {plants!r} unknown (choose {', '.join(PLANTS)})")
     runs = load_scenarios(scenario)
-    base = dict(zip(TIRE_COEFFS, plant_params(vehicle)[P_TIRE:P_TIRE_REAR].tolist(), strict=True))
+    base = base_tire(vehicle)
     data = []
     h = hashlib.sha256()
     for i, sc in enumerate(runs):

@@ -170,7 +170,7 @@ def _scaled_road(sc, friction_ratio: float):
     return dataclasses.replace(sc, road_mu=road, name=f"{sc.name}_twin")
 
 
-def _estimate(res, profile, vehicle, driven_axle: float):
+def _estimate(res, profile, vehicle, overrides: dict):
     """The estimator over a simulated run: per cycle (time s, slip angle rad x4, friction x4, status x4)."""
     from ..canio.candump import read_candump
     from ..estimation.layout import O_ALPHA, O_MU, O_STATUS
@@ -182,7 +182,7 @@ def _estimate(res, profile, vehicle, driven_axle: float):
         out = Path(tmp) / "run.log.gz"
         write_outputs(res, profile, out)
         trace = read_candump(out)
-    cycle = Cycle(profile, vehicle, 1000, overrides={"driven_axle": driven_axle})
+    cycle = Cycle(profile, vehicle, 1000, overrides=overrides)
     rep = replay_offline(trace, cycle, capture_cols=(O_ALPHA, O_MU, O_STATUS))
     assert rep.captured is not None
     t_first = int(trace.frames.t_ns[: trace.n].min())
@@ -197,17 +197,16 @@ def compare(seed: int, eps_deg: float = 1.0, friction_ratio: float = 1.0, vehicl
     from ..config.inputs import INPUT_NAMES
     from ..config.profile import load_profile
     from ..config.vehicle import load_vehicle
-    from ..sim.params import P_TIRE, P_TIRE_MODEL, P_TIRE_REAR, plant_params
-    from ..sim.randomize import PLANT_RANGES, suite_run
+    from ..sim.params import P_TIRE_MODEL, plant_params
+    from ..sim.randomize import PLANT_RANGES, base_tire, suite_run
     from ..sim.run import simulate
     from ..sim.sensors import FS_HZ, SENSOR_SPEC
-    from ..sim.tire import TIRE_COEFFS, TIRE_MF
+    from ..sim.tire import TIRE_MF
     from ..sim.truth import truth_arrays
-    from .suite import DRIVEN_AXLES, PLANT_DRIVEN_AXLE
+    from .suite import suite_driven_axle
 
     vehicle = load_vehicle(vehicle_name)
-    base = dict(zip(TIRE_COEFFS, plant_params(vehicle)[P_TIRE:P_TIRE_REAR].tolist(), strict=True))
-    run = suite_run(seed, vehicle, base, "project")
+    run = suite_run(seed, vehicle, base_tire(vehicle), "project")
     a = simulate(run.scenario, vehicle, draw=run.draw)
     t_s = a.t_ns / 1e9
     ta = truth_arrays(a.truth, t_s)
@@ -278,7 +277,7 @@ def compare(seed: int, eps_deg: float = 1.0, friction_ratio: float = 1.0, vehicl
                                           ("mu_rl", tr["mu_peak_x_rl"]))}}
     if estimate:
         profile = load_profile(run.scenario.profile, vehicle)
-        drv = float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])
+        drv = suite_driven_axle(vehicle)
         est = {}
         for tag, res in (("plant", a), ("twin", b)):
             tk, alpha, mu, st = _estimate(res, profile, vehicle, drv)

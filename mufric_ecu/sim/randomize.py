@@ -37,6 +37,7 @@ from .params import (
     P_R,
     P_TIRE,
     P_TIRE_REAR,
+    plant_params,
 )
 from .scenario import Scenario, scenario_from_dict
 from .tire import TIRE_COEFFS
@@ -141,6 +142,11 @@ def _axle_tire(base: dict, f: dict, axle: str) -> tuple[dict, float, float]:
         t[pc], t[pe] = c, e
         slips.append(peak_bx(c, e) / b)
     return t, slips[0], slips[1]
+
+
+def base_tire(vehicle) -> dict:
+    """The front tire coefficients (TIRE_COEFFS dict) of ``vehicle``'s plant: what the draws scale."""
+    return dict(zip(TIRE_COEFFS, plant_params(vehicle)[P_TIRE:P_TIRE_REAR].tolist(), strict=True))
 
 
 def draw_plant(seed: int, base_tire: dict, plant: str = "project") -> PlantDraw:
