@@ -1,4 +1,4 @@
-/* ported-source-hash: ea4d0616e64c47d7 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 5018f609c556f0a8 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -131,8 +131,8 @@ static double wheel_vx(double omega, double R, double xc, double yc, double vy, 
 
 static void velocity_observer(double *vx, double *vy, const double *v, int n_ok, double ax, double ay, double r,
                               double m, double lf, double L, double car, double dt, double k_vx, double k_vx_slip,
-                              double slip_tol, double k_vy, double v_min, double a_thr, double a_tol, double *ref_out,
-                              int *slipping_out) {
+                              double slip_tol, double k_vy, double v_min, double a_thr, double a_tol, double delta_f,
+                              double ca_f, double tol_f, double k_vy_drift, double *ref_out, int *slipping_out) {
     double vx_pred = *vx + dt * (ax + *vy * r);
     double ref = NAN, lo = INFINITY, hi = -INFINITY;
     if (n_ok > 0) {
@@ -161,8 +161,15 @@ static void velocity_observer(double *vx, double *vy, const double *v, int n_ok,
     double nvy;
     if (fabs(nvx) > v_min) {
         double vy_model = (L - lf) * r - nvx * m * lf * ay / (L * car);
+        if (fin(delta_f) && ca_f > 0.0) {  /* the front's linear tire bounds v_y too (kernels/observer.py) */
+            double vy_f = nvx * (delta_f - ay / ca_f) - lf * r, tol = tol_f * fabs(nvx);
+            if (ay > 0.0) vy_model = pmin(vy_model, vy_f + tol);
+            else if (ay < 0.0) vy_model = pmax(vy_model, vy_f - tol);
+        }
         double vy_pred = *vy + dt * (ay - nvx * r);
-        nvy = vy_pred + pmin(k_vy, 1.0) * (vy_model - vy_pred);
+        double k = k_vy;
+        if ((ay > VY_AY_SIDE && vy_pred < vy_model) || (ay < -VY_AY_SIDE && vy_pred > vy_model)) k = pmin(k_vy, k_vy_drift);
+        nvy = vy_pred + pmin(k, 1.0) * (vy_model - vy_pred);
     } else {
         nvy = (L - lf) * r;
     }
@@ -496,9 +503,12 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     int slipping;
     /* within a slide's window (last cycle's monitor) v_y integrates alone */
     int slide_obs = x[X_SIDESLIP] > p[P_SIDESLIP_MAX] && x[X_SLIDE_S] < p[P_SLIDE_WINDOW];
+    double k_vy = slide_obs ? 0.0 : p[P_KVY];
+    /* the body's v_y changing (last cycle's side-slip rate): the slip side of the bound pulls slowly */
+    double k_vy_drift = x[X_SIDESLIP] > p[P_VY_DRIFT_RATE] ? pmin(k_vy, p[P_KVY_DRIFT]) : k_vy;
     velocity_observer(&vx, &vy, cand, n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt, p[P_KVX],
-                      p[P_KVX_SLIP], p[P_SLIP_TOL], slide_obs ? 0.0 : p[P_KVY], p[P_VMIN], p[P_A_THR], p[P_A_TOL],
-                      &vref, &slipping);
+                      p[P_KVX_SLIP], p[P_SLIP_TOL], k_vy, p[P_VMIN], p[P_A_THR], p[P_A_TOL],
+                      (ok_st && core) ? delta : NAN, p[P_G] * p[P_CALPHA], p[P_VYF_TOL], k_vy_drift, &vref, &slipping);
     x[X_VX] = vx;
     x[X_VY] = vy;
     if (fin(vref)) {

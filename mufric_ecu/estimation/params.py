@@ -56,6 +56,7 @@ from .layout import (
     P_KVX,
     P_KVX_SLIP,
     P_KVY,
+    P_KVY_DRIFT,
     P_L,
     P_LAMBDA,
     P_LAMBDA_FAST,
@@ -106,6 +107,8 @@ from .layout import (
     P_UTIL_MARGIN,
     P_VMIN,
     P_VX_ERR,
+    P_VY_DRIFT_RATE,
+    P_VYF_TOL,
     P_W_NN,
     P_WIDEN,
     P_XC,
@@ -149,11 +152,12 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_YS_AY_MAX, "split_yaw_ay_max_mps2"), (P_YS_HOLD, "split_yaw_hold_s"),
            (P_ROLL_FREE, "roll_free_slip"),
            (P_PEAK, "peak_estimate"), (P_TQ_LAT, "torque_lateral_ratio"), (P_TID_UMAX, "tire_id_u_max"),
-           (P_TID_REL, "tire_change_rel"))
+           (P_TID_REL, "tire_change_rel"), (P_VYF_TOL, "vy_front_tol_rad"),
+           (P_VY_DRIFT_RATE, "vy_drift_rate_mps2"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"), (P_YS_K, "tau_split_yaw_s"),
-          (P_PEAK_K, "tau_peak_s"))
+          (P_PEAK_K, "tau_peak_s"), (P_KVY_DRIFT, "tau_vy_drift_s"))
 
 
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None,

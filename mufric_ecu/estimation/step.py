@@ -339,10 +339,14 @@ def stage_velocities(u, pf, sf):
     # slide window v_y integrates a_y - v_x r alone
     slide_obs = sf[x + L.X_SIDESLIP] > pf[p + L.P_SIDESLIP_MAX] and sf[x + L.X_SLIDE_S] < pf[p + L.P_SLIDE_WINDOW]
     k_vy = 0.0 if slide_obs else pf[p + L.P_KVY]
+    # the body's v_y changing (last cycle's side-slip rate): on the slip side of the linear-model bound the
+    # integration carries it (a gradual spin: a_y - v_x r at 1.2 m/s^2 for seconds, randomised seed 98)
+    k_vy_drift = min(k_vy, pf[p + L.P_KVY_DRIFT]) if sf[x + L.X_SIDESLIP] > pf[p + L.P_VY_DRIFT_RATE] else k_vy
     vx, vy, vref, slipping = velocity_observer_step(
         vx, vy, sf[cand], sf[cand + 1], sf[cand + 2], sf[cand + 3], n_w, ax_obs, ay_obs, rr, pf[p + L.P_M],
         pf[p + L.P_LF], pf[p + L.P_L], pf[p + L.P_CAR], dt, pf[p + L.P_KVX], pf[p + L.P_KVX_SLIP],
-        pf[p + L.P_SLIP_TOL], k_vy, pf[p + L.P_VMIN], pf[p + L.P_A_THR], pf[p + L.P_A_TOL])
+        pf[p + L.P_SLIP_TOL], k_vy, pf[p + L.P_VMIN], pf[p + L.P_A_THR], pf[p + L.P_A_TOL],
+        delta if (ok_st and core) else math.nan, g * pf[p + L.P_CALPHA], pf[p + L.P_VYF_TOL], k_vy_drift)
     sf[x + L.X_VX] = vx
     sf[x + L.X_VY] = vy
     if math.isfinite(vref):

@@ -39,6 +39,18 @@ SCALARS = {
                  "limit; 0.3 / 1.0 / 1.5 / 3.0 s: excited VALID share 0.451 / 0.503 / 0.513 / 0.527, slip-angle p95 "
                  "7.6 / 6.6 / 6.0 / 5.6 deg, false highs 19 / 19 / 22 / 18, false lows 18 / 19 / 19 / 27, road row "
                  "false highs 4 / 1 / 1 / 1"),
+    "vy_front_tol_rad": (0.02, 0.0, 1.0, "calibrated (randomised suite, calibration split): with a steering angle the "
+                         "front axle's linear tire bounds v_y as the rear's does - a saturated axle runs at more slip "
+                         "angle than its linear tire, never less, so v_y lies on the slip side of both - beyond this "
+                         "slip-angle difference (the two stiffnesses' uncertainty); 0.02 / 0.01 / 0: slip-angle p95 "
+                         "6.3 / 6.26 / 6.14 deg, false lows 16 / 18 / 18 (without it 6.6 deg, 16; the front bound alone)"),
+    "tau_vy_drift_s": (3.3, 0.01, 100.0, "calibrated (calibration split): v_y's time constant toward the linear-model "
+                       "bound while it lies on the slip side of it and the side-slip rate monitor reads above "
+                       "vy_drift_rate_mps2 - the integration of a_y - v_x r then carries what the linear tires "
+                       "cannot (a gradual spin); 3.3 / 10 s with the monitor at 1.0: slip-angle p95 5.2 / 4.9 deg, "
+                       "false lows 15 / 20"),
+    "vy_drift_rate_mps2": (1.0, 0.0, 20.0, "calibrated (calibration split): see tau_vy_drift_s; 0 / 1.0 / 2.0 m/s^2: "
+                           "false lows 22 / 15 / 16, road row 5 / 1 / 2, slip-angle p95 4.9 / 5.2 / 5.8 deg"),
     "c_alpha_rear_n_per_rad": (80000.0, 1000.0, 1e6, "nominal rear-axle cornering stiffness (single-track vy)"),
     "c_kappa": (20.0, 1.0, 100.0, "nominal longitudinal slip stiffness per unit load, C_kappa/F_z"),
     "c_alpha": (15.0, 1.0, 100.0, "nominal cornering stiffness per unit load, C_alpha/F_z (1/rad)"),

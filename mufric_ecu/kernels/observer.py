@@ -2,7 +2,11 @@
 v_y from a kinematic integration pulled toward the single-track estimate.
 
 The 6-DoF paper integrated accelerations for v_x, v_y and names that as its main error
-source (Sec. V-C); here the wheels anchor v_x and a single-track model anchors v_y.
+source (Sec. V-C); here the wheels anchor v_x and a single-track model anchors v_y. Beyond the paper, the
+anchor is a bound: a tire's force never exceeds its linear tire's at the same slip angle (brush and Magic
+Formula curves are concave), so each axle's linear model, the rear's and, with a steering angle, the front's,
+bounds v_y from the side of less slip, and the axle that saturates is read from the one that does not
+(Grip et al., IEEE CSM 2009, use the same kinematics with a friction-adapted tire; here no friction enters).
 """
 
 import math
@@ -26,11 +30,12 @@ def wheel_vx_cs(omega, R, xc, yc, vy, r, cd, sd):
 
 
 ROLL_AGREE = 0.5  # wheels within this share of slip_tol of each other agree (velocity_observer_step)
+VY_AY_SIDE = 1.0  # m/s^2: below this |a_y| the side of less slip is not told from noise; the bound pulls both ways
 
 
 @njit
 def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, lf, L, c_alpha_r, dt,
-                           k_vx, k_vx_slip, slip_tol, k_vy, v_min, a_thr, a_tol):
+                           k_vx, k_vx_slip, slip_tol, k_vy, v_min, a_thr, a_tol, delta_f, ca_f, tol_f, k_vy_drift):
     """One step. v_fl..v_rr: per-wheel v_x candidates (NaN where the wheel speed is missing),
     n_ok: how many are valid. Returns (v_x, v_y, reference, slipping).
 
@@ -40,6 +45,13 @@ def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, l
     ``slip_tol`` (relative): the wheels are slipping and a_x carries the estimate - unless the car neither
     brakes nor drives and at least two wheels agree within ``ROLL_AGREE`` slip_tol: a common slip of every
     wheel with no force to hold it is the prediction's drift, not the wheels'.
+
+    v_y: dv_y/dt = a_y - v_x r, pulled with gain ``k_vy`` toward the linear-model bound: the rear axle's steady
+    state l_R r - v_x m l_F a_y / (L C_alpha,R); with a front road-wheel angle ``delta_f`` (NaN: none) also the
+    front's v_x (delta_f - a_y / ``ca_f``) - l_F r (``ca_f`` = g c_alpha, the front's a_y per rad of slip angle),
+    widened by ``tol_f`` rad, whichever lies on the side of more slip angle (the smaller for a_y > 0). On the
+    slip side of the bound (more slip than the linear tires: a saturated axle, or drift) the pull is
+    min(k_vy, ``k_vy_drift``): the caller lowers it while the side-slip rate says the body's v_y is changing.
     """
     vx_pred = vx + dt * (ax + vy * r)
     ref = math.nan
@@ -83,8 +95,18 @@ def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, l
     # single-track steady state: rear slip angle carries m lf / L a_y (ISO signs)
     if abs(vx) > v_min:
         vy_model = (L - lf) * r - vx * m * lf * ay / (L * c_alpha_r)
+        if math.isfinite(delta_f) and ca_f > 0.0:
+            vy_f = vx * (delta_f - ay / ca_f) - lf * r
+            tol = tol_f * abs(vx)
+            if ay > 0.0:
+                vy_model = min(vy_model, vy_f + tol)
+            elif ay < 0.0:
+                vy_model = max(vy_model, vy_f - tol)
         vy_pred = vy + dt * (ay - vx * r)
-        vy = vy_pred + min(k_vy, 1.0) * (vy_model - vy_pred)
+        k = k_vy
+        if (ay > VY_AY_SIDE and vy_pred < vy_model) or (ay < -VY_AY_SIDE and vy_pred > vy_model):
+            k = min(k_vy, k_vy_drift)
+        vy = vy_pred + min(k, 1.0) * (vy_model - vy_pred)
     else:
         vy = (L - lf) * r  # kinematic: rear axle without slip
     return vx, vy, ref, slipping

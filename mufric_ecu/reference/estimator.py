@@ -233,10 +233,13 @@ class ReferenceEstimator:
             self.init = True
         # within a slide's window (last cycle's monitor) v_y integrates alone: the single track is wrong there
         slide_obs = self.sideslip > p[L.P_SIDESLIP_MAX] and self.slide_s < p[L.P_SLIDE_WINDOW]
+        k_vy = 0.0 if slide_obs else p[L.P_KVY]
+        # while the body's v_y changes (last cycle's side-slip rate) the slip side of the bound pulls slowly
+        k_drift = min(k_vy, p[L.P_KVY_DRIFT]) if self.sideslip > p[L.P_VY_DRIFT_RATE] else k_vy
         self.vx, self.vy, vref, slipping = K.velocity_observer(
             self.vx, self.vy, cands, ax_o, ay_o, r, p[L.P_M], p[L.P_LF], p[L.P_L], p[L.P_CAR], dt, p[L.P_KVX],
-            p[L.P_KVX_SLIP], p[L.P_SLIP_TOL], 0.0 if slide_obs else p[L.P_KVY], p[L.P_VMIN], p[L.P_A_THR],
-            p[L.P_A_TOL])
+            p[L.P_KVX_SLIP], p[L.P_SLIP_TOL], k_vy, p[L.P_VMIN], p[L.P_A_THR], p[L.P_A_TOL],
+            delta if (ok["st"] and core) else math.nan, g * p[L.P_CALPHA], p[L.P_VYF_TOL], k_drift)
         if math.isfinite(vref):
             self.vdot += p[L.P_KVDOT] * ((vref - self.vref_prev) / dt - self.vdot)
             self.vref_prev = vref

@@ -261,9 +261,11 @@ def mlp_forward(model_flat, n, h1, h2, x, x_margin=math.inf):
 
 
 def velocity_observer(vx, vy, cands, ax, ay, r, m, lf, L, c_alpha_r, dt, k_vx, k_vx_slip, slip_tol, k_vy, v_min,
-                      a_thr, a_tol):
+                      a_thr, a_tol, delta_f, ca_f, tol_f, k_vy_drift):
     """v_x anchored on the wheels (fastest when braking, slowest when driving, else mean), carried
-    by dv_x/dt = a_x + v_y r; v_y pulled toward the single-track steady state."""
+    by dv_x/dt = a_x + v_y r; v_y pulled toward the linear tires' bound: of the rear's and (with a steering angle
+    ``delta_f``) the front's steady state, the one with more slip angle; more slowly (``k_vy_drift``) from the
+    side of more slip still, beyond |a_y| 1 m/s^2."""
     vx_pred = vx + dt * (ax + vy * r)
     ok = [c for c in cands if math.isfinite(c)]
     ref = math.nan
@@ -287,9 +289,13 @@ def velocity_observer(vx, vy, cands, ax, ay, r, m, lf, L, c_alpha_r, dt, k_vx, k
         vx = vx_pred
     lr = L - lf
     if abs(vx) > v_min:
-        vy_model = lr * r - vx * m * lf * ay / (L * c_alpha_r)
+        bounds = [lr * r - vx * m * lf * ay / (L * c_alpha_r)]
+        if math.isfinite(delta_f) and ca_f > 0.0:
+            bounds.append(vx * (delta_f - ay / ca_f) - lf * r + math.copysign(tol_f * abs(vx), ay))
+        vy_model = bounds[0] if ay == 0.0 else (min(bounds) if ay > 0.0 else max(bounds))
         vy_pred = vy + dt * (ay - vx * r)
-        vy = vy_pred + min(k_vy, 1.0) * (vy_model - vy_pred)
+        slip_side = (vy_pred - vy_model) * ay < 0.0 and abs(ay) > 1.0
+        vy = vy_pred + min(min(k_vy, k_vy_drift) if slip_side else k_vy, 1.0) * (vy_model - vy_pred)
     else:
         vy = lr * r
     return vx, vy, ref, slipping

@@ -1,4 +1,5 @@
-"""Velocity observer (kernels/observer.py): v_x carried through wheel slip, against the reference."""
+"""Velocity observer (kernels/observer.py): v_x carried through wheel slip, v_y on the linear tires' bound, against
+the reference."""
 
 import math
 
@@ -12,6 +13,10 @@ DT = 1e-3
 # m, lf, L, c_alpha_r; k_vx (tau 50 ms), k_vx_slip (5 s), slip_tol, k_vy, v_min, a_thr, a_tol
 CAR = (1093.0, 1.16, 2.58, 80000.0)
 GAINS = (DT / 0.05, DT / 5.0, 0.04, DT / 0.3, 2.0, 0.5, 1.0)
+# the front road-wheel angle (NaN: none), the front's a_y per rad of slip angle g c_alpha, the bound's tolerance (rad)
+# and the drift gain (tau 3.3 s)
+CA_F = 9.81 * 15.0
+NO_FRONT = (math.nan, CA_F, 0.02, DT / 0.3)
 
 
 def _abs_stop(slip_of_t, decel=8.0, v0=25.0, n=2500, a_err=0.0):
@@ -21,7 +26,8 @@ def _abs_stop(slip_of_t, decel=8.0, v0=25.0, n=2500, a_err=0.0):
     for k in range(n):
         v = max(v - decel * DT, 0.0)
         w = v * (1.0 + slip_of_t(k * DT))
-        vx, vy, _, _ = velocity_observer_step(vx, vy, w, w, w, w, 4, -decel + a_err, 0.0, 0.0, *CAR, DT, *GAINS)
+        vx, vy, _, _ = velocity_observer_step(vx, vy, w, w, w, w, 4, -decel + a_err, 0.0, 0.0, *CAR, DT, *GAINS,
+                                              *NO_FRONT)
         out.append((v, vx))
     return np.array(out)
 
@@ -54,7 +60,82 @@ def test_matches_reference():
         c[rng.random(4) < 0.05] = math.nan
         n_ok = int(np.sum(np.isfinite(c)))
         ay, r = rng.normal(0, 2.0), rng.normal(0, 0.1)
-        vx, vy, ref, sl = velocity_observer_step(vx, vy, *c, n_ok, ax, ay, r, *CAR, DT, *GAINS)
-        vx_r, vy_r, ref_r, sl_r = velocity_observer(vx_r, vy_r, list(c), ax, ay, r, *CAR, DT, *GAINS)
+        if k % 7 == 0:
+            ay = float(rng.choice([0.0, 1.0, -1.0]))  # on the switches of the bound's side
+        # a steering angle about the kinematic one (the front's bound on either side), missing at times
+        delta = 2.58 * r / max(vx, 1.0) + rng.normal(0, 0.02) if rng.random() > 0.1 else math.nan
+        front = (delta, CA_F, float(rng.choice([0.0, 0.02])), DT / float(rng.choice([0.3, 3.3, 1e9])))
+        vx, vy, ref, sl = velocity_observer_step(vx, vy, *c, n_ok, ax, ay, r, *CAR, DT, *GAINS, *front)
+        vx_r, vy_r, ref_r, sl_r = velocity_observer(vx_r, vy_r, list(c), ax, ay, r, *CAR, DT, *GAINS, *front)
         assert sl == sl_r and vx == pytest.approx(vx_r, rel=1e-12) and vy == pytest.approx(vy_r, rel=1e-12, abs=1e-12)
         assert (math.isnan(ref) and math.isnan(ref_r)) or ref == pytest.approx(ref_r, rel=1e-12)
+
+
+def _steady_turn(alpha_f, alpha_r, front=True, ay=5.0, vx=20.0, n=4000, vy_off=0.0, k_drift=DT / 0.3):
+    """A steady turn at ``ay`` whose axles run at slip angles alpha_f, alpha_r (rad), with the yaw rate v_x r = a_y
+    and the steering angle that go with them; v_y starts ``vy_off`` from the truth. The drift gain is the full one
+    unless given (the caller's choice while the side-slip rate is small, as in a steady turn). Returns (true,
+    estimated) v_y."""
+    _, lf, L, _ = CAR
+    r = ay / vx
+    vy_true = (L - lf) * r - vx * alpha_r
+    delta = alpha_f + (vy_true + lf * r) / vx if front else math.nan
+    vx_e, vy = vx, vy_true + vy_off
+    for _ in range(n):
+        vx_e, vy, _, _ = velocity_observer_step(vx_e, vy, vx, vx, vx, vx, 4, 0.0, ay, r, *CAR, DT, *GAINS,
+                                                delta, CA_F, 0.02, k_drift)
+    return vy_true, vy
+
+
+def _linear(ay):
+    """The linear tires' slip angles (front, rear) at ``ay``: the front's a_y / (g c_alpha), the rear's
+    m l_F a_y / (L C_alpha,R)."""
+    m, lf, L, car = CAR
+    return ay / CA_F, m * lf * ay / (L * car)
+
+
+def test_a_saturated_rear_axle_is_read_from_the_linear_front():
+    """Oversteer: the front at its linear slip angle, the rear 3 deg beyond its linear one. The rear's model alone
+    reads v_y 1 m/s high (3 deg at 20 m/s); with the steering angle the front's bound holds it within its tolerance
+    (0.02 rad, 0.4 m/s); mirrored, a right-hand turn reads the mirror image."""
+    a_f, a_r = _linear(5.0)
+    a_r += math.radians(3.0)
+    vy_true, vy_rear = _steady_turn(a_f, a_r, front=False)
+    assert vy_rear - vy_true > 0.9
+    vy_true, vy = _steady_turn(a_f, a_r)
+    assert abs(vy - vy_true) <= 0.02 * 20.0 + 0.01
+    vy_true_m, vy_m = _steady_turn(-a_f, -a_r, ay=-5.0)
+    assert vy_m == pytest.approx(-vy, abs=1e-9) and vy_true_m == pytest.approx(-vy_true)
+
+
+def test_an_understeering_car_keeps_the_rear_model():
+    """Understeer (the front 3 deg beyond linear, the rear linear): the front's bound lies on the side of less slip
+    and the rear model stands."""
+    a_f, a_r = _linear(5.0)
+    vy_true, vy = _steady_turn(a_f + math.radians(3.0), a_r)
+    assert vy == pytest.approx(vy_true, abs=2e-3)  # the integration's lag behind v_x's own correction
+
+
+@pytest.mark.parametrize("ay", [5.0, -5.0])
+def test_the_slip_side_of_the_bound_pulls_with_the_drift_gain(ay):
+    """v_y 1 m/s on the slip side of the bound (more slip angle than the linear tires: a saturated axle or drift)
+    returns with the drift gain's time constant (3.3 s), from the other side (less slip than any tire at that
+    force) with the full one (0.3 s); within |a_y| 1 m/s^2 both ways with the full one."""
+    s = math.copysign(1.0, ay)
+    a_f, a_r = _linear(ay)
+    a_f += s * math.radians(3.0)  # the rear model is the bound
+    for off, tau in ((-s, 3.3), (s, 0.3)):
+        vy_true, vy = _steady_turn(a_f, a_r, ay=ay, n=300, vy_off=off, k_drift=DT / 3.3)
+        assert (vy - vy_true) / off == pytest.approx(math.exp(-0.3 / tau), rel=0.02), (off, tau)
+    a_f, a_r = _linear(0.8 * s)
+    vy_true, vy = _steady_turn(a_f + s * math.radians(3.0), a_r, ay=0.8 * s, n=300, vy_off=-s, k_drift=DT / 3.3)
+    assert (vy - vy_true) / -s == pytest.approx(math.exp(-0.3 / 0.3), rel=0.02)
+
+
+def test_the_bound_needs_a_finite_steering_angle():
+    """A NaN steering angle (none usable) leaves the rear model alone: the oversteer case reads as without it."""
+    a_f, a_r = _linear(5.0)
+    a_r += math.radians(3.0)
+    vy_true, vy_rear = _steady_turn(a_f, a_r, front=False)
+    _, lf, L, car = CAR
+    assert vy_rear == pytest.approx((L - lf) * 0.25 - 20.0 * _linear(5.0)[1], abs=2e-3)
