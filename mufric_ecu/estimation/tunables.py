@@ -42,8 +42,9 @@ SCALARS = {
     "vy_front_tol_rad": (0.02, 0.0, 1.0, "calibrated (randomised suite, calibration split): with a steering angle the "
                          "front axle's linear tire bounds v_y as the rear's does - a saturated axle runs at more slip "
                          "angle than its linear tire, never less, so v_y lies on the slip side of both - beyond this "
-                         "slip-angle difference (the two stiffnesses' uncertainty); 0.02 / 0.01 / 0: slip-angle p95 "
-                         "6.3 / 6.26 / 6.14 deg, false lows 16 / 18 / 18 (without it 6.6 deg, 16; the front bound alone)"),
+                         "slip-angle difference (the two stiffnesses' uncertainty); the front bound alone, 0.02 / "
+                         "0.01 / 0: slip-angle p95 6.3 / 6.26 / 6.14 deg, false lows 16 / 18 / 18 (without it 6.6 "
+                         "deg, 16)"),
     "tau_vy_drift_s": (3.3, 0.01, 100.0, "calibrated (calibration split): v_y's time constant toward the linear-model "
                        "bound while it lies on the slip side of it and the side-slip rate monitor reads above "
                        "vy_drift_rate_mps2 - the integration of a_y - v_x r then carries what the linear tires "
