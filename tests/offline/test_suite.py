@@ -359,3 +359,23 @@ def test_the_stiffness_oracle_gives_each_run_its_plants_stiffness(monkeypatch):
         assert over["c_alpha_rear_n_per_rad"] == pytest.approx(nominal["c_alpha_rear_n_per_rad"]
                                                                * f["stiffness_y_rear"])
     assert seen[0]["c_kappa"] != seen[1]["c_kappa"]  # per run, not one value
+
+
+def test_the_side_slip_observer_follows_a_car_sliding_out():
+    """Calibration seed 98: a steady turn on 0.58 whose rear (cornering stiffness 0.72 x nominal) lets the car slide
+    out over seconds, a_y - v_x r near -1.2 m/s^2, below the slide monitor. With the linear tires as a bound and the
+    slow pull from its slip side (kernels/observer.py) the median slip-angle error where |a_y| >= 2 m/s^2 is below
+    4.5 deg; switched off (the front's bound out of reach, the drift gain the full one) it is above (6.9 deg
+    measured against 3.1; here it is the drift gain's: both axles pass their peaks, and the front's bound alone
+    leaves it at 3.1 - the kernel tests cover the bound)."""
+    from mufric_ecu.offline.suite import ALPHA_BIN_DEG
+
+    on = run_seed("project", 98)
+    off = run_seed("project", 98, overrides={"vy_front_tol_rad": 1.0, "tau_vy_drift_s": 1.0})
+    for r in (on, off):
+        assert "error" not in r, r.get("error")
+        assert r["kind"] == "steady_cornering"
+        assert np.sum(r["counts"]["alpha_hist"]) > 10_000  # the turn is scored (|a_y| >= 2 m/s^2 for seconds)
+    p50_on = _hist_quantile(on["counts"]["alpha_hist"], ALPHA_BIN_DEG, 0.5)
+    p50_off = _hist_quantile(off["counts"]["alpha_hist"], ALPHA_BIN_DEG, 0.5)
+    assert p50_on < 4.5 < p50_off, (p50_on, p50_off)
