@@ -1,4 +1,4 @@
-/* ported-source-hash: 5018f609c556f0a8 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 29c02dac033055e5 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -904,6 +904,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (!fin(h)) h = hi;
         else if (hi < h) h += p[P_KHI] * (hi - h);
         else h = pmin(hi, h + p[P_HI_RISE]);
+        /* the tire carries more than the bound allows (5 ms utilisation): the bound is contradicted */
+        if (gate_car && sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]) > h) h = p[P_MU_MAX];
         hi_lp[i] = h;
         hi = pmax(h, lo);
         if (fin(mu)) hi = pmax(hi, mu);

@@ -897,6 +897,11 @@ def stage_fusion(t_ns, pf, sf, si, out):
             h += pf[p + L.P_KHI] * (hi - h)
         else:
             h = min(hi, h + pf[p + L.P_HI_RISE])
+        # the tire now (the drop detector's 5 ms utilisation) carries more than the bound says the road has: the
+        # bound is contradicted - the road's grip rose (a low patch left) - and says nothing until the inversion
+        # narrows it again (braking off 0.32 onto 0.97: 87 ms of false low per wheel without, 11 with)
+        if gate_car and mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1]) > h:
+            h = pf[p + L.P_MU_MAX]
         sf[hi_lp + i] = h
         hi = max(h, lo)
         if math.isfinite(mu):

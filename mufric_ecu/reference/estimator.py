@@ -468,6 +468,8 @@ class ReferenceEstimator:
                 h = hi
             else:
                 h = h + p[L.P_KHI] * (hi - h) if hi < h else min(hi, h + p[L.P_HI_RISE])
+            if gate and math.hypot(*self.vf[i]) > h:  # the tire carries more than the bound allows: it is wrong
+                h = p[L.P_MU_MAX]
             self.hi_lp[i] = h
             hi = max(h, lo, mu) if math.isfinite(mu) else max(h, lo)
             if observed:

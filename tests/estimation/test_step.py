@@ -675,3 +675,36 @@ def test_step_matches_reference_at_start_up_refused_windows_relative_steering_an
                  noise=0.02, jitter_ns=200_000, inject=inject)
     assert_matches_reference(Estimator(VEH, timeout_ns=np.full(N_INPUTS, 10 * MS, np.int64), steer_relative=True),
                              runs)
+
+
+def test_an_upper_bound_the_tire_now_exceeds_is_dropped(tmp_path):
+    """Calibration seed 12 of the randomised suite brakes off a 0.32 road onto 0.97 (exact wheel torques): the
+    tires' force rises within 5 ms while the upper bound, from the inversion over the utilisation window, still says
+    0.77. The 5 ms utilisation above the bound contradicts it: it goes to mu_max at once. The bound below the new
+    friction - 0.1 then lasts at most 20 ms on each wheel (about 11 measured; 87 without the rule)."""
+    from mufric_ecu.offline.evaluate import evaluate
+    from mufric_ecu.offline.suite import suite_driven_axle
+    from mufric_ecu.sim.randomize import base_tire, suite_run
+    from mufric_ecu.sim.run import simulate, write_outputs
+
+    vehicle = load_vehicle("bmw_320i")
+    run = suite_run(12, vehicle, base_tire(vehicle), "project")
+    assert run.kind == "friction_step"
+    res = simulate(run.scenario, vehicle, draw=run.draw)
+    profile = load_profile(run.scenario.profile, vehicle)
+    trace = tmp_path / "run.log.gz"
+    write_outputs(res, profile, trace, extra_meta=run.draw.meta())
+    s = evaluate(trace, profile, vehicle, overrides=suite_driven_axle(vehicle))["_series"]
+    t = s["t"]
+    dt = float(np.median(np.diff(t)))
+    rises = 0
+    for w, d in s["wheels"].items():
+        k = int(np.argmax(np.diff(d["truth"]) > 0.5)) + 1  # the rise
+        assert d["truth"][k] - d["truth"][k - 1] > 0.5, w
+        rises += 1
+        after = slice(k, k + int(0.5 / dt))
+        bounded = (d["status"][after] != ST_INVALID) & np.isfinite(d["hi"][after])
+        assert bounded.all(), w
+        low = d["hi"][after] < d["truth"][after] - 0.1
+        assert low.sum() * dt <= 0.020, (w, low.sum() * dt)
+    assert rises == 4
