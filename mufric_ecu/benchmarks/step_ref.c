@@ -1,4 +1,4 @@
-/* ported-source-hash: 29c02dac033055e5 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: eb6880eab8c7bca7 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -161,8 +161,8 @@ static void velocity_observer(double *vx, double *vy, const double *v, int n_ok,
     double nvy;
     if (fabs(nvx) > v_min) {
         double vy_model = (L - lf) * r - nvx * m * lf * ay / (L * car);
-        if (fin(delta_f) && ca_f > 0.0) {  /* the front's linear tire bounds v_y too (kernels/observer.py) */
-            double vy_f = nvx * (delta_f - ay / ca_f) - lf * r, tol = tol_f * fabs(nvx);
+        if (fin(delta_f) && ca_f > 0.0 && nvx > 0.0) {  /* the front's linear tire bounds v_y too */
+            double vy_f = nvx * tan(delta_f - ay / ca_f) - lf * r, tol = tol_f * nvx;
             if (ay > 0.0) vy_model = pmin(vy_model, vy_f + tol);
             else if (ay < 0.0) vy_model = pmax(vy_model, vy_f - tol);
         }
@@ -508,7 +508,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     double k_vy_drift = x[X_SIDESLIP] > p[P_VY_DRIFT_RATE] ? pmin(k_vy, p[P_KVY_DRIFT]) : k_vy;
     velocity_observer(&vx, &vy, cand, n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt, p[P_KVX],
                       p[P_KVX_SLIP], p[P_SLIP_TOL], k_vy, p[P_VMIN], p[P_A_THR], p[P_A_TOL],
-                      (ok_st && core) ? delta : NAN, p[P_G] * p[P_CALPHA], p[P_VYF_TOL], k_vy_drift, &vref, &slipping);
+                      (ok_st && core) ? delta : NAN, p[P_G] * p[P_CALPHA], p[P_VYF_TOL] + steer_unc, k_vy_drift, &vref, &slipping);
     x[X_VX] = vx;
     x[X_VY] = vy;
     if (fin(vref)) {
@@ -905,7 +905,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         else if (hi < h) h += p[P_KHI] * (hi - h);
         else h = pmin(hi, h + p[P_HI_RISE]);
         /* the tire carries more than the bound allows (5 ms utilisation): the bound is contradicted */
-        if (gate_car && sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]) > h) h = p[P_MU_MAX];
+        if (gate_car && aligned && !split &&
+            sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]) > h + p[P_UTIL_MARGIN] + e_att)
+            h = p[P_MU_MAX];
         hi_lp[i] = h;
         hi = pmax(h, lo);
         if (fin(mu)) hi = pmax(hi, mu);

@@ -346,7 +346,7 @@ def stage_velocities(u, pf, sf):
         vx, vy, sf[cand], sf[cand + 1], sf[cand + 2], sf[cand + 3], n_w, ax_obs, ay_obs, rr, pf[p + L.P_M],
         pf[p + L.P_LF], pf[p + L.P_L], pf[p + L.P_CAR], dt, pf[p + L.P_KVX], pf[p + L.P_KVX_SLIP],
         pf[p + L.P_SLIP_TOL], k_vy, pf[p + L.P_VMIN], pf[p + L.P_A_THR], pf[p + L.P_A_TOL],
-        delta if (ok_st and core) else math.nan, g * pf[p + L.P_CALPHA], pf[p + L.P_VYF_TOL], k_vy_drift)
+        delta if (ok_st and core) else math.nan, g * pf[p + L.P_CALPHA], pf[p + L.P_VYF_TOL] + steer_unc, k_vy_drift)
     sf[x + L.X_VX] = vx
     sf[x + L.X_VY] = vy
     if math.isfinite(vref):
@@ -900,7 +900,8 @@ def stage_fusion(t_ns, pf, sf, si, out):
         # the tire now (the drop detector's 5 ms utilisation) carries more than the bound says the road has: the
         # bound is contradicted - the road's grip rose (a low patch left) - and says nothing until the inversion
         # narrows it again (braking off 0.32 onto 0.97: 87 ms of false low per wheel without, 11 with)
-        if gate_car and mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1]) > h:
+        u5 = mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1])
+        if gate_car and aligned and not split and u5 > h + pf[p + L.P_UTIL_MARGIN] + e_att:
             h = pf[p + L.P_MU_MAX]
         sf[hi_lp + i] = h
         hi = max(h, lo)

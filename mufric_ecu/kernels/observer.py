@@ -5,8 +5,10 @@ The 6-DoF paper integrated accelerations for v_x, v_y and names that as its main
 source (Sec. V-C); here the wheels anchor v_x and a single-track model anchors v_y. Beyond the paper, the
 anchor is a bound: a tire's force never exceeds its linear tire's at the same slip angle (brush and Magic
 Formula curves are concave), so each axle's linear model, the rear's and, with a steering angle, the front's,
-bounds v_y from the side of less slip, and the axle that saturates is read from the one that does not
-(Grip et al., IEEE CSM 2009, use the same kinematics with a friction-adapted tire; here no friction enters).
+bounds v_y from the side of less slip where the nominal stiffness is at least the tire's, and the axle that
+saturates is read from the one that does not (Grip et al., IEEE CSM 2009, use the same kinematics with a
+friction-adapted tire; here no friction enters). With nominal values softer than the tire's it is an anchor on
+the slip side of the truth, as the rear model alone was.
 """
 
 import math
@@ -47,9 +49,11 @@ def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, l
     wheel with no force to hold it is the prediction's drift, not the wheels'.
 
     v_y: dv_y/dt = a_y - v_x r, pulled with gain ``k_vy`` toward the linear-model bound: the rear axle's steady
-    state l_R r - v_x m l_F a_y / (L C_alpha,R); with a front road-wheel angle ``delta_f`` (NaN: none) also the
-    front's v_x (delta_f - a_y / ``ca_f``) - l_F r (``ca_f`` = g c_alpha, the front's a_y per rad of slip angle),
-    widened by ``tol_f`` rad, whichever lies on the side of more slip angle (the smaller for a_y > 0). On the
+    state l_R r - v_x m l_F a_y / (L C_alpha,R); with a front road-wheel angle ``delta_f`` (NaN: none) and v_x > 0
+    also the front's v_x tan(delta_f - a_y / ``ca_f``) - l_F r (``ca_f`` = g c_alpha, the front's a_y per rad of
+    slip angle), widened by ``tol_f`` rad, whichever lies on the side of more slip angle (the smaller for a_y > 0).
+    A bound only where the nominal stiffnesses are at least the tire's; softer nominal values put it on the slip
+    side of the truth, as the rear model alone did. On the
     slip side of the bound (more slip than the linear tires: a saturated axle, or drift) the pull is
     min(k_vy, ``k_vy_drift``): the caller lowers it while the side-slip rate says the body's v_y is changing.
     """
@@ -95,9 +99,9 @@ def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, l
     # single-track steady state: rear slip angle carries m lf / L a_y (ISO signs)
     if abs(vx) > v_min:
         vy_model = (L - lf) * r - vx * m * lf * ay / (L * c_alpha_r)
-        if math.isfinite(delta_f) and ca_f > 0.0:
-            vy_f = vx * (delta_f - ay / ca_f) - lf * r
-            tol = tol_f * abs(vx)
+        if math.isfinite(delta_f) and ca_f > 0.0 and vx > 0.0:
+            vy_f = vx * math.tan(delta_f - ay / ca_f) - lf * r  # slip_compute's alpha_f solved for v_y
+            tol = tol_f * vx
             if ay > 0.0:
                 vy_model = min(vy_model, vy_f + tol)
             elif ay < 0.0:

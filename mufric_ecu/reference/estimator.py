@@ -239,7 +239,7 @@ class ReferenceEstimator:
         self.vx, self.vy, vref, slipping = K.velocity_observer(
             self.vx, self.vy, cands, ax_o, ay_o, r, p[L.P_M], p[L.P_LF], p[L.P_L], p[L.P_CAR], dt, p[L.P_KVX],
             p[L.P_KVX_SLIP], p[L.P_SLIP_TOL], k_vy, p[L.P_VMIN], p[L.P_A_THR], p[L.P_A_TOL],
-            delta if (ok["st"] and core) else math.nan, g * p[L.P_CALPHA], p[L.P_VYF_TOL], k_drift)
+            delta if (ok["st"] and core) else math.nan, g * p[L.P_CALPHA], p[L.P_VYF_TOL] + steer_unc, k_drift)
         if math.isfinite(vref):
             self.vdot += p[L.P_KVDOT] * ((vref - self.vref_prev) / dt - self.vdot)
             self.vref_prev = vref
@@ -468,7 +468,8 @@ class ReferenceEstimator:
                 h = hi
             else:
                 h = h + p[L.P_KHI] * (hi - h) if hi < h else min(hi, h + p[L.P_HI_RISE])
-            if gate and math.hypot(*self.vf[i]) > h:  # the tire carries more than the bound allows: it is wrong
+            # the tire carries more than the bound allows: it is wrong (gravity known, not a split's shared force)
+            if gate and aligned and not split and math.hypot(*self.vf[i]) > h + p[L.P_UTIL_MARGIN] + e_att:
                 h = p[L.P_MU_MAX]
             self.hi_lp[i] = h
             hi = max(h, lo, mu) if math.isfinite(mu) else max(h, lo)

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
+from ..kernels.observer import VY_AY_SIDE
 
 # --- filters ---------------------------------------------------------------------------------------
 
@@ -290,11 +291,11 @@ def velocity_observer(vx, vy, cands, ax, ay, r, m, lf, L, c_alpha_r, dt, k_vx, k
     lr = L - lf
     if abs(vx) > v_min:
         bounds = [lr * r - vx * m * lf * ay / (L * c_alpha_r)]
-        if math.isfinite(delta_f) and ca_f > 0.0:
-            bounds.append(vx * (delta_f - ay / ca_f) - lf * r + math.copysign(tol_f * abs(vx), ay))
+        if math.isfinite(delta_f) and ca_f > 0.0 and vx > 0.0:
+            bounds.append(vx * math.tan(delta_f - ay / ca_f) - lf * r + math.copysign(tol_f * vx, ay))
         vy_model = bounds[0] if ay == 0.0 else (min(bounds) if ay > 0.0 else max(bounds))
         vy_pred = vy + dt * (ay - vx * r)
-        slip_side = (vy_pred - vy_model) * ay < 0.0 and abs(ay) > 1.0
+        slip_side = (vy_pred - vy_model) * ay < 0.0 and abs(ay) > VY_AY_SIDE
         vy = vy_pred + min(min(k_vy, k_vy_drift) if slip_side else k_vy, 1.0) * (vy_model - vy_pred)
     else:
         vy = lr * r

@@ -132,10 +132,20 @@ def test_the_slip_side_of_the_bound_pulls_with_the_drift_gain(ay):
     assert (vy - vy_true) / -s == pytest.approx(math.exp(-0.3 / 0.3), rel=0.02)
 
 
-def test_the_bound_needs_a_finite_steering_angle():
-    """A NaN steering angle (none usable) leaves the rear model alone: the oversteer case reads as without it."""
-    a_f, a_r = _linear(5.0)
-    a_r += math.radians(3.0)
-    vy_true, vy_rear = _steady_turn(a_f, a_r, front=False)
-    _, lf, L, car = CAR
-    assert vy_rear == pytest.approx((L - lf) * 0.25 - 20.0 * _linear(5.0)[1], abs=2e-3)
+def _one_step(vx, vy, ay, r, delta):
+    w = abs(vx)
+    return velocity_observer_step(vx, vy, w, w, w, w, 4, 0.0, ay, r, *CAR, DT, *GAINS, delta, CA_F, 0.02, DT / 3.3)
+
+
+@pytest.mark.parametrize("delta", [math.inf, -math.inf, 0.0])
+def test_the_front_bound_needs_a_finite_angle_and_forward_motion(delta):
+    """An infinite steering angle is no angle (the rear model alone, as with NaN); reversing, the front's bound is
+    not used at all (its slip-angle relation is the forward one): the step is the one without an angle."""
+    vy0 = -1.0
+    for vx, ay, r in ((20.0, 5.0, 0.25), (-10.0, 3.0, -0.3)):
+        with_angle = _one_step(vx, vy0, ay, r, delta)
+        without = _one_step(vx, vy0, ay, r, math.nan)
+        if math.isfinite(delta) and vx > 0.0:
+            assert with_angle[1] != without[1]  # forward with an angle the front's bound does act
+        else:
+            assert with_angle == without
