@@ -263,7 +263,7 @@ def run_seed(plant: str, seed: int, vehicle_name: str = "bmw_320i", trace_dir: s
 
 
 PLANT_DRIVEN_AXLE = {"fwd": "front", "rwd": "rear", "awd": "all"}  # sim/params.py DRIVETRAINS -> driven_axle
-# an overrides key, not a tunable: each run's estimator gets its drawn plant's true relative stiffness (eval
+# an overrides key, not a tunable: each run's estimator gets its drawn plant's true small-slip stiffness (eval
 # --stiffness-oracle; the ceiling of tire identification, docs/generalisation.md)
 STIFFNESS_ORACLE = "stiffness_oracle"
 
@@ -276,14 +276,15 @@ def suite_driven_axle(vehicle) -> dict:
     return {"driven_axle": float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])}
 
 
-def _stiffness_oracle(vehicle, factors: dict) -> dict:
-    from ..estimation.tunables import estimator_config
+def _stiffness_oracle(vehicle, draw) -> dict:
+    """The plant's own small-slip stiffness as the estimator's nominal values: the drawn tires' p_kx1 and |p_ky1| (per
+    unit load, at lambda_mu = 1) averaged over the wheels for c_kappa and c_alpha, and the rear axle's as the
+    N/rad that make the v_y model's rear slip angle the plant's, a_y / (g k_y,R), with the vehicle file's mass."""
+    from ..config.units import G0
 
-    e = estimator_config(vehicle).values
-    fx = 0.5 * (factors["stiffness_x_front"] + factors["stiffness_x_rear"])
-    fy = 0.5 * (factors["stiffness_y_front"] + factors["stiffness_y_rear"])
-    return {"c_kappa": e["c_kappa"] * fx, "c_alpha": e["c_alpha"] * fy,
-            "c_alpha_rear_n_per_rad": e["c_alpha_rear_n_per_rad"] * factors["stiffness_y_rear"]}
+    kx, ky = draw.stiffness()
+    c_ar = vehicle.mass_kg * G0 * vehicle.lf_m / vehicle.wheelbase_m * 0.5 * (ky[2] + ky[3])
+    return {"c_kappa": float(np.mean(kx)), "c_alpha": float(np.mean(ky)), "c_alpha_rear_n_per_rad": float(c_ar)}
 
 
 def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
@@ -307,7 +308,7 @@ def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
     # plant's, unless the vehicle file or the caller's overrides already say
     est_over = dict(overrides or {})
     if est_over.pop(STIFFNESS_ORACLE, 0.0):
-        est_over.update(_stiffness_oracle(vehicle, run.draw.factors))
+        est_over.update(_stiffness_oracle(vehicle, run.draw))
     if "driven_axle" not in est_over:
         est_over.update(suite_driven_axle(vehicle))
     with tempfile.TemporaryDirectory() as tmp:

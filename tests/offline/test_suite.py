@@ -328,10 +328,10 @@ def test_the_suite_declares_the_plants_drivetrain_unless_the_car_or_the_caller_d
 
 
 def test_the_stiffness_oracle_gives_each_run_its_plants_stiffness(monkeypatch):
-    """eval --stiffness-oracle: the estimator of each run gets the drawn axle factors times the vehicle file's nominal
-    values (docs/generalisation.md measures what perfect tire identification would give with it)."""
+    """eval --stiffness-oracle: the estimator of each run gets its drawn plant's small-slip stiffness (the drawn
+    tires' p_kx1, |p_ky1| per unit load; the rear axle's in N/rad at the vehicle file's static rear load), not the
+    estimator's nominal values scaled (docs/generalisation.md measures what perfect tire identification would give)."""
     from mufric_ecu.config.vehicle import load_vehicle
-    from mufric_ecu.estimation.tunables import estimator_config
     from mufric_ecu.offline import evaluate as ev
     from mufric_ecu.offline import suite as su
     from mufric_ecu.sim.randomize import suite_run
@@ -348,16 +348,17 @@ def test_the_stiffness_oracle_gives_each_run_its_plants_stiffness(monkeypatch):
         r = su.run_seed("project", seed, overrides={su.STIFFNESS_ORACLE: 1.0, "nn_weight": 0.0})
         assert "stop after the call" in r["error"]
     v = load_vehicle("bmw_320i")
-    nominal = estimator_config(v).values
     for seed, over in zip((7, 8), seen, strict=True):
-        f = suite_run(seed, v, BMW_320I_TIRE).draw.factors
+        d = suite_run(seed, v, BMW_320I_TIRE).draw
         assert su.STIFFNESS_ORACLE not in over and over["nn_weight"] == 0.0
-        fx = (f["stiffness_x_front"] + f["stiffness_x_rear"]) / 2
-        fy = (f["stiffness_y_front"] + f["stiffness_y_rear"]) / 2
-        assert over["c_kappa"] == pytest.approx(nominal["c_kappa"] * fx)
-        assert over["c_alpha"] == pytest.approx(nominal["c_alpha"] * fy)
-        assert over["c_alpha_rear_n_per_rad"] == pytest.approx(nominal["c_alpha_rear_n_per_rad"]
-                                                               * f["stiffness_y_rear"])
+        kx = [d.tire_front["p_kx1"]] * 2 + [d.tire_rear["p_kx1"]] * 2
+        ky = [abs(d.tire_front["p_ky1"])] * 2 + [abs(d.tire_rear["p_ky1"])] * 2
+        assert over["c_kappa"] == pytest.approx(np.mean(kx))
+        assert over["c_alpha"] == pytest.approx(np.mean(ky))
+        # the v_y model's rear slip angle m l_F a_y / (L C_r) is then a_y / (g |p_ky1,R|), the plant's linear tire's
+        assert v.mass_kg * v.lf_m / (v.wheelbase_m * over["c_alpha_rear_n_per_rad"]) == pytest.approx(
+            1.0 / (9.80665 * ky[2]))
+        assert 10.0 < over["c_alpha"] < 40.0  # the plant's scale (21.9 x 0.6-1.6), not the nominal 15's
     assert seen[0]["c_kappa"] != seen[1]["c_kappa"]  # per run, not one value
 
 
