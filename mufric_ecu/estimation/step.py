@@ -899,7 +899,7 @@ def stage_fusion(t_ns, pf, sf, si, out):
             h = min(hi, h + pf[p + L.P_HI_RISE])
         # the tire now (the drop detector's 5 ms utilisation) carries more than the bound says the road has: the
         # bound is contradicted - the road's grip rose (a low patch left) - and says nothing until the inversion
-        # narrows it again (braking off 0.32 onto 0.97: 87 ms of false low per wheel without, 11 with)
+        # narrows it again (braking off 0.32 onto 0.97: 87 ms of false low per wheel without, 15 with)
         u5 = mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1])
         if gate_car and aligned and not split and u5 > h + pf[p + L.P_UTIL_MARGIN] + e_att:
             h = pf[p + L.P_MU_MAX]

@@ -681,7 +681,7 @@ def test_an_upper_bound_the_tire_now_exceeds_is_dropped(tmp_path):
     """Calibration seed 12 of the randomised suite brakes off a 0.32 road onto 0.97 (exact wheel torques): the
     tires' force rises within 5 ms while the upper bound, from the inversion over the utilisation window, still says
     0.77. The 5 ms utilisation above the bound contradicts it: it goes to mu_max at once. The bound below the new
-    friction - 0.1 then lasts at most 20 ms on each wheel (about 11 measured; 87 without the rule)."""
+    friction - 0.1 then lasts at most 20 ms on each wheel (about 15 measured; 87 without the rule)."""
     from mufric_ecu.offline.evaluate import evaluate
     from mufric_ecu.offline.suite import suite_driven_axle
     from mufric_ecu.sim.randomize import base_tire, suite_run
