@@ -1,4 +1,4 @@
-/* ported-source-hash: eb6880eab8c7bca7 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: f23d0a724c5e3207 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.

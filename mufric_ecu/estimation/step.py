@@ -842,8 +842,8 @@ def stage_fusion(t_ns, pf, sf, si, out):
             eps = 0.0
             lin = 0.0
         # the peak this excited episode passed: past it the inversion reads the sliding friction (peak_track)
-        pk_lp, pk, pk_s = peak_track(sf[pkb + 3 * i], sf[pkb + 3 * i + 1], sf[pkb + 3 * i + 2],
-                                     mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1]),
+        u5 = mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1])  # the drop detector's 5 ms utilisation
+        pk_lp, pk, pk_s = peak_track(sf[pkb + 3 * i], sf[pkb + 3 * i + 1], sf[pkb + 3 * i + 2], u5,
                                      sf[sc + L.S_LNOW + i], pf[p + L.P_PEAK_K], pf[p + L.P_PEAK_FALL],
                                      sf[exc_s + i] > 0.0 and aligned, sf[sc + L.S_RST + i] != 0.0)
         sf[pkb + 3 * i] = pk_lp
@@ -897,10 +897,9 @@ def stage_fusion(t_ns, pf, sf, si, out):
             h += pf[p + L.P_KHI] * (hi - h)
         else:
             h = min(hi, h + pf[p + L.P_HI_RISE])
-        # the tire now (the drop detector's 5 ms utilisation) carries more than the bound says the road has: the
-        # bound is contradicted - the road's grip rose (a low patch left) - and says nothing until the inversion
-        # narrows it again (braking off 0.32 onto 0.97: 87 ms of false low per wheel without, 15 with)
-        u5 = mu_resultant(sf[L.SF_UVF + 3 * i], sf[L.SF_UVF + 3 * i + 1])
+        # the tire now (u5) carries more than the bound says the road has: the bound is contradicted - the road's
+        # grip rose (a low patch left) - and says nothing until the inversion narrows it again (braking off 0.32
+        # onto 0.97: 87 ms of false low per wheel without, 15 with)
         if gate_car and aligned and not split and u5 > h + pf[p + L.P_UTIL_MARGIN] + e_att:
             h = pf[p + L.P_MU_MAX]
         sf[hi_lp + i] = h

@@ -40,8 +40,9 @@ SCALARS = {
                  "7.6 / 6.6 / 6.0 / 5.6 deg, false highs 19 / 19 / 22 / 18, false lows 18 / 19 / 19 / 27, road row "
                  "false highs 4 / 1 / 1 / 1"),
     "vy_front_tol_rad": (0.02, 0.0, 1.0, "calibrated (randomised suite, calibration split): with a steering angle the "
-                         "front axle's linear tire bounds v_y as the rear's does - a saturated axle runs at more slip "
-                         "angle than its linear tire, never less, so v_y lies on the slip side of both - beyond this "
+                         "front axle's linear tire bounds v_y as the rear's does (a saturated axle runs at more slip "
+                         "angle than its linear tire, so with nominal stiffness at least the tire's v_y lies on the "
+                         "slip side of both; softer nominal values make it an anchor) - beyond this "
                          "slip-angle difference (the two stiffnesses' uncertainty); the front bound alone, 0.02 / "
                          "0.01 / 0: slip-angle p95 6.3 / 6.26 / 6.14 deg, false lows 16 / 18 / 18 (without it 6.6 "
                          "deg, 16)"),

@@ -53,9 +53,9 @@ def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, l
     also the front's v_x tan(delta_f - a_y / ``ca_f``) - l_F r (``ca_f`` = g c_alpha, the front's a_y per rad of
     slip angle), widened by ``tol_f`` rad, whichever lies on the side of more slip angle (the smaller for a_y > 0).
     A bound only where the nominal stiffnesses are at least the tire's; softer nominal values put it on the slip
-    side of the truth, as the rear model alone did. On the
-    slip side of the bound (more slip than the linear tires: a saturated axle, or drift) the pull is
-    min(k_vy, ``k_vy_drift``): the caller lowers it while the side-slip rate says the body's v_y is changing.
+    side of the truth, as the rear model alone did. On the slip side of the bound (more slip than the linear
+    tires: a saturated axle, or drift) the pull is min(k_vy, ``k_vy_drift``): the caller lowers it while the
+    side-slip rate says the body's v_y is changing.
     """
     vx_pred = vx + dt * (ax + vy * r)
     ref = math.nan
