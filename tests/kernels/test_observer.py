@@ -132,6 +132,21 @@ def test_the_slip_side_of_the_bound_pulls_with_the_drift_gain(ay):
     assert (vy - vy_true) / -s == pytest.approx(math.exp(-0.3 / 0.3), rel=0.02)
 
 
+@pytest.mark.parametrize("ay", [5.0, -5.0])
+def test_tires_stiffer_than_nominal_read_the_nominal_slip(ay):
+    """The bound's limit (docs/estimator.md): on tires 1.5 x stiffer than the nominal values both axles run at 2/3
+    of their nominal linear slip angles, so the nominal models lie on the slip side of the truth - no bound there.
+    The rear model is the anchor (the front's, widened by its 0.02 rad tolerance, implies less slip), and v_y
+    settles on it: off the truth by v_x times the rear's slip-angle difference (0.2 m/s at 5 m/s^2, 20 m/s), in the
+    direction of more slip."""
+    a_f, a_r = _linear(ay)
+    vy_true, vy = _steady_turn(a_f / 1.5, a_r / 1.5, ay=ay)
+    # v_y = l_R r - v_x alpha_r: the nominal rear slip angle in place of the true one
+    expected = -20.0 * (a_r - a_r / 1.5)
+    assert abs(expected) > 0.15
+    assert vy - vy_true == pytest.approx(expected, abs=0.01)
+
+
 def _one_step(vx, vy, ay, r, delta):
     w = abs(vx)
     return velocity_observer_step(vx, vy, w, w, w, w, 4, 0.0, ay, r, *CAR, DT, *GAINS, delta, CA_F, 0.02, DT / 3.3)
