@@ -1,4 +1,4 @@
-/* ported-source-hash: f23d0a724c5e3207 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 4ec845255ce4999c (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -565,7 +565,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double xc = p[P_XC + i], yc = p[P_YC + i];
         double azc = azk + yc * pd - xc * qd, axc, ayc;
         if (p[P_CORIOLIS] != 0.0) { axc = axk - yc * rd + vy * rr; ayc = ayk + xc * rd - vx * rr; }
-        else { axc = axk - yc * rd - rr * rr * xc; ayc = ayk + xc * rd - rr * rr * yc; }
+        else { axc = axk - yc * rd; ayc = ayk + xc * rd; }  /* no tire carries the centripetal -r^2 (x_c, y_c) */
         sc[S_AXC + i] = axc;
         sc[S_AYC + i] = ayc;
         sc[S_AZE + i] = azc + p[P_ETAX + i] * axk + p[P_ETAY + i] * ayk;

@@ -89,10 +89,11 @@ SCALARS = {
     "sideslip_rate_max_mps2": (3.0, 0.5, 20.0, "|a_y - v_x r| (side-slip rate) above this: the car slides, the "
                                "single-track v_y and the attitude reference fail (slide_window_s; normal driving "
                                "stays below 1.9 on the verification fixtures, slides reach 6-15)"),
-    "slide_yaw_rate_max_radps": (0.5, 0.0, 5.0, "in a slide friction stays observable below this yaw rate: the "
-                                 "corner-mass split of (9) credits each tire with m_i r^2 x_i the body's rotation "
-                                 "needs, at 0.5 rad/s at most 0.04 of its load (util_margin 0.05); 0 stops it in "
-                                 "every slide"),
+    "slide_yaw_rate_max_radps": (0.5, 0.0, 5.0, "calibrated: in a slide friction stays observable below this yaw "
+                                 "rate (0 stops it in every slide). Beyond, the axle's lateral force shared by load "
+                                 "credits the low side of a split road (randomised calibration seed 134, a split "
+                                 "stop sliding out: 0.36 on 0.185); 0.5 / 0.7 / 1.0 rad/s gave false highs 4 / 8 / "
+                                 "8 and VALID shares 0.501 / 0.509 / 0.513"),
     "slide_window_s": (2.0, 0.0, 30.0, "in a slide v_y integrates a_y - v_x r: observable for this long (an a_y error "
                        "of 0.2 m/s^2 is 0.4 m/s of v_y, 0.02 rad of slip angle at 20 m/s, alpha_dead_rad)"),
     "tau_sideslip_s": (1.0, 0.01, 100.0, "side-slip rate monitor: peak hold decaying with this time constant"),

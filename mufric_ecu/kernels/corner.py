@@ -9,20 +9,23 @@ from ..jit import njit
 
 @njit
 def corner_accel(ax, ay, az, pd, qd, rd, r, vx, vy, xc, yc, coriolis_paper):
-    """(alpha_x, alpha_y, alpha_z) at the sprung mass over a corner at (xc, yc) from the centre.
+    """(alpha_x, alpha_y, alpha_z) at the sprung mass over a corner at (xc, yc) from the centre: the acceleration
+    whose product with the corner's mass (9) is that corner's tire force.
 
     (2): alpha_z = z'' + y_c phi'' - x_c theta''  (FL: z'' - l_F theta'' + l_W/2 phi'').
-    (3): alpha_x = x'' - y_c psi'',  alpha_y = y'' + x_c psi''.
-    An accelerometer measures inertial acceleration: the rigid-body centripetal terms
-    -r^2 (x_c, y_c) complete the corner's inertial acceleration. With ``coriolis_paper`` the
-    printed velocity x yaw-rate terms of (3) are used instead (x'' + y' psi', y'' - x' psi'):
-    they belong to an input that is the derivative of body-frame velocity, and on IMU input
-    they would cancel the centripetal part of a_y (steady cornering would read mu_y = 0).
+    (3): alpha_x = x'' - y_c psi'',  alpha_y = y'' + x_c psi'', with x'', y'' the IMU's inertial acceleration.
+    The corner's own inertial acceleration has the rigid body's centripetal part -r^2 (x_c, y_c) as well, but no
+    tire carries it: the body's structure does (it sums to zero over the corners), and credited to the tires it read
+    0.036 of the load at 0.5 rad/s and 0.14 at 1 rad/s (the fronts braking, the rears driving; randomised
+    calibration split: false highs 6 -> 4 without it). With ``coriolis_paper`` the printed velocity x yaw-rate
+    terms of (3) are used (x'' + y' psi', y'' - x' psi'): they belong to an input that is the derivative of
+    body-frame velocity, and on IMU input they would cancel a_y's centripetal part (steady cornering would read
+    mu_y = 0).
     """
     azc = az + yc * pd - xc * qd
     if coriolis_paper:
         return ax - yc * rd + vy * r, ay + xc * rd - vx * r, azc
-    return ax - yc * rd - r * r * xc, ay + xc * rd - r * r * yc, azc
+    return ax - yc * rd, ay + xc * rd, azc
 
 
 @njit

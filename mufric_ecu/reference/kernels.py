@@ -139,7 +139,7 @@ def corner_accel(a, wd, r, v, xc, yc, coriolis_paper):
     az_c = az + yc * pd - xc * qd
     if coriolis_paper:
         return ax - yc * rd + v[1] * r, ay + xc * rd - v[0] * r, az_c
-    return ax - yc * rd - r * r * xc, ay + xc * rd - r * r * yc, az_c
+    return ax - yc * rd, ay + xc * rd, az_c  # the body's centripetal part is no tire's (kernels/corner.py)
 
 
 def load_transfer(ax, ay, m, h, L, lw, enabled):

@@ -49,9 +49,11 @@ def test_corner_accel_rigid_body():
     lf, tw2 = 1.2, 0.75
     ax, ay, az = corner_accel(0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, lf, tw2, False)
     assert (ax, ay) == pytest.approx((-2.0 * tw2, 2.0 * lf))
-    # steady yaw rate 0.5: centripetal acceleration toward the centre
-    ax, ay, _ = corner_accel(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, lf, tw2, False)
-    assert (ax, ay) == pytest.approx((-0.25 * lf, -0.25 * tw2))
+    # a steady yaw rate (0.5, and a spin's 2 rad/s) gives the corner a centripetal acceleration its tire does not
+    # carry: the tire's share stays the body's acceleration
+    for r in (0.5, 2.0):
+        ax, ay, _ = corner_accel(1.0, 3.0, 0.0, 0.0, 0.0, 0.0, r, 0.0, 0.0, lf, tw2, False)
+        assert (ax, ay) == pytest.approx((1.0, 3.0))
     # (2): pitch acceleration (nose down positive) lowers the front, roll (left up) lifts the left
     assert corner_accel(0, 0, 0, 0.0, 1.0, 0, 0, 0, 0, lf, tw2, False)[2] == pytest.approx(-lf)
     assert corner_accel(0, 0, 0, 1.0, 0.0, 0, 0, 0, 0, lf, tw2, False)[2] == pytest.approx(tw2)
