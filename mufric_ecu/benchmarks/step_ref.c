@@ -1,4 +1,4 @@
-/* ported-source-hash: 4ec845255ce4999c (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: c8100b030afdce9e (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -879,7 +879,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             }
         }
         double mu_a = o[O_MU_A];
-        if (p[P_PEAK] != 0.0 && fin(sf[SF_PEAK + 3 * i + 1]) && fin(mu_a)) mu_a = pmax(mu_a, sf[SF_PEAK + 3 * i + 1]);
+        /* of a force shared by load only (not a wheel's own, from its torque) */
+        if (p[P_PEAK] != 0.0 && fin(sf[SF_PEAK + 3 * i + 1]) && fin(mu_a) && !(n_tq > 0 && sc[S_TQON + i] != 0.0))
+            mu_a = pmax(mu_a, sf[SF_PEAK + 3 * i + 1]);
         /* split friction across the axle: this wheel slips far more than its partner */
         int shared = n_tq > 0 && sc[S_TQON + i] != 0.0 && sc[S_TQON + (i ^ 1)] != 0.0;
         if (shared && fabs(out[i * N_OUT + O_UY]) > p[P_TQ_LAT] * fabs(out[i * N_OUT + O_UX])) shared = 0;

@@ -850,7 +850,10 @@ def stage_fusion(t_ns, pf, sf, si, out):
         sf[pkb + 3 * i + 1] = pk
         sf[pkb + 3 * i + 2] = pk_s
         mu_a = out[i, L.O_MU_A]
-        if pf[p + L.P_PEAK] != 0.0 and math.isfinite(pk) and math.isfinite(mu_a):
+        # only of a force shared by load: a wheel's own force from its torque has the differentiated wheel speed in
+        # it, whose 5 ms maximum over-reads (a split road's low side read 0.1 high)
+        own_force = n_tq > 0 and sf[sc + L.S_TQON + i] != 0.0
+        if pf[p + L.P_PEAK] != 0.0 and math.isfinite(pk) and math.isfinite(mu_a) and not own_force:
             mu_a = max(mu_a, pk)
         # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
         # that slips much more per utilisation than its partner is credited with more than it gives

@@ -161,13 +161,15 @@ SCALARS = {
                      "reads saturated while the force is gone - or its utilisation (5 ms) above the window's times "
                      "this plus util_margin - a steering reversal: the utilisation lags through zero while the slip "
                      "angle has built up; either inversion reads a low friction (demo_drive)"),
-    "peak_estimate": (0.0, 0.0, 1.0, "1: an excited wheel's estimate is at least the peak utilisation it passed on "
-                      "the rising branch of its slip sweep in its excited episode (kernels/fusion.py peak_track: past "
-                      "the force peak the inversion reads the sliding friction); the lower bound stays the "
-                      "utilisation. Off (0) by default: on the randomised calibration split it took the VALID p95 "
-                      "error 0.368 -> 0.336 but the false highs 19 -> 78 (the corners' 5 ms utilisation over-reads "
-                      "the road by 0.2-0.3 for up to a second in a bend after a low patch, and on a split road's low "
-                      "side with exact torques); the per-corner utilisation must be trusted first"),
+    "peak_estimate": (1.0, 0.0, 1.0, "calibrated: 1: an excited wheel's estimate is at least the peak utilisation "
+                      "it passed on the rising branch of its slip sweep in its excited episode (kernels/fusion.py "
+                      "peak_track: past the force peak the inversion reads the sliding friction), where its force is "
+                      "shared by load, not its own from the wheel torque; the lower bound stays the utilisation. "
+                      "Randomised calibration split, against 0: VALID p95 error 0.335 -> 0.328 (braking 0.214 -> "
+                      "0.17, seed 112's rear wheels 0.42 -> 0.11), false highs 4 -> 4. Without the torque gate false "
+                      "highs 4 -> 12 (seeds 46 and 62, a split road's low side, and bends with torques, seeds 85 and "
+                      "123: the 5 ms force from a differentiated wheel speed over-reads; a gate on the lateral share "
+                      "as well changed nothing)"),
     "torque_lateral_ratio": (0.6, 0.0, 1e6, "calibrated (randomised suite, calibration split): the wheel torques tell "
                              "an axle's wheels apart longitudinally, not laterally (its lateral force stays shared by "
                              "load): a torque-shared wheel whose lateral utilisation is above this times its "
@@ -193,7 +195,9 @@ SCALARS = {
     "tire_change_rel": (0.2, 0.05, 1.0, "a tire change: the short estimate of an axle's stiffness this share (and 4 "
                         "standard deviations) away from the learned one for 2 s; the learned one restarts from it "
                         "and fault bit 13 is reported"),
-    "tau_peak_s": (0.02, 0.001, 1.0, "peak_track: low-pass of the utilisation whose maximum is the peak passed"),
+    "tau_peak_s": (0.1, 0.001, 1.0, "calibrated: peak_track: low-pass of the utilisation whose maximum is the peak "
+                   "passed (calibration split with both gates: 0.02 / 0.05 / 0.1 s gave false highs 6 / 4 / 4, p95 "
+                   "error 0.329 / 0.329 / 0.330; the maximum of a noisier one reads the noise)"),
     "peak_fall_per_s": (0.5, 0.0, 100.0, "peak_track: the peak passed falls at most this fast (1/s) toward a lower "
                         "one"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),

@@ -434,7 +434,9 @@ class ReferenceEstimator:
             self.peak[i] = K.peak_track(*self.peak[i], math.hypot(*self.vf[i]), self.l_now[i], p[L.P_PEAK_K],
                                         p[L.P_PEAK_FALL], self.exc_s[i] > 0.0 and aligned, self.restarts[i])
             mu_a = o[L.O_MU_A]
-            if p[L.P_PEAK] != 0 and math.isfinite(self.peak[i][1]) and math.isfinite(mu_a):
+            # of a force shared by load only (not a wheel's own, from its torque)
+            if (p[L.P_PEAK] != 0 and math.isfinite(self.peak[i][1]) and math.isfinite(mu_a)
+                    and not (n_tq > 0 and tq_on[i])):
                 mu_a = max(mu_a, self.peak[i][1])
             # split friction across the axle: this wheel slips far more than its partner
             # with the torque share the axle's wheels carry their own longitudinal forces: no split guard, unless

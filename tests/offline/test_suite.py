@@ -380,3 +380,22 @@ def test_the_side_slip_observer_follows_a_car_sliding_out():
     p50_on = _hist_quantile(on["counts"]["alpha_hist"], ALPHA_BIN_DEG, 0.5)
     p50_off = _hist_quantile(off["counts"]["alpha_hist"], ALPHA_BIN_DEG, 0.5)
     assert p50_on < 4.5 < p50_off, (p50_on, p50_off)
+
+
+def test_the_peak_passed_is_the_estimate_of_a_wheel_past_its_force_peak():
+    """Calibration seed 112 brakes into ABS on a drawn tire whose sliding friction is 0.73 of its peak: past the peak
+    the inversion reads the sliding friction. With the peak the sweep passed as the estimate's floor (kernels/fusion.py
+    peak_track) the VALID p95 error of the run is below 0.2 (0.118 measured); switched off it is above 0.3 (0.378),
+    the VALID time the same and no false high either way."""
+    from mufric_ecu.offline.suite import ERR_BIN
+
+    on = run_seed("project", 112)
+    off = run_seed("project", 112, overrides={"peak_estimate": 0.0})
+    for r in (on, off):
+        assert "error" not in r, r.get("error")
+        assert r["kind"] == "braking"
+        assert r["counts"]["n_valid"] > 5000  # the stop is scored
+        assert r["counts"]["false_high_events"] == 0
+    p95_on = _hist_quantile(np.asarray(on["counts"]["err_hist"]), ERR_BIN, 0.95)
+    p95_off = _hist_quantile(np.asarray(off["counts"]["err_hist"]), ERR_BIN, 0.95)
+    assert p95_on < 0.2 and p95_off > 0.3, (p95_on, p95_off)
