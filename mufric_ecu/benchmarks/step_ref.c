@@ -1,4 +1,4 @@
-/* ported-source-hash: c8100b030afdce9e (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 8bd5c61166277348 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -860,6 +860,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         else exc_s[i] = eps >= p[P_EPS_MIN] ? exc_s[i] + p[P_DT] : 0.0;
         if (exc_s[i] < p[P_EXC_DWELL]) eps = 0.0;
         if (!aligned) { eps = 0.0; lin = 0.0; }  /* the gravity in the accelerations not yet known */
+        if (!(sc[S_U + i] >= p[P_MU_ROAD_MIN])) { eps = 0.0; lin = 0.0; }  /* below any road's friction: slips wrong */
         /* kernels/fusion.py peak_track: the peak this excited episode passed */
         {
             double *pk = sf + SF_PEAK + 3 * i, un = sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]);

@@ -362,8 +362,7 @@ def stage_velocities(u, pf, sf):
         faults |= C.F_REVERSING
     # side-slip rate v_y' ~ a_y - v_x r, peak-held: the car slides. For slide_window_s at a yaw rate below
     # slide_yaw_rate_max the slips come from the integrated v_y and the corner forces stay the tires';
-    # beyond (a spin) the corners' accelerations are rotation, not tire force per corner mass, and the
-    # slips are unknown: nothing is observable
+    # beyond (a spin) the slips are unknown and the lateral force's share by load no tire's: nothing is observable
     if core:
         e = abs(ay_obs - vx * rr)
         ss = sf[x + L.X_SIDESLIP]
@@ -839,6 +838,10 @@ def stage_fusion(t_ns, pf, sf, si, out):
         if sf[exc_s + i] < pf[p + L.P_EXC_DWELL]:
             eps = 0.0
         if not aligned:  # the gravity in the accelerations is not known yet: neither estimate nor bounds
+            eps = 0.0
+            lin = 0.0
+        if not (sf[sc + L.S_U + i] >= pf[p + L.P_MU_ROAD_MIN]):
+            # saturated below any road's friction: the slips are wrong - neither an estimate nor a bound from them
             eps = 0.0
             lin = 0.0
         # the peak this excited episode passed: past it the inversion reads the sliding friction (peak_track)

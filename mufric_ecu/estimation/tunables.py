@@ -79,6 +79,13 @@ SCALARS = {
                 "observable (0.6 before the torque share: split_mu_braking FL, ABS on 0.9, VALID 48 % of its excited "
                 "time, 0.55: 99 %)"),
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
+    "mu_road_min": (0.05, 0.0, 0.5, "no road offers less friction (wet ice 0.05-0.1): a tire the slips call "
+                    "saturated at a utilisation below this is the slips' error, and gives neither an estimate nor an "
+                    "upper bound from them (calibration seed 115, a slalom: the fronts read saturated at 0.06-0.10 on "
+                    "a 0.47 road while they used less than 0.05, "
+                    "the utilisation falling faster than the side-slip estimate's slip angle). Set by that physics, "
+                    "not by the split: calibration split 0 / 0.05 / 0.1 gave p95 error 0.328 / 0.320 / 0.311 and the "
+                    "rest unchanged, but above 0.05 it would hide ice"),
     "mu_max": (1.3, 0.5, 3.0, "upper bound reported when nothing narrows it (dry asphalt peak about 1.2)"),
     "util_margin": (0.05, 0.0, 0.5, "calibrated: utilised friction minus this is the lower bound (noise)"),
     "hi_util_margin": (0.30, 0.0, 1.0, "calibrated: utilisation uncertainty added for the upper bound's inversion "
@@ -165,8 +172,9 @@ SCALARS = {
                       "it passed on the rising branch of its slip sweep in its excited episode (kernels/fusion.py "
                       "peak_track: past the force peak the inversion reads the sliding friction), where its force is "
                       "shared by load, not its own from the wheel torque; the lower bound stays the utilisation. "
-                      "Randomised calibration split, against 0: VALID p95 error 0.335 -> 0.328 (braking 0.214 -> "
-                      "0.17, seed 112's rear wheels 0.42 -> 0.11), false highs 4 -> 4. Without the torque gate false "
+                      "Randomised calibration split, against 0: VALID p95 error 0.328 -> 0.320 (0.335 -> 0.328 before "
+                      "mu_road_min; braking 0.214 -> 0.17, seed 112's rear wheels 0.42 -> 0.11), false highs 4 -> 4. "
+                      "Without the torque gate false "
                       "highs 4 -> 12 (seeds 46 and 62, a split road's low side, and bends with torques, seeds 85 and "
                       "123: the 5 ms force from a differentiated wheel speed over-reads; a gate on the lateral share "
                       "as well changed nothing)"),
@@ -196,8 +204,8 @@ SCALARS = {
                         "standard deviations) away from the learned one for 2 s; the learned one restarts from it "
                         "and fault bit 13 is reported"),
     "tau_peak_s": (0.1, 0.001, 1.0, "calibrated: peak_track: low-pass of the utilisation whose maximum is the peak "
-                   "passed (calibration split with both gates: 0.02 / 0.05 / 0.1 s gave false highs 6 / 4 / 4, p95 "
-                   "error 0.329 / 0.329 / 0.330; the maximum of a noisier one reads the noise)"),
+                   "passed (calibration split, with the torque gate and mu_road_min: 0.02 / 0.05 / 0.1 s gave false "
+                   "highs 7 / 4 / 4, p95 error 0.318 / 0.318 / 0.320; the maximum of a noisier one reads the noise)"),
     "peak_fall_per_s": (0.5, 0.0, 100.0, "peak_track: the peak passed falls at most this fast (1/s) toward a lower "
                         "one"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),

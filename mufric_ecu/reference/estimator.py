@@ -430,6 +430,9 @@ class ReferenceEstimator:
             if not trans[i]:  # off the steady state the dwell is neither counted nor restarted
                 self.exc_s[i] = self.exc_s[i] + p[L.P_DT] if o[L.O_EXC] >= p[L.P_EPS_MIN] else 0.0
             eps = o[L.O_EXC] if self.exc_s[i] >= p[L.P_EXC_DWELL] and not trans[i] and aligned else 0.0
+            below_road = not u_fused[i] >= p[L.P_MU_ROAD_MIN]  # saturated below any road: the slips are wrong
+            if below_road:
+                eps = 0.0
             # the peak passed in this excited episode (step.py, kernels/fusion.py peak_track)
             self.peak[i] = K.peak_track(*self.peak[i], math.hypot(*self.vf[i]), self.l_now[i], p[L.P_PEAK_K],
                                         p[L.P_PEAK_FALL], self.exc_s[i] > 0.0 and aligned, self.restarts[i])
@@ -455,7 +458,7 @@ class ReferenceEstimator:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
                 u_fused[i], 0.0 if split or high_side else eps, mu_a,
-                0.0 if trans[i] or not aligned or high_side else lin[i], sig[i],
+                0.0 if trans[i] or not aligned or high_side or below_road else lin[i], sig[i],
                 mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)
             if split or not aligned:

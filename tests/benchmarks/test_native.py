@@ -58,8 +58,11 @@ def test_c_port_matches_the_jitted_step_pulling_away_without_torques():
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
 def test_c_port_matches_the_jitted_step_with_the_peak_estimate_on():
-    # peak_estimate is off by default: switched on, the recorded braking tracks a peak on about 1300 cycles
-    r = bench_native.run(n=2500, repeats=1, overrides={"peak_estimate": 1.0})
+    # the recorded inputs carry wheel torques, whose own force the peak does not floor: without the torque share
+    # the peak raises the estimate on 1154 cycles; a road floor of 0.3 cuts 236 excited wheel-cycles (mu_road_min)
+    for over in ({"torque_share": 0.0}, {"mu_road_min": 0.3}):
+        r = bench_native.run(n=2500, repeats=1, overrides=over)
+        assert r["available"] and (r["stale"] or r["match_1e9"]), (over, r["max_rel_diff"])
     assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
 
 

@@ -188,8 +188,7 @@ def test_in_a_slide_v_y_integrates_and_friction_stays_observable_for_the_window(
 
 
 def test_a_spin_is_not_observable_at_once():
-    """The same slide at 0.8 rad/s: the corner-mass split of (9) would credit each tire with m_i r^2 x_i
-    (up to 0.09 of its load): no wheel is observed, no lower bound."""
+    """The same slide at 0.8 rad/s, above slide_yaw_rate_max: no wheel is observed, no lower bound."""
     rows = _slide_run(slide_yaw(1000, 4000, 0.8), n=1600)
     assert all(np.all(r[3] == ST_NOT_OBSERVABLE) and np.all(r[4] == 0.0) for r in rows[1010:1600])
 
@@ -708,3 +707,35 @@ def test_an_upper_bound_the_tire_now_exceeds_is_dropped(tmp_path):
         low = d["hi"][after] < d["truth"][after] - 0.1
         assert low.sum() * dt <= 0.020, (w, low.sum() * dt)
     assert rises == 4
+
+
+def test_a_tire_saturated_below_any_road_friction_gives_no_estimate(tmp_path):
+    """Calibration seed 115 (a slalom on a drawn plant, then a gentle bend): after each steering reversal the
+    utilisation falls faster than the slip angle the side-slip estimate carries, and the inversion called the front
+    wheels saturated at 0.06-0.10 on a road of 0.47 while they used less than 0.05 of their load. Below any road's
+    friction (mu_road_min, 0.05) no estimate is observed: VALID samples below 0.15 where the truth is above 0.4
+    and the tire uses less than 0.05 were 1010 / 893 (front left / right) with the floor at 0 and 680 / 690 with
+    it - what is left are values observed just above the floor and held."""
+    from mufric_ecu.offline.evaluate import evaluate
+    from mufric_ecu.offline.suite import suite_driven_axle
+    from mufric_ecu.sim.randomize import base_tire, suite_run
+    from mufric_ecu.sim.run import simulate, write_outputs
+
+    vehicle = load_vehicle("bmw_320i")
+    run = suite_run(115, vehicle, base_tire(vehicle), "project")
+    assert run.kind == "transient_cornering"
+    res = simulate(run.scenario, vehicle, draw=run.draw)
+    profile = load_profile(run.scenario.profile, vehicle)
+    trace = tmp_path / "run.log.gz"
+    write_outputs(res, profile, trace, extra_meta=run.draw.meta())
+    low = {}
+    for floor in (None, 0.0):
+        over = suite_driven_axle(vehicle) | ({} if floor is None else {"mu_road_min": floor})
+        s = evaluate(trace, profile, vehicle, overrides=over)["_series"]
+        for w in ("fl", "fr"):
+            d = s["wheels"][w]
+            assert np.count_nonzero(d["status"] == ST_VALID) > 2000, w  # the slalom is answered either way
+            low[floor, w] = np.count_nonzero((d["status"] == ST_VALID) & (d["est"] < 0.15) & (d["truth"] > 0.4)
+                                             & (d["util"] < 0.05))
+    for w in ("fl", "fr"):
+        assert low[0.0, w] > 800 and low[None, w] < 750, low

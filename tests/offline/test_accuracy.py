@@ -90,7 +90,9 @@ def test_a_known_miss_that_gets_worse_fails(results):
 def test_the_steady_state_guard_keeps_a_steering_reversal_from_reading_low_grip(results):
     """demo_drive's lane change: the RLS utilisation lags through zero while the rear slip angle has built up,
     and the inversion of the two reads a low friction VALID, its upper bound under the truth (rr, 0.8 s).
-    The guard (steady_ratio) is what stops it: switched off (a ratio no transient reaches), the event is back.
+    The guard (steady_ratio) stops it, and so does the road floor (mu_road_min: through zero the utilisation is below
+    any road's friction, no bound from the slips): both switched off (a ratio no transient reaches, a floor of 0),
+    the event is back.
     (Also without the unlearned gyro bias's widening: the drive never stands still, and its 0.035 on the upper
     bound happens to lift this one event's bound to within the margin; the inversion still reads low.)"""
     _, rep = results["demo_drive"]
@@ -98,7 +100,7 @@ def test_the_steady_state_guard_keeps_a_steering_reversal_from_reading_low_grip(
     assert on == [0, 0, 0, 0]
     v = load_vehicle()
     off = evaluate(fixture_trace("demo_drive"), load_profile("native", v), v,
-                   overrides={"steady_ratio": 100.0, "gyro_bias_max_radps": 0.0})
+                   overrides={"steady_ratio": 100.0, "gyro_bias_max_radps": 0.0, "mu_road_min": 0.0})
     assert sum(off["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")) >= 1
 
 
