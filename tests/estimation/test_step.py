@@ -676,6 +676,21 @@ def test_step_matches_reference_at_start_up_refused_windows_relative_steering_an
                              runs)
 
 
+def _suite_trace(tmp_path, seed, kind):
+    """(vehicle, profile, trace) of the randomised suite's project-plant run ``seed``, simulated into tmp_path."""
+    from mufric_ecu.sim.randomize import base_tire, suite_run
+    from mufric_ecu.sim.run import simulate, write_outputs
+
+    vehicle = load_vehicle("bmw_320i")
+    run = suite_run(seed, vehicle, base_tire(vehicle), "project")
+    assert run.kind == kind
+    res = simulate(run.scenario, vehicle, draw=run.draw)
+    profile = load_profile(run.scenario.profile, vehicle)
+    trace = tmp_path / "run.log.gz"
+    write_outputs(res, profile, trace, extra_meta=run.draw.meta())
+    return vehicle, profile, trace
+
+
 def test_an_upper_bound_the_tire_now_exceeds_is_dropped(tmp_path):
     """Calibration seed 12 of the randomised suite brakes off a 0.32 road onto 0.97 (exact wheel torques): the
     tires' force rises within 5 ms while the upper bound, from the inversion over the utilisation window, still says
@@ -683,16 +698,8 @@ def test_an_upper_bound_the_tire_now_exceeds_is_dropped(tmp_path):
     friction - 0.1 then lasts at most 20 ms on each wheel (about 15 measured; 87 without the rule)."""
     from mufric_ecu.offline.evaluate import evaluate
     from mufric_ecu.offline.suite import suite_driven_axle
-    from mufric_ecu.sim.randomize import base_tire, suite_run
-    from mufric_ecu.sim.run import simulate, write_outputs
 
-    vehicle = load_vehicle("bmw_320i")
-    run = suite_run(12, vehicle, base_tire(vehicle), "project")
-    assert run.kind == "friction_step"
-    res = simulate(run.scenario, vehicle, draw=run.draw)
-    profile = load_profile(run.scenario.profile, vehicle)
-    trace = tmp_path / "run.log.gz"
-    write_outputs(res, profile, trace, extra_meta=run.draw.meta())
+    vehicle, profile, trace = _suite_trace(tmp_path, 12, "friction_step")
     s = evaluate(trace, profile, vehicle, overrides=suite_driven_axle(vehicle))["_series"]
     t = s["t"]
     dt = float(np.median(np.diff(t)))
@@ -718,16 +725,8 @@ def test_a_tire_saturated_below_any_road_friction_gives_no_estimate(tmp_path):
     it - what is left are values observed just above the floor and held."""
     from mufric_ecu.offline.evaluate import evaluate
     from mufric_ecu.offline.suite import suite_driven_axle
-    from mufric_ecu.sim.randomize import base_tire, suite_run
-    from mufric_ecu.sim.run import simulate, write_outputs
 
-    vehicle = load_vehicle("bmw_320i")
-    run = suite_run(115, vehicle, base_tire(vehicle), "project")
-    assert run.kind == "transient_cornering"
-    res = simulate(run.scenario, vehicle, draw=run.draw)
-    profile = load_profile(run.scenario.profile, vehicle)
-    trace = tmp_path / "run.log.gz"
-    write_outputs(res, profile, trace, extra_meta=run.draw.meta())
+    vehicle, profile, trace = _suite_trace(tmp_path, 115, "transient_cornering")
     low = {}
     for floor in (None, 0.0):
         over = suite_driven_axle(vehicle) | ({} if floor is None else {"mu_road_min": floor})
