@@ -25,8 +25,8 @@ ROAD = 4
  P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS, P_STEER_UNC0,
  P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD, P_ROLL_SHARE, P_ROLL_FREE,
  P_PEAK, P_PEAK_K, P_PEAK_FALL, P_TID, P_TID_R, P_TID_Q, P_TID_LAM_FAST, P_TID_V0, P_TID_UMAX, P_TID_REL,
- P_TID_DECIM, P_TQ_LAT, P_VYF_TOL, P_KVY_DRIFT, P_VY_DRIFT_RATE, P_MU_ROAD_MIN) = range(101)
-N_P_SCALARS = 101
+ P_TID_DECIM, P_TQ_LAT, P_VYF_TOL, P_KVY_DRIFT, P_VY_DRIFT_RATE, P_MU_ROAD_MIN, P_FRR) = range(102)
+N_P_SCALARS = 102
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)

@@ -79,6 +79,10 @@ SCALARS = {
                 "observable (0.6 before the torque share: split_mu_braking FL, ABS on 0.9, VALID 48 % of its excited "
                 "time, 0.55: 99 %)"),
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
+    "rolling_resistance": (0.012, 0.0, 0.1, "the tires' rolling resistance coefficient (a passenger car tire's "
+                           "0.010-0.015): in roll_share the rolling axle's wheels carry -f_r F_z each, and the driven "
+                           "ones that too (randomised calibration split, traction runs: p95 error 0.29 -> 0.27, the "
+                           "rest unchanged)"),
     "mu_road_min": (0.05, 0.0, 0.5, "no road offers less friction (wet ice 0.05-0.1): a tire the slips call "
                     "saturated at a utilisation below this is the slips' error, and gives neither an estimate nor an "
                     "upper bound from them (calibration seed 115, a slalom: the fronts read saturated at 0.06-0.10 on "

@@ -260,7 +260,7 @@ def evaluate(trace_path, profile, vehicle, truth=None, cycle_hz: int = 1000, ove
             m["util_median_err"] = float(np.median(du))
             m["util_p95_abs_err"] = float(np.percentile(np.abs(du), 95))
         series["wheels"][w] = {"est": est, "lo": lo, "hi": hi, "status": st, "truth": mu_t, "util": util,
-                               "peak": peak}
+                               "peak": peak, "u_hat": u_hat}
         report["wheels"][w] = m
     # the 6-DoF paper's tire-force error over the braking window (a_x < -2 m/s^2 above 1 m/s)
     if fx_cycles.shape[0]:

@@ -321,7 +321,8 @@ class ReferenceEstimator:
             ax_new, _, rs_unc = K.roll_share(ax_new, p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], kap,
                                              [q[4] for q in planar], int(p[L.P_ROLL_SHARE]),
                                              max(p[L.P_ROLL_FREE], p[L.P_VX_ERR] / self.vx),
-                                             3.0, 2.0 * p[L.P_CKAPPA])  # step.py ROLL_DRIVE_RATIO, ROLL_STIFF_MAX
+                                             3.0, 2.0 * p[L.P_CKAPPA],  # step.py ROLL_DRIVE_RATIO, ROLL_STIFF_MAX
+                                             p[L.P_FRR])
         else:
             rs_unc = [0.0] * 4
         # over the RLS window, as the utilisation that carries the shared force (step.py)

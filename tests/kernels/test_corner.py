@@ -226,12 +226,12 @@ def test_torque_share_uncertainty_covers_gain_errors_up_to_the_tolerance():
     assert np.all(unc == 0.0)
 
 
-def _roll(ax, m, fz, kap, on, driven=2, k_free=0.003, ratio=3.0, c_max=40.0):
+def _roll(ax, m, fz, kap, on, driven=2, k_free=0.003, ratio=3.0, c_max=40.0, f_rr=0.0):
     a = np.array(ax, float)
     unc = np.full(4, np.nan)
     n = roll_share(a, np.array(m, float), np.array(fz, float), np.array(kap, float), np.array(on, float), driven,
-                   k_free, ratio, c_max, unc)
-    ref, n_ref, unc_ref = R.roll_share(ax, m, fz, kap, on, driven, k_free, ratio, c_max)
+                   k_free, ratio, c_max, f_rr, unc)
+    ref, n_ref, unc_ref = R.roll_share(ax, m, fz, kap, on, driven, k_free, ratio, c_max, f_rr)
     assert n == n_ref and np.allclose(a, ref, rtol=1e-12, atol=1e-12)
     assert np.allclose(unc, unc_ref, rtol=1e-12, atol=1e-12)
     return a, n, unc
@@ -239,6 +239,19 @@ def _roll(ax, m, fz, kap, on, driven=2, k_free=0.003, ratio=3.0, c_max=40.0):
 
 M4 = [400.0, 400.0, 300.0, 300.0]
 FZ4 = [4000.0, 4000.0, 3000.0, 3000.0]
+
+
+def test_roll_share_leaves_the_rolling_wheels_their_rolling_resistance_and_the_driven_ones_overcome_it():
+    # pulling away at 1 m/s^2 (1400 N over the set), rolling resistance 0.012: each front carries -48 N, the
+    # rears 1400 + 96 N between them by load; the body's net force is kept
+    a, n, _ = _roll([1.0] * 4, M4, FZ4, [0.001, -0.0005, 0.06, 0.06], [1, 1, 1, 1], f_rr=0.012)
+    assert n == 2
+    assert a[0] * M4[0] == pytest.approx(-48.0) and a[1] * M4[1] == pytest.approx(-48.0)
+    assert a[2] * M4[2] == pytest.approx(748.0) and a[3] * M4[3] == pytest.approx(748.0)
+    assert sum(a[i] * M4[i] for i in range(4)) == pytest.approx(1400.0)
+    # a front-driven car: the rears roll, each carrying 0.012 x 3000 N backwards
+    a, n, _ = _roll([1.0] * 4, M4, FZ4, [0.06, 0.06, 0.001, 0.0], [1, 1, 1, 1], driven=1, f_rr=0.012)
+    assert n == 2 and a[2] * M4[2] == pytest.approx(-36.0) and a[0] * M4[0] == pytest.approx(736.0)
 
 
 def test_roll_share_gives_a_rear_driven_cars_force_to_the_slipping_rears():
