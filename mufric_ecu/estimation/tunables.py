@@ -32,8 +32,14 @@ SCALARS = {
     "tau_vx_s": (0.05, 0.001, 10.0, "velocity observer: correction time constant toward wheel speeds"),
     "tau_vx_slip_s": (5.0, 0.01, 100.0, "velocity observer: correction time constant while wheels slip"),
     "slip_tol": (0.04, 0.001, 0.5, "velocity observer: relative wheel/prediction mismatch counted as slip"),
-    "vx_accel_tol_mps2": (1.0, 0.0, 20.0, "velocity observer: braking (driving), the wheels pull v_x down (up) at most "
-                          "this much faster than a_x (accelerometer and attitude error allowance)"),
+    "vx_accel_tol_mps2": (0.3, 0.0, 20.0, "velocity observer: braking (driving), the wheels pull v_x down (up) at most "
+                          "this much faster than a_x (accelerometer and attitude error allowance: the sensor model's "
+                          "0.05 m/s^2 bias sigma and a pitch error of about 1 deg). In ABS braking with every wheel at "
+                          "8-12 % slip, 1.0 let the wheels take v_x along within 0.6 s and the slips read 0.00-0.04 "
+                          "(randomised calibration seed 8). Calibration split, 1.0 / 0.5 / 0.3 / 0.15: VALID share "
+                          "where excited 0.500 / 0.530 / 0.534 / 0.540, p95 error 0.320 / 0.320 / 0.311 / 0.310, false "
+                          "highs 4 / 5 / 7 / 6 (the new ones a wheel's estimate held for 11-75 ms past a friction "
+                          "drop), false lows 15 at each"),
     "tau_vy_s": (1.0, 0.01, 100.0, "calibrated (randomised suite, calibration split): lateral velocity's time "
                  "constant toward the single-track estimate, whose linear rear tire reads too little slip near the "
                  "limit; 0.3 / 1.0 / 1.5 / 3.0 s: excited VALID share 0.451 / 0.503 / 0.513 / 0.527, slip-angle p95 "

@@ -401,8 +401,9 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol
 
 def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, f_rr=0.0):
     """kernels/corner.py roll_share: driven 1 (front) or 2 (rear); in traction with both wheels of the other axle
-    rolling (|kappa| <= k_free) and every driven wheel slipping forward by ratio k_free, the set's force and the rolling
-    wheels' rolling resistance f_rr F_z by load to the driven wheels, -f_rr F_z to each rolling one; their uncertainty the rolling wheels' c_max k_free F_z by load, at most what each gained.
+    rolling (|kappa| <= k_free) and every driven wheel slipping forward by ratio k_free, the set's force and the
+    rolling wheels' rolling resistance f_rr F_z by load to the driven wheels, -f_rr F_z to each rolling one; their
+    uncertainty the rolling wheels' c_max k_free F_z by load, at most what each gained.
     Returns (ax, n, uncertainty)."""
     ax = list(ax_w)
     unc = [0.0] * 4

@@ -41,6 +41,33 @@ def test_abs_slip_building_up_over_200_ms_does_not_take_the_speed_along():
     assert np.max(np.abs(r[moving, 1] - r[moving, 0])) < 0.1
 
 
+def _abs_cycling_error(a_tol):
+    """Braking at 8 m/s^2 from 20 m/s; from 0.3 s ABS cycles every wheel between 3 % and 12 % slip at 6 Hz, the
+    sides in antiphase (the fastest wheel never rolls). The observer's largest error above 3 m/s (m/s)."""
+    gains = GAINS[:-1] + (a_tol,)
+    vx, vy, v = 20.0, 0.0, 20.0
+    err = 0.0
+    for k in range(2300):
+        t = k * DT
+        v = max(v - 8.0 * DT, 0.0)
+        w = [v * (1.0 - (0.075 + 0.045 * math.sin(2 * math.pi * 6 * (t - 0.3) + math.pi * (i % 2))) * (t > 0.3))
+             for i in range(4)]
+        vx, vy, _, _ = velocity_observer_step(vx, vy, *w, 4, -8.0, 0.0, 0.0, *CAR, DT, *gains, *NO_FRONT)
+        if v > 3.0:
+            err = max(err, abs(vx - v))
+    return err
+
+
+def test_abs_cycling_wheels_do_not_take_the_speed_along():
+    """Every wheel in ABS slip: a_tol is the only pull the wheels have, and the shipped one (the sensor allowance,
+    0.3 m/s^2) keeps v_x within 0.3 m/s where 1.0 let them take it 0.47 m/s low (randomised calibration seed 8:
+    slips read 0.00-0.04 against the plant's 0.05-0.13)."""
+    from mufric_ecu.estimation.tunables import SCALARS
+
+    assert _abs_cycling_error(SCALARS["vx_accel_tol_mps2"][0]) < 0.3
+    assert _abs_cycling_error(1.0) > 0.4
+
+
 def test_free_rolling_wheels_correct_an_accelerometer_error():
     """a_x reads 0.5 m/s^2 too little deceleration: the rolling wheels (no slip) keep v_x on them, and a
     reading 0.5 too much is corrected upward the same way."""
