@@ -1,4 +1,4 @@
-/* ported-source-hash: 95f6b2c586aceb03 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: bd76c914cfa62990 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -631,7 +631,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                 }
         }
     }
-    /* kernels/corner.py roll_share: without torques, a free-rolling axle in traction carries only its rolling resistance */
+    /* kernels/corner.py roll_share: without torques, a rolling axle in traction carries its rolling resistance only */
     for (int i = 0; i < 4; i++) sc[S_RSU + i] = 0.0;
     if (n_tq <= 0 && p[P_ROLL_SHARE] != 0.0 && core && vx > p[P_VMIN]) {
         double k_free = pmax(p[P_ROLL_FREE], p[P_VX_ERR] / vx), *kap = sc + S_KAP;
@@ -668,7 +668,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                     double f_new = drive ? (f_s + p[P_FRR] * fz_f) * sc[S_FZI + i] / fz_d : -p[P_FRR] * sc[S_FZI + i];
                     if (drive)
                         sc[S_RSU + i] = pmin(pmax(f_new - p[P_MC + i] * sc[S_AXW + i], 0.0),
-                                             ROLL_STIFF_MAX * p[P_CKAPPA] * k_free * fz_f * sc[S_FZI + i] / fz_d);
+                                             (ROLL_STIFF_MAX * p[P_CKAPPA] * k_free + p[P_FRR]) * fz_f * sc[S_FZI + i] / fz_d);
                     sc[S_AXW + i] = f_new / p[P_MC + i];
                 }
         }

@@ -34,12 +34,14 @@ SCALARS = {
     "slip_tol": (0.04, 0.001, 0.5, "velocity observer: relative wheel/prediction mismatch counted as slip"),
     "vx_accel_tol_mps2": (0.3, 0.0, 20.0, "velocity observer: braking (driving), the wheels pull v_x down (up) at most "
                           "this much faster than a_x (accelerometer and attitude error allowance: the sensor model's "
-                          "0.05 m/s^2 bias sigma and a pitch error of about 1 deg). In ABS braking with every wheel at "
-                          "8-12 % slip, 1.0 let the wheels take v_x along within 0.6 s and the slips read 0.00-0.04 "
-                          "(randomised calibration seed 8). Calibration split, 1.0 / 0.5 / 0.3 / 0.15: VALID share "
-                          "where excited 0.500 / 0.530 / 0.534 / 0.540, p95 error 0.320 / 0.320 / 0.311 / 0.310, false "
-                          "highs 4 / 5 / 7 / 6 (the new ones a wheel's estimate held for 11-75 ms past a friction "
-                          "drop), false lows 15 at each"),
+                          "0.05 m/s^2 bias sigma and a pitch error of about 1.5 deg; an a_x error beyond it is not "
+                          "corrected while braking). In ABS braking with every wheel at 5-13 % slip, 1.0 let the "
+                          "wheels take v_x along within 0.6 s and the slips read 0.00-0.04 (randomised calibration "
+                          "seed 8). Calibration split, 1.0 / 0.5 / 0.3 / 0.15: VALID share where excited 0.500 / "
+                          "0.530 / 0.534 / 0.540, p95 error 0.320 / 0.320 / 0.311 / 0.310, false highs 4 / 5 / 7 / 6 "
+                          "(the new ones a wheel's estimate held for 11-75 ms past a friction drop), false lows 15 at "
+                          "each; split friction's p95 0.24 -> 0.31 at 0.3 (the high side's rear now seen saturated, "
+                          "its lateral force shared by load). 0.15 is below what the sensor allows for, not chosen"),
     "tau_vy_s": (1.0, 0.01, 100.0, "calibrated (randomised suite, calibration split): lateral velocity's time "
                  "constant toward the single-track estimate, whose linear rear tire reads too little slip near the "
                  "limit; 0.3 / 1.0 / 1.5 / 3.0 s: excited VALID share 0.451 / 0.503 / 0.513 / 0.527, slip-angle p95 "
@@ -88,7 +90,7 @@ SCALARS = {
     "rolling_resistance": (0.012, 0.0, 0.1, "the tires' rolling resistance coefficient (a passenger car tire's "
                            "0.010-0.015): in roll_share the rolling axle's wheels carry -f_r F_z each, and the driven "
                            "ones that too (randomised calibration split, traction runs: p95 error 0.29 -> 0.27, the "
-                           "rest unchanged)"),
+                           "rest unchanged; the simulator's own value, no other measured)"),
     "mu_road_min": (0.05, 0.0, 0.5, "no road offers less friction (wet ice 0.05-0.1): a tire the slips call "
                     "saturated at a utilisation below this is the slips' error, and gives neither an estimate nor an "
                     "upper bound from them (calibration seed 115, a slalom: the fronts read saturated at 0.06-0.10 on "

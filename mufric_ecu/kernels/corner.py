@@ -142,8 +142,8 @@ def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, f_rr, unc
     their estimate the same). ``driven``: the axle the car drives (1 front, 2 rear; 0: not known or all wheels -
     nothing changes: an all-wheel drive's less-slipping axle is the velocity observer's reference, reads no slip and
     would pass for rolling). When the set ``on`` drives forward (its 6-DoF force sum_on m a_x > 0), both wheels of
-    the other axle are in the set and turn with the car (|kappa| <= ``k_free``; their drag and rolling resistance a
-    few hundredths of their load) and every driven wheel in the set slips forward by at least ``ratio`` k_free, the
+    the other axle are in the set and turn with the car (|kappa| <= ``k_free``; what they carry, a few hundredths of
+    their load) and every driven wheel in the set slips forward by at least ``ratio`` k_free, the
     set's force goes to the driven wheels by load, and each rolling wheel carries its rolling resistance, -``f_rr``
     F_z, which the driven ones overcome as well: the accelerometer sees only the net force (calibration seed 65,
     pulling away at 1.1 m/s^2 without torques: the rears' utilisation read 0.040 low at the median and the fronts'
@@ -151,8 +151,9 @@ def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, f_rr, unc
     Braking is left to the load share: every wheel brakes. A rolling wheel may still carry a little drive force
     inside the band (an all-wheel drive's coupling, drag): at most ``c_max`` k_free of its load, a slip stiffness per
     unit load c_max - and the velocity reference follows the rolling wheels, so their own slip cannot tell. ``unc``
-    (4,) receives that force, shared by load among the driven wheels, at most what each gained (N; 0 elsewhere): the
-    fusion takes it off their lower bounds. kappa (4,): the wheels' slip ratios (NaN: not known, the set then changes
+    (4,) receives that force, and the rolling resistance assumed of the rolling wheels (they may carry none), shared
+    by load among the driven wheels, at most what each gained (N; 0 elsewhere): the fusion takes it off their lower
+    bounds. kappa (4,): the wheels' slip ratios (NaN: not known, the set then changes
     nothing). Returns the number of wheels the force went to (0: nothing changed)."""
     for i in range(4):
         unc[i] = 0.0
@@ -183,6 +184,6 @@ def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, f_rr, unc
             # a rolling wheel's force is its rolling resistance (f_rr per unit load), which the driven ones overcome
             f_new = (f_s + f_rr * fz_f) * fz[i] / fz_d if drive else -f_rr * fz[i]
             if drive:
-                unc[i] = min(max(f_new - m_c[i] * ax_w[i], 0.0), c_max * k_free * fz_f * fz[i] / fz_d)
+                unc[i] = min(max(f_new - m_c[i] * ax_w[i], 0.0), (c_max * k_free + f_rr) * fz_f * fz[i] / fz_d)
             ax_w[i] = f_new / m_c[i]
     return n_drive

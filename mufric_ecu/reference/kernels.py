@@ -399,11 +399,11 @@ def fusion_tire(mu_v, lo_v, hi_v, st_v, mu_t, age_s, max_age_s, valid_age_s, tol
     return (min(mu_v, hi) if math.isfinite(mu_v) else mu_v), lo_v, hi, st_v, 1
 
 
-def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, f_rr=0.0):
+def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, f_rr):
     """kernels/corner.py roll_share: driven 1 (front) or 2 (rear); in traction with both wheels of the other axle
     rolling (|kappa| <= k_free) and every driven wheel slipping forward by ratio k_free, the set's force and the
     rolling wheels' rolling resistance f_rr F_z by load to the driven wheels, -f_rr F_z to each rolling one; their
-    uncertainty the rolling wheels' c_max k_free F_z by load, at most what each gained.
+    uncertainty the rolling wheels' (c_max k_free + f_rr) F_z by load, at most what each gained.
     Returns (ax, n, uncertainty)."""
     ax = list(ax_w)
     unc = [0.0] * 4
@@ -423,7 +423,7 @@ def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, f_rr=0.0)
     for i in idx:
         f_new = (f_s + f_rr * fz_f) * fz[i] / fz_d if i in drive else -f_rr * fz[i]
         if i in drive:
-            unc[i] = min(max(f_new - m_c[i] * ax_w[i], 0.0), c_max * k_free * fz_f * fz[i] / fz_d)
+            unc[i] = min(max(f_new - m_c[i] * ax_w[i], 0.0), (c_max * k_free + f_rr) * fz_f * fz[i] / fz_d)
         ax[i] = f_new / m_c[i]
     return ax, len(drive), unc
 

@@ -244,11 +244,15 @@ FZ4 = [4000.0, 4000.0, 3000.0, 3000.0]
 def test_roll_share_leaves_the_rolling_wheels_their_rolling_resistance_and_the_driven_ones_overcome_it():
     # pulling away at 1 m/s^2 (1400 N over the set), rolling resistance 0.012: each front carries -48 N, the
     # rears 1400 + 96 N between them by load; the body's net force is kept
-    a, n, _ = _roll([1.0] * 4, M4, FZ4, [0.001, -0.0005, 0.06, 0.06], [1, 1, 1, 1], f_rr=0.012)
+    a, n, unc = _roll([1.0] * 4, M4, FZ4, [0.001, -0.0005, 0.06, 0.06], [1, 1, 1, 1], f_rr=0.012)
     assert n == 2
     assert a[0] * M4[0] == pytest.approx(-48.0) and a[1] * M4[1] == pytest.approx(-48.0)
     assert a[2] * M4[2] == pytest.approx(748.0) and a[3] * M4[3] == pytest.approx(748.0)
     assert sum(a[i] * M4[i] for i in range(4)) == pytest.approx(1400.0)
+    # each rear gained 448 N; what the fronts may hide is (40 x 0.003 + 0.012) x 8000 N = 1056 N, half per rear
+    assert unc[2] == pytest.approx(448.0) and unc[3] == pytest.approx(448.0) and unc[0] == 0.0
+    a, _, unc = _roll([3.0] * 4, M4, FZ4, [0.001, -0.0005, 0.06, 0.06], [1, 1, 1, 1], f_rr=0.012)
+    assert unc[2] == pytest.approx(528.0)  # 4200 N: each rear gained 1248 N, capped at 1056 / 2
     # a front-driven car: the rears roll, each carrying 0.012 x 3000 N backwards
     a, n, _ = _roll([1.0] * 4, M4, FZ4, [0.06, 0.06, 0.001, 0.0], [1, 1, 1, 1], driven=1, f_rr=0.012)
     assert n == 2 and a[2] * M4[2] == pytest.approx(-36.0) and a[0] * M4[0] == pytest.approx(736.0)

@@ -19,14 +19,22 @@ CA_F = 9.81 * 15.0
 NO_FRONT = (math.nan, CA_F, 0.02, DT / 0.3)
 
 
-def _abs_stop(slip_of_t, decel=8.0, v0=25.0, n=2500, a_err=0.0):
+def _shipped_gains():
+    """GAINS with the shipped braking/driving allowance a_tol (vx_accel_tol_mps2)."""
+    from mufric_ecu.estimation.tunables import SCALARS
+
+    return GAINS[:-1] + (SCALARS["vx_accel_tol_mps2"][0],)
+
+
+def _abs_stop(slip_of_t, decel=8.0, v0=25.0, n=2500, a_err=0.0, gains=None):
     """Straight braking at ``decel``; every wheel (1 + slip) times the true speed. Returns (v_true, v_est)."""
+    gains = gains or _shipped_gains()
     vx, vy, v = v0, 0.0, v0
     out = []
     for k in range(n):
         v = max(v - decel * DT, 0.0)
         w = v * (1.0 + slip_of_t(k * DT))
-        vx, vy, _, _ = velocity_observer_step(vx, vy, w, w, w, w, 4, -decel + a_err, 0.0, 0.0, *CAR, DT, *GAINS,
+        vx, vy, _, _ = velocity_observer_step(vx, vy, w, w, w, w, 4, -decel + a_err, 0.0, 0.0, *CAR, DT, *gains,
                                               *NO_FRONT)
         out.append((v, vx))
     return np.array(out)
@@ -41,9 +49,10 @@ def test_abs_slip_building_up_over_200_ms_does_not_take_the_speed_along():
     assert np.max(np.abs(r[moving, 1] - r[moving, 0])) < 0.1
 
 
-def _abs_cycling_error(a_tol):
-    """Braking at 8 m/s^2 from 20 m/s; from 0.3 s ABS cycles every wheel between 3 % and 12 % slip at 6 Hz, the
-    sides in antiphase (the fastest wheel never rolls). The observer's largest error above 3 m/s (m/s)."""
+def _abs_cycling_error(a_tol, a_err=0.0):
+    """Braking at 8 m/s^2 from 20 m/s, a_x read ``a_err`` off; from 0.3 s ABS cycles every wheel between 3 % and
+    12 % slip at 6 Hz, the sides in antiphase (the fastest wheel never rolls). The observer's largest error above
+    3 m/s (m/s)."""
     gains = GAINS[:-1] + (a_tol,)
     vx, vy, v = 20.0, 0.0, 20.0
     err = 0.0
@@ -52,27 +61,35 @@ def _abs_cycling_error(a_tol):
         v = max(v - 8.0 * DT, 0.0)
         w = [v * (1.0 - (0.075 + 0.045 * math.sin(2 * math.pi * 6 * (t - 0.3) + math.pi * (i % 2))) * (t > 0.3))
              for i in range(4)]
-        vx, vy, _, _ = velocity_observer_step(vx, vy, *w, 4, -8.0, 0.0, 0.0, *CAR, DT, *gains, *NO_FRONT)
+        vx, vy, _, _ = velocity_observer_step(vx, vy, *w, 4, -8.0 + a_err, 0.0, 0.0, *CAR, DT, *gains, *NO_FRONT)
         if v > 3.0:
             err = max(err, abs(vx - v))
     return err
 
 
 def test_abs_cycling_wheels_do_not_take_the_speed_along():
-    """Every wheel in ABS slip: a_tol is the only pull the wheels have, and the shipped one (the sensor allowance,
-    0.3 m/s^2) keeps v_x within 0.3 m/s where 1.0 let them take it 0.47 m/s low (randomised calibration seed 8:
-    slips read 0.00-0.04 against the plant's 0.05-0.13)."""
-    from mufric_ecu.estimation.tunables import SCALARS
-
-    assert _abs_cycling_error(SCALARS["vx_accel_tol_mps2"][0]) < 0.3
+    """Every wheel in ABS slip: a_tol is the only pull the wheels have, and the shipped one (0.3 m/s^2) keeps v_x
+    within 0.25 m/s where 1.0 let them take it 0.47 m/s low (randomised calibration seed 8: slips read 0.00-0.04
+    against the plant's 0.05-0.13). With a_x 0.2 m/s^2 off either way it stays within 0.4 m/s (0.28 high / 0.38
+    low; at 1.0: 0.38 / 0.52 low)."""
+    a_tol = _shipped_gains()[-1]
+    assert _abs_cycling_error(a_tol) < 0.3
     assert _abs_cycling_error(1.0) > 0.4
+    for err in (0.2, -0.2):
+        assert _abs_cycling_error(a_tol, err) < 0.4, err
 
 
 def test_free_rolling_wheels_correct_an_accelerometer_error():
-    """a_x reads 0.5 m/s^2 too little deceleration: the rolling wheels (no slip) keep v_x on them, and a
-    reading 0.5 too much is corrected upward the same way."""
-    for err in (0.5, -0.5):
+    """a_x reads 0.25 m/s^2 too little deceleration: the rolling wheels (no slip) keep v_x on them, and a reading
+    0.25 too much is corrected upward the same way. Braking, the wheels pull v_x down at most a_tol faster than a_x:
+    a larger error the other way is corrected only with an allowance above it (0.5 at 1.0; at the shipped 0.3 it
+    leaves v_x 0.67 m/s high)."""
+    for err in (0.25, -0.25):
         r = _abs_stop(lambda t: 0.0, a_err=err)
+        moving = r[:, 0] > 3.0
+        assert np.max(np.abs(r[moving, 1] - r[moving, 0])) < 0.1, err
+    for err in (0.5, -0.5):
+        r = _abs_stop(lambda t: 0.0, a_err=err, gains=GAINS)
         moving = r[:, 0] > 3.0
         assert np.max(np.abs(r[moving, 1] - r[moving, 0])) < 0.1, err
 
