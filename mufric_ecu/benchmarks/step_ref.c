@@ -665,7 +665,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                 if (sc[S_RSON + i] != 0.0) {
                     int drive = i >= d0 && i < d0 + 2;
                     /* a rolling wheel carries its rolling resistance, which the driven ones overcome as well */
-                    double f_new = drive ? (f_s + p[P_FRR] * fz_f) * sc[S_FZI + i] / fz_d : -p[P_FRR] * sc[S_FZI + i];
+                    double f_new = drive ? (f_s + p[P_FRR] * fz_f) * sc[S_FZI + i] / fz_d
+                                         : -p[P_FRR] * sc[S_FZI + i];
                     if (drive)
                         sc[S_RSU + i] = pmin(pmax(f_new - p[P_MC + i] * sc[S_AXW + i], 0.0),
                                              (ROLL_STIFF_MAX * p[P_CKAPPA] * k_free + p[P_FRR]) * fz_f * sc[S_FZI + i] / fz_d);

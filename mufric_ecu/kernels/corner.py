@@ -143,18 +143,18 @@ def roll_share(ax_w, m_c, fz, kappa, on, driven, k_free, ratio, c_max, f_rr, unc
     nothing changes: an all-wheel drive's less-slipping axle is the velocity observer's reference, reads no slip and
     would pass for rolling). When the set ``on`` drives forward (its 6-DoF force sum_on m a_x > 0), both wheels of
     the other axle are in the set and turn with the car (|kappa| <= ``k_free``; what they carry, a few hundredths of
-    their load) and every driven wheel in the set slips forward by at least ``ratio`` k_free, the
-    set's force goes to the driven wheels by load, and each rolling wheel carries its rolling resistance, -``f_rr``
-    F_z, which the driven ones overcome as well: the accelerometer sees only the net force (calibration seed 65,
-    pulling away at 1.1 m/s^2 without torques: the rears' utilisation read 0.040 low at the median and the fronts'
-    0.018 with f_rr 0, 0.030 and 0.008 with 0.012; the plant's tires carry 0.012 of their load, and its drag).
+    their load) and every driven wheel in the set slips forward by at least ``ratio`` k_free, the set's force goes to
+    the driven wheels by load, and each rolling wheel carries its rolling resistance, -``f_rr`` F_z, which the driven
+    ones overcome as well: the accelerometer sees only the net force (calibration seed 65, pulling away at 1.1 m/s^2
+    without torques: with f_rr 0 the rears' utilisation read 0.040 low at the median and the fronts' 0.018, with
+    0.012 they read 0.030 and 0.008 low; the plant's tires carry 0.012 of their load, and its drag).
     Braking is left to the load share: every wheel brakes. A rolling wheel may still carry a little drive force
     inside the band (an all-wheel drive's coupling, drag): at most ``c_max`` k_free of its load, a slip stiffness per
     unit load c_max - and the velocity reference follows the rolling wheels, so their own slip cannot tell. ``unc``
     (4,) receives that force, and the rolling resistance assumed of the rolling wheels (they may carry none), shared
     by load among the driven wheels, at most what each gained (N; 0 elsewhere): the fusion takes it off their lower
-    bounds. kappa (4,): the wheels' slip ratios (NaN: not known, the set then changes
-    nothing). Returns the number of wheels the force went to (0: nothing changed)."""
+    bounds. kappa (4,): the wheels' slip ratios (NaN: not known, the set then changes nothing). Returns the number
+    of wheels the force went to (0: nothing changed)."""
     for i in range(4):
         unc[i] = 0.0
     if driven != 1 and driven != 2:
