@@ -1,4 +1,4 @@
-/* ported-source-hash: bd76c914cfa62990 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: cb407ee751f1b916 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -694,7 +694,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             rls_update(rls_f + 3 * i, phi_reg, axw, ayw, p[P_LAMBDA_FAST], p[P_PMAX], p[P_PHI_MIN]);
             restart = rls_drop_reset(rls_f + 3 * i, u_vf + 3 * i, phi_reg, axw, ayw, p[P_KVF], p[P_DROP_DELTA],
                                      p[P_PHI_MIN]);
-            if (restart) lin_lp[2 * i] = NAN;
+            if (restart) lin_lp[4 * i] = NAN;  /* the fast window's slips; the paper's go on */
             ge_update(ge + 2 * i, phi_reg, axw, ayw, p[P_GE_X], p[P_GE_Y], p[P_PHI_MIN]);
         }
         sc[S_RST + i] = restart ? 1.0 : 0.0;
@@ -723,16 +723,23 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             lin = sqrt(lx * lx + ly * ly) / onek;
             sig = sqrt(k2 * k2 + ta * ta) / onek;
         }
-        double lin_now = lin, kf = 1.0 - p[P_LAMBDA_FAST];
+        double lin_now = lin;
         sc[S_LNOW + i] = lin_now;
-        double *ll = lin_lp + 2 * i;
-        if (fin(lin) && fin(ll[0])) { ll[0] += kf * (lin - ll[0]); ll[1] += kf * (sig - ll[1]); }
-        else { ll[0] = lin; ll[1] = sig; }
-        lin = ll[0];
-        sig = ll[1];
+        double *ll = lin_lp + 4 * i;  /* over the fast RLS's window, then over the paper's */
+        for (int w = 0; w < 2; w++) {
+            double kw = 1.0 - (w == 0 ? p[P_LAMBDA_FAST] : p[P_LAMBDA]), *a = ll + 2 * w;
+            if (fin(lin) && fin(a[0])) { a[0] += kw * (lin - a[0]); a[1] += kw * (sig - a[1]); }
+            else { a[0] = lin; a[1] = sig; }
+        }
         double *vf = u_vf + 3 * i, rs = p[P_STEADY_RATIO];  /* off the force curve's steady state */
-        sc[S_TRANS + i] = (lin_now * rs < lin || sqrt(vf[0] * vf[0] + vf[1] * vf[1]) > rs * u_f + p[P_UTIL_MARGIN])
+        sc[S_TRANS + i] = (lin_now * rs < ll[0] || sqrt(vf[0] * vf[0] + vf[1] * vf[1]) > rs * u_f + p[P_UTIL_MARGIN])
                           ? 1.0 : 0.0;
+        /* the slips of the window whose utilisation the inversion uses */
+        double u_fast = sqrt(rls_f[3 * i] * rls_f[3 * i] + rls_f[3 * i + 1] * rls_f[3 * i + 1]);
+        double w_s = 0.5 + (u_fast - mu_use) / p[P_SPAN_BLEND];
+        w_s = fin(w_s) ? pmin(pmax(w_s, 0.0), 1.0) : 0.0;
+        lin = w_s * ll[2] + (1.0 - w_s) * ll[0];
+        sig = w_s * ll[3] + (1.0 - w_s) * ll[1];
         double eps, mu_a;
         brush_invert(u_f, lin, &eps, &mu_a);
         if (!(lin >= p[P_MU_LIN_MIN])) { eps = 0.0; mu_a = NAN; }

@@ -25,8 +25,8 @@ ROAD = 4
  P_STEADY_RATIO, P_VX_ERR, P_ATT_ALIGN, P_GYRO_BIAS, P_STEER_UNC0,
  P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD, P_ROLL_SHARE, P_ROLL_FREE,
  P_PEAK, P_PEAK_K, P_PEAK_FALL, P_TID, P_TID_R, P_TID_Q, P_TID_LAM_FAST, P_TID_V0, P_TID_UMAX, P_TID_REL,
- P_TID_DECIM, P_TQ_LAT, P_VYF_TOL, P_KVY_DRIFT, P_VY_DRIFT_RATE, P_MU_ROAD_MIN, P_FRR) = range(102)
-N_P_SCALARS = 102
+ P_TID_DECIM, P_TQ_LAT, P_VYF_TOL, P_KVY_DRIFT, P_VY_DRIFT_RATE, P_MU_ROAD_MIN, P_FRR, P_SPAN_BLEND) = range(103)
+N_P_SCALARS = 103
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -132,7 +132,7 @@ N_V = len(VALUE_FIELDS)
 
 SH_LPF_C, SH_DLPF_C, SH_ARX_C = (N_LPF, 5), (N_RATES, 5), (4, 5)  # biquad and ARX coefficient tables
 SH_LPF_Z, SH_DLPF_Z, SH_ARX_Z = (N_LPF, 3), (N_RATES, 3), (4, 4)  # their states
-SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z, SH_PEAK = (4, 3), (4, 3), (4, 2), (4, 2), (4, 3), (4, 3)
+SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z, SH_PEAK = (4, 3), (4, 3), (4, 2), (4, 4), (4, 3), (4, 3)
 
 # --- the tire identification's state (state.tire_id; kernels/tireid.py), by name and length -----------------------
 # theta (the front and rear axle's stiffness relative to c_kappa, the offset term, the drag term) and its covariance,
@@ -217,7 +217,7 @@ class State(NamedTuple):
     ge: np.ndarray  # float64[4, 2]
     held: np.ndarray  # float64[4] held estimate per wheel
     hi_lp: np.ndarray  # float64[4] low-passed upper bound per wheel
-    lin_lp: np.ndarray  # float64[4, 2] low-passed linear-model utilisation and combined slip
+    lin_lp: np.ndarray  # float64[4, 4] linear-model utilisation and combined slip over the fast RLS's window, then the paper's
     exc_s: np.ndarray  # float64[4] how long the excitation has stood at eps_min
     w_last: np.ndarray  # float64[4] last wheel-speed sample (its derivative for the torque force)
     w_draw: np.ndarray  # float64[4] held raw wheel angular acceleration

@@ -43,7 +43,7 @@ from ..kernels.fusion import fusion_road, fusion_wheel, peak_track, split_axle, 
 from ..kernels.mlp import mlp_forward
 from ..kernels.observer import velocity_observer_step, wheel_vx_cs
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
-from ..kernels.slip import slip_compute, slip_lin_util
+from ..kernels.slip import slip_compute, slip_lin_util, slip_span_weight, slip_window_avg
 from ..kernels.tireid import tireid_cap, tireid_changed, tireid_update
 from . import layout as L
 
@@ -555,8 +555,8 @@ def stage_corner_friction(u, pf, sf, out):
             rls_update(rls_f, i, phi_reg, axw, ayw, pf[p + L.P_LAMBDA_FAST], pf[p + L.P_PMAX], pf[p + L.P_PHI_MIN])
             restart = rls_drop_reset(rls_f, i, u_vf, phi_reg, axw, ayw, pf[p + L.P_KVF], pf[p + L.P_DROP_DELTA],
                                      pf[p + L.P_PHI_MIN])
-            if restart:
-                sf[ll + 2 * i] = math.nan  # the slips' average restarts with the utilisation's
+            if restart:  # the fast window's slips restart with its utilisation; the paper's RLS goes on
+                sf[ll + 4 * i] = math.nan
             ge_update(ge, i, phi_reg, axw, ayw, pf[p + L.P_GE_X], pf[p + L.P_GE_Y], pf[p + L.P_PHI_MIN])  # (17)
         sf[sc + L.S_RST + i] = 1.0 if restart else 0.0
         mux = rls[i, RLS_MUX]
@@ -587,19 +587,17 @@ def stage_corner_friction(u, pf, sf, out):
         lin, sig = slip_lin_util(kappa, alpha, ck, pf[p + L.P_CALPHA], k_dead, a_dead)
         lin_now = lin
         sf[sc + L.S_LNOW + i] = lin_now
-        # averaged over the fast RLS's window: the inversion compares utilisation and slip of one time span
-        kf = 1.0 - pf[p + L.P_LAMBDA_FAST]
-        if math.isfinite(lin) and math.isfinite(sf[ll + 2 * i]):
-            sf[ll + 2 * i] += kf * (lin - sf[ll + 2 * i])
-            sf[ll + 2 * i + 1] += kf * (sig - sf[ll + 2 * i + 1])
-        else:
-            sf[ll + 2 * i] = lin
-            sf[ll + 2 * i + 1] = sig
-        lin = sf[ll + 2 * i]
-        sig = sf[ll + 2 * i + 1]
+        # averaged over each RLS's window: the inversion compares utilisation and slip of one time span
+        slip_window_avg(sf, ll + 4 * i, lin, sig, 1.0 - pf[p + L.P_LAMBDA_FAST])
+        slip_window_avg(sf, ll + 4 * i + 2, lin, sig, 1.0 - pf[p + L.P_LAMBDA])
         r = pf[p + L.P_STEADY_RATIO]
-        sf[sc + L.S_TRANS + i] = 1.0 if (lin_now * r < lin or mu_resultant(u_vf[i, 0], u_vf[i, 1]) >
+        sf[sc + L.S_TRANS + i] = 1.0 if (lin_now * r < sf[ll + 4 * i] or mu_resultant(u_vf[i, 0], u_vf[i, 1]) >
                                          r * u_f + pf[p + L.P_UTIL_MARGIN]) else 0.0
+        # where the paper's RLS is the smaller utilisation (a force rising, a brake's onset) its lag against the fast
+        # window's slips would read as saturation: the slips of its own window
+        w_s = slip_span_weight(mu_use, mu_resultant(rls_f[i, RLS_MUX], rls_f[i, RLS_MUY]), pf[p + L.P_SPAN_BLEND])
+        lin = w_s * sf[ll + 4 * i + 2] + (1.0 - w_s) * sf[ll + 4 * i]
+        sig = w_s * sf[ll + 4 * i + 3] + (1.0 - w_s) * sf[ll + 4 * i + 1]
         eps, mu_a = brush_invert(u_f, lin)
         if not (lin >= pf[p + L.P_MU_LIN_MIN]):  # slips too small for the ratio to mean anything
             eps = 0.0

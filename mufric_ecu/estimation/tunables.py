@@ -86,6 +86,9 @@ SCALARS = {
     "eps_min": (0.55, 0.0, 1.0, "calibrated: brush excitation (share of sliding slip) below which friction is not "
                 "observable (0.6 before the torque share: split_mu_braking FL, ABS on 0.9, VALID 48 % of its excited "
                 "time, 0.55: 99 %)"),
+    "span_blend_util": (0.02, 0.001, 0.5, "the inversion takes the slips over the window of the utilisation it uses "
+                        "(the paper's RLS, 0.2 s, where it is below the fast one, 0.1 s), blended over this much "
+                        "difference of the two utilisations (calibrated: see docs/generalisation.md)"),
     "mu_lin_min": (0.04, 0.0, 1.0, "PROVISIONAL: minimum linear-model utilisation for the excitation to mean anything"),
     "rolling_resistance": (0.012, 0.0, 0.1, "the tires' rolling resistance coefficient (a passenger car tire's "
                            "0.010-0.015): in roll_share the rolling axle's wheels carry -f_r F_z each, and the driven "

@@ -42,3 +42,25 @@ def slip_lin_util(kappa, alpha, c_kappa, c_alpha, kappa_dead, alpha_dead):
     lx = c_kappa * kappa
     ly = c_alpha * ta
     return math.sqrt(lx * lx + ly * ly) / onek, math.sqrt(kappa * kappa + ta * ta) / onek
+
+
+@njit
+def slip_window_avg(s, off, lin, sig, k):
+    """Exponential average of (l, sigma) in ``s[off:off + 2]`` with weight ``k`` per cycle (one RLS's window);
+    it restarts from the sample where either is not finite (a restart sets s[off] to NaN)."""
+    if math.isfinite(lin) and math.isfinite(s[off]):
+        s[off] += k * (lin - s[off])
+        s[off + 1] += k * (sig - s[off + 1])
+    else:
+        s[off] = lin
+        s[off + 1] = sig
+
+
+@njit
+def slip_span_weight(u_slow, u_fast, width):
+    """The weight of the slow window's slips: 1 where the slow utilisation is below the fast one by width / 2 or
+    more (the inversion then uses it), 0 where above by as much, linear in between; 0 on non-finite input."""
+    w = 0.5 + (u_fast - u_slow) / width
+    if not math.isfinite(w):
+        return 0.0
+    return min(max(w, 0.0), 1.0)

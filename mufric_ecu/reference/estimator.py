@@ -59,7 +59,8 @@ class ReferenceEstimator:
                     "lp": None, "on_s": 0.0, "n": 0, "chg_s": [0.0, 0.0], "fault_s": 0.0}
         self.sideslip = 0.0
         self.slide_s = 0.0  # time in the current slide
-        self.lin_lp = [(math.nan, math.nan)] * 4
+        self.lin_lp = [(math.nan, math.nan)] * 4  # (l, sigma) over the fast RLS's window
+        self.lin_lp_s = [(math.nan, math.nan)] * 4  # and over the paper's
         self.ge = [np.zeros(2) for _ in range(4)]
         self.held = [math.nan] * 4
         self.held_t = [0] * 4
@@ -345,7 +346,7 @@ class ReferenceEstimator:
                 self.theta_fast[i], self.vf[i], self.falling[i], restart = K.rls_drop_reset(
                     self.theta_fast[i], self.vf[i], self.falling[i], phi_reg, (axw, ayw), p[L.P_KVF], p[L.P_DROP_DELTA],
                     p[L.P_PHI_MIN])
-                if restart:
+                if restart:  # the fast window's slips restart; the paper's go on
                     self.lin_lp[i] = (math.nan, math.nan)
                 self.ge[i] = K.ge_step(self.ge[i], phi_reg, (axw, ayw), (p[L.P_GE_X], p[L.P_GE_Y]), p[L.P_PHI_MIN])
             self.restarts[i] = restart
@@ -367,17 +368,17 @@ class ReferenceEstimator:
                 ck *= min(max(self.tid["th"][0 if i < 2 else 1], S.TID_THETA_MIN), S.TID_THETA_MAX)
             l_now, s_now = K.linear_utilisation(kappa, alpha, ck, p[L.P_CALPHA], k_dead, a_dead)
             self.l_now[i] = l_now
-            kf = 1.0 - p[L.P_LAMBDA_FAST]  # averaged over the fast RLS's window
-            if math.isfinite(l_now) and math.isfinite(self.lin_lp[i][0]):
-                self.lin_lp[i] = (self.lin_lp[i][0] + kf * (l_now - self.lin_lp[i][0]),
-                                  self.lin_lp[i][1] + kf * (s_now - self.lin_lp[i][1]))
-            else:
-                self.lin_lp[i] = (l_now, s_now)
-            lin[i], sig[i] = self.lin_lp[i]
+            self.lin_lp[i] = K.window_avg(self.lin_lp[i], (l_now, s_now), 1.0 - p[L.P_LAMBDA_FAST])
+            self.lin_lp_s[i] = K.window_avg(self.lin_lp_s[i], (l_now, s_now), 1.0 - p[L.P_LAMBDA])
+            lin_fast = self.lin_lp[i][0]
+            # the slips of the window whose utilisation the inversion uses, blended over span_blend_util
+            w_s = K.span_weight(mu_use, math.hypot(*self.theta_fast[i]), p[L.P_SPAN_BLEND])
+            lin[i] = w_s * self.lin_lp_s[i][0] + (1.0 - w_s) * self.lin_lp[i][0]
+            sig[i] = w_s * self.lin_lp_s[i][1] + (1.0 - w_s) * self.lin_lp[i][1]
             # off the force curve's steady state (step.py stage_corner_friction): the slip fell under its average
             # by steady_ratio, or the utilisation (5 ms) rose above the window's by it
             rs = p[L.P_STEADY_RATIO]
-            trans[i] = bool(l_now * rs < lin[i]
+            trans[i] = bool(l_now * rs < lin_fast
                             or math.hypot(self.vf[i][0], self.vf[i][1]) > rs * u_f + p[L.P_UTIL_MARGIN])
             eps, mu_a = K.brush_invert(u_f, lin[i])
             if not lin[i] >= p[L.P_MU_LIN_MIN]:

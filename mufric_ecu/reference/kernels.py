@@ -212,6 +212,19 @@ def linear_utilisation(kappa, alpha, c_kappa, c_alpha, kappa_dead, alpha_dead):
     return math.hypot(c_kappa * kappa, c_alpha * math.tan(alpha)) / onek, math.hypot(kappa, math.tan(alpha)) / onek
 
 
+def window_avg(avg, x, k):
+    """(l, sigma) averaged with weight k per cycle; restarts from x where either is not finite."""
+    if math.isfinite(x[0]) and math.isfinite(avg[0]):
+        return (avg[0] + k * (x[0] - avg[0]), avg[1] + k * (x[1] - avg[1]))
+    return x
+
+
+def span_weight(u_slow, u_fast, width):
+    """The slow window's share of the slips: clip(1/2 + (u_fast - u_slow) / width, 0, 1), 0 when undefined."""
+    w = 0.5 + (u_fast - u_slow) / width
+    return min(max(w, 0.0), 1.0) if math.isfinite(w) else 0.0
+
+
 def brush_invert(u, lin):
     """Brush model, parabolic pressure: u / lin = 1 - s + s^2 / 3 with s = lin / (3 mu); returns (s, mu)."""
     if not (math.isfinite(u) and math.isfinite(lin)) or not lin > 0.0 or u < 0.0:
