@@ -217,7 +217,7 @@ class State(NamedTuple):
     ge: np.ndarray  # float64[4, 2]
     held: np.ndarray  # float64[4] held estimate per wheel
     hi_lp: np.ndarray  # float64[4] low-passed upper bound per wheel
-    lin_lp: np.ndarray  # float64[4, 4] linear-model utilisation and combined slip over the fast RLS's window, then the paper's
+    lin_lp: np.ndarray  # float64[4, 4] (l, sigma) over the fast RLS's window, then over the paper's
     exc_s: np.ndarray  # float64[4] how long the excitation has stood at eps_min
     w_last: np.ndarray  # float64[4] last wheel-speed sample (its derivative for the torque force)
     w_draw: np.ndarray  # float64[4] held raw wheel angular acceleration
