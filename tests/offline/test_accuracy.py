@@ -4,10 +4,12 @@ fixtures/known_misses.yaml with their bounds: a miss not listed is a regression,
 bound is one too, a listed target that is met must be deleted from the list (so the list is the truth about
 the estimator, and targets.yaml is never loosened)."""
 
+import numpy as np
 import pytest
 
 from mufric_ecu.config.profile import load_profile
 from mufric_ecu.config.vehicle import load_vehicle
+from mufric_ecu.constants import ST_VALID
 from mufric_ecu.offline.evaluate import check_targets, compare_known, evaluate, load_known_misses, load_targets
 from mufric_ecu.resources import data_dir
 from mufric_ecu.sim.fixtures import ALL_FIXTURES, fixture_trace
@@ -87,21 +89,27 @@ def test_a_known_miss_that_gets_worse_fails(results):
     assert len(worse) == 1 and "re-measure" in worse[0]
 
 
-def test_the_steady_state_guard_keeps_a_steering_reversal_from_reading_low_grip(results):
-    """demo_drive's lane change: the RLS utilisation lags through zero while the rear slip angle has built up,
-    and the inversion of the two reads a low friction VALID, its upper bound under the truth (rr, 0.8 s).
-    The guard (steady_ratio) stops it, and so does the road floor (mu_road_min: through zero the utilisation is below
-    any road's friction, no bound from the slips): both switched off (a ratio no transient reaches, a floor of 0),
-    the event is back.
-    (Also without the unlearned gyro bias's widening: the drive never stands still, and its 0.035 on the upper
-    bound happens to lift this one event's bound to within the margin; the inversion still reads low.)"""
+def _rear_low_valid_s(rep, below=0.3):
+    """Seconds per rear wheel of VALID estimates more than ``below`` under the truth (1 kHz series)."""
+    s = rep["_series"]
+    dt = float(np.median(np.diff(s["t"])))
+    return [float(np.sum((s["wheels"][w]["status"] == ST_VALID)
+                         & (s["wheels"][w]["est"] < s["wheels"][w]["truth"] - below))) * dt for w in ("rl", "rr")]
+
+
+def test_the_steady_state_guard_keeps_a_brake_release_from_reading_low_grip(results):
+    """demo_drive's first ABS stop on 0.9: at the release the slip collapses while its window average still reads
+    saturated, and the inversion reads a low friction VALID, held through the pull-away after it (the rears 0.45 on
+    0.9 for 2.5 s). The guard (steady_ratio) stops it: switched off (a ratio no transient reaches), the rears read
+    more than 0.3 low for over 1.5 s each; on, 0.27 s (the stop's own ABS onset). Its other case, the lane change's
+    steering reversal (the RLS lagging through zero), is also kept by the inversion's one time span since
+    2026-12-24: with the guard, the road floor and the bias widening off it no longer reads low."""
     _, rep = results["demo_drive"]
-    on = [rep["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")]
-    assert on == [0, 0, 0, 0]
+    assert [rep["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")] == [0, 0, 0, 0]
     v = load_vehicle()
-    off = evaluate(fixture_trace("demo_drive"), load_profile("native", v), v,
-                   overrides={"steady_ratio": 100.0, "gyro_bias_max_radps": 0.0, "mu_road_min": 0.0})
-    assert sum(off["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")) >= 1
+    off = evaluate(fixture_trace("demo_drive"), load_profile("native", v), v, overrides={"steady_ratio": 100.0})
+    assert all(x <= 0.5 for x in _rear_low_valid_s(rep)), _rear_low_valid_s(rep)
+    assert all(x >= 1.5 for x in _rear_low_valid_s(off)), _rear_low_valid_s(off)
 
 
 def test_the_slip_dead_band_grows_at_low_speed_so_pulling_away_reads_no_low_grip(results):

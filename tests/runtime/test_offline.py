@@ -135,8 +135,17 @@ def test_sample_mode_steps_once_per_imu_frame_however_the_frames_bunch(native_tr
     flips = [n for n in common if not np.array_equal(ref[n][:, 6], got[n][:, 6], equal_nan=True)]
     assert len(flips) <= 0.005 * len(common), flips
     same = [n for n in common if n not in flips and not np.isnan(ref[n]).all()]
-    worst = max(np.nanmax(np.abs(ref[n] - got[n])) for n in same)
+    worst = max(np.nanmax(np.abs(ref[n][:, :5] - got[n][:, :5])) for n in same)
     assert worst < 0.01
+    # the excitation s solves rho = 1 - s + s^2/3 (brush, rho = u / l <= 1): below s = 1 |ds/drho| <= 3, so the
+    # utilisation's difference du moves it by up to 3 du / u (at a braking onset's small u, 0.03 for du 0.002)
+    exc_over = []
+    for n in same:
+        du = np.hypot(ref[n][:, 3] - got[n][:, 3], ref[n][:, 4] - got[n][:, 4])
+        u = np.hypot(ref[n][:, 3], ref[n][:, 4])
+        over = np.abs(ref[n][:, 5] - got[n][:, 5]) > 0.01 + 3.0 * du / np.maximum(u, 1e-9)
+        exc_over += [n] if np.any(over) else []
+    assert not exc_over, exc_over
     ref_t, got_t = _by_frame_count(clean, "timer"), _by_frame_count(bunched, "timer")
     worst_t = max(np.nanmax(np.abs(ref_t[n] - got_t[n])) for n in sorted(set(ref_t) & set(got_t))
                   if not np.isnan(ref_t[n]).all())
