@@ -496,7 +496,7 @@ def test_vertical_offset_learned_in_steady_driving():
 
 def test_no_slip_below_v_min_so_moving_off_starts_the_slip_average_clean():
     """Pulling away at 2 m/s^2 with rolling wheels: below v_min the slips divided by v_min would read near -1
-    (full sliding), and their 0.1 s average carried that past the gate at v_min (every wheel VALID at the
+    (full sliding), and their window average carried that past the gate at v_min (every wheel VALID at the
     utilisation it used: 0.1 on a 0.9 road in a simulated pull-away). The slips start at v_min instead."""
     from mufric_ecu.estimation.layout import O_KAPPA, S_LIN, SF_SCRATCH
 

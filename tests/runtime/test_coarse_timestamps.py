@@ -1,9 +1,9 @@
 """Loggers that write fewer decimals: the same trace with its timestamps rounded to 1 ms or to 10 ms gives the same
-statuses on at least 99 % of wheel-cycles and VALID estimates within 0.05 (the tolerance stated before measuring; at
-the same frame, or where an estimate steps within the rounding of its time), on every simulated fixture and Ford
-log. On the 1 kHz fixtures 10 ms stamps put ten frames on one stamp: the sample clock counts in the receive times'
-resolution there (dbc/codec.py sample_clock_update; before, its restarts on the sawtooth gave 77-99 % same statuses
-and VALID values up to 0.23 apart)."""
+statuses on at least 99 % of wheel-cycles and VALID estimates within 0.05 (the tolerance stated before measuring;
+since 2026-12-24 at the same frame or, where an estimate steps, within the rounding of its time), on every simulated
+fixture and Ford log. On the 1 kHz fixtures 10 ms stamps put ten frames on one stamp: the sample clock counts in the
+receive times' resolution there (dbc/codec.py sample_clock_update; before, its restarts on the sawtooth gave 77-99 %
+same statuses and VALID values up to 0.23 apart)."""
 
 from pathlib import Path
 
@@ -78,13 +78,13 @@ def test_valid_estimates_agree_within_the_stated_tolerance(compared):
     rounding of the frame's time: a rounded stamp moves a sample by up to that much, and an estimate that steps
     (a held value replaced by a new observation: demo_drive's RR 0.81 -> 0.91 at an ABS stop's onset, 7 ms apart
     at 10 ms) steps as much later or earlier."""
-    n = moved = 0
+    n = 0
     for name, s0, e0, s1, e1, t0, r in compared:
         both = (s0 == ST_VALID) & (s1 == ST_VALID) & np.isfinite(e0) & np.isfinite(e1)
         n += int(both.sum())
-        for j, w in np.argwhere(both & (np.abs(e0 - e1) > TOL + 1e-9)):
+        moved = np.argwhere(both & (np.abs(e0 - e1) > TOL + 1e-9))
+        for j, w in moved:
             near = (np.abs(t0 - t0[j]) <= r) & (s0[:, w] == ST_VALID)
             assert np.any(np.abs(e0[near, w] - e1[j, w]) <= TOL + 1e-9), (name, W[w], int(t0[j]), e0[j, w], e1[j, w])
-            moved += 1
+        assert len(moved) <= 0.001 * max(int(both.sum()), 1), (name, len(moved))  # a step moved is the exception
     assert n > 100_000  # the fixtures' VALID estimates: the set is not empty
-    assert moved <= 0.001 * n, moved  # a step moved in time is the exception

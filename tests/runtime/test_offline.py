@@ -12,7 +12,7 @@ from mufric_ecu.config.vehicle import load_vehicle
 from mufric_ecu.constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
 from mufric_ecu.dbc import codec
 from mufric_ecu.errors import ConfigError, TraceError
-from mufric_ecu.estimation.layout import O_HI, O_STATUS
+from mufric_ecu.estimation.layout import O_HI, O_STATUS, P_MU_LIN_MIN, S_LIN, S_U, SF_SCRATCH
 from mufric_ecu.offline.decode import decode_outputs
 from mufric_ecu.runtime.cycle import Cycle
 from mufric_ecu.runtime.offline import replay_offline
@@ -109,11 +109,19 @@ def test_ford_log_replays_without_false_low(ford_logs):
 
 
 def _by_frame_count(trace, step_on):
+    """Per frame count: the wheels' first 7 outputs, then the utilisation and linear-model utilisation the brush
+    inversion took (its rho = u / l gives the excitation)."""
     v = load_vehicle()
     c = Cycle(load_profile("native", v), v, step_on=step_on)
     store = {}
-    replay_offline(trace, c, None, on_cycle=lambda k, t, cy: store.setdefault(
-        int(cy.cstate[-1, codec.CS_FRAMES]), cy.est.out[:4, :7].copy()))
+    sc = SF_SCRATCH
+
+    def keep(k, t, cy):
+        f = cy.est.state.f
+        store.setdefault(int(cy.cstate[-1, codec.CS_FRAMES]), np.column_stack(
+            [cy.est.out[:4, :7], f[sc + S_U:sc + S_U + 4], f[sc + S_LIN:sc + S_LIN + 4]]))
+
+    replay_offline(trace, c, None, on_cycle=keep)
     return store
 
 
@@ -132,23 +140,29 @@ def test_sample_mode_steps_once_per_imu_frame_however_the_frames_bunch(native_tr
     # the same samples, up to the sample clock's reading of the late receive times (dt a few us off): values
     # within the DBC resolution wherever the statuses agree; a threshold on a per-sample slip (the
     # steady-state guard) may turn that into a one-cycle status difference, on a handful of frames at most
-    flips = [n for n in common if not np.array_equal(ref[n][:, 6], got[n][:, 6], equal_nan=True)]
+    # the excitation's gate (a linear-model utilisation of at least mu_lin_min) is such a threshold too
+    v = load_vehicle()
+    lin_min = Cycle(load_profile("native", v), v).est.params.p[P_MU_LIN_MIN]
+    flips = [n for n in common if not np.array_equal(ref[n][:, 6], got[n][:, 6], equal_nan=True)
+             or not np.array_equal(ref[n][:, 8] >= lin_min, got[n][:, 8] >= lin_min)]
     assert len(flips) <= 0.005 * len(common), flips
-    same = [n for n in common if n not in flips and not np.isnan(ref[n]).all()]
+    same = [n for n in common if n not in flips and not np.isnan(ref[n][:, :7]).all()]
     worst = max(np.nanmax(np.abs(ref[n][:, :5] - got[n][:, :5])) for n in same)
     assert worst < 0.01
-    # the excitation s solves rho = 1 - s + s^2/3 (brush, rho = u / l <= 1): below s = 1 |ds/drho| <= 3, so the
-    # utilisation's difference du moves it by up to 3 du / u (at a braking onset's small u, 0.03 for du 0.002)
+    # the excitation s solves rho = 1 - s + s^2/3 (brush, rho = u / l): for rho in [1/3, 1] |ds/drho| <= 3, and s is
+    # constant outside it, so a few us of dt that move rho move s by up to 3 |d rho| (at a braking onset's small
+    # l, 0.002 of utilisation moves it 0.03)
     exc_over = []
     for n in same:
-        du = np.hypot(ref[n][:, 3] - got[n][:, 3], ref[n][:, 4] - got[n][:, 4])
-        u = np.hypot(ref[n][:, 3], ref[n][:, 4])
-        over = np.abs(ref[n][:, 5] - got[n][:, 5]) > 0.01 + 3.0 * du / np.maximum(u, 1e-9)
-        exc_over += [n] if np.any(over) else []
-    assert not exc_over, exc_over
+        gated = ref[n][:, 8] >= lin_min  # below it both excitations are 0 (same gate on both: no flip)
+        d_rho = np.zeros(4)
+        d_rho[gated] = np.abs(ref[n][gated, 7] / ref[n][gated, 8] - got[n][gated, 7] / got[n][gated, 8])
+        over = np.abs(ref[n][:, 5] - got[n][:, 5]) > 0.01 + 3.0 * np.nan_to_num(d_rho, nan=0.0)
+        exc_over += [(n, ref[n][over, 5], got[n][over, 5])] if np.any(over) else []
+    assert not exc_over, exc_over[:5]
     ref_t, got_t = _by_frame_count(clean, "timer"), _by_frame_count(bunched, "timer")
-    worst_t = max(np.nanmax(np.abs(ref_t[n] - got_t[n])) for n in sorted(set(ref_t) & set(got_t))
-                  if not np.isnan(ref_t[n]).all())
+    worst_t = max(np.nanmax(np.abs(ref_t[n][:, :7] - got_t[n][:, :7])) for n in sorted(set(ref_t) & set(got_t))
+                  if not np.isnan(ref_t[n][:, :7]).all())
     assert worst_t > 0.1
 
 
