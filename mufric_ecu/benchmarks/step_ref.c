@@ -1,4 +1,4 @@
-/* ported-source-hash: cb407ee751f1b916 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 7eb8456aa5d2e8c7 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -251,10 +251,10 @@ static void fusion_wheel(double u, double eps, double mu_a, double l, double sig
         *mu_o = est; *lo_o = lo; *hi_o = hi; *st_o = ok_st; *held_o = est; *obs_o = 1;
         return;
     }
-    if (gate && fin(held_mu) && held_age <= p[P_HOLD]) {
-        double est = pmin(pmax(held_mu, lo), hi);
-        double h2 = lo <= held_mu ? pmin(est + hi_util + p[P_WIDEN] * held_age, hi) : hi;
-        *mu_o = est; *lo_o = lo; *hi_o = h2; *st_o = ok_st; *held_o = held_mu;
+    if (gate && fin(held_mu) && held_age <= p[P_HOLD] && lo <= held_mu) {  /* below lo: refuted, the hold ends */
+        double est = pmin(held_mu, hi);
+        *mu_o = est; *lo_o = lo; *hi_o = pmin(est + hi_util + p[P_WIDEN] * held_age, hi); *st_o = ok_st;
+        *held_o = held_mu;
         return;
     }
     *mu_o = NAN; *lo_o = lo; *hi_o = hi; *st_o = ST_NOT_OBSERVABLE; *held_o = NAN;

@@ -11,8 +11,8 @@ slipping past ``sigma_peak`` is beyond its force peak: its peak may be up to ``s
 sliding friction it uses. Song's network (when trained) is blended into the estimate. An observed
 estimate is held for ``hold_s`` (never above what the tire shows now), its upper bound est + hi_util
 widening at ``widen_per_s``; the lower bound never rests on a held value, and a held value that falls below it
-(the tire now uses more than was held: the road's grip has risen) ends the hold. Calibration of the tunables:
-README, "Calibration".
+(the tire now uses more than was held: the road's grip has risen) is refuted: the hold ends (NOT_OBSERVABLE).
+Calibration of the tunables: docs/calibration.md.
 """
 
 import math
@@ -49,12 +49,11 @@ def fusion_wheel(u, eps, mu_a, lin, sigma, mu_nn, w_nn, gate, degraded, held_mu,
             est = (1.0 - w_nn) * mu_a + w_nn * mu_nn
         est = min(max(est, lo), hi)
         return est, lo, hi, ok_st, est, True
-    if gate and math.isfinite(held_mu) and held_age_s <= hold_s:
-        # what the tire shows now (hi) overrules the held value; a held value below the lower bound says nothing
-        # of the upper one (the tire now uses more than it: the road may have more grip than when it was observed)
-        est = min(max(held_mu, lo), hi)
-        if lo <= held_mu:
-            hi = min(est + hi_util + widen_per_s * held_age_s, hi)
+    if gate and math.isfinite(held_mu) and held_age_s <= hold_s and lo <= held_mu:
+        # what the tire shows now (hi) overrules the held value; one below the lower bound is refuted (the tire now
+        # uses more than it: the road has more grip than when it was observed) and ends the hold
+        est = min(held_mu, hi)
+        hi = min(est + hi_util + widen_per_s * held_age_s, hi)
         return est, lo, hi, ok_st, held_mu, False
     return math.nan, lo, hi, ST_NOT_OBSERVABLE, math.nan, False
 

@@ -345,11 +345,9 @@ def fusion_wheel(u, eps, mu_a, lin, sigma, mu_nn, w_nn, gate, degraded, held_mu,
         est = (1 - w_nn) * mu_a + w_nn * mu_nn if (math.isfinite(mu_nn) and w_nn > 0) else mu_a
         est = min(max(est, lo), hi)
         return est, lo, hi, ok_status, est, True
-    if gate and math.isfinite(held_mu) and held_age_s <= c["hold"]:
-        est = min(max(held_mu, lo), hi)
-        if lo <= held_mu:  # below the lower bound the held value bounds nothing above
-            hi = min(est + c["hi_util"] + c["widen"] * held_age_s, hi)
-        return est, lo, hi, ok_status, held_mu, False
+    if gate and math.isfinite(held_mu) and held_age_s <= c["hold"] and lo <= held_mu:  # below lo: refuted
+        est = min(held_mu, hi)
+        return est, lo, min(est + c["hi_util"] + c["widen"] * held_age_s, hi), ok_status, held_mu, False
     return math.nan, lo, hi, NOT_OBSERVABLE, math.nan, False
 
 

@@ -136,17 +136,21 @@ def test_held_estimate_never_above_what_the_tire_shows_now():
     assert hi < 1.0 and mu <= hi
 
 
-def test_a_held_estimate_below_what_the_tire_uses_now_keeps_no_upper_bound():
+def test_a_held_estimate_below_what_the_tire_uses_now_ends_the_hold():
     """Randomised calibration seed 61: a bend through a 0.40 patch on a 0.94 road; past the patch the held 0.29
-    capped the upper bound near 0.75 while the tire already used 0.42 (false lows for 1.3 s). The tire now using
-    more than was held says the road's grip may have risen: the hold's bound goes, the lower bound rises with u."""
+    capped the upper bound near 0.75 while the tire already used 0.42 (false lows for 1.3 s), and once the bound
+    was freed the estimate read the lower bound VALID (0.27-0.39 on 0.94 for 2 s, a tire in its linear range). The
+    tire now using more than was held refutes the value: the hold ends, NOT_OBSERVABLE within [u - margin, mu_max]."""
     held = 0.29
     mu, lo, hi, st, held_out, obs = wheel(0.42, 0.42, held=held, age=0.3)  # linear range: the inversion says mu_max
-    assert st == ST_VALID and not obs and held_out == held
-    assert lo == pytest.approx(0.37) and mu == pytest.approx(lo) and hi == 1.3
-    # a held value the tire does not contradict keeps its bound: est + hi_util + widen x age
-    mu2, lo2, hi2, *_ = wheel(0.30, 0.30, held=held, age=0.3)
+    assert st == ST_NOT_OBSERVABLE and not obs and math.isnan(held_out) and math.isnan(mu)
+    assert lo == pytest.approx(0.37) and hi == 1.3
+    # a held value the tire does not contradict is kept with its bound: est + hi_util + widen x age
+    mu2, lo2, hi2, st2, held2, _ = wheel(0.30, 0.30, held=held, age=0.3)
+    assert st2 == ST_VALID and held2 == held
     assert lo2 == pytest.approx(0.25) and mu2 == pytest.approx(held) and hi2 == pytest.approx(held + 0.2 + 0.03)
+    # the lower bound exactly at the held value still holds it
+    assert wheel(held + 0.05, held + 0.05, held=held, age=0.3)[3] == ST_VALID
 
 
 def test_sliding_past_the_peak_widens_the_upper_bound():
