@@ -178,8 +178,9 @@ SCALARS = {
     "nn_input_margin": (0.1, 0.0, 10.0, "Song's network answers only for inputs inside its training range widened by "
                         "this share of the half-range (normalised |x| <= 1 + margin): outside it extrapolates"),
     "steady_ratio": (2.0, 1.0, 100.0, "a wheel is off its force curve's steady state, neither observed nor bounded "
-                     "by the inversion (the held value stays), while its slip (linear-model utilisation) is below its "
-                     "average over the utilisation window divided by this - a brake release: the averaged slip still "
+                     "by the inversion (a held value stays unless the tire refutes it), while its slip (linear-model "
+                     "utilisation) is below its average over the utilisation window divided by this - a brake release: "
+                     "the averaged slip still "
                      "reads saturated while the force is gone - or its utilisation (5 ms) above the window's times "
                      "this plus util_margin - a steering reversal: the utilisation lags through zero while the slip "
                      "angle has built up; either inversion reads a low friction (demo_drive)"),

@@ -721,8 +721,8 @@ def test_a_tire_saturated_below_any_road_friction_gives_no_estimate(tmp_path):
     utilisation falls faster than the slip angle the side-slip estimate carries, and the inversion called the front
     wheels saturated at 0.06-0.10 on a road of 0.47 while they used less than 0.05 of their load. Below any road's
     friction (mu_road_min, 0.05) no estimate is observed: VALID samples below 0.15 where the truth is above 0.4
-    and the tire uses less than 0.05 were 1010 / 893 (front left / right) with the floor at 0 and 680 / 690 with
-    it - what is left are values observed just above the floor and held."""
+    and the tire uses less than 0.05 were 1010 / 893 (front left / right) with the floor at 0 (880 / 893 since a
+    refuted hold ends) and 680 / 690 with it - what is left are values observed just above the floor and held."""
     from mufric_ecu.offline.evaluate import evaluate
     from mufric_ecu.offline.suite import suite_driven_axle
 

@@ -139,7 +139,8 @@ def test_held_estimate_never_above_what_the_tire_shows_now():
 def test_a_held_estimate_below_what_the_tire_uses_now_ends_the_hold():
     """Randomised calibration seed 61: a bend through a 0.40 patch on a 0.94 road; past the patch the held 0.29
     capped the upper bound near 0.75 while the tire already used 0.42 (false lows for 1.3 s), and once the bound
-    was freed the estimate read the lower bound VALID (0.27-0.39 on 0.94 for 2 s, a tire in its linear range). The
+    was freed the front right read VALID 0.27-0.39 on 0.94 for 2 s (the held value, then the lower bound; a tire in its
+    linear range). The
     tire now using more than was held refutes the value: the hold ends, NOT_OBSERVABLE within [u - margin, mu_max]."""
     held = 0.29
     mu, lo, hi, st, held_out, obs = wheel(0.42, 0.42, held=held, age=0.3)  # linear range: the inversion says mu_max
@@ -149,8 +150,11 @@ def test_a_held_estimate_below_what_the_tire_uses_now_ends_the_hold():
     mu2, lo2, hi2, st2, held2, _ = wheel(0.30, 0.30, held=held, age=0.3)
     assert st2 == ST_VALID and held2 == held
     assert lo2 == pytest.approx(0.25) and mu2 == pytest.approx(held) and hi2 == pytest.approx(held + 0.2 + 0.03)
-    # the lower bound exactly at the held value still holds it
-    assert wheel(held + 0.05, held + 0.05, held=held, age=0.3)[3] == ST_VALID
+    # the lower bound at the held value still holds it; just above, it is refuted
+    mu3, lo3, _, st3, held3, _ = wheel(0.335, 0.335, held=held, age=0.3)
+    assert lo3 < held and st3 == ST_VALID and mu3 == held and held3 == held
+    mu4, lo4, _, st4, held4, _ = wheel(0.345, 0.345, held=held, age=0.3)
+    assert lo4 > held and st4 == ST_NOT_OBSERVABLE and math.isnan(held4)
 
 
 def test_sliding_past_the_peak_widens_the_upper_bound():
