@@ -69,6 +69,7 @@ def test_the_service_runs_over_the_stand_in(tmp_path):
     assert svc.link.is_raw  # the raw SocketCAN path, not python-can's
     received: list[bytes] = []
     done = threading.Event()
+    played = threading.Event()
 
     def play_and_listen():
         t_first = int(trace.frames.t_ns[0])
@@ -80,17 +81,29 @@ def test_the_service_runs_over_the_stand_in(tmp_path):
                 time.sleep(0.0002)
             row = trace.frames.rows[i]
             peer.send(bytes(row[: FRAME_BYTES if row[OFF_FLAGS] & CANFD_FDF else CLASSIC_FRAME_BYTES]))
+        played.set()
         while not done.is_set():
             received.extend(peer.recv_all(timeout_s=0.05))
+
+    # the service runs until the player has sent the whole trace and 0.1 s more (on a loaded host the player thread
+    # falls behind the service's own clock: a fixed duration then ended the run before the braking was sent)
+    after = []
+
+    def stop_when_played(k, t_ns, cycle):
+        if played.is_set():
+            after.append(k)
+            if len(after) >= 100:
+                svc.stop_requested = True
 
     th = threading.Thread(target=play_and_listen, daemon=True)
     th.start()
     try:
-        svc.run(duration_s=1.6)
+        svc.run(duration_s=30.0, on_cycle=stop_when_played)
     finally:
         done.set()
         th.join(5)
         peer.close()
+    assert played.is_set() and len(after) >= 100  # the whole trace went in before the run ended
     assert svc.summary()["link"]["rx_frames"] >= 1000
     assert svc.link.fast is not None  # drained and sent from inside the cycle's njit call (canio/mmsg.py)
     fb = FrameBuffer(len(received))
