@@ -1,4 +1,4 @@
-/* ported-source-hash: 7eb8456aa5d2e8c7 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: cba6a224de4cae6e (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -531,7 +531,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         x[X_SLIDE_S] = 0.0;
     }
     int spinning = sliding && !(fabs(rr) < p[P_SLIDE_R_MAX] && x[X_SLIDE_S] <= p[P_SLIDE_WINDOW]);
-    int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding;
+    int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding && x[X_SIDESLIP] <= p[P_ATT_SS];
     double phi = x[X_PHI], theta = x[X_THETA];
     attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
                     core && (standing || (moving && gentle)));

@@ -18,6 +18,7 @@ from .layout import (
     P_A_TOL,
     P_ALPHA_DEAD,
     P_ATT_ALIGN,
+    P_ATT_SS,
     P_CALPHA,
     P_CAR,
     P_CKAPPA,
@@ -157,7 +158,8 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_PEAK, "peak_estimate"), (P_TQ_LAT, "torque_lateral_ratio"), (P_TID_UMAX, "tire_id_u_max"),
            (P_TID_REL, "tire_change_rel"), (P_VYF_TOL, "vy_front_tol_rad"),
            (P_VY_DRIFT_RATE, "vy_drift_rate_mps2"), (P_MU_ROAD_MIN, "mu_road_min"),
-           (P_FRR, "rolling_resistance"), (P_SPAN_BLEND, "span_blend_util"))
+           (P_FRR, "rolling_resistance"), (P_SPAN_BLEND, "span_blend_util"),
+           (P_ATT_SS, "att_sideslip_max_mps2"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"), (P_YS_K, "tau_split_yaw_s"),

@@ -378,7 +378,8 @@ def stage_velocities(u, pf, sf):
     # braking/driving (a constant slip s makes the wheels decelerate (1 - s) times slower) and near the
     # tire limit, so the slow correction runs in gentle driving only.
     # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either.
-    gentle = abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
+    gentle = (abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
+              and sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS])
     phi, theta = attitude_update(sf[x + L.X_PHI], sf[x + L.X_THETA], sf[L.V_PR], sf[L.V_QR], fx, fy, vx,
                                  sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT],
                                  core and (standing or (moving and gentle)))

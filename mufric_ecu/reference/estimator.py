@@ -259,7 +259,8 @@ class ReferenceEstimator:
         phi = self.phi + (w[0] + math.tan(self.theta_pitch) * (w[1] * sp + w[2] * cp)) * dt
         th = self.theta_pitch + (w[1] * cp - w[2] * sp) * dt
         # attitude references hold in gentle driving, not in a slide (a_y != v_x r)
-        gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
+        gentle = (abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
+                  and self.sideslip <= p[L.P_ATT_SS])
         if core and (standing or (moving and gentle)):
             k = p[L.P_KATT]
             s_phi = min(max((filt["ay"] - self.vx * r) / (g * max(math.cos(th), 0.5)), -0.5), 0.5)

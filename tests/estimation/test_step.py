@@ -738,3 +738,63 @@ def test_a_tire_saturated_below_any_road_friction_gives_no_estimate(tmp_path):
                                              & (d["util"] < 0.05))
     for w in ("fl", "fr"):
         assert low[0.0, w] > 800 and low[None, w] < 750, low
+
+
+@pytest.fixture(scope="module")
+def sine_steer_soft_rear():
+    """Randomised calibration seed 115: a two-cycle sine steer at 70 km/h on 0.47 with a rear cornering stiffness of
+    0.68 x nominal - the car yaws ahead of its lateral acceleration, a side-slip rate a_y - v_x r of up to 2.4 m/s^2
+    while |f_y| stays under the attitude's 4 m/s^2."""
+    from mufric_ecu.sim.randomize import suite_run
+    from mufric_ecu.sim.run import simulate
+    from mufric_ecu.sim.tire import BMW_320I_TIRE
+
+    run = suite_run(115, VEH, BMW_320I_TIRE)
+    assert run.kind == "transient_cornering"
+    return simulate(run.scenario, VEH, draw=run.draw)
+
+
+def _attitude_through(res, **over):
+    from mufric_ecu.estimation.layout import O_ALPHA, X_PHI
+    from mufric_ecu.sim.plant import TR_ALPHA, TR_AY, TR_PHI
+
+    est = estimator(driven_axle=2.0, **over)
+    n = min(len(res.inputs), len(res.truth) - 1)  # truth row k + 1 is the state after input row k
+    phi_err = np.zeros(n)
+    alpha_err = np.full(n, np.nan)
+    for k in range(n):
+        t = 1_000_000_000 + k * MS
+        est.step(t, res.inputs[k], np.full(N_INPUTS, t, np.int64))
+        tr = res.truth[k + 1]
+        phi_err[k] = math.degrees(abs(est.state.x[X_PHI] - tr[TR_PHI]))
+        if abs(tr[TR_AY]) >= 2.0:
+            alpha_err[k] = math.degrees(np.max(np.abs(est.out[:4, O_ALPHA] - tr[TR_ALPHA:TR_ALPHA + 4])))
+    turning = np.isfinite(alpha_err)
+    assert turning.sum() > 1000  # the sine steer reaches 2 m/s^2 for over a second
+    return phi_err.max(), np.percentile(alpha_err[turning], 95)
+
+
+def test_a_side_slip_rate_stops_the_roll_correction(sine_steer_soft_rear):
+    """The roll reference f_y - v_x r = g sin(phi) holds only while v_y is steady: with the correction running
+    through the sine steer (att_sideslip_max_mps2 beyond any side-slip rate) the roll read 3.4 deg off, gravity
+    left a_y 0.5 m/s^2 low and v_y integrated it (the slip angles 3 deg off at the 95th percentile); gated on the
+    side-slip-rate monitor the roll stays within 0.4 deg and the slip angles within 0.25 deg."""
+    phi_on, alpha_on = _attitude_through(sine_steer_soft_rear)
+    phi_off, alpha_off = _attitude_through(sine_steer_soft_rear, att_sideslip_max_mps2=20.0)
+    assert phi_off > 2.0 and alpha_off > 1.5, (phi_off, alpha_off)
+    assert phi_on < 1.0 and alpha_on < 0.6, (phi_on, alpha_on)
+
+
+def test_step_matches_reference_through_a_sine_steer_that_stops_the_roll_correction(sine_steer_soft_rear):
+    from mufric_ecu.estimation.layout import P_ATT_SS, X_SIDESLIP
+
+    res = sine_steer_soft_rear
+    runs = [(1_000_000_000 + k * MS, res.inputs[k], np.full(N_INPUTS, 1_000_000_000 + k * MS, np.int64))
+            for k in range(4000)]  # the steer starts at 2 s
+    est = estimator(driven_axle=2.0)
+    gated = 0
+    for t, u, ut in runs:
+        est.step(t, u, ut)
+        gated += est.state.x[X_SIDESLIP] > est.params.p[P_ATT_SS]
+    assert 200 < gated < len(runs) - 1000, gated  # the gate closes in the steer and is open before it
+    assert_matches_reference(estimator(driven_axle=2.0), runs)
