@@ -722,14 +722,18 @@ def test_a_tire_saturated_below_any_road_friction_gives_no_estimate(tmp_path):
     wheels saturated at 0.06-0.10 on a road of 0.47 while they used less than 0.05 of their load. Below any road's
     friction (mu_road_min, 0.05) no estimate is observed: VALID samples below 0.15 where the truth is above 0.4
     and the tire uses less than 0.05 were 1010 / 893 (front left / right) with the floor at 0 (880 / 893 since a
-    refuted hold ends) and 680 / 690 with it - what is left are values observed just above the floor and held."""
+    refuted hold ends) and 680 / 690 with it - what is left are values observed just above the floor and held.
+    The wrong slip angle came from the roll correction running through the slalom (the gate of
+    test_a_side_slip_rate_stops_the_roll_correction): it is opened here (att_sideslip_max_mps2 beyond any side-slip
+    rate) to give the floor wrong slips to catch; with the gate no front answer is below 0.15 there at all."""
     from mufric_ecu.offline.evaluate import evaluate
     from mufric_ecu.offline.suite import suite_driven_axle
 
     vehicle, profile, trace = _suite_trace(tmp_path, 115, "transient_cornering")
     low = {}
     for floor in (None, 0.0):
-        over = suite_driven_axle(vehicle) | ({} if floor is None else {"mu_road_min": floor})
+        over = suite_driven_axle(vehicle) | {"att_sideslip_max_mps2": 20.0} | ({} if floor is None else
+                                                                             {"mu_road_min": floor})
         s = evaluate(trace, profile, vehicle, overrides=over)["_series"]
         for w in ("fl", "fr"):
             d = s["wheels"][w]
@@ -738,6 +742,10 @@ def test_a_tire_saturated_below_any_road_friction_gives_no_estimate(tmp_path):
                                              & (d["util"] < 0.05))
     for w in ("fl", "fr"):
         assert low[0.0, w] > 800 and low[None, w] < 750, low
+    s = evaluate(trace, profile, vehicle, overrides=suite_driven_axle(vehicle))["_series"]
+    for w in ("fl", "fr"):
+        d = s["wheels"][w]
+        assert not np.any((d["status"] == ST_VALID) & (d["est"] < 0.15) & (d["truth"] > 0.4)), w
 
 
 @pytest.fixture(scope="module")
