@@ -1,4 +1,4 @@
-/* ported-source-hash: cba6a224de4cae6e (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 0f7a44f2137ab30f (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -533,8 +533,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     int spinning = sliding && !(fabs(rr) < p[P_SLIDE_R_MAX] && x[X_SLIDE_S] <= p[P_SLIDE_WINDOW]);
     int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding && x[X_SIDESLIP] <= p[P_ATT_SS];
     double phi = x[X_PHI], theta = x[X_THETA];
-    attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT],
-                    core && (standing || (moving && gentle)));
+    int att_on = core && (standing || (moving && gentle));
+    attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT], att_on);
     if (x[X_ALIGNED] == 0.0) {
         double v4 = 0.25 * (cand[0] + cand[1] + cand[2] + cand[3]);  /* the four wheels' mean */
         align(x, &phi, &theta, fx, fy, vx, rr, v4, g, dt, p[P_ATT_ALIGN],
@@ -553,6 +553,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         x[X_BAZ] = x[X_BAZ] + p[P_KBIAS] * (sc[S_OUT6 + CH_AZ] - g * cos(phi) * cos(theta) - x[X_BAZ]);
     int aligned = x[X_ALIGNED] != 0.0;
     double b_unc = p[P_GYRO_BIAS] * exp(-x[X_BIAS_T] * p[P_KBIAS] / p[P_DT]);  /* not yet learned */
+    x[X_ATT_E] += dt * b_unc;  /* the attitude error it leaves: grows while the correction is off */
+    if (att_on) x[X_ATT_E] -= p[P_KATT] * x[X_ATT_E];
 
     /* 5. per corner */
     int lt = p[P_LOAD_TRANSFER] != 0.0;
@@ -838,7 +840,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     /* 7. fusion */
     int crossing = x[X_DROP_S] < p[P_L] / pmax(vx, p[P_VMIN]) + p[P_DROP_HOLD];  /* a friction drop crosses */
     int degraded_all = !ok_az || !ok_p || !ok_q;
-    double e_att = b_unc * (p[P_DT] / p[P_KATT] + fabs(vx) / p[P_G]);  /* an unlearned bias's attitude error */
+    double e_att = pmax(x[X_ATT_E], b_unc * p[P_DT] / p[P_KATT]) + b_unc * fabs(vx) / p[P_G];  /* an unlearned bias's attitude error */
     /* the yaw-balance split: the understeer on tires braking or driving has used, offsets and biases */
     double ux = ax_obs / p[P_G];
     double us = STEER_KIN_ERR * fabs(ay_obs) / pmax(1.0 - ux * ux, YS_STIFF_MIN);

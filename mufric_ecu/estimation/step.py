@@ -380,9 +380,9 @@ def stage_velocities(u, pf, sf):
     # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either.
     gentle = (abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
               and sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS])
+    att_on = core and (standing or (moving and gentle))
     phi, theta = attitude_update(sf[x + L.X_PHI], sf[x + L.X_THETA], sf[L.V_PR], sf[L.V_QR], fx, fy, vx,
-                                 sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT],
-                                 core and (standing or (moving and gentle)))
+                                 sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT], att_on)
     if sf[x + L.X_ALIGNED] == 0.0:
         # the window's speed: the mean of all four wheels (the observer's reference switches between the fastest,
         # the mean and the slowest wheel with the sign of a_x, which carries the unknown gravity here)
@@ -425,6 +425,12 @@ def stage_velocities(u, pf, sf):
     sf[L.V_ALIGNED] = sf[x + L.X_ALIGNED]
     # what the standstill learning has not yet removed of a bias up to gyro_bias_max (tau_bias = dt / k_bias)
     sf[L.V_BIAS_UNC] = pf[p + L.P_GYRO_BIAS] * math.exp(-sf[x + L.X_BIAS_T] * pf[p + L.P_KBIAS] / pf[p + L.P_DT])
+    # the attitude error that bias leaves: b tau_att against the correction, growing b per second while the correction
+    # is off (hard braking, a turn beyond ATT_AY_MAX, a side-slip rate), decaying back with tau_att once it runs
+    e = sf[x + L.X_ATT_E] + dt * sf[L.V_BIAS_UNC]
+    if att_on:
+        e -= pf[p + L.P_KATT] * e
+    sf[x + L.X_ATT_E] = e
     sf[L.V_FAULTS] = faults
 
 
@@ -776,9 +782,11 @@ def stage_fusion(t_ns, pf, sf, si, out):
     held_t = L.SI_HELD_T
     degraded_all = sf[L.V_OK_AZ] == 0.0 or sf[L.V_OK_P] == 0.0 or sf[L.V_OK_Q] == 0.0
     aligned = sf[L.V_ALIGNED] != 0.0
-    # an unlearned roll/pitch-rate bias b tilts the attitude by b tau_att against its correction, a yaw-rate bias
-    # the roll reference a_y = v_x r by v_x b / g: gravity leaks into the utilisation by as many units of g
-    e_att = sf[L.V_BIAS_UNC] * (pf[p + L.P_DT] / pf[p + L.P_KATT] + abs(vx) / pf[p + L.P_G])
+    # an unlearned roll/pitch-rate bias b tilts the attitude by b tau_att against its correction (more while it is off:
+    # X_ATT_E), a yaw-rate bias the roll reference a_y = v_x r by v_x b / g: gravity leaks into the utilisation by as
+    # many units of g
+    b_unc = sf[L.V_BIAS_UNC]
+    e_att = max(sf[x + L.X_ATT_E], b_unc * pf[p + L.P_DT] / pf[p + L.P_KATT]) + b_unc * abs(vx) / pf[p + L.P_G]
     # a friction drop is crossing the wheelbase: the 6-DoF method shares the body's deceleration by load, so
     # the front that met it is credited with the rears' grip; no wheel is observed, held values are stale
     crossing = sf[x + L.X_DROP_S] < pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN]) + pf[p + L.P_DROP_HOLD]

@@ -72,6 +72,7 @@ class ReferenceEstimator:
         self.aligned = False
         self.al = None  # the start-up window: [samples, length s, first wheel speed, int f_x dt, int (f_y - v_x r) dt]
         self.bias_t = 0.0  # standstill time the gyro biases were learned
+        self.att_e = 0.0  # the attitude's error bound from an unlearned roll/pitch-rate bias (rad)
         self.steer_t = 0.0  # time the steering offset was learned
         self.steer_off = 0.0
         self.t_prev = 0
@@ -261,7 +262,8 @@ class ReferenceEstimator:
         # attitude references hold in gentle driving, not in a slide (a_y != v_x r)
         gentle = (abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
                   and self.sideslip <= p[L.P_ATT_SS])
-        if core and (standing or (moving and gentle)):
+        att_on = core and (standing or (moving and gentle))
+        if att_on:
             k = p[L.P_KATT]
             s_phi = min(max((filt["ay"] - self.vx * r) / (g * max(math.cos(th), 0.5)), -0.5), 0.5)
             s_th = min(max((self.vdot - filt["ax"]) / g, -0.5), 0.5)
@@ -285,6 +287,9 @@ class ReferenceEstimator:
                                                - self.bias["az"])
         aligned = self.aligned
         b_unc = p[L.P_GYRO_BIAS] * math.exp(-self.bias_t * p[L.P_KBIAS] / p[L.P_DT])  # not yet learned
+        self.att_e += dt * b_unc  # grows while the attitude correction is off, b tau_att while it runs
+        if att_on:
+            self.att_e -= p[L.P_KATT] * self.att_e
         # corners
         out = np.full((5, L.N_OUT), math.nan)
         dF = K.load_transfer(ax_o, ay_o, p[L.P_M], p[L.P_H], p[L.P_L], p[L.P_LW], p[L.P_LOAD_TRANSFER] != 0)
@@ -400,7 +405,7 @@ class ReferenceEstimator:
             x = [u[IN_W_FL + i] for i in range(4)] + kappas + [r, filt["ax"], filt["ay"], steer_deg]
             mu_nn = K.mlp_forward(*self.nn, x, p[L.P_NN_MARGIN])
         # an unlearned gyro bias's attitude error, in units of g (step.py stage_fusion)
-        e_att = b_unc * (p[L.P_DT] / p[L.P_KATT] + abs(self.vx) / p[L.P_G])
+        e_att = max(self.att_e, b_unc * p[L.P_DT] / p[L.P_KATT]) + b_unc * abs(self.vx) / p[L.P_G]
         fc = {"eps_min": p[L.P_EPS_MIN], "lin_min": p[L.P_MU_LIN_MIN], "mu_max": p[L.P_MU_MAX],
               "util": p[L.P_UTIL_MARGIN] + e_att, "hi_util": p[L.P_HI_UTIL] + e_att, "hi_slip": p[L.P_HI_SLIP_REL],
               "slide": p[L.P_SLIDE_RATIO], "sigma_pk": p[L.P_SIGMA_PEAK], "hold": p[L.P_HOLD], "widen": p[L.P_WIDEN]}

@@ -661,6 +661,30 @@ def test_the_attitude_error_of_an_unlearned_pitch_rate_bias_is_within_its_bound(
     assert 0.5 * 0.008 * p[P_DT] / p[P_KATT] < err <= p[P_GYRO_BIAS] * p[P_DT] / p[P_KATT]
 
 
+def test_the_attitude_error_bound_grows_while_the_correction_is_off():
+    """The same pitch-rate bias through 5 s of braking at 3 m/s^2 (|f_x| above ATT_AX_MAX: no correction): the pitch
+    integrates the bias, 0.008 rad/s more per second, past b_max tau_att (0.017 rad), the bound the steady state of
+    the correction gives. The bound the margins carry (X_ATT_E) grows with it and holds the error at every cycle."""
+    from mufric_ecu.config.inputs import IN_PITCH_RATE
+    from mufric_ecu.estimation.layout import P_DT, P_GYRO_BIAS, P_KATT, X_ATT_E, X_THETA
+
+    def bias(k, u, ut):
+        u[IN_PITCH_RATE] += 0.008
+
+    est = estimator()
+    p = est.params.p
+    steady = p[P_GYRO_BIAS] * p[P_DT] / p[P_KATT]
+    worst = 0.0
+    for k, (t, u, ut) in enumerate(drive(9000, lambda k: -3.0 if 3000 <= k < 8000 else 0.0, v0=25.0, noise=0.01,
+                                         inject=bias)):
+        est.step(t, u, ut)
+        if k >= 3000:  # the bound starts at zero and covers the error once the correction has settled
+            err = abs(est.state.x[X_THETA])
+            assert err <= max(est.state.x[X_ATT_E], steady), k
+            worst = max(worst, err)
+    assert worst > 1.5 * steady  # the braking took the error past the correction's steady state
+
+
 def test_step_matches_reference_at_start_up_refused_windows_relative_steering_and_a_restart():
     """The start-up paths against the readable reference: a steep grade's refused windows, then a flatter one;
     a relative steering angle 360 deg off; the wheel signal restarting at speed inside a window."""
