@@ -554,8 +554,9 @@ def test_start_at_speed_on_a_grade_aligns_the_attitude_before_anything_slip_base
 
 def test_an_unlearned_gyro_bias_widens_the_bounds_until_standstill_learns_it():
     """A start while rolling has no standstill to learn the gyro biases: a bias b of up to gyro_bias_max tilts the
-    attitude by b tau_att (roll/pitch rate) and v_x b / g (yaw rate, through the roll reference a_y = v_x r), and the
-    lower bound sits that much lower than with a known bias; after 3 tau_bias standing, 5 % of it is left."""
+    attitude by b tau_att against its correction, b per second more while it is off (roll/pitch rate) and v_x b / g
+    (yaw rate, through the roll reference a_y = v_x r), and the lower bound sits that much lower than with a known
+    bias; after 3 tau_bias standing, 5 % of it is left."""
     from mufric_ecu.estimation.layout import P_DT, P_G, P_GYRO_BIAS, P_KATT, V_BIAS_UNC
 
     def braking():
@@ -570,8 +571,11 @@ def test_an_unlearned_gyro_bias_widens_the_bounds_until_standstill_learns_it():
             lo.append((known.out[:4, O_LO] - rolling.out[:4, O_LO]).copy())
     assert len(lo) > 500
     p = rolling.params.p
-    e_att = p[P_GYRO_BIAS] * (p[P_DT] / p[P_KATT] + rolling.diag[D_VX] / p[P_G])
-    assert e_att > 0.02
+    b, tau = p[P_GYRO_BIAS], p[P_DT] / p[P_KATT]
+    # the attitude bound: from the alignment (zero) toward b tau while the first second's correction runs, then b per
+    # second through the 2 s of braking at 6 m/s^2, where the correction is off
+    e_att = b * (tau * (1.0 - math.exp(-1.0 / tau)) + 2.0) + b * rolling.diag[D_VX] / p[P_G]
+    assert e_att > b * tau + 0.01
     assert np.array(lo)[-100:] == pytest.approx(e_att, abs=0.002)
     standing = estimator()
     for (t, u, ut) in drive(15000, lambda k: 0.0, v0=0.0):  # 3 tau_bias (5 s) standing
