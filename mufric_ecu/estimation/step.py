@@ -52,6 +52,7 @@ STEER_LEARN_R = 0.05  # rad/s: ... below this yaw rate ...
 STEER_LEARN_AY = 1.0  # m/s^2: ... and this lateral acceleration
 ATT_AX_MAX = 1.5  # m/s^2: attitude correction only below these accelerations (stage 4)
 ATT_AY_MAX = 4.0
+ATT_E_MAX = 1.0  # rad: the attitude's error bound at most what two angles clamped to +-0.5 rad can differ by
 ALIGN_MAX_RAD = 0.12  # rad: the start-up alignment refuses a steeper attitude (a 12 % grade with the body's pitch)
 # rad per m/s^2: the kinematic steering angle atan(L r / v_x) against the real one, the understeer gradient's
 # share (4 deg/g, the top of the passenger-car range)
@@ -377,9 +378,15 @@ def stage_velocities(u, pf, sf):
     # The attitude references assume a_x = dv_x/dt of the wheels and a_y = v_x r: both fail under hard
     # braking/driving (a constant slip s makes the wheels decelerate (1 - s) times slower) and near the
     # tire limit, so the slow correction runs in gentle driving only.
-    # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either.
+    # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either, nor while the side-slip-rate
+    # monitor reads above att_sideslip_max_mps2 (v_y changing) - for at most the slide window: in steady driving the
+    # monitor reads g x the attitude's own error, or a bank it has not learned, which only the correction removes
+    if sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS]:
+        sf[x + L.X_ATT_SHUT] = 0.0
+    else:
+        sf[x + L.X_ATT_SHUT] += dt
     gentle = (abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
-              and sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS])
+              and (sf[x + L.X_ATT_SHUT] == 0.0 or sf[x + L.X_ATT_SHUT] > pf[p + L.P_SLIDE_WINDOW]))
     att_on = core and (standing or (moving and gentle))
     phi, theta = attitude_update(sf[x + L.X_PHI], sf[x + L.X_THETA], sf[L.V_PR], sf[L.V_QR], fx, fy, vx,
                                  sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT], att_on)
@@ -430,7 +437,7 @@ def stage_velocities(u, pf, sf):
     e = sf[x + L.X_ATT_E] + dt * sf[L.V_BIAS_UNC]
     if att_on:
         e -= pf[p + L.P_KATT] * e
-    sf[x + L.X_ATT_E] = e
+    sf[x + L.X_ATT_E] = min(e, ATT_E_MAX)
     sf[L.V_FAULTS] = faults
 
 

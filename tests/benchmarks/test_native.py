@@ -143,3 +143,36 @@ def test_c_port_matches_the_jitted_step_while_the_tire_identification_learns():
     for k in range(n):
         e.step(ts[k], us[k], uts[k])
     assert e.state.tire_id[L.TID_UPDATES] > 100 and abs(e.state.tire_id[L.TID_TH + 1] - 1.0) > 0.02
+
+
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
+def test_c_port_matches_the_jitted_step_where_the_side_slip_rate_stops_the_attitude_correction():
+    # randomised calibration seed 115's sine steer: the side-slip-rate monitor holds the roll correction off, past
+    # the slide window's limit; |f_y| stays under 4 m/s^2, so only that gate stops it
+    import numpy as np
+
+    from mufric_ecu.config.inputs import N_INPUTS
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.estimation import layout as L
+    from mufric_ecu.estimation.estimator import Estimator
+    from mufric_ecu.sim.randomize import suite_run
+    from mufric_ecu.sim.run import simulate
+    from mufric_ecu.sim.tire import BMW_320I_TIRE
+
+    v = load_vehicle("bmw_320i")
+    run = suite_run(115, v, BMW_320I_TIRE)
+    res = simulate(run.scenario, v, draw=run.draw)
+    n = 6000
+    ts = 1_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
+    us = np.ascontiguousarray(res.inputs[:n], dtype=np.float64)
+    uts = np.repeat(ts[:, None], N_INPUTS, axis=1)
+    over = {"driven_axle": 2.0}
+    r = bench_native.run(n=n, repeats=1, overrides=over, inputs=(v, ts, us, uts))
+    assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
+    e = Estimator(v, timeout_ns=np.full(N_INPUTS, 100_000_000, np.int64), overrides=over)
+    shut = limited = 0
+    for k in range(n):
+        e.step(ts[k], us[k], uts[k])
+        shut += e.state.x[L.X_ATT_SHUT] > 0.0
+        limited += e.state.x[L.X_ATT_SHUT] > e.params.p[L.P_SLIDE_WINDOW]
+    assert shut > 1000 and limited > 100, (shut, limited)

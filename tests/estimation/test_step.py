@@ -572,10 +572,10 @@ def test_an_unlearned_gyro_bias_widens_the_bounds_until_standstill_learns_it():
     assert len(lo) > 500
     p = rolling.params.p
     b, tau = p[P_GYRO_BIAS], p[P_DT] / p[P_KATT]
-    # the attitude bound: from the alignment (zero) toward b tau while the first second's correction runs, then b per
+    # the attitude bound: from power-on (zero) toward b tau while the first second's correction runs, then b per
     # second through the 2 s of braking at 6 m/s^2, where the correction is off
     e_att = b * (tau * (1.0 - math.exp(-1.0 / tau)) + 2.0) + b * rolling.diag[D_VX] / p[P_G]
-    assert e_att > b * tau + 0.01
+    assert e_att > b * (tau + rolling.diag[D_VX] / p[P_G]) + 0.005  # the margin of the correction's steady state
     assert np.array(lo)[-100:] == pytest.approx(e_att, abs=0.002)
     standing = estimator()
     for (t, u, ut) in drive(15000, lambda k: 0.0, v0=0.0):  # 3 tau_bias (5 s) standing
@@ -687,6 +687,50 @@ def test_the_attitude_error_bound_grows_while_the_correction_is_off():
             assert err <= max(est.state.x[X_ATT_E], steady), k
             worst = max(worst, err)
     assert worst > 1.5 * steady  # the braking took the error past the correction's steady state
+
+
+def test_the_side_slip_gate_does_not_lock_the_correction_out():
+    """In straight driving the side-slip-rate monitor reads g x the roll's own error: a roll-rate bias of 0.008 rad/s
+    through 5 s of braking (no correction) leaves 0.05 rad, 0.5 m/s^2 on the monitor, and a gate without its time
+    limit (the slide window) never opened again - the roll drifted to 0.16 rad in 15 s. With the limit the correction
+    runs again 2 s later and the roll and its bound are back at b tau_att."""
+    from mufric_ecu.config.inputs import IN_ROLL_RATE
+    from mufric_ecu.estimation.layout import P_DT, P_GYRO_BIAS, P_KATT, X_ATT_E, X_PHI
+
+    def bias(k, u, ut):
+        u[IN_ROLL_RATE] += 0.008
+
+    ends = {}
+    for window in (None, 1e6):
+        est = estimator() if window is None else estimator(slide_window_s=window)
+        for t, u, ut in drive(23000, lambda k: -3.0 if 3000 <= k < 8000 else 0.0, v0=30.0, noise=0.01, inject=bias):
+            est.step(t, u, ut)
+        p = est.params.p
+        ends[window] = (abs(est.state.x[X_PHI]), est.state.x[X_ATT_E], p[P_GYRO_BIAS] * p[P_DT] / p[P_KATT])
+    phi, bound, steady = ends[None]
+    assert phi < 1.2 * steady and bound < 1.2 * steady, ends
+    assert ends[1e6][0] > 0.1, ends  # without the limit: locked out, drifting
+
+
+def test_a_bank_reaches_the_roll_through_the_side_slip_gate():
+    """A 0.08 rad bank from 3 s on (f_y gains g sin 0.08, 0.78 m/s^2): the monitor reads it as a side-slip rate above
+    att_sideslip_max_mps2 until the roll has learned it; past the slide window the correction runs and does (within
+    0.01 rad 9 s later), where a gate without the limit kept the roll at zero."""
+    from mufric_ecu.estimation.layout import X_PHI
+
+    def bank(k, u, ut):
+        if k >= 3000:
+            u[IN_AY] += G * math.sin(0.08)
+            u[IN_AZ] -= G * (1.0 - math.cos(0.08))
+
+    phi = {}
+    for window in (None, 1e6):
+        est = estimator() if window is None else estimator(slide_window_s=window)
+        for t, u, ut in drive(12000, lambda k: 0.0, v0=25.0, noise=0.01, inject=bank):
+            est.step(t, u, ut)
+        phi[window] = est.state.x[X_PHI]
+    assert phi[None] == pytest.approx(0.08, abs=0.01), phi
+    assert abs(phi[1e6]) < 0.01, phi
 
 
 def test_step_matches_reference_at_start_up_refused_windows_relative_steering_and_a_restart():
@@ -814,11 +858,12 @@ def test_a_side_slip_rate_stops_the_roll_correction(sine_steer_soft_rear):
     """The roll reference f_y - v_x r = g sin(phi) holds only while v_y is steady: with the correction running
     through the sine steer (att_sideslip_max_mps2 beyond any side-slip rate) the roll read 3.4 deg off, gravity
     left a_y 0.5 m/s^2 low and v_y integrated it (the slip angles 3 deg off at the 95th percentile); gated on the
-    side-slip-rate monitor the roll stays within 0.4 deg and the slip angles within 0.25 deg."""
+    side-slip-rate monitor (for at most the 2 s slide window: the steer holds it above 0.5 m/s^2 for 4.5 s) the roll
+    stays within 1.2 deg and the slip angles within 0.47 deg."""
     phi_on, alpha_on = _attitude_through(sine_steer_soft_rear)
     phi_off, alpha_off = _attitude_through(sine_steer_soft_rear, att_sideslip_max_mps2=20.0)
-    assert phi_off > 2.0 and alpha_off > 1.5, (phi_off, alpha_off)
-    assert phi_on < 1.0 and alpha_on < 0.6, (phi_on, alpha_on)
+    assert phi_off > 3.0 and alpha_off > 2.5, (phi_off, alpha_off)
+    assert phi_on < 1.5 and alpha_on < 0.6, (phi_on, alpha_on)
 
 
 def test_step_matches_reference_through_a_sine_steer_that_stops_the_roll_correction(sine_steer_soft_rear):
