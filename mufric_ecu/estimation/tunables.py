@@ -119,9 +119,10 @@ SCALARS = {
     "slide_window_s": (2.0, 0.0, 30.0, "in a slide v_y integrates a_y - v_x r: observable for this long (an a_y error "
                        "of 0.2 m/s^2 is 0.4 m/s of v_y, 0.02 rad of slip angle at 20 m/s, alpha_dead_rad)"),
     "att_sideslip_max_mps2": (0.5, 0.0, 20.0, "calibrated (calibration split): the roll/pitch correction (and the "
-                              "vertical offset's learning) assume a_y = v_x r and run only while the side-slip-rate "
-                              "monitor is at most this (a sine steer's side-slip rate of 2.4 m/s^2 read as 14 deg of "
-                              "roll); 0.3 / 0.5 / 1.0 / 2.0 / off: slip-angle p95 3.4 / 3.6 / 4.0 / 4.5 / 5.2 deg"),
+                              "vertical offset's learning) assume a_y = v_x r and wait, for at most slide_window_s, "
+                              "while the side-slip-rate monitor reads above this (a sine steer's 2.4 m/s^2 pulled the "
+                              "roll toward 14 deg and left it 3.4 deg off); 0.3 / 0.5 / 1.0 / 2.0 / off, before the "
+                              "time limit: slip-angle p95 3.4 / 3.6 / 4.0 / 4.5 / 5.2 deg"),
     "tau_sideslip_s": (1.0, 0.01, 100.0, "side-slip rate monitor: peak hold decaying with this time constant"),
     "tau_bound_s": (0.2, 0.001, 10.0, "upper bound tightens through a low-pass of this time constant (no chatter)"),
     "bound_rise_per_s": (2.0, 0.1, 1000.0, "upper bound widens at most this fast (1/s): a one-cycle input difference "
