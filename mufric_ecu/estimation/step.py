@@ -411,8 +411,8 @@ def stage_velocities(u, pf, sf):
         if sf[L.V_OK_Q] != 0.0:
             sf[x + L.X_BQ] = bias_update(sf[x + L.X_BQ], sf[out6 + L.CH_Q], 0.0, kb)
         sf[x + L.X_BR] = bias_update(sf[x + L.X_BR], sf[out6 + L.CH_R], 0.0, kb)
-    # the vertical offset (the Ford logs read 9.74 m/s^2 level) also in gentle driving: on average the
-    # body neither rises nor sinks, so f_z - g cos(phi) cos(theta) is offset and noise
+    # the vertical offset (the Ford logs read 9.74 m/s^2 level) also in gentle driving (side-slip gate included): on
+    # average the body neither rises nor sinks, so f_z - g cos(phi) cos(theta) is offset and noise
     if sf[L.V_OK_AZ] != 0.0 and core and (standing or (moving and gentle)):
         sf[x + L.X_BAZ] = bias_update(sf[x + L.X_BAZ], sf[out6 + L.CH_AZ], g * math.cos(phi) * math.cos(theta),
                                       pf[p + L.P_KBIAS])
@@ -433,7 +433,8 @@ def stage_velocities(u, pf, sf):
     # what the standstill learning has not yet removed of a bias up to gyro_bias_max (tau_bias = dt / k_bias)
     sf[L.V_BIAS_UNC] = pf[p + L.P_GYRO_BIAS] * math.exp(-sf[x + L.X_BIAS_T] * pf[p + L.P_KBIAS] / pf[p + L.P_DT])
     # the attitude error that bias leaves: b tau_att against the correction, growing b per second while the correction
-    # is off (hard braking, a turn beyond ATT_AY_MAX, a side-slip rate), decaying back with tau_att once it runs
+    # is off (hard braking or driving, a turn beyond ATT_AY_MAX, a side-slip rate, a slide, below v_min, core inputs
+    # missing), decaying back with tau_att once it runs
     e = sf[x + L.X_ATT_E] + dt * sf[L.V_BIAS_UNC]
     if att_on:
         e -= pf[p + L.P_KATT] * e
