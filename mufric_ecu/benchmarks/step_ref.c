@@ -1,4 +1,4 @@
-/* ported-source-hash: af0d8131b03b8f7b (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 034fa3f6de8d1db8 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -531,9 +531,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         x[X_SLIDE_S] = 0.0;
     }
     int spinning = sliding && !(fabs(rr) < p[P_SLIDE_R_MAX] && x[X_SLIDE_S] <= p[P_SLIDE_WINDOW]);
-    if (x[X_SIDESLIP] <= p[P_ATT_SS]) x[X_ATT_SHUT] = 0.0; else x[X_ATT_SHUT] += dt;  /* at most the slide window */
-    int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding &&
-                 (x[X_ATT_SHUT] == 0.0 || x[X_ATT_SHUT] > p[P_SLIDE_WINDOW]);
+    int ss_ok = x[X_SIDESLIP] <= p[P_ATT_SS];
+    int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding;
+    if (ss_ok) x[X_ATT_SHUT] = 0.0;
+    else if (core && moving && gentle) x[X_ATT_SHUT] += dt;  /* the gate alone: at most the slide window */
+    gentle = gentle && (ss_ok || x[X_ATT_SHUT] > p[P_SLIDE_WINDOW]);
     double phi = x[X_PHI], theta = x[X_THETA];
     int att_on = core && (standing || (moving && gentle));
     attitude_update(&phi, &theta, pr, qr, fx, fy, vx, x[X_VDOT], rr, g, dt, p[P_KATT], att_on);
@@ -555,9 +557,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         x[X_BAZ] = x[X_BAZ] + p[P_KBIAS] * (sc[S_OUT6 + CH_AZ] - g * cos(phi) * cos(theta) - x[X_BAZ]);
     int aligned = x[X_ALIGNED] != 0.0;
     double b_unc = p[P_GYRO_BIAS] * exp(-x[X_BIAS_T] * p[P_KBIAS] / p[P_DT]);  /* not yet learned */
-    x[X_ATT_E] += dt * b_unc;  /* the attitude error it leaves: grows while the correction is off */
-    if (att_on) x[X_ATT_E] -= p[P_KATT] * x[X_ATT_E];
-    x[X_ATT_E] = pmin(x[X_ATT_E], ATT_E_MAX);
+    if (core) {  /* the attitude error it leaves: grows while the correction is off; held without the core inputs */
+        x[X_ATT_E] += dt * b_unc;
+        if (att_on) x[X_ATT_E] -= p[P_KATT] * x[X_ATT_E];
+        x[X_ATT_E] = pmin(x[X_ATT_E], ATT_E_MAX);
+    }
 
     /* 5. per corner */
     int lt = p[P_LOAD_TRANSFER] != 0.0;

@@ -46,8 +46,8 @@ N_RATES = 3  # differentiated gyro channels p, q, r
 # the time the steering offset was learned (s); X_YS_DE, X_YS_AGE, X_YS_SIDE: the yaw-balance split detector's
 # filtered steering-yaw imbalance (rad), the time since it last saw one (s) and the side it named (+1 left low);
 # X_YS_DPREV, X_YS_DRATE: the road-wheel angle it saw last (rad) and its low-passed rate (rad/s); X_ATT_E: the bound
-# on the attitude's error from an unlearned roll/pitch-rate bias (rad); X_ATT_SHUT: how long the side-slip rate has
-# held the attitude correction off (s)
+# on the attitude's error from an unlearned roll/pitch-rate bias (rad); X_ATT_SHUT: how long the side-slip-rate
+# monitor alone has held the attitude correction off, counted while it reads above its threshold (s)
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S,
  X_SLIDE_S, X_ALIGNED, X_AL_N, X_AL_T, X_AL_V0, X_AL_FX, X_AL_FY, X_BIAS_T, X_STEER_T, X_YS_DE, X_YS_AGE,
  X_YS_SIDE, X_YS_DPREV, X_YS_DRATE, X_ATT_E, X_ATT_SHUT) = range(30)

@@ -379,14 +379,16 @@ def stage_velocities(u, pf, sf):
     # braking/driving (a constant slip s makes the wheels decelerate (1 - s) times slower) and near the
     # tire limit, so the slow correction runs in gentle driving only.
     # In a slide a_y = v_x r fails by the side-slip rate itself: no correction either, nor while the side-slip-rate
-    # monitor reads above att_sideslip_max_mps2 (v_y changing) - for at most the slide window: in steady driving the
-    # monitor reads g x the attitude's own error, or a bank it has not learned, which only the correction removes
-    if sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS]:
+    # monitor reads above att_sideslip_max_mps2 (v_y changing) - for at most the slide window of the time that gate
+    # alone holds it: in steady driving the monitor reads g x the roll's own error, or a bank it has not learned, which
+    # only the correction removes
+    ss_ok = sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS]
+    gentle = abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
+    if ss_ok:
         sf[x + L.X_ATT_SHUT] = 0.0
-    else:
+    elif core and moving and gentle:
         sf[x + L.X_ATT_SHUT] += dt
-    gentle = (abs(fx) < ATT_AX_MAX and abs(fy) < ATT_AY_MAX and not sliding
-              and (sf[x + L.X_ATT_SHUT] == 0.0 or sf[x + L.X_ATT_SHUT] > pf[p + L.P_SLIDE_WINDOW]))
+    gentle = gentle and (ss_ok or sf[x + L.X_ATT_SHUT] > pf[p + L.P_SLIDE_WINDOW])
     att_on = core and (standing or (moving and gentle))
     phi, theta = attitude_update(sf[x + L.X_PHI], sf[x + L.X_THETA], sf[L.V_PR], sf[L.V_QR], fx, fy, vx,
                                  sf[x + L.X_VDOT], rr, g, dt, pf[p + L.P_KATT], att_on)
@@ -433,12 +435,14 @@ def stage_velocities(u, pf, sf):
     # what the standstill learning has not yet removed of a bias up to gyro_bias_max (tau_bias = dt / k_bias)
     sf[L.V_BIAS_UNC] = pf[p + L.P_GYRO_BIAS] * math.exp(-sf[x + L.X_BIAS_T] * pf[p + L.P_KBIAS] / pf[p + L.P_DT])
     # the attitude error that bias leaves: b tau_att against the correction, growing b per second while the correction
-    # is off (hard braking or driving, a turn beyond ATT_AY_MAX, a side-slip rate, a slide, below v_min, core inputs
-    # missing), decaying back with tau_att once it runs
-    e = sf[x + L.X_ATT_E] + dt * sf[L.V_BIAS_UNC]
-    if att_on:
-        e -= pf[p + L.P_KATT] * e
-    sf[x + L.X_ATT_E] = min(e, ATT_E_MAX)
+    # is off (hard braking or driving, a turn beyond ATT_AY_MAX, a side-slip rate, a slide, below v_min), decaying back
+    # with tau_att once it runs
+    # (only while the core inputs come: a service waiting for its first frames has no attitude to tilt)
+    if core:
+        e = sf[x + L.X_ATT_E] + dt * sf[L.V_BIAS_UNC]
+        if att_on:
+            e -= pf[p + L.P_KATT] * e
+        sf[x + L.X_ATT_E] = min(e, ATT_E_MAX)
     sf[L.V_FAULTS] = faults
 
 

@@ -117,7 +117,8 @@ SCALARS = {
                                  "stop sliding out: 0.36 on 0.185); 0.5 / 0.7 / 1.0 rad/s gave false highs 4 / 8 / "
                                  "8 and VALID shares 0.501 / 0.509 / 0.513"),
     "slide_window_s": (2.0, 0.0, 30.0, "in a slide v_y integrates a_y - v_x r: observable for this long (an a_y error "
-                       "of 0.2 m/s^2 is 0.4 m/s of v_y, 0.02 rad of slip angle at 20 m/s, alpha_dead_rad)"),
+                       "of 0.2 m/s^2 is 0.4 m/s of v_y, 0.02 rad of slip angle at 20 m/s, alpha_dead_rad); also the "
+                       "longest the side-slip rate alone holds the attitude correction off (att_sideslip_max_mps2)"),
     "att_sideslip_max_mps2": (0.5, 0.0, 20.0, "calibrated (calibration split): the roll/pitch correction (and the "
                               "vertical offset's learning) assume a_y = v_x r and wait, for at most slide_window_s, "
                               "while the side-slip-rate monitor reads above this (a sine steer's 2.4 m/s^2 pulled the "

@@ -73,7 +73,7 @@ class ReferenceEstimator:
         self.al = None  # the start-up window: [samples, length s, first wheel speed, int f_x dt, int (f_y - v_x r) dt]
         self.bias_t = 0.0  # standstill time the gyro biases were learned
         self.att_e = 0.0  # the attitude's error bound from an unlearned roll/pitch-rate bias (rad)
-        self.att_shut = 0.0  # how long the side-slip rate has held the attitude correction off (s)
+        self.att_shut = 0.0  # how long the side-slip-rate monitor alone has held the attitude correction off (s)
         self.steer_t = 0.0  # time the steering offset was learned
         self.steer_off = 0.0
         self.t_prev = 0
@@ -261,10 +261,15 @@ class ReferenceEstimator:
         phi = self.phi + (w[0] + math.tan(self.theta_pitch) * (w[1] * sp + w[2] * cp)) * dt
         th = self.theta_pitch + (w[1] * cp - w[2] * sp) * dt
         # attitude references hold in gentle driving, not in a slide (a_y != v_x r)
-        # ... nor while v_y changes (the side-slip rate), for at most the slide window (a bank or its own error)
-        self.att_shut = 0.0 if self.sideslip <= p[L.P_ATT_SS] else self.att_shut + dt
-        gentle = (abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
-                  and (self.att_shut == 0.0 or self.att_shut > p[L.P_SLIDE_WINDOW]))
+        # ... nor while v_y changes (the side-slip rate), for at most the slide window of the time that alone holds it
+        # (a bank or the roll's own error)
+        ss_ok = self.sideslip <= p[L.P_ATT_SS]
+        gentle = abs(filt["ax"]) < 1.5 and abs(filt["ay"]) < 4.0 and not sliding
+        if ss_ok:
+            self.att_shut = 0.0
+        elif core and moving and gentle:
+            self.att_shut += dt
+        gentle = gentle and (ss_ok or self.att_shut > p[L.P_SLIDE_WINDOW])
         att_on = core and (standing or (moving and gentle))
         if att_on:
             k = p[L.P_KATT]
@@ -290,10 +295,11 @@ class ReferenceEstimator:
                                                - self.bias["az"])
         aligned = self.aligned
         b_unc = p[L.P_GYRO_BIAS] * math.exp(-self.bias_t * p[L.P_KBIAS] / p[L.P_DT])  # not yet learned
-        self.att_e += dt * b_unc  # grows while the attitude correction is off, b tau_att while it runs
-        if att_on:
-            self.att_e -= p[L.P_KATT] * self.att_e
-        self.att_e = min(self.att_e, 1.0)  # step.py ATT_E_MAX
+        if core:  # grows while the attitude correction is off, b tau_att while it runs; held without the core inputs
+            self.att_e += dt * b_unc
+            if att_on:
+                self.att_e -= p[L.P_KATT] * self.att_e
+            self.att_e = min(self.att_e, 1.0)  # step.py ATT_E_MAX
         # corners
         out = np.full((5, L.N_OUT), math.nan)
         dF = K.load_transfer(ax_o, ay_o, p[L.P_M], p[L.P_H], p[L.P_L], p[L.P_LW], p[L.P_LOAD_TRANSFER] != 0)

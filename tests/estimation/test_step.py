@@ -870,12 +870,46 @@ def test_step_matches_reference_through_a_sine_steer_that_stops_the_roll_correct
     from mufric_ecu.estimation.layout import P_ATT_SS, X_SIDESLIP
 
     res = sine_steer_soft_rear
+    from mufric_ecu.estimation.layout import P_SLIDE_WINDOW, X_ATT_SHUT
+
     runs = [(1_000_000_000 + k * MS, res.inputs[k], np.full(N_INPUTS, 1_000_000_000 + k * MS, np.int64))
-            for k in range(4000)]  # the steer starts at 2 s
+            for k in range(6500)]  # the steer starts at 2 s
     est = estimator(driven_axle=2.0)
-    gated = 0
+    gated = limited = 0
     for t, u, ut in runs:
         est.step(t, u, ut)
         gated += est.state.x[X_SIDESLIP] > est.params.p[P_ATT_SS]
+        limited += est.state.x[X_ATT_SHUT] > est.params.p[P_SLIDE_WINDOW]
     assert 200 < gated < len(runs) - 1000, gated  # the gate closes in the steer and is open before it
+    assert limited > 100, limited  # and its time limit opens it again
     assert_matches_reference(estimator(driven_axle=2.0), runs)
+
+
+def test_waiting_for_the_first_frames_does_not_grow_the_attitude_bound():
+    """A service started before the bus carries anything: 5 s without inputs tilt no attitude (the bound would have
+    grown b_max per second, and a live replay on vcan read its lower bounds 0.18 below the same trace offline)."""
+    from mufric_ecu.estimation.layout import P_GYRO_BIAS, X_ATT_E
+    from mufric_ecu.sim.synthetic import T0
+
+    est = estimator()
+    u = np.full(N_INPUTS, np.nan)
+    for k in range(5000):  # the 5 s before the drive's first frames
+        est.step(T0 - 5_000_000_000 + k * MS, u, np.zeros(N_INPUTS, np.int64))
+    assert est.state.x[X_ATT_E] == 0.0
+    for t, u2, ut in drive(1000, lambda k: 0.0, v0=20.0):
+        est.step(t, u2, ut)
+    assert 0.0 < est.state.x[X_ATT_E] < est.params.p[P_GYRO_BIAS] * 1.0  # 1 s of driving: under b_max x 1 s
+
+
+def test_step_matches_reference_where_the_attitude_bound_reaches_its_ceiling():
+    """The largest gyro bias the configuration allows (0.2 rad/s) through 6 s of braking: the attitude bound passes
+    ATT_E_MAX and is clamped there, in the step and the reference alike."""
+    from mufric_ecu.estimation.layout import X_ATT_E
+    from mufric_ecu.estimation.step import ATT_E_MAX
+
+    runs = list(drive(8000, lambda k: -3.0 if k >= 1000 else 0.0, v0=30.0, noise=0.01))
+    est = estimator(gyro_bias_max_radps=0.2)
+    for t, u, ut in runs:
+        est.step(t, u, ut)
+    assert est.state.x[X_ATT_E] == ATT_E_MAX
+    assert_matches_reference(estimator(gyro_bias_max_radps=0.2), runs)
