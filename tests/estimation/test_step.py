@@ -858,12 +858,12 @@ def test_a_side_slip_rate_stops_the_roll_correction(sine_steer_soft_rear):
     """The roll reference f_y - v_x r = g sin(phi) holds only while v_y is steady: with the correction running
     through the sine steer (att_sideslip_max_mps2 beyond any side-slip rate) the roll read 3.4 deg off, gravity
     left a_y 0.5 m/s^2 low and v_y integrated it (the slip angles 3 deg off at the 95th percentile); gated on the
-    side-slip-rate monitor (for at most the 2 s slide window: the steer holds it above 0.5 m/s^2 for 4.5 s) the roll
-    stays within 1.2 deg and the slip angles within 0.47 deg."""
+    side-slip-rate monitor (for at most 2 s of the time it alone holds the correction off: the steer holds the monitor
+    above 0.5 m/s^2 for 4.5 s, part of it a slide) the roll stays within 1.2 deg and the slip angles within 0.24 deg."""
     phi_on, alpha_on = _attitude_through(sine_steer_soft_rear)
     phi_off, alpha_off = _attitude_through(sine_steer_soft_rear, att_sideslip_max_mps2=20.0)
     assert phi_off > 3.0 and alpha_off > 2.5, (phi_off, alpha_off)
-    assert phi_on < 1.5 and alpha_on < 0.6, (phi_on, alpha_on)
+    assert phi_on < 1.5 and alpha_on < 0.35, (phi_on, alpha_on)
 
 
 def test_step_matches_reference_through_a_sine_steer_that_stops_the_roll_correction(sine_steer_soft_rear):
