@@ -303,7 +303,7 @@ def live_loop(seconds: float = 10.0, fixture: str = "sixdof_40kmh_braking", rate
     if peer is not None:
         peer.close()
     s = svc.summary()
-    return {"seconds": seconds, "rate_hz": rate_hz, "fixture": fixture, "link": link,
+    return {"seconds": seconds, "run_s": svc.run_ns / 1e9, "rate_hz": rate_hz, "fixture": fixture, "link": link,
             "sched_fifo_priority": fifo_priority, "cycles": s["cycles"],
             "cycle_us": s.get("compute_us"), "wake_late_us": s.get("jitter_us"), "deadline_misses":
             s["deadline_misses"], "overruns": s["overruns"], "frames_in": s["frames_in"], "frames_out": s["frames_out"],

@@ -73,6 +73,7 @@ class Service:
         self.notifier = notifier or Notifier()
         self.stats = TimingStats()
         self.rate = RateKeeper(cfg.cycle_hz)
+        self.run_ns = 0  # how long the last run() lasted, from its schedule's start to its end (ns)
         self.hash = config_hash(cfg, self.profile, self.vehicle)
         self.tire_state = self._tire_state_keeper()
         self.stop_requested = False
@@ -238,6 +239,7 @@ class Service:
             if max_cycles is not None and k >= max_cycles:
                 break
         self.stats.overruns = self.rate.overruns
+        self.run_ns = mono() - t_start
         self.shutdown()
 
     def _input_poll(self):

@@ -14,9 +14,11 @@ def test_live_loop_process_reports_cycle_distribution_counters_and_its_own_memor
 
     r = live_loop_process(seconds=1.0, link=link)
     assert r["link"] == link
-    # a loaded machine overruns, and every 1 ms period of the second is either a cycle or a counted overrun
-    # (exactly 1000 measured idle, 722 + 278, and with three busy loops on two cores, 377 + 623)
-    assert abs(r["cycles"] + r["overruns"] - 1000) <= 2
+    # a loaded machine overruns, and every 1 ms period of the run is either a cycle or a counted overrun (exactly
+    # 1000 measured idle, 722 + 278, and with three busy loops on two cores, 377 + 623); the run ends with the first
+    # cycle done past its second, so a stall across the end lengthens it (a loaded CI run counted 424 + 590)
+    assert r["run_s"] >= 1.0
+    assert abs(r["cycles"] + r["overruns"] - r["run_s"] * 1000) <= 2, (r["cycles"], r["overruns"], r["run_s"])
     assert r["cycles"] >= 100  # it never stops (a CI run on a loaded host: 414)
     c = r["cycle_us"]
     assert 0 < c["p50"] <= c["p99"] <= c["p999"] <= c["max"]
