@@ -399,3 +399,18 @@ def test_the_peak_passed_is_the_estimate_of_a_wheel_past_its_force_peak():
     p95_on = _hist_quantile(np.asarray(on["counts"]["err_hist"]), ERR_BIN, 0.95)
     p95_off = _hist_quantile(np.asarray(off["counts"]["err_hist"]), ERR_BIN, 0.95)
     assert p95_on < 0.2 and p95_off > 0.3, (p95_on, p95_off)
+
+
+def test_a_held_estimates_upper_bound_widens_past_a_patch_it_left():
+    """Calibration seed 37: a gentle bend leaves a 0.26 patch for a 0.86 road; the front right, last observed at the
+    patch's exit (0.24), holds that value while the tire, at 0.2 utilisation on the new road, shows nothing. With the
+    held upper bound widening at 1/s (widen_per_s) the run has no false low; at the 0.1/s it had before, the front
+    right's upper bound stayed 0.1-0.2 under the new road for 1.5 s (one false-low event, and its left partner's)."""
+    on = run_seed("project", 37)
+    off = run_seed("project", 37, overrides={"widen_per_s": 0.1})
+    for r in (on, off):
+        assert "error" not in r, r.get("error")
+        assert r["kind"] == "friction_patch"
+        assert r["counts"]["n_valid"] > 1000  # the patch is answered
+    assert on["counts"]["false_low_events"] == 0
+    assert off["counts"]["false_low_events"] >= 1
