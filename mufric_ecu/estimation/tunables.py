@@ -234,7 +234,8 @@ SCALARS = {
     "widen_per_s": (1.0, 0.0, 10.0, "calibrated: a held estimate's upper bound widens at this rate (1/s): the road "
                     "under a tire no longer excited may rise unseen (a patch left at 12 m/s while the steering "
                     "eased). Calibration split, 0.1 / 0.25 / 0.5 / 1 / 2 / 5: false lows 20 / 17 / 16 / 12 / 12 / "
-                    "12, mean width 0.840 / 0.858 / 0.876 / 0.890 / 0.899 / 0.906, the rest unchanged"),
+                    "12, mean width 0.840 / 0.858 / 0.876 / 0.890 / 0.899 / 0.906, coverage 0.9938 -> 0.9989 "
+                    "and the road row's false lows 4 -> 1 at 1, VALID share, p95 error and false highs unchanged"),
     "coriolis_paper": (0.0, 0.0, 1.0, "1: add (3)'s velocity x yaw-rate terms (for a derivative-of-velocity input)"),
     "load_transfer": (1.0, 0.0, 1.0, "0: ablation without load transfer (8)-(10), (13)"),
     "x_factor_static": (1.0, 0.0, 1.0, "1: (9)'s factor for a_x is F_z_eff / ((m_s + m_u) g), the steady state of (13) "

@@ -116,8 +116,8 @@ def test_the_slip_dead_band_grows_at_low_speed_so_pulling_away_reads_no_low_grip
     """creep_stop_go pulls away at about 1 m/s^2 while steering: the velocity observer lags the wheels by
     about 0.02 m/s, 1 % slip at 2 m/s on an undriven wheel, which the inversion read as a tire sliding at
     its tiny utilisation (VALID 0.0-0.1 on 0.9 for 2 s, three wheels). With the dead band at least
-    vx_err_mps / v_x nothing reads low; with it off (0) a wheel reads VALID more than 0.5 under the truth again (the
-    rear left for 2.0 s; its held upper bound, widening at widen_per_s, no longer falls below the truth as well)."""
+    vx_err_mps / v_x no wheel reads VALID more than 0.2 under the truth; with it off (0) one does again (measured: the
+    rear left, 2.0 s; its held upper bound, widening at widen_per_s, no longer falls below the truth as well)."""
     _, rep = results["creep_stop_go"]
     assert [rep["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")] == [0, 0, 0, 0]
     assert all(rep["wheels"][w]["s_below_v_min"] > 3.0 for w in ("fl", "fr", "rl", "rr"))  # it does go slow
@@ -127,7 +127,7 @@ def test_the_slip_dead_band_grows_at_low_speed_so_pulling_away_reads_no_low_grip
     def low_valid_s(r):
         s = r["_series"]
         dt = float(np.median(np.diff(s["t"])))
-        return sum(float(np.sum((d["status"] == ST_VALID) & (d["est"] < d["truth"] - 0.5))) * dt
+        return sum(float(np.sum((d["status"] == ST_VALID) & (d["est"] < d["truth"] - 0.2))) * dt
                    for d in s["wheels"].values())
 
     assert low_valid_s(rep) == 0.0

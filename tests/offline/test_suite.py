@@ -405,7 +405,8 @@ def test_a_held_estimates_upper_bound_widens_past_a_patch_it_left():
     """Calibration seed 37: a gentle bend leaves a 0.26 patch for a 0.86 road; the front right, last observed at the
     patch's exit (0.24), holds that value while the tire, at 0.2 utilisation on the new road, shows nothing. With the
     held upper bound widening at 1/s (widen_per_s) the run has no false low; at the 0.1/s it had before, the front
-    right's upper bound stayed 0.1-0.2 under the new road for 1.5 s (one false-low event, and its left partner's)."""
+    right's upper bound stayed 0.1-0.2 under the new road for 1.5 s (measured: two false-low events, the front right's
+    and its left partner's; a calibration seed, so a regression check of the choice, not a measure of it)."""
     on = run_seed("project", 37)
     off = run_seed("project", 37, overrides={"widen_per_s": 0.1})
     for r in (on, off):
