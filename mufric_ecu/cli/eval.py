@@ -228,7 +228,8 @@ def run_suite_cli(args, overrides) -> int:
     p = report["pooled"]
     err(f"  of the false lows, {p['false_low_events_at_rise']} begin within 20 ms of a friction rise that the "
         f"bounds right before it covered (road row: {p['road_false_low_events_at_rise']}); false highs inside the "
-        f"20 ms after a friction step, not counted: {p['false_high_events_in_step_window']}")
+        f"20 ms after a friction step, not counted: {p['false_high_events_in_step_window']}; the counted false "
+        f"highs last {p['false_high_s']:.3f} wheel-seconds in all")
     for r in report["runs"]:
         if "error" in r:
             err(f"  run {r['seed']} failed: {r['error']}")

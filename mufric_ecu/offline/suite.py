@@ -15,7 +15,8 @@ peak, the first 0.5 s of each excited interval left out):
 - ``valid_p95_abs_err``, ``valid_coverage``, ``valid_mean_bound_width``: over VALID samples, against the tire's
   peak friction (the truth's mu_peak_x);
 - ``false_high_events``: runs of VALID or DEGRADED samples whose estimate or lower bound is above the truth
-  + 0.1, beyond the first 20 ms after a truth step (those inside: ``false_high_events_in_step_window``);
+  + 0.1, beyond the first 20 ms after a truth step (those inside: ``false_high_events_in_step_window``;
+  ``false_high_s``: the seconds of wheel samples in those events, summed over the wheels);
 - ``false_low_events``: runs of samples that carry bounds (NOT_OBSERVABLE included) whose upper bound is below
   the truth - 0.1 (of them, ``false_low_events_at_rise`` begin within 20 ms of a truth step up whose old value
   the bounds right before it covered: no output before a rise can know of it, so a bound narrower than the rise
@@ -191,7 +192,7 @@ def run_counts(series: dict, kind: str) -> dict:
     rate = (t.size - 1) / max(t[-1] - t[0], 1e-9)
     c: dict[str, Any] = {"n_exc": 0, "n_exc_valid": 0, "n_valid": 0, "n_covered": 0, "width_sum": 0.0,
                          "n_bounded": 0, "false_low_events": 0, "false_high_events": 0,
-                         "false_high_events_in_step_window": 0, "false_high_events_bounded": 0,
+                         "false_high_events_in_step_window": 0, "false_high_events_bounded": 0, "false_high_s": 0.0,
                          "false_low_events_at_rise": 0, "road_false_low_events_at_rise": 0,
                          "road_false_high_events": 0, "road_false_low_events": 0, "n_samples": 0, "n_not_observable": 0,
                          "steps": [], "err_hist": np.zeros(ERR_BINS, np.int64),
@@ -219,6 +220,7 @@ def run_counts(series: dict, kind: str) -> dict:
         for k in steps:
             near[k:k + int(round(STEP_WINDOW_S * rate)) + 1] = True
         c["false_high_events"] += _events(high & ~near)
+        c["false_high_s"] += float(np.count_nonzero(high & ~near)) / rate
         c["false_high_events_in_step_window"] += _events(high & near)
         c["false_high_events_bounded"] += _events(bnd & (lo > tr + MARGIN) & ~near)  # NOT_OBSERVABLE's lo too
         c["false_low_events_at_rise"] += _events_at_rise(low, bnd, hi, tr, steps, int(round(STEP_WINDOW_S * rate)))
@@ -333,6 +335,7 @@ def pool(runs: list[dict]) -> dict:
                                           "false_low_events_at_rise", "road_false_low_events_at_rise",
                                           "road_false_high_events", "road_false_low_events")}
     tot["width_sum"] = 0.0
+    tot["false_high_s"] = 0.0
     err = np.zeros(ERR_BINS, np.int64)
     alpha = np.zeros(ALPHA_BINS, np.int64)
     cruise_n = cruise_no = 0
@@ -356,6 +359,7 @@ def pool(runs: list[dict]) -> dict:
          "valid_mean_bound_width": tot["width_sum"] / tot["n_valid"] if tot["n_valid"] else None,
          "false_high_events": tot["false_high_events"],
          "false_high_events_in_step_window": tot["false_high_events_in_step_window"],
+         "false_high_s": tot["false_high_s"],
          "false_low_events": tot["false_low_events"], "false_low_events_at_rise": tot["false_low_events_at_rise"],
          "n_bounded": tot["n_bounded"],
          "false_high_events_bounded": tot["false_high_events_bounded"],

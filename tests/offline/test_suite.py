@@ -104,6 +104,7 @@ def test_false_high_inside_the_step_window_is_counted_apart():
     w["est"][1510:1560] = 0.8  # the old value held 60 ms: beyond the window it is a false high
     c = run_counts(s, "friction_step")
     assert c["false_high_events"] == 1
+    assert c["false_high_s"] == pytest.approx(0.039)  # its samples past the window's 21 (1521-1559, at 1 kHz)
     w["est"][1510:1560] = 0.3
     w["status"][1510:1560] = ST_DEGRADED  # DEGRADED answers count too
     w["lo"][1510:1560] = 0.5
@@ -415,3 +416,4 @@ def test_a_held_estimates_upper_bound_widens_past_a_patch_it_left():
         assert r["counts"]["n_valid"] > 1000  # the patch is answered
     assert on["counts"]["false_low_events"] == 0
     assert off["counts"]["false_low_events"] >= 1
+
