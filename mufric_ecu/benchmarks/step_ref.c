@@ -1,4 +1,4 @@
-/* ported-source-hash: 034fa3f6de8d1db8 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: ac4c31b2faaf3eb8 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -917,6 +917,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         fusion_wheel(sc[S_U + i], eps, mu_a, lin, sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
                      degraded, held[i], age, p, p[P_UTIL_MARGIN] + e_att, p[P_HI_UTIL] + e_att, &mu, &lo, &hi, &st,
                      &held_mu, &observed);
+        if (p[P_UTIL_FLOOR] != 0.0 && observed && !split && aligned) {  /* at least the utilisation, less the load's error */
+            double fz_i = sc[S_FZI + i], d_fz = CG_H_REL_UNC * fabs(fz_i - p[P_MC + i] * p[P_G]) / pmax(fz_i, 1.0);
+            mu = pmin(pmax(mu, sc[S_U + i] * (1.0 - d_fz)), hi);
+            held_mu = mu;
+        }
         if (split || !aligned) lo = 0.0;
         if (sc[S_TQU + i] > 0.0 && sc[S_FZI + i] > 0.0) lo = pmax(lo - sc[S_TQU + i] / sc[S_FZI + i], 0.0);
         if (sf[SF_RSUNC + i] > 0.0) lo = pmax(lo - sf[SF_RSUNC + i], 0.0);  /* roll_share's, over the window */

@@ -108,6 +108,7 @@ from .layout import (
     P_TQ_SUM_FLOOR,
     P_TQ_SUM_TOL,
     P_TQ_TOL,
+    P_UTIL_FLOOR,
     P_UTIL_MARGIN,
     P_VMIN,
     P_VX_ERR,
@@ -159,7 +160,7 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_TID_REL, "tire_change_rel"), (P_VYF_TOL, "vy_front_tol_rad"),
            (P_VY_DRIFT_RATE, "vy_drift_rate_mps2"), (P_MU_ROAD_MIN, "mu_road_min"),
            (P_FRR, "rolling_resistance"), (P_SPAN_BLEND, "span_blend_util"),
-           (P_ATT_SS, "att_sideslip_max_mps2"))
+           (P_ATT_SS, "att_sideslip_max_mps2"), (P_UTIL_FLOOR, "estimate_util_floor"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"), (P_YS_K, "tau_split_yaw_s"),

@@ -57,6 +57,10 @@ ALIGN_MAX_RAD = 0.12  # rad: the start-up alignment refuses a steeper attitude (
 # rad per m/s^2: the kinematic steering angle atan(L r / v_x) against the real one, the understeer gradient's
 # share (4 deg/g, the top of the passenger-car range)
 STEER_KIN_ERR = 0.007
+
+# the centre-of-mass height's relative error: a wheel's load off its static share (the transfer, (4), (8)) is known to
+# this share (a vehicle file's h is an estimate; the randomised suite draws +-20 %)
+CG_H_REL_UNC = 0.2
 YS_KEEP = 0.5  # the yaw-balance split stands while the imbalance stays above half its base threshold
 YS_STIFF_MIN = 0.1  # the least share of the cornering stiffness the allowance assumes left under braking or driving
 # rad/s road wheel: a new yaw-balance verdict only with the steering slower than this (1.5 deg/s; a 20 deg
@@ -907,6 +911,15 @@ def stage_fusion(t_ns, pf, sf, si, out):
             pf[p + L.P_W_NN], gate_car, degraded, sf[held + i], age, pf[p + L.P_EPS_MIN], pf[p + L.P_MU_LIN_MIN],
             pf[p + L.P_MU_MAX], pf[p + L.P_UTIL_MARGIN] + e_att, pf[p + L.P_HI_UTIL] + e_att, pf[p + L.P_HI_SLIP_REL],
             pf[p + L.P_SLIDE_RATIO], pf[p + L.P_SIGMA_PEAK], pf[p + L.P_HOLD], pf[p + L.P_WIDEN])
+        if pf[p + L.P_UTIL_FLOOR] != 0.0 and observed and not split and aligned:
+            # no road gives less than the tire uses: an observed estimate is at least the utilisation (Song's network
+            # pulled a traction wheel's 0.31 to 0.25), less what the load's error allows - the share of the wheel's
+            # load off its static one that the centre-of-mass height's error moves (an inner wheel at 0.67 g read 0.9
+            # of a 0.73 utilisation)
+            fz_i = sf[sc + L.S_FZI + i]
+            d_fz = CG_H_REL_UNC * abs(fz_i - pf[p + L.P_MC + i] * pf[p + L.P_G]) / max(fz_i, 1.0)
+            mu = min(max(mu, sf[sc + L.S_U + i] * (1.0 - d_fz)), hi)
+            held_mu = mu
         if split or not aligned:
             lo = 0.0  # its utilisation is the axle's, not its own (or the gravity in it unknown): no lower bound
         if sf[sc + L.S_TQU + i] > 0.0 and sf[sc + L.S_FZI + i] > 0.0:  # the torque signals' error on the shared force

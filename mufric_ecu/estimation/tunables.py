@@ -231,6 +231,10 @@ SCALARS = {
     "peak_fall_per_s": (0.5, 0.0, 100.0, "peak_track: the peak passed falls at most this fast (1/s) toward a lower "
                         "one"),
     "hold_s": (2.0, 0.0, 60.0, "an observed estimate is held this long after excitation ends"),
+    "estimate_util_floor": (1.0, 0.0, 1.0, "1: an observed estimate is at least the wheel's utilisation less what the "
+                            "load's error allows (step.py CG_H_REL_UNC); 0: off. Not tuned (the floor is physics); "
+                            "randomised calibration split: VALID p95 error 0.261 -> 0.250, false highs 7 -> 7 (the "
+                            "floor without the load's allowance: 0.247 and 10, inner wheels near the limit)"),
     "widen_per_s": (1.0, 0.0, 10.0, "calibrated: a held estimate's upper bound widens at this rate (1/s): the road "
                     "under a tire no longer excited may rise unseen (a patch left at 12 m/s while the steering "
                     "eased). Calibration split, 0.1 / 0.25 / 0.5 / 1 / 2 / 5: false lows 20 / 17 / 16 / 12 / 12 / "

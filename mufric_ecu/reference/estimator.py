@@ -479,6 +479,11 @@ class ReferenceEstimator:
                 0.0 if trans[i] or not aligned or high_side or below_road else lin[i], sig[i],
                 mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)
+            if p[L.P_UTIL_FLOOR] != 0 and observed and not split and aligned:  # at least u, less the load's error
+                fz_i = planar[i][3]
+                d_fz = S.CG_H_REL_UNC * abs(fz_i - p[L.P_MC + i] * p[L.P_G]) / max(fz_i, 1.0)
+                mu = min(max(mu, u_fused[i] * (1.0 - d_fz)), hi)
+                held = mu
             if split or not aligned:
                 lo = 0.0
             if tq_unc[i] > 0 and planar[i][3] > 0:  # the torques' error on the shared force (step.py)

@@ -107,6 +107,47 @@ def test_step_matches_reference_with_network_weight_and_ablations():
     assert_matches_reference(est, runs)
 
 
+def test_step_matches_reference_where_the_estimate_is_floored_at_the_utilisation(tmp_path):
+    """Randomised calibration seed 161 (traction on 0.46 with exact wheel torques), its trace decoded as the suite does:
+    Song's network pulls the driven rears' observed estimate under their utilisation (0.25 for 0.31), which the floor
+    (estimate_util_floor, the load's error allowed) lifts; the step and the reference agree through it, and switched
+    off the estimates are lower (the floor fires and only lifts)."""
+    from mufric_ecu.canio.candump import read_candump
+    from mufric_ecu.config.profile import load_profile
+    from mufric_ecu.estimation.layout import O_MU, O_STATUS
+    from mufric_ecu.offline.suite import suite_driven_axle
+    from mufric_ecu.runtime.cycle import Cycle
+    from mufric_ecu.runtime.offline import replay_offline
+    from mufric_ecu.sim.randomize import base_tire, suite_run
+    from mufric_ecu.sim.run import simulate, write_outputs
+
+    veh = load_vehicle("bmw_320i")
+    run = suite_run(161, veh, base_tire(veh), "project")
+    assert run.kind == "traction" and run.torques == "exact"
+    res = simulate(run.scenario, veh, draw=run.draw)
+    prof = load_profile(run.scenario.profile, veh)
+    trace = tmp_path / "run.log.gz"  # as the suite writes it
+    write_outputs(res, prof, trace, extra_meta=run.draw.meta() | {"suite_plant": "project", "kind": run.kind,
+                                                                  "torques": run.torques})
+    over = suite_driven_axle(veh)
+    runs = []  # the timer mode: each cycle steps at its own time on the inputs it decoded (what runs records)
+    replay_offline(read_candump(trace), Cycle(prof, veh, overrides=over, step_on="timer"), None,
+                   on_cycle=lambda k, t, c: runs.append((t, c.u.copy(), c.u_t_ns.copy())))
+    runs = runs[:4500]
+    c_on, c_off = Cycle(prof, veh, overrides=over), Cycle(prof, veh, overrides=over | {"estimate_util_floor": 0.0})
+    on, off = c_on.est, c_off.est
+    lifted = 0
+    for t, u, ut in runs:
+        on.step(t, u.copy(), ut.copy())
+        off.step(t, u.copy(), ut.copy())
+        valid = on.out[:4, O_STATUS] == ST_VALID
+        lifted += int(np.sum(valid & (on.out[:4, O_MU] > off.out[:4, O_MU] + 0.02)))
+        assert not np.any(valid & (on.out[:4, O_MU] < off.out[:4, O_MU] - 1e-9))  # a floor only lifts
+    assert lifted > 500, lifted
+    c_ref = Cycle(prof, veh, overrides=over)
+    assert_matches_reference(c_ref.est, runs)
+
+
 def _split_torques(decel, shares, slip=-0.05, k0=500, noise=0.0, seed=1):
     """Wheel torques that make wheel i carry shares[i] of the braking force m a (from cycle k0), with the
     spin term J w' of wheels decelerating at (1 + slip) a: T = R F + J w'."""
