@@ -20,7 +20,7 @@ from mufric_ecu.runtime.notify import Notifier
 from mufric_ecu.runtime.service import Service
 from mufric_ecu.runtime.service_config import ServiceConfig
 
-from .conftest import collect, write_native_trace
+from .conftest import LIVE_ATTEMPTS, collect, write_native_trace
 
 
 class RecordingNotifier(Notifier):
@@ -57,7 +57,12 @@ def _played(trace, chan):
 def test_watchdog_is_withheld_while_the_bus_is_down_and_resumes(tmp_path, restore_signals):
     """The interface goes down for 400 cycles: from the health frame that reports BUS_DOWN until one that
     no longer does, no WATCHDOG=1 (systemd restarts a service that stays unhealthy); before and after,
-    one every half watchdog period."""
+    one every half watchdog period. A loaded host's missed deadlines also withhold the watchdog (10 % of a health
+    period's cycles: the service is unhealthy then, by design), so a run whose counts miss with that many misses
+    is run again, and after LIVE_ATTEMPTS such runs the test is skipped, saying so (a CI rehearsal's stalled host
+    left 3 pings in 1.3 s with the player stalling 8-15 ms)."""
+    trace = read_candump(write_native_trace(tmp_path / "t.log", seconds=1.4))
+    misses = []
     calls = {"drain": 0}
 
     class DownLink(BusLink):
@@ -70,21 +75,26 @@ def test_watchdog_is_withheld_while_the_bus_is_down_and_resumes(tmp_path, restor
                 return 0
             return super().drain()
 
-    trace = read_candump(write_native_trace(tmp_path / "t.log", seconds=1.4))
-    chan = "watchdog-test"
-    svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native"), bus_factory=DownLink)
-    svc.notifier = RecordingNotifier(100_000, lambda: calls["drain"])  # WatchdogSec 100 ms: a ping every 50 ms
-    svc.start()
-    done, th = _played(trace, chan)
-    svc.run(duration_s=1.3)
-    done.set()
-    th.join(2)
-    pings = np.array([k for k, m in svc.notifier.messages if m == "WATCHDOG=1"])
-    # the first health frame after the onset (cycle 300) reports it within 100 cycles; the first one without
-    # new receive errors after cycle 700 ends it within 200
-    assert pings.size > 0 and np.sum(pings < 300) >= 4, pings  # fed while healthy (every ~50 cycles)
-    assert not np.any((pings > 400) & (pings <= 700)), pings  # withheld while the bus is down
-    assert np.sum(pings > 900) >= 2, pings  # and fed again once it is back
+    for attempt in range(LIVE_ATTEMPTS):
+        calls["drain"] = 0
+        chan = f"watchdog-test-{attempt}"
+        svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native"), bus_factory=DownLink)
+        svc.notifier = RecordingNotifier(100_000, lambda: calls["drain"])  # WatchdogSec 100 ms: a ping every 50 ms
+        svc.start()
+        done, th = _played(trace, chan)
+        svc.run(duration_s=1.3)
+        done.set()
+        th.join(2)
+        pings = np.array([k for k, m in svc.notifier.messages if m == "WATCHDOG=1"])
+        # withheld while the bus is down: a stall only withholds more, so this holds on any host
+        assert not np.any((pings > 400) & (pings <= 700)), pings
+        # the first health frame after the onset (cycle 300) reports it within 100 cycles; the first one without
+        # new receive errors after cycle 700 ends it within 200
+        if np.sum(pings < 300) >= 4 and np.sum(pings > 900) >= 2:  # fed while healthy, before and after
+            return
+        misses.append(svc.stats.deadline_misses)
+        assert svc.stats.deadline_misses >= 10, (pings, svc.stats.deadline_misses)  # not the host's: a failure
+    pytest.skip(f"this host cannot keep the loop's schedule: {misses} deadline misses in {LIVE_ATTEMPTS} runs")
 
 
 def test_sigterm_sends_final_invalid_frames_and_stopping(tmp_path, restore_signals):
