@@ -57,7 +57,6 @@ ALIGN_MAX_RAD = 0.12  # rad: the start-up alignment refuses a steeper attitude (
 # rad per m/s^2: the kinematic steering angle atan(L r / v_x) against the real one, the understeer gradient's
 # share (4 deg/g, the top of the passenger-car range)
 STEER_KIN_ERR = 0.007
-
 # the centre-of-mass height's relative error: a wheel's load off its static share (the transfer, (4), (8)) is known to
 # this share (a vehicle file's h is an estimate; the randomised suite draws +-20 %)
 CG_H_REL_UNC = 0.2
@@ -914,8 +913,8 @@ def stage_fusion(t_ns, pf, sf, si, out):
         if pf[p + L.P_UTIL_FLOOR] != 0.0 and observed and not split and aligned:
             # no road gives less than the tire uses: an observed estimate is at least the utilisation (Song's network
             # pulled a traction wheel's 0.31 to 0.25), less what the load's error allows - the share of the wheel's
-            # load off its static one that the centre-of-mass height's error moves (an inner wheel at 0.67 g read 0.9
-            # of a 0.73 utilisation)
+            # load off its static one that the centre-of-mass height's error moves (an inner wheel at 0.67 g read a
+            # utilisation of 0.9 where the plant's was 0.73)
             fz_i = sf[sc + L.S_FZI + i]
             d_fz = CG_H_REL_UNC * abs(fz_i - pf[p + L.P_MC + i] * pf[p + L.P_G]) / max(fz_i, 1.0)
             mu = min(max(mu, sf[sc + L.S_U + i] * (1.0 - d_fz)), hi)

@@ -363,6 +363,17 @@ def test_the_stiffness_oracle_gives_each_run_its_plants_stiffness(monkeypatch):
     assert seen[0]["c_kappa"] != seen[1]["c_kappa"]  # per run, not one value
 
 
+def _on_off(seed, kind, off, min_valid):
+    """The project plant's run ``seed`` with the shipped tunables and with ``off``: both complete, are of ``kind``
+    and answer VALID for more than ``min_valid`` samples."""
+    runs = run_seed("project", seed), run_seed("project", seed, overrides=off)
+    for r in runs:
+        assert "error" not in r, r.get("error")
+        assert r["kind"] == kind
+        assert r["counts"]["n_valid"] > min_valid
+    return runs
+
+
 def test_the_side_slip_observer_follows_a_car_sliding_out():
     """Calibration seed 98: a steady turn on 0.58 whose rear (cornering stiffness 0.72 x nominal) lets the car slide
     out over seconds, a_y - v_x r near -1.2 m/s^2, below the slide monitor. With the linear tires as a bound and the
@@ -390,12 +401,8 @@ def test_the_peak_passed_is_the_estimate_of_a_wheel_past_its_force_peak():
     the VALID time the same and no false high either way."""
     from mufric_ecu.offline.suite import ERR_BIN
 
-    on = run_seed("project", 112)
-    off = run_seed("project", 112, overrides={"peak_estimate": 0.0})
+    on, off = _on_off(112, "braking", {"peak_estimate": 0.0}, min_valid=5000)  # the stop is scored
     for r in (on, off):
-        assert "error" not in r, r.get("error")
-        assert r["kind"] == "braking"
-        assert r["counts"]["n_valid"] > 5000  # the stop is scored
         assert r["counts"]["false_high_events"] == 0
     p95_on = _hist_quantile(np.asarray(on["counts"]["err_hist"]), ERR_BIN, 0.95)
     p95_off = _hist_quantile(np.asarray(off["counts"]["err_hist"]), ERR_BIN, 0.95)
@@ -408,12 +415,7 @@ def test_a_held_estimates_upper_bound_widens_past_a_patch_it_left():
     held upper bound widening at 1/s (widen_per_s) the run has no false low; at the 0.1/s it had before, the front
     right's upper bound stayed 0.1-0.2 under the new road for 1.5 s (measured: two false-low events, the front right's
     and its left partner's; a calibration seed, so a regression check of the choice, not a measure of it)."""
-    on = run_seed("project", 37)
-    off = run_seed("project", 37, overrides={"widen_per_s": 0.1})
-    for r in (on, off):
-        assert "error" not in r, r.get("error")
-        assert r["kind"] == "friction_patch"
-        assert r["counts"]["n_valid"] > 1000  # the patch is answered
+    on, off = _on_off(37, "friction_patch", {"widen_per_s": 0.1}, min_valid=1000)  # the patch is answered
     assert on["counts"]["false_low_events"] == 0
     assert off["counts"]["false_low_events"] >= 1
 
