@@ -1,4 +1,4 @@
-/* ported-source-hash: ac4c31b2faaf3eb8 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 28861d61820da5b1 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -127,6 +127,14 @@ static double wheel_vx(double omega, double R, double xc, double yc, double vy, 
     double cd = cos(delta);
     if (cd < 0.3) cd = 0.3;
     return (R * omega - vyc * sin(delta)) / cd + yc * r;
+}
+
+/* v_y's pull gain: k0 to |a_y| = u_lo g, k_turn from u_hi g, the time constant linear in |a_y| / g between */
+static double vy_pull_gain(double k0, double k_turn, double ay, double g, double u_lo, double u_hi) {
+    if (!(k0 > 0.0 && k_turn > 0.0)) return k0;
+    double u = fabs(ay) / g;
+    double f = u_hi > u_lo ? pmin(pmax((u - u_lo) / (u_hi - u_lo), 0.0), 1.0) : (u >= u_hi ? 1.0 : 0.0);
+    return 1.0 / (1.0 / k0 + f * (1.0 / k_turn - 1.0 / k0));
 }
 
 static void velocity_observer(double *vx, double *vy, const double *v, int n_ok, double ax, double ay, double r,
@@ -504,6 +512,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     /* within a slide's window (last cycle's monitor) v_y integrates alone */
     int slide_obs = x[X_SIDESLIP] > p[P_SIDESLIP_MAX] && x[X_SLIDE_S] < p[P_SLIDE_WINDOW];
     double k_vy = slide_obs ? 0.0 : p[P_KVY];
+    k_vy = vy_pull_gain(k_vy, p[P_KVY_TURN], ay_obs, p[P_G], p[P_VY_TURN_LO], p[P_VY_TURN_HI]);
     /* the body's v_y changing (last cycle's side-slip rate): the slip side of the bound pulls slowly */
     double k_vy_drift = x[X_SIDESLIP] > p[P_VY_DRIFT_RATE] ? pmin(k_vy, p[P_KVY_DRIFT]) : k_vy;
     velocity_observer(&vx, &vy, cand, n_w, ax_obs, ay_obs, rr, p[P_M], p[P_LF], p[P_L], p[P_CAR], dt, p[P_KVX],

@@ -59,6 +59,7 @@ from .layout import (
     P_KVX_SLIP,
     P_KVY,
     P_KVY_DRIFT,
+    P_KVY_TURN,
     P_L,
     P_LAMBDA,
     P_LAMBDA_FAST,
@@ -113,6 +114,8 @@ from .layout import (
     P_VMIN,
     P_VX_ERR,
     P_VY_DRIFT_RATE,
+    P_VY_TURN_HI,
+    P_VY_TURN_LO,
     P_VYF_TOL,
     P_W_NN,
     P_WIDEN,
@@ -160,11 +163,12 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
            (P_TID_REL, "tire_change_rel"), (P_VYF_TOL, "vy_front_tol_rad"),
            (P_VY_DRIFT_RATE, "vy_drift_rate_mps2"), (P_MU_ROAD_MIN, "mu_road_min"),
            (P_FRR, "rolling_resistance"), (P_SPAN_BLEND, "span_blend_util"),
-           (P_ATT_SS, "att_sideslip_max_mps2"), (P_UTIL_FLOOR, "estimate_util_floor"))
+           (P_ATT_SS, "att_sideslip_max_mps2"), (P_UTIL_FLOOR, "estimate_util_floor"),
+           (P_VY_TURN_LO, "vy_turn_ay_lo_g"), (P_VY_TURN_HI, "vy_turn_ay_hi_g"))
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"), (P_YS_K, "tau_split_yaw_s"),
-          (P_PEAK_K, "tau_peak_s"), (P_KVY_DRIFT, "tau_vy_drift_s"))
+          (P_PEAK_K, "tau_peak_s"), (P_KVY_DRIFT, "tau_vy_drift_s"), (P_KVY_TURN, "tau_vy_turn_s"))
 
 
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None,

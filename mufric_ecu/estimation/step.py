@@ -41,7 +41,7 @@ from ..kernels.corner import (
 from ..kernels.filters import biquad_step, sample_diff
 from ..kernels.fusion import fusion_road, fusion_wheel, peak_track, split_axle, yawsplit_update
 from ..kernels.mlp import mlp_forward
-from ..kernels.observer import velocity_observer_step, wheel_vx_cs
+from ..kernels.observer import velocity_observer_step, vy_pull_gain, wheel_vx_cs
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
 from ..kernels.slip import slip_compute, slip_lin_util, slip_span_weight, slip_window_avg
 from ..kernels.tireid import tireid_cap, tireid_changed, tireid_update
@@ -343,6 +343,7 @@ def stage_velocities(u, pf, sf):
     # slide window v_y integrates a_y - v_x r alone
     slide_obs = sf[x + L.X_SIDESLIP] > pf[p + L.P_SIDESLIP_MAX] and sf[x + L.X_SLIDE_S] < pf[p + L.P_SLIDE_WINDOW]
     k_vy = 0.0 if slide_obs else pf[p + L.P_KVY]
+    k_vy = vy_pull_gain(k_vy, pf[p + L.P_KVY_TURN], ay_obs, g, pf[p + L.P_VY_TURN_LO], pf[p + L.P_VY_TURN_HI])
     # the body's v_y changing (last cycle's side-slip rate): on the slip side of the linear-model bound the
     # integration carries it (a gradual spin: a_y - v_x r at 1.2 m/s^2 for seconds, randomised seed 98)
     k_vy_drift = min(k_vy, pf[p + L.P_KVY_DRIFT]) if sf[x + L.X_SIDESLIP] > pf[p + L.P_VY_DRIFT_RATE] else k_vy

@@ -47,6 +47,17 @@ SCALARS = {
                  "limit; 0.3 / 1.0 / 1.5 / 3.0 s: excited VALID share 0.451 / 0.503 / 0.513 / 0.527, slip-angle p95 "
                  "7.6 / 6.6 / 6.0 / 5.6 deg, false highs 19 / 19 / 22 / 18, false lows 18 / 19 / 19 / 27, road row "
                  "false highs 4 / 1 / 1 / 1"),
+    "tau_vy_turn_s": (8.0, 0.01, 100.0, "calibrated (calibration split): v_y's time constant toward the linear-tire "
+                      "bound from |a_y| = vy_turn_ay_hi_g g on (tau_vy_s up to vy_turn_ay_lo_g g, linear between): "
+                      "the higher the lateral acceleration, the more roads have the tire non-linear and the slip "
+                      "angle past the linear tire's, and the integration carries the turn-in's; 1 (off) / 3 / 5 / 8 / "
+                      "12 / 20 s: excited VALID share 0.546 / 0.558 / 0.568 / 0.576 / 0.582 / 0.586, slip-angle p95 "
+                      "3.60 / 3.08 / 2.72 / 2.54 / 2.59 / 2.74 deg, false highs 7 / 7 / 6 / 6 / 6 / 6, false lows 12 / 13 "
+                      "/ 13 / 13 / 13 / 13 (3 and 20 s with the ramp at 0.15-0.4 g)"),
+    "vy_turn_ay_lo_g": (0.1, 0.0, 2.0, "calibrated: see tau_vy_turn_s; the ramp 0.05-0.25 / 0.1-0.3 / 0.15-0.4 / "
+                        "0.2-0.5 g at 8 s: slip-angle p95 2.52 / 2.54 / 2.64 / 2.68 deg, excited VALID share 0.576 / "
+                        "0.576 / 0.575 / 0.572"),
+    "vy_turn_ay_hi_g": (0.3, 0.0, 2.0, "calibrated: see vy_turn_ay_lo_g (above it)"),
     "vy_front_tol_rad": (0.02, 0.0, 1.0, "calibrated (randomised suite, calibration split): with a steering angle the "
                          "front axle's linear tire bounds v_y as the rear's does (a saturated axle runs at more slip "
                          "angle than its linear tire, so with nominal stiffness at least the tire's v_y lies on the "
@@ -310,6 +321,9 @@ def load_estimator_config(section, parent, path, eta_default) -> EstimatorConfig
         w = section.where("driven_axle") if hasattr(section, "where") else where
         raise ConfigError(f"{w}: estimator.driven_axle = {axle!r} must be one of {', '.join(DRIVEN_AXLES)}")
     vals["driven_axle"] = float(DRIVEN_AXLES[axle])
+    if not vals["vy_turn_ay_hi_g"] > vals["vy_turn_ay_lo_g"]:
+        raise ConfigError(f"{where}: estimator.vy_turn_ay_hi_g = {vals['vy_turn_ay_hi_g']} must be above "
+                          f"vy_turn_ay_lo_g = {vals['vy_turn_ay_lo_g']}")
     per = {}
     for (k, (lo, hi)), default in zip(PER_CORNER.items(), eta_default, strict=False):
         if k not in section:

@@ -36,6 +36,25 @@ VY_AY_SIDE = 1.0  # m/s^2: below this |a_y| the side of less slip is not told fr
 
 
 @njit
+def vy_pull_gain(k0, k_turn, ay, g, u_lo, u_hi):
+    """The per-cycle gain of v_y's pull toward the linear-tire bound at lateral acceleration ``ay``: ``k0`` up to
+    |a_y| = ``u_lo`` g, ``k_turn`` from ``u_hi`` g, the time constant dt / k linear in |a_y| / g between.
+
+    A linear tire is the anchor only while the tire is linear, and the higher the lateral acceleration the more of
+    the roads a car drives on have it non-linear (0.3 g is 60 % of a 0.5 road, where the slip angle runs well past
+    the linear tire's); the integration of a_y - v_x r then carries the turn-in's slip angle longer. ``k0`` 0 (a
+    slide) stays 0."""
+    if not (k0 > 0.0 and k_turn > 0.0):
+        return k0
+    u = abs(ay) / g
+    if u_hi > u_lo:
+        f = min(max((u - u_lo) / (u_hi - u_lo), 0.0), 1.0)
+    else:
+        f = 1.0 if u >= u_hi else 0.0
+    return 1.0 / (1.0 / k0 + f * (1.0 / k_turn - 1.0 / k0))
+
+
+@njit
 def velocity_observer_step(vx, vy, v_fl, v_fr, v_rl, v_rr, n_ok, ax, ay, r, m, lf, L, c_alpha_r, dt,
                            k_vx, k_vx_slip, slip_tol, k_vy, v_min, a_thr, a_tol, delta_f, ca_f, tol_f, k_vy_drift):
     """One step. v_fl..v_rr: per-wheel v_x candidates (NaN where the wheel speed is missing),

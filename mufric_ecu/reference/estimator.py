@@ -237,6 +237,8 @@ class ReferenceEstimator:
         # within a slide's window (last cycle's monitor) v_y integrates alone: the single track is wrong there
         slide_obs = self.sideslip > p[L.P_SIDESLIP_MAX] and self.slide_s < p[L.P_SLIDE_WINDOW]
         k_vy = 0.0 if slide_obs else p[L.P_KVY]
+        # the higher |a_y|, the less the linear tire is the anchor: the integration carries the turn-in longer
+        k_vy = K.vy_pull_gain(k_vy, p[L.P_KVY_TURN], ay_o, g, p[L.P_VY_TURN_LO], p[L.P_VY_TURN_HI])
         # while the body's v_y changes (last cycle's side-slip rate) the slip side of the bound pulls slowly
         k_drift = min(k_vy, p[L.P_KVY_DRIFT]) if self.sideslip > p[L.P_VY_DRIFT_RATE] else k_vy
         self.vx, self.vy, vref, slipping = K.velocity_observer(

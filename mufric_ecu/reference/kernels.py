@@ -274,6 +274,16 @@ def mlp_forward(model_flat, n, h1, h2, x, x_margin=math.inf):
     return (yn + 1.0) / 2.0 * (ymax - ymin) + ymin
 
 
+def vy_pull_gain(k0, k_turn, ay, g, u_lo, u_hi):
+    """v_y's pull gain: k0 to |a_y| = u_lo g, k_turn from u_hi g, its time constant linear in |a_y| / g between."""
+    if k0 <= 0.0 or k_turn <= 0.0 or not (k0 == k0 and k_turn == k_turn):
+        return k0
+    u = abs(ay) / g
+    f = float(np.clip((u - u_lo) / (u_hi - u_lo), 0.0, 1.0)) if u_hi > u_lo else float(u >= u_hi)
+    tau0, tau1 = 1.0 / k0, 1.0 / k_turn
+    return 1.0 / (tau0 + f * (tau1 - tau0))
+
+
 def velocity_observer(vx, vy, cands, ax, ay, r, m, lf, L, c_alpha_r, dt, k_vx, k_vx_slip, slip_tol, k_vy, v_min,
                       a_thr, a_tol, delta_f, ca_f, tol_f, k_vy_drift):
     """v_x anchored on the wheels (fastest when braking, slowest when driving, else mean), carried

@@ -6,8 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from mufric_ecu.kernels.observer import velocity_observer_step
+from mufric_ecu.kernels.observer import velocity_observer_step, vy_pull_gain
 from mufric_ecu.reference.kernels import velocity_observer
+from mufric_ecu.reference.kernels import vy_pull_gain as ref_vy_pull_gain
 
 DT = 1e-3
 # m, lf, L, c_alpha_r; k_vx (tau 50 ms), k_vx_slip (5 s), slip_tol, k_vy, v_min, a_thr, a_tol
@@ -208,3 +209,51 @@ def test_the_front_bound_needs_a_finite_angle_and_forward_motion(delta):
             assert with_angle[1] != without[1]  # forward with an angle the front's bound does act
         else:
             assert with_angle == without
+
+
+K0, K_TURN = DT / 1.0, DT / 8.0  # the shipped tau_vy_s and tau_vy_turn_s
+
+
+@pytest.mark.parametrize("ay", [0.0, 0.5, 0.98, 1.5, 2.0, 2.94, 3.5, 9.0, -2.0, -9.0, math.nan, math.inf])
+@pytest.mark.parametrize("k0", [K0, 0.0])
+def test_the_pull_gain_matches_the_reference(ay, k0):
+    """The scheduled gain against the reference's (its time constant, not its gain, is linear in |a_y|), NaN and
+    infinite lateral accelerations included; a slide's zero gain stays zero."""
+    got = vy_pull_gain(k0, K_TURN, ay, 9.81, 0.1, 0.3)
+    ref = ref_vy_pull_gain(k0, K_TURN, ay, 9.81, 0.1, 0.3)
+    assert got == pytest.approx(ref, rel=1e-12, nan_ok=True)
+    if k0 == 0.0:
+        assert got == 0.0
+
+
+def test_the_pull_slows_from_the_low_to_the_high_lateral_acceleration():
+    """Up to 0.1 g the full pull (tau 1 s), from 0.3 g the turn's (8 s), half-way 4.5 s; monotone between; a ramp
+    given with its ends swapped or equal is a step at the upper end."""
+    g = 9.81
+    assert vy_pull_gain(K0, K_TURN, 0.05 * g, g, 0.1, 0.3) == pytest.approx(K0)
+    assert vy_pull_gain(K0, K_TURN, -0.5 * g, g, 0.1, 0.3) == pytest.approx(K_TURN)
+    assert DT / vy_pull_gain(K0, K_TURN, 0.2 * g, g, 0.1, 0.3) == pytest.approx(4.5)
+    ks = [vy_pull_gain(K0, K_TURN, a, g, 0.1, 0.3) for a in np.linspace(0.0, 4.0, 41)]
+    assert all(a >= b for a, b in zip(ks, ks[1:], strict=False)) and ks[0] > ks[-1]
+    assert vy_pull_gain(K0, K_TURN, 0.29 * g, g, 0.3, 0.3) == pytest.approx(K0)
+    assert vy_pull_gain(K0, K_TURN, 0.31 * g, g, 0.3, 0.3) == pytest.approx(K_TURN)
+
+
+def test_the_turn_s_integration_keeps_a_slip_angle_the_linear_tire_does_not_have():
+    """A steady 4 m/s^2 turn whose true v_y is -0.9 m/s (a saturated car: the linear rear reads -0.44): v_y starts at
+    the truth (the turn-in integrated it) and the kinematics agree with it (a_y = v_x r). After 2 s the scheduled
+    pull has kept more than 70 % of the truth's departure from the linear tire (e^(-2/8) = 0.78); the fixed 1 s pull
+    not 20 % (e^-2 = 0.14)."""
+    vx, r = 20.0, 0.2  # a_y = v_x r = 4 m/s^2
+    ay = vx * r
+    lin = (CAR[2] - CAR[1]) * r - vx * CAR[0] * CAR[1] * ay / (CAR[2] * CAR[3])
+    kept = {}
+    for name, k in (("scheduled", vy_pull_gain(K0, K_TURN, ay, 9.81, 0.1, 0.3)), ("fixed", K0)):
+        vy = -0.9
+        gains = GAINS[:3] + (k,) + GAINS[4:]
+        for _ in range(2000):
+            _, vy, _, _ = velocity_observer_step(vx, vy, vx, vx, vx, vx, 4, 0.0, ay, r, *CAR, DT, *gains,
+                                                 math.nan, CA_F, 0.02, k)
+        kept[name] = (vy - lin) / (-0.9 - lin)
+    assert lin > -0.6  # the linear rear's steady state is far from the truth
+    assert kept["scheduled"] > 0.7 and kept["fixed"] < 0.2, kept

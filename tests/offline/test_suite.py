@@ -394,6 +394,28 @@ def test_the_side_slip_observer_follows_a_car_sliding_out():
     assert p50_on < 4.5 < p50_off, (p50_on, p50_off)
 
 
+def test_a_turn_in_s_slip_angle_is_carried_where_the_lateral_acceleration_is_high():
+    """Calibration seed 106: a steady 0.43 g turn on a drawn road the tires reach 85-95 % of. The linear tires pull v_y
+    toward their slip angle, a third of the truth's there; with the pull's time constant rising from 1 s at 0.1 g to
+    8 s from 0.3 g (kernels/observer.py vy_pull_gain) the integration keeps the turn-in's slip angle: the median
+    slip-angle error where |a_y| >= 2 m/s^2 is below 2.4 deg (1.40 measured) and every wheel is VALID for more than
+    three quarters of its excited time (0.83-0.88); with the 1 s pull at every |a_y| the error is above (3.38) and
+    a wheel is VALID for less than 0.65 of it (0.36-0.60). No false high or false low either way."""
+    from mufric_ecu.offline.suite import ALPHA_BIN_DEG
+
+    on, off = _on_off(106, "steady_cornering", {"tau_vy_turn_s": 1.0}, min_valid=5000)
+    for r in (on, off):
+        assert r["counts"]["false_high_events"] == 0 and r["counts"]["false_low_events"] == 0
+        assert np.sum(r["counts"]["alpha_hist"]) > 10_000  # the turn is scored (|a_y| >= 2 m/s^2 for seconds)
+    p50_on = _hist_quantile(on["counts"]["alpha_hist"], ALPHA_BIN_DEG, 0.5)
+    p50_off = _hist_quantile(off["counts"]["alpha_hist"], ALPHA_BIN_DEG, 0.5)
+    assert p50_on < 2.4 < p50_off, (p50_on, p50_off)
+    share_on = [w["share_valid_when_excited"] for w in on["counts"]["wheels"].values()]
+    share_off = [w["share_valid_when_excited"] for w in off["counts"]["wheels"].values()]
+    assert len(share_on) == 4 and min(share_on) > 0.75, share_on
+    assert min(share_off) < 0.65, share_off
+
+
 def test_the_peak_passed_is_the_estimate_of_a_wheel_past_its_force_peak():
     """Calibration seed 112 brakes into ABS on a drawn tire whose sliding friction is 0.73 of its peak: past the peak
     the inversion reads the sliding friction. With the peak the sweep passed as the estimate's floor (kernels/fusion.py
