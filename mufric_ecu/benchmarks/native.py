@@ -37,7 +37,7 @@ PORTED = ("estimation/step.py", "estimation/layout.py", "constants.py", "config/
 STAMP = "ported-source-hash:"
 PREFIXES = ("P_", "O_", "SF_", "SI_", "PF_", "PI_", "X_", "CH_", "D_", "F_", "TI_", "N_", "S_", "IN_", "ST_",
             "STEER_LEARN_", "ATT_", "RESTART_", "ALIGN_", "STEER_KIN_", "YS_", "ROLL_AGREE", "ROLL_DRIVE", "ROLL_STIFF",
-            "TID_", "VY_", "CG_H_")
+            "TID_", "VY_", "CG_H_", "RID_")
 
 
 def _without_docstrings(tree):

@@ -1,4 +1,4 @@
-/* ported-source-hash: 28861d61820da5b1 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: ee691f8bb3d87d59 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -127,6 +127,23 @@ static double wheel_vx(double omega, double R, double xc, double yc, double vy, 
     double cd = cos(delta);
     if (cd < 0.3) cd = 0.3;
     return (R * omega - vyc * sin(delta)) / cd + yc * r;
+}
+
+/* the rolling radius's instrument-variable sums, one sample: R k (w_l - w_r) = -track r cos(delta) */
+static void radius_learn(double *syy, double *sxy, double w_l, double w_r, double R, double track, double r,
+                         double cd, double dt) {
+    double xr = R * (w_l - w_r), y = -track * r * cd;
+    if (!(fin(xr) && fin(y) && dt > 0.0 && xr * y > 0.0 && fabs(xr) <= RID_AGREE * fabs(y)
+          && fabs(y) <= RID_AGREE * fabs(xr))) return;  /* the wheels see the turn */
+    double lam = pmax(1.0 - dt / RID_MEMORY_S, 0.0);
+    *syy = lam * *syy + y * y * dt;
+    *sxy = lam * *sxy + xr * y * dt;
+}
+
+static double radius_ratio(double syy, double sxy) {
+    double k = (RID_W0 + syy) / (RID_W0 + sxy);
+    if (!fin(k)) return 1.0;
+    return pmin(pmax(k, RID_LO), RID_HI);
 }
 
 /* v_y's pull gain: k0 to |a_y| = u_lo g, k_turn from u_hi g, the time constant linear in |a_y| / g between */
@@ -488,9 +505,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         delta = core ? atan(p[P_L] * rr / pmax(vx, p[P_VMIN])) : 0.0;
         steer_unc = core ? STEER_KIN_ERR * fabs(ayk) : 0.0;
     }
+    /* the rolling radius: the nominal, or times what the yaw rate taught */
+    double r_w = p[P_R] * (p[P_RID] != 0.0 ? radius_ratio(x[X_RID_YY], x[X_RID_XY]) : 1.0);
     double cand[4];
     for (int i = 0; i < 4; i++) {
-        if (ok_w[i]) cand[i] = wheel_vx(u[IN_W_FL + i], p[P_R], p[P_XC + i], p[P_YC + i], vy, rr, i < 2 ? delta : 0.0);
+        if (ok_w[i]) cand[i] = wheel_vx(u[IN_W_FL + i], r_w, p[P_XC + i], p[P_YC + i], vy, rr, i < 2 ? delta : 0.0);
         else cand[i] = NAN;
     }
     for (int i = 0; i < 4; i++) sc[S_NNW + i] = cand[i];  /* the njit step keeps them there too */
@@ -540,6 +559,15 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         x[X_SLIDE_S] = 0.0;
     }
     int spinning = sliding && !(fabs(rr) < p[P_SLIDE_R_MAX] && x[X_SLIDE_S] <= p[P_SLIDE_WINDOW]);
+    int rid = (int)p[P_RID];  /* the rolling radius on the axle the car does not drive (1 front, 2 rear) */
+    if (rid != 0) {
+        int a = rid == 1 ? 0 : 2;
+        if (core && vx >= RID_V_MIN && fabs(rr) >= RID_R_MIN && fabs(ax_obs) <= RID_AX_MAX && !slipping && !sliding
+            && x[X_SIDESLIP] <= p[P_ATT_SS] && ok_w[a] && ok_w[a + 1]
+            && (a == 2 || (ok_st && fabs(delta) <= RID_DELTA_MAX)))
+            radius_learn(&x[X_RID_YY], &x[X_RID_XY], u[IN_W_FL + a], u[IN_W_FL + a + 1], p[P_R],
+                         p[P_YC + a] - p[P_YC + a + 1], rr, a == 0 ? cos(delta) : 1.0, dt);
+    }
     int ss_ok = x[X_SIDESLIP] <= p[P_ATT_SS];
     int gentle = fabs(fx) < ATT_AX_MAX && fabs(fy) < ATT_AY_MAX && !sliding;
     if (ss_ok) x[X_ATT_SHUT] = 0.0;
@@ -606,9 +634,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
     for (int i = 0; i < 4; i++) sc[S_WIN + i] = ok_w[i] ? u[IN_W_FL + i] : NAN;
     sample_diff(sc + S_WIN, u_t + IN_W_FL, w_last, w_last_t, w_draw, p[P_DT_MIN], p[P_DT_MAX], 4);
     for (int i = 0; i < 4; i++) {
-        int turning = ok_w[i] && u[IN_W_FL + i] * p[P_R] >= p[P_TQ_LOCK] * vx;
+        int turning = ok_w[i] && u[IN_W_FL + i] * r_w >= p[P_TQ_LOCK] * vx;
         if (turning && valid(u, u_t, timeout, limit, IN_TQ_FL + i, t_ns))
-            sc[S_FTQIN + i] = (u[IN_TQ_FL + i] - p[P_J_WHEEL] * w_draw[i]) / p[P_R];
+            sc[S_FTQIN + i] = (u[IN_TQ_FL + i] - p[P_J_WHEEL] * w_draw[i]) / r_w;
         else sc[S_FTQIN + i] = NAN;
     }
     biquad_step(lpf_c, tq_z, sc + S_FTQIN, sc + S_FTQ, 4);
@@ -659,7 +687,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                 double x_axle = i < 2 ? p[P_LF] : -p[P_LR], d_i = i < 2 ? delta : 0.0;
                 double vlat = vy + x_axle * rr, al = d_i - atan(vlat / pmax(fabs(vx), p[P_VMIN]));
                 double V = sqrt(vx * vx + vlat * vlat), vw = pmax(V * cos(al), p[P_VMIN]);
-                kap[i] = p[P_R] * u[IN_W_FL + i] / vw - 1.0;
+                kap[i] = r_w * u[IN_W_FL + i] / vw - 1.0;
             }
             sc[S_RSON + i] = sc[S_LOADED + i];
         }
@@ -724,7 +752,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             double vlat = vy + x_axle * rr, dn = pmax(fabs(vx), p[P_VMIN]);
             alpha = d_i - atan(vlat / dn);
             double V = sqrt(vx * vx + vlat * vlat), vw = pmax(V * cos(alpha), p[P_VMIN]);
-            kappa = p[P_R] * u[IN_W_FL + i] / vw - 1.0;
+            kappa = r_w * u[IN_W_FL + i] / vw - 1.0;
         }
         double u_f = pmin(mu_use, sqrt(rls_f[3 * i] * rls_f[3 * i] + rls_f[3 * i + 1] * rls_f[3 * i + 1]));
         double lin = NAN, sig = NAN;

@@ -26,8 +26,8 @@ ROAD = 4
  P_YS_THR, P_YS_K, P_YS_AX_MIN, P_YS_AY_MAX, P_YS_HOLD, P_ROLL_SHARE, P_ROLL_FREE,
  P_PEAK, P_PEAK_K, P_PEAK_FALL, P_TID, P_TID_R, P_TID_Q, P_TID_LAM_FAST, P_TID_V0, P_TID_UMAX, P_TID_REL,
  P_TID_DECIM, P_TQ_LAT, P_VYF_TOL, P_KVY_DRIFT, P_VY_DRIFT_RATE, P_MU_ROAD_MIN, P_FRR, P_SPAN_BLEND,
- P_ATT_SS, P_UTIL_FLOOR, P_KVY_TURN, P_VY_TURN_LO, P_VY_TURN_HI) = range(108)
-N_P_SCALARS = 108
+ P_ATT_SS, P_UTIL_FLOOR, P_KVY_TURN, P_VY_TURN_LO, P_VY_TURN_HI, P_RID) = range(109)
+N_P_SCALARS = 109
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)
@@ -47,11 +47,12 @@ N_RATES = 3  # differentiated gyro channels p, q, r
 # filtered steering-yaw imbalance (rad), the time since it last saw one (s) and the side it named (+1 left low);
 # X_YS_DPREV, X_YS_DRATE: the road-wheel angle it saw last (rad) and its low-passed rate (rad/s); X_ATT_E: the bound
 # on the attitude's error from an unlearned roll/pitch-rate bias (rad); X_ATT_SHUT: how long the side-slip-rate
-# monitor alone has held the attitude correction off, counted while it reads above its threshold (s)
+# monitor alone has held the attitude correction off, counted while it reads above its threshold (s); X_RID_YY,
+# X_RID_XY: the rolling radius's instrument-variable sums (kernels/observer.py radius_learn)
 (X_VX, X_VY, X_PHI, X_THETA, X_BP, X_BQ, X_BR, X_BAZ, X_VREF_PREV, X_VDOT, X_INIT, X_STEER_OFF, X_SIDESLIP, X_DROP_S,
  X_SLIDE_S, X_ALIGNED, X_AL_N, X_AL_T, X_AL_V0, X_AL_FX, X_AL_FY, X_BIAS_T, X_STEER_T, X_YS_DE, X_YS_AGE,
- X_YS_SIDE, X_YS_DPREV, X_YS_DRATE, X_ATT_E, X_ATT_SHUT) = range(30)
-N_X = 30
+ X_YS_SIDE, X_YS_DPREV, X_YS_DRATE, X_ATT_E, X_ATT_SHUT, X_RID_YY, X_RID_XY) = range(32)
+N_X = 32
 TI_T_PREV, TI_STEPS = range(2)
 NN_IN = 12
 
@@ -130,6 +131,7 @@ VALUE_FIELDS = tuple((name, (1,)) for name in (
     "V_ALIGNED",  # the attitude has converged since start (stage 4): slip-based estimation may answer
     "V_BIAS_UNC",  # rad/s: the gyro biases' uncertainty left while not learned at standstill (stage 4)
     "V_STEER_UNC",  # rad: a relative steering angle's offset uncertainty left while not learned (stage 4)
+    "V_R",  # m: the rolling radius in use, the nominal one times the learned ratio (stage 4)
 ))
 N_V = len(VALUE_FIELDS)
 
@@ -180,7 +182,7 @@ V_OFF, _ = _offsets(VALUE_FIELDS)
 (V_DT, V_FAULTS, V_OK_AX, V_OK_AY, V_OK_AZ, V_OK_P, V_OK_Q, V_OK_R, V_OK_ST, V_OK_W0, V_OK_W1, V_OK_W2, V_OK_W3, V_NW,
  V_CORE, V_PR, V_QR, V_RR, V_PD, V_QD, V_RD, V_FX, V_FY, V_AXK, V_AYK, V_AZK, V_DELTA, V_STEER_DEG, V_VX, V_VY, V_VREF,
  V_SLIPPING, V_SLIDING, V_SPINNING, V_PHI, V_THETA, V_AX_OBS, V_AY_OBS, V_GATE_CAR, V_NTQ, V_MU_NN, V_ALIGNED,
- V_BIAS_UNC, V_STEER_UNC) = (
+ V_BIAS_UNC, V_STEER_UNC, V_R) = (
     SF_V + V_OFF[n][0] for n, _ in VALUE_FIELDS)
 _check_names(globals(), V_OFF, SF_V)
 SI_DLAST_T, SI_HELD_T, SI_TI, SI_WLAST_T = (SI_OFF[k][0] for k in ("d_last_t", "held_t", "ti", "w_last_t"))

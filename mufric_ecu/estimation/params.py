@@ -95,6 +95,7 @@ from .layout import (
     P_STEADY_RATIO,
     P_STEER_RATIO,
     P_STEER_UNC0,
+    P_RID,
     P_TID,
     P_TID_DECIM,
     P_TID_LAM_FAST,
@@ -212,6 +213,9 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
     p[P_PEAK_FALL] = dt * vals["peak_fall_per_s"]
     # the tire identification updates at TID_RATE_HZ (estimation/step.py): its variances per update
     p[P_TID] = vals["driven_axle"] if vals["tire_id"] != 0.0 else 0.0  # the driven axle's code, 0: off
+    # the axle the rolling radius is learned on: the one the car does not drive (1 front, 2 rear), 0: off or unknown
+    rolling_axle = {DRIVEN_AXLES["rear"]: 1.0, DRIVEN_AXLES["front"]: 2.0}.get(vals["driven_axle"], 0.0)
+    p[P_RID] = rolling_axle if vals["radius_id"] != 0.0 else 0.0
     p[P_TID_DECIM] = max(1.0, round(cycle_hz / TID_RATE_HZ))
     p[P_TID_V0] = vals["tire_id_prior_sd"] ** 2
     p[P_TID_R] = vals["tire_id_noise"] ** 2

@@ -41,7 +41,17 @@ from ..kernels.corner import (
 from ..kernels.filters import biquad_step, sample_diff
 from ..kernels.fusion import fusion_road, fusion_wheel, peak_track, split_axle, yawsplit_update
 from ..kernels.mlp import mlp_forward
-from ..kernels.observer import velocity_observer_step, vy_pull_gain, wheel_vx_cs
+from ..kernels.observer import (
+    RID_AX_MAX,
+    RID_DELTA_MAX,
+    RID_R_MIN,
+    RID_V_MIN,
+    radius_learn,
+    radius_ratio,
+    velocity_observer_step,
+    vy_pull_gain,
+    wheel_vx_cs,
+)
 from ..kernels.rls import RLS_MUX, RLS_MUY, ge_update, mu_resultant, rls_drop_reset, rls_update
 from ..kernels.slip import slip_compute, slip_lin_util, slip_span_weight, slip_window_avg
 from ..kernels.tireid import tireid_cap, tireid_changed, tireid_update
@@ -313,12 +323,15 @@ def stage_velocities(u, pf, sf):
         steer_unc = STEER_KIN_ERR * abs(ayk) if core else 0.0
     sf[L.V_STEER_UNC] = steer_unc
     vy = sf[x + L.X_VY]
+    # the rolling radius: the nominal, or times what the yaw rate taught (radius_learn below)
+    r_w = pf[p + L.P_R] * (radius_ratio(sf[x + L.X_RID_YY], sf[x + L.X_RID_XY]) if pf[p + L.P_RID] != 0.0 else 1.0)
+    sf[L.V_R] = r_w
     cand = sc + L.S_NNW  # temporary: per-wheel v_x candidates
     n_w = np.int64(sf[L.V_NW])
     cd, sd = math.cos(delta), math.sin(delta)  # the fronts' angle; the rears' cos and sin are 1 and 0
     for i in range(4):
         if sf[L.V_OK_W0 + i] != 0.0:
-            sf[cand + i] = wheel_vx_cs(u[inputs.IN_W_FL + i], pf[p + L.P_R], pf[p + L.P_XC + i], pf[p + L.P_YC + i],
+            sf[cand + i] = wheel_vx_cs(u[inputs.IN_W_FL + i], r_w, pf[p + L.P_XC + i], pf[p + L.P_YC + i],
                                        vy, rr, cd if i < 2 else 1.0, sd if i < 2 else 0.0)
         else:
             sf[cand + i] = math.nan
@@ -422,6 +435,18 @@ def stage_velocities(u, pf, sf):
     if sf[L.V_OK_AZ] != 0.0 and core and (standing or (moving and gentle)):
         sf[x + L.X_BAZ] = bias_update(sf[x + L.X_BAZ], sf[out6 + L.CH_AZ], g * math.cos(phi) * math.cos(theta),
                                       pf[p + L.P_KBIAS])
+    # the rolling radius from the yaw rate, on the axle the car does not drive (P_RID: 1 front, 2 rear), turning
+    # gently at speed: its wheels roll freely, and their difference is the track times the yaw rate
+    rid = np.int64(pf[p + L.P_RID])
+    if rid != 0:
+        a = 0 if rid == 1 else 2
+        if (core and vx >= RID_V_MIN and abs(rr) >= RID_R_MIN and abs(ax_obs) <= RID_AX_MAX and not slipping
+                and sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS] and sf[L.V_OK_W0 + a] != 0.0
+                and sf[L.V_OK_W0 + a + 1] != 0.0
+                and (a == 2 or (ok_st and abs(delta) <= RID_DELTA_MAX))):
+            sf[x + L.X_RID_YY], sf[x + L.X_RID_XY] = radius_learn(
+                sf[x + L.X_RID_YY], sf[x + L.X_RID_XY], u[inputs.IN_W_FL + a], u[inputs.IN_W_FL + a + 1],
+                pf[p + L.P_R], pf[p + L.P_YC + a] - pf[p + L.P_YC + a + 1], rr, math.cos(delta) if a == 0 else 1.0, dt)
     sf[L.V_DELTA] = delta
     sf[L.V_STEER_DEG] = steer_deg
     sf[L.V_VX] = vx
@@ -500,9 +525,9 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
                 si[L.SI_WLAST_T:L.SI_WLAST_T + 4], sf[L.SF_WDRAW:L.SF_WDRAW + 4], pf[p + L.P_DT_MIN],
                 pf[p + L.P_DT_MAX])
     for i in range(4):
-        turning = sf[L.V_OK_W0 + i] != 0.0 and u[inputs.IN_W_FL + i] * pf[p + L.P_R] >= pf[p + L.P_TQ_LOCK] * vx
+        turning = sf[L.V_OK_W0 + i] != 0.0 and u[inputs.IN_W_FL + i] * sf[L.V_R] >= pf[p + L.P_TQ_LOCK] * vx
         if turning and _ok(u, u_t_ns, pf, pi, inputs.IN_TQ_FL + i, t_ns):
-            sf[sc + L.S_FTQIN + i] = wheel_torque_force(u[inputs.IN_TQ_FL + i], sf[L.SF_WDRAW + i], pf[p + L.P_R],
+            sf[sc + L.S_FTQIN + i] = wheel_torque_force(u[inputs.IN_TQ_FL + i], sf[L.SF_WDRAW + i], sf[L.V_R],
                                                         pf[p + L.P_J_WHEEL])
         else:
             sf[sc + L.S_FTQIN + i] = math.nan
@@ -526,7 +551,7 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
         for i in range(4):
             kap = math.nan
             if sf[L.V_OK_W0 + i] != 0.0:
-                kap, _ = slip_compute(vx, sf[L.V_VY], sf[L.V_RR], u[inputs.IN_W_FL + i], pf[p + L.P_R],
+                kap, _ = slip_compute(vx, sf[L.V_VY], sf[L.V_RR], u[inputs.IN_W_FL + i], sf[L.V_R],
                                       pf[p + L.P_LF] if i < 2 else -pf[p + L.P_LR], delta if i < 2 else 0.0,
                                       pf[p + L.P_VMIN])
             sf[sc + L.S_KAP + i] = kap
@@ -590,7 +615,7 @@ def stage_corner_friction(u, pf, sf, out):
         if w_ok and vx >= pf[p + L.P_VMIN]:
             # below v_min the slips are not computed: divided by v_min they read near -1 (full sliding) while
             # the car pulls away, and their window average would carry that past the gate at v_min
-            kappa, alpha = slip_compute(vx, vy, rr, u[inputs.IN_W_FL + i], pf[p + L.P_R], x_axle, d_i,
+            kappa, alpha = slip_compute(vx, vy, rr, u[inputs.IN_W_FL + i], sf[L.V_R], x_axle, d_i,
                                         pf[p + L.P_VMIN])  # (19)
         else:
             kappa = math.nan

@@ -47,6 +47,9 @@ SCALARS = {
                  "limit; 0.3 / 1.0 / 1.5 / 3.0 s: excited VALID share 0.451 / 0.503 / 0.513 / 0.527, slip-angle p95 "
                  "7.6 / 6.6 / 6.0 / 5.6 deg, false highs 19 / 19 / 22 / 18, false lows 18 / 19 / 19 / 27, road row "
                  "false highs 4 / 1 / 1 / 1"),
+    "radius_id": (1.0, 0.0, 1.0, "1: on a car whose driven_axle is front or rear, the rolling radius's ratio to "
+                  "rolling_radius_m is learned from the yaw rate on the axle it does not drive (kernels/observer.py "
+                  "radius_learn; within 0.9-1.1) and scales every wheel speed's v_x and slip"),
     "tau_vy_turn_s": (8.0, 0.01, 100.0, "calibrated (calibration split): v_y's time constant toward the linear-tire "
                       "bound from |a_y| = vy_turn_ay_hi_g g on (tau_vy_s up to vy_turn_ay_lo_g g, linear between): "
                       "the higher the lateral acceleration, the more roads have the tire non-linear and the slip "

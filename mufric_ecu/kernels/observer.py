@@ -35,6 +35,47 @@ ROLL_AGREE = 0.5  # wheels within this share of slip_tol of each other agree (ve
 VY_AY_SIDE = 1.0  # m/s^2: below this |a_y| the side of less slip is not told from noise; the bound pulls both ways
 
 
+# the rolling radius learned from the yaw rate (radius_learn, radius_ratio): its prior's weight (the sums' units,
+# (m/s)^2 s: half a second of the wheels 0.28 m/s apart, a 0.2 rad/s turn), the memory (s of gated driving), the
+# ratio's range, and the gate: v_x, |r| at least, |a_x| at most (braking or driving slips the wheels apart)
+RID_W0 = 0.04
+RID_MEMORY_S = 600.0
+RID_LO, RID_HI = 0.9, 1.1
+RID_V_MIN, RID_R_MIN, RID_AX_MAX, RID_DELTA_MAX = 5.0, 0.1, 1.0, 0.3
+# a sample counts only where the wheels see the turn: their difference within this factor of the track x yaw rate
+# (wheel speeds that do not show the yaw - a synthetic drive, a swapped pair - teach nothing)
+RID_AGREE = 2.0
+
+
+@njit
+def radius_learn(syy, sxy, w_l, w_r, R, track, r, cd, dt):
+    """(syy, sxy): one sample of the rolling radius's ratio k to the nominal ``R`` from an axle the car does not
+    drive, its left and right wheel speeds ``w_l``, ``w_r`` (rad/s) in a turn at the (low-passed) yaw rate ``r``.
+
+    The wheel planes move at v_x -+ (t / 2) r along the axle's angle delta (cd = cos delta; the lateral terms are the
+    same for both wheels), so k x = y with x = R (w_l - w_r) and y = -t r cd. The yaw rate is the instrument: k = sum y y
+    / sum x y, with memory RID_MEMORY_S - least squares on x would read k low by the wheel-speed noise's share of
+    sum x x (4 % at 0.05 rad/s). A radius a few per cent off (wear, pressure, another tire) scales v_x from the
+    wheels, and every kinematic sum with it: a_y - v_x r by as many per cent of a_y."""
+    x = R * (w_l - w_r)
+    y = -track * r * cd
+    if not (math.isfinite(x) and math.isfinite(y) and dt > 0.0 and x * y > 0.0
+            and abs(x) <= RID_AGREE * abs(y) and abs(y) <= RID_AGREE * abs(x)):
+        return syy, sxy
+    lam = max(1.0 - dt / RID_MEMORY_S, 0.0)
+    return lam * syy + y * y * dt, lam * sxy + x * y * dt
+
+
+@njit
+def radius_ratio(syy, sxy):
+    """The learned rolling radius over the nominal: the sums with the prior k = 1 of weight RID_W0, within
+    [RID_LO, RID_HI]."""
+    k = (RID_W0 + syy) / (RID_W0 + sxy)
+    if not math.isfinite(k):
+        return 1.0
+    return min(max(k, RID_LO), RID_HI)
+
+
 @njit
 def vy_pull_gain(k0, k_turn, ay, g, u_lo, u_hi):
     """The per-cycle gain of v_y's pull toward the linear-tire bound at lateral acceleration ``ay``: ``k0`` up to

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from .. import constants as C
+from ..kernels.observer import RID_AX_MAX, RID_DELTA_MAX, RID_R_MIN, RID_V_MIN
 from ..config.inputs import (
     IN_AX,
     IN_AY,
@@ -74,6 +75,7 @@ class ReferenceEstimator:
         self.bias_t = 0.0  # standstill time the gyro biases were learned
         self.att_e = 0.0  # the attitude's error bound from an unlearned roll/pitch-rate bias (rad)
         self.att_shut = 0.0  # how long the side-slip-rate monitor alone has held the attitude correction off (s)
+        self.rid = [0.0, 0.0]  # the rolling radius's instrument-variable sums (step.py X_RID_YY, X_RID_XY)
         self.steer_t = 0.0  # time the steering offset was learned
         self.steer_off = 0.0
         self.t_prev = 0
@@ -222,7 +224,9 @@ class ReferenceEstimator:
         else:  # the kinematic single track's angle, uncertain by the understeer (step.py STEER_KIN_ERR)
             delta = math.atan(p[L.P_L] * r / max(self.vx, p[L.P_VMIN])) if core else 0.0
             steer_unc = 0.007 * abs(a[1]) if core else 0.0
-        cands = [K.wheel_vx(u[IN_W_FL + i], p[L.P_R], p[L.P_XC + i], p[L.P_YC + i], self.vy, r,
+        # the rolling radius in use: the nominal, or times what the yaw rate taught on the axle the car does not drive
+        self.r_w = p[L.P_R] * (K.radius_ratio(self.rid) if p[L.P_RID] != 0 else 1.0)
+        cands = [K.wheel_vx(u[IN_W_FL + i], self.r_w, p[L.P_XC + i], p[L.P_YC + i], self.vy, r,
                             delta if i < 2 else 0.0) if ok_w[i] else math.nan for i in range(4)]
         ax_o = a[0] if core else 0.0
         ay_o = a[1] if core else 0.0
@@ -259,6 +263,14 @@ class ReferenceEstimator:
         self.slide_s = self.slide_s + dt if sliding else 0.0
         # a spin: beyond the slide window or the yaw rate at which the corner split still holds
         spinning = sliding and not (abs(r) < p[L.P_SLIDE_R_MAX] and self.slide_s <= p[L.P_SLIDE_WINDOW])
+        if p[L.P_RID] != 0:  # the free-rolling axle's wheels, in a gentle turn at speed, differ by track x yaw rate
+            a0 = 0 if p[L.P_RID] == 1 else 2
+            front = a0 == 0
+            if (core and self.vx >= RID_V_MIN and abs(r) >= RID_R_MIN and abs(ax_o) <= RID_AX_MAX and not slipping
+                    and not sliding and self.sideslip <= p[L.P_ATT_SS] and ok_w[a0] and ok_w[a0 + 1]
+                    and (not front or (ok["st"] and abs(delta) <= RID_DELTA_MAX))):
+                K.radius_learn(self.rid, u[IN_W_FL + a0], u[IN_W_FL + a0 + 1], p[L.P_R],
+                               p[L.P_YC + a0] - p[L.P_YC + a0 + 1], r, math.cos(delta) if front else 1.0, dt)
         sp, cp = math.sin(self.phi), math.cos(self.phi)  # Euler rates of the body rates (ZYX)
         phi = self.phi + (w[0] + math.tan(self.theta_pitch) * (w[1] * sp + w[2] * cp)) * dt
         th = self.theta_pitch + (w[1] * cp - w[2] * sp) * dt
@@ -324,9 +336,9 @@ class ReferenceEstimator:
         f_in, f_tq = [math.nan] * 4, [math.nan] * 4
         for i in range(4):
             w_dot = self.w_diff[i].step(u[IN_W_FL + i] if ok_w[i] else math.nan, u_t[IN_W_FL + i])
-            turning = ok_w[i] and u[IN_W_FL + i] * p[L.P_R] >= p[L.P_TQ_LOCK] * self.vx
+            turning = ok_w[i] and u[IN_W_FL + i] * self.r_w >= p[L.P_TQ_LOCK] * self.vx
             if turning and self.valid(u, u_t, IN_TQ_FL + i, t):
-                f_in[i] = (u[IN_TQ_FL + i] - p[L.P_J_WHEEL] * w_dot) / p[L.P_R]
+                f_in[i] = (u[IN_TQ_FL + i] - p[L.P_J_WHEEL] * w_dot) / self.r_w
             f_tq[i] = self.tq_lpf[i].step(f_in[i])
         tq_on = [p[L.P_TQ_SHARE] != 0 and core and self.vx > p[L.P_VMIN] and math.isfinite(f_in[i]) and planar[i][4]
                  for i in range(4)]
@@ -335,7 +347,7 @@ class ReferenceEstimator:
         faults |= C.F_TORQUE_IMPLAUSIBLE if n_tq < 0 else 0
         if n_tq <= 0 and p[L.P_ROLL_SHARE] != 0 and core and self.vx > p[L.P_VMIN]:
             # no torques: a free-rolling axle in traction carries no drive force (step.py, kernels/corner.py)
-            kap = [K.slips(self.vx, self.vy, r, u[IN_W_FL + i], p[L.P_R], p[L.P_LF] if i < 2 else -p[L.P_LR],
+            kap = [K.slips(self.vx, self.vy, r, u[IN_W_FL + i], self.r_w, p[L.P_LF] if i < 2 else -p[L.P_LR],
                            delta if i < 2 else 0.0, p[L.P_VMIN])[0] if ok_w[i] else math.nan for i in range(4)]
             ax_new, _, rs_unc = K.roll_share(ax_new, p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], kap,
                                              [q[4] for q in planar], int(p[L.P_ROLL_SHARE]),
@@ -371,7 +383,7 @@ class ReferenceEstimator:
             mux, muy = self.theta[i]
             mu_use = math.hypot(mux, muy)
             if ok_w[i] and self.vx >= p[L.P_VMIN]:  # no slips below v_min (step.py)
-                kappa, alpha = K.slips(self.vx, self.vy, r, u[IN_W_FL + i], p[L.P_R],
+                kappa, alpha = K.slips(self.vx, self.vy, r, u[IN_W_FL + i], self.r_w,
                                        p[L.P_LF] if i < 2 else -p[L.P_LR], d_i, p[L.P_VMIN])
             else:
                 kappa = alpha = math.nan

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from ..constants import ST_DEGRADED, ST_INVALID, ST_NOT_OBSERVABLE, ST_VALID
-from ..kernels.observer import VY_AY_SIDE
+from ..kernels.observer import RID_AGREE, RID_HI, RID_LO, RID_MEMORY_S, RID_W0, VY_AY_SIDE
 
 # --- filters ---------------------------------------------------------------------------------------
 
@@ -272,6 +272,23 @@ def mlp_forward(model_flat, n, h1, h2, x, x_margin=math.inf):
     a2 = np.tanh(W2 @ a1 + b2)
     yn = (W3 @ a2 + b3)[0]
     return (yn + 1.0) / 2.0 * (ymax - ymin) + ymin
+
+
+def radius_learn(sums, w_l, w_r, R, track, r, cd, dt):
+    """The rolling radius's instrument-variable sums, one sample: k R (w_l - w_r) = -track r cos(delta) with the yaw
+    rate side as the instrument, forgetting over RID_MEMORY_S; ``sums`` [yy, xy] in place."""
+    x, y = R * (w_l - w_r), -track * r * cd
+    agree = x * y > 0.0 and 1.0 / RID_AGREE <= y / x <= RID_AGREE if math.isfinite(x) and x != 0.0 else False
+    if math.isfinite(x) and math.isfinite(y) and dt > 0.0 and agree:  # the wheels see the turn
+        lam = max(1.0 - dt / RID_MEMORY_S, 0.0)
+        sums[0] = lam * sums[0] + y * y * dt
+        sums[1] = lam * sums[1] + x * y * dt
+
+
+def radius_ratio(sums):
+    """k = (W0 + sum yy) / (W0 + sum xy), the prior k = 1 weighted W0, within [RID_LO, RID_HI]."""
+    k = (RID_W0 + sums[0]) / (RID_W0 + sums[1])
+    return float(np.clip(k, RID_LO, RID_HI)) if math.isfinite(k) else 1.0
 
 
 def vy_pull_gain(k0, k_turn, ay, g, u_lo, u_hi):

@@ -107,14 +107,12 @@ def test_step_matches_reference_with_network_weight_and_ablations():
     assert_matches_reference(est, runs)
 
 
-def test_step_matches_reference_where_the_estimate_is_floored_at_the_utilisation(tmp_path):
-    """Randomised calibration seed 161 (traction on 0.46 with exact wheel torques), its trace decoded as the suite does:
-    Song's network pulls the driven rears' observed estimate under their utilisation (0.25 for 0.31), which the floor
-    (estimate_util_floor, the load's error allowed) lifts; the step and the reference agree through it, and switched
-    off the estimates are lower (the floor fires and only lifts)."""
+def _suite_trace_runs(tmp_path, seed, kind, n):
+    """The project plant's suite run ``seed`` (of ``kind``), its trace decoded as the suite does, in the timer mode:
+    each cycle steps at its own time on the inputs it decoded (what the runs record). Returns (runs, profile,
+    vehicle, the suite's overrides, the run)."""
     from mufric_ecu.canio.candump import read_candump
     from mufric_ecu.config.profile import load_profile
-    from mufric_ecu.estimation.layout import O_MU, O_STATUS
     from mufric_ecu.offline.suite import suite_driven_axle
     from mufric_ecu.runtime.cycle import Cycle
     from mufric_ecu.runtime.offline import replay_offline
@@ -122,18 +120,30 @@ def test_step_matches_reference_where_the_estimate_is_floored_at_the_utilisation
     from mufric_ecu.sim.run import simulate, write_outputs
 
     veh = load_vehicle("bmw_320i")
-    run = suite_run(161, veh, base_tire(veh), "project")
-    assert run.kind == "traction" and run.torques == "exact"
+    run = suite_run(seed, veh, base_tire(veh), "project")
+    assert run.kind == kind
     res = simulate(run.scenario, veh, draw=run.draw)
     prof = load_profile(run.scenario.profile, veh)
     trace = tmp_path / "run.log.gz"  # as the suite writes it
     write_outputs(res, prof, trace, extra_meta=run.draw.meta() | {"suite_plant": "project", "kind": run.kind,
                                                                   "torques": run.torques})
     over = suite_driven_axle(veh)
-    runs = []  # the timer mode: each cycle steps at its own time on the inputs it decoded (what runs records)
+    runs = []
     replay_offline(read_candump(trace), Cycle(prof, veh, overrides=over, step_on="timer"), None,
                    on_cycle=lambda k, t, c: runs.append((t, c.u.copy(), c.u_t_ns.copy())))
-    runs = runs[:4500]
+    return runs[:n], prof, veh, over, run
+
+
+def test_step_matches_reference_where_the_estimate_is_floored_at_the_utilisation(tmp_path):
+    """Randomised calibration seed 161 (traction on 0.46 with exact wheel torques), its trace decoded as the suite does:
+    Song's network pulls the driven rears' observed estimate under their utilisation (0.25 for 0.31), which the floor
+    (estimate_util_floor, the load's error allowed) lifts; the step and the reference agree through it, and switched
+    off the estimates are lower (the floor fires and only lifts)."""
+    from mufric_ecu.estimation.layout import O_MU, O_STATUS
+    from mufric_ecu.runtime.cycle import Cycle
+
+    runs, prof, veh, over, run = _suite_trace_runs(tmp_path, 161, "traction", 4500)
+    assert run.torques == "exact"
     c_on, c_off = Cycle(prof, veh, overrides=over), Cycle(prof, veh, overrides=over | {"estimate_util_floor": 0.0})
     on, off = c_on.est, c_off.est
     lifted = 0
@@ -146,6 +156,33 @@ def test_step_matches_reference_where_the_estimate_is_floored_at_the_utilisation
     assert lifted > 500, lifted
     c_ref = Cycle(prof, veh, overrides=over)
     assert_matches_reference(c_ref.est, runs)
+
+
+def test_step_matches_reference_where_the_rolling_radius_is_learned_in_a_bend(tmp_path):
+    """Randomised calibration seed 21: a bend (with a low patch) on tires of 1.020 x the nominal rolling radius, the
+    car rear-driven. The free-rolling fronts' speed difference against the yaw rate (kernels/observer.py
+    radius_learn) takes the radius in use to within 0.005 of the plant's by the end of the run (1.018 measured; the
+    nominal is 0.020 off); switched off it stays the nominal; the step and the reference agree through the bend's
+    learning."""
+    from mufric_ecu.estimation.layout import V_R
+    from mufric_ecu.runtime.cycle import Cycle
+
+    from mufric_ecu.canio.candump import read_candump
+    from mufric_ecu.runtime.offline import replay_offline
+
+    runs, prof, veh, over, run = _suite_trace_runs(tmp_path, 21, "friction_patch", 5500)
+    truth = run.draw.factors["rolling_radius"]
+    assert abs(truth - 1.0) > 0.015
+    r_nom = veh.rolling_radius_m
+    learned = {}
+    for name, extra in (("on", {}), ("off", {"radius_id": 0.0})):  # replayed as the suite does
+        c = Cycle(prof, veh, overrides=over | extra)
+        replay_offline(read_candump(tmp_path / "run.log.gz"), c, None)
+        learned[name] = c.est.state.f[V_R] / r_nom
+    assert abs(learned["on"] - truth) < 0.005, learned
+    assert learned["off"] == 1.0
+    c_ref = Cycle(prof, veh, overrides=over)
+    assert_matches_reference(c_ref.est, runs[:5500])  # through the bend's entry and learning
 
 
 def _split_torques(decel, shares, slip=-0.05, k0=500, noise=0.0, seed=1):

@@ -6,8 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from mufric_ecu.kernels.observer import velocity_observer_step, vy_pull_gain
+from mufric_ecu.kernels.observer import RID_HI, RID_LO, radius_learn, radius_ratio, velocity_observer_step, vy_pull_gain
 from mufric_ecu.reference.kernels import velocity_observer
+from mufric_ecu.reference.kernels import radius_learn as ref_radius_learn
+from mufric_ecu.reference.kernels import radius_ratio as ref_radius_ratio
 from mufric_ecu.reference.kernels import vy_pull_gain as ref_vy_pull_gain
 
 DT = 1e-3
@@ -257,3 +259,48 @@ def test_the_turn_s_integration_keeps_a_slip_angle_the_linear_tire_does_not_have
         kept[name] = (vy - lin) / (-0.9 - lin)
     assert lin > -0.6  # the linear rear's steady state is far from the truth
     assert kept["scheduled"] > 0.7 and kept["fixed"] < 0.2, kept
+
+
+def _turn_wheels(k_true, r, v=20.0, track=1.39, R=0.344, delta=0.0):
+    """Left and right wheel speeds (rad/s) of an axle at v, yaw rate r, angle delta, radius k_true R."""
+    cd = math.cos(delta)
+    return (v - 0.5 * track * r) * cd / (k_true * R), (v + 0.5 * track * r) * cd / (k_true * R)
+
+
+def test_the_rolling_radius_matches_the_reference_through_nan_inf_zero_turn_and_jittered_dt():
+    rng = np.random.default_rng(3)
+    got, ref = (0.0, 0.0), [0.0, 0.0]
+    for k in range(3000):
+        r = 0.0 if k < 500 else 0.25 * math.sin(k / 300.0)  # straight first: no excitation, the prior stands
+        w_l, w_r = _turn_wheels(0.97, r, delta=0.05)
+        w_l += rng.normal(0.0, 0.03)
+        if k in (700, 701):
+            w_l = math.nan
+        if k == 900:
+            w_r = math.inf
+        dt = 1e-3 * (1.0 + 0.3 * rng.uniform(-1.0, 1.0))
+        got = radius_learn(got[0], got[1], w_l, w_r, 0.344, 1.39, r, math.cos(0.05), dt)
+        ref_radius_learn(ref, w_l, w_r, 0.344, 1.39, r, math.cos(0.05), dt)
+        assert got[0] == pytest.approx(ref[0], rel=1e-12) and got[1] == pytest.approx(ref[1], rel=1e-12), k
+        assert radius_ratio(*got) == pytest.approx(ref_radius_ratio(ref), rel=1e-12)
+        if k < 500:
+            assert radius_ratio(*got) == 1.0  # nothing learned on the straight
+    assert math.isfinite(got[0]) and math.isfinite(got[1])
+
+
+@pytest.mark.parametrize("k_true", [0.97, 1.03])
+def test_the_rolling_radius_is_learned_from_a_turn(k_true):
+    """Wheels of a radius 3 % off the nominal, in a 0.2 rad/s turn with wheel-speed noise: within 0.5 % of it after
+    5 s (the prior k = 1 weighs half a second of that turn: 0.3 % left) and 0.2 % after 20 s; the ratio never leaves
+    its range, however wrong the data."""
+    rng = np.random.default_rng(1)
+    sxx = sxy = 0.0
+    for k in range(20_000):
+        w_l, w_r = _turn_wheels(k_true, 0.2)
+        sxx, sxy = radius_learn(sxx, sxy, w_l + rng.normal(0.0, 0.03), w_r + rng.normal(0.0, 0.03), 0.344, 1.39,
+                                0.2, 1.0, 1e-3)
+        if k == 4999:
+            assert radius_ratio(sxx, sxy) == pytest.approx(k_true, abs=0.005)
+            assert abs(radius_ratio(sxx, sxy) - k_true) > 0.001  # the prior's share is still there
+    assert radius_ratio(sxx, sxy) == pytest.approx(k_true, abs=0.002)
+    assert RID_LO <= radius_ratio(0.0, 1e6) <= RID_HI and RID_LO <= radius_ratio(1e6, -1e6) <= RID_HI
