@@ -55,8 +55,8 @@ SCALARS = {
                       "the higher the lateral acceleration, the more roads have the tire non-linear and the slip "
                       "angle past the linear tire's, and the integration carries the turn-in's; 1 (off) / 3 / 5 / 8 / "
                       "12 / 20 s: excited VALID share 0.546 / 0.558 / 0.568 / 0.576 / 0.582 / 0.586, slip-angle p95 "
-                      "3.60 / 3.08 / 2.72 / 2.54 / 2.59 / 2.74 deg, false highs 7 / 7 / 6 / 6 / 6 / 6, false lows 12 / 13 "
-                      "/ 13 / 13 / 13 / 13 (3 and 20 s with the ramp at 0.15-0.4 g)"),
+                      "3.60 / 3.08 / 2.72 / 2.54 / 2.59 / 2.74 deg, false highs 7 / 7 / 6 / 6 / 6 / 6, false lows "
+                      "12 / 13 / 13 / 13 / 13 / 13 (3 and 20 s with the ramp at 0.15-0.4 g)"),
     "vy_turn_ay_lo_g": (0.1, 0.0, 2.0, "calibrated: see tau_vy_turn_s; the ramp 0.05-0.25 / 0.1-0.3 / 0.15-0.4 / "
                         "0.2-0.5 g at 8 s: slip-angle p95 2.52 / 2.54 / 2.64 / 2.68 deg, excited VALID share 0.576 / "
                         "0.576 / 0.575 / 0.572"),

@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 from .. import constants as C
-from ..kernels.observer import RID_AX_MAX, RID_DELTA_MAX, RID_R_MIN, RID_V_MIN
 from ..config.inputs import (
     IN_AX,
     IN_AY,
@@ -23,6 +22,7 @@ from ..config.inputs import (
 )
 from ..estimation import layout as L
 from ..estimation import step as S
+from ..kernels.observer import RID_AX_MAX, RID_DELTA_MAX, RID_R_MIN, RID_V_MIN
 from . import kernels as K
 
 

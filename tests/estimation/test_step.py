@@ -164,10 +164,9 @@ def test_step_matches_reference_where_the_rolling_radius_is_learned_in_a_bend(tm
     radius_learn) takes the radius in use to within 0.005 of the plant's by the end of the run (1.018 measured; the
     nominal is 0.020 off); switched off it stays the nominal; the step and the reference agree through the bend's
     learning."""
+    from mufric_ecu.canio.candump import read_candump
     from mufric_ecu.estimation.layout import V_R
     from mufric_ecu.runtime.cycle import Cycle
-
-    from mufric_ecu.canio.candump import read_candump
     from mufric_ecu.runtime.offline import replay_offline
 
     runs, prof, veh, over, run = _suite_trace_runs(tmp_path, 21, "friction_patch", 5500)

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from mufric_ecu.kernels.observer import RID_HI, RID_LO, radius_learn, radius_ratio, velocity_observer_step, vy_pull_gain
-from mufric_ecu.reference.kernels import velocity_observer
 from mufric_ecu.reference.kernels import radius_learn as ref_radius_learn
 from mufric_ecu.reference.kernels import radius_ratio as ref_radius_ratio
+from mufric_ecu.reference.kernels import velocity_observer
 from mufric_ecu.reference.kernels import vy_pull_gain as ref_vy_pull_gain
 
 DT = 1e-3
