@@ -1,4 +1,4 @@
-/* ported-source-hash: ee691f8bb3d87d59 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: b57e99be4884b776 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -150,7 +150,9 @@ static double radius_ratio(double syy, double sxy) {
 static double vy_pull_gain(double k0, double k_turn, double ay, double g, double u_lo, double u_hi) {
     if (!(k0 > 0.0 && k_turn > 0.0)) return k0;
     double u = fabs(ay) / g;
+    if (!fin(u)) return k0;
     double f = u_hi > u_lo ? pmin(pmax((u - u_lo) / (u_hi - u_lo), 0.0), 1.0) : (u >= u_hi ? 1.0 : 0.0);
+    if (f == 0.0 || k_turn == k0) return k0;
     return 1.0 / (1.0 / k0 + f * (1.0 / k_turn - 1.0 / k0));
 }
 

@@ -47,20 +47,24 @@ SCALARS = {
                  "limit; 0.3 / 1.0 / 1.5 / 3.0 s: excited VALID share 0.451 / 0.503 / 0.513 / 0.527, slip-angle p95 "
                  "7.6 / 6.6 / 6.0 / 5.6 deg, false highs 19 / 19 / 22 / 18, false lows 18 / 19 / 19 / 27, road row "
                  "false highs 4 / 1 / 1 / 1"),
-    "radius_id": (1.0, 0.0, 1.0, "1: on a car whose driven_axle is front or rear, the rolling radius's ratio to "
+    "radius_id": (0.0, 0.0, 1.0, "1: on a car whose driven_axle is front or rear, the rolling radius's ratio to "
                   "rolling_radius_m is learned from the yaw rate on the axle it does not drive (kernels/observer.py "
-                  "radius_learn; within 0.9-1.1) and scales every wheel speed's v_x and slip"),
-    "tau_vy_turn_s": (8.0, 0.01, 100.0, "calibrated (calibration split): v_y's time constant toward the linear-tire "
-                      "bound from |a_y| = vy_turn_ay_hi_g g on (tau_vy_s up to vy_turn_ay_lo_g g, linear between): "
-                      "the higher the lateral acceleration, the more roads have the tire non-linear and the slip "
-                      "angle past the linear tire's, and the integration carries the turn-in's; 1 (off) / 3 / 5 / 8 / "
-                      "12 / 20 s: excited VALID share 0.546 / 0.558 / 0.568 / 0.576 / 0.582 / 0.586, slip-angle p95 "
-                      "3.60 / 3.08 / 2.72 / 2.54 / 2.59 / 2.74 deg, false highs 7 / 7 / 6 / 6 / 6 / 6, false lows "
-                      "12 / 13 / 13 / 13 / 13 / 13 (3 and 20 s with the ramp at 0.15-0.4 g)"),
-    "vy_turn_ay_lo_g": (0.1, 0.0, 2.0, "calibrated: see tau_vy_turn_s; the ramp 0.05-0.25 / 0.1-0.3 / 0.15-0.4 / "
-                        "0.2-0.5 g at 8 s: slip-angle p95 2.52 / 2.54 / 2.64 / 2.68 deg, excited VALID share 0.576 / "
-                        "0.576 / 0.575 / 0.572"),
-    "vy_turn_ay_hi_g": (0.3, 0.0, 2.0, "calibrated: see vy_turn_ay_lo_g (above it)"),
+                  "radius_learn; within 0.9-1.1) and scales every wheel speed's v_x and slip. Off: it learns the "
+                  "drawn radius to about 1 % in a bend, but alone it moved the calibration split little (VALID "
+                  "share 0.546 -> 0.542, slip-angle p95 3.60 -> 3.48 deg) and the CommonRoad subset's VALID p95 error "
+                  "0.272 -> 0.332 (docs/generalisation.md)"),
+    "tau_vy_turn_s": (1.0, 0.01, 100.0, "v_y's time constant toward the linear-tire bound from |a_y| = vy_turn_ay_hi_g "
+                      "g on (tau_vy_s up to vy_turn_ay_lo_g g, linear between; equal to tau_vy_s: off). Calibrated at "
+                      "8 s (calibration split, 1 / 3 / 5 / 8 / 12 / 20 s: excited VALID share 0.546 / 0.558 / 0.568 / "
+                      "0.576 / 0.582 / 0.586, slip-angle p95 3.60 / 3.08 / 2.72 / 2.54 / 2.59 / 2.74 deg, false highs "
+                      "7 / 7 / 6 / 6 / 6 / 6, false lows 12 / 13 / 13 / 13 / 13 / 13; 3 and 20 s with the ramp at "
+                      "0.15-0.4 g) and shipped off: held out, the integration's error after a sine steer read as "
+                      "saturation at a low utilisation (CommonRoad test seed 3: all four wheels VALID at 0.07 on a "
+                      "0.68 road) and the test split's slip-angle p95 rose 3.23 -> 4.08 deg (docs/generalisation.md)"),
+    "vy_turn_ay_lo_g": (0.1, 0.0, 2.0, "see tau_vy_turn_s; the ramp 0.05-0.25 / 0.1-0.3 / 0.15-0.4 / 0.2-0.5 g at "
+                        "8 s (calibration split): slip-angle p95 2.52 / 2.54 / 2.64 / 2.68 deg, excited VALID share "
+                        "0.576 / 0.576 / 0.575 / 0.572"),
+    "vy_turn_ay_hi_g": (0.3, 0.0, 2.0, "see vy_turn_ay_lo_g (above it)"),
     "vy_front_tol_rad": (0.02, 0.0, 1.0, "calibrated (randomised suite, calibration split): with a steering angle the "
                          "front axle's linear tire bounds v_y as the rear's does (a saturated axle runs at more slip "
                          "angle than its linear tire, so with nominal stiffness at least the tire's v_y lies on the "

@@ -88,10 +88,14 @@ def vy_pull_gain(k0, k_turn, ay, g, u_lo, u_hi):
     if not (k0 > 0.0 and k_turn > 0.0):
         return k0
     u = abs(ay) / g
+    if not math.isfinite(u):  # no lateral acceleration to schedule on: the full pull
+        return k0
     if u_hi > u_lo:
         f = min(max((u - u_lo) / (u_hi - u_lo), 0.0), 1.0)
     else:
         f = 1.0 if u >= u_hi else 0.0
+    if f == 0.0 or k_turn == k0:  # exactly k0 (the schedule off: the time constants equal)
+        return k0
     return 1.0 / (1.0 / k0 + f * (1.0 / k_turn - 1.0 / k0))
 
 

@@ -296,7 +296,11 @@ def vy_pull_gain(k0, k_turn, ay, g, u_lo, u_hi):
     if k0 <= 0.0 or k_turn <= 0.0 or not (k0 == k0 and k_turn == k_turn):
         return k0
     u = abs(ay) / g
+    if not math.isfinite(u):
+        return k0
     f = float(np.clip((u - u_lo) / (u_hi - u_lo), 0.0, 1.0)) if u_hi > u_lo else float(u >= u_hi)
+    if f == 0.0 or k_turn == k0:
+        return k0
     tau0, tau1 = 1.0 / k0, 1.0 / k_turn
     return 1.0 / (tau0 + f * (tau1 - tau0))
 

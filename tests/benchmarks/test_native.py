@@ -176,3 +176,31 @@ def test_c_port_matches_the_jitted_step_where_the_side_slip_rate_stops_the_attit
         shut += e.state.x[L.X_ATT_SHUT] > 0.0
         limited += e.state.x[L.X_ATT_SHUT] > e.params.p[L.P_SLIDE_WINDOW]
     assert shut > 1000 and limited > 100, (shut, limited)
+
+
+def test_c_port_matches_the_jitted_step_learning_the_rolling_radius_with_the_turn_s_slower_pull():
+    # randomised calibration seed 21: a bend on tires of 1.02 x the nominal radius, declared rear-driven, with the
+    # radius learning and the turn's v_y pull schedule on (both shipped off): the port follows both
+    import numpy as np
+
+    from mufric_ecu.config.inputs import N_INPUTS
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.estimation import layout as L
+    from mufric_ecu.estimation.estimator import Estimator
+    from mufric_ecu.sim.randomize import base_tire, suite_run
+    from mufric_ecu.sim.run import simulate
+
+    v = load_vehicle("bmw_320i")
+    run = suite_run(21, v, base_tire(v), "project")
+    res = simulate(run.scenario, v, draw=run.draw)
+    n = 6000
+    ts = 1_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
+    us = np.ascontiguousarray(res.inputs[:n], dtype=np.float64)
+    uts = np.repeat(ts[:, None], N_INPUTS, axis=1)
+    over = {"driven_axle": 2.0, "radius_id": 1.0, "tau_vy_turn_s": 8.0}
+    r = bench_native.run(n=n, repeats=1, overrides=over, inputs=(v, ts, us, uts))
+    assert r["available"] and (r["stale"] or r["match_1e9"]), r["max_rel_diff"]
+    e = Estimator(v, timeout_ns=np.full(N_INPUTS, 100_000_000, np.int64), overrides=over)
+    for k in range(n):
+        e.step(ts[k], us[k], uts[k])
+    assert abs(e.state.f[L.V_R] / v.rolling_radius_m - 1.0) > 0.01  # the comparison saw the radius learned

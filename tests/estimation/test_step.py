@@ -160,10 +160,10 @@ def test_step_matches_reference_where_the_estimate_is_floored_at_the_utilisation
 
 def test_step_matches_reference_where_the_rolling_radius_is_learned_in_a_bend(tmp_path):
     """Randomised calibration seed 21: a bend (with a low patch) on tires of 1.020 x the nominal rolling radius, the
-    car rear-driven. The free-rolling fronts' speed difference against the yaw rate (kernels/observer.py
-    radius_learn) takes the radius in use to within 0.005 of the plant's by the end of the run (1.018 measured; the
-    nominal is 0.020 off); switched off it stays the nominal; the step and the reference agree through the bend's
-    learning."""
+    car rear-driven. With radius_id on (shipped off), the free-rolling fronts' speed difference against the yaw rate
+    (kernels/observer.py radius_learn) takes the radius in use to within 0.005 of the plant's by the end of the run
+    (1.018 measured; the nominal is 0.020 off); off it stays the nominal; the step and the reference agree through
+    the bend's learning, with the turn's slower v_y pull (tau_vy_turn_s 8) on too."""
     from mufric_ecu.canio.candump import read_candump
     from mufric_ecu.estimation.layout import V_R
     from mufric_ecu.runtime.cycle import Cycle
@@ -174,13 +174,14 @@ def test_step_matches_reference_where_the_rolling_radius_is_learned_in_a_bend(tm
     assert abs(truth - 1.0) > 0.015
     r_nom = veh.rolling_radius_m
     learned = {}
-    for name, extra in (("on", {}), ("off", {"radius_id": 0.0})):  # replayed as the suite does
+    over = over | {"tau_vy_turn_s": 8.0}
+    for name, extra in (("on", {"radius_id": 1.0}), ("off", {})):  # replayed as the suite does
         c = Cycle(prof, veh, overrides=over | extra)
         replay_offline(read_candump(tmp_path / "run.log.gz"), c, None)
         learned[name] = c.est.state.f[V_R] / r_nom
     assert abs(learned["on"] - truth) < 0.005, learned
     assert learned["off"] == 1.0
-    c_ref = Cycle(prof, veh, overrides=over)
+    c_ref = Cycle(prof, veh, overrides=over | {"radius_id": 1.0})
     assert_matches_reference(c_ref.est, runs[:5500])  # through the bend's entry and learning
 
 

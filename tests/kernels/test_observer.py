@@ -219,13 +219,13 @@ K0, K_TURN = DT / 1.0, DT / 8.0  # the shipped tau_vy_s and tau_vy_turn_s
 @pytest.mark.parametrize("ay", [0.0, 0.5, 0.98, 1.5, 2.0, 2.94, 3.5, 9.0, -2.0, -9.0, math.nan, math.inf])
 @pytest.mark.parametrize("k0", [K0, 0.0])
 def test_the_pull_gain_matches_the_reference(ay, k0):
-    """The scheduled gain against the reference's (its time constant, not its gain, is linear in |a_y|), NaN and
-    infinite lateral accelerations included; a slide's zero gain stays zero."""
+    """The scheduled gain against the reference's (its time constant, not its gain, is linear in |a_y|); a NaN or
+    infinite lateral acceleration gives the full pull, a slide's zero gain stays zero."""
     got = vy_pull_gain(k0, K_TURN, ay, 9.81, 0.1, 0.3)
     ref = ref_vy_pull_gain(k0, K_TURN, ay, 9.81, 0.1, 0.3)
-    assert got == pytest.approx(ref, rel=1e-12, nan_ok=True)
-    if k0 == 0.0:
-        assert got == 0.0
+    assert got == pytest.approx(ref, rel=1e-12) and math.isfinite(got)
+    if k0 == 0.0 or not math.isfinite(ay):
+        assert got == k0
 
 
 def test_the_pull_slows_from_the_low_to_the_high_lateral_acceleration():
@@ -239,6 +239,7 @@ def test_the_pull_slows_from_the_low_to_the_high_lateral_acceleration():
     assert all(a >= b for a, b in zip(ks, ks[1:], strict=False)) and ks[0] > ks[-1]
     assert vy_pull_gain(K0, K_TURN, 0.29 * g, g, 0.3, 0.3) == pytest.approx(K0)
     assert vy_pull_gain(K0, K_TURN, 0.31 * g, g, 0.3, 0.3) == pytest.approx(K_TURN)
+    assert vy_pull_gain(K0, K0, 0.5 * g, g, 0.1, 0.3) == K0  # equal time constants: the schedule off, exactly
 
 
 def test_the_turn_s_integration_keeps_a_slip_angle_the_linear_tire_does_not_have():

@@ -397,13 +397,14 @@ def test_the_side_slip_observer_follows_a_car_sliding_out():
 def test_a_turn_in_s_slip_angle_is_carried_where_the_lateral_acceleration_is_high():
     """Calibration seed 106: a steady 0.43 g turn on a drawn road the tires reach 85-95 % of. The linear tires pull v_y
     toward their slip angle, a third of the truth's there; with the pull's time constant rising from 1 s at 0.1 g to
-    8 s from 0.3 g (kernels/observer.py vy_pull_gain) the integration keeps the turn-in's slip angle: the median
-    slip-angle error where |a_y| >= 2 m/s^2 is below 2.4 deg (1.40 measured) and every wheel is VALID for more than
-    three quarters of its excited time (0.83-0.88); with the 1 s pull at every |a_y| the error is above (3.38) and
-    a wheel is VALID for less than 0.65 of it (0.36-0.60). No false high or false low either way."""
+    8 s from 0.3 g (tau_vy_turn_s 8, kernels/observer.py vy_pull_gain; shipped off) the integration keeps the
+    turn-in's slip angle: the median slip-angle error where |a_y| >= 2 m/s^2 is below 2.4 deg (1.40 measured) and
+    every wheel is VALID for more than three quarters of its excited time (0.83-0.88); with the 1 s pull at every
+    |a_y| (the default) the error is above (3.38) and a wheel is VALID for less than 0.65 of it (0.36-0.60). No false
+    high or false low either way."""
     from mufric_ecu.offline.suite import ALPHA_BIN_DEG
 
-    on, off = _on_off(106, "steady_cornering", {"tau_vy_turn_s": 1.0}, min_valid=5000)
+    off, on = _on_off(106, "steady_cornering", {"tau_vy_turn_s": 8.0}, min_valid=5000)
     for r in (on, off):
         assert r["counts"]["false_high_events"] == 0 and r["counts"]["false_low_events"] == 0
         assert np.sum(r["counts"]["alpha_hist"]) > 10_000  # the turn is scored (|a_y| >= 2 m/s^2 for seconds)
