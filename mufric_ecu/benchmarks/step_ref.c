@@ -1,4 +1,4 @@
-/* ported-source-hash: b57e99be4884b776 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 3243de5c9cc2cafd (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.

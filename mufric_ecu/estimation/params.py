@@ -169,7 +169,7 @@ _COPIED = ((P_P0, "rls_p0"), (P_PMAX, "rls_p_max"), (P_PHI_MIN, "phi_min_mps2"),
 _GAINS = ((P_KVX, "tau_vx_s"), (P_KVX_SLIP, "tau_vx_slip_s"), (P_KVY, "tau_vy_s"), (P_KATT, "tau_att_s"),
           (P_KBIAS, "tau_bias_s"), (P_KSTEER, "tau_steer_offset_s"), (P_KHI, "tau_bound_s"),
           (P_KSIDESLIP, "tau_sideslip_s"), (P_KVF, "tau_util_drop_s"), (P_YS_K, "tau_split_yaw_s"),
-          (P_PEAK_K, "tau_peak_s"), (P_KVY_DRIFT, "tau_vy_drift_s"), (P_KVY_TURN, "tau_vy_turn_s"))
+          (P_PEAK_K, "tau_peak_s"), (P_KVY_DRIFT, "tau_vy_drift_s"))
 
 
 def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overrides: dict | None = None,
@@ -201,6 +201,8 @@ def build_params(vehicle, timeout_ns=None, cycle_hz: int = RATES.cycle_hz, overr
         p[idx] = vals[key]
     for idx, key in _GAINS:  # time constants become per-cycle gains dt / tau
         p[idx] = dt / vals[key]
+    # the turn's v_y pull: 0 is off (tau_vy_s at every lateral acceleration; kernels/observer.py vy_pull_gain)
+    p[P_KVY_TURN] = dt / vals["tau_vy_turn_s"] if vals["tau_vy_turn_s"] > 0.0 else p[P_KVY]
     p[P_LAMBDA_FAST] = 1.0 - dt / vals["tau_util_fast_s"]  # forgetting factor of the fast RLS
     # the paper's lambda (16) and gamma (17) are per 1 kHz sample: the same memory and adaptation speed in
     # seconds at another cycle rate (at 100 Hz lambda 0.995 unchanged would remember 2 s, not 0.2 s)

@@ -441,7 +441,7 @@ def stage_velocities(u, pf, sf):
     if rid != 0:
         a = 0 if rid == 1 else 2
         if (core and vx >= RID_V_MIN and abs(rr) >= RID_R_MIN and abs(ax_obs) <= RID_AX_MAX and not slipping
-                and sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS] and sf[L.V_OK_W0 + a] != 0.0
+                and not sliding and sf[x + L.X_SIDESLIP] <= pf[p + L.P_ATT_SS] and sf[L.V_OK_W0 + a] != 0.0
                 and sf[L.V_OK_W0 + a + 1] != 0.0
                 and (a == 2 or (ok_st and abs(delta) <= RID_DELTA_MAX))):
             sf[x + L.X_RID_YY], sf[x + L.X_RID_XY] = radius_learn(

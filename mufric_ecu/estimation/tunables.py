@@ -53,14 +53,15 @@ SCALARS = {
                   "drawn radius to about 1 % in a bend, but alone it moved the calibration split little (VALID "
                   "share 0.546 -> 0.542, slip-angle p95 3.60 -> 3.48 deg) and the CommonRoad subset's VALID p95 error "
                   "0.272 -> 0.332 (docs/generalisation.md)"),
-    "tau_vy_turn_s": (1.0, 0.01, 100.0, "v_y's time constant toward the linear-tire bound from |a_y| = vy_turn_ay_hi_g "
-                      "g on (tau_vy_s up to vy_turn_ay_lo_g g, linear between; equal to tau_vy_s: off). Calibrated at "
-                      "8 s (calibration split, 1 / 3 / 5 / 8 / 12 / 20 s: excited VALID share 0.546 / 0.558 / 0.568 / "
-                      "0.576 / 0.582 / 0.586, slip-angle p95 3.60 / 3.08 / 2.72 / 2.54 / 2.59 / 2.74 deg, false highs "
-                      "7 / 7 / 6 / 6 / 6 / 6, false lows 12 / 13 / 13 / 13 / 13 / 13; 3 and 20 s with the ramp at "
-                      "0.15-0.4 g) and shipped off: held out, the integration's error after a sine steer read as "
-                      "saturation at a low utilisation (CommonRoad test seed 3: all four wheels VALID at 0.07 on a "
-                      "0.68 road) and the test split's slip-angle p95 rose 3.23 -> 4.08 deg (docs/generalisation.md)"),
+    "tau_vy_turn_s": (0.0, 0.0, 100.0, "v_y's time constant toward the linear-tire bound from |a_y| = vy_turn_ay_hi_g "
+                      "g on (tau_vy_s up to vy_turn_ay_lo_g g, linear between; 0: off, tau_vy_s throughout). "
+                      "Calibrated at 8 s (calibration split, 1 / 3 / 5 / 8 / 12 / 20 s: excited VALID share 0.546 / "
+                      "0.558 / 0.568 / 0.576 / 0.582 / 0.586, slip-angle p95 3.60 / 3.08 / 2.72 / 2.54 / 2.59 / 2.74 "
+                      "deg, false highs 7 / 7 / 6 / 6 / 6 / 6, false lows 12 / 13 / 13 / 13 / 13 / 13; 3 and 20 s with "
+                      "the ramp at 0.15-0.4 g) and shipped off: held out, the integration's error after a sine steer "
+                      "read as saturation at a low utilisation (CommonRoad test seed 3: all four wheels VALID at 0.07 "
+                      "on a 0.68 road) and the test split's slip-angle p95 rose 3.23 -> 4.08 deg "
+                      "(docs/generalisation.md)"),
     "vy_turn_ay_lo_g": (0.1, 0.0, 2.0, "see tau_vy_turn_s; the ramp 0.05-0.25 / 0.1-0.3 / 0.15-0.4 / 0.2-0.5 g at "
                         "8 s (calibration split): slip-angle p95 2.52 / 2.54 / 2.64 / 2.68 deg, excited VALID share "
                         "0.576 / 0.576 / 0.575 / 0.572"),

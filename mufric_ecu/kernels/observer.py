@@ -55,7 +55,7 @@ def radius_learn(syy, sxy, w_l, w_r, R, track, r, cd, dt):
     The wheel planes move at v_x -+ (t / 2) r along the axle's angle delta (cd = cos delta; the lateral terms are the
     same for both wheels), so k x = y with x = R (w_l - w_r) and y = -t r cd. The yaw rate is the instrument:
     k = sum y y / sum x y, with memory RID_MEMORY_S - least squares on x would read k low by the wheel-speed noise's
-    share of sum x x (4 % at 0.05 rad/s). A radius a few per cent off (wear, pressure, another tire) scales v_x from the
+    share of sum x x (1 % at 0.1 rad/s). A radius a few per cent off (wear, pressure, another tire) scales v_x from the
     wheels, and every kinematic sum with it: a_y - v_x r by as many per cent of a_y."""
     x = R * (w_l - w_r)
     y = -track * r * cd

@@ -512,6 +512,25 @@ def test_no_inf_ever_and_valid_outputs_are_ordered(frames, dt_jitter):
                 assert np.all(np.isnan(o[w, [O_MU, O_LO, O_HI]]))
 
 
+def test_the_rolling_radius_is_learned_on_the_axle_the_car_does_not_drive():
+    """radius_id on: a rear-driven car learns on the front (1), a front-driven one on the rear (2), an all-wheel or
+    undeclared drive nowhere (0); off, nowhere. The turn's pull: 0 is off (the same gain as tau_vy_s), a time constant
+    its own gain."""
+    from mufric_ecu.estimation.layout import P_KVY, P_KVY_TURN, P_RID
+    from mufric_ecu.estimation.params import build_params
+    from mufric_ecu.estimation.tunables import DRIVEN_AXLES
+
+    veh = load_vehicle()
+    for axle, expect in (("rear", 1.0), ("front", 2.0), ("all", 0.0), ("unknown", 0.0)):
+        over = {"driven_axle": float(DRIVEN_AXLES[axle])}
+        assert build_params(veh, overrides=over | {"radius_id": 1.0}).p[P_RID] == expect, axle
+        assert build_params(veh, overrides=over).p[P_RID] == 0.0
+    p = build_params(veh).p
+    assert p[P_KVY_TURN] == p[P_KVY]
+    p = build_params(veh, overrides={"tau_vy_turn_s": 8.0}).p
+    assert p[P_KVY_TURN] == pytest.approx(p[P_KVY] / 8.0)
+
+
 def test_estimator_config_errors(tmp_path):
     import re
 
@@ -526,7 +545,8 @@ def test_estimator_config_errors(tmp_path):
                          ("  arx: {fl: [-2.5, 1.2, 1, 0, 0], fr: [0, 0, 1, 0, 0], rl: [0, 0, 1, 0, 0], "
                           "rr: [0, 0, 1, 0, 0]}\n", "not stable"),
                          ("  driven_axle: middle\n", "driven_axle"), ("  driven_axle: [rear]\n", "driven_axle"),
-                         ("  driven_axle: 2\n", "driven_axle")):
+                         ("  driven_axle: 2\n", "driven_axle"),
+                         ("  vy_turn_ay_lo_g: 0.3\n  vy_turn_ay_hi_g: 0.2\n", "vy_turn_ay_hi_g = 0.2 must be above")):
         p = tmp_path / "v.yaml"
         p.write_text(base + extra)
         v = load_vehicle(p)  # the vehicle layer keeps the section as read; the estimator validates it
