@@ -278,8 +278,8 @@ def radius_learn(sums, w_l, w_r, R, track, r, cd, dt):
     """The rolling radius's instrument-variable sums, one sample: k R (w_l - w_r) = -track r cos(delta) with the yaw
     rate side as the instrument, forgetting over RID_MEMORY_S; ``sums`` [yy, xy] in place."""
     x, y = R * (w_l - w_r), -track * r * cd
-    agree = x * y > 0.0 and 1.0 / RID_AGREE <= y / x <= RID_AGREE if math.isfinite(x) and x != 0.0 else False
-    if math.isfinite(x) and math.isfinite(y) and dt > 0.0 and agree:  # the wheels see the turn
+    agree = x * y > 0.0 and abs(x) <= RID_AGREE * abs(y) and abs(y) <= RID_AGREE * abs(x)  # the wheels see the turn
+    if math.isfinite(x) and math.isfinite(y) and dt > 0.0 and agree:
         lam = max(1.0 - dt / RID_MEMORY_S, 0.0)
         sums[0] = lam * sums[0] + y * y * dt
         sums[1] = lam * sums[1] + x * y * dt

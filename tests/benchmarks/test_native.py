@@ -178,6 +178,7 @@ def test_c_port_matches_the_jitted_step_where_the_side_slip_rate_stops_the_attit
     assert shut > 1000 and limited > 100, (shut, limited)
 
 
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
 def test_c_port_matches_the_jitted_step_learning_the_rolling_radius_with_the_turn_s_slower_pull():
     # randomised calibration seed 21: a bend on tires of 1.02 x the nominal radius, declared rear-driven, with the
     # radius learning and the turn's v_y pull schedule on (both shipped off): the port follows both
