@@ -917,7 +917,11 @@ def stage_fusion(t_ns, pf, sf, si, out):
         split = not shared and split_axle(sf[sc + L.S_LIN + i], sf[sc + L.S_U + i], sf[sc + L.S_LIN + (i ^ 1)],
                                           sf[sc + L.S_U + (i ^ 1)], pf[p + L.P_SPLIT_RATIO], pf[p + L.P_SPLIT_LIN],
                                           pf[p + L.P_UTIL_MARGIN])
-        split = split or crossing
+        if crossing:
+            # every wheel's held value is stale; a wheel whose longitudinal force is its own (torque-shared) is not
+            # credited with the rears' grip, so only the load-shared ones wait for the rears to cross
+            sf[held + i] = math.nan
+            split = split or not shared
         # the yaw balance names a low side: its wheels as split above; the other side's utilisation is the axle's
         # mean, below its own - a lower bound still, but neither an estimate nor an upper bound (lin 0: mu_max)
         ysplit = side != 0.0 and not shared

@@ -480,7 +480,9 @@ class ReferenceEstimator:
             split = not shared and K.split_axle(
                 lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
                 p[L.P_UTIL_MARGIN])
-            split = split or crossing  # every wheel while a friction drop crosses the wheelbase
+            if crossing:  # a friction drop crosses the wheelbase: held values stale, load-shared wheels not observed
+                self.held[i] = math.nan
+                split = split or not shared
             # the yaw balance's low side (fl, rl are the left wheels) as split; the other side keeps only its bound
             low_side = side != 0.0 and not shared and (side > 0.0) == (i in (0, 2))
             high_side = side != 0.0 and not shared and not low_side

@@ -434,6 +434,43 @@ def test_friction_drop_while_braking_stops_observing_until_the_rear_axle_has_cro
     assert np.all(st[2000:2500, :] == ST_VALID)  # the held estimate (hold_s 2 s)
 
 
+def test_friction_drop_with_wheel_torques_observes_while_the_rear_axle_crosses():
+    """The drop above with each wheel's torque given (forces by static load, as on a uniform road): a wheel's
+    longitudinal force is then its own, not the body's shared by load, so the front is not credited with the
+    rears' grip and need not wait for them: every wheel reads the new road while the rears cross (without
+    torques: NOT_OBSERVABLE throughout, the test above)."""
+    from mufric_ecu.estimation.layout import P_DROP_HOLD, P_L, X_DROP_S
+    from mufric_ecu.estimation.tunables import SCALARS
+
+    R, J, m = VEH.rolling_radius_m, SCALARS["wheel_inertia_kgm2"][0], VEH.mass_kg
+
+    def ax(k):
+        return 0.0 if k < 500 else (-8.0 if k < 2000 else -2.7)
+
+    def torques(k):  # the forces by the loads the deceleration gives; slip -0.1: the wheels decelerate at 0.9 a
+        d = -ax(k) / 9.81 * VEH.cg_height_m
+        shares = np.array([VEH.lr_m + d, VEH.lr_m + d, VEH.lf_m - d, VEH.lf_m - d]) / VEH.wheelbase_m / 2.0
+        return R * m * ax(k) * shares + J * 0.9 * ax(k) / R
+
+    est = started()
+    st, xs, mu = [], [], []
+    for t, u, ut in drive(3000, ax, slip_fn=lambda k: 0.0 if k < 500 else -0.1, noise=0.01, torque_fn=torques):
+        est.step(t, u, ut)
+        st.append(est.out[:4, O_STATUS].copy())
+        mu.append(est.out[:4, O_MU].copy())
+        xs.append((est.state.x[X_DROP_S], est.diag[D_VX]))
+    st, mu = np.array(st), np.array(mu)
+    assert np.all(st[1900:2000] == ST_VALID)
+    k_drop = next(k for k in range(2000, 2100) if xs[k][0] < 0.01)
+    hold = int((est.params.p[P_L] / xs[2000][1] + est.params.p[P_DROP_HOLD]) * 1000)
+    assert hold > 300  # the load-shared wait would be this long
+    win = slice(k_drop + 100, k_drop + hold - 5)  # the fast utilisation has followed the drop
+    assert np.all(st[win] == ST_VALID)  # every wheel observed while the rears cross
+    assert np.all(np.abs(mu[win] - 2.7 / 9.81) < 0.1)  # on the new road (2.7 / g = 0.28 utilised)
+    assert_matches_reference(started(), drive(3000, ax, slip_fn=lambda k: 0.0 if k < 500 else -0.1, noise=0.01,
+                                              torque_fn=torques))
+
+
 def test_missing_and_stale_inputs():
     def kill(slot, start, stop):
         def inject(k, u, ut):
