@@ -1,4 +1,4 @@
-/* ported-source-hash: 1fe7649a87ddea46 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 4d203e334b807dcf (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -948,7 +948,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                                p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);
         if (crossing) {  /* a drop crosses the wheelbase: held values stale, load-shared wheels not observed */
             held[i] = NAN;
-            if (!shared) split = 1;
+            if (!shared || x[X_DROP_S] < p[P_DROP_HOLD]) split = 1;
         }
         int ysplit = side != 0.0 && !shared;  /* the yaw balance's low side as split, the other keeps its bound */
         if (ysplit && (side > 0.0) == (i % 2 == 0)) split = 1;

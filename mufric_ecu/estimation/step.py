@@ -919,9 +919,11 @@ def stage_fusion(t_ns, pf, sf, si, out):
                                           pf[p + L.P_UTIL_MARGIN])
         if crossing:
             # every wheel's held value is stale; a wheel whose longitudinal force is its own (torque-shared) is not
-            # credited with the rears' grip, so only the load-shared ones wait for the rears to cross
+            # credited with the rears' grip, so only the load-shared ones wait for the rears to cross - the others
+            # drop_hold_s, while the fast utilisation follows the drop down (it read 0.1 high for 12 ms on
+            # mu_step_braking's fronts)
             sf[held + i] = math.nan
-            split = split or not shared
+            split = split or not shared or sf[x + L.X_DROP_S] < pf[p + L.P_DROP_HOLD]
         # the yaw balance names a low side: its wheels as split above; the other side's utilisation is the axle's
         # mean, below its own - a lower bound still, but neither an estimate nor an upper bound (lin 0: mu_max)
         ysplit = side != 0.0 and not shared

@@ -151,10 +151,11 @@ SCALARS = {
     "tau_util_drop_s": (0.005, 0.001, 1.0, "friction-drop detector: low-pass of the instantaneous utilisation"),
     "util_drop_delta": (0.15, 0.01, 1.0, "friction-drop detector: the fast utilisation restarts from the "
                         "instantaneous one when that falls this far below it"),
-    "drop_hold_s": (0.05, 0.0, 2.0, "after a friction drop on an excited wheel no wheel is observed until the rear "
-                    "axle has crossed it (wheelbase / v_x) plus this: the 6-DoF method shares the body's "
-                    "deceleration by load, so the front read the rears' grip (mu_step_braking: 0.4 on 0.3 for "
-                    "0.12 s)"),
+    "drop_hold_s": (0.05, 0.0, 2.0, "after a friction drop on an excited wheel no wheel whose force is shared by "
+                    "load is observed until the rear axle has crossed it (wheelbase / v_x) plus this: the 6-DoF "
+                    "method shares the body's deceleration by load, so the front read the rears' grip "
+                    "(mu_step_braking: 0.4 on 0.3 for 0.12 s); a torque-shared wheel, its own force, waits this "
+                    "alone"),
     "excite_dwell_s": (0.02, 0.0, 2.0, "VALID only once the brush excitation has stood at eps_min this long: the fast "
                        "utilisation window (tau_util_fast_s) then holds no friction from before a friction step"),
     "split_slip_ratio": (1.3, 1.0, 100.0, "split friction across an axle: a wheel whose linear-model utilisation "

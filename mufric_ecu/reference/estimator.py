@@ -482,7 +482,7 @@ class ReferenceEstimator:
                 p[L.P_UTIL_MARGIN])
             if crossing:  # a friction drop crosses the wheelbase: held values stale, load-shared wheels not observed
                 self.held[i] = math.nan
-                split = split or not shared
+                split = split or not shared or self.drop_s < p[L.P_DROP_HOLD]
             # the yaw balance's low side (fl, rl are the left wheels) as split; the other side keeps only its bound
             low_side = side != 0.0 and not shared and (side > 0.0) == (i in (0, 2))
             high_side = side != 0.0 and not shared and not low_side
