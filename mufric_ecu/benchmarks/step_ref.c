@@ -1,4 +1,4 @@
-/* ported-source-hash: 4d203e334b807dcf (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 246c8a3d5bae45c5 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -687,8 +687,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             kap[i] = NAN;
             if (ok_w[i]) {
                 double x_axle = i < 2 ? p[P_LF] : -p[P_LR], d_i = i < 2 ? delta : 0.0;
-                double vlat = vy + x_axle * rr, al = d_i - atan(vlat / pmax(fabs(vx), p[P_VMIN]));
-                double V = sqrt(vx * vx + vlat * vlat), vw = pmax(V * cos(al), p[P_VMIN]);
+                double vlat = vy + x_axle * rr, vlon = vx - p[P_YC + i] * rr;  /* the wheel centre's velocity */
+                double al = d_i - atan(vlat / pmax(fabs(vlon), p[P_VMIN]));
+                double V = sqrt(vlon * vlon + vlat * vlat), vw = pmax(V * cos(al), p[P_VMIN]);
                 kap[i] = r_w * u[IN_W_FL + i] / vw - 1.0;
             }
             sc[S_RSON + i] = sc[S_LOADED + i];
@@ -751,9 +752,9 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         double x_axle = i < 2 ? p[P_LF] : -p[P_LR];
         double kappa = NAN, alpha = NAN;
         if (ok_w[i] && vx >= p[P_VMIN]) {  /* no slips below v_min */
-            double vlat = vy + x_axle * rr, dn = pmax(fabs(vx), p[P_VMIN]);
+            double vlat = vy + x_axle * rr, vlon = vx - p[P_YC + i] * rr, dn = pmax(fabs(vlon), p[P_VMIN]);
             alpha = d_i - atan(vlat / dn);
-            double V = sqrt(vx * vx + vlat * vlat), vw = pmax(V * cos(alpha), p[P_VMIN]);
+            double V = sqrt(vlon * vlon + vlat * vlat), vw = pmax(V * cos(alpha), p[P_VMIN]);
             kappa = r_w * u[IN_W_FL + i] / vw - 1.0;
         }
         double u_f = pmin(mu_use, sqrt(rls_f[3 * i] * rls_f[3 * i] + rls_f[3 * i + 1] * rls_f[3 * i + 1]));

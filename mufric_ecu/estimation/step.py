@@ -552,8 +552,8 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
             kap = math.nan
             if sf[L.V_OK_W0 + i] != 0.0:
                 kap, _ = slip_compute(vx, sf[L.V_VY], sf[L.V_RR], u[inputs.IN_W_FL + i], sf[L.V_R],
-                                      pf[p + L.P_LF] if i < 2 else -pf[p + L.P_LR], delta if i < 2 else 0.0,
-                                      pf[p + L.P_VMIN])
+                                      pf[p + L.P_LF] if i < 2 else -pf[p + L.P_LR], pf[p + L.P_YC + i],
+                                      delta if i < 2 else 0.0, pf[p + L.P_VMIN])
             sf[sc + L.S_KAP + i] = kap
             sf[sc + L.S_RSON + i] = sf[sc + L.S_LOADED + i]
         roll_share(sf[sc + L.S_AXW:sc + L.S_AXW + 4], pf[p + L.P_MC:p + L.P_MC + 4], sf[sc + L.S_FZI:sc + L.S_FZI + 4],
@@ -615,8 +615,8 @@ def stage_corner_friction(u, pf, sf, out):
         if w_ok and vx >= pf[p + L.P_VMIN]:
             # below v_min the slips are not computed: divided by v_min they read near -1 (full sliding) while
             # the car pulls away, and their window average would carry that past the gate at v_min
-            kappa, alpha = slip_compute(vx, vy, rr, u[inputs.IN_W_FL + i], sf[L.V_R], x_axle, d_i,
-                                        pf[p + L.P_VMIN])  # (19)
+            kappa, alpha = slip_compute(vx, vy, rr, u[inputs.IN_W_FL + i], sf[L.V_R], x_axle, pf[p + L.P_YC + i],
+                                        d_i, pf[p + L.P_VMIN])  # (19)
         else:
             kappa = math.nan
             alpha = math.nan

@@ -100,8 +100,8 @@ SCALARS = {
     "kappa_dead": (0.01, 0.0, 0.2, "PROVISIONAL: slip-ratio uncertainty removed before the brush inversion"),
     "alpha_dead_rad": (0.02, 0.0, 0.2, "PROVISIONAL: slip-angle uncertainty (single-track v_y, steering offset)"),
     "vx_err_mps": (0.05, 0.0, 5.0, "the velocity observer's absolute error: the slip ratio's dead band is at least "
-                   "this over v_x (kappa_dead's 0.01 from 5 m/s up, 0.025 at 2 m/s): pulling away at 1 m/s^2 the "
-                   "observer lags the wheels by 0.02 m/s, 1 % slip at 2 m/s on an undriven wheel (creep_stop_go)"),
+                   "this over v_x (kappa_dead's 0.01 from 5 m/s up, 0.025 at 2 m/s): 2 cm/s is 1 % slip at 2 m/s, "
+                   "which a tiny utilisation inverts to a sliding tire"),
     "eps_min": (0.55, 0.0, 1.0, "calibrated: brush excitation (share of sliding slip) below which friction is not "
                 "observable (0.6 before the torque share: split_mu_braking FL, ABS on 0.9, VALID 48 % of its excited "
                 "time, 0.55: 99 %)"),

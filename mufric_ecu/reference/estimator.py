@@ -348,7 +348,8 @@ class ReferenceEstimator:
         if n_tq <= 0 and p[L.P_ROLL_SHARE] != 0 and core and self.vx > p[L.P_VMIN]:
             # no torques: a free-rolling axle in traction carries no drive force (step.py, kernels/corner.py)
             kap = [K.slips(self.vx, self.vy, r, u[IN_W_FL + i], self.r_w, p[L.P_LF] if i < 2 else -p[L.P_LR],
-                           delta if i < 2 else 0.0, p[L.P_VMIN])[0] if ok_w[i] else math.nan for i in range(4)]
+                           p[L.P_YC + i], delta if i < 2 else 0.0, p[L.P_VMIN])[0] if ok_w[i] else math.nan
+                   for i in range(4)]
             ax_new, _, rs_unc = K.roll_share(ax_new, p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], kap,
                                              [q[4] for q in planar], int(p[L.P_ROLL_SHARE]),
                                              max(p[L.P_ROLL_FREE], p[L.P_VX_ERR] / self.vx),
@@ -384,7 +385,7 @@ class ReferenceEstimator:
             mu_use = math.hypot(mux, muy)
             if ok_w[i] and self.vx >= p[L.P_VMIN]:  # no slips below v_min (step.py)
                 kappa, alpha = K.slips(self.vx, self.vy, r, u[IN_W_FL + i], self.r_w,
-                                       p[L.P_LF] if i < 2 else -p[L.P_LR], d_i, p[L.P_VMIN])
+                                       p[L.P_LF] if i < 2 else -p[L.P_LR], p[L.P_YC + i], d_i, p[L.P_VMIN])
             else:
                 kappa = alpha = math.nan
             u_f = min(mu_use, math.hypot(*self.theta_fast[i]))

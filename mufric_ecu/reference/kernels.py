@@ -193,11 +193,13 @@ def torque_share(ax_w, m_c, fz, f_tq, on, tol, sum_tol, sum_floor):
     return ax, len(idx), unc
 
 
-def slips(vx, vy, r, omega, R, x_axle, delta, v_min):
-    """(19a)-(19b); returns the ISO slip ratio kappa = -s_x and the slip angle."""
-    v_lat = vy + x_axle * r
-    alpha = delta - math.atan(v_lat / max(abs(vx), v_min))
-    V = math.hypot(vx, v_lat)
+def slips(vx, vy, r, omega, R, x_c, y_c, delta, v_min):
+    """(19a)-(19b) at the wheel centre (x_c, y_c), which moves at (v_x - y_c r, v_y + x_c r); returns the ISO slip
+    ratio kappa = -s_x and the slip angle."""
+    v_lat = vy + x_c * r
+    v_lon = vx - y_c * r
+    alpha = delta - math.atan(v_lat / max(abs(v_lon), v_min))
+    V = math.sqrt(v_lon * v_lon + v_lat * v_lat)
     s_x = 1.0 - R * omega / max(V * math.cos(alpha), v_min)
     return -s_x, alpha
 

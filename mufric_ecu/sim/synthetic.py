@@ -31,7 +31,8 @@ T0 = 10**12
 def drive(vehicle, n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0, seed=0, noise=0.0, jitter_ns=0,
           wheel_period=1, steer_period=1, present=None, inject=None, torque_fn=None):
     """Yield (t_ns, u, u_t_ns) of a flat-road run at 1 kHz: a_x, a_y given per cycle, yaw rate
-    a_y / v_x, all wheels at (1 + slip) v_x / R, steering from the kinematic single track.
+    a_y / v_x, every wheel at (1 + slip) (v_x - y_c r) / R (its centre's speed: the inner wheels of a turn roll
+    slower), steering from the kinematic single track.
     ``wheel_period``/``steer_period`` hold those inputs (production 100 / 50 Hz); ``present``
     masks absent inputs; ``inject(k, u, u_t_ns)`` corrupts cycle k; ``torque_fn(k)`` gives the four wheel
     torques (N m, with the wheel speeds' period; absent without it)."""
@@ -39,6 +40,8 @@ def drive(vehicle, n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0
     u = np.full(N_INPUTS, np.nan)
     ut = np.zeros(N_INPUTS, np.int64)
     R = vehicle.rolling_radius_m
+    y_c = (0.5 * vehicle.track_front_m, -0.5 * vehicle.track_front_m, 0.5 * vehicle.track_rear_m,
+           -0.5 * vehicle.track_rear_m)  # left positive
     vx = v0
     t = T0
     for k in range(n):
@@ -52,7 +55,7 @@ def drive(vehicle, n, ax_fn, ay_fn=lambda k: 0.0, slip_fn=lambda k: 0.0, v0=20.0
             ut[s] = t
         if k % wheel_period == 0:
             for i in range(4):
-                u[IN_W_FL + i] = vx * (1.0 + slip_fn(k)) / R + (rng.normal(0, noise) if noise else 0.0)
+                u[IN_W_FL + i] = (vx - y_c[i] * r) * (1.0 + slip_fn(k)) / R + (rng.normal(0, noise) if noise else 0.0)
                 ut[IN_W_FL + i] = t
             if torque_fn is not None:
                 u[IN_TQ_FL:IN_TQ_FL + 4] = torque_fn(k)

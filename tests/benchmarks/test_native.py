@@ -26,15 +26,17 @@ def test_c_port_matches_the_jitted_step_through_a_slide_and_a_spin():
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
 def test_c_port_matches_the_jitted_step_pulling_away_without_torques():
-    # cycles 200-950: no wheel torques, a_x 3 m/s^2, the rears 6 % faster than the fronts (a rear-driven pull-away:
-    # roll_share moves the force on about 230 cycles); then the recorded braking
-    from mufric_ecu.config.inputs import IN_AX, IN_TQ_FL, IN_W_RL, IN_W_RR
+    # cycles 200-950: no wheel torques, a_x 3 m/s^2 (the wheels speeding up with it), the rears 6 % faster than the
+    # fronts (a rear-driven pull-away: roll_share moves the force); then the recorded braking
+    from mufric_ecu.config.inputs import IN_AX, IN_TQ_FL, IN_W_FL, IN_W_RL, IN_W_RR
 
     def inject(k, u, ut):
         if 200 <= k < 950:
             u[IN_AX] += 2.7
-            u[IN_W_RL] *= 1.06
-            u[IN_W_RR] *= 1.06
+            if k % 10 == 0:  # a new wheel-speed sample (recorded_inputs holds them 10 cycles)
+                u[IN_W_FL:IN_W_FL + 4] *= 1.0 + 2.7 * (k - 200) * 1e-3 / 20.0  # the drive's 20 m/s
+                u[IN_W_RL] *= 1.06
+                u[IN_W_RR] *= 1.06
             u[IN_TQ_FL:IN_TQ_FL + 4] = float("nan")
 
     import numpy as np

@@ -22,6 +22,7 @@ from mufric_ecu.estimation.layout import (
     O_HI,
     O_LO,
     O_MU,
+    O_MU_A,
     O_STATUS,
     O_UX,
     O_UY,
@@ -53,6 +54,9 @@ def started(**over):
     return estimator(att_align_s=0.0, **over)
 
 
+MU_A_ILL = 1000.0  # the brush inversion's raw mu beyond which it is the linear range's singularity, not a friction
+
+
 def assert_matches_reference(est, runs):
     ref = ReferenceEstimator(est.params)
     worst = 0.0
@@ -60,8 +64,15 @@ def assert_matches_reference(est, runs):
         f1 = est.step(t, u, ut)
         f2, out, diag = ref.step(t, u, ut)
         assert f1 == f2, k
-        a, b = est.out, out
+        a, b = est.out.copy(), out.copy()
         assert np.array_equal(np.isnan(a), np.isnan(b)), (k, np.argwhere(np.isnan(a) != np.isnan(b)))
+        # the brush inversion's raw mu is lin / (3 s): at the linear range's edge (s -> 0) it grows without bound and
+        # carries the rounding of its inputs times 1 / s^2 (a difference of 3e-9 at 1.8e5); above MU_A_ILL both agree
+        # on the regime, and the fusion clamps it to the bounds anyway
+        ill = (np.abs(a[:4, O_MU_A]) > MU_A_ILL) | (np.abs(b[:4, O_MU_A]) > MU_A_ILL)
+        assert np.all(np.abs(a[:4, O_MU_A])[ill] > MU_A_ILL / 2), k
+        assert np.all(np.abs(b[:4, O_MU_A])[ill] > MU_A_ILL / 2), k
+        a[:4, O_MU_A][ill] = b[:4, O_MU_A][ill] = 0.0
         m = ~np.isnan(a)
         err = np.abs(a[m] - b[m]) / np.maximum(1.0, np.abs(b[m]))
         worst = max(worst, float(err.max(initial=0.0)))
@@ -469,6 +480,28 @@ def test_friction_drop_with_wheel_torques_observes_while_the_rear_axle_crosses()
     assert np.all(np.abs(mu[win] - 2.7 / 9.81) < 0.1)  # on the new road (2.7 / g = 0.28 utilised)
     assert_matches_reference(started(), drive(3000, ax, slip_fn=lambda k: 0.0 if k < 500 else -0.1, noise=0.01,
                                               torque_fn=torques))
+
+
+def test_the_slip_dead_band_grows_as_the_speed_falls():
+    """At 2.5 m/s, the fronts reading 3 % slower than the rears: the observer puts v_x between them, each axle
+    1.5 % off. kappa_dead (0.01) alone leaves 0.5 % of slip, a linear-model utilisation of 0.1 that a tiny
+    utilisation inverts to a sliding tire; the velocity observer's absolute error over v_x (vx_err_mps 0.05: 0.02
+    here) removes it."""
+    from mufric_ecu.estimation.layout import O_KAPPA, S_LIN, SF_SCRATCH
+
+    def run(**over):
+        est = started(**over)
+
+        def inject(k, u, ut):
+            u[IN_W_FL:IN_W_FL + 2] *= 0.97
+
+        for t, u, ut in drive(3000, lambda k: 0.0, v0=2.5, inject=inject):
+            est.step(t, u, ut)
+        assert np.all(np.abs(np.abs(est.out[:4, O_KAPPA]) - 0.015) < 0.002)  # each axle 1.5 % off
+        return est.state.f[SF_SCRATCH + S_LIN:SF_SCRATCH + S_LIN + 4].copy()
+
+    assert np.all(run() == 0.0)
+    assert np.all(run(vx_err_mps=0.0) > 0.05)
 
 
 def test_missing_and_stale_inputs():

@@ -88,16 +88,35 @@ def test_steering_rotation():
 
 
 def test_slips_free_rolling_braking_and_cornering():
-    k, a = slip_compute(20.0, 0.0, 0.0, 20.0 / 0.3, 0.3, 1.2, 0.0, 2.0)
+    k, a = slip_compute(20.0, 0.0, 0.0, 20.0 / 0.3, 0.3, 1.2, 0.78, 0.0, 2.0)
     assert (k, a) == pytest.approx((0.0, 0.0), abs=1e-12)
-    k, _ = slip_compute(20.0, 0.0, 0.0, 0.9 * 20.0 / 0.3, 0.3, 1.2, 0.0, 2.0)
+    k, _ = slip_compute(20.0, 0.0, 0.0, 0.9 * 20.0 / 0.3, 0.3, 1.2, 0.78, 0.0, 2.0)
     assert k == pytest.approx(-0.1)
-    _, a = slip_compute(20.0, 0.0, 0.0, 20.0 / 0.3, 0.3, 1.2, 0.03, 2.0)
+    _, a = slip_compute(20.0, 0.0, 0.0, 20.0 / 0.3, 0.3, 1.2, 0.78, 0.03, 2.0)
     assert a == pytest.approx(0.03)
-    k, a = slip_compute(0.0, 0.0, 0.0, 0.0, 0.3, 1.2, 0.0, 2.0)  # standstill: nothing divides by zero
+    k, a = slip_compute(0.0, 0.0, 0.0, 0.0, 0.3, 1.2, 0.78, 0.0, 2.0)  # standstill: nothing divides by zero
     assert math.isfinite(k) and math.isfinite(a)
-    assert slip_compute(13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.0, 2.0) == pytest.approx(
-        R.slips(13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.0, 2.0))
+    for args in ((13.0, 0.4, 0.2, 40.0, 0.31, -1.4, 0.78, 0.0, 2.0),
+                 (13.0, 0.4, 0.2, 40.0, 0.31, 1.2, -0.78, 0.05, 2.0),
+                 (1.0, 0.1, 0.5, 3.0, 0.31, 1.2, 0.78, 0.0, 2.0),
+                 (-5.0, 0.2, -0.3, -16.0, 0.31, -1.4, -0.78, 0.0, 2.0)):
+        assert slip_compute(*args) == pytest.approx(R.slips(*args))
+
+
+def test_slips_of_free_rolling_wheels_in_a_steady_turn_are_zero_at_every_corner():
+    """A steady turn, v_x 15 m/s, r 0.36 rad/s (0.55 g), no side-slip, every wheel rolling freely at its own
+    centre's speed: the inner wheels turn slower, the outer faster, and none slips. Taken at the centre of mass's
+    v_x (the paper's (19)) the inner read braked and the outer driven by (t / 2) r / v_x = 0.019."""
+    vx, r, Rw, tf = 15.0, 0.36, 0.31, 0.78
+    for x_c, y_c in ((1.2, tf), (1.2, -tf), (-1.4, tf), (-1.4, -tf)):
+        vlon, vlat = vx - y_c * r, x_c * r
+        delta = math.atan(vlat / vlon) if x_c > 0 else 0.0  # a front steered along its centre's path
+        omega = (vlon * math.cos(delta) + vlat * math.sin(delta)) / Rw  # its speed along the wheel plane
+        k, a = slip_compute(vx, 0.0, r, omega, Rw, x_c, y_c, delta, 2.0)
+        assert k == pytest.approx(0.0, abs=1e-12), (x_c, y_c)
+        assert a == pytest.approx(delta - math.atan(vlat / vlon), abs=1e-12)
+        k_cm, _ = slip_compute(vx, 0.0, r, omega, Rw, x_c, 0.0, delta, 2.0)  # the centre of mass's v_x
+        assert abs(k_cm) == pytest.approx(tf * r / vx, rel=0.05)
 
 
 def test_attitude_integrates_euler_rates_in_a_steady_rolled_turn():

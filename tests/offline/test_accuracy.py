@@ -112,12 +112,13 @@ def test_the_steady_state_guard_keeps_a_brake_release_from_reading_low_grip(resu
     assert all(x >= 1.5 for x in _rear_low_valid_s(off)), _rear_low_valid_s(off)
 
 
-def test_the_slip_dead_band_grows_at_low_speed_so_pulling_away_reads_no_low_grip(results):
-    """creep_stop_go pulls away at about 1 m/s^2 while steering: the velocity observer lags the wheels by
-    about 0.02 m/s, 1 % slip at 2 m/s on an undriven wheel, which the inversion read as a tire sliding at
-    its tiny utilisation (VALID 0.0-0.1 on 0.9 for 2 s, three wheels). With the dead band at least
-    vx_err_mps / v_x no wheel reads VALID more than 0.2 under the truth; with it off (0) one does again (measured: the
-    rear left, 2.0 s; its held upper bound, widening at widen_per_s, no longer falls below the truth as well)."""
+def test_pulling_away_while_steering_reads_no_low_grip(results):
+    """creep_stop_go pulls away at about 1 m/s^2 while steering. Its inner wheels roll slower than the centre of
+    mass: taken at the centre of mass's v_x (the paper's (19)) they read 1-6 % braked at 2 m/s, which the inversion
+    read as tires sliding at their tiny utilisation (VALID 0.0-0.1 on 0.9 for 2 s, three wheels; then the slip's dead
+    band vx_err_mps / v_x covered it). The slips at each wheel's own centre (kernels/slip.py) read none, and no wheel
+    reads VALID more than 0.2 under the truth, with the dead band (its own test: tests/estimation/test_step.py) or
+    without it."""
     _, rep = results["creep_stop_go"]
     assert [rep["wheels"][w]["false_low_events_bounded"] for w in ("fl", "fr", "rl", "rr")] == [0, 0, 0, 0]
     assert all(rep["wheels"][w]["s_below_v_min"] > 3.0 for w in ("fl", "fr", "rl", "rr"))  # it does go slow
@@ -131,4 +132,4 @@ def test_the_slip_dead_band_grows_at_low_speed_so_pulling_away_reads_no_low_grip
                    for d in s["wheels"].values())
 
     assert low_valid_s(rep) == 0.0
-    assert low_valid_s(off) >= 1.0, low_valid_s(off)
+    assert low_valid_s(off) == 0.0
