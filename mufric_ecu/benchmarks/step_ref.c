@@ -1,4 +1,4 @@
-/* ported-source-hash: 246c8a3d5bae45c5 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 0ca1dbc51174fda2 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -947,10 +947,8 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         int split = !shared &&
                     split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                                p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);
-        if (crossing) {  /* a drop crosses the wheelbase: held values stale, load-shared wheels not observed */
-            held[i] = NAN;
-            if (!shared || x[X_DROP_S] < p[P_DROP_HOLD]) split = 1;
-        }
+        /* a drop crosses the wheelbase: load-shared wheels not observed, torque-shared ones for drop_hold_s */
+        if (crossing && (!shared || x[X_DROP_S] < p[P_DROP_HOLD])) split = 1;
         int ysplit = side != 0.0 && !shared;  /* the yaw balance's low side as split, the other keeps its bound */
         if (ysplit && (side > 0.0) == (i % 2 == 0)) split = 1;
         else if (ysplit) { eps = 0.0; lin = 0.0; held[i] = NAN; }

@@ -829,7 +829,7 @@ def stage_fusion(t_ns, pf, sf, si, out):
     b_unc = sf[L.V_BIAS_UNC]
     e_att = max(sf[x + L.X_ATT_E], b_unc * pf[p + L.P_DT] / pf[p + L.P_KATT]) + b_unc * abs(vx) / pf[p + L.P_G]
     # a friction drop is crossing the wheelbase: the 6-DoF method shares the body's deceleration by load, so
-    # the front that met it is credited with the rears' grip; no wheel is observed, held values are stale
+    # the front that met it is credited with the rears' grip; no load-shared wheel is observed, held values are stale
     crossing = sf[x + L.X_DROP_S] < pf[p + L.P_L] / max(vx, pf[p + L.P_VMIN]) + pf[p + L.P_DROP_HOLD]
     # split friction from the yaw balance: its thresholds carry the understeer a lateral acceleration puts into
     # delta - L r / v_x on tires whose cornering stiffness braking or driving has used up (at least the share
@@ -917,13 +917,12 @@ def stage_fusion(t_ns, pf, sf, si, out):
         split = not shared and split_axle(sf[sc + L.S_LIN + i], sf[sc + L.S_U + i], sf[sc + L.S_LIN + (i ^ 1)],
                                           sf[sc + L.S_U + (i ^ 1)], pf[p + L.P_SPLIT_RATIO], pf[p + L.P_SPLIT_LIN],
                                           pf[p + L.P_UTIL_MARGIN])
-        if crossing:
-            # every wheel's held value is stale; a wheel whose longitudinal force is its own (torque-shared) is not
-            # credited with the rears' grip, so only the load-shared ones wait for the rears to cross - the others
-            # drop_hold_s, while the fast utilisation follows the drop down (it read 0.1 high for 12 ms on
-            # mu_step_braking's fronts)
-            sf[held + i] = math.nan
-            split = split or not shared or sf[x + L.X_DROP_S] < pf[p + L.P_DROP_HOLD]
+        if crossing and (not shared or sf[x + L.X_DROP_S] < pf[p + L.P_DROP_HOLD]):
+            # a wheel whose longitudinal force is its own (torque-shared) is not credited with the rears' grip: only
+            # the load-shared ones wait for the rears to cross, the others drop_hold_s while the fast utilisation
+            # follows the drop down (at once it read 0.1 high for 12 ms on mu_step_braking's fronts); as split, the
+            # old road's held value goes, and what a wheel observes on the new road after that is held as ever
+            split = True
         # the yaw balance names a low side: its wheels as split above; the other side's utilisation is the axle's
         # mean, below its own - a lower bound still, but neither an estimate nor an upper bound (lin 0: mu_max)
         ysplit = side != 0.0 and not shared

@@ -43,7 +43,7 @@ RID_MEMORY_S = 600.0
 RID_LO, RID_HI = 0.9, 1.1
 RID_V_MIN, RID_R_MIN, RID_AX_MAX, RID_DELTA_MAX = 5.0, 0.1, 1.0, 0.3
 # a sample counts only where the wheels see the turn: their difference within this factor of the track x yaw rate
-# (wheel speeds that do not show the yaw - a synthetic drive, a swapped pair - teach nothing)
+# (wheel speeds that do not show the yaw - a swapped pair, a replay that drops the track - teach nothing)
 RID_AGREE = 2.0
 
 

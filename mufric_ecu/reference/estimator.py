@@ -481,9 +481,9 @@ class ReferenceEstimator:
             split = not shared and K.split_axle(
                 lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
                 p[L.P_UTIL_MARGIN])
-            if crossing:  # a friction drop crosses the wheelbase: held values stale, load-shared wheels not observed
-                self.held[i] = math.nan
-                split = split or not shared or self.drop_s < p[L.P_DROP_HOLD]
+            # a friction drop crossing the wheelbase: the load-shared wheels are not observed, the torque-shared ones
+            # for drop_hold_s (as split: their held value goes)
+            split = split or (crossing and (not shared or self.drop_s < p[L.P_DROP_HOLD]))
             # the yaw balance's low side (fl, rl are the left wheels) as split; the other side keeps only its bound
             low_side = side != 0.0 and not shared and (side > 0.0) == (i in (0, 2))
             high_side = side != 0.0 and not shared and not low_side

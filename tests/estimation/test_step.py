@@ -458,28 +458,40 @@ def test_friction_drop_with_wheel_torques_observes_while_the_rear_axle_crosses()
     def ax(k):
         return 0.0 if k < 500 else (-8.0 if k < 2000 else -2.7)
 
-    def torques(k):  # the forces by the loads the deceleration gives; slip -0.1: the wheels decelerate at 0.9 a
+    def slip(k):  # ABS's slip, and a 30 ms release at 2200, inside the crossing: the tire off its steady state
+        return 0.0 if k < 500 else (-0.02 if 2200 <= k < 2230 else -0.1)
+
+    v = [20.0, 20.0 / R]  # the drive's v_x and the wheels' speed
+
+    def torques(k):  # the forces by the loads the deceleration gives, plus J w' of the wheels' speed
+        v[0] = max(v[0] + ax(k) * 1e-3, 0.0)
+        w, v[1] = v[1], v[0] * (1.0 + slip(k)) / R
         d = -ax(k) / 9.81 * VEH.cg_height_m
         shares = np.array([VEH.lr_m + d, VEH.lr_m + d, VEH.lf_m - d, VEH.lf_m - d]) / VEH.wheelbase_m / 2.0
-        return R * m * ax(k) * shares + J * 0.9 * ax(k) / R
+        return R * m * ax(k) * shares + J * (v[1] - w) / 1e-3
 
     est = started()
-    st, xs, mu = [], [], []
-    for t, u, ut in drive(3000, ax, slip_fn=lambda k: 0.0 if k < 500 else -0.1, noise=0.01, torque_fn=torques):
+    st, xs, mu, held = [], [], [], []
+    for t, u, ut in drive(3000, ax, slip_fn=slip, noise=0.01, torque_fn=torques):
         est.step(t, u, ut)
         st.append(est.out[:4, O_STATUS].copy())
         mu.append(est.out[:4, O_MU].copy())
+        held.append(est.state.held.copy())
         xs.append((est.state.x[X_DROP_S], est.diag[D_VX]))
-    st, mu = np.array(st), np.array(mu)
+    st, mu, held = np.array(st), np.array(mu), np.array(held)
     assert np.all(st[1900:2000] == ST_VALID)
     k_drop = next(k for k in range(2000, 2100) if xs[k][0] < 0.01)
     hold = int((est.params.p[P_L] / xs[2000][1] + est.params.p[P_DROP_HOLD]) * 1000)
     assert hold > 300  # the load-shared wait would be this long
+    grace = int(est.params.p[P_DROP_HOLD] * 1000)
+    assert np.all(st[k_drop:k_drop + grace - 2] == ST_NOT_OBSERVABLE)  # while the fast utilisation follows the drop
+    assert np.all(np.isnan(held[k_drop:k_drop + grace - 2]))  # the old road's held value gone
     win = slice(k_drop + 100, k_drop + hold - 5)  # the fast utilisation has followed the drop
     assert np.all(st[win] == ST_VALID)  # every wheel observed while the rears cross
     assert np.all(np.abs(mu[win] - 2.7 / 9.81) < 0.1)  # on the new road (2.7 / g = 0.28 utilised)
-    assert_matches_reference(started(), drive(3000, ax, slip_fn=lambda k: 0.0 if k < 500 else -0.1, noise=0.01,
-                                              torque_fn=torques))
+    assert np.all(np.abs(held[win] - 2.7 / 9.81) < 0.1)  # and held as ever: the release keeps it VALID
+    v[:] = [20.0, 20.0 / R]
+    assert_matches_reference(started(), drive(3000, ax, slip_fn=slip, noise=0.01, torque_fn=torques))
 
 
 def test_the_slip_dead_band_grows_as_the_speed_falls():
