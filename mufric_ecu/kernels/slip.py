@@ -13,9 +13,9 @@ def slip_compute(vx, vy, r, omega, R, x_c, y_c, delta, v_min):
     The wheel centre at (x_c, y_c) from the centre of mass (y left) moves at (v_x - y_c r, v_y + x_c r);
     alpha = delta - atan((v_y + x_c r) / (v_x - y_c r)). The paper takes the centre of mass's v_x for every wheel:
     in a turn that reads the inner wheel braked and the outer driven by (t / 2) r / v_x (0.02 at 0.55 g and
-    15 m/s, a linear-model utilisation 0.4 apart across the axle). The paper's s_x = 1 - R omega / (V cos s_y)
-    counts braking positive; this returns the ISO slip ratio kappa = -s_x (traction positive). Denominators never
-    fall below v_min.
+    15 m/s: a linear-model utilisation 0.4 off on each wheel at the nominal slip stiffness 20). The paper's
+    s_x = 1 - R omega / (V cos s_y) counts braking positive; this returns the ISO slip ratio kappa = -s_x (traction
+    positive). Denominators never fall below v_min.
     """
     vlat = vy + x_c * r
     vlon = vx - y_c * r
