@@ -124,7 +124,11 @@ SCALARS = {
     "util_margin": (0.05, 0.0, 0.5, "calibrated: utilised friction minus this is the lower bound (noise)"),
     "hi_util_margin": (0.30, 0.0, 1.0, "calibrated: utilisation uncertainty added for the upper bound's inversion "
                        "(0.20 left the rear bounds of locked-wheel braking below the truth 13-20 % of the time)"),
-    "hi_slip_rel_margin": (0.5, 0.0, 0.9, "calibrated: relative uncertainty of slip x stiffness for the upper bound"),
+    "hi_slip_rel_margin": (0.8, 0.0, 0.9, "calibrated: relative uncertainty of slip x stiffness for the upper bound "
+                           "(the slips' error under ABS and in turns, tires up to 1.6 x softer than the nominal). "
+                           "Randomised calibration split, 0.5 / 0.6 / 0.7 / 0.8: false lows 12 / 5 / 5 / 1 (at a rise "
+                           "10 / 4 / 4 / 0), road row false lows 1 / 0 / 0 / 0, mean width 0.892 / 0.941 / 0.962 / "
+                           "0.964, VALID share, p95 error and false highs unchanged"),
     "slide_peak_ratio": (1.45, 1.0, 3.0, "calibrated: peak / sliding friction at most (MF: 1.39 locked on 1.0)"),
     "sigma_past_peak": (0.2, 0.01, 1.0, "combined slip beyond which a tire is past its force peak (sliding)"),
     "sideslip_rate_max_mps2": (3.0, 0.5, 20.0, "|a_y - v_x r| (side-slip rate) above this: the car slides, the "

@@ -226,6 +226,18 @@ def _same(a: dict, b: dict):
             assert ca[k] == cb[k], k
 
 
+def test_braking_off_a_low_road_onto_a_high_one_reads_no_false_low():
+    """Calibration seed 12 brakes off 0.32 onto 0.97 with every wheel VALID: an upper bound still standing on the low
+    road's slips at the rise is below the new friction - 0.1 (with the slip margin at half, 4 events, one per
+    wheel, all at the rise)."""
+    r = run_seed("project", 12)
+    assert "error" not in r, r.get("error")
+    c = r["counts"]
+    assert c["n_valid"] > 1000  # the wheels answer through the run: a bound that is never narrow proves nothing
+    assert c["false_low_events"] == 0
+    assert c["false_high_events"] == 0
+
+
 def test_a_local_pool_gives_the_in_process_results():
     seeds = [1002, 1004]
     here = [run_seed("project", s) for s in seeds]
