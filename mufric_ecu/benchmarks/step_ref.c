@@ -1,4 +1,4 @@
-/* ported-source-hash: 0ca1dbc51174fda2 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 82c019219a15d183 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -947,6 +947,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         int split = !shared &&
                     split_axle(sc[S_LIN + i], sc[S_U + i], sc[S_LIN + (i ^ 1)], sc[S_U + (i ^ 1)], p[P_SPLIT_RATIO],
                                p[P_SPLIT_LIN], p[P_UTIL_MARGIN]);
+        if (split) lin = 0.0;  /* its utilisation is the axle's by load: no upper bound from its slip either */
         /* a drop crosses the wheelbase: load-shared wheels not observed, torque-shared ones for drop_hold_s */
         if (crossing && (!shared || x[X_DROP_S] < p[P_DROP_HOLD])) split = 1;
         int ysplit = side != 0.0 && !shared;  /* the yaw balance's low side as split, the other keeps its bound */

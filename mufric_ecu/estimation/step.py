@@ -917,6 +917,10 @@ def stage_fusion(t_ns, pf, sf, si, out):
         split = not shared and split_axle(sf[sc + L.S_LIN + i], sf[sc + L.S_U + i], sf[sc + L.S_LIN + (i ^ 1)],
                                           sf[sc + L.S_U + (i ^ 1)], pf[p + L.P_SPLIT_RATIO], pf[p + L.P_SPLIT_LIN],
                                           pf[p + L.P_UTIL_MARGIN])
+        if split:
+            # its utilisation is the axle's by load, not its own: the wheel that slips more (a spinning inner
+            # driven wheel) uses more than that, and the inversion of its slip against it reads a low friction
+            lin = 0.0
         if crossing and (not shared or sf[x + L.X_DROP_S] < pf[p + L.P_DROP_HOLD]):
             # a wheel whose longitudinal force is its own (torque-shared) is not credited with the rears' grip: only
             # the load-shared ones wait for the rears to cross, the others drop_hold_s while the fast utilisation

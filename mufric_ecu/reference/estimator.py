@@ -481,6 +481,7 @@ class ReferenceEstimator:
             split = not shared and K.split_axle(
                 lin[i], u_fused[i], lin[i ^ 1], u_fused[i ^ 1], p[L.P_SPLIT_RATIO], p[L.P_SPLIT_LIN],
                 p[L.P_UTIL_MARGIN])
+            axle_split = split  # its utilisation is the axle's by load: no upper bound from its slip either
             # a friction drop crossing the wheelbase: the load-shared wheels are not observed, the torque-shared ones
             # for drop_hold_s (as split: their held value goes)
             split = split or (crossing and (not shared or self.drop_s < p[L.P_DROP_HOLD]))
@@ -493,7 +494,7 @@ class ReferenceEstimator:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
             mu, lo, hi, st, held, observed = K.fusion_wheel(
                 u_fused[i], 0.0 if split or high_side else eps, mu_a,
-                0.0 if trans[i] or not aligned or high_side or below_road else lin[i], sig[i],
+                0.0 if trans[i] or not aligned or high_side or below_road or axle_split else lin[i], sig[i],
                 mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)
             if p[L.P_UTIL_FLOOR] != 0 and observed and not split and aligned:  # at least u, less the load's error

@@ -238,6 +238,17 @@ def test_braking_off_a_low_road_onto_a_high_one_reads_no_false_low():
     assert c["false_high_events"] == 0
 
 
+def test_a_driven_inner_rear_slipping_in_a_bend_reads_no_false_low():
+    """Calibration seed 83 accelerates out of a bend on 0.95: the open differential gives the unloaded inner rear the
+    outer's force, so it slips far more and the axle split guard withholds it - an upper bound from its slip against
+    the axle's shared utilisation read 0.70 for 0.2 s."""
+    r = run_seed("project", 83)
+    assert "error" not in r, r.get("error")
+    c = r["counts"]
+    assert c["n_valid"] > 200
+    assert c["false_low_events"] == 0
+
+
 def test_a_local_pool_gives_the_in_process_results():
     seeds = [1002, 1004]
     here = [run_seed("project", s) for s in seeds]
