@@ -908,7 +908,8 @@ def stage_fusion(t_ns, pf, sf, si, out):
         if pf[p + L.P_PEAK] != 0.0 and math.isfinite(pk) and math.isfinite(mu_a) and not own_force:
             mu_a = max(mu_a, pk)
         # split friction across the axle: (9)/(13) share the axle's force by load, not by grip, so the wheel
-        # that slips much more per utilisation than its partner is credited with more than it gives
+        # that slips much more per utilisation than its partner is credited with what it does not give - more on a
+        # split road's low side, less for an inner driven wheel the differential gives the outer's force
         # (where the torques share the axle's force its wheels carry their own longitudinal forces: no guard needed
         # unless the lateral one, still shared by load, is a large part)
         shared = n_tq > 0 and sf[sc + L.S_TQON + i] != 0.0 and sf[sc + L.S_TQON + (i ^ 1)] != 0.0

@@ -6,7 +6,8 @@ so that a friction drop reaches the bounds at once) is what the road offers at l
 u - util_margin. The brush inversion (kernels/brush.py) of u and the slips gives the excitation s and,
 when s >= eps_min (the tire near its limit, where the inversion is well conditioned), the estimate.
 The upper bound is the same inversion with u raised by ``hi_util`` and the linear-model utilisation
-lowered by ``hi_slip_rel`` (slip and stiffness uncertainty); in the linear range it is mu_max. A wheel
+lowered by ``hi_slip_rel`` (slip and stiffness uncertainty); in the linear range, and on a wheel the axle split
+guard withholds (the caller gives it no slip), it is mu_max. A wheel
 slipping past ``sigma_peak`` is beyond its force peak: its peak may be up to ``slide_ratio`` times the
 sliding friction it uses. Song's network (when trained) is blended into the estimate. An observed
 estimate is held for ``hold_s`` (never above what the tire shows now), its upper bound est + hi_util
@@ -108,8 +109,10 @@ def split_axle(l_i, u_i, l_j, u_j, ratio, margin, u_floor):
     (linear-model utilisation l over the measured u, u floored at ``u_floor``) exceeds ``ratio`` times
     the partner's plus ``margin``. The 6-DoF paper's per-corner force ((9), (13)-(14)) differs left to
     right only by load and rotation terms, so on split friction the low side is credited with about the
-    axle's mean utilisation, more than it gives: its utilisation is no lower bound there. On one road the
-    inner wheel of a bend slips more but is also more utilised (less load), so the ratio stays near 1."""
+    axle's mean utilisation, more than it gives: its utilisation is no lower bound there, nor is its slip against
+    it an upper bound (an inner driven rear accelerating out of a bend uses more than its load share: the open
+    differential gives it the outer's force). On one road the inner wheel of a bend slips more but is also more
+    utilised (less load), so the ratio stays near 1."""
     if not (math.isfinite(u_i) and math.isfinite(u_j)):
         return False
     return l_i / max(u_i, u_floor) > ratio * (l_j / max(u_j, u_floor)) + margin  # NaN l: False
