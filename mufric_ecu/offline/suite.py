@@ -455,8 +455,30 @@ def _run_row(r: dict) -> dict:
     c = r["counts"]
     return {k: r[k] for k in ("seed", "plant", "kind", "torques", "name", "note", "similarity", "factors",
                               "oracle", "estimator_overrides", "wall_s")} | {
-        "wheels": c["wheels"], "false_high_events": c["false_high_events"], "false_low_events": c["false_low_events"],
-        "false_low_events_at_rise": c["false_low_events_at_rise"], "steps": c["steps"]}
+        "wheels": c["wheels"], "false_high_events": c["false_high_events"], "false_high_s": c["false_high_s"],
+        "false_low_events": c["false_low_events"], "false_low_events_at_rise": c["false_low_events_at_rise"],
+        "road_false_high_events": c["road_false_high_events"], "road_false_low_events": c["road_false_low_events"],
+        "steps": c["steps"]}
+
+
+def _wrong_runs(report: dict) -> list[str]:
+    """summary.md's list of the runs with false-high or false-low events (the wheels' or the road row's), the
+    longest false highs first, and how to replay one."""
+    keys = ("false_high_events", "false_low_events", "road_false_high_events", "road_false_low_events")
+    bad = [r for r in report["runs"] if "error" not in r and any(r.get(k) for k in keys)]
+    if not bad:
+        return []
+    bad.sort(key=lambda r: (-r.get("false_high_s", 0.0), -r.get("false_high_events", 0), r["seed"]))
+    lines = ["", "## runs with false highs or false lows", "",
+             "| seed | kind | torques | false highs (wheel-s) | false lows (at a rise) | road row false highs / lows |",
+             "|---|---|---|---|---|---|"]
+    lines += [f"| {r['seed']} | {r['kind']} | {r['torques']} | {r['false_high_events']} "
+              f"({r.get('false_high_s', 0.0):.3f}) | {r['false_low_events']} ({r['false_low_events_at_rise']}) | "
+              f"{r.get('road_false_high_events', 0)} / {r.get('road_false_low_events', 0)} |" for r in bad]
+    s = bad[0]["seed"]
+    lines += ["", f"One run again, with its trace and truth kept: `mufric-ecu eval --suite {report['suite']} --seeds "
+                  f"{s}:{s} --keep-traces --report DIR`"]
+    return lines
 
 
 def _fmt(v, spec="{:.3f}") -> str:
@@ -487,6 +509,7 @@ def write_suite_report(report: dict, out_dir, plots: bool = True) -> Path:
                      f"{k['false_high_events']} | {k['false_low_events']} "
                      f"({k['false_low_events_at_rise']} at a rise) | "
                      f"{_fmt(k['step_settling_max_s'], '{:.2f}')} |")
+    lines += _wrong_runs(report)
     cut = [r for r in report["runs"] if r.get("note")]
     if cut:
         lines += ["", "## runs cut short", ""] + [f"- seed {r['seed']} ({r['kind']}): {r['note']}" for r in cut]

@@ -304,6 +304,26 @@ def test_the_subset_meets_its_targets_but_the_listed_misses(subsets, name):
     assert not fixed, "targets now met: delete them from fixtures/known_misses.yaml:\n" + "\n".join(fixed)
 
 
+def test_the_summary_lists_the_runs_with_false_highs_longest_first(tmp_path):
+    from mufric_ecu.offline.suite import suite_report, write_suite_report
+
+    spec = load_suites(TARGETS)["randomized"]
+    base = {"plant": "project", "torques": "none", "name": "x", "note": "", "similarity": False, "factors": {},
+            "oracle": {}, "estimator_overrides": {}, "wall_s": 0.1}
+    # 0.3 s and 1.2 s above the truth + 0.1 on a VALID wheel, and a run without events
+    runs = [base | {"seed": s, "kind": "braking", "counts": run_counts(_series(est=0.8 + 0.2 * (k > 0), truth=0.6,
+                                                                              lo=0.5, hi=1.0, n=n), "braking")}
+            for s, k, n in ((3, 1, 300), (5, 1, 1200), (7, 0, 3000))]
+    runs[2]["counts"] = run_counts(_series(), "braking")
+    rep = suite_report(spec, "test", [3, 7], runs)
+    assert [r["false_high_s"] for r in rep["runs"]] == pytest.approx([0.3, 1.2, 0.0], abs=0.002)
+    text = (write_suite_report(rep, tmp_path, plots=False) / "summary.md").read_text()
+    table = text.split("## runs with false highs or false lows")[1]
+    rows = [ln for ln in table.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    assert [ln.split("|")[1].strip() for ln in rows] == ["5", "3"]  # the longest first, the clean run left out
+    assert "--seeds 5:5" in table
+
+
 def test_the_report_is_strict_json_with_a_step_that_never_settled(tmp_path):
     import json
 
