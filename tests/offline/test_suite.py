@@ -310,11 +310,10 @@ def test_the_summary_lists_the_runs_with_false_highs_longest_first(tmp_path):
     spec = load_suites(TARGETS)["randomized"]
     base = {"plant": "project", "torques": "none", "name": "x", "note": "", "similarity": False, "factors": {},
             "oracle": {}, "estimator_overrides": {}, "wall_s": 0.1}
-    # 0.3 s and 1.2 s above the truth + 0.1 on a VALID wheel, and a run without events
-    runs = [base | {"seed": s, "kind": "braking", "counts": run_counts(_series(est=0.8 + 0.2 * (k > 0), truth=0.6,
-                                                                              lo=0.5, hi=1.0, n=n), "braking")}
-            for s, k, n in ((3, 1, 300), (5, 1, 1200), (7, 0, 3000))]
-    runs[2]["counts"] = run_counts(_series(), "braking")
+    # seeds 3 and 5 read 0.4 above the truth on a VALID wheel for 0.3 s and 1.2 s; seed 7 reads it right
+    wrong = {s: _series(est=1.0, truth=0.6, lo=0.5, hi=1.0, n=n) for s, n in ((3, 300), (5, 1200))}
+    runs = [base | {"seed": s, "kind": "braking", "counts": run_counts(wrong.get(s) or _series(), "braking")}
+            for s in (3, 5, 7)]
     rep = suite_report(spec, "test", [3, 7], runs)
     assert [r["false_high_s"] for r in rep["runs"]] == pytest.approx([0.3, 1.2, 0.0], abs=0.002)
     text = (write_suite_report(rep, tmp_path, plots=False) / "summary.md").read_text()
