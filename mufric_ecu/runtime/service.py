@@ -78,7 +78,8 @@ class Service:
         self.tire_state = self._tire_state_keeper()
         self.stop_requested = False
         self.faults_active = 0
-        self.counters = {"cycles": 0, "frames_in": 0, "frames_out": 0, "clock_jumps": 0, "reopens": 0}
+        self.counters = {"cycles": 0, "frames_in": 0, "frames_out": 0, "clock_jumps": 0, "reopens": 0,
+                         "watchdog_pings": 0, "watchdog_withheld": 0}
         self._last_codec: tuple[int, ...] | None = None
         self._want_stats = False
         self._clock_jumped = False
@@ -172,7 +173,7 @@ class Service:
         self.rate.start()
         t_start = mono()
         offset = wall() - t_start  # wall - monotonic, to detect clock jumps
-        last_wd = t_start
+        last_wd = last_withheld = t_start
         t_prev_done = t_start
         health_since = 0
         k = 0
@@ -214,9 +215,16 @@ class Service:
             self.counters["cycles"] += 1
             self.counters["frames_in"] += n
             self.counters["frames_out"] += n_out
-            if wd_every_ns and t_done - last_wd >= wd_every_ns and self.healthy():
-                self.notifier.watchdog()
-                last_wd = t_done
+            if wd_every_ns and t_done - last_wd >= wd_every_ns:
+                if self.healthy():  # at once when health returns: the next ping is not put off
+                    self.notifier.watchdog()
+                    self.counters["watchdog_pings"] += 1
+                    last_wd = last_withheld = t_done
+                elif t_done - last_withheld >= wd_every_ns:
+                    # counted once per half watchdog period: the summary says how long systemd heard
+                    # nothing and that the loop withheld it (unhealthy), not that the notifier broke
+                    self.counters["watchdog_withheld"] += 1
+                    last_withheld = t_done
             if link.counters.down != down_seen[0] and k >= reopen_at[0]:
                 down_seen[0], reopen_at[0] = self._reopen(self.link, cfg.bus, k)
             if self.tire_link is not None and self.tire_link.counters.down != down_seen[1] and k >= reopen_at[1]:
