@@ -1,4 +1,4 @@
-/* ported-source-hash: 82c019219a15d183 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 29978f39d94141d8 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -954,6 +954,10 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (ysplit && (side > 0.0) == (i % 2 == 0)) split = 1;
         else if (ysplit) { eps = 0.0; lin = 0.0; held[i] = NAN; }
         if (split) { eps = 0.0; held[i] = NAN; any_split = 1; }  /* lower than its partner: no held value */
+        /* the tire now (5 ms utilisation) uses more than the held friction: the road's grip rose, the hold ends */
+        if (p[P_HELD_REFUTE] != 0.0 && gate_car && aligned &&
+            sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]) > held[i] + p[P_UTIL_MARGIN] + e_att)
+            held[i] = NAN;
         double mu, lo, hi, held_mu;
         int st, observed;
         fusion_wheel(sc[S_U + i], eps, mu_a, lin, sc[S_SIG + i], mu_nn, p[P_W_NN], gate_car,
@@ -984,10 +988,12 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (!aligned) { o[O_UX] = NAN; o[O_UY] = NAN; }  /* an unknown share of gravity in the utilisation */
     }
     fusion_road(out, p[P_MU_MAX]);
-    {  /* road_fuse: a split guard withdrew a wheel's estimate - no road mean */
+    {  /* road_fuse: a split guard withdrew a wheel's estimate, or estimates on one side only - no road mean */
         double *r = out + ROAD * N_OUT;
         r[O_ROAD_SPLIT] = any_split ? 1.0 : 0.0;
-        if (any_split && r[O_STATUS] != ST_INVALID) {
+        int left = fin(out[0 * N_OUT + O_MU]) || fin(out[2 * N_OUT + O_MU]);
+        int right = fin(out[1 * N_OUT + O_MU]) || fin(out[3 * N_OUT + O_MU]);
+        if ((any_split || left != right) && r[O_STATUS] != ST_INVALID) {
             double lo_r = INFINITY;
             for (int i = 0; i < 4; i++)
                 if (out[i * N_OUT + O_STATUS] != ST_INVALID) lo_r = pmin(lo_r, out[i * N_OUT + O_LO]);

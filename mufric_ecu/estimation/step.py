@@ -941,6 +941,11 @@ def stage_fusion(t_ns, pf, sf, si, out):
             eps = 0.0
             sf[held + i] = math.nan  # lower friction than its partner (or a drop crossing): what it showed is gone
             any_split = True
+        refuted = u5 > sf[held + i] + pf[p + L.P_UTIL_MARGIN] + e_att  # NaN held: False
+        if pf[p + L.P_HELD_REFUTE] != 0.0 and gate_car and aligned and refuted:
+            # the tire now (u5) carries more than the held friction: the road's grip rose (a low patch left), and the
+            # hold ends at once, not when the slow utilisation's lower bound overtakes it (0.25 s of 0.13 for 0.85)
+            sf[held + i] = math.nan
         mu, lo, hi, st, held_mu, observed = fusion_wheel(
             sf[sc + L.S_U + i], eps, mu_a, lin, sf[sc + L.S_SIG + i], mu_nn,
             pf[p + L.P_W_NN], gate_car, degraded, sf[held + i], age, pf[p + L.P_EPS_MIN], pf[p + L.P_MU_LIN_MIN],
@@ -1035,9 +1040,13 @@ def estimator_step(t_ns, u, u_t_ns, pf, pi, sf, si, out, diag):
 def road_fuse(out, mu_max):
     """The road row's estimate, bounds, confidence and status from the four wheel rows (fusion_road). Where a split
     guard withdrew a wheel's estimate (the road row's O_ROAD_SPLIT) the mean of the others would be the high side's:
-    no road estimate then, NOT_OBSERVABLE between the answering wheels' lowest lower bound and mu_max."""
+    no road estimate then, NOT_OBSERVABLE between the answering wheels' lowest lower bound and mu_max. Nor where the
+    estimates are of one side of the car only: the road under the other side is not known (a split road's high side
+    alone read 0.74 for the mean 0.56)."""
     mu_r, lo_r, hi_r, conf, st_r = fusion_road(out, L.O_MU, L.O_LO, L.O_HI, L.O_STATUS, mu_max)
-    if out[L.ROAD, L.O_ROAD_SPLIT] == 1.0 and st_r != C.ST_INVALID:
+    left = math.isfinite(out[0, L.O_MU]) or math.isfinite(out[2, L.O_MU])
+    right = math.isfinite(out[1, L.O_MU]) or math.isfinite(out[3, L.O_MU])
+    if (out[L.ROAD, L.O_ROAD_SPLIT] == 1.0 or left != right) and st_r != C.ST_INVALID:
         mu_r = math.nan
         lo_r = math.inf
         for i in range(4):

@@ -259,6 +259,12 @@ SCALARS = {
                             "load's error allows (step.py CG_H_REL_UNC); 0: off. Not tuned (the floor is physics); "
                             "randomised calibration split: VALID p95 error 0.261 -> 0.250, false highs 7 -> 7 (the "
                             "floor without the load's allowance: 0.247 and 10, inner wheels near the limit)"),
+    "held_refute": (1.0, 0.0, 1.0, "1: a held estimate ends when the tire's 5 ms utilisation exceeds it by "
+                    "util_margin (the road's grip rose: a low patch left; the slow lower bound overtook it 0.25 s "
+                    "later); 0: off. Not tuned (a tire cannot use more than the road gives); randomised calibration "
+                    "split, against 0: VALID p95 error 0.250 -> 0.226, excited VALID share 0.542 -> 0.532, false "
+                    "highs 5 -> 5, false lows 0 -> 0 (held out: test 0.302 -> 0.249 and 0.508 -> 0.502, CommonRoad "
+                    "0.251 -> 0.219 and 0.453 -> 0.439)"),
     "widen_per_s": (1.0, 0.0, 10.0, "calibrated: a held estimate's upper bound widens at this rate (1/s): the road "
                     "under a tire no longer excited may rise unseen (a patch left at 12 m/s while the steering "
                     "eased). Calibration split, 0.1 / 0.25 / 0.5 / 1 / 2 / 5: false lows 20 / 17 / 16 / 12 / 12 / "

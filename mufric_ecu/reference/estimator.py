@@ -492,6 +492,9 @@ class ReferenceEstimator:
             any_split = any_split or split
             if split or high_side:
                 self.held[i] = math.nan  # lower friction than its partner: no held value
+            if (p[L.P_HELD_REFUTE] != 0 and gate and aligned
+                    and math.hypot(*self.vf[i]) > self.held[i] + p[L.P_UTIL_MARGIN] + e_att):
+                self.held[i] = math.nan  # the tire now uses more than the held friction: the road's grip rose
             mu, lo, hi, st, held, observed = K.fusion_wheel(
                 u_fused[i], 0.0 if split or high_side else eps, mu_a,
                 0.0 if trans[i] or not aligned or high_side or below_road or axle_split else lin[i], sig[i],
@@ -527,7 +530,9 @@ class ReferenceEstimator:
         mu_r, lo_r, hi_r, conf, st_r = K.fusion_road(out[:4, L.O_MU], out[:4, L.O_LO], out[:4, L.O_HI],
                                                      out[:4, L.O_STATUS], p[L.P_MU_MAX])
         road = out[L.ROAD]
-        if any_split and st_r != C.ST_INVALID:  # a split guard withdrew a wheel's estimate: no road mean (step.py)
+        left, right = (any(math.isfinite(out[i, L.O_MU]) for i in side) for side in ((0, 2), (1, 3)))
+        # a split guard withdrew a wheel's estimate, or only one side has estimates: no road mean (step.py)
+        if (any_split or left != right) and st_r != C.ST_INVALID:
             mu_r, hi_r, conf, st_r = math.nan, p[L.P_MU_MAX], 0.0, C.ST_NOT_OBSERVABLE
             lo_r = min(out[i, L.O_LO] for i in range(4) if out[i, L.O_STATUS] != C.ST_INVALID)
         road[L.O_MU], road[L.O_LO], road[L.O_HI], road[L.O_CONF], road[L.O_STATUS] = mu_r, lo_r, hi_r, conf, st_r

@@ -59,7 +59,11 @@ def test_demo_part2_runs_the_ford_log_and_says_why_it_is_not_observable(capsys):
     import re
 
     n = int(re.search(r"(\d+) friction frames received", out).group(1))
-    assert n >= 1200  # ~1.5 s at 1 kHz on a shared machine
+    loop = re.search(r"^loop: (\d+) cycles at 1000 Hz, .* (\d+) overruns", out, re.M)
+    cycles, overruns = int(loop.group(1)), int(loop.group(2))
+    # every cycle the loop ran sent its friction frame, and the listener heard each (a loaded host runs fewer cycles:
+    # the schedule skips the periods it overran, counted, so cycles and overruns together span the 1.5 s)
+    assert n >= cycles and cycles + overruns >= 1400, (n, cycles, overruns)
     for w in ("FL", "FR", "RL", "RR"):
         assert re.search(rf"^{w} +NOT_OBSERVABLE", out, re.M)  # steady driving on a dry road
     assert "cycle compute: p50" in out

@@ -1093,3 +1093,30 @@ def test_step_matches_reference_where_the_attitude_bound_reaches_its_ceiling():
         est.step(t, u, ut)
     assert est.state.x[X_ATT_E] == ATT_E_MAX
     assert_matches_reference(estimator(gyro_bias_max_radps=0.2), runs)
+
+
+@pytest.mark.parametrize("answering, road_answers", [((1,), False), ((0, 2), False), ((1, 3), False),
+                                                     ((0, 1), True), ((2, 1), True), ((0, 1, 2, 3), True)])
+def test_the_road_row_needs_an_estimate_on_each_side(answering, road_answers):
+    """The road row is the mean of the wheels with an estimate; of one side only it would be that
+    side's road (test seed 1038, a split road's high side alone: 0.74 for the wheels' mean 0.56), so it is
+    NOT_OBSERVABLE then, between the lowest lower bound and mu_max."""
+    from mufric_ecu.estimation.layout import N_OUT, O_ROAD_SPLIT
+    from mufric_ecu.estimation.step import road_fuse
+
+    out = np.full((5, N_OUT), np.nan)
+    out[:4, O_STATUS] = ST_NOT_OBSERVABLE
+    out[:4, O_LO] = [0.3, 0.4, 0.35, 0.45]
+    out[:4, O_HI] = 1.3
+    out[ROAD, O_ROAD_SPLIT] = 0.0
+    for i in answering:
+        out[i, O_STATUS] = ST_VALID
+        out[i, O_MU] = 0.7
+        out[i, O_HI] = 0.8
+    road_fuse(out, 1.3)
+    r = out[ROAD]
+    if road_answers:
+        assert r[O_STATUS] == ST_VALID and r[O_MU] == pytest.approx(0.7)
+    else:
+        assert r[O_STATUS] == ST_NOT_OBSERVABLE and np.isnan(r[O_MU])
+        assert r[O_LO] == pytest.approx(0.3) and r[O_HI] == 1.3

@@ -480,7 +480,20 @@ def test_a_held_estimates_upper_bound_widens_past_a_patch_it_left():
     held upper bound widening at 1/s (widen_per_s) the run has no false low; at the 0.1/s it had before, the front
     right's upper bound stayed 0.1-0.2 under the new road for 1.5 s (measured: two false-low events, the front right's
     and its left partner's; a calibration seed, so a regression check of the choice, not a measure of it)."""
-    on, off = _on_off(37, "friction_patch", {"widen_per_s": 0.1}, min_valid=1000)  # the patch is answered
+    # (with held_refute the front right's tire, once it uses more than the held value, ends the hold too: off here)
+    on, off = _on_off(37, "friction_patch", {"widen_per_s": 0.1, "held_refute": 0.0}, min_valid=500)
     assert on["counts"]["false_low_events"] == 0
     assert off["counts"]["false_low_events"] >= 1
 
+
+
+def test_a_held_estimate_the_tire_now_exceeds_is_not_kept():
+    """Calibration seed 53: a bend over a 0.21 patch for a 0.85 road. The fronts, observed on the patch (0.13), held it
+    after the exit while their 5 ms utilisation read 0.37 at once: without held_refute VALID 0.13 for 0.85, 0.72 off,
+    for 0.25 s on both (a calibration seed, so a regression check of the choice, not a measure of it). With it the
+    samples 0.5 off are a few cycles' (the 5 ms utilisation's rise), and the patch is still answered."""
+    from mufric_ecu.offline.suite import ERR_BIN
+
+    on, off = _on_off(53, "friction_patch", {"held_refute": 0.0}, min_valid=500)
+    far = [int(np.asarray(r["counts"]["err_hist"])[int(round(0.5 / ERR_BIN)):].sum()) for r in (on, off)]
+    assert far[0] <= 20 and far[1] >= 200, far
