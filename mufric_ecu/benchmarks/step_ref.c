@@ -1,4 +1,4 @@
-/* ported-source-hash: 29978f39d94141d8 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 9a7b4d7892e6ae33 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -954,6 +954,11 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (ysplit && (side > 0.0) == (i % 2 == 0)) split = 1;
         else if (ysplit) { eps = 0.0; lin = 0.0; held[i] = NAN; }
         if (split) { eps = 0.0; held[i] = NAN; any_split = 1; }  /* lower than its partner: no held value */
+        if (eps >= p[P_EPS_MIN] && p[P_SAT_SOFT] < 1.0) {  /* saturated with a softer tire too */
+            double e_s, m_s;
+            brush_invert(sc[S_U + i], lin * p[P_SAT_SOFT], &e_s, &m_s);
+            if (!(e_s >= p[P_EPS_MIN])) eps = 0.0;
+        }
         /* the tire now (5 ms utilisation) uses more than the held friction: the road's grip rose, the hold ends */
         if (p[P_HELD_REFUTE] != 0.0 && gate_car && aligned &&
             sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]) > held[i] + p[P_UTIL_MARGIN] + e_att)

@@ -941,6 +941,12 @@ def stage_fusion(t_ns, pf, sf, si, out):
             eps = 0.0
             sf[held + i] = math.nan  # lower friction than its partner (or a drop crossing): what it showed is gone
             any_split = True
+        if eps >= pf[p + L.P_EPS_MIN] and pf[p + L.P_SAT_SOFT] < 1.0:
+            # saturated only if a tire softer than the nominal one by this factor would be too: the drawn tires span
+            # 0.6-1.6 x, and a soft tire's slip at two thirds of its peak reads as saturation (0.67 on 0.91)
+            eps_soft, _ = brush_invert(sf[sc + L.S_U + i], lin * pf[p + L.P_SAT_SOFT])
+            if not (eps_soft >= pf[p + L.P_EPS_MIN]):
+                eps = 0.0
         refuted = u5 > sf[held + i] + pf[p + L.P_UTIL_MARGIN] + e_att  # NaN held: False
         if pf[p + L.P_HELD_REFUTE] != 0.0 and gate_car and aligned and refuted:
             # the tire now (u5) carries more than the held friction: the road's grip rose (a low patch left), and the

@@ -259,6 +259,16 @@ SCALARS = {
                             "load's error allows (step.py CG_H_REL_UNC); 0: off. Not tuned (the floor is physics); "
                             "randomised calibration split: VALID p95 error 0.261 -> 0.250, false highs 7 -> 7 (the "
                             "floor without the load's allowance: 0.247 and 10, inner wheels near the limit)"),
+    "saturation_soft_tire": (0.95, 0.1, 1.0, "calibrated: a wheel is observed saturated only if a tire this much "
+                             "softer than the nominal (c_kappa, c_alpha) would be too (brush_invert of its "
+                             "utilisation against its slip times this): the drawn tires span 0.6-1.6 x, and a soft "
+                             "one's slip at two thirds of its peak reads as saturation (0.67 VALID on 0.91). 1: off. "
+                             "Randomised calibration split, 1 / 0.95 / 0.9 / 0.8 / 0.6: VALID p95 error 0.226 / 0.206 / "
+                             "0.192 / 0.191 / 0.162, excited VALID share 0.532 / 0.515 / 0.495 / 0.444 / 0.348, false "
+                             "highs 5 / 5 / 5 / 3 / 1; 0.9 the knee, but the fixtures' VALID shares miss their targets "
+                             "there (split_mu_braking's front left 0.78 -> 0.52): 0.95, the softest that keeps them. "
+                             "Held out at 0.95: test p95 0.249 -> 0.220, VALID 0.502 -> 0.493, false highs 7 -> 4; "
+                             "CommonRoad 0.219 -> 0.204, 0.439 -> 0.434, 3 -> 3)"),
     "held_refute": (1.0, 0.0, 1.0, "1: a held estimate ends when the tire's 5 ms utilisation exceeds it by "
                     "util_margin (the road's grip rose: a low patch left; the slow lower bound overtook it 0.25 s "
                     "later); 0: off. Not tuned (a tire cannot use more than the road gives); randomised calibration "

@@ -495,8 +495,12 @@ class ReferenceEstimator:
             if (p[L.P_HELD_REFUTE] != 0 and gate and aligned
                     and math.hypot(*self.vf[i]) > self.held[i] + p[L.P_UTIL_MARGIN] + e_att):
                 self.held[i] = math.nan  # the tire now uses more than the held friction: the road's grip rose
+            eps_f = 0.0 if split or high_side else eps
+            if eps_f >= p[L.P_EPS_MIN] and p[L.P_SAT_SOFT] < 1.0:  # saturated with a softer tire too (step.py)
+                if not K.brush_invert(u_fused[i], lin[i] * p[L.P_SAT_SOFT])[0] >= p[L.P_EPS_MIN]:
+                    eps_f = 0.0
             mu, lo, hi, st, held, observed = K.fusion_wheel(
-                u_fused[i], 0.0 if split or high_side else eps, mu_a,
+                u_fused[i], eps_f, mu_a,
                 0.0 if trans[i] or not aligned or high_side or below_road or axle_split else lin[i], sig[i],
                 mu_nn, p[L.P_W_NN], gate,
                 degraded_all or (i < 2 and not ok["st"]), self.held[i], (t - self.held_t[i]) * 1e-9, fc)

@@ -481,7 +481,8 @@ def test_a_held_estimates_upper_bound_widens_past_a_patch_it_left():
     right's upper bound stayed 0.1-0.2 under the new road for 1.5 s (measured: two false-low events, the front right's
     and its left partner's; a calibration seed, so a regression check of the choice, not a measure of it)."""
     # (with held_refute the front right's tire, once it uses more than the held value, ends the hold too: off here)
-    on, off = _on_off(37, "friction_patch", {"widen_per_s": 0.1, "held_refute": 0.0}, min_valid=500)
+    # (saturation_soft_tire also takes VALID answers off this patch: 449 left of 800, still answered)
+    on, off = _on_off(37, "friction_patch", {"widen_per_s": 0.1, "held_refute": 0.0}, min_valid=300)
     assert on["counts"]["false_low_events"] == 0
     assert off["counts"]["false_low_events"] >= 1
 
@@ -497,3 +498,15 @@ def test_a_held_estimate_the_tire_now_exceeds_is_not_kept():
     on, off = _on_off(53, "friction_patch", {"held_refute": 0.0}, min_valid=500)
     far = [int(np.asarray(r["counts"]["err_hist"])[int(round(0.5 / ERR_BIN)):].sum()) for r in (on, off)]
     assert far[0] <= 20 and far[1] >= 200, far
+
+
+def test_a_tire_read_saturated_only_with_the_nominal_stiffness_is_not_observed():
+    """Calibration seed 115, a slalom with torque gain errors on a drawn tire: without the softer-tire check
+    (saturation_soft_tire 1) 2212 of 4964 VALID samples read more than 0.2 off the peak (low: slips of a tire softer
+    than the nominal one read as saturation); with it (0.95) 119 of 2082 (measured; a calibration seed, so a
+    regression check of the choice, not a measure of it)."""
+    from mufric_ecu.offline.suite import ERR_BIN
+
+    on, off = _on_off(115, "transient_cornering", {"saturation_soft_tire": 1.0}, min_valid=1000)
+    far = [int(np.asarray(r["counts"]["err_hist"])[int(round(0.2 / ERR_BIN)):].sum()) for r in (on, off)]
+    assert far[0] <= 300 and far[1] >= 1500, far
