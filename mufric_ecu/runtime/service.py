@@ -79,7 +79,7 @@ class Service:
         self.stop_requested = False
         self.faults_active = 0
         self.counters = {"cycles": 0, "frames_in": 0, "frames_out": 0, "clock_jumps": 0, "reopens": 0,
-                         "watchdog_pings": 0, "watchdog_withheld": 0}
+                         "watchdog_pings": 0, "watchdog_withheld": 0, "watchdog_unsent": 0}
         self._last_codec: tuple[int, ...] | None = None
         self._want_stats = False
         self._clock_jumped = False
@@ -217,8 +217,8 @@ class Service:
             self.counters["frames_out"] += n_out
             if wd_every_ns and t_done - last_wd >= wd_every_ns:
                 if self.healthy():  # at once when health returns: the next ping is not put off
-                    self.notifier.watchdog()
-                    self.counters["watchdog_pings"] += 1
+                    # sent, or not (the socket full or systemd gone: counted apart, never waited on)
+                    self.counters["watchdog_pings" if self.notifier.watchdog() else "watchdog_unsent"] += 1
                     last_wd = last_withheld = t_done
                 elif t_done - last_withheld >= wd_every_ns:
                     # counted once per half watchdog period: the summary says how long systemd heard

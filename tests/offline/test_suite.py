@@ -479,7 +479,9 @@ def test_a_held_estimates_upper_bound_widens_past_a_patch_it_left():
     patch's exit (0.24), holds that value while the tire, at 0.2 utilisation on the new road, shows nothing. With the
     held upper bound widening at 1/s (widen_per_s) the run has no false low; at the 0.1/s it had before, the front
     right's upper bound stayed 0.1-0.2 under the new road for 1.5 s (measured: two false-low events, the front right's
-    and its left partner's; a calibration seed, so a regression check of the choice, not a measure of it)."""
+    and its left partner's; a calibration seed, so a regression check of the choice, not a measure of it). The
+    hold's refutation by the tire's 5 ms utilisation (held_refute) ends that hold too, so the case without widening
+    has it off as well: the test is of the two together, each of which avoids the false lows here."""
     # (with held_refute the front right's tire, once it uses more than the held value, ends the hold too: off here)
     # (saturation_soft_tire also takes VALID answers off this patch: 449 left of 800, still answered)
     on, off = _on_off(37, "friction_patch", {"widen_per_s": 0.1, "held_refute": 0.0}, min_valid=300)

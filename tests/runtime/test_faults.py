@@ -201,6 +201,7 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
     h = table.values[table.ids == 0x1F0][:, cols["ActiveFaults"]].astype(np.int64)
     seen = int(np.bitwise_or.reduce(h))
     assert seen & FAULT_BUS_DOWN
+    assert int(h[-2]) & FAULT_BUS_DOWN == 0  # cleared after the interface came back (its outage ended at cycle 400)
     if calls["send"] < 850:
         pytest.skip(f"this host cannot run the loop past the injected full queue: {calls['send']} cycles sent in "
                     f"each of {LIVE_ATTEMPTS} runs of 1.3 s at most")

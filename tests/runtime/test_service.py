@@ -66,11 +66,11 @@ def test_notify_protocol(live_run):
     assert msgs[0].startswith("READY=1")
     s = svc.summary()
     pings = sum(m == "WATCHDOG=1" for m in msgs)
-    assert pings == s["watchdog_pings"] >= 1  # what the loop sent, systemd heard
+    assert pings == s["watchdog_pings"] >= 1  # what the loop sent, systemd heard (read continuously: none lost)
     # one due every 100 ms (half of WATCHDOG_USEC) over ~1.7 s: sent while healthy, else withheld and counted.
     # A loaded host's missed deadlines make the loop unhealthy (10 % of a health period's cycles, by design),
     # so a withheld ping needs those overruns behind it; the virtual bus itself never goes down here
-    assert pings + s["watchdog_withheld"] >= 14, s
+    assert pings + s["watchdog_withheld"] + s["watchdog_unsent"] >= 14, s
     assert s["watchdog_withheld"] == 0 or s["overruns"] >= 10, s
     assert any(m.startswith("STATUS=cycles=") for m in msgs)
     assert msgs[-1] == "STOPPING=1"
