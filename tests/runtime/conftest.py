@@ -64,7 +64,7 @@ def skip_if_stalled(stalled: bool, what: str):
                     f"runs ({what})")
 
 
-def run_live(trace, channel, duration_s, notifier=None, on_cycle=None, record_inputs=None):
+def run_live(trace, channel, duration_s, notifier=None, on_cycle=None, record_inputs=None, bus_factory=None):
     """The service in this (main) thread on virtual:<channel>, the trace played onto the same bus by a
     thread on its original timing, a listener collecting the output frames. Returns (service, outputs).
     ``record_inputs``: a list that receives (rows, receive times) of the frames each cycle decoded."""
@@ -77,7 +77,8 @@ def run_live(trace, channel, duration_s, notifier=None, on_cycle=None, record_in
     from mufric_ecu.runtime.service import Service
     from mufric_ecu.runtime.service_config import ServiceConfig
 
-    svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile="native", vehicle="bmw_320i"), notifier)
+    svc = Service(ServiceConfig(bus=f"virtual:{channel}", profile="native", vehicle="bmw_320i"), notifier,
+                  bus_factory=bus_factory)
     if record_inputs is not None:
         run_cycle = svc.cycle.run
 

@@ -158,35 +158,15 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
                 return 0
             return super().send_rows(rows, n)
 
-    import threading
 
-    import can
 
-    from mufric_ecu.canio.player import play
-    from mufric_ecu.runtime.service import Service
-    from mufric_ecu.runtime.service_config import ServiceConfig
 
-    from .conftest import collect
 
     trace = read_candump(write_native_trace(tmp_path / "t.log", seconds=1.2))
     for attempt in range(LIVE_ATTEMPTS):
         for k in calls:
             calls[k] = 0
-        chan = f"flaky-test-{attempt}"
-        svc = Service(ServiceConfig(bus=f"virtual:{chan}", profile="native"), bus_factory=FlakyLink)
-        listener = can.Bus(interface="virtual", channel=chan)
-        svc.start()
-        done = threading.Event()
-        ready = threading.Event()
-        th = threading.Thread(target=play, args=(trace, f"virtual:{chan}"), kwargs={"stop": done.is_set,
-                                                                                   "ready": ready.set}, daemon=True)
-        th.start()
-        assert ready.wait(60)
-        svc.run(duration_s=1.3)
-        done.set()
-        th.join(2)
-        table = collect(listener)
-        listener.shutdown()
+        svc, table = run_live(trace, f"flaky-test-{attempt}", 1.3, bus_factory=FlakyLink)
         s = svc.summary()
         # the loop kept its schedule through both faults: every 1 ms period of its run a cycle or a counted overrun
         # (the last wake-up's lateness aside; benchmarks/test_system.py holds the same)
