@@ -1,4 +1,4 @@
-/* ported-source-hash: 9a7b4d7892e6ae33 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: 71dc454b8ffb3223 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -959,6 +959,10 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             brush_invert(sc[S_U + i], lin * p[P_SAT_SOFT], &e_s, &m_s);
             if (!(e_s >= p[P_EPS_MIN])) eps = 0.0;
         }
+        if (eps >= p[P_EPS_MIN] && gate_car && aligned &&  /* the tire now uses more than they say: they lag */
+            sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]) >
+                pmax(mu_a, sc[S_U + i]) + p[P_OBS_REFUTE] + e_att)
+            eps = 0.0;
         /* the tire now (5 ms utilisation) uses more than the held friction: the road's grip rose, the hold ends */
         if (p[P_HELD_REFUTE] != 0.0 && gate_car && aligned &&
             sqrt(u_vf[3 * i] * u_vf[3 * i] + u_vf[3 * i + 1] * u_vf[3 * i + 1]) > held[i] + p[P_UTIL_MARGIN] + e_att)

@@ -947,6 +947,11 @@ def stage_fusion(t_ns, pf, sf, si, out):
             eps_soft, _ = brush_invert(sf[sc + L.S_U + i], lin * pf[p + L.P_SAT_SOFT])
             if not (eps_soft >= pf[p + L.P_EPS_MIN]):
                 eps = 0.0
+        if eps >= pf[p + L.P_EPS_MIN] and gate_car and aligned and u5 > max(mu_a, sf[sc + L.S_U + i]) + pf[
+                p + L.P_OBS_REFUTE] + e_att:
+            # the tire now (u5) uses more than the inversion's friction and its own utilisation: they lag a rising
+            # force (braking onto a higher road read 0.65 for 0.94 within 0.2 s of the step) - not observed this cycle
+            eps = 0.0
         refuted = u5 > sf[held + i] + pf[p + L.P_UTIL_MARGIN] + e_att  # NaN held: False
         if pf[p + L.P_HELD_REFUTE] != 0.0 and gate_car and aligned and refuted:
             # the tire now (u5) carries more than the held friction: the road's grip rose (a low patch left), and the

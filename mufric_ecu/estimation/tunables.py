@@ -270,6 +270,16 @@ SCALARS = {
                              "(split_mu_braking's front left 0.78 -> 0.52): 0.95, the softest that keeps them. Held "
                              "out at 0.95: test p95 0.249 -> 0.220, VALID 0.502 -> 0.493, false highs 7 -> 4; "
                              "CommonRoad 0.219 -> 0.204, 0.439 -> 0.434, 3 -> 3"),
+    "observed_refute_margin": (0.15, 0.0, 2.0, "calibrated: a saturated wheel is not observed in a cycle where its "
+                               "5 ms utilisation exceeds both the inversion's friction and the utilisation it inverted "
+                               "by this (plus the attitude's allowance): they lag a rising force (braking onto a "
+                               "higher road read 0.65 for 0.94 within 0.2 s of the step); 2: off. Randomised "
+                               "calibration split, off / 0.05 / 0.15: VALID p95 error 0.206 / 0.179 / 0.189, excited "
+                               "VALID share 0.515 / 0.505 / 0.510, false highs 5 / 5 / 5, steps settled in time 97 "
+                               "/ 94 / 97; 0.05 and 0.10 take mu_step_braking's rear left under its VALID-share "
+                               "target (0.591, 0.5997), 0.15 keeps it (0.605). Held out at 0.15: test p95 0.220 -> "
+                               "0.188, VALID 0.493 -> 0.489, false highs 4 -> 4; CommonRoad 0.204 -> 0.156, 0.434 -> "
+                               "0.428, 3 -> 3"),
     "held_refute": (1.0, 0.0, 1.0, "1: a held estimate ends when the tire's 5 ms utilisation exceeds it by "
                     "util_margin plus the attitude's allowance (the road's grip rose: a low patch left; the slow "
                     "lower bound overtook it 0.25 s later); 0: off. Not tuned (a tire cannot use more than the road "

@@ -499,6 +499,9 @@ class ReferenceEstimator:
             if eps_f >= p[L.P_EPS_MIN] and p[L.P_SAT_SOFT] < 1.0:  # saturated with a softer tire too (step.py)
                 if not K.brush_invert(u_fused[i], lin[i] * p[L.P_SAT_SOFT])[0] >= p[L.P_EPS_MIN]:
                     eps_f = 0.0
+            if (eps_f >= p[L.P_EPS_MIN] and gate and aligned
+                    and math.hypot(*self.vf[i]) > max(mu_a, u_fused[i]) + p[L.P_OBS_REFUTE] + e_att):
+                eps_f = 0.0  # the tire now uses more than the inversion and the utilisation say: they lag (step.py)
             mu, lo, hi, st, held, observed = K.fusion_wheel(
                 u_fused[i], eps_f, mu_a,
                 0.0 if trans[i] or not aligned or high_side or below_road or axle_split else lin[i], sig[i],

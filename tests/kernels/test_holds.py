@@ -1,6 +1,7 @@
-"""The held value's refutation by the tire's 5 ms utilisation (held_refute) and the softer-tire check of a saturation
-(saturation_soft_tire), estimation/step.py stage_fusion: the step against the reference on the randomised calibration
-runs where each fires (seed 53, a bend off a 0.21 patch onto 0.85; seed 115, a slalom on a drawn tire), and that the
+"""The held value's refutation by the tire's 5 ms utilisation (held_refute), the softer-tire check of a saturation
+(saturation_soft_tire) and an observation the 5 ms utilisation exceeds (observed_refute_margin), estimation/step.py
+stage_fusion: the step against the reference on the randomised calibration runs where each fires (seed 53, a bend
+off a 0.21 patch onto 0.85; seed 115, a slalom on a drawn tire; seed 12, braking off 0.32 onto 0.97), and that the
 rule changes the outputs there (so that the lockstep sees it work)."""
 
 import numpy as np
@@ -27,8 +28,12 @@ def _inputs(seed, kind):
     return v, simulate(run.scenario, v, draw=run.draw).inputs
 
 
+OFF = {"held_refute": 0.0, "saturation_soft_tire": 1.0, "observed_refute_margin": 2.0}
+
+
 @pytest.mark.parametrize("seed, kind, name", [(53, "friction_patch", "held_refute"),
-                                              (115, "transient_cornering", "saturation_soft_tire")])
+                                              (115, "transient_cornering", "saturation_soft_tire"),
+                                              (12, "friction_step", "observed_refute_margin")])
 def test_the_step_matches_the_reference_where_the_rule_fires(seed, kind, name):
     from mufric_ecu.estimation.estimator import Estimator
     from mufric_ecu.reference.estimator import ReferenceEstimator
@@ -37,7 +42,7 @@ def test_the_step_matches_the_reference_where_the_rule_fires(seed, kind, name):
     n = len(inputs)
     timeout = np.full(N_INPUTS, 10_000_000, np.int64)
     valid = {}
-    for over in (OVER, OVER | {name: 1.0 if name == "saturation_soft_tire" else 0.0}):
+    for over in (OVER, OVER | {name: OFF[name]}):
         est = Estimator(v, timeout_ns=timeout, overrides=over)
         n_valid = [0]
 

@@ -463,10 +463,13 @@ def test_the_peak_passed_is_the_estimate_of_a_wheel_past_its_force_peak():
     """Calibration seed 112 brakes into ABS on a drawn tire whose sliding friction is 0.73 of its peak: past the peak
     the inversion reads the sliding friction. With the peak the sweep passed as the estimate's floor (kernels/fusion.py
     peak_track) the VALID p95 error of the run is below 0.2 (0.118 measured); switched off it is above 0.3 (0.378),
-    the VALID time the same and no false high either way."""
+    the VALID time the same and no false high either way. The 5 ms utilisation's check of an observation
+    (observed_refute_margin) withholds part of those sliding-read answers too (the peak off alone: p95 0.158, 6793
+    VALID samples against 7590), so the case without the peak has it off as well."""
     from mufric_ecu.offline.suite import ERR_BIN
 
-    on, off = _on_off(112, "braking", {"peak_estimate": 0.0}, min_valid=5000)  # the stop is scored
+    off_both = {"peak_estimate": 0.0, "observed_refute_margin": 2.0}
+    on, off = _on_off(112, "braking", off_both, min_valid=5000)  # the stop is scored
     for r in (on, off):
         assert r["counts"]["false_high_events"] == 0
     p95_on = _hist_quantile(np.asarray(on["counts"]["err_hist"]), ERR_BIN, 0.95)
@@ -512,3 +515,15 @@ def test_a_tire_read_saturated_only_with_the_nominal_stiffness_is_not_observed()
     on, off = _on_off(115, "transient_cornering", {"saturation_soft_tire": 1.0}, min_valid=1000)
     far = [int(np.asarray(r["counts"]["err_hist"])[int(round(0.2 / ERR_BIN)):].sum()) for r in (on, off)]
     assert far[0] <= 300 and far[1] >= 1500, far
+
+
+def test_an_observation_the_tire_now_exceeds_is_not_made():
+    """Calibration seed 12, braking off 0.32 onto 0.97: the RLS utilisation and the inversion lag the rising force (0.57
+    after 0.1 s while the tire used 0.9). Without the 5 ms utilisation's check (observed_refute_margin 2) 1378 of 14456
+    VALID samples read more than 0.2 off; with it (0.15) 223 of 13293 (measured; a calibration seed, a regression
+    check of the choice)."""
+    from mufric_ecu.offline.suite import ERR_BIN
+
+    on, off = _on_off(12, "friction_step", {"observed_refute_margin": 2.0}, min_valid=5000)
+    far = [int(np.asarray(r["counts"]["err_hist"])[int(round(0.2 / ERR_BIN)):].sum()) for r in (on, off)]
+    assert far[0] <= 500 and far[1] >= 1000, far
