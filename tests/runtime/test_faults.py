@@ -131,16 +131,26 @@ def test_health_frame_reports_the_faults(faulty_run):
 def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
     """A link whose interface goes down (receive errors, ENETDOWN) and whose transmit queue is full for
     a while: the loop keeps running, reopens the bus, reports BUS_DOWN / TX_FULL, and recovers."""
+    import time
 
     from mufric_ecu.canio.buslink import BusLink
     from mufric_ecu.constants import FAULT_BUS_DOWN, FAULT_TX_FULL
 
-    calls = {"drain": 0, "send": 0, "reopen": 0}
+    # the windows are placed by the loop's own time since its first drain, not by call count: a loaded host
+    # (a CI run got 481 cycles into 1.3 s) then still meets both faults and the time to recover after them
+    DOWN_MS, FULL_MS = (300, 400), (600, 650)
+    calls = {"t0": 0, "drain": 0, "down": 0, "send": 0, "full": 0, "dropped": 0, "reopen": 0}
+
+    def ms_since_start():
+        if not calls["t0"]:
+            calls["t0"] = time.monotonic_ns()
+        return (time.monotonic_ns() - calls["t0"]) / 1e6
 
     class FlakyLink(BusLink):
         def drain(self):
             calls["drain"] += 1
-            if 300 <= calls["drain"] < 400:  # interface down for ~100 ms
+            if DOWN_MS[0] <= ms_since_start() < DOWN_MS[1]:  # interface down
+                calls["down"] += 1
                 self.rx.clear()
                 self.counters.rx_errors += 1
                 self.counters.down += 1
@@ -153,43 +163,51 @@ def test_interface_down_and_full_tx_queue_survived_and_reported(tmp_path):
 
         def send_rows(self, rows, n):
             calls["send"] += 1
-            if 600 <= calls["send"] < 650:  # queue full: counted, never waited on
+            if FULL_MS[0] <= ms_since_start() < FULL_MS[1]:  # queue full: counted, never waited on
+                calls["full"] += 1
+                calls["dropped"] += n
                 self.counters.tx_full += n
                 return 0
             return super().send_rows(rows, n)
 
-
-
-
-
     trace = read_candump(write_native_trace(tmp_path / "t.log", seconds=1.2))
+
+    def recovered_share(table):
+        """Status_FL not INVALID in the friction frames received 300-500 ms after the queue's window (by the
+        listener's clock, from the first friction frame's, ~ the loop's first cycle): before the trace ends."""
+        cols = {n: i for i, n in enumerate(table.columns)}
+        m = table.ids == 0x180
+        t_s = (table.t_ns[m] - table.t_ns[m][0]) / 1e9
+        late = (t_s >= FULL_MS[1] / 1e3 + 0.3) & (t_s < FULL_MS[1] / 1e3 + 0.5)
+        assert np.count_nonzero(late) >= 20, np.count_nonzero(late)
+        return float(np.mean(table.values[m][late, cols["Status_FL"]] != ST_INVALID))
+
     for attempt in range(LIVE_ATTEMPTS):
         for k in calls:
             calls[k] = 0
         svc, table = run_live(trace, f"flaky-test-{attempt}", 1.3, bus_factory=FlakyLink)
-        s = svc.summary()
-        # the loop kept its schedule through both faults: every 1 ms period of its run a cycle or a counted overrun
-        # (the last wake-up's lateness aside; benchmarks/test_system.py holds the same)
-        assert abs(s["cycles"] + s["overruns"] - svc.run_ns / 1e6) <= 5, (s["cycles"], s["overruns"], svc.run_ns)
-        # the injected windows are by call count: a run that did not get 200 cycles past the full queue's window
-        # (a loaded host: a CI rehearsal ran 866 cycles in 1.3 s) cannot show the recovery; it is run again
-        if calls["send"] >= 850:
+        share = recovered_share(table)
+        if share > 0.9:
             break
-    assert calls["drain"] >= 500, calls  # past the interface's outage on any host that runs the suite at all
-    assert calls["reopen"] >= 2  # start-up open + at least one reopen
+    s = svc.summary()
+    # the loop kept its schedule through both faults: every 1 ms period of its run a cycle or a counted overrun
+    # (the last wake-up's lateness aside; benchmarks/test_system.py holds the same)
+    assert abs(s["cycles"] + s["overruns"] - svc.run_ns / 1e6) <= 5, (s["cycles"], s["overruns"], svc.run_ns)
+    assert calls["down"] >= 1 and calls["full"] >= 1, calls  # both windows met
+    assert calls["reopen"] >= 2, calls  # start-up open + at least one reopen
+    assert s["link"]["tx_full"] == calls["dropped"] > 0  # every dropped frame counted, none more
     cols = {n: i for i, n in enumerate(table.columns)}
     h = table.values[table.ids == 0x1F0][:, cols["ActiveFaults"]].astype(np.int64)
     seen = int(np.bitwise_or.reduce(h))
     assert seen & FAULT_BUS_DOWN
-    assert int(h[-2]) & FAULT_BUS_DOWN == 0  # cleared after the interface came back (its outage ended at cycle 400)
-    if calls["send"] < 850:
-        pytest.skip(f"this host cannot run the loop past the injected full queue: {calls['send']} cycles sent in "
-                    f"each of {LIVE_ATTEMPTS} runs of 1.3 s at most")
-    assert s["link"]["tx_full"] >= 50
     assert seen & FAULT_TX_FULL
     assert int(h[-2]) & (FAULT_BUS_DOWN | FAULT_TX_FULL) == 0  # cleared after recovery
-    st = table.values[table.ids == 0x180][:, cols["Status_FL"]]
-    assert np.mean(st[-400:-200] != ST_INVALID) > 0.9  # estimates back after the outage, before the trace ends
+    # estimates back after the outage; the outage itself silences the IMU for ~100 ms, any other silence past
+    # the IMU timeout is the player stalling (the estimates then rightly go INVALID: not this test's premise)
+    stalls = [g for g in svc.imu_gaps if g < 0.8 * (DOWN_MS[1] - DOWN_MS[0]) * 1e6]
+    if share <= 0.9:
+        skip_if_stalled(bool(stalls), f"last: {[round(g / 1e6, 1) for g in stalls]} ms besides the outage")
+    assert share > 0.9, share
 
 
 def test_wall_clock_jump_is_reported_once_and_estimates_recover(tmp_path, monkeypatch):
