@@ -1,4 +1,4 @@
-/* ported-source-hash: 71dc454b8ffb3223 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: c4f5f5f739db5e13 (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -766,9 +766,10 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
             if (i < 2) a_dead += steer_unc;  /* a relative steering angle's offset not yet learned */
             double k2 = copysign(pmax(fabs(kappa) - k_dead, 0.0), kappa);
             double a2 = copysign(pmax(fabs(alpha) - a_dead, 0.0), alpha);
-            double ck = p[P_CKAPPA];
+            double ck = p[P_CKAPPA] * (i < 2 ? 1.0 : p[P_CK_REAR]);  /* each axle's nominal */
+            double ca = p[P_CALPHA] * (i < 2 ? 1.0 : p[P_CA_REAR]);
             if (p[P_TID] != 0.0) ck *= pmin(pmax(sf[SF_TID + TID_TH + (i < 2 ? 0 : 1)], TID_THETA_MIN), TID_THETA_MAX);
-            double onek = pmax(1.0 + k2, 0.05), ta = tan(a2), lx = ck * k2, ly = p[P_CALPHA] * ta;
+            double onek = pmax(1.0 + k2, 0.05), ta = tan(a2), lx = ck * k2, ly = ca * ta;
             lin = sqrt(lx * lx + ly * ly) / onek;
             sig = sqrt(k2 * k2 + ta * ta) / onek;
         }
@@ -823,7 +824,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         if (gt) { y = fx_t / fz_t; gt = y >= 0.0 && y <= pmin(p[P_TID_UMAX], TID_HI_SHARE * hi_min); }
         if (gt) {
             for (int i = d0; i < d0 + 2; i++) x_d += out[i * N_OUT + O_FZ] * (out[i * N_OUT + O_KAPPA] - k_roll);
-            x_d *= p[P_CKAPPA] / fz_t;
+            x_d *= p[P_CKAPPA] * (driven == 1 ? 1.0 : p[P_CK_REAR]) / fz_t;  /* the driven axle's nominal */
         }
         double *lp = t + TID_LP;
         if (gt) {

@@ -51,8 +51,9 @@ def add_parser(sub):
                    help="the in-tire source: auto = where the truth says the run had the modules (default)")
     p.add_argument("--stiffness-oracle", action="store_true",
                    help="--suite, evaluation only: give the estimator each drawn plant's own small-slip slip and "
-                        "cornering stiffness (the drawn tires' p_kx1, |p_ky1| as c_kappa, c_alpha, the rear axle's as "
-                        "c_alpha_rear_n_per_rad): what perfect tire identification would give")
+                        "cornering stiffness per axle (the drawn tires' p_kx1, |p_ky1| as c_kappa, c_alpha and the "
+                        "rear's over them, the rear axle's as c_alpha_rear_n_per_rad; on the run's first road where "
+                        "the draw scales by similarity): what perfect tire identification would give")
     p.add_argument("--report", required=True, metavar="DIR", help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(run=run)

@@ -27,8 +27,8 @@ ROAD = 4
  P_PEAK, P_PEAK_K, P_PEAK_FALL, P_TID, P_TID_R, P_TID_Q, P_TID_LAM_FAST, P_TID_V0, P_TID_UMAX, P_TID_REL,
  P_TID_DECIM, P_TQ_LAT, P_VYF_TOL, P_KVY_DRIFT, P_VY_DRIFT_RATE, P_MU_ROAD_MIN, P_FRR, P_SPAN_BLEND,
  P_ATT_SS, P_UTIL_FLOOR, P_KVY_TURN, P_VY_TURN_LO, P_VY_TURN_HI, P_RID, P_HELD_REFUTE, P_SAT_SOFT,
- P_OBS_REFUTE) = range(112)
-N_P_SCALARS = 112
+ P_OBS_REFUTE, P_CK_REAR, P_CA_REAR) = range(114)
+N_P_SCALARS = 114
 P_MC = N_P_SCALARS  # 4 corner masses (sprung + unsprung)
 P_XC = P_MC + 4  # 4 corner x positions from the centre of mass
 P_YC = P_XC + 4  # 4 corner y positions (left positive)

@@ -629,10 +629,11 @@ def stage_corner_friction(u, pf, sf, out):
         a_dead = pf[p + L.P_ALPHA_DEAD] + sf[L.V_BIAS_UNC] * (abs(x_axle) + pf[p + L.P_L]) / vden
         if i < 2:  # and a relative steering angle not yet learned the front wheels' by its offset
             a_dead += sf[L.V_STEER_UNC]
-        ck = pf[p + L.P_CKAPPA]
+        ck = pf[p + L.P_CKAPPA] * (1.0 if i < 2 else pf[p + L.P_CK_REAR])
+        ca = pf[p + L.P_CALPHA] * (1.0 if i < 2 else pf[p + L.P_CA_REAR])
         if tid:  # the axle's identified slip stiffness (stage_tire_id)
             ck *= min(max(sf[L.SF_TID + L.TID_TH + (0 if i < 2 else 1)], TID_THETA_MIN), TID_THETA_MAX)
-        lin, sig = slip_lin_util(kappa, alpha, ck, pf[p + L.P_CALPHA], k_dead, a_dead)
+        lin, sig = slip_lin_util(kappa, alpha, ck, ca, k_dead, a_dead)
         lin_now = lin
         sf[sc + L.S_LNOW + i] = lin_now
         # averaged over each RLS's window: the inversion compares utilisation and slip of one time span
@@ -718,7 +719,7 @@ def stage_tire_id(pf, sf, out):
     if gate:
         for i in range(d0, d0 + 2):
             x_d += out[i, L.O_FZ] * (out[i, L.O_KAPPA] - k_roll)
-        x_d *= pf[p + L.P_CKAPPA] / fz_t
+        x_d *= pf[p + L.P_CKAPPA] * (1.0 if driven == 1 else pf[p + L.P_CK_REAR]) / fz_t  # the axle's nominal
     lp = t + L.TID_LP
     if gate:
         kl = min(1.0, 2.0 * math.pi * TID_LP_HZ * dt)

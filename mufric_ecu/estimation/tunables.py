@@ -83,6 +83,10 @@ SCALARS = {
     "c_alpha_rear_n_per_rad": (80000.0, 1000.0, 1e6, "nominal rear-axle cornering stiffness (single-track vy)"),
     "c_kappa": (20.0, 1.0, 100.0, "nominal longitudinal slip stiffness per unit load, C_kappa/F_z"),
     "c_alpha": (15.0, 1.0, 100.0, "nominal cornering stiffness per unit load, C_alpha/F_z (1/rad)"),
+    "c_kappa_rear_ratio": (1.0, 0.1, 10.0, "the rear tires' nominal slip stiffness over c_kappa (a car on other tires "
+                           "at the rear; eval --stiffness-oracle's per-axle values)"),
+    "c_alpha_rear_ratio": (1.0, 0.1, 10.0, "the rear tires' nominal cornering stiffness over c_alpha (the inversion's; "
+                           "the v_y model's rear axle is c_alpha_rear_n_per_rad)"),
     "tau_att_s": (2.0, 0.05, 100.0, "roll/pitch complementary filter: correction time constant"),
     "att_align_s": (0.25, 0.0, 10.0, "start-up: roll/pitch from the gravity over a window this long in which the "
                     "wheels give the acceleration (not slipping, not sliding, |f_x| < 1.5 m/s^2); until then nothing "

@@ -278,15 +278,25 @@ def suite_driven_axle(vehicle) -> dict:
     return {"driven_axle": float(DRIVEN_AXLES[PLANT_DRIVEN_AXLE[(vehicle.plant or {}).get("drivetrain", "rwd")]])}
 
 
-def _stiffness_oracle(vehicle, draw) -> dict:
-    """The plant's own small-slip stiffness as the estimator's nominal values: the drawn tires' p_kx1 and |p_ky1| (per
-    unit load, at lambda_mu = 1) averaged over the wheels for c_kappa and c_alpha, and the rear axle's as the
-    N/rad that make the v_y model's rear slip angle the plant's, a_y / (g k_y,R), with the vehicle file's mass."""
+def _stiffness_oracle(vehicle, draw, mu_road0) -> dict:
+    """The plant's own small-slip stiffness as the estimator's nominal values, per axle: the drawn tires' p_kx1 and
+    |p_ky1| (per unit load) for c_kappa and c_alpha at the front and their rear-over-front ratios, and the rear
+    axle's cornering stiffness as the N/rad that make the v_y model's rear slip angle the plant's, a_y / (g k_y,R),
+    with the vehicle file's mass. Where the draw scales the curves by similarity its stiffness moves with the road:
+    each axle's is taken on ``mu_road0`` (fl, fr, rl, rr: the run's first road), lambda_mu = mu / p_dx1."""
     from ..config.units import G0
 
     kx, ky = draw.stiffness()
-    c_ar = vehicle.mass_kg * G0 * vehicle.lf_m / vehicle.wheelbase_m * 0.5 * (ky[2] + ky[3])
-    return {"c_kappa": float(np.mean(kx)), "c_alpha": float(np.mean(ky)), "c_alpha_rear_n_per_rad": float(c_ar)}
+    lam = np.ones(4)
+    if draw.similarity:
+        p_dx1 = [draw.tire_front["p_dx1"]] * 2 + [draw.tire_rear["p_dx1"]] * 2
+        lam = np.asarray(mu_road0, dtype=float) / np.array(p_dx1)
+    kx, ky = np.asarray(kx) * lam, np.asarray(ky) * lam
+    kf, kr = 0.5 * (kx[0] + kx[1]), 0.5 * (kx[2] + kx[3])
+    af, ar = 0.5 * (ky[0] + ky[1]), 0.5 * (ky[2] + ky[3])
+    c_ar = vehicle.mass_kg * G0 * vehicle.lf_m / vehicle.wheelbase_m * ar
+    return {"c_kappa": float(kf), "c_alpha": float(af), "c_kappa_rear_ratio": float(kr / kf),
+            "c_alpha_rear_ratio": float(ar / af), "c_alpha_rear_n_per_rad": float(c_ar)}
 
 
 def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
@@ -310,7 +320,9 @@ def _run_seed(plant, seed, vehicle_name, trace_dir, overrides) -> dict:
     # plant's, unless the vehicle file or the caller's overrides already say
     est_over = dict(overrides or {})
     if est_over.pop(STIFFNESS_ORACLE, 0.0):
-        est_over.update(_stiffness_oracle(vehicle, run.draw))
+        from ..sim.plant import TR_MUROAD
+
+        est_over.update(_stiffness_oracle(vehicle, run.draw, res.truth[0, TR_MUROAD:TR_MUROAD + 4]))
     if "driven_axle" not in est_over:
         est_over.update(suite_driven_axle(vehicle))
     with tempfile.TemporaryDirectory() as tmp:

@@ -100,7 +100,8 @@ class ReferenceEstimator:
             ok = 0.0 <= y <= min(p[L.P_TID_UMAX], S.TID_HI_SHARE * min(his + [p[L.P_MU_MAX]]))
         if ok:
             k_roll = 0.5 * (k[rl[0]] + k[rl[1]])
-            x_d = p[L.P_CKAPPA] * sum(fz[i] * (k[i] - k_roll) for i in d) / fz.sum()
+            ck = p[L.P_CKAPPA] * (1.0 if driven == 1 else p[L.P_CK_REAR])  # the driven axle's nominal
+            x_d = ck * sum(fz[i] * (k[i] - k_roll) for i in d) / fz.sum()
             vr = self.vx / L.TID_V_REF
             x = np.array([x_d if driven == 1 else 0.0, x_d if driven == 2 else 0.0, y, vr * vr])
             kl = min(1.0, 2.0 * math.pi * S.TID_LP_HZ * dt)
@@ -394,10 +395,11 @@ class ReferenceEstimator:
             k_dead = max(p[L.P_KAPPA_DEAD], p[L.P_VX_ERR] / vden)  # grows at low speed
             a_dead = p[L.P_ALPHA_DEAD] + b_unc * (abs(p[L.P_LF] if i < 2 else -p[L.P_LR]) + p[L.P_L]) / vden
             a_dead += steer_unc if i < 2 else 0.0
-            ck = p[L.P_CKAPPA]
+            ck = p[L.P_CKAPPA] * (1.0 if i < 2 else p[L.P_CK_REAR])  # each axle's nominal
+            ca = p[L.P_CALPHA] * (1.0 if i < 2 else p[L.P_CA_REAR])
             if p[L.P_TID] != 0:  # the axle's identified slip stiffness
                 ck *= min(max(self.tid["th"][0 if i < 2 else 1], S.TID_THETA_MIN), S.TID_THETA_MAX)
-            l_now, s_now = K.linear_utilisation(kappa, alpha, ck, p[L.P_CALPHA], k_dead, a_dead)
+            l_now, s_now = K.linear_utilisation(kappa, alpha, ck, ca, k_dead, a_dead)
             self.l_now[i] = l_now
             self.lin_lp[i] = K.window_avg(self.lin_lp[i], (l_now, s_now), 1.0 - p[L.P_LAMBDA_FAST])
             self.lin_lp_s[i] = K.window_avg(self.lin_lp_s[i], (l_now, s_now), 1.0 - p[L.P_LAMBDA])

@@ -371,13 +371,16 @@ def test_the_suite_declares_the_plants_drivetrain_unless_the_car_or_the_caller_d
 
 
 def test_the_stiffness_oracle_gives_each_run_its_plants_stiffness(monkeypatch):
-    """eval --stiffness-oracle: the estimator of each run gets its drawn plant's small-slip stiffness (the drawn
-    tires' p_kx1, |p_ky1| per unit load; the rear axle's in N/rad at the vehicle file's static rear load), not the
+    """eval --stiffness-oracle: the estimator of each run gets its drawn plant's small-slip stiffness per axle (the
+    drawn tires' p_kx1, |p_ky1| per unit load, the front's and the rear's over it; the rear axle's in N/rad at the
+    vehicle file's static rear load), on the run's first road where the draw scales by similarity, not the
     estimator's nominal values scaled (docs/generalisation.md measures what perfect tire identification would give)."""
     from mufric_ecu.config.vehicle import load_vehicle
     from mufric_ecu.offline import evaluate as ev
     from mufric_ecu.offline import suite as su
+    from mufric_ecu.sim.plant import TR_MUROAD
     from mufric_ecu.sim.randomize import suite_run
+    from mufric_ecu.sim.run import simulate
     from mufric_ecu.sim.tire import BMW_320I_TIRE
 
     seen = []
@@ -387,22 +390,32 @@ def test_the_stiffness_oracle_gives_each_run_its_plants_stiffness(monkeypatch):
         raise RuntimeError("stop after the call")
 
     monkeypatch.setattr(ev, "evaluate", fake_evaluate)
-    for seed in (7, 8):
+    seeds = (6, 8)  # stiffness kept, similarity scaling
+    for seed in seeds:
         r = su.run_seed("project", seed, overrides={su.STIFFNESS_ORACLE: 1.0, "nn_weight": 0.0})
         assert "stop after the call" in r["error"]
     v = load_vehicle("bmw_320i")
-    for seed, over in zip((7, 8), seen, strict=True):
-        d = suite_run(seed, v, BMW_320I_TIRE).draw
+    for seed, over in zip(seeds, seen, strict=True):
+        run = suite_run(seed, v, BMW_320I_TIRE)
+        d = run.draw
         assert su.STIFFNESS_ORACLE not in over and over["nn_weight"] == 0.0
-        kx = [d.tire_front["p_kx1"]] * 2 + [d.tire_rear["p_kx1"]] * 2
-        ky = [abs(d.tire_front["p_ky1"])] * 2 + [abs(d.tire_rear["p_ky1"])] * 2
-        assert over["c_kappa"] == pytest.approx(np.mean(kx))
-        assert over["c_alpha"] == pytest.approx(np.mean(ky))
+        lam = np.ones(4)
+        if d.similarity:  # the curves shrink with the road: the stiffness on the first one
+            mu0 = simulate(run.scenario, v, draw=d).truth[0, TR_MUROAD:TR_MUROAD + 4]
+            lam = mu0 / BMW_320I_TIRE["p_dx1"]
+            assert np.all(lam < 0.95), lam  # a road below the tire's own peak: the scaling shows
+        kx_f, kx_r = d.tire_front["p_kx1"] * lam[:2].mean(), d.tire_rear["p_kx1"] * lam[2:].mean()
+        ky_f, ky_r = abs(d.tire_front["p_ky1"]) * lam[:2].mean(), abs(d.tire_rear["p_ky1"]) * lam[2:].mean()
+        assert over["c_kappa"] == pytest.approx(kx_f)
+        assert over["c_alpha"] == pytest.approx(ky_f)
+        assert over["c_kappa_rear_ratio"] == pytest.approx(kx_r / kx_f)
+        assert over["c_alpha_rear_ratio"] == pytest.approx(ky_r / ky_f)
         # the v_y model's rear slip angle m l_F a_y / (L C_r) is then a_y / (g |p_ky1,R|), the plant's linear tire's
         assert v.mass_kg * v.lf_m / (v.wheelbase_m * over["c_alpha_rear_n_per_rad"]) == pytest.approx(
-            1.0 / (9.80665 * ky[2]))
-        assert 10.0 < over["c_alpha"] < 40.0  # the plant's scale (21.9 x 0.6-1.6), not the nominal 15's
-    assert seen[0]["c_kappa"] != seen[1]["c_kappa"]  # per run, not one value
+            1.0 / (9.80665 * ky_r))
+    # the draws' axles differ (0.6-1.6 x each), and per run: not one value
+    assert max(abs(o["c_kappa_rear_ratio"] - 1.0) for o in seen) > 0.05
+    assert seen[0]["c_kappa"] != seen[1]["c_kappa"]
 
 
 def _on_off(seed, kind, off, min_valid):
