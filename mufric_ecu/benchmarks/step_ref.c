@@ -1,4 +1,4 @@
-/* ported-source-hash: c4f5f5f739db5e13 (python -m mufric_ecu.benchmarks.native --stamp) */
+/* ported-source-hash: dc6f268f18a90d1a (python -m mufric_ecu.benchmarks.native --stamp) */
 /* Native reference of the estimator step (estimation/step.py and the kernels it calls), for the timing
  * benchmark only: `mufric-ecu bench --sections native` compiles it with the system compiler at -O2,
  * checks it against the jitted step on the same inputs and times it from a loop in C.
@@ -696,6 +696,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
         }
         int driven = (int)p[P_ROLL_SHARE], ok = driven == 1 || driven == 2;
         int r0 = driven == 1 ? 2 : 0, d0 = 2 - r0, n_drive = 0;
+        double ck_roll = p[P_CKAPPA] * (driven == 1 ? p[P_CK_REAR] : 1.0);  /* the rolling axle's nominal */
         double f_s = 0.0, fz_d = 0.0;
         if (ok && (sc[S_RSON + r0] == 0.0 || sc[S_RSON + r0 + 1] == 0.0 || !(fabs(kap[r0]) <= k_free)
                    || !(fabs(kap[r0 + 1]) <= k_free))) ok = 0;
@@ -718,7 +719,7 @@ int64_t mufric_step(int64_t t_ns, const double *u, const int64_t *u_t, const dou
                                          : -p[P_FRR] * sc[S_FZI + i];
                     if (drive)
                         sc[S_RSU + i] = pmin(pmax(f_new - p[P_MC + i] * sc[S_AXW + i], 0.0),
-                                             (ROLL_STIFF_MAX * p[P_CKAPPA] * k_free + p[P_FRR]) * fz_f * sc[S_FZI + i] / fz_d);
+                                             (ROLL_STIFF_MAX * ck_roll * k_free + p[P_FRR]) * fz_f * sc[S_FZI + i] / fz_d);
                     sc[S_AXW + i] = f_new / p[P_MC + i];
                 }
         }

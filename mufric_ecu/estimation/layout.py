@@ -141,11 +141,11 @@ SH_LPF_Z, SH_DLPF_Z, SH_ARX_Z = (N_LPF, 3), (N_RATES, 3), (4, 4)  # their states
 SH_RLS, SH_UVF, SH_GE, SH_LINLP, SH_TQ_Z, SH_PEAK = (4, 3), (4, 3), (4, 2), (4, 4), (4, 3), (4, 3)
 
 # --- the tire identification's state (state.tire_id; kernels/tireid.py), by name and length -----------------------
-# theta (the front and rear axle's stiffness relative to c_kappa, the offset term, the drag term) and its covariance,
-# long memory (the values in use, persisted across restarts: runtime/tirestate.py) and short memory (the change
-# detector); the low-passed regressors (front, rear, y, (v_x / TID_V_REF)^2), the regressor vector and workspace, how
-# long the gate has stood open (s), the cycles since the last update, per axle how long the short estimate has stood
-# apart (s), how long the tire-change fault stays reported (s), the updates made
+# theta (the front and rear axle's stiffness, each relative to its nominal, the offset term, the drag term) and its
+# covariance, long memory (the values in use, persisted across restarts: runtime/tirestate.py) and short memory (the
+# change detector); the low-passed regressors (front, rear, y, (v_x / TID_V_REF)^2), the regressor vector and
+# workspace, how long the gate has stood open (s), the cycles since the last update, per axle how long the short
+# estimate has stood apart (s), how long the tire-change fault stays reported (s), the updates made
 N_TID_PAR = 4
 TID_FIELDS = (("TID_TH", (N_TID_PAR,)), ("TID_P", (N_TID_PAR * N_TID_PAR,)), ("TID_THS", (N_TID_PAR,)),
               ("TID_PS", (N_TID_PAR * N_TID_PAR,)), ("TID_LP", (4,)), ("TID_F", (N_TID_PAR,)), ("TID_W", (N_TID_PAR,)),

@@ -559,7 +559,10 @@ def stage_corner_forces(t_ns, u, u_t_ns, pf, pi, sf, si):
         roll_share(sf[sc + L.S_AXW:sc + L.S_AXW + 4], pf[p + L.P_MC:p + L.P_MC + 4], sf[sc + L.S_FZI:sc + L.S_FZI + 4],
                    sf[sc + L.S_KAP:sc + L.S_KAP + 4], sf[sc + L.S_RSON:sc + L.S_RSON + 4],
                    np.int64(pf[p + L.P_ROLL_SHARE]), max(pf[p + L.P_ROLL_FREE], pf[p + L.P_VX_ERR] / vx),
-                   ROLL_DRIVE_RATIO, ROLL_STIFF_MAX * pf[p + L.P_CKAPPA], pf[p + L.P_FRR],
+                   ROLL_DRIVE_RATIO,
+                   ROLL_STIFF_MAX * pf[p + L.P_CKAPPA] * (pf[p + L.P_CK_REAR] if pf[p + L.P_ROLL_SHARE] == 1.0
+                                                           else 1.0),  # the rolling axle's nominal
+                   pf[p + L.P_FRR],
                    sf[sc + L.S_RSU:sc + L.S_RSU + 4])
     # the utilisation is an average over the RLS window: so is what the share may have put into it (a cycle where
     # the share does not fire still carries the window's shared force)

@@ -4,10 +4,11 @@ In gentle straight driving the tires are linear and friction does not enter: the
 longitudinal forces (the 6-DoF method's, (9)/(14): the body's, however it is shared) is
     sum_i F_x,i / F_z,tot = theta_F phi_F + theta_R phi_R + theta_0 + theta_v (v_x / v_ref)^2,
     phi_A = C_nom sum_{i in A} F_z,i kappa_i / F_z,tot,
-theta_A the axle's stiffness relative to the nominal C_nom (c_kappa), theta_0 what rolling resistance and a common
-slip offset add, theta_v the aerodynamic drag (the 6-DoF force is the net one: without that term a faster drive read
-the stiffness lower, 0.86 against 1.01 between 110-140 and 60-100 km/h in a cold review). The axle sum needs no force
-distribution: a driven axle's slip against a rolling one separates the two in traction, braking adds both.
+theta_A the axle's stiffness relative to its nominal C_nom (c_kappa, at the rear times c_kappa_rear_ratio), theta_0
+what rolling resistance and a common slip offset add, theta_v the aerodynamic drag (the 6-DoF force is the net one:
+without that term a faster drive read the stiffness lower, 0.86 against 1.01 between 110-140 and 60-100 km/h in a cold
+review). The axle sum needs no force distribution: a driven axle's slip against a rolling one separates the two in
+traction, braking adds both.
 
 ``tireid_update`` is one Kalman step of that regression (the stiffness terms a random walk of variance ``q`` per
 update, ``lam`` < 1 forgets for the short-memory copy that detects a tire change); ``tireid_cap`` bounds a covariance

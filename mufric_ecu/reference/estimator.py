@@ -84,7 +84,7 @@ class ReferenceEstimator:
         self.nn = (params.nn, n_in, h1, h2)
 
     def tire_id(self, out, ok_w, gate_car, aligned, slipping, sliding, ay, delta, dt):
-        """step.py stage_tire_id: the driven axle's slip stiffness (relative to c_kappa) from the axle-sum force
+        """step.py stage_tire_id: the driven axle's slip stiffness (relative to its nominal) from the axle-sum force
         per unit load against its slip over the rolling axle's. True while the tire-change fault is reported."""
         p, T = self.p, self.tid
         driven = int(p[L.P_TID])
@@ -354,7 +354,9 @@ class ReferenceEstimator:
             ax_new, _, rs_unc = K.roll_share(ax_new, p[L.P_MC:L.P_MC + 4], [q[3] for q in planar], kap,
                                              [q[4] for q in planar], int(p[L.P_ROLL_SHARE]),
                                              max(p[L.P_ROLL_FREE], p[L.P_VX_ERR] / self.vx),
-                                             3.0, 2.0 * p[L.P_CKAPPA],  # step.py ROLL_DRIVE_RATIO, ROLL_STIFF_MAX
+                                             # step.py ROLL_DRIVE_RATIO, ROLL_STIFF_MAX times the rolling axle's nominal
+                                             3.0,
+                                             2.0 * p[L.P_CKAPPA] * (p[L.P_CK_REAR] if p[L.P_ROLL_SHARE] == 1 else 1.0),
                                              p[L.P_FRR])
         else:
             rs_unc = [0.0] * 4

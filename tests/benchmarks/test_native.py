@@ -148,6 +148,29 @@ def test_c_port_matches_the_jitted_step_while_the_tire_identification_learns():
 
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
+def test_c_port_matches_the_jitted_step_with_other_rear_tires():
+    # the tire_learning drive with the rear tires' nominal slip and cornering stiffness 0.6 / 1.4 x the front's and
+    # the identification on (its regressor carries the driven axle's nominal): at the default ratios 1 the port's
+    # per-axle lines change nothing, here every rear wheel's linear-model utilisation goes through them
+    import numpy as np
+
+    from mufric_ecu.config.inputs import N_INPUTS
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.sim.run import simulate
+    from mufric_ecu.sim.scenario import load_scenarios
+
+    v = load_vehicle("bmw_320i")
+    (sc,) = load_scenarios("tire_learning")
+    n = 9000
+    us = np.ascontiguousarray(simulate(sc, v).inputs[:n])
+    ts = 1_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
+    uts = np.ascontiguousarray(np.repeat(ts[:, None], N_INPUTS, axis=1))
+    over = {"driven_axle": 2.0, "tire_id": 1.0, "c_kappa_rear_ratio": 0.6, "c_alpha_rear_ratio": 1.4}
+    r = bench_native.run(repeats=1, overrides=over, inputs=(v, ts, us, uts))
+    assert r["available"] and not r["stale"] and r["match_1e9"], r["max_rel_diff"]
+
+
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
 def test_c_port_matches_the_jitted_step_where_the_side_slip_rate_stops_the_attitude_correction():
     # randomised calibration seed 115's sine steer: the side-slip-rate monitor holds the roll correction off, past
     # the slide window's limit; |f_y| stays under 4 m/s^2, so only that gate stops it

@@ -53,8 +53,12 @@ def test_the_step_matches_the_reference_with_other_rear_tires(seed, kind):
     lockstep(est, ReferenceEstimator(est.params), inputs, len(inputs))
 
 
-def test_the_rear_ratios_reach_the_rear_wheels_only():
-    v, inputs = _inputs(115, "transient_cornering")
+@pytest.mark.parametrize("seed, kind, moved", [(12, "friction_step", "slip"),
+                                               (115, "transient_cornering", "cornering")])
+def test_the_rear_ratios_reach_the_rear_wheels_only(seed, kind, moved):
+    """Braking (seed 12) the rears' linear-model utilisation moves by the slip stiffness's ratio 0.6, in a slalom
+    (seed 115) mostly by the cornering stiffness's 1.4; the fronts' not at all."""
+    v, inputs = _inputs(seed, kind)
     n = len(inputs)
     # identification off: it would learn the rear's stiffness over either prior
     a = _lin_now(v, inputs, OVER | {"tire_id": 0.0}, n)
@@ -62,11 +66,12 @@ def test_the_rear_ratios_reach_the_rear_wheels_only():
     both = np.isfinite(a) & np.isfinite(b)
     slipping = both[:, 2:] & (a[:, 2:] > 0.05)
     assert slipping.sum() > 1000, "too few rear samples with slip: this test would not see the ratios"
-    # the fronts' slips meet the same stiffness (up to the cycles where a rear's answer changes what the car does
-    # with the velocity reference: none here, the reference is the wheels' and a_x)
     assert np.array_equal(np.isnan(a[:, :2]), np.isnan(b[:, :2]))
     assert np.allclose(a[:, :2][both[:, :2]], b[:, :2][both[:, :2]], rtol=0, atol=1e-12)
     # the rears' move by between the two ratios (longitudinal slip alone: 0.6, lateral alone: 1.4)
     r = b[:, 2:][slipping] / a[:, 2:][slipping]
     assert np.all((r > 0.6 - 1e-9) & (r < 1.4 + 1e-9)), (r.min(), r.max())
-    assert np.mean(r > 1.1) > 0.5, "the cornering stiffness's ratio barely moved the rears' linear-model utilisation"
+    if moved == "slip":
+        assert np.mean(r < 0.7) > 0.5, "the slip stiffness's ratio barely moved the rears' utilisation"
+    else:
+        assert np.mean(r > 1.1) > 0.5, "the cornering stiffness's ratio barely moved the rears' utilisation"

@@ -399,6 +399,7 @@ def test_the_stiffness_oracle_gives_each_run_its_plants_stiffness(monkeypatch):
         run = suite_run(seed, v, BMW_320I_TIRE)
         d = run.draw
         assert su.STIFFNESS_ORACLE not in over and over["nn_weight"] == 0.0
+        assert d.similarity == (seed == 8)  # one run of each convention
         lam = np.ones(4)
         if d.similarity:  # the curves shrink with the road: the stiffness on the first one
             mu0 = simulate(run.scenario, v, draw=d).truth[0, TR_MUROAD:TR_MUROAD + 4]
