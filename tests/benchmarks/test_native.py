@@ -171,6 +171,37 @@ def test_c_port_matches_the_jitted_step_with_other_rear_tires():
 
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
+def test_c_port_matches_the_jitted_step_on_a_front_driven_car_with_softer_rear_tires(tmp_path):
+    # roll_share's cap on the rolling rear's hidden drive force is the rear's nominal stiffness: a front-driven
+    # plant pulling away without torques (tests/kernels/test_rollshare.py's run), c_kappa_rear_ratio 0.5
+    import numpy as np
+
+    from mufric_ecu.config.inputs import IN_TQ_FL, N_INPUTS
+    from mufric_ecu.config.vehicle import load_vehicle
+    from mufric_ecu.resources import resolve
+    from mufric_ecu.sim.randomize import suite_run
+    from mufric_ecu.sim.run import simulate
+    from mufric_ecu.sim.tire import BMW_320I_TIRE
+
+    text = resolve("vehicles", "bmw_320i").read_text()
+    assert "drivetrain: rwd" in text
+    path = tmp_path / "fwd.yaml"
+    path.write_text(text.replace("drivetrain: rwd", "drivetrain: fwd"))
+    v = load_vehicle(path)
+    run = suite_run(1, v, BMW_320I_TIRE)
+    assert run.kind == "traction" and run.torques == "none"
+    n = 3000
+    us = simulate(run.scenario, v, draw=run.draw).inputs[:n].copy()
+    us[:, IN_TQ_FL:IN_TQ_FL + 4] = np.nan
+    us = np.ascontiguousarray(us)
+    ts = 1_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
+    uts = np.ascontiguousarray(np.repeat(ts[:, None], N_INPUTS, axis=1))
+    r = bench_native.run(repeats=1, overrides={"driven_axle": 1.0, "c_kappa_rear_ratio": 0.5},
+                         inputs=(v, ts, us, uts))
+    assert r["available"] and not r["stale"] and r["match_1e9"], r["max_rel_diff"]
+
+
+@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
 def test_c_port_matches_the_jitted_step_where_the_side_slip_rate_stops_the_attitude_correction():
     # randomised calibration seed 115's sine steer: the side-slip-rate monitor holds the roll correction off, past
     # the slide window's limit; |f_y| stays under 4 m/s^2, so only that gate stops it

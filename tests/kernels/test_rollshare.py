@@ -128,3 +128,37 @@ def test_no_false_high_on_other_drivetrains(tmp_path, drivetrain, declared, fire
     fh, moved = _false_highs(v, res)
     assert moved > 300 if fires else moved == 0, moved
     assert not fh.any(), f"false-high cycles per wheel {fh.tolist()}"
+
+
+def test_on_a_front_driven_car_the_cap_is_the_rolling_rear_axles_stiffness(tmp_path):
+    """A front-driven car (the same run's plant with its front axle driven) whose rear tires are softer than the
+    front's (c_kappa_rear_ratio 0.5): the drive force a rolling rear may hide is capped by the rear's nominal slip
+    stiffness, in the step as in the reference (the lockstep fails on a reference that caps with the front's)."""
+    from mufric_ecu.estimation.estimator import Estimator
+    from mufric_ecu.reference.estimator import ReferenceEstimator
+    from mufric_ecu.sim.run import simulate
+
+    v = _car(tmp_path, "fwd", "front")
+    run = suite_run(1, v, BMW_320I_TIRE)
+    assert run.kind == "traction" and run.torques == "none"
+    res = simulate(run.scenario, v, draw=run.draw)
+    res.inputs[:, IN_TQ_FL:IN_TQ_FL + 4] = np.nan
+    caps = {}
+    tqu = Lay.SF_SCRATCH + Lay.S_RSU
+    for ratio in (1.0, 0.5):
+        est = Estimator(v, timeout_ns=np.full(N_INPUTS, 10_000_000, np.int64),
+                        overrides={"c_kappa_rear_ratio": ratio})
+        rsu = []
+        if ratio == 0.5:
+            lockstep(est, ReferenceEstimator(est.params), res.inputs, 3000,
+                     lambda k, f, est=est, rsu=rsu: rsu.append(est.state.f[tqu:tqu + 2].copy()))
+        else:
+            for k in range(3000):
+                t = 1_000_000_000 + k * 1_000_000
+                est.step(t, res.inputs[k], np.full(N_INPUTS, t, np.int64))
+                rsu.append(est.state.f[tqu:tqu + 2].copy())
+        caps[ratio] = np.array(rsu)
+    shared = np.count_nonzero(caps[1.0][:, 0] > 0.0)
+    assert shared > 200, f"roll_share moved force on {shared} cycles only: this test would not see the cap"
+    # the softer rear hides less drive force: the fronts' uncertainty from it is smaller where it is capped
+    assert np.count_nonzero(caps[0.5][:, 0] < caps[1.0][:, 0] - 1e-9) > 100
