@@ -120,9 +120,13 @@ def test_a_changed_step_makes_the_port_stale(tmp_path):
 
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
-def test_c_port_matches_the_jitted_step_while_the_tire_identification_learns():
+@pytest.mark.parametrize("rear", [{}, {"c_kappa_rear_ratio": 0.6, "c_alpha_rear_ratio": 1.4}], ids=["same", "other"])
+def test_c_port_matches_the_jitted_step_while_the_tire_identification_learns(rear):
     # the tire_learning drive's cruise and first acceleration, declared rear-driven, the identification on: it
-    # updates about 300 times and moves the rear stiffness the inversion uses; the match covers its state too
+    # updates about 300 times and moves the rear stiffness the inversion uses; the match covers its state too. With
+    # other rear tires (0.6 / 1.4 x the front's nominal slip and cornering stiffness; the identification's regressor
+    # carries the driven axle's nominal) every rear wheel's linear-model utilisation goes through the per-axle lines,
+    # which the default ratios 1 leave unchanged
     import numpy as np
 
     from mufric_ecu.config.inputs import N_INPUTS
@@ -138,36 +142,13 @@ def test_c_port_matches_the_jitted_step_while_the_tire_identification_learns():
     us = np.ascontiguousarray(simulate(sc, v).inputs[:n])
     ts = 1_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
     uts = np.ascontiguousarray(np.repeat(ts[:, None], N_INPUTS, axis=1))
-    over = {"driven_axle": 2.0, "tire_id": 1.0}
+    over = {"driven_axle": 2.0, "tire_id": 1.0} | rear
     r = bench_native.run(repeats=1, overrides=over, inputs=(v, ts, us, uts))
     assert r["available"] and not r["stale"] and r["match_1e9"], r["max_rel_diff"]
     e = Estimator(v, timeout_ns=np.full(N_INPUTS, 100_000_000, np.int64), overrides=over)
     for k in range(n):
         e.step(ts[k], us[k], uts[k])
     assert e.state.tire_id[L.TID_UPDATES] > 100 and abs(e.state.tire_id[L.TID_TH + 1] - 1.0) > 0.02
-
-
-@pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
-def test_c_port_matches_the_jitted_step_with_other_rear_tires():
-    # the tire_learning drive with the rear tires' nominal slip and cornering stiffness 0.6 / 1.4 x the front's and
-    # the identification on (its regressor carries the driven axle's nominal): at the default ratios 1 the port's
-    # per-axle lines change nothing, here every rear wheel's linear-model utilisation goes through them
-    import numpy as np
-
-    from mufric_ecu.config.inputs import N_INPUTS
-    from mufric_ecu.config.vehicle import load_vehicle
-    from mufric_ecu.sim.run import simulate
-    from mufric_ecu.sim.scenario import load_scenarios
-
-    v = load_vehicle("bmw_320i")
-    (sc,) = load_scenarios("tire_learning")
-    n = 9000
-    us = np.ascontiguousarray(simulate(sc, v).inputs[:n])
-    ts = 1_000_000_000 + np.arange(n, dtype=np.int64) * 1_000_000
-    uts = np.ascontiguousarray(np.repeat(ts[:, None], N_INPUTS, axis=1))
-    over = {"driven_axle": 2.0, "tire_id": 1.0, "c_kappa_rear_ratio": 0.6, "c_alpha_rear_ratio": 1.4}
-    r = bench_native.run(repeats=1, overrides=over, inputs=(v, ts, us, uts))
-    assert r["available"] and not r["stale"] and r["match_1e9"], r["max_rel_diff"]
 
 
 @pytest.mark.skipif(bench_native.compiler() is None, reason="no C compiler on PATH (scripts/test-all installs gcc)")
