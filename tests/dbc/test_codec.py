@@ -175,8 +175,10 @@ def test_generated_signals_encode_as_cantools(ms, data):
         hi = 2 ** (sig.length - 1) - 1 if sig.is_signed else 2**sig.length - 1
         raw = data.draw(st.integers(lo, hi))
         value = raw * sig.scale + sig.offset
-        if abs(raw) > 2**52 or not math.isfinite(value):
-            return  # beyond float64's exact integers the physical value cannot name one raw value
+        if abs(raw) > 2**52 or not math.isfinite(value) or abs(value) >= 2**53:
+            # beyond float64's exact integers the physical value cannot name one raw value (raw 3002399751580331
+            # times 3 is an exact int to cantools, one float64 lower to the codec's double)
+            return
     values = np.array([value])
     frame = np.zeros(FRAME_BYTES, np.uint8)
     codec.encode_message(0, values, layout.sig_i, layout.sig_f, layout.msg_i, frame.reshape(1, -1), 0,
