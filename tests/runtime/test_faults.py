@@ -296,5 +296,8 @@ def test_wheel_torques_of_the_wrong_sign_are_reported_and_not_used(tmp_path):
     assert np.all(st[200:-2] != ST_INVALID)
     h, st = run(1.0, "torque-right-sign")
     # the synthetic wheel slip steps within one cycle at the brake onset: J w' spikes the torque forces and
-    # trips the check for ~8 ms, which a 10 Hz health frame may catch once
-    assert np.count_nonzero(h & FAULT_TORQUE_IMPLAUSIBLE) <= 1
+    # trips the check for ~8 ms. A health frame reports the faults since the last one, so a trip across a frame's
+    # instant shows in two consecutive frames (a CI rehearsal: frames 5 and 6): one episode at most
+    seen = (h & FAULT_TORQUE_IMPLAUSIBLE) != 0
+    episodes = np.count_nonzero(np.diff(np.r_[0, seen.astype(int)]) == 1)
+    assert episodes <= 1 and np.count_nonzero(seen) <= 2, seen
